@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.25)
+project(maf VERSION 0.1.0 LANGUAGES CXX DESCRIPTION "Multi-agent framework for collective-intelligence research")
+
+option(MAF_WERROR "Treat compiler warnings as errors" OFF)
+option(MAF_BUILD_TESTS "Build the test suite" ON)
+option(MAF_BUILD_EXAMPLES "Build the example plugin" ON)
+
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(hiredis REQUIRED IMPORTED_TARGET hiredis)
+find_package(Threads REQUIRED)
+
+# Warning flags travel with targets, not with the directory.
+add_library(maf_warnings INTERFACE)
+target_compile_options(maf_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+                                              $<$<BOOL:${MAF_WERROR}>:-Werror>)
+
+add_subdirectory(src)
+add_subdirectory(apps/maf)
+if(MAF_BUILD_EXAMPLES)
+  add_subdirectory(examples/plugin)
+endif()
+if(MAF_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

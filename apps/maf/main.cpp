@@ -1,0 +1,156 @@
+// The maf command line: run, validate, plugins; `worker` is the hidden entry of Process workers.
+
+#include <csignal>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "maf/registry.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/runtime.hpp"
+
+namespace {
+
+// Written by the signal handler, read by the run loops: the one piece of process-wide state that
+// POSIX signal delivery requires.
+std::atomic<int> received_signal{0};
+
+extern "C" void on_signal(int sig) { received_signal.store(sig); }
+
+void install_signal_handlers() {
+    struct sigaction action {};
+    action.sa_handler = on_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
+}
+
+const std::vector<std::string> log_levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
+
+maf::experiment load(const std::string& file, const maf::run_overrides& overrides, maf::registry& reg) {
+    return maf::load_experiment(maf::read_json_file(file), file, overrides, reg);
+}
+
+int print_plugins(const maf::registry& reg) {
+    maf::kind current{};
+    bool first = true;
+    for (const auto* r : reg.all()) {
+        if (first || r->what != current) {
+            fmt::print("{}{}s:\n", first ? "" : "\n", maf::to_string(r->what));
+            current = r->what;
+            first = false;
+        }
+        fmt::print("  {:<24} {}{}\n", r->name, r->description,
+                   r->origin == "built-in" ? "" : fmt::format(" [{}]", r->origin));
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"maf: a multi-agent framework for collective-intelligence and drone-swarm research.\n"
+                 "Runs the experiment a JSON file describes, in threads or processes, in real or virtual time.",
+                 "maf"};
+    app.set_version_flag("--version", std::string("maf ") + MAF_VERSION);
+    app.require_subcommand(1);
+
+    maf::run_options options;
+    options.executable = std::filesystem::read_symlink("/proc/self/exe");
+    options.signal = &received_signal;
+
+    std::string config_file;
+    maf::run_overrides overrides;
+    std::string clock;
+    double duration = 0;
+    std::uint64_t seed = 0;
+    std::string out;
+    unsigned threads = 0;
+
+    auto* run = app.add_subcommand("run", "run an experiment; records go to runs/<experiment>/<timestamp>/");
+    run->add_option("config", config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
+    auto* clock_opt = run->add_option("--clock", clock, "realtime (default) or virtual (as fast as possible, deterministic)")
+                          ->check(CLI::IsMember({"realtime", "virtual"}));
+    auto* duration_opt = run->add_option("--duration", duration, "stop after this many seconds (simulated under --clock virtual)")
+                             ->check(CLI::PositiveNumber);
+    auto* seed_opt = run->add_option("--seed", seed, "seed of every random choice in the run");
+    auto* out_opt = run->add_option("--out", out, "write the run exactly in this directory");
+    auto* threads_opt = run->add_option("--threads", threads, "threads for Thread workers (default: one per core)");
+    run->add_option("--log-level", options.log_level, "console log level")
+        ->check(CLI::IsMember(log_levels))
+        ->capture_default_str();
+
+    auto* validate = app.add_subcommand("validate", "check an experiment file without running it (exit 2 on error)");
+    validate->add_option("config", config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
+
+    std::vector<std::string> plugin_files;
+    auto* plugins = app.add_subcommand("plugins", "list the classes an experiment can name");
+    plugins->add_option("--plugin", plugin_files, "also load this plugin library (repeatable)");
+    plugins->add_option("--config", config_file, "also load the plugins this experiment lists")->check(CLI::ExistingFile);
+
+    std::string run_dir;
+    std::string component;
+    std::string run_id;
+    auto* worker = app.add_subcommand("worker", "");  // hidden: started by `maf run` for Process workers
+    worker->group("");
+    worker->add_option("--run-dir", run_dir)->required();
+    worker->add_option("--component", component)->required();
+    worker->add_option("--run-id", run_id)->required();
+    worker->add_option("--log-level", options.log_level)->check(CLI::IsMember(log_levels));
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int code = app.exit(e);
+        return code == 0 ? 0 : maf::exit_config_error;
+    }
+    if (*clock_opt) {
+        overrides.clock = clock;
+    }
+    if (*duration_opt) {
+        overrides.duration_s = duration;
+    }
+    if (*seed_opt) {
+        overrides.seed = seed;
+    }
+    if (*out_opt) {
+        overrides.out = out;
+    }
+    if (*threads_opt) {
+        overrides.threads = threads;
+    }
+
+    try {
+        maf::registry reg;
+        maf::register_builtins(reg);
+        if (*run) {
+            const auto ex = load(config_file, overrides, reg);
+            install_signal_handlers();
+            return maf::run_root(ex, reg, options);
+        }
+        if (*validate) {
+            const auto ex = load(config_file, overrides, reg);
+            fmt::print("{}: valid ({} components, {} communicators)\n", config_file, ex.components.size(),
+                       ex.communicators.size());
+            return 0;
+        }
+        if (*plugins) {
+            for (const auto& p : plugin_files) {
+                reg.load_plugin(p);
+            }
+            if (!config_file.empty()) {
+                static_cast<void>(load(config_file, overrides, reg));
+            }
+            return print_plugins(reg);
+        }
+        install_signal_handlers();
+        return maf::run_child(run_dir, component, run_id, options);
+    } catch (const maf::config_error& e) {
+        fmt::print(stderr, "maf: config error: {}\n", e.what());
+        return maf::exit_config_error;
+    } catch (const std::exception& e) {
+        fmt::print(stderr, "maf: error: {}\n", e.what());
+        return maf::exit_failure;
+    }
+}

@@ -1,0 +1,151 @@
+#pragma once
+// Typed access to a component's JSON configuration, with errors that name the JSON path.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace maf {
+
+using json = nlohmann::json;
+
+/// A configuration mistake: `path()` is the JSON path (e.g. `agents[2].params.config.delay`).
+/// maf reports it before anything starts and exits with status 2.
+class config_error : public std::runtime_error {
+public:
+    config_error(std::string path, const std::string& message);
+    [[nodiscard]] const std::string& path() const noexcept { return path_; }
+
+private:
+    std::string path_;
+};
+
+/// Short human description of a JSON value's type and content, for error messages ("string \"abc\"").
+[[nodiscard]] std::string describe(const json& value);
+
+/// The closest of `candidates` to `word` if it is close enough to be a likely typo, else empty.
+[[nodiscard]] std::string closest_match(std::string_view word, const std::vector<std::string>& candidates);
+
+/// Reads one JSON object. Every key a component asks for (present or not) becomes a known key;
+/// `finish()` then rejects the keys nobody asked for, suggesting the closest known one.
+/// Child readers made by `object()` are finished together with their root.
+class config_reader {
+public:
+    /// `node` must be an object or null (null reads as an empty object).
+    config_reader(const json& node, std::string path);
+
+    template <class T>
+    [[nodiscard]] T required(std::string_view key) {
+        const json* value = lookup(key);
+        if (value == nullptr) {
+            throw config_error(path_of(key), "required key is missing");
+        }
+        return convert<T>(*value, key);
+    }
+
+    template <class T>
+    [[nodiscard]] T optional(std::string_view key, T fallback) {
+        const json* value = lookup(key);
+        return value == nullptr ? fallback : convert<T>(*value, key);
+    }
+
+    template <class T>
+    [[nodiscard]] std::optional<T> maybe(std::string_view key) {
+        const json* value = lookup(key);
+        if (value == nullptr) {
+            return std::nullopt;
+        }
+        return convert<T>(*value, key);
+    }
+
+    /// A number that must be > 0 (delays, periods, rates).
+    [[nodiscard]] double positive(std::string_view key, double fallback);
+
+    /// Reader for a nested object; a missing key reads as an empty object.
+    [[nodiscard]] config_reader object(std::string_view key);
+
+    /// Throws a config_error at `key` unless `condition` holds.
+    void check(bool condition, std::string_view key, const std::string& message) const;
+
+    /// Marks `key` as known and returns it raw (nullptr when absent).
+    [[nodiscard]] const json* raw(std::string_view key) { return lookup(key); }
+
+    [[nodiscard]] std::string path_of(std::string_view key) const;
+    [[nodiscard]] const std::string& path() const noexcept;
+
+    /// Rejects unknown keys in this reader and in every child reader made from it.
+    void finish() const;
+
+private:
+    struct node;
+    struct tree;
+    config_reader(std::shared_ptr<tree> tree, node* n);
+
+    const json* lookup(std::string_view key);
+
+    template <class T>
+    T convert(const json& value, std::string_view key) const {
+        check_type(value, key, type_name<T>(), accepts<T>(value));
+        return value.get<T>();
+    }
+
+    template <class T>
+    static constexpr std::string_view type_name() {
+        if constexpr (std::is_same_v<T, bool>) {
+            return "a boolean";
+        } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
+            return "a non-negative integer";
+        } else if constexpr (std::is_integral_v<T>) {
+            return "an integer";
+        } else if constexpr (std::is_floating_point_v<T>) {
+            return "a number";
+        } else if constexpr (std::is_same_v<T, std::string>) {
+            return "a string";
+        } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+            return "an array of strings";
+        } else {
+            return "a JSON value";
+        }
+    }
+
+    template <class T>
+    static bool accepts(const json& v) {
+        if constexpr (std::is_same_v<T, bool>) {
+            return v.is_boolean();
+        } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
+            return v.is_number_unsigned() || (v.is_number_float() && is_whole(v.get<double>()) && v.get<double>() >= 0);
+        } else if constexpr (std::is_integral_v<T>) {
+            return v.is_number_integer() || (v.is_number_float() && is_whole(v.get<double>()));
+        } else if constexpr (std::is_floating_point_v<T>) {
+            return v.is_number();
+        } else if constexpr (std::is_same_v<T, std::string>) {
+            return v.is_string();
+        } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+            if (!v.is_array()) {
+                return false;
+            }
+            for (const auto& e : v) {
+                if (!e.is_string()) {
+                    return false;
+                }
+            }
+            return true;
+        } else {
+            return true;
+        }
+    }
+
+    static bool is_whole(double d);
+    void check_type(const json& value, std::string_view key, std::string_view expected, bool ok) const;
+
+    std::shared_ptr<tree> tree_;
+    node* node_;
+};
+
+}  // namespace maf

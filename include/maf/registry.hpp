@@ -1,0 +1,103 @@
+#pragma once
+// The registry of every class an experiment can name, and the plugin entry point.
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <variant>
+#include <vector>
+
+#include "maf/communicator.hpp"
+#include "maf/component.hpp"
+#include "maf/config.hpp"
+
+namespace maf {
+
+/// The kinds of class an experiment names, by the config section that names them.
+enum class kind { agent, controller, environment, log_handler, communicator };
+
+[[nodiscard]] std::string_view to_string(kind k) noexcept;
+
+/// What a communicator is built with besides its config.
+struct communicator_options {
+    bool staged = false;  ///< virtual clock: publishes become visible at `commit()`
+    std::string run_id;   ///< unique per run; communicators that outlive a run keep its keys apart
+    std::shared_ptr<spdlog::logger> log;  ///< for warnings such as reconnect attempts; may be null
+};
+
+using component_factory = std::function<std::unique_ptr<component>(component_args&)>;
+using controller_factory = std::function<std::unique_ptr<controller>(config_reader&)>;
+using communicator_factory =
+    std::function<std::unique_ptr<communicator>(config_reader&, const communicator_options&)>;
+
+/// One registered class.
+struct registration {
+    kind what;
+    std::string name;
+    std::string description;  ///< one line, shown by `maf plugins`
+    std::string origin;       ///< "built-in" or the plugin's path
+    std::variant<component_factory, controller_factory, communicator_factory> factory;
+};
+
+/// Classes by name. Owned by a runtime (not a process-wide singleton); a plugin's classes stay
+/// usable while the registry that loaded it lives.
+class registry {
+public:
+    registry();
+    registry(const registry&) = delete;
+    registry& operator=(const registry&) = delete;
+    ~registry();
+
+    /// Registers `T` under `name`; its kind follows from its base class. Component types are built
+    /// from `component_args&`, controllers from `config_reader&`, communicators from
+    /// `(config_reader&, const communicator_options&)`. A name already taken is an error.
+    template <class T>
+    void add(std::string name, std::string description) {
+        if constexpr (std::is_base_of_v<communicator, T>) {
+            add(kind::communicator, std::move(name), std::move(description),
+                communicator_factory([](config_reader& c, const communicator_options& o) {
+                    return std::unique_ptr<communicator>(std::make_unique<T>(c, o));
+                }));
+        } else if constexpr (std::is_base_of_v<controller, T>) {
+            add(kind::controller, std::move(name), std::move(description),
+                controller_factory([](config_reader& c) { return std::unique_ptr<controller>(std::make_unique<T>(c)); }));
+        } else {
+            static_assert(std::is_base_of_v<component, T>, "T must derive from a maf base class");
+            constexpr kind k = std::is_base_of_v<agent, T>         ? kind::agent
+                               : std::is_base_of_v<environment, T> ? kind::environment
+                                                                   : kind::log_handler;
+            static_assert(std::is_base_of_v<agent, T> || std::is_base_of_v<environment, T> ||
+                              std::is_base_of_v<log_handler, T>,
+                          "a component derives from maf::agent, maf::environment or maf::log_handler");
+            add(k, std::move(name), std::move(description),
+                component_factory([](component_args& a) { return std::unique_ptr<component>(std::make_unique<T>(a)); }));
+        }
+    }
+
+    void add(kind what, std::string name, std::string description,
+             std::variant<component_factory, controller_factory, communicator_factory> factory);
+
+    /// Loads a plugin: a shared library exporting `maf_plugin_abi` and `maf_register_plugin`
+    /// (write them with MAF_PLUGIN, maf/plugin.hpp). Throws std::runtime_error saying what went wrong.
+    void load_plugin(const std::filesystem::path& library);
+
+    [[nodiscard]] const registration* find(kind what, std::string_view name) const;
+    /// Names of one kind, sorted, for "known classes are ..." messages.
+    [[nodiscard]] std::vector<std::string> names(kind what) const;
+    /// Everything, sorted by kind then name.
+    [[nodiscard]] std::vector<const registration*> all() const;
+
+private:
+    struct library;
+    std::vector<registration> entries_;
+    std::string origin_ = "built-in";
+    std::vector<std::unique_ptr<library>> libraries_;
+};
+
+/// Registers maf's own classes (explicitly, so no linker can drop them).
+void register_builtins(registry& r);
+
+}  // namespace maf

@@ -1,0 +1,27 @@
+# The runtime and built-in classes, as a shared library that the maf command, the tests and plugins link.
+add_library(maf_core SHARED
+  runtime/builtins.cpp
+  runtime/component.cpp
+  runtime/config.cpp
+  runtime/experiment.cpp
+  runtime/registry.cpp
+  runtime/runtime.cpp
+  runtime/scheduler.cpp
+  comm/memory_communicator.cpp
+  comm/redis_communicator.cpp
+  sim/hello_world.cpp
+)
+add_library(maf::core ALIAS maf_core)
+target_compile_features(maf_core PUBLIC cxx_std_20)
+target_include_directories(maf_core
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(maf_core
+  PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog Threads::Threads
+  PRIVATE PkgConfig::hiredis ${CMAKE_DL_LIBS} maf_warnings)
+set_target_properties(maf_core PROPERTIES OUTPUT_NAME maf VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+# Internal headers for the command line and the tests (not part of the plugin SDK).
+add_library(maf_internal INTERFACE)
+target_include_directories(maf_internal INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(maf_internal INTERFACE maf_core)

@@ -1,0 +1,283 @@
+#include "comm/redis_communicator.hpp"
+
+#include <hiredis/hiredis.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <thread>
+
+#include <fmt/format.h>
+
+namespace maf {
+
+namespace {
+
+timeval to_timeval(std::chrono::milliseconds ms) {
+    timeval tv{};
+    tv.tv_sec = static_cast<decltype(tv.tv_sec)>(ms.count() / 1000);
+    tv.tv_usec = static_cast<decltype(tv.tv_usec)>((ms.count() % 1000) * 1000);
+    return tv;
+}
+
+void append(redisContext* context, const std::vector<std::string>& args) {
+    std::vector<const char*> ptrs;
+    std::vector<std::size_t> lens;
+    for (const auto& a : args) {
+        ptrs.push_back(a.data());
+        lens.push_back(a.size());
+    }
+    redisAppendCommandArgv(context, static_cast<int>(args.size()), ptrs.data(), lens.data());
+}
+
+}  // namespace
+
+void redis_communicator::reply_deleter::operator()(redisReply* r) const { freeReplyObject(r); }
+
+redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
+    : host_(config.optional<std::string>("host", "localhost")),
+      port_(config.optional<int>("port", 6400)),
+      db_(config.optional<int>("db", 0)),
+      password_env_(config.optional<std::string>("password_env", "")),
+      reconnect_timeout_(static_cast<long>(config.positive("reconnect_timeout_s", 10.0) * 1000)),
+      command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
+      staged_(options.staged),
+      log_(options.log) {
+    config.check(port_ > 0 && port_ < 65536, "port", fmt::format("must be a TCP port (1-65535), found {}", port_));
+    config.check(db_ >= 0, "db", fmt::format("must be >= 0, found {}", db_));
+    const auto ns = config.optional<std::string>("namespace", "maf");
+    config.check(!ns.empty() && ns.find_first_of(" *?[]") == std::string::npos, "namespace",
+                 "must be a non-empty name without spaces or glob characters");
+    prefix_ = options.run_id.empty() ? ns : ns + ":" + options.run_id;
+}
+
+redis_communicator::~redis_communicator() { disconnect(); }
+
+std::string redis_communicator::describe() const { return fmt::format("{}:{}", host_, port_); }
+
+void redis_communicator::disconnect() {
+    if (context_ != nullptr) {
+        redisFree(context_);
+        context_ = nullptr;
+    }
+}
+
+std::string redis_communicator::connect_once() {
+    disconnect();
+    context_ = redisConnectWithTimeout(host_.c_str(), port_, to_timeval(command_timeout_));
+    if (context_ == nullptr) {
+        return "out of memory";
+    }
+    if (context_->err != 0) {
+        std::string reason = context_->errstr;
+        disconnect();
+        return reason;
+    }
+    redisSetTimeout(context_, to_timeval(command_timeout_));
+    auto command = [this](const argv& args) -> std::string {
+        append(context_, args);
+        void* raw = nullptr;
+        if (redisGetReply(context_, &raw) != REDIS_OK) {
+            return context_->errstr;
+        }
+        const reply_ptr r(static_cast<redisReply*>(raw));
+        if (r->type == REDIS_REPLY_ERROR) {
+            return std::string(r->str, r->len);
+        }
+        return {};
+    };
+    std::string failure;
+    if (!password_env_.empty()) {
+        const char* password = std::getenv(password_env_.c_str());
+        if (password == nullptr) {
+            failure = fmt::format("environment variable {} (password_env) is not set", password_env_);
+        } else {
+            failure = command({"AUTH", password});
+            if (!failure.empty()) {
+                failure = "authentication failed: " + failure;
+            }
+        }
+    }
+    if (failure.empty() && db_ != 0) {
+        failure = command({"SELECT", std::to_string(db_)});
+    }
+    if (failure.empty()) {
+        failure = command({"PING"});
+    }
+    if (!failure.empty()) {
+        disconnect();
+    }
+    return failure;
+}
+
+void redis_communicator::open() {
+    const std::lock_guard lock(mutex_);
+    const std::string failure = connect_once();
+    if (!failure.empty()) {
+        throw communicator_error(fmt::format(
+            "cannot use the Redis server at {}:{}: {}. Start one with `redis-server --port {}` (Debian package "
+            "redis-server), or set host and port in the RedisCommunicator's config",
+            host_, port_, failure, port_));
+    }
+}
+
+std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands) {
+    const auto give_up = std::chrono::steady_clock::now() + reconnect_timeout_;
+    auto backoff = std::chrono::milliseconds(50);
+    std::string failure;
+    for (int attempt = 0;; ++attempt) {
+        if (context_ == nullptr) {
+            failure = connect_once();
+        }
+        if (context_ != nullptr) {
+            for (const auto& args : commands) {
+                append(context_, args);
+            }
+            std::vector<reply_ptr> replies;
+            for (std::size_t i = 0; i < commands.size(); ++i) {
+                void* raw = nullptr;
+                if (redisGetReply(context_, &raw) != REDIS_OK) {
+                    break;
+                }
+                replies.emplace_back(static_cast<redisReply*>(raw));
+            }
+            if (replies.size() == commands.size()) {
+                for (const auto& r : replies) {
+                    if (r->type == REDIS_REPLY_ERROR) {
+                        throw communicator_error(fmt::format("Redis at {}:{} refused a command: {}", host_, port_,
+                                                             std::string_view(r->str, r->len)));
+                    }
+                }
+                if (attempt > 0 && log_) {
+                    log_->info("reconnected to Redis at {}:{}", host_, port_);
+                }
+                return replies;
+            }
+            failure = context_->errstr;
+            disconnect();
+        }
+        if (std::chrono::steady_clock::now() >= give_up) {
+            throw communicator_error(fmt::format(
+                "lost the Redis server at {}:{} ({}) and could not reconnect within {} s; is redis-server still "
+                "running? (reconnect_timeout_s sets how long to wait)",
+                host_, port_, failure, std::chrono::duration<double>(reconnect_timeout_).count()));
+        }
+        if (attempt == 0 && log_) {
+            log_->warn("Redis at {}:{} unreachable ({}); reconnecting for up to {} s", host_, port_, failure,
+                       std::chrono::duration<double>(reconnect_timeout_).count());
+        }
+        std::this_thread::sleep_for(backoff);
+        backoff = std::min(backoff * 2, std::chrono::milliseconds(1000));
+    }
+}
+
+std::string redis_communicator::channel_key(std::string_view channel) const {
+    return fmt::format("{}:state:{}", prefix_, channel);
+}
+
+std::string redis_communicator::encode(std::shared_ptr<const void> state, const codec& c) const {
+    return json{{"type", c.type_name}, {"state", c.encode(state.get())}}.dump();
+}
+
+std::shared_ptr<const void> redis_communicator::decode(std::string_view channel, std::string_view id,
+                                                       std::string_view text, const codec& c) const {
+    try {
+        const json envelope = json::parse(text);
+        const auto& type = envelope.at("type").get_ref<const std::string&>();
+        if (type != c.type_name) {
+            throw communicator_error(
+                fmt::format("state \"{}\" on channel \"{}\" is a {}, read as a {}", id, channel, type, c.type_name));
+        }
+        return c.decode(envelope.at("state"));
+    } catch (const json::exception& e) {
+        throw communicator_error(fmt::format("state \"{}\" on channel \"{}\" at {}:{} is not a valid {}: {}", id,
+                                             channel, host_, port_, c.type_name, e.what()));
+    }
+}
+
+void redis_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
+                                    const codec& c) {
+    argv command{"HSET", channel_key(channel), std::string(id), encode(std::move(state), c)};
+    const std::lock_guard lock(mutex_);
+    if (staged_) {
+        pending_.push_back(std::move(command));
+        return;
+    }
+    static_cast<void>(run({command}));
+}
+
+void redis_communicator::commit() {
+    const std::lock_guard lock(mutex_);
+    if (pending_.empty()) {
+        return;
+    }
+    static_cast<void>(run(pending_));
+    pending_.clear();
+}
+
+std::vector<erased_entry> redis_communicator::do_read_all(std::string_view channel, const codec& c) {
+    reply_ptr reply;
+    {
+        const std::lock_guard lock(mutex_);
+        reply = std::move(run({{"HGETALL", channel_key(channel)}}).front());
+    }
+    std::vector<erased_entry> out;
+    if (reply->type != REDIS_REPLY_ARRAY) {
+        return out;
+    }
+    for (std::size_t i = 0; i + 1 < reply->elements; i += 2) {
+        const redisReply* field = reply->element[i];
+        const redisReply* value = reply->element[i + 1];
+        std::string id(field->str, field->len);
+        auto state = decode(channel, id, std::string_view(value->str, value->len), c);
+        out.push_back({std::move(id), std::move(state)});
+    }
+    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+    return out;
+}
+
+std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel, std::string_view id,
+                                                        const codec& c) {
+    reply_ptr reply;
+    {
+        const std::lock_guard lock(mutex_);
+        reply = std::move(run({{"HGET", channel_key(channel), std::string(id)}}).front());
+    }
+    if (reply->type != REDIS_REPLY_STRING) {
+        return nullptr;
+    }
+    return decode(channel, id, std::string_view(reply->str, reply->len), c);
+}
+
+void redis_communicator::request_stop(std::string_view reason) {
+    const std::lock_guard lock(mutex_);
+    static_cast<void>(run({{"SET", prefix_ + ":stop", std::string(reason)}}));
+}
+
+bool redis_communicator::stop_requested() {
+    const std::lock_guard lock(mutex_);
+    const auto replies = run({{"EXISTS", prefix_ + ":stop"}});
+    return replies.front()->type == REDIS_REPLY_INTEGER && replies.front()->integer > 0;
+}
+
+void redis_communicator::clear() {
+    const std::lock_guard lock(mutex_);
+    std::string cursor = "0";
+    do {
+        auto replies = run({{"SCAN", cursor, "MATCH", prefix_ + ":*", "COUNT", "1000"}});
+        const redisReply* r = replies.front().get();
+        if (r->type != REDIS_REPLY_ARRAY || r->elements != 2) {
+            return;
+        }
+        cursor.assign(r->element[0]->str, r->element[0]->len);
+        const redisReply* keys = r->element[1];
+        if (keys->elements > 0) {
+            argv del{"DEL"};
+            for (std::size_t i = 0; i < keys->elements; ++i) {
+                del.emplace_back(keys->element[i]->str, keys->element[i]->len);
+            }
+            static_cast<void>(run({del}));
+        }
+    } while (cursor != "0");
+}
+
+}  // namespace maf

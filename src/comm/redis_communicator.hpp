@@ -1,0 +1,75 @@
+#pragma once
+// Shares states through a Redis server, across processes and machines.
+
+#include <chrono>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "maf/communicator.hpp"
+#include "maf/registry.hpp"
+
+struct redisContext;
+struct redisReply;
+
+namespace maf {
+
+/// Config: host ("localhost"), port (6400), db (0), password_env (name of the environment variable
+/// holding the password; the password itself is never in a config or record), namespace ("maf"),
+/// reconnect_timeout_s (10), command_timeout_ms (2000). Keys and encoding: docs/state-encoding.md.
+class redis_communicator final : public communicator {
+public:
+    redis_communicator(config_reader& config, const communicator_options& options);
+    ~redis_communicator() override;
+
+    void open() override;
+    void request_stop(std::string_view reason) override;
+    [[nodiscard]] bool stop_requested() override;
+    void commit() override;
+    [[nodiscard]] bool crosses_processes() const noexcept override { return true; }
+    void clear() override;
+    [[nodiscard]] std::string describe() const override;
+
+    /// The prefix of every key this communicator uses ("maf:<run id>").
+    [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
+
+protected:
+    void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
+                    const codec& c) override;
+    std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;
+    std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
+
+private:
+    struct reply_deleter {
+        void operator()(redisReply* r) const;
+    };
+    using reply_ptr = std::unique_ptr<redisReply, reply_deleter>;
+    using argv = std::vector<std::string>;
+
+    /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
+    /// connection fails, up to reconnect_timeout_s; then throws communicator_error.
+    std::vector<reply_ptr> run(const std::vector<argv>& commands);
+    std::string connect_once();  // empty on success, else the reason
+    void disconnect();
+    [[nodiscard]] std::string channel_key(std::string_view channel) const;
+    [[nodiscard]] std::string encode(std::shared_ptr<const void> state, const codec& c) const;
+    [[nodiscard]] std::shared_ptr<const void> decode(std::string_view channel, std::string_view id,
+                                                     std::string_view text, const codec& c) const;
+
+    std::string host_;
+    int port_;
+    int db_;
+    std::string password_env_;
+    std::string prefix_;
+    std::chrono::milliseconds reconnect_timeout_;
+    std::chrono::milliseconds command_timeout_;
+    bool staged_;
+    std::shared_ptr<spdlog::logger> log_;
+
+    std::mutex mutex_;
+    redisContext* context_ = nullptr;
+    std::vector<argv> pending_;
+};
+
+}  // namespace maf

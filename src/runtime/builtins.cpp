@@ -1,0 +1,15 @@
+#include "comm/memory_communicator.hpp"
+#include "comm/redis_communicator.hpp"
+#include "maf/registry.hpp"
+#include "sim/hello_world.hpp"
+
+namespace maf {
+
+void register_builtins(registry& r) {
+    r.add<memory_communicator>("MemoryCommunicator",
+                               "embedded default: threads of one process share states without copies");
+    r.add<redis_communicator>("RedisCommunicator", "shares states through a Redis server, across processes and machines");
+    hello_world::register_classes(r);
+}
+
+}  // namespace maf

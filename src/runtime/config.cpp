@@ -1,0 +1,151 @@
+#include "maf/config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <list>
+#include <set>
+
+#include <fmt/format.h>
+
+namespace maf {
+
+config_error::config_error(std::string path, const std::string& message)
+    : std::runtime_error(path.empty() ? message : path + ": " + message), path_(std::move(path)) {}
+
+std::string describe(const json& value) {
+    switch (value.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return fmt::format("boolean {}", value.get<bool>());
+    case json::value_t::string: return fmt::format("string {}", value.dump());
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned:
+    case json::value_t::number_float: return fmt::format("number {}", value.dump());
+    case json::value_t::array: return fmt::format("an array of {} elements", value.size());
+    case json::value_t::object: return "an object";
+    default: return "a binary value";
+    }
+}
+
+namespace {
+
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) {
+        row[j] = j;
+    }
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diagonal = row[0];
+        row[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            const std::size_t up = row[j];
+            const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                              std::tolower(static_cast<unsigned char>(b[j - 1]));
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
+            diagonal = up;
+        }
+    }
+    return row[b.size()];
+}
+
+}  // namespace
+
+std::string closest_match(std::string_view word, const std::vector<std::string>& candidates) {
+    std::string best;
+    std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
+    for (const auto& c : candidates) {
+        const std::size_t d = edit_distance(word, c);
+        if (d < best_distance) {
+            best_distance = d;
+            best = c;
+        }
+    }
+    return best;
+}
+
+struct config_reader::node {
+    const json* value;
+    std::string path;
+    std::set<std::string, std::less<>> known;
+};
+
+struct config_reader::tree {
+    std::list<node> nodes;  // a list keeps node addresses stable
+};
+
+config_reader::config_reader(const json& n, std::string path) : tree_(std::make_shared<tree>()) {
+    if (!n.is_null() && !n.is_object()) {
+        throw config_error(path, "expected an object, found " + describe(n));
+    }
+    node_ = &tree_->nodes.emplace_back(node{&n, std::move(path), {}});
+}
+
+config_reader::config_reader(std::shared_ptr<tree> t, node* n) : tree_(std::move(t)), node_(n) {}
+
+const std::string& config_reader::path() const noexcept { return node_->path; }
+
+std::string config_reader::path_of(std::string_view key) const {
+    return node_->path.empty() ? std::string(key) : node_->path + "." + std::string(key);
+}
+
+const json* config_reader::lookup(std::string_view key) {
+    node_->known.emplace(key);
+    if (!node_->value->is_object()) {
+        return nullptr;
+    }
+    const auto it = node_->value->find(key);
+    return it == node_->value->end() ? nullptr : &*it;
+}
+
+bool config_reader::is_whole(double d) { return std::isfinite(d) && std::floor(d) == d; }
+
+void config_reader::check_type(const json& value, std::string_view key, std::string_view expected, bool ok) const {
+    if (!ok) {
+        throw config_error(path_of(key), fmt::format("expected {}, found {}", expected, describe(value)));
+    }
+}
+
+void config_reader::check(bool condition, std::string_view key, const std::string& message) const {
+    if (!condition) {
+        throw config_error(path_of(key), message);
+    }
+}
+
+double config_reader::positive(std::string_view key, double fallback) {
+    const double v = optional<double>(key, fallback);
+    check(v > 0, key, fmt::format("must be greater than 0, found {}", v));
+    return v;
+}
+
+config_reader config_reader::object(std::string_view key) {
+    static const json empty = json::object();
+    const json* value = lookup(key);
+    if (value != nullptr && !value->is_object()) {
+        throw config_error(path_of(key), "expected an object, found " + describe(*value));
+    }
+    node& child = tree_->nodes.emplace_back(node{value == nullptr ? &empty : value, path_of(key), {}});
+    return config_reader(tree_, &child);
+}
+
+void config_reader::finish() const {
+    for (const node& n : tree_->nodes) {
+        if (!n.value->is_object()) {
+            continue;
+        }
+        for (const auto& [key, unused] : n.value->items()) {
+            if (n.known.contains(key)) {
+                continue;
+            }
+            std::vector<std::string> known(n.known.begin(), n.known.end());
+            const std::string suggestion = closest_match(key, known);
+            std::string message = suggestion.empty()
+                                      ? fmt::format("unknown key \"{}\"", key)
+                                      : fmt::format("unknown key \"{}\"; did you mean \"{}\"?", key, suggestion);
+            if (suggestion.empty() && !known.empty()) {
+                message += fmt::format(" (known keys: {})", fmt::join(known, ", "));
+            }
+            throw config_error(n.path.empty() ? key : n.path + "." + key, message);
+        }
+    }
+}
+
+}  // namespace maf

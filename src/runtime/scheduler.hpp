@@ -1,0 +1,89 @@
+#pragma once
+// Steps components at their periods: drift-free in real time, or as fast as possible in virtual time.
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "maf/component.hpp"
+
+namespace maf {
+
+/// One component as the scheduler sees it, with its counters.
+struct task {
+    component* target = nullptr;
+    context* ctx = nullptr;
+    std::chrono::nanoseconds period{};
+    std::chrono::nanoseconds next{};  ///< when its next step is due, from the start of the run
+    std::uint64_t steps = 0;
+    std::uint64_t overruns = 0;  ///< steps that ended after the next one was due
+    std::uint64_t skipped = 0;   ///< periods dropped to catch up after overruns
+    std::chrono::nanoseconds longest_step{};
+};
+
+/// Where the next deadline of a fixed-rate task falls: `deadline + period`, or, when the step that was
+/// due at `deadline` ended at `finished` after that, the first multiple of the period after `finished`
+/// (the ticks in between are skipped, never run late in a burst). Never `finished + period`: no drift.
+struct deadline_step {
+    std::chrono::nanoseconds next;
+    std::uint64_t skipped;
+};
+[[nodiscard]] deadline_step advance_deadline(std::chrono::nanoseconds deadline, std::chrono::nanoseconds period,
+                                             std::chrono::nanoseconds finished) noexcept;
+
+/// Shared by every thread of a run: the stop flag and the first failure.
+class run_control {
+public:
+    void request_stop(std::string reason);
+    void fail(std::string component, std::string message);
+    [[nodiscard]] bool stopping() const noexcept { return stop_.load(std::memory_order_acquire); }
+    [[nodiscard]] bool failed() const;
+    /// Why the run stopped ("duration reached", "agents[0] (...) failed: ...").
+    [[nodiscard]] std::string reason() const;
+
+private:
+    std::atomic<bool> stop_{false};
+    mutable std::mutex mutex_;
+    std::string reason_;
+    bool failed_ = false;
+};
+
+/// Runs `t`'s step, turning an exception into a run failure. Returns false when it failed.
+bool run_step(task& t, run_control& control, const tick& now);
+
+/// Fixed-rate real-time scheduling of many tasks on a small pool of threads. Each task steps on one
+/// thread at a time; the pool runs from the constructor until `stop()`.
+class realtime_scheduler {
+public:
+    realtime_scheduler(std::vector<task*> tasks, unsigned threads, run_control& control,
+                       std::chrono::steady_clock::time_point start);
+    realtime_scheduler(const realtime_scheduler&) = delete;
+    realtime_scheduler& operator=(const realtime_scheduler&) = delete;
+    ~realtime_scheduler();
+    void stop();
+
+private:
+    void work();
+    std::vector<task*> queue_;  // a heap ordered by `next`
+    run_control& control_;
+    std::chrono::steady_clock::time_point start_;
+    std::mutex mutex_;
+    std::condition_variable wake_;
+    bool stopping_ = false;
+    std::vector<std::thread> threads_;
+};
+
+/// Steps tasks in simulated time: every task due at time t runs (in parallel on `threads`), then
+/// `commit` makes their publishes visible, then time jumps to the next due step. Deterministic.
+/// Returns when `duration` is reached or the run is stopped.
+void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& control, std::chrono::nanoseconds duration,
+                 const std::function<void()>& commit, const std::function<bool()>& interrupted);
+
+}  // namespace maf
