@@ -1,1 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(maf_test_support STATIC support/support.cpp)
+target_include_directories(maf_test_support PUBLIC support)
+target_link_libraries(maf_test_support PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::hiredis maf_warnings)
+target_compile_features(maf_test_support PUBLIC cxx_std_20)
+target_compile_definitions(maf_test_support PRIVATE
+  MAF_TEST_BINARY="$<TARGET_FILE:maf>"
+  MAF_TEST_EXAMPLE_PLUGIN="$<TARGET_FILE:maf_example_plugin>"
+  MAF_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(maf_test_support maf maf_example_plugin)
+
+# A shared library without maf's entry points, to test the loader's error.
+add_library(maf_not_a_plugin MODULE runtime/not_a_plugin.cpp)
+
+function(maf_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE maf_internal maf_test_support GTest::gtest_main PkgConfig::hiredis maf_warnings)
+  target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>")
+  add_dependencies(${name} maf_not_a_plugin)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+endfunction()
+
+# Unit tests of pure code, mirroring src/.
+maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runtime/registry_test.cpp
+                       runtime/scheduler_test.cpp)
+maf_test(comm_tests comm/communicator_conformance_test.cpp)
+maf_test(sim_tests sim/hello_world_test.cpp)
+# Integration and scenario tests: the real maf binary, real redis-server processes.
+maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp)

@@ -121,6 +121,9 @@ void redis_communicator::open() {
 }
 
 std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands) {
+    if (!lost_.empty()) {
+        throw communicator_error(lost_);  // already waited once; every later call fails at once
+    }
     const auto give_up = std::chrono::steady_clock::now() + reconnect_timeout_;
     auto backoff = std::chrono::milliseconds(50);
     std::string failure;
@@ -156,10 +159,11 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
             disconnect();
         }
         if (std::chrono::steady_clock::now() >= give_up) {
-            throw communicator_error(fmt::format(
+            lost_ = fmt::format(
                 "lost the Redis server at {}:{} ({}) and could not reconnect within {} s; is redis-server still "
                 "running? (reconnect_timeout_s sets how long to wait)",
-                host_, port_, failure, std::chrono::duration<double>(reconnect_timeout_).count()));
+                host_, port_, failure, std::chrono::duration<double>(reconnect_timeout_).count());
+            throw communicator_error(lost_);
         }
         if (attempt == 0 && log_) {
             log_->warn("Redis at {}:{} unreachable ({}); reconnecting for up to {} s", host_, port_, failure,

@@ -70,6 +70,7 @@ private:
     std::mutex mutex_;
     redisContext* context_ = nullptr;
     std::vector<argv> pending_;
+    std::string lost_;  ///< why the server was given up on; empty while it is usable
 };
 
 }  // namespace maf

@@ -298,7 +298,7 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         }
     }
     const std::string reason = control.reason();
-    log->info("stopping: {}", reason);
+    log->log(control.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", reason);
 
     for (auto* c : shared) {
         try {

@@ -1,0 +1,336 @@
+// One suite that every communicator passes, run against MemoryCommunicator and a real redis-server,
+// then what is particular to each.
+
+#include <hiredis/hiredis.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <thread>
+
+#include "comm/memory_communicator.hpp"
+#include "comm/redis_communicator.hpp"
+#include "support.hpp"
+
+namespace maf {
+namespace {
+
+struct position {
+    static constexpr std::string_view type_name = "test.Position";
+    double x = 0;
+    double y = 0;
+    std::vector<float> field;
+};
+void to_json(json& j, const position& p) { j = json{{"x", p.x}, {"y", p.y}, {"field", p.field}}; }
+void from_json(const json& j, position& p) {
+    j.at("x").get_to(p.x);
+    j.at("y").get_to(p.y);
+    j.at("field").get_to(p.field);
+}
+
+struct label {
+    static constexpr std::string_view type_name = "test.Label";
+    std::string text;
+};
+void to_json(json& j, const label& l) { j = json{{"text", l.text}}; }
+void from_json(const json& j, label& l) { j.at("text").get_to(l.text); }
+
+/// Makes communicators that share one backend (as components of one run do).
+class backend {
+public:
+    virtual ~backend() = default;
+    [[nodiscard]] virtual std::shared_ptr<communicator> make(bool staged) = 0;
+};
+
+class memory_backend final : public backend {
+public:
+    std::shared_ptr<communicator> make(bool staged) override {
+        // Components of one process share one instance.
+        auto& slot = staged ? staged_ : plain_;
+        if (!slot) {
+            const json empty = json::object();
+            config_reader r(empty, "");
+            slot = std::make_shared<memory_communicator>(r, communicator_options{staged, "", nullptr});
+        }
+        return slot;
+    }
+
+private:
+    std::shared_ptr<communicator> plain_;
+    std::shared_ptr<communicator> staged_;
+};
+
+class redis_backend final : public backend {
+public:
+    explicit redis_backend(int port) : port_(port) {}
+    std::shared_ptr<communicator> make(bool staged) override {
+        const json config = {{"host", "127.0.0.1"}, {"port", port_}, {"reconnect_timeout_s", 1}};
+        config_reader r(config, "");
+        auto c = std::make_shared<redis_communicator>(r, communicator_options{staged, run_id_, nullptr});
+        c->open();
+        return c;
+    }
+
+private:
+    int port_;
+    std::string run_id_ = "conformance-" + std::to_string(::getpid()) + "-" + std::to_string(std::rand());
+};
+
+/// The shared redis-server of this test binary, started on first use on a free port.
+test::redis_server& shared_redis() {
+    static test::redis_server server;
+    return server;
+}
+
+class conformance : public ::testing::TestWithParam<std::string> {
+protected:
+    void SetUp() override {
+        if (GetParam() == "memory") {
+            backend_ = std::make_unique<memory_backend>();
+        } else {
+            backend_ = std::make_unique<redis_backend>(shared_redis().port());
+        }
+    }
+    std::unique_ptr<backend> backend_;
+};
+
+TEST_P(conformance, reads_back_what_was_published) {
+    auto c = backend_->make(false);
+    c->publish("agents", "b", position{1.5, -2, {0.25F, 1}});
+    c->publish("agents", "a", position{3, 4, {}});
+    const auto b = c->read<position>("agents", "b");
+    ASSERT_TRUE(b);
+    EXPECT_EQ(b->x, 1.5);
+    EXPECT_EQ(b->y, -2);
+    EXPECT_EQ(b->field, (std::vector<float>{0.25F, 1}));
+    const auto all = c->read_all<position>("agents");
+    ASSERT_EQ(all.size(), 2U);
+    EXPECT_EQ(all[0].id, "a");  // ordered by id
+    EXPECT_EQ(all[1].id, "b");
+    EXPECT_EQ(all[0].state->x, 3);
+}
+
+TEST_P(conformance, keeps_the_latest_state_per_id) {
+    auto c = backend_->make(false);
+    for (int i = 0; i < 5; ++i) {
+        c->publish("agents", "a", position{static_cast<double>(i), 0, {}});
+    }
+    EXPECT_EQ(c->read<position>("agents", "a")->x, 4);
+    EXPECT_EQ(c->read_all<position>("agents").size(), 1U);
+}
+
+TEST_P(conformance, absent_states_read_as_null_and_empty) {
+    auto c = backend_->make(false);
+    EXPECT_EQ(c->read<position>("agents", "nobody"), nullptr);
+    EXPECT_TRUE(c->read_all<position>("no-such-channel").empty());
+}
+
+TEST_P(conformance, channels_are_separate) {
+    auto c = backend_->make(false);
+    c->publish("agents", "x", position{1, 1, {}});
+    c->publish("environments", "x", label{"world"});
+    EXPECT_EQ(c->read<label>("environments", "x")->text, "world");
+    EXPECT_EQ(c->read<position>("agents", "x")->x, 1);
+}
+
+TEST_P(conformance, reading_a_state_as_another_type_is_an_error) {
+    auto c = backend_->make(false);
+    c->publish("agents", "x", position{1, 1, {}});
+    try {
+        static_cast<void>(c->read<label>("agents", "x"));
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        EXPECT_NE(std::string(e.what()).find("test.Position"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(static_cast<void>(c->read_all<label>("agents")), communicator_error);
+}
+
+TEST_P(conformance, the_stop_signal_reaches_every_participant) {
+    auto a = backend_->make(false);
+    auto b = backend_->make(false);
+    EXPECT_FALSE(a->stop_requested());
+    EXPECT_FALSE(b->stop_requested());
+    b->request_stop("test");
+    EXPECT_TRUE(a->stop_requested());
+    EXPECT_TRUE(b->stop_requested());
+}
+
+TEST_P(conformance, staged_publishes_become_visible_at_commit) {
+    auto c = backend_->make(true);
+    c->publish("agents", "a", position{1, 0, {}});
+    EXPECT_EQ(c->read<position>("agents", "a"), nullptr);
+    c->commit();
+    EXPECT_EQ(c->read<position>("agents", "a")->x, 1);
+    c->publish("agents", "a", position{2, 0, {}});
+    EXPECT_EQ(c->read<position>("agents", "a")->x, 1);  // still the state before this tick
+    c->commit();
+    EXPECT_EQ(c->read<position>("agents", "a")->x, 2);
+}
+
+TEST_P(conformance, concurrent_publishers_lose_nothing) {
+    auto c = backend_->make(false);
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t) {
+        threads.emplace_back([&, t] {
+            for (int i = 0; i < 100; ++i) {
+                c->publish("agents", std::to_string(t * 1000 + i), position{static_cast<double>(i), 0, {}});
+                static_cast<void>(c->read_all<position>("agents"));
+            }
+        });
+    }
+    for (auto& t : threads) {
+        t.join();
+    }
+    EXPECT_EQ(c->read_all<position>("agents").size(), 400U);
+}
+
+TEST_P(conformance, clear_removes_the_run_state) {
+    auto c = backend_->make(false);
+    c->publish("agents", "a", position{});
+    c->clear();
+    EXPECT_TRUE(c->read_all<position>("agents").empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(communicators, conformance, ::testing::Values("memory", "redis"),
+                         [](const auto& p) { return p.param; });
+
+TEST(memory_communicator, shares_states_without_copying_them) {
+    const json empty = json::object();
+    config_reader r(empty, "");
+    memory_communicator c(r, {});
+    auto state = std::make_shared<const position>(position{1, 2, std::vector<float>(84 * 84, 0.5F)});
+    c.publish<position>("agents", "a", state);
+    EXPECT_EQ(c.read<position>("agents", "a").get(), state.get());
+    EXPECT_EQ(c.read_all<position>("agents").front().state.get(), state.get());
+    EXPECT_FALSE(c.crosses_processes());
+}
+
+redisContext* raw_connection(int port) { return redisConnect("127.0.0.1", port); }
+
+std::unique_ptr<redis_communicator> make_redis(json config, std::string run_id = "r") {
+    config_reader r(config, "communicators[0].params.config");
+    auto c = std::make_unique<redis_communicator>(r, communicator_options{false, std::move(run_id), nullptr});
+    r.finish();
+    return c;
+}
+
+TEST(redis_communicator, stores_documented_json_under_the_run_namespace) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}, {"namespace", "lab"}}, "run-1");
+    c->open();
+    c->publish("agents", "A", label{"hi"});
+    redisContext* raw = raw_connection(server.port());
+    auto* reply = static_cast<redisReply*>(redisCommand(raw, "HGET lab:run-1:state:agents A"));
+    ASSERT_EQ(reply->type, REDIS_REPLY_STRING);
+    const json envelope = json::parse(std::string(reply->str, reply->len));
+    EXPECT_EQ(envelope, json({{"type", "test.Label"}, {"state", {{"text", "hi"}}}}));
+    freeReplyObject(reply);
+    redisFree(raw);
+    c->clear();
+}
+
+TEST(redis_communicator, runs_with_different_ids_do_not_see_each_other) {
+    auto& server = shared_redis();
+    auto a = make_redis({{"port", server.port()}}, "one");
+    auto b = make_redis({{"port", server.port()}}, "two");
+    a->open();
+    b->open();
+    a->publish("agents", "x", label{"a"});
+    a->request_stop("done");
+    EXPECT_TRUE(b->read_all<label>("agents").empty());
+    EXPECT_FALSE(b->stop_requested());
+    a->clear();
+}
+
+TEST(redis_communicator, reading_all_agents_is_one_round_trip) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}}, "round-trip");
+    c->open();
+    for (int i = 0; i < 200; ++i) {
+        c->publish("agents", std::to_string(i), label{"x"});
+    }
+    redisContext* raw = raw_connection(server.port());
+    freeReplyObject(redisCommand(raw, "CONFIG RESETSTAT"));
+    EXPECT_EQ(c->read_all<label>("agents").size(), 200U);
+    auto* info = static_cast<redisReply*>(redisCommand(raw, "INFO commandstats"));
+    const std::string stats(info->str, info->len);
+    freeReplyObject(info);
+    redisFree(raw);
+    EXPECT_NE(stats.find("cmdstat_hgetall:calls=1,"), std::string::npos) << stats;
+    EXPECT_EQ(stats.find("cmdstat_hget:"), std::string::npos) << stats;
+    c->clear();
+}
+
+TEST(redis_communicator, unreachable_server_error_names_host_port_and_the_fix) {
+    const int port = test::free_port();
+    auto c = make_redis({{"host", "127.0.0.1"}, {"port", port}});
+    try {
+        c->open();
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("127.0.0.1:" + std::to_string(port)), std::string::npos) << what;
+        EXPECT_NE(what.find("redis-server --port " + std::to_string(port)), std::string::npos) << what;
+    }
+}
+
+TEST(redis_communicator, authenticates_with_a_password_from_the_environment) {
+    const int port = test::free_port();
+    test::child_process server({"redis-server", "--port", std::to_string(port), "--bind", "127.0.0.1", "--save", "",
+                                "--appendonly", "no", "--requirepass", "s3cret"});
+    ASSERT_TRUE(test::eventually([&] {
+        redisContext* raw = raw_connection(port);
+        const bool up = raw != nullptr && raw->err == 0;
+        redisFree(raw);
+        return up;
+    }));
+    ::setenv("MAF_TEST_REDIS_PASSWORD", "s3cret", 1);
+    auto good = make_redis({{"port", port}, {"password_env", "MAF_TEST_REDIS_PASSWORD"}});
+    EXPECT_NO_THROW(good->open());
+    good->publish("agents", "a", label{"ok"});
+    EXPECT_EQ(good->read<label>("agents", "a")->text, "ok");
+
+    auto unset = make_redis({{"port", port}, {"password_env", "MAF_TEST_NO_SUCH_VARIABLE"}});
+    try {
+        unset->open();
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        EXPECT_NE(std::string(e.what()).find("MAF_TEST_NO_SUCH_VARIABLE"), std::string::npos) << e.what();
+    }
+    auto none = make_redis({{"port", port}});
+    EXPECT_THROW(none->open(), communicator_error);
+}
+
+TEST(redis_communicator, reconnects_when_the_server_comes_back) {
+    const int port = test::free_port();
+    auto server = std::make_unique<test::redis_server>(port);
+    auto c = make_redis({{"port", port}, {"reconnect_timeout_s", 10}});
+    c->open();
+    c->publish("agents", "a", label{"before"});
+    server->kill();
+    std::thread restart([&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        server = std::make_unique<test::redis_server>(port);
+    });
+    c->publish("agents", "a", label{"after"});  // waits for the new server
+    restart.join();
+    EXPECT_EQ(c->read<label>("agents", "a")->text, "after");
+}
+
+TEST(redis_communicator, gives_up_after_the_reconnect_timeout) {
+    const int port = test::free_port();
+    test::redis_server server(port);
+    auto c = make_redis({{"port", port}, {"reconnect_timeout_s", 0.3}});
+    c->open();
+    server.kill();
+    try {
+        c->publish("agents", "a", label{"x"});
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        EXPECT_NE(std::string(e.what()).find("could not reconnect within 0.3 s"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(static_cast<void>(c->stop_requested()), communicator_error);  // at once now
+}
+
+}  // namespace
+}  // namespace maf

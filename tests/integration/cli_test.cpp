@@ -1,0 +1,143 @@
+// The maf command as a user runs it: help, version, plugins, validate and its exit statuses.
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+json hello_config() { return json::parse(read_file(source_dir() / "experiments" / "hello_world.json")); }
+
+TEST(cli, version_and_help) {
+    const auto v = run_maf({"--version"});
+    EXPECT_EQ(v.exit_code, 0);
+    EXPECT_NE(v.out.find("maf 0."), std::string::npos) << v.out;
+    for (const auto* sub : {"run", "validate", "plugins"}) {
+        const auto h = run_maf({sub, "--help"});
+        EXPECT_EQ(h.exit_code, 0) << sub;
+        EXPECT_NE(h.out.find("Usage"), std::string::npos) << sub << h.out;
+    }
+    const auto run_help = run_maf({"run", "--help"});
+    for (const auto* option : {"--clock", "--duration", "--seed", "--out", "--log-level"}) {
+        EXPECT_NE(run_help.out.find(option), std::string::npos) << option;
+    }
+    const auto top = run_maf({"--help"});
+    EXPECT_NE(top.out.find("validate"), std::string::npos);
+    EXPECT_EQ(top.out.find("worker"), std::string::npos) << "the internal worker command is hidden";
+}
+
+TEST(cli, a_usage_error_exits_2) {
+    EXPECT_EQ(run_maf({"run"}).exit_code, 2);
+    EXPECT_EQ(run_maf({"frobnicate"}).exit_code, 2);
+    EXPECT_EQ(run_maf({"run", "experiments/hello_world.json", "--clock", "sundial"}, source_dir()).exit_code, 2);
+}
+
+TEST(cli, plugins_lists_builtins_and_plugin_classes_with_descriptions) {
+    const auto r = run_maf({"plugins"});
+    EXPECT_EQ(r.exit_code, 0);
+    EXPECT_NE(r.out.find("HelloWorldAgent"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("RedisCommunicator"), std::string::npos);
+    EXPECT_NE(r.out.find("agents:"), std::string::npos);
+    const auto p = run_maf({"plugins", "--plugin", example_plugin().string()});
+    EXPECT_EQ(p.exit_code, 0) << p.err;
+    EXPECT_NE(p.out.find("CounterAgent"), std::string::npos) << p.out;
+    EXPECT_NE(p.out.find(example_plugin().string()), std::string::npos);
+    const auto bad = run_maf({"plugins", "--plugin", "/nonexistent.so"});
+    EXPECT_EQ(bad.exit_code, 1);
+    EXPECT_NE(bad.err.find("/nonexistent.so does not exist"), std::string::npos);
+}
+
+TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
+    EXPECT_EQ(run_maf({"validate", "experiments/hello_world.json"}, source_dir()).exit_code, 0);
+    const auto ref = run_maf({"validate", (shared_dir() / "reference-configs" / "hello_world.json").string()});
+    EXPECT_EQ(ref.exit_code, 0) << ref.err;
+}
+
+struct bad_config {
+    std::string name;
+    std::function<void(json&)> mutate;
+    std::vector<std::string> expected;  ///< substrings of the error message
+};
+
+void PrintTo(const bad_config& c, std::ostream* os) { *os << c.name; }
+
+class validate_errors : public ::testing::TestWithParam<bad_config> {};
+
+TEST_P(validate_errors, exit_2_with_the_json_path_and_nothing_started) {
+    temp_dir dir;
+    json config = hello_config();
+    GetParam().mutate(config);
+    const auto file = dir.write_json("experiment.json", config);
+    for (const auto* command : {"validate", "run"}) {
+        const auto r = run_maf({command, file.string()}, dir.path());
+        EXPECT_EQ(r.exit_code, 2) << command << ": " << r.err;
+        for (const auto& s : GetParam().expected) {
+            EXPECT_NE(r.err.find(s), std::string::npos) << command << ": expected \"" << s << "\" in: " << r.err;
+        }
+        EXPECT_EQ(r.out, "");
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "runs")) << "a run directory was made for a bad config";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    kinds, validate_errors,
+    ::testing::Values(
+        bad_config{"unknown_class", [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
+                   {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: HelloWorldAgent"}},
+        bad_config{"misspelt_key", [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
+                   {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},
+        bad_config{"missing_required_key", [](json& c) { c["agents"][0]["params"]["config"].erase("agent_id"); },
+                   {"agents[0].params.config.agent_id: required key is missing"}},
+        bad_config{"wrong_type", [](json& c) { c["environments"][0]["params"]["config"]["delay"] = "1s"; },
+                   {"environments[0].params.config.delay: expected a number, found string \"1s\""}},
+        bad_config{"out_of_range", [](json& c) { c["agents"][0]["params"]["config"]["delay"] = -10; },
+                   {"agents[0].params.config.delay: must be greater than 0, found -10"}},
+        bad_config{"process_on_memory", [](json& c) { c["agents"][0]["worker"] = "Process"; },
+                   {"agents[0].worker", "RedisCommunicator"}},
+        bad_config{"virtual_without_duration", [](json& c) { c["run"]["clock"] = "virtual"; }, {"run.duration"}}),
+    [](const auto& p) { return p.param.name; });
+
+TEST(cli, invalid_json_reports_line_and_column_with_exit_2) {
+    temp_dir dir;
+    const auto file = dir.path() / "broken.json";
+    std::ofstream(file) << "{\n  \"agents\": [\n    {\"class_name\" \"HelloWorldAgent\"}\n  ]\n}\n";
+    const auto r = run_maf({"validate", file.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    // The position is where the parser stopped: the end of the string that should have been a ':'.
+    EXPECT_NE(r.err.find("broken.json: invalid JSON at line 3, column 35"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("expected ':'"), std::string::npos) << r.err;
+}
+
+TEST(cli, an_experiment_loads_a_plugin_and_runs_its_classes) {
+    temp_dir dir;
+    const json config = {
+        {"run", {{"clock", "virtual"}, {"duration", 5}}},
+        {"plugins", json::array({example_plugin().string()})},
+        {"agents", json::array({{{"class_name", "CounterAgent"},
+                                 {"params",
+                                  {{"config", {{"agent_id", "c"}, {"start", 10}}},
+                                   {"controller", {{"class_name", "CounterController"},
+                                                   {"params", {{"config", {{"increment", 2}, {"limit", 16}}}}}}}}}}})}};
+    const auto file = dir.write_json("plugin.json", config);
+    const auto r = run_maf({"run", file.string(), "--out", (dir.path() / "run").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(read_file(dir.path() / "run" / "counter_c.csv"),
+              "time_s,value\n0.000,12\n1.000,14\n2.000,16\n3.000,16\n4.000,16\n");
+}
+
+TEST(cli, an_experiment_with_a_missing_plugin_is_a_config_error) {
+    temp_dir dir;
+    json config = hello_config();
+    config["plugins"] = json::array({"libnothere.so"});
+    const auto file = dir.write_json("x.json", config);
+    const auto r = run_maf({"validate", file.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("plugins[0]"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("libnothere.so does not exist"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace maf::test

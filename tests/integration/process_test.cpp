@@ -1,0 +1,164 @@
+// Process workers on a real redis-server: the reference experiment unchanged, supervision, signals,
+// a child killed, Redis killed mid-run.
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sstream>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+const std::filesystem::path reference = shared_dir() / "reference-configs" / "hello_world.json";
+
+std::size_t line_count(const std::filesystem::path& file) {
+    const auto text = read_file(file);
+    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+/// The reference Hello World, pointed at `port`, with options for the test.
+std::filesystem::path reference_on(const temp_dir& dir, int port, json extra = json::object()) {
+    json config = json::parse(read_file(reference));
+    config["communicators"][0]["params"]["config"] = {{"port", port}};
+    config["communicators"][0]["params"]["config"].update(extra);
+    return dir.write_json("hello_redis.json", config);
+}
+
+/// The maf worker processes of a root, once it has started all `n`.
+std::vector<pid_t> workers(pid_t root, std::size_t n) {
+    std::vector<pid_t> found;
+    EXPECT_TRUE(eventually([&] {
+        found = children_of(root);
+        return found.size() == n;
+    })) << "found " << found.size() << " children";
+    return found;
+}
+
+void expect_gone(const std::vector<pid_t>& pids) {
+    for (const pid_t pid : pids) {
+        EXPECT_FALSE(process_exists(pid)) << "orphan process " << pid;
+    }
+}
+
+TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400) {
+    redis_server server(6400);
+    temp_dir dir;
+    const auto r = run_maf({"run", reference.string(), "--duration", "3.5"}, dir.path());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("[[HelloWorldController says hello 1] | [HelloWorldAgent says hello 1]] | "
+                         "[HelloWorldEnvironment says hello"),
+              std::string::npos)
+        << r.out;
+    EXPECT_NE(r.err.find("started as process"), std::string::npos);
+    EXPECT_EQ(server.key_count(), 0) << "the run's keys are removed at the end";
+    const auto run = std::filesystem::directory_iterator(dir.path() / "runs" / "hello_world")->path();
+    EXPECT_GE(line_count(run / "hello_world.csv"), 3U);
+    const auto summary = json::parse(read_file(run / "summary.json"));
+    EXPECT_EQ(summary["components"].size(), 3U) << "every child reported its statistics after shutdown";
+}
+
+TEST(process_workers, sigint_stops_every_process_through_the_communicator) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = reference_on(dir, server.port());
+    child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
+    const auto children = workers(p.pid(), 3);
+    ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 3; }));
+    p.signal(SIGINT);
+    const int status = p.wait(10s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << p.err();
+    EXPECT_EQ(p.err().find("killing it"), std::string::npos) << "children stopped by themselves: " << p.err();
+    expect_gone(children);
+    const auto summary = json::parse(read_file(dir.path() / "r" / "summary.json"));
+    EXPECT_EQ(summary["components"].size(), 3U) << summary.dump();
+    EXPECT_EQ(server.key_count(), 0);
+}
+
+TEST(process_workers, a_child_killed_with_sigkill_stops_the_run_and_is_reported) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = reference_on(dir, server.port());
+    child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
+    const auto children = workers(p.pid(), 3);
+    ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 2; }));
+    // The agent is the second component started.
+    pid_t agent = -1;
+    for (const pid_t c : children) {
+        if (read_file("/proc/" + std::to_string(c) + "/cmdline").find("agents[0]") != std::string::npos) {
+            agent = c;
+        }
+    }
+    ASSERT_GT(agent, 0);
+    ::kill(agent, SIGKILL);
+    const int status = p.wait(15s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    const std::string err = p.err();
+    EXPECT_NE(err.find("agents[0] (HelloWorldAgent \"A\") failed: its process " + std::to_string(agent) +
+                       " was killed by signal 9"),
+              std::string::npos)
+        << err;
+    expect_gone(children);
+    EXPECT_GE(line_count(dir.path() / "r" / "hello_world.csv"), 2U);
+}
+
+TEST(process_workers, restart_on_failure_brings_a_dead_child_back) {
+    redis_server server;
+    temp_dir dir;
+    json config = json::parse(read_file(reference_on(dir, server.port())));
+    config["agents"][0]["restart"] = "on-failure";
+    const auto file = dir.write_json("restart.json", config);
+    child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});
+    const auto first = workers(p.pid(), 3);
+    for (const pid_t c : first) {
+        if (read_file("/proc/" + std::to_string(c) + "/cmdline").find("agents[0]") != std::string::npos) {
+            ::kill(c, SIGKILL);
+        }
+    }
+    ASSERT_TRUE(eventually([&] { return p.err().find("restarting it (1 of 3)") != std::string::npos; })) << p.err();
+    const auto again = workers(p.pid(), 3);
+    p.signal(SIGTERM);
+    const int status = p.wait(10s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << p.err();
+    expect_gone(again);
+}
+
+TEST(process_workers, redis_killed_mid_run_stops_with_a_clear_message_and_intact_records) {
+    auto server = std::make_unique<redis_server>();
+    temp_dir dir;
+    const auto config = reference_on(dir, server->port(), {{"reconnect_timeout_s", 1}});
+    child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
+    const auto children = workers(p.pid(), 3);
+    const auto csv = dir.path() / "r" / "hello_world.csv";
+    ASSERT_TRUE(eventually([&] { return line_count(csv) >= 3; }));
+    const auto before = read_file(csv);
+    server->kill();
+    const int status = p.wait(30s);
+    ASSERT_TRUE(WIFEXITED(status)) << "the run must stop by itself";
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    EXPECT_NE(p.err().find("lost the Redis server at localhost:"), std::string::npos) << p.err();
+    expect_gone(children);
+    const auto after = read_file(csv);
+    EXPECT_EQ(after.substr(0, before.size()), before) << "records written before the loss are intact";
+    EXPECT_EQ(after.back(), '\n') << "no half-written line";
+}
+
+TEST(process_workers, redis_unreachable_at_start_names_host_port_and_the_fix) {
+    temp_dir dir;
+    const int port = free_port();
+    const auto config = reference_on(dir, port);
+    const auto r = run_maf({"run", config.string(), "--out", (dir.path() / "r").string()}, {}, 20s);
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("localhost:" + std::to_string(port)), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("redis-server --port " + std::to_string(port)), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("started as process"), std::string::npos) << "nothing was started";
+}
+
+}  // namespace
+}  // namespace maf::test

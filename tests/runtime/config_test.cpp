@@ -1,0 +1,82 @@
+#include "maf/config.hpp"
+
+#include <gtest/gtest.h>
+
+namespace maf {
+namespace {
+
+TEST(closest_match, suggests_a_likely_typo_and_nothing_for_unrelated_words) {
+    const std::vector<std::string> known{"delay", "agent_id", "max_vel"};
+    EXPECT_EQ(closest_match("dealy", known), "delay");
+    EXPECT_EQ(closest_match("agentid", known), "agent_id");
+    EXPECT_EQ(closest_match("Max_Vel", known), "max_vel");
+    EXPECT_EQ(closest_match("colour", known), "");
+}
+
+TEST(config_reader, reads_typed_values_and_defaults) {
+    const json j = {{"delay", 250}, {"name", "x"}, {"flag", true}, {"ratio", 0.5}, {"whole", 3.0}};
+    config_reader r(j, "agents[0].params.config");
+    EXPECT_EQ(r.positive("delay", 1000), 250);
+    EXPECT_EQ(r.required<std::string>("name"), "x");
+    EXPECT_TRUE(r.required<bool>("flag"));
+    EXPECT_DOUBLE_EQ(r.optional<double>("ratio", 1.0), 0.5);
+    EXPECT_EQ(r.required<int>("whole"), 3);
+    EXPECT_EQ(r.optional<int>("absent", 7), 7);
+    EXPECT_FALSE(r.maybe<int>("absent").has_value());
+    EXPECT_NO_THROW(r.finish());
+}
+
+TEST(config_reader, errors_name_the_json_path) {
+    const json j = {{"delay", "fast"}, {"count", 1.5}, {"period", -2}};
+    config_reader r(j, "agents[2].params.config");
+    try {
+        static_cast<void>(r.required<double>("delay"));
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_EQ(e.path(), "agents[2].params.config.delay");
+        EXPECT_STREQ(e.what(), "agents[2].params.config.delay: expected a number, found string \"fast\"");
+    }
+    EXPECT_THROW(static_cast<void>(r.required<int>("count")), config_error);
+    EXPECT_THROW(static_cast<void>(r.positive("period", 1)), config_error);
+    try {
+        static_cast<void>(r.required<std::string>("agent_id"));
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_EQ(e.path(), "agents[2].params.config.agent_id");
+        EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos);
+    }
+}
+
+TEST(config_reader, finish_rejects_unknown_keys_in_nested_objects_with_a_suggestion) {
+    const json j = {{"delay", 100}, {"initial_position", {{"x", 1}, {"yy", 2}}}};
+    config_reader r(j, "agents[0].params.config");
+    static_cast<void>(r.positive("delay", 1000));
+    auto pos = r.object("initial_position");
+    static_cast<void>(pos.optional<double>("x", 0));
+    static_cast<void>(pos.optional<double>("y", 0));
+    try {
+        r.finish();
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_EQ(e.path(), "agents[0].params.config.initial_position.yy");
+        EXPECT_NE(std::string(e.what()).find("did you mean \"y\""), std::string::npos) << e.what();
+    }
+}
+
+TEST(config_reader, rejects_a_non_object) {
+    const json j = json::array();
+    EXPECT_THROW(config_reader(j, "run"), config_error);
+    const json n = {{"pos", 3}};
+    config_reader r(n, "");
+    EXPECT_THROW(static_cast<void>(r.object("pos")), config_error);
+}
+
+TEST(describe, says_type_and_value) {
+    EXPECT_EQ(describe(json("a")), "string \"a\"");
+    EXPECT_EQ(describe(json(3)), "number 3");
+    EXPECT_EQ(describe(json::array({1, 2})), "an array of 2 elements");
+    EXPECT_EQ(describe(json()), "null");
+}
+
+}  // namespace
+}  // namespace maf

@@ -1,0 +1,205 @@
+#include "runtime/experiment.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "support.hpp"
+
+namespace maf {
+namespace {
+
+json hello(json communicator = {{"class_name", "MemoryCommunicator"}}) {
+    return {
+        {"communicators", json::array({communicator})},
+        {"environments", json::array({{{"class_name", "HelloWorldEnvironment"}, {"params", {{"config", {{"delay", 500}}}}}}})},
+        {"agents", json::array({{{"class_name", "HelloWorldAgent"},
+                                 {"params",
+                                  {{"config", {{"agent_id", "A"}, {"delay", 250}}},
+                                   {"controller", {{"class_name", "HelloWorldController"}}}}}}})},
+        {"log_handlers", json::array({{{"class_name", "HelloWorldLogger"}}})},
+    };
+}
+
+/// The config_error `load_experiment` raises for `doc`, or a test failure.
+config_error error_of(const json& doc, const run_overrides& o = {}) {
+    registry reg;
+    register_builtins(reg);
+    try {
+        static_cast<void>(load_experiment(doc, "x.json", o, reg));
+    } catch (const config_error& e) {
+        return e;
+    }
+    ADD_FAILURE() << "no config_error for " << doc.dump();
+    return config_error("", "");
+}
+
+experiment load(const json& doc, registry& reg, const run_overrides& o = {}) {
+    register_builtins(reg);
+    return load_experiment(doc, "experiments/hello.json", o, reg);
+}
+
+TEST(load_experiment, reads_components_periods_ids_and_defaults) {
+    registry reg;
+    const auto ex = load(hello(), reg);
+    ASSERT_EQ(ex.components.size(), 3U);
+    EXPECT_EQ(ex.components[0].path, "environments[0]");
+    EXPECT_EQ(ex.components[0].period, std::chrono::milliseconds(500));
+    EXPECT_EQ(ex.components[1].id, "A");
+    EXPECT_EQ(ex.components[1].period, std::chrono::milliseconds(250));
+    EXPECT_EQ(ex.components[1].controller_class, "HelloWorldController");
+    EXPECT_EQ(ex.components[2].period, std::chrono::milliseconds(1000));  // the paper's default
+    EXPECT_EQ(ex.run.name, "hello");
+    EXPECT_EQ(ex.run.clock, clock_kind::realtime);
+    ASSERT_EQ(ex.communicators.size(), 1U);  // one shared instance
+    EXPECT_EQ(ex.components[2].name(), "log_handlers[0] (HelloWorldLogger)");
+    EXPECT_EQ(ex.components[1].name(), "agents[0] (HelloWorldAgent \"A\")");
+}
+
+TEST(load_experiment, applies_command_line_overrides_to_the_resolved_config) {
+    registry reg;
+    run_overrides o;
+    o.clock = "virtual";
+    o.duration_s = 12;
+    o.seed = 7;
+    const auto ex = load(hello(), reg, o);
+    EXPECT_EQ(ex.run.clock, clock_kind::virtual_time);
+    EXPECT_EQ(ex.run.duration_s, 12);
+    EXPECT_EQ(ex.run.seed, 7U);
+    EXPECT_EQ(ex.document["run"]["clock"], "virtual");
+    EXPECT_EQ(ex.document["run"]["seed"], 7);
+    EXPECT_EQ(ex.document["run"]["name"], "hello");
+}
+
+TEST(load_experiment, component_communicator_settings_override_the_top_level_ones) {
+    registry reg;
+    json doc = hello({{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", 7000}, {"db", 1}}}}}});
+    doc["agents"][0]["params"]["communicator"] = {{"class_name", "RedisCommunicator"},
+                                                  {"params", {{"config", {{"db", 2}}}}}};
+    const auto ex = load(doc, reg);
+    ASSERT_EQ(ex.communicators.size(), 2U);
+    EXPECT_EQ(ex.communicators[0].config, json({{"port", 7000}, {"db", 1}}));
+    EXPECT_EQ(ex.communicators[1].config, json({{"port", 7000}, {"db", 2}}));
+    EXPECT_EQ(ex.components[1].communicator, 1U);
+    EXPECT_TRUE(ex.communicators[0].crosses_processes);
+}
+
+TEST(load_experiment, without_communicators_uses_memory) {
+    registry reg;
+    json doc = hello();
+    doc.erase("communicators");
+    const auto ex = load(doc, reg);
+    ASSERT_EQ(ex.communicators.size(), 1U);
+    EXPECT_EQ(ex.communicators[0].class_name, "MemoryCommunicator");
+}
+
+TEST(load_experiment_errors, unknown_class_lists_the_known_ones) {
+    json doc = hello();
+    doc["agents"][0]["class_name"] = "HelloWorldAgnt";
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].class_name");
+    const std::string what = e.what();
+    EXPECT_NE(what.find("did you mean \"HelloWorldAgent\""), std::string::npos) << what;
+    EXPECT_NE(what.find("Known agent classes: HelloWorldAgent"), std::string::npos) << what;
+}
+
+TEST(load_experiment_errors, class_of_the_wrong_kind_says_what_it_is) {
+    json doc = hello();
+    doc["agents"][0]["params"]["controller"]["class_name"] = "HelloWorldAgent";
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].params.controller.class_name");
+    EXPECT_NE(std::string(e.what()).find("HelloWorldAgent is a agent, not a controller"), std::string::npos) << e.what();
+}
+
+TEST(load_experiment_errors, misspelt_key_gets_a_suggestion) {
+    json doc = hello();
+    doc["agents"][0]["params"]["config"]["dealy"] = 100;
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].params.config.dealy");
+    EXPECT_NE(std::string(e.what()).find("did you mean \"delay\""), std::string::npos) << e.what();
+
+    json top = hello();
+    top["log_handler"] = json::array();
+    EXPECT_NE(std::string(error_of(top).what()).find("did you mean \"log_handlers\""), std::string::npos);
+
+    json entry = hello();
+    entry["agents"][0]["wroker"] = "Thread";
+    EXPECT_EQ(error_of(entry).path(), "agents[0].wroker");
+}
+
+TEST(load_experiment_errors, missing_required_key) {
+    json doc = hello();
+    doc["agents"][0]["params"]["config"].erase("agent_id");
+    EXPECT_EQ(error_of(doc).path(), "agents[0].params.config.agent_id");
+    json no_class = hello();
+    no_class["environments"][0].erase("class_name");
+    EXPECT_EQ(error_of(no_class).path(), "environments[0].class_name");
+    json no_controller = hello();
+    no_controller["agents"][0]["params"].erase("controller");
+    EXPECT_EQ(error_of(no_controller).path(), "agents[0].params.controller");
+}
+
+TEST(load_experiment_errors, wrong_type) {
+    json doc = hello();
+    doc["agents"][0]["params"]["config"]["delay"] = "1000";
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].params.config.delay");
+    EXPECT_NE(std::string(e.what()).find("expected a number, found string \"1000\""), std::string::npos);
+    json agents = hello();
+    agents["agents"] = json::object();
+    EXPECT_EQ(error_of(agents).path(), "agents");
+}
+
+TEST(load_experiment_errors, value_out_of_range) {
+    json doc = hello();
+    doc["agents"][0]["params"]["config"]["delay"] = 0;
+    EXPECT_EQ(error_of(doc).path(), "agents[0].params.config.delay");
+    json port = hello({{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", 70000}}}}}});
+    EXPECT_EQ(error_of(port).path(), "communicators[0].params.config.port");
+    json worker = hello();
+    worker["agents"][0]["worker"] = "Fiber";
+    EXPECT_EQ(error_of(worker).path(), "agents[0].worker");
+}
+
+TEST(load_experiment_errors, process_worker_needs_a_communicator_across_processes) {
+    json doc = hello();
+    doc["agents"][0]["worker"] = "Process";
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].worker");
+    EXPECT_NE(std::string(e.what()).find("RedisCommunicator"), std::string::npos);
+}
+
+TEST(load_experiment_errors, virtual_clock_needs_a_duration_and_threads) {
+    run_overrides o;
+    o.clock = "virtual";
+    EXPECT_EQ(error_of(hello(), o).path(), "run.duration");
+    o.duration_s = 5;
+    json doc = hello({{"class_name", "RedisCommunicator"}});
+    doc["agents"][0]["worker"] = "Process";
+    EXPECT_EQ(error_of(doc, o).path(), "agents[0].worker");
+}
+
+TEST(load_experiment_errors, duplicate_agent_id_and_stray_controller) {
+    json doc = hello();
+    doc["agents"].push_back(doc["agents"][0]);
+    EXPECT_EQ(error_of(doc).path(), "agents[1].params.config.agent_id");
+    json env = hello();
+    env["environments"][0]["params"]["controller"] = {{"class_name", "HelloWorldController"}};
+    EXPECT_EQ(error_of(env).path(), "environments[0].params.controller");
+}
+
+TEST(read_json_file, reports_line_and_column_of_a_syntax_error) {
+    test::temp_dir dir;
+    const auto file = dir.path() / "bad.json";
+    std::ofstream(file) << "{\n  \"agents\": [\n    {\"class_name\": \"X\",}\n  ]\n}\n";
+    try {
+        static_cast<void>(read_json_file(file));
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("line 3, column 24"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(static_cast<void>(read_json_file(dir.path() / "missing.json")), config_error);
+}
+
+}  // namespace
+}  // namespace maf

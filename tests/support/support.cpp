@@ -1,0 +1,228 @@
+#include "support.hpp"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <hiredis/hiredis.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace maf::test {
+
+std::filesystem::path maf_binary() { return MAF_TEST_BINARY; }
+std::filesystem::path example_plugin() { return MAF_TEST_EXAMPLE_PLUGIN; }
+std::filesystem::path source_dir() { return MAF_TEST_SOURCE_DIR; }
+std::filesystem::path shared_dir() { return source_dir().parent_path() / "shared"; }
+
+temp_dir::temp_dir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "maf-test-XXXXXX").string();
+    if (mkdtemp(pattern.data()) == nullptr) {
+        throw std::runtime_error("mkdtemp failed");
+    }
+    path_ = pattern;
+}
+
+temp_dir::~temp_dir() {
+    std::error_code ignored;  // best effort: a leftover temp dir is not a test failure
+    std::filesystem::remove_all(path_, ignored);
+}
+
+std::filesystem::path temp_dir::write_json(const std::string& name, const json& j) const {
+    const auto file = path_ / name;
+    std::ofstream(file) << j.dump(2);
+    return file;
+}
+
+std::string read_file(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+child_process::child_process(const std::vector<std::string>& args, const std::filesystem::path& cwd)
+    : out_file_(io_.path() / "stdout"), err_file_(io_.path() / "stderr") {
+    std::vector<char*> argv;
+    for (const auto& a : args) {
+        argv.push_back(const_cast<char*>(a.c_str()));
+    }
+    argv.push_back(nullptr);
+    const std::string out = out_file_.string();
+    const std::string err = err_file_.string();
+    const std::string dir = cwd.string();
+    pid_ = fork();
+    if (pid_ < 0) {
+        throw std::runtime_error("fork failed");
+    }
+    if (pid_ == 0) {
+        const int o = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        const int e = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        const int in = open("/dev/null", O_RDONLY);
+        dup2(o, 1);
+        dup2(e, 2);
+        dup2(in, 0);
+        if (!dir.empty() && chdir(dir.c_str()) != 0) {
+            _exit(126);
+        }
+        execvp(argv[0], argv.data());
+        _exit(127);
+    }
+}
+
+child_process::~child_process() {
+    if (pid_ > 0) {
+        ::kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+    }
+}
+
+void child_process::signal(int sig) const { ::kill(pid_, sig); }
+
+bool child_process::running() {
+    if (pid_ <= 0) {
+        return false;
+    }
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return false;
+    }
+    return true;
+}
+
+int child_process::wait(std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    int status = 0;
+    while (pid_ > 0) {
+        if (waitpid(pid_, &status, WNOHANG) == pid_) {
+            pid_ = -1;
+            return status;
+        }
+        if (std::chrono::steady_clock::now() >= end) {
+            ::kill(pid_, SIGKILL);
+            waitpid(pid_, nullptr, 0);
+            pid_ = -1;
+            return -1;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+}
+
+result run_maf(const std::vector<std::string>& args, const std::filesystem::path& cwd,
+               std::chrono::milliseconds timeout) {
+    std::vector<std::string> full{maf_binary().string()};
+    full.insert(full.end(), args.begin(), args.end());
+    child_process p(full, cwd);
+    const int status = p.wait(timeout);
+    const int code = status >= 0 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return {code, p.out(), p.err()};
+}
+
+int free_port() {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = 0;
+    if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+        close(fd);
+        throw std::runtime_error("cannot bind a free port");
+    }
+    socklen_t len = sizeof addr;
+    getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+    close(fd);
+    return ntohs(addr.sin_port);
+}
+
+namespace {
+
+bool redis_answers(int port) {
+    timeval tv{0, 200000};
+    redisContext* c = redisConnectWithTimeout("127.0.0.1", port, tv);
+    bool ok = false;
+    if (c != nullptr && c->err == 0) {
+        auto* r = static_cast<redisReply*>(redisCommand(c, "PING"));
+        ok = r != nullptr && r->type == REDIS_REPLY_STATUS;
+        if (r != nullptr) {
+            freeReplyObject(r);
+        }
+    }
+    if (c != nullptr) {
+        redisFree(c);
+    }
+    return ok;
+}
+
+}  // namespace
+
+redis_server::redis_server(int port) : port_(port == 0 ? free_port() : port) {
+    if (redis_answers(port_)) {
+        throw std::runtime_error("a Redis server already listens on port " + std::to_string(port_) +
+                                 "; stop it before running this test");
+    }
+    process_ = std::make_unique<child_process>(std::vector<std::string>{
+        "redis-server", "--port", std::to_string(port_), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"});
+    if (!eventually([&] { return redis_answers(port_); }, std::chrono::seconds(10))) {
+        throw std::runtime_error("redis-server did not start on port " + std::to_string(port_) + ": " +
+                                 process_->out() + process_->err());
+    }
+}
+
+redis_server::~redis_server() = default;
+
+void redis_server::kill() {
+    process_->signal(SIGKILL);
+    static_cast<void>(process_->wait());
+}
+
+long long redis_server::key_count() const {
+    redisContext* c = redisConnect("127.0.0.1", port_);
+    auto* r = static_cast<redisReply*>(redisCommand(c, "DBSIZE"));
+    const long long n = r != nullptr ? r->integer : -1;
+    if (r != nullptr) {
+        freeReplyObject(r);
+    }
+    redisFree(c);
+    return n;
+}
+
+std::vector<pid_t> children_of(pid_t pid) {
+    std::vector<pid_t> out;
+    for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+        const std::string name = e.path().filename().string();
+        if (name.find_first_not_of("0123456789") != std::string::npos) {
+            continue;
+        }
+        std::ifstream stat(e.path() / "stat");
+        std::string line;
+        std::getline(stat, line);
+        const auto close_paren = line.rfind(')');
+        if (close_paren == std::string::npos) {
+            continue;
+        }
+        std::istringstream rest(line.substr(close_paren + 2));
+        char state = 0;
+        pid_t parent = 0;
+        rest >> state >> parent;
+        if (parent == pid) {
+            out.push_back(std::stoi(name));
+        }
+    }
+    return out;
+}
+
+bool process_exists(pid_t pid) {
+    const std::string stat = read_file("/proc/" + std::to_string(pid) + "/stat");
+    return !stat.empty() && stat.find(") Z") == std::string::npos;  // a zombie has ended already
+}
+
+}  // namespace maf::test
