@@ -13,12 +13,16 @@ add_dependencies(maf_test_support maf maf_example_plugin)
 
 # A shared library without maf's entry points, to test the loader's error.
 add_library(maf_not_a_plugin MODULE runtime/not_a_plugin.cpp)
+# Components that fail, stop the run or hang on purpose.
+add_library(maf_test_components MODULE integration/test_components_plugin.cpp)
+target_link_libraries(maf_test_components PRIVATE maf::core maf_warnings)
 
 function(maf_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE maf_internal maf_test_support GTest::gtest_main PkgConfig::hiredis maf_warnings)
-  target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>")
-  add_dependencies(${name} maf_not_a_plugin)
+  target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>"
+                                              MAF_TEST_COMPONENTS="$<TARGET_FILE:maf_test_components>")
+  add_dependencies(${name} maf_not_a_plugin maf_test_components)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
 endfunction()
 
@@ -28,4 +32,5 @@ maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runti
 maf_test(comm_tests comm/communicator_conformance_test.cpp)
 maf_test(sim_tests sim/hello_world_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.
-maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp)
+maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp
+                           integration/failure_test.cpp)

@@ -51,7 +51,13 @@ TEST(cli, plugins_lists_builtins_and_plugin_classes_with_descriptions) {
 }
 
 TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
-    EXPECT_EQ(run_maf({"validate", "experiments/hello_world.json"}, source_dir()).exit_code, 0);
+    int shipped = 0;
+    for (const auto& e : std::filesystem::directory_iterator(source_dir() / "experiments")) {
+        const auto r = run_maf({"validate", e.path().string()});
+        EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.err;
+        ++shipped;
+    }
+    EXPECT_GE(shipped, 2);
     const auto ref = run_maf({"validate", (shared_dir() / "reference-configs" / "hello_world.json").string()});
     EXPECT_EQ(ref.exit_code, 0) << ref.err;
 }

@@ -1,0 +1,61 @@
+// Components that misbehave on purpose, loaded as a plugin by the integration tests.
+
+#include <chrono>
+#include <stdexcept>
+#include <thread>
+
+#include <maf/plugin.hpp>
+
+namespace {
+
+/// Throws from its step number `fail_at`.
+class failing_agent final : public maf::agent {
+public:
+    explicit failing_agent(maf::component_args& args)
+        : fail_at_(args.config.optional<unsigned>("fail_at", 2)) {
+        static_cast<void>(args.config.required<std::string>("agent_id"));
+    }
+    void step(maf::context&, const maf::tick& t) override {
+        if (t.index + 1 >= fail_at_) {
+            throw std::runtime_error("sensor unplugged");
+        }
+    }
+
+private:
+    unsigned fail_at_;
+};
+
+/// Asks the run to stop at its step number `stop_at`.
+class stopping_agent final : public maf::agent {
+public:
+    explicit stopping_agent(maf::component_args& args) : stop_at_(args.config.optional<unsigned>("stop_at", 2)) {
+        static_cast<void>(args.config.required<std::string>("agent_id"));
+    }
+    void step(maf::context& ctx, const maf::tick& t) override {
+        if (t.index + 1 >= stop_at_) {
+            ctx.request_stop("mission complete");
+        }
+    }
+
+private:
+    unsigned stop_at_;
+};
+
+/// Takes `shutdown_s` seconds to shut down.
+class slow_logger final : public maf::log_handler {
+public:
+    explicit slow_logger(maf::component_args& args) : seconds_(args.config.optional<double>("shutdown_s", 60)) {}
+    void step(maf::context&, const maf::tick&) override {}
+    void shutdown(maf::context&) override { std::this_thread::sleep_for(std::chrono::duration<double>(seconds_)); }
+
+private:
+    double seconds_;
+};
+
+}  // namespace
+
+MAF_PLUGIN(registry) {
+    registry.add<failing_agent>("FailingAgent", "test: throws from a step");
+    registry.add<stopping_agent>("StoppingAgent", "test: asks the run to stop");
+    registry.add<slow_logger>("SlowLogger", "test: takes long to shut down");
+}
