@@ -94,13 +94,6 @@ std::string describe_exit(int status) {
 
 bool abnormal(int status) { return !(WIFEXITED(status) && WEXITSTATUS(status) == 0); }
 
-/// One supervised Process worker.
-struct child {
-    const component_spec* spec;
-    pid_t pid = -1;
-    unsigned restarts = 0;
-};
-
 pid_t spawn(const std::vector<std::string>& args) {
     std::vector<char*> argv;
     for (const auto& a : args) {
@@ -126,6 +119,103 @@ pid_t spawn(const std::vector<std::string>& args) {
     return pid;
 }
 
+/// Starts the Process workers of a run and watches them: a child that dies is restarted (when its entry
+/// asks for it) or fails the run, reported with its component name, pid and signal.
+class supervisor {
+public:
+    supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control)
+        : worker_args_(std::move(worker_args)), log_(log), control_(control) {}
+    supervisor(const supervisor&) = delete;
+    supervisor& operator=(const supervisor&) = delete;
+    ~supervisor() { stop(std::chrono::seconds(0)); }  // never leave a child behind
+
+    void start(const component_spec& spec) {
+        children_.push_back({&spec});
+        launch(children_.back());
+    }
+
+    /// During the run: handles children that ended.
+    void poll() {
+        for (auto& c : children_) {
+            int status = 0;
+            if (c.pid <= 0 || waitpid(c.pid, &status, WNOHANG) != c.pid) {
+                continue;
+            }
+            const pid_t pid = std::exchange(c.pid, -1);
+            if (!abnormal(status)) {
+                log_.warn("{} (process {}) exited before the run ended", c.spec->name(), pid);
+            } else if (c.spec->restart_on_failure && c.restarts < c.spec->max_restarts) {
+                ++c.restarts;
+                log_.warn("{} (process {}) {}; restarting it ({} of {})", c.spec->name(), pid, describe_exit(status),
+                          c.restarts, c.spec->max_restarts);
+                launch(c);
+            } else {
+                fail(c, pid, status);
+            }
+        }
+    }
+
+    /// After the stop signal: waits up to `grace` for every child to exit, then kills the rest.
+    void stop(std::chrono::duration<double> grace) {
+        const auto give_up = clock_type::now() + grace;
+        for (auto& c : children_) {
+            while (c.pid > 0) {
+                int status = 0;
+                if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
+                    if (abnormal(status)) {
+                        fail(c, c.pid, status);
+                    }
+                    c.pid = -1;
+                } else if (clock_type::now() >= give_up) {
+                    log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->name(), c.pid,
+                              grace.count());
+                    kill(-c.pid, SIGKILL);
+                    waitpid(c.pid, &status, 0);
+                    c.pid = -1;
+                } else {
+                    std::this_thread::sleep_for(10ms);
+                }
+            }
+        }
+    }
+
+private:
+    struct child {
+        const component_spec* spec;
+        pid_t pid = -1;
+        unsigned restarts = 0;
+    };
+
+    void launch(child& c) {
+        auto args = worker_args_;
+        args.insert(args.end(), {"--component", c.spec->path});
+        c.pid = spawn(args);
+        log_.info("{} started as process {}", c.spec->name(), c.pid);
+    }
+
+    void fail(const child& c, pid_t pid, int status) {
+        control_.fail(c.spec->name(), fmt::format("its process {} {}", pid, describe_exit(status)));
+    }
+
+    std::vector<std::string> worker_args_;
+    spdlog::logger& log_;
+    run_control& control_;
+    std::vector<child> children_;
+};
+
+/// True (and the run stopping) once SIGINT or SIGTERM arrived.
+bool stopped_by_signal(run_control& control, const run_options& options) {
+    const int sig = options.signal != nullptr ? options.signal->load() : 0;
+    if (sig != 0) {
+        control.request_stop(fmt::format("stop requested by {}", strsignal(sig)));
+    }
+    return sig != 0;
+}
+
+unsigned pool_size(const run_settings& run) {
+    return run.threads == 0 ? std::max(1U, std::thread::hardware_concurrency()) : run.threads;
+}
+
 /// Polls the things that can end a real-time run until the run is stopping.
 template <class Extra>
 void watch(run_control& control, const run_options& options, clock_type::time_point start,
@@ -133,8 +223,7 @@ void watch(run_control& control, const run_options& options, clock_type::time_po
     auto next_comm_poll = clock_type::now();
     while (!control.stopping()) {
         std::this_thread::sleep_for(10ms);
-        if (options.signal != nullptr && options.signal->load() != 0) {
-            control.request_stop(fmt::format("stop requested by {}", strsignal(options.signal->load())));
+        if (stopped_by_signal(control, options)) {
             break;
         }
         const auto now = clock_type::now();
@@ -215,10 +304,12 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         task t;
     };
     std::vector<local> locals;
-    std::vector<child> children;
+    supervisor children({options.executable.string(), "worker", "--run-dir", dir.string(), "--run-id", run_id,
+                         "--log-level", options.log_level},
+                        *log, control);
     for (const auto& spec : ex.components) {
         if (spec.worker == worker_kind::process) {
-            children.push_back({&spec});
+            children.start(spec);
             continue;
         }
         auto ctx = std::make_unique<context>(*comms[spec.communicator], dir, log, component_seed(ex, spec), spec.id,
@@ -228,15 +319,6 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         auto target = build_component(spec, reg);
         task t{target.get(), ctx.get(), spec.period};
         locals.push_back({std::move(target), std::move(ctx), t});
-    }
-
-    auto start_child = [&](child& c) {
-        c.pid = spawn({options.executable.string(), "worker", "--run-dir", dir.string(), "--component", c.spec->path,
-                       "--run-id", run_id, "--log-level", options.log_level});
-        log->info("{} started as process {}", c.spec->name(), c.pid);
-    };
-    for (auto& c : children) {
-        start_child(c);
     }
 
     std::vector<task*> tasks;
@@ -250,51 +332,24 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         }
     }
 
-    auto reap_children = [&] {
-        for (auto& c : children) {
-            int status = 0;
-            if (c.pid <= 0 || waitpid(c.pid, &status, WNOHANG) != c.pid) {
-                continue;
-            }
-            const pid_t pid = std::exchange(c.pid, -1);
-            if (!abnormal(status)) {
-                log->warn("{} (process {}) exited before the run ended", c.spec->name(), pid);
-            } else if (c.spec->restart_on_failure && c.restarts < c.spec->max_restarts) {
-                ++c.restarts;
-                log->warn("{} (process {}) {}; restarting it ({} of {})", c.spec->name(), pid, describe_exit(status),
-                          c.restarts, c.spec->max_restarts);
-                start_child(c);
-            } else {
-                control.fail(c.spec->name(), fmt::format("its process {} {}", pid, describe_exit(status)));
-            }
-        }
-    };
-
     const auto start = clock_type::now();
     if (!control.stopping()) {
         if (virtual_clock) {
             run_virtual(
-                tasks, ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads, control,
+                tasks, pool_size(ex.run), control,
                 std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex.run.duration_s)),
                 [&] {
                     for (auto& c : comms) {
                         c->commit();
                     }
                 },
-                [&] {
-                    if (options.signal != nullptr && options.signal->load() != 0) {
-                        control.request_stop(fmt::format("stop requested by {}", strsignal(options.signal->load())));
-                        return true;
-                    }
-                    return false;
-                });
+                [&] { return stopped_by_signal(control, options); });
         } else {
             std::optional<realtime_scheduler> scheduler;
             if (!tasks.empty()) {
-                scheduler.emplace(tasks, ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads,
-                                  control, start);
+                scheduler.emplace(tasks, pool_size(ex.run), control, start);
             }
-            watch(control, options, start, ex.run.duration_s, shared, reap_children);
+            watch(control, options, start, ex.run.duration_s, shared, [&] { children.poll(); });
         }
     }
     const std::string reason = control.reason();
@@ -316,25 +371,7 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
     }
 
     // Children stop on the communicator's signal; after the grace period the rest are killed.
-    const auto give_up = clock_type::now() + std::chrono::duration<double>(ex.run.grace_s);
-    for (auto& c : children) {
-        while (c.pid > 0) {
-            int status = 0;
-            if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-                if (abnormal(status)) {
-                    control.fail(c.spec->name(), fmt::format("its process {} {}", c.pid, describe_exit(status)));
-                }
-                c.pid = -1;
-            } else if (clock_type::now() >= give_up) {
-                log->warn("{} (process {}) did not stop within {} s; killing it", c.spec->name(), c.pid, ex.run.grace_s);
-                kill(-c.pid, SIGKILL);
-                waitpid(c.pid, &status, 0);
-                c.pid = -1;
-            } else {
-                std::this_thread::sleep_for(10ms);
-            }
-        }
-    }
+    children.stop(std::chrono::duration<double>(ex.run.grace_s));
 
     std::vector<component_stats> stats;
     for (auto* t : tasks) {
