@@ -10,6 +10,7 @@ add_library(maf_core SHARED
   comm/memory_communicator.cpp
   comm/redis_communicator.cpp
   sim/hello_world.cpp
+  field/field.cpp
 )
 add_library(maf::core ALIAS maf_core)
 target_compile_features(maf_core PUBLIC cxx_std_20)

@@ -1,0 +1,121 @@
+#pragma once
+// Field modulation perception (spec: field-modulation.md): pure functions, no I/O.
+//
+// Two implementations of one algorithm:
+//  - `reference_field`: the spec step by step (dense 84x84 in double); the readable definition.
+//  - `perception`: the fast paths. The field is a sum of separable terms (each gaussian, masked by the
+//    walls, is an outer product of a column vector and a row vector; the walls add two more), and the
+//    clip and bilinear resize act on each vector alone. So the full field costs K outer products of
+//    84-vectors, and the 3x3 pooled sums cost O(K * 84) without materialising the field at all.
+// Tests check the fast paths against the reference on the golden cases and on random scenes.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace maf::field {
+
+struct vec2 {
+    double x = 0;
+    double y = 0;
+};
+
+/// The arena walls.
+struct limits {
+    double x_min = -2.5;
+    double x_max = 1.5;
+    double y_min = -1.0;
+    double y_max = 2.0;
+};
+
+/// The nine discrete actions, numbered as the 3x3 pooling cells (k = 3 i + j).
+enum class action : std::uint8_t { back_right, right, front_right, back, stop, front, back_left, left, front_left };
+
+[[nodiscard]] std::string_view to_string(action a) noexcept;
+[[nodiscard]] std::optional<action> parse_action(std::string_view name) noexcept;
+/// Unit direction of an action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
+[[nodiscard]] vec2 direction(action a, bool normalise_diagonals = false) noexcept;
+
+enum class reward { sum, avg, min, max };
+[[nodiscard]] std::optional<reward> parse_reward(std::string_view name) noexcept;
+
+/// Every constant of the algorithm, with the spec's defaults.
+struct params {
+    vec2 vicinity{0.5, 0.5};            ///< half-width of the perceived square, metres
+    int size = 84;                      ///< field is size x size
+    double clip_size_factor = 2;        ///< the centre size/factor cells are kept and resized back
+    double sigma = 10;                  ///< gaussian sigma, in cells
+    double neighbour_amplitude = -1.5;  ///< added at each neighbour (negative: repulsive)
+    double poi_amplitude = 1.0;         ///< added at each point of interest
+    double wall_value = -1.0;           ///< written over every cell beyond a wall
+    reward pooling = reward::sum;
+};
+
+/// What one agent perceives.
+struct scene {
+    vec2 center;
+    std::span<const vec2> neighbours;
+    std::span<const vec2> points_of_interest;
+    limits space;
+};
+
+using pooled = std::array<double, 9>;  ///< row-major 3x3: index 3 i + j, i along y, j along x
+
+/// The spec, step by step: the size x size field, row-major (`field[r * size + q]`, r along y, q along x).
+[[nodiscard]] std::vector<double> reference_field(const scene& s, const params& p);
+
+/// Pools a row-major size x size field into 3x3 blocks of size/3 cells with the reward function.
+template <class T>
+[[nodiscard]] pooled pool(std::span<const T> field, int size, reward r);
+
+/// Hill climbing: STOP when all nine values are close to the first (|g - g00| <= 1e-3 + 1e-5 |g00|), else
+/// the first maximum (values within 1e-6 relative of the maximum are ties).
+[[nodiscard]] action decide(const pooled& g) noexcept;
+
+/// The clipped size c and first kept index of the spec's step 6, for any factor >= 1.
+struct clip_window {
+    int size;
+    int start;
+};
+[[nodiscard]] clip_window clip_of(int size, double factor);
+
+/// The fast paths. Holds scratch buffers: one per thread.
+class perception {
+public:
+    explicit perception(params p);
+
+    [[nodiscard]] const params& parameters() const noexcept { return p_; }
+
+    /// The full field into `out` (size * size floats, row-major).
+    void field(const scene& s, std::span<float> out);
+    /// The 3x3 pooled values without the field (sum and avg; min and max build the field).
+    [[nodiscard]] pooled pool_only(const scene& s);
+
+private:
+    /// Builds the separable terms of `s`: amplitude_k * col_k (along x) (x) row_k (along y), and the walls.
+    void build_terms(const scene& s);
+    void add_gaussian(int q, int r, double amplitude);
+    void resize(std::span<const double> clipped, std::span<double> out) const;
+
+    params p_;
+    clip_window clip_;
+    std::vector<double> resize_weight_;  // per output index: weight of floor+1
+    std::vector<int> resize_floor_;
+    std::vector<double> clipped_;        // scratch, clip_.size
+    int terms_ = 0;
+    std::vector<double> amplitude_;
+    std::vector<double> cols_;           // terms_ x size: along x (columns q)
+    std::vector<double> rows_;           // terms_ x size: along y (rows r)
+    std::vector<double> col_mask_;       // 1 inside the walls along x, pre-clip
+    std::vector<double> row_mask_;
+    bool walls_ = false;                 // any wall cell in view
+    std::vector<double> wall_cols_;      // resized masks: the wall term is wall * (1 - cols (x) rows)
+    std::vector<double> wall_rows_;
+    std::vector<float> colsf_;
+    std::vector<float> rowsf_;
+};
+
+}  // namespace maf::field
