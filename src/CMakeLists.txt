@@ -13,6 +13,8 @@ add_library(maf_core SHARED
   field/field.cpp
 )
 add_library(maf::core ALIAS maf_core)
+# The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.
+set_source_files_properties(field/field.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>")
 target_compile_features(maf_core PUBLIC cxx_std_20)
 target_include_directories(maf_core
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

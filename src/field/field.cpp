@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 namespace maf::field {
@@ -195,175 +196,215 @@ action decide(const pooled& g) noexcept {
     return static_cast<action>(std::find_if(g.begin(), g.end(), [&](double v) { return v >= best - tie; }) - g.begin());
 }
 
-perception::perception(params p) : p_(p), clip_(clip_of(p.size, p.clip_size_factor)) {
+perception::perception(params p) : p_(p), clip_(clip_of(p.size, p.clip_size_factor)), block_(p.size / 3) {
     check(p_);
     const int n = p_.size;
+    const int c = clip_.size;
+    kernel_.resize(static_cast<std::size_t>(n) + 1);
+    for (int d = 0; d <= n; ++d) {
+        kernel_[d] = std::exp(-static_cast<double>(d * d) / (2 * p_.sigma * p_.sigma));
+    }
     resize_floor_.resize(n);
     resize_weight_.resize(n);
+    // block_weight[b][i]: how much clip cell i contributes to the sum of output block b after resizing.
+    std::vector<double> block_weight(static_cast<std::size_t>(3) * c, 0.0);
     for (int o = 0; o < n; ++o) {
-        const auto [lower, weight] = resize_source(o, clip_.size, n);
+        const auto [lower, weight] = resize_source(o, c, n);
         resize_floor_[o] = lower;
         resize_weight_[o] = weight;
+        const int b = o / block_;
+        if (b < 3) {
+            block_weight[static_cast<std::size_t>(b) * c + lower] += 1 - weight;
+            block_weight[static_cast<std::size_t>(b) * c + std::min(lower + 1, c - 1)] += weight;
+        }
     }
-    clipped_.resize(clip_.size);
-    col_mask_.resize(n);
-    row_mask_.resize(n);
-    wall_cols_.resize(n);
-    wall_rows_.resize(n);
+    prefix_.assign(static_cast<std::size_t>(n) * 3 * (c + 1), 0.0);
+    mask_prefix_.assign(static_cast<std::size_t>(3) * (c + 1), 0.0);
+    for (int b = 0; b < 3; ++b) {
+        for (int i = 0; i < c; ++i) {
+            mask_prefix_[b * (c + 1) + i + 1] = mask_prefix_[b * (c + 1) + i] + block_weight[b * c + i];
+        }
+        for (int centre = 0; centre < n; ++centre) {
+            double* row = prefix_.data() + (static_cast<std::size_t>(centre) * 3 + b) * (c + 1);
+            for (int i = 0; i < c; ++i) {
+                row[i + 1] = row[i] + block_weight[b * c + i] * kernel_[std::abs(clip_.start + i - centre)];
+            }
+        }
+    }
+    gaussian_table_.resize(static_cast<std::size_t>(n) * n);
+    for (int centre = 0; centre < n; ++centre) {
+        for (int o = 0; o < n; ++o) {
+            gaussian_table_[static_cast<std::size_t>(centre) * n + o] =
+                static_cast<float>(resized_gaussian(centre, o, 0, c - 1));
+        }
+    }
 }
 
-void perception::resize(std::span<const double> clipped, std::span<double> out) const {
-    const int c = clip_.size;
-    for (std::size_t o = 0; o < out.size(); ++o) {
-        const int lower = resize_floor_[o];
-        const int upper = std::min(lower + 1, c - 1);
-        out[o] = clipped[lower] * (1 - resize_weight_[o]) + clipped[upper] * resize_weight_[o];
-    }
-}
-
-void perception::add_gaussian(int qn, int rn, double amplitude) {
-    const int n = p_.size;
-    const std::size_t offset = static_cast<std::size_t>(terms_) * n;
-    cols_.resize(offset + n);
-    rows_.resize(offset + n);
-    amplitude_.resize(terms_ + 1);
-    const double scale = -1.0 / (2 * p_.sigma * p_.sigma);
-    for (int i = 0; i < clip_.size; ++i) {
-        const int q = clip_.start + i;
-        clipped_[i] = std::exp((q - qn) * (q - qn) * scale) * col_mask_[q];
-    }
-    resize(clipped_, std::span(cols_).subspan(offset, n));
-    for (int i = 0; i < clip_.size; ++i) {
-        const int r = clip_.start + i;
-        clipped_[i] = std::exp((r - rn) * (r - rn) * scale) * row_mask_[r];
-    }
-    resize(clipped_, std::span(rows_).subspan(offset, n));
-    amplitude_[terms_] = amplitude;
-    ++terms_;
-}
-
-void perception::build_terms(const scene& s) {
-    const int n = p_.size;
+void perception::look(const scene& s) {
     const mapping map(s, p_);
-    const int q_min = map.q(s.space.x_min);
-    const int q_max = map.q(s.space.x_max);
-    const int r_min = map.r(s.space.y_min);
-    const int r_max = map.r(s.space.y_max);
-    bool walls_in_view = false;
-    for (int i = 0; i < n; ++i) {
-        col_mask_[i] = i < q_min || i > q_max ? 0.0 : 1.0;
-        row_mask_[i] = i < r_min || i > r_max ? 0.0 : 1.0;
-    }
-    for (int i = clip_.start; i < clip_.start + clip_.size; ++i) {
-        walls_in_view = walls_in_view || col_mask_[i] == 0.0 || row_mask_[i] == 0.0;
-    }
-
-    terms_ = 0;
+    view_.points.clear();
     for (const auto& v : s.neighbours) {
         if (in_view(v, s.center, p_.vicinity)) {
-            add_gaussian(map.q(v.x), map.r(v.y), p_.neighbour_amplitude);
+            view_.points.push_back({map.q(v.x), map.r(v.y), p_.neighbour_amplitude});
         }
     }
     for (const auto& v : s.points_of_interest) {
         if (in_view(v, s.center, p_.vicinity)) {
-            add_gaussian(map.q(v.x), map.r(v.y), p_.poi_amplitude);
+            view_.points.push_back({map.q(v.x), map.r(v.y), p_.poi_amplitude});
         }
     }
-    // The walls, wall * (1 - mask_x (x) mask_y) once resized, are kept apart from the gaussians: as two
-    // rank-one terms they would cancel to zero inside the arena and take the gaussians' tails with them.
-    walls_ = walls_in_view;
-    if (walls_) {
-        for (int i = 0; i < clip_.size; ++i) {
-            clipped_[i] = col_mask_[clip_.start + i];
-        }
-        resize(clipped_, wall_cols_);
-        for (int i = 0; i < clip_.size; ++i) {
-            clipped_[i] = row_mask_[clip_.start + i];
-        }
-        resize(clipped_, wall_rows_);
-    }
+    // Cells q < q_min, q > q_max, r < r_min, r > r_max are walls; in clip coordinates:
+    const int last = clip_.size - 1;
+    view_.q_lo = std::max(map.q(s.space.x_min) - clip_.start, 0);
+    view_.q_hi = std::min(map.q(s.space.x_max) - clip_.start, last);
+    view_.r_lo = std::max(map.r(s.space.y_min) - clip_.start, 0);
+    view_.r_hi = std::min(map.r(s.space.y_max) - clip_.start, last);
+    view_.walls = view_.q_lo > 0 || view_.q_hi < last || view_.r_lo > 0 || view_.r_hi < last;
 }
 
-void perception::field(const scene& s, std::span<float> out) {
-    const int n = p_.size;
-    if (out.size() != static_cast<std::size_t>(n) * n) {
-        throw std::invalid_argument("field buffer has the wrong size");
-    }
-    build_terms(s);
-    colsf_.assign(cols_.begin(), cols_.begin() + static_cast<std::ptrdiff_t>(terms_) * n);
-    rowsf_.resize(static_cast<std::size_t>(terms_) * n);
-    for (int k = 0; k < terms_; ++k) {
-        for (int r = 0; r < n; ++r) {
-            rowsf_[static_cast<std::size_t>(k) * n + r] =
-                static_cast<float>(amplitude_[k] * rows_[static_cast<std::size_t>(k) * n + r]);
-        }
-    }
-    std::fill(out.begin(), out.end(), 0.0F);
-    for (int r = 0; r < n; ++r) {
-        float* row = out.data() + static_cast<std::size_t>(r) * n;
-        if (walls_) {
-            for (int q = 0; q < n; ++q) {
-                row[q] = static_cast<float>(p_.wall_value * (1 - wall_rows_[r] * wall_cols_[q]));
+pooled perception::pool_view() const {
+    const int c1 = clip_.size + 1;
+    // Block sums of a resized, masked vector are differences of prefix sums.
+    auto sums = [&](const double* prefix, int lo, int hi) {
+        std::array<double, 3> out{};
+        if (lo <= hi) {
+            for (int b = 0; b < 3; ++b) {
+                out[b] = prefix[b * c1 + hi + 1] - prefix[b * c1 + lo];
             }
         }
-        for (int k = 0; k < terms_; ++k) {
-            const float w = rowsf_[static_cast<std::size_t>(k) * n + r];
-            const float* col = colsf_.data() + static_cast<std::size_t>(k) * n;
-            for (int q = 0; q < n; ++q) {
-                row[q] += w * col[q];
-            }
-        }
-    }
-}
-
-pooled perception::pool_only(const scene& s) {
-    const int n = p_.size;
-    if (p_.pooling == reward::min || p_.pooling == reward::max) {
-        std::vector<float> f(static_cast<std::size_t>(n) * n);
-        field(s, f);
-        return pool<float>(f, n, p_.pooling);
-    }
-    build_terms(s);
-    const int block = n / 3;
+        return out;
+    };
     pooled g{};
-    for (int k = 0; k < terms_; ++k) {
-        std::array<double, 3> col_sum{};
-        std::array<double, 3> row_sum{};
-        const double* col = cols_.data() + static_cast<std::size_t>(k) * n;
-        const double* row = rows_.data() + static_cast<std::size_t>(k) * n;
-        for (int b = 0; b < 3; ++b) {
-            for (int i = block * b; i < block * (b + 1); ++i) {
-                col_sum[b] += col[i];
-                row_sum[b] += row[i];
-            }
-        }
+    for (const auto& pt : view_.points) {
+        const auto col = sums(prefix_.data() + static_cast<std::size_t>(pt.q) * 3 * c1, view_.q_lo, view_.q_hi);
+        const auto row = sums(prefix_.data() + static_cast<std::size_t>(pt.r) * 3 * c1, view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                g[static_cast<std::size_t>(3 * i + j)] += amplitude_[k] * row_sum[i] * col_sum[j];
+                g[static_cast<std::size_t>(3 * i + j)] += pt.amplitude * row[i] * col[j];
             }
         }
     }
-    if (walls_) {
-        std::array<double, 3> col_sum{};
-        std::array<double, 3> row_sum{};
-        for (int b = 0; b < 3; ++b) {
-            for (int i = block * b; i < block * (b + 1); ++i) {
-                col_sum[b] += wall_cols_[i];
-                row_sum[b] += wall_rows_[i];
-            }
-        }
+    if (view_.walls) {
+        // Kept apart from the gaussians: wall * (1 - mask_x (x) mask_y) is exactly 0 inside the arena.
+        const auto col = sums(mask_prefix_.data(), view_.q_lo, view_.q_hi);
+        const auto row = sums(mask_prefix_.data(), view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                g[static_cast<std::size_t>(3 * i + j)] += p_.wall_value * (block * block - row_sum[i] * col_sum[j]);
+                g[static_cast<std::size_t>(3 * i + j)] += p_.wall_value * (block_ * block_ - row[i] * col[j]);
             }
         }
     }
     if (p_.pooling == reward::avg) {
         for (double& v : g) {
-            v /= block * block;
+            v /= block_ * block_;
         }
     }
     return g;
+}
+
+double perception::resized_gaussian(int centre, int o, int lo, int hi) const {
+    const int lower = resize_floor_[o];
+    const int upper = std::min(lower + 1, clip_.size - 1);
+    auto value = [&](int i) { return i < lo || i > hi ? 0.0 : kernel_[std::abs(clip_.start + i - centre)]; };
+    return value(lower) * (1 - resize_weight_[o]) + value(upper) * resize_weight_[o];
+}
+
+void perception::gaussian_vector(int centre, int lo, int hi, float scale, float* out) const {
+    const int n = p_.size;
+    const float* unmasked = gaussian_table_.data() + static_cast<std::size_t>(centre) * n;
+    for (int o = 0; o < n; ++o) {
+        out[o] = scale * unmasked[o];
+    }
+    if (lo == 0 && hi == clip_.size - 1) {
+        return;
+    }
+    for (int o = 0; o < n; ++o) {  // outputs that read a cell beyond a wall
+        const int lower = resize_floor_[o];
+        if (lower < lo || std::min(lower + 1, clip_.size - 1) > hi) {
+            out[o] = scale * static_cast<float>(resized_gaussian(centre, o, lo, hi));
+        }
+    }
+}
+
+void perception::mask_vector(int lo, int hi, float* out) const {
+    for (int o = 0; o < p_.size; ++o) {
+        const int lower = resize_floor_[o];
+        const int upper = std::min(lower + 1, clip_.size - 1);
+        const double a = lower < lo || lower > hi ? 0.0 : 1.0;
+        const double b = upper < lo || upper > hi ? 0.0 : 1.0;
+        out[o] = static_cast<float>(a * (1 - resize_weight_[o]) + b * resize_weight_[o]);
+    }
+}
+
+namespace {
+
+using float8 = float __attribute__((vector_size(32)));
+
+/// out[r][q] = wall * (1 - wall_rows[r] * wall_cols[q]) + sum_k rows[k][r] * cols[k][q]: the hot loop.
+/// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
+/// cancellation. Eight columns at a time stay in a register across all terms (`cols` and `wall_cols` have
+/// a stride of `padded`, a multiple of 8); compiled for AVX2 where the CPU has it.
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void outer_products(float* out, const float* rows,
+                                                                     const float* cols, int terms, int n, int padded,
+                                                                     float wall, const float* wall_rows,
+                                                                     const float* wall_cols) {
+    for (int r = 0; r < n; ++r) {
+        float* row = out + static_cast<std::ptrdiff_t>(r) * n;
+        for (int c = 0; c < padded; c += 8) {
+            float8 wc;
+            std::memcpy(&wc, wall_cols + c, sizeof wc);
+            float8 a = wall * (1.0F - wall_rows[r] * wc);
+            for (int k = 0; k < terms; ++k) {
+                float8 col;
+                std::memcpy(&col, cols + static_cast<std::ptrdiff_t>(k) * padded + c, sizeof col);
+                a += rows[static_cast<std::ptrdiff_t>(k) * n + r] * col;
+            }
+            if (c + 8 <= n) {
+                std::memcpy(row + c, &a, sizeof a);
+            } else {
+                for (int lane = 0; lane < n - c; ++lane) {
+                    row[c + lane] = a[lane];
+                }
+            }
+        }
+    }
+}
+
+}  // namespace
+
+pooled perception::field(const scene& s, std::span<float> out) {
+    const int n = p_.size;
+    if (out.size() != static_cast<std::size_t>(n) * n) {
+        throw std::invalid_argument("field buffer has the wrong size");
+    }
+    look(s);
+    const auto terms = static_cast<int>(view_.points.size());
+    const int padded = (n + 7) / 8 * 8;
+    cols_.assign(static_cast<std::size_t>(terms + 1) * padded, 0.0F);  // the last one holds the wall columns
+    rows_.resize(static_cast<std::size_t>(terms + 1) * n);
+    float* wall_cols = cols_.data() + static_cast<std::size_t>(terms) * padded;
+    float* wall_rows = rows_.data() + static_cast<std::size_t>(terms) * n;
+    mask_vector(view_.q_lo, view_.q_hi, wall_cols);
+    mask_vector(view_.r_lo, view_.r_hi, wall_rows);
+    for (int k = 0; k < terms; ++k) {
+        const auto& pt = view_.points[k];
+        gaussian_vector(pt.q, view_.q_lo, view_.q_hi, 1.0F, cols_.data() + static_cast<std::size_t>(k) * padded);
+        gaussian_vector(pt.r, view_.r_lo, view_.r_hi, static_cast<float>(pt.amplitude),
+                        rows_.data() + static_cast<std::size_t>(k) * n);
+    }
+    outer_products(out.data(), rows_.data(), cols_.data(), terms, n, padded, static_cast<float>(p_.wall_value),
+                   wall_rows, wall_cols);
+    const bool separable = p_.pooling == reward::sum || p_.pooling == reward::avg;
+    return separable ? pool_view() : pool<float>(out, n, p_.pooling);
+}
+
+pooled perception::pool_only(const scene& s) {
+    if (p_.pooling == reward::min || p_.pooling == reward::max) {
+        std::vector<float> f(static_cast<std::size_t>(p_.size) * p_.size);
+        return field(s, f);
+    }
+    look(s);
+    return pool_view();
 }
 
 }  // namespace maf::field

@@ -82,40 +82,53 @@ struct clip_window {
 };
 [[nodiscard]] clip_window clip_of(int size, double factor);
 
-/// The fast paths. Holds scratch buffers: one per thread.
+/// The fast paths. Holds tables and scratch buffers: one per thread.
 class perception {
 public:
     explicit perception(params p);
 
     [[nodiscard]] const params& parameters() const noexcept { return p_; }
 
-    /// The full field into `out` (size * size floats, row-major).
-    void field(const scene& s, std::span<float> out);
-    /// The 3x3 pooled values without the field (sum and avg; min and max build the field).
+    /// The full field into `out` (size * size floats, row-major); returns its pooled values (computed from
+    /// the separable terms in double, so `decide` gives the same action as `pool_only`).
+    pooled field(const scene& s, std::span<float> out);
+    /// The 3x3 pooled values without the field, in O(points) (sum and avg; min and max build the field).
     [[nodiscard]] pooled pool_only(const scene& s);
 
 private:
-    /// Builds the separable terms of `s`: amplitude_k * col_k (along x) (x) row_k (along y), and the walls.
-    void build_terms(const scene& s);
-    void add_gaussian(int q, int r, double amplitude);
-    void resize(std::span<const double> clipped, std::span<double> out) const;
+    /// The kept points, their cells and the wall ranges of one scene, in clip coordinates.
+    struct view {
+        struct point {
+            int q;
+            int r;
+            double amplitude;
+        };
+        std::vector<point> points;
+        int q_lo, q_hi, r_lo, r_hi;  // inclusive ranges of clip cells inside the walls (lo > hi: none)
+        bool walls;                  // any clip cell beyond a wall
+    };
+    void look(const scene& s);
+    /// The resized, wall-masked gaussian of centre cell `c` along one axis, into `out` (size values).
+    void gaussian_vector(int c, int lo, int hi, float scale, float* out) const;
+    /// Output `o` of the resized gaussian of centre cell `c`, clip cells outside [lo, hi] zeroed.
+    [[nodiscard]] double resized_gaussian(int c, int o, int lo, int hi) const;
+    /// The resized wall mask along one axis (1 inside the walls), into `out` (size values).
+    void mask_vector(int lo, int hi, float* out) const;
+    [[nodiscard]] pooled pool_view() const;
 
     params p_;
     clip_window clip_;
-    std::vector<double> resize_weight_;  // per output index: weight of floor+1
-    std::vector<int> resize_floor_;
-    std::vector<double> clipped_;        // scratch, clip_.size
-    int terms_ = 0;
-    std::vector<double> amplitude_;
-    std::vector<double> cols_;           // terms_ x size: along x (columns q)
-    std::vector<double> rows_;           // terms_ x size: along y (rows r)
-    std::vector<double> col_mask_;       // 1 inside the walls along x, pre-clip
-    std::vector<double> row_mask_;
-    bool walls_ = false;                 // any wall cell in view
-    std::vector<double> wall_cols_;      // resized masks: the wall term is wall * (1 - cols (x) rows)
-    std::vector<double> wall_rows_;
-    std::vector<float> colsf_;
-    std::vector<float> rowsf_;
+    int block_;
+    std::vector<double> kernel_;         // exp(-d^2 / 2 sigma^2) for d = 0 .. size
+    std::vector<int> resize_floor_;      // per output index: the input cell below it
+    std::vector<double> resize_weight_;  // per output index: the weight of the cell above
+    // prefix_[(c * 3 + b) * (clip + 1) + i]: sum over clip cells < i of (block b's resize weight) * gaussian(c)
+    std::vector<double> prefix_;
+    std::vector<double> mask_prefix_;    // the same for a constant 1: [b * (clip + 1) + i]
+    view view_;
+    std::vector<float> gaussian_table_;  // [c * size + o]: the resized gaussian of centre cell c, no walls
+    std::vector<float> cols_;
+    std::vector<float> rows_;
 };
 
 }  // namespace maf::field

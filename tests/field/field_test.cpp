@@ -103,8 +103,9 @@ TEST(golden, fast_paths_match_the_reference_implementation) {
     for (const auto& c : load_golden()) {
         perception fast(c.p);
         std::vector<float> f(static_cast<std::size_t>(c.p.size) * c.p.size);
-        fast.field(c.s, f);
+        const auto from_terms = fast.field(c.s, f);
         EXPECT_LE(max_abs_diff(f, c.expected["field"], c.p.size), 1e-5);
+        EXPECT_LE(max_pool_diff(from_terms, c.expected["pooled_sum"]), 1e-4);
         const auto g = pool<float>(f, c.p.size, reward::sum);
         EXPECT_LE(max_pool_diff(g, c.expected["pooled_sum"]), 1e-4);
         EXPECT_EQ(to_string(decide(g)), c.expected["action"].get<std::string>());
@@ -152,7 +153,7 @@ TEST(fast_paths, full_field_matches_the_reference_path_on_random_scenes) {
         perception fast(p);
         const auto expected = reference_field(s, p);
         std::vector<float> f(expected.size());
-        fast.field(s, f);
+        static_cast<void>(fast.field(s, f));
         double worst = 0;
         for (std::size_t k = 0; k < f.size(); ++k) {
             worst = std::max(worst, std::abs(f[k] - expected[k]));
@@ -171,7 +172,7 @@ TEST(fast_paths, decision_only_path_decides_as_the_full_path_on_100000_random_sc
         params p;
         const scene s = scenes.next(p);
         perception fast(p);
-        fast.field(s, f);
+        static_cast<void>(fast.field(s, f));
         const action full = decide(pool<float>(f, p.size, reward::sum));
         const auto only = fast.pool_only(s);
         const auto dense = pool<float>(f, p.size, reward::sum);
