@@ -11,6 +11,11 @@ add_library(maf_core SHARED
   comm/redis_communicator.cpp
   sim/hello_world.cpp
   field/field.cpp
+  sim/swarm.cpp
+  sim/virtual_drone.cpp
+  control/controllers.cpp
+  record/npy.cpp
+  record/loggers.cpp
 )
 add_library(maf::core ALIAS maf_core)
 # The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.

@@ -40,6 +40,7 @@ struct registration {
     std::string description;  ///< one line, shown by `maf plugins`
     std::string origin;       ///< "built-in" or the plugin's path
     std::variant<component_factory, controller_factory, communicator_factory> factory;
+    double default_delay_ms = 1000;  ///< the period when the config gives no `delay` (T::default_delay_ms)
 };
 
 /// Classes by name. Owned by a runtime (not a process-wide singleton); a plugin's classes stay
@@ -53,7 +54,8 @@ public:
 
     /// Registers `T` under `name`; its kind follows from its base class. Component types are built
     /// from `component_args&`, controllers from `config_reader&`, communicators from
-    /// `(config_reader&, const communicator_options&)`. A name already taken is an error.
+    /// `(config_reader&, const communicator_options&)`. A component's period defaults to
+    /// `T::default_delay_ms` when it declares one, else 1000 ms. A name already taken is an error.
     template <class T>
     void add(std::string name, std::string description) {
         if constexpr (std::is_base_of_v<communicator, T>) {
@@ -72,13 +74,19 @@ public:
             static_assert(std::is_base_of_v<agent, T> || std::is_base_of_v<environment, T> ||
                               std::is_base_of_v<log_handler, T>,
                           "a component derives from maf::agent, maf::environment or maf::log_handler");
+            double delay_ms = 1000;
+            if constexpr (requires { T::default_delay_ms; }) {
+                delay_ms = T::default_delay_ms;
+            }
             add(k, std::move(name), std::move(description),
-                component_factory([](component_args& a) { return std::unique_ptr<component>(std::make_unique<T>(a)); }));
+                component_factory([](component_args& a) { return std::unique_ptr<component>(std::make_unique<T>(a)); }),
+                delay_ms);
         }
     }
 
     void add(kind what, std::string name, std::string description,
-             std::variant<component_factory, controller_factory, communicator_factory> factory);
+             std::variant<component_factory, controller_factory, communicator_factory> factory,
+             double default_delay_ms = 1000);
 
     /// Loads a plugin: a shared library exporting `maf_plugin_abi` and `maf_register_plugin`
     /// (write them with MAF_PLUGIN, maf/plugin.hpp). Throws std::runtime_error saying what went wrong.

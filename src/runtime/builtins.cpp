@@ -1,7 +1,10 @@
 #include "comm/memory_communicator.hpp"
 #include "comm/redis_communicator.hpp"
 #include "maf/registry.hpp"
+#include "control/controllers.hpp"
+#include "record/loggers.hpp"
 #include "sim/hello_world.hpp"
+#include "sim/virtual_drone.hpp"
 
 namespace maf {
 
@@ -10,6 +13,9 @@ void register_builtins(registry& r) {
                                "embedded default: threads of one process share states without copies");
     r.add<redis_communicator>("RedisCommunicator", "shares states through a Redis server, across processes and machines");
     hello_world::register_classes(r);
+    swarm::register_classes(r);
+    control::register_classes(r);
+    record::register_classes(r);
 }
 
 }  // namespace maf

@@ -122,7 +122,13 @@ config_reader config_reader::object(std::string_view key) {
     if (value != nullptr && !value->is_object()) {
         throw config_error(path_of(key), "expected an object, found " + describe(*value));
     }
-    node& child = tree_->nodes.emplace_back(node{value == nullptr ? &empty : value, path_of(key), {}});
+    const std::string path = path_of(key);
+    for (node& existing : tree_->nodes) {
+        if (existing.path == path) {  // asked for again: the known keys accumulate in one node
+            return config_reader(tree_, &existing);
+        }
+    }
+    node& child = tree_->nodes.emplace_back(node{value == nullptr ? &empty : value, path, {}});
     return config_reader(tree_, &child);
 }
 

@@ -14,8 +14,6 @@ namespace {
 constexpr std::array<std::pair<std::string_view, kind>, 3> component_sections{
     {{"environments", kind::environment}, {"agents", kind::agent}, {"log_handlers", kind::log_handler}}};
 
-constexpr double default_delay_ms = 1000.0;  // the paper's period
-
 std::string index_path(std::string_view section, std::size_t i) { return fmt::format("{}[{}]", section, i); }
 
 const registration& find_class(const registry& reg, kind what, const std::string& name, const std::string& path) {
@@ -174,7 +172,7 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
         cc.finish();
     }
     config_reader config(spec.config, spec.path + ".params.config");
-    static_cast<void>(config.positive("delay", default_delay_ms));  // read by the runtime; known to every component
+    static_cast<void>(config.positive("delay", r.default_delay_ms));  // read by the runtime; known to every component
     component_args args(config, std::move(ctrl), controller_path, spec.controller_class);
     auto c = std::get<component_factory>(r.factory)(args);
     config.finish();
@@ -303,8 +301,8 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
                                    fmt::format("agent id \"{}\" is used by another agent", spec.id));
             }
             static_cast<void>(build_component(spec, reg));
-            spec.period = std::chrono::nanoseconds(
-                static_cast<std::int64_t>(spec.config.value("delay", default_delay_ms) * 1e6));
+            const double delay_ms = spec.config.value("delay", reg.find(what, spec.class_name)->default_delay_ms);
+            spec.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
 
             // One instance per distinct communicator configuration.
             auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(), [&](const auto& c) {

@@ -39,14 +39,15 @@ registry::~registry() {
 }
 
 void registry::add(kind what, std::string name, std::string description,
-                   std::variant<component_factory, controller_factory, communicator_factory> factory) {
+                   std::variant<component_factory, controller_factory, communicator_factory> factory,
+                   double default_delay_ms) {
     for (const auto& e : entries_) {
         if (e.name == name) {
             throw std::runtime_error(fmt::format("class name \"{}\" registered by {} is already registered by {}", name,
                                                  origin_, e.origin));
         }
     }
-    entries_.push_back({what, std::move(name), std::move(description), origin_, std::move(factory)});
+    entries_.push_back({what, std::move(name), std::move(description), origin_, std::move(factory), default_delay_ms});
 }
 
 void registry::load_plugin(const std::filesystem::path& path) {

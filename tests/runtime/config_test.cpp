@@ -63,6 +63,14 @@ TEST(config_reader, finish_rejects_unknown_keys_in_nested_objects_with_a_suggest
     }
 }
 
+TEST(config_reader, an_object_read_twice_knows_the_keys_of_both_reads) {
+    const json j = {{"initial_position", {{"x", 1}, {"z", 2}}}};
+    config_reader r(j, "");
+    EXPECT_EQ(r.object("initial_position").optional<double>("x", 0), 1);
+    EXPECT_EQ(r.object("initial_position").optional<double>("z", 0), 2);
+    EXPECT_NO_THROW(r.finish());
+}
+
 TEST(config_reader, rejects_a_non_object) {
     const json j = json::array();
     EXPECT_THROW(config_reader(j, "run"), config_error);

@@ -1,0 +1,84 @@
+#include "record/loggers.hpp"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "maf/registry.hpp"
+#include "record/csv.hpp"
+#include "sim/swarm.hpp"
+
+namespace maf::record {
+
+namespace {
+
+std::ofstream open_csv(const std::filesystem::path& file, std::string_view header) {
+    std::ofstream out(file);
+    if (!out) {
+        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
+    }
+    out << header << '\n';
+    return out;
+}
+
+}  // namespace
+
+position_logger::position_logger(component_args& args) {
+    static_cast<void>(args.config.optional<std::string>("experiment_dir", ""));  // the reference's key
+}
+
+void position_logger::init(context& ctx) {
+    positions_ = open_csv(ctx.run_dir() / "positions.csv", "time_s,agent_id,x,y,z,action");
+    points_ = open_csv(ctx.run_dir() / "points_of_interest.csv", "time_s,index,x,y");
+}
+
+void position_logger::step(context& ctx, const tick& t) {
+    std::string rows;
+    for (const auto& e : ctx.comm().read_all<swarm::drone_state>(swarm::drones_channel)) {
+        const auto& s = *e.state;
+        rows += fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f},{}\n", t.seconds(), csv_field(e.id), s.x, s.y, s.z,
+                            s.action);
+    }
+    positions_ << rows << std::flush;
+    rows.clear();
+    std::size_t index = 0;
+    for (const auto& w : ctx.comm().read_all<swarm::world_state>(swarm::world_channel)) {
+        for (const auto& p : w.state->points_of_interest) {
+            rows += fmt::format("{:.3f},{},{:.6f},{:.6f}\n", t.seconds(), index++, p.x, p.y);
+        }
+    }
+    points_ << rows << std::flush;
+}
+
+field_state_logger::field_state_logger(component_args& args)
+    : agent_id_(args.config.required<std::string>("agent_id")) {
+    static_cast<void>(args.config.optional<std::string>("experiment_dir", ""));
+}
+
+void field_state_logger::init(context& ctx) {
+    const auto dir = ctx.run_dir() / "fields";
+    std::filesystem::create_directories(dir);
+    index_ = open_csv(dir / (agent_id_ + ".csv"), "frame,time_s,action");
+}
+
+void field_state_logger::step(context& ctx, const tick& t) {
+    const auto s = ctx.comm().read<swarm::drone_state>(swarm::drones_channel, agent_id_);
+    if (!s || s->field.empty()) {
+        return;
+    }
+    if (!frames_) {
+        const auto n = static_cast<std::size_t>(std::lround(std::sqrt(static_cast<double>(s->field.size()))));
+        frames_ = std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (agent_id_ + ".npy"),
+                                               std::vector<std::size_t>{n, n});
+    }
+    index_ << fmt::format("{},{:.3f},{}\n", frames_->frames(), t.seconds(), s->action);
+    frames_->append(s->field);
+    index_.flush();
+}
+
+void register_classes(registry& r) {
+    r.add<position_logger>("PositionLogger", "records every drone's position and the points of interest as CSV");
+    r.add<field_state_logger>("FieldStateLogger", "records one agent's fields as .npy frames with a CSV index");
+}
+
+}  // namespace maf::record

@@ -1,0 +1,45 @@
+#pragma once
+// Log handlers of the swarm experiments: positions and one agent's fields, for pandas and numpy.
+
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "maf/component.hpp"
+#include "maf/registry.hpp"
+#include "record/npy.hpp"
+
+namespace maf::record {
+
+/// positions.csv (time_s,agent_id,x,y,z,action; a row per agent per step) and
+/// points_of_interest.csv (time_s,index,x,y).
+class position_logger final : public log_handler {
+public:
+    static constexpr double default_delay_ms = 100;
+    explicit position_logger(component_args& args);
+    void init(context& ctx) override;
+    void step(context& ctx, const tick& t) override;
+
+private:
+    std::ofstream positions_;
+    std::ofstream points_;
+};
+
+/// fields/<agent_id>.npy (frames x size x size, float32) and fields/<agent_id>.csv (frame,time_s,action)
+/// of one agent that publishes its field.
+class field_state_logger final : public log_handler {
+public:
+    static constexpr double default_delay_ms = 100;
+    explicit field_state_logger(component_args& args);
+    void init(context& ctx) override;
+    void step(context& ctx, const tick& t) override;
+
+private:
+    std::string agent_id_;
+    std::unique_ptr<npy_writer> frames_;
+    std::ofstream index_;
+};
+
+void register_classes(registry& r);
+
+}  // namespace maf::record

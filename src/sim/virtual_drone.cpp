@@ -1,0 +1,114 @@
+#include "sim/virtual_drone.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "maf/registry.hpp"
+
+namespace maf::swarm {
+
+namespace {
+
+field::params drone_perception(component_args& args, const control::drone_controller* controller) {
+    field::params p = read_perception(args.config);
+    if (const auto* pc = dynamic_cast<const control::pooling_controller*>(controller)) {
+        p.pooling = pc->pooling();
+    }
+    return p;
+}
+
+}  // namespace
+
+virtual_drone::virtual_drone(component_args& args)
+    : controller_(args.take_controller<control::drone_controller>(
+          "a drone controller such as HillClimbingController or GoToPointController")),
+      id_(args.config.required<std::string>("agent_id")),
+      delay_s_(args.config.positive("delay", default_delay_ms) / 1000),
+      max_vel_(args.config.optional<double>("max_vel", 0.35)),
+      default_height_(args.config.optional<double>("default_height", 0.55)),
+      total_time_s_(args.config.positive("total_time", 600)),
+      normalise_diagonals_(args.config.optional<bool>("normalise_diagonals", false)),
+      record_field_(args.config.optional<bool>("record_field", true)),
+      publish_field_(args.config.optional<bool>("publish_field", true)),
+      perception_(drone_perception(args, controller_.get())) {
+    args.config.check(max_vel_ >= 0, "max_vel", fmt::format("must be >= 0, found {}", max_vel_));
+    const field::vec2 start = read_point(args.config, "initial_position", {0, 0});
+    state_.x = start.x;
+    state_.y = start.y;
+    state_.z = args.config.object("initial_position").optional<double>("z", 0);
+    if (record_field_) {
+        const auto n = static_cast<std::size_t>(perception_.parameters().size);
+        field_.assign(n * n, 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
+    }
+}
+
+void virtual_drone::step(context& ctx, const tick& t) {
+    if (t.seconds() >= total_time_s_) {
+        return;
+    }
+    const field::action a = controller_->predict({{state_.x, state_.y}, field_, pooled_});
+    const field::vec2 d = field::direction(a, normalise_diagonals_);
+    state_.x += d.x * max_vel_ * delay_s_;
+    state_.y += d.y * max_vel_ * delay_s_;
+    state_.z = default_height_;
+    state_.action = field::to_string(a);
+
+    world_state world{{-INFINITY, INFINITY, -INFINITY, INFINITY}, {}};
+    const auto worlds = ctx.comm().read_all<world_state>(world_channel);
+    if (!worlds.empty()) {
+        world.space_limit = worlds.front().state->space_limit;
+        for (const auto& w : worlds) {
+            world.points_of_interest.insert(world.points_of_interest.end(), w.state->points_of_interest.begin(),
+                                            w.state->points_of_interest.end());
+        }
+    }
+    neighbours_.clear();
+    for (const auto& e : ctx.comm().read_all<drone_state>(drones_channel)) {
+        if (e.id != id_) {
+            neighbours_.push_back({e.state->x, e.state->y});
+        }
+    }
+    const field::scene s{{state_.x, state_.y}, neighbours_, world.points_of_interest, world.space_limit};
+    pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
+
+    auto published = std::make_shared<drone_state>(state_);
+    if (publish_field_) {
+        published->field = field_;
+    }
+    ctx.comm().publish<drone_state>(drones_channel, id_, std::move(published));
+}
+
+field_environment::field_environment(component_args& args)
+    : world_{read_limits(args.config, "space_limit"), {}},
+      center_(read_point(args.config, "rotation_center", {0, 0})),
+      theta_rad_(args.config.optional<double>("theta", 0) * std::numbers::pi / 180) {
+    if (const json* list = args.config.raw("modulations")) {
+        args.config.check(list->is_array(), "modulations", "expected an array of {x, y} points");
+        for (std::size_t i = 0; i < list->size(); ++i) {
+            config_reader point((*list)[i], args.config.path_of("modulations") + fmt::format("[{}]", i));
+            world_.points_of_interest.push_back({point.required<double>("x"), point.required<double>("y")});
+            point.finish();
+        }
+    }
+}
+
+void field_environment::step(context& ctx, const tick& t) {
+    static_cast<void>(t);
+    const double c = std::cos(theta_rad_);
+    const double s = std::sin(theta_rad_);
+    for (auto& p : world_.points_of_interest) {
+        const double dx = p.x - center_.x;
+        const double dy = p.y - center_.y;
+        p = {center_.x + c * dx - s * dy, center_.y + s * dx + c * dy};
+    }
+    ctx.comm().publish(world_channel, ctx.id(), world_);
+}
+
+void register_classes(registry& r) {
+    r.add<virtual_drone>("VirtualDrone2D", "simulated 2D drone that perceives the field-modulation map");
+    r.add<field_environment>("FieldModulationEnvironment", "arena walls and rotating points of interest");
+}
+
+}  // namespace maf::swarm

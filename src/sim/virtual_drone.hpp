@@ -1,0 +1,59 @@
+#pragma once
+// The simulated drone and the environment of the field-modulation experiments.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "control/controllers.hpp"
+#include "field/field.hpp"
+#include "maf/component.hpp"
+#include "maf/registry.hpp"
+#include "sim/swarm.hpp"
+
+namespace maf::swarm {
+
+/// VirtualDrone2D (spec "Simulated drone"): each step its controller picks an action from the current
+/// state; it moves by velocity * delay at `default_height`, perceives the field at its new position from
+/// the others' latest positions and the environment, and publishes its state. It holds its position
+/// after `total_time` seconds.
+class virtual_drone final : public agent {
+public:
+    static constexpr double default_delay_ms = 100;
+    explicit virtual_drone(component_args& args);
+    void step(context& ctx, const tick& t) override;
+
+private:
+    std::unique_ptr<control::drone_controller> controller_;
+    std::string id_;
+    double delay_s_;
+    double max_vel_;
+    double default_height_;
+    double total_time_s_;
+    bool normalise_diagonals_;
+    bool record_field_;  ///< materialise the field (else decide from pooled values only)
+    bool publish_field_;
+    field::perception perception_;
+    drone_state state_;
+    std::vector<float> field_;
+    field::pooled pooled_{};
+    std::vector<field::vec2> neighbours_;
+};
+
+/// FieldModulationEnvironment: the walls (`space_limit`) and the points of interest (`modulations`),
+/// rotated by `theta` degrees counter-clockwise about `rotation_center` before each publish.
+class field_environment final : public environment {
+public:
+    static constexpr double default_delay_ms = 100;
+    explicit field_environment(component_args& args);
+    void step(context& ctx, const tick& t) override;
+
+private:
+    world_state world_;
+    field::vec2 center_;
+    double theta_rad_;
+};
+
+void register_classes(registry& r);
+
+}  // namespace maf::swarm
