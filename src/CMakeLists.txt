@@ -16,6 +16,7 @@ add_library(maf_core SHARED
   control/controllers.cpp
   record/npy.cpp
   record/loggers.cpp
+  record/metrics.cpp
 )
 add_library(maf::core ALIAS maf_core)
 # The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.

@@ -35,3 +35,5 @@ maf_test(field_tests field/field_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.
 maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp
                            integration/failure_test.cpp)
+# Scenario tests: small experiments judged by their outcome.
+maf_test(scenario_tests scenario/hypotheses_test.cpp)

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "commands.hpp"
 #include "maf/registry.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
@@ -89,6 +90,30 @@ int main(int argc, char** argv) {
     plugins->add_option("--plugin", plugin_files, "also load this plugin library (repeatable)");
     plugins->add_option("--config", config_file, "also load the plugins this experiment lists")->check(CLI::ExistingFile);
 
+    std::string scenario;
+    bool reference = false;
+    auto* field = app.add_subcommand("field", "what an agent perceives in a scenario: field, 3x3 pooling and action");
+    field->add_option("scenario", scenario, "a scenario, or {\"cases\": [...]}, in the golden file's schema")
+        ->required()
+        ->check(CLI::ExistingFile);
+    field->add_flag("--reference", reference, "use the plain reference implementation instead of the fast path");
+
+    std::string metrics_dir;
+    double threshold = 0.3;
+    auto* metrics = app.add_subcommand("metrics", "figures of a recorded run: distances, encounters, limits, paths");
+    metrics->add_option("run_dir", metrics_dir, "a run directory with positions.csv")->required()->check(CLI::ExistingDirectory);
+    metrics->add_option("--threshold", threshold, "distance below which two agents count as a close encounter (m)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+
+    int repetitions = 15;
+    auto* bench = app.add_subcommand("bench", "measure speed");
+    bench->require_subcommand(1);
+    auto* bench_perception = bench->add_subcommand("perception", "median times of one perception step, as JSON");
+    bench_perception->add_option("--repetitions", repetitions, "batches to take the median of")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000));
+
     std::string run_dir;
     std::string component;
     std::string run_id;
@@ -143,6 +168,15 @@ int main(int argc, char** argv) {
                 static_cast<void>(load(config_file, overrides, reg));
             }
             return print_plugins(reg);
+        }
+        if (*field) {
+            return maf::cli::field_command(scenario, reference);
+        }
+        if (*metrics) {
+            return maf::cli::metrics_command(metrics_dir, threshold);
+        }
+        if (*bench_perception) {
+            return maf::cli::bench_perception(repetitions);
         }
         install_signal_handlers();
         return maf::run_child(run_dir, component, run_id, options);

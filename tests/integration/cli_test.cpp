@@ -145,5 +145,52 @@ TEST(cli, an_experiment_with_a_missing_plugin_is_a_config_error) {
     EXPECT_NE(r.err.find("libnothere.so does not exist"), std::string::npos) << r.err;
 }
 
+TEST(cli, field_reproduces_the_golden_cases_with_both_paths) {
+    const auto golden = json::parse(read_file(shared_dir() / "golden" / "fields.json"));
+    for (const std::vector<std::string> extra : {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
+        std::vector<std::string> args{"field", (shared_dir() / "golden" / "fields.json").string()};
+        args.insert(args.end(), extra.begin(), extra.end());
+        const auto r = run_maf(args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const auto results = json::parse(r.out)["results"];
+        ASSERT_EQ(results.size(), golden["cases"].size());
+        for (std::size_t i = 0; i < results.size(); ++i) {
+            EXPECT_EQ(results[i]["action"], golden["cases"][i]["action"]) << i;
+            double worst = 0;
+            for (std::size_t row = 0; row < 84; ++row) {
+                for (std::size_t q = 0; q < 84; ++q) {
+                    worst = std::max(worst, std::abs(results[i]["field"][row][q].get<double>() -
+                                                     golden["cases"][i]["field"][row][q].get<double>()));
+                }
+            }
+            EXPECT_LE(worst, 1e-5) << i;
+        }
+    }
+}
+
+TEST(cli, field_reads_one_scenario_and_reports_its_errors_by_path) {
+    temp_dir dir;
+    const auto ok = dir.write_json("one.json", {{"center", {0, 0}}, {"points_of_interest", {{0.3, 0}}}});
+    const auto r = run_maf({"field", ok.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = json::parse(r.out);
+    EXPECT_EQ(out["action"], "FRONT");  // the only point of interest lies ahead (+x)
+    EXPECT_EQ(out["field"].size(), 84U);
+    EXPECT_EQ(out["pooled_sum"].size(), 3U);
+    const auto bad = dir.write_json("bad.json", {{"center", {0, 0}}, {"neighbours", {{1, "a"}}}});
+    const auto e = run_maf({"field", bad.string()});
+    EXPECT_EQ(e.exit_code, 2);
+    EXPECT_NE(e.err.find("neighbours[0]"), std::string::npos) << e.err;
+}
+
+TEST(cli, bench_perception_prints_the_medians_as_json) {
+    const auto r = run_maf({"bench", "perception", "--repetitions", "3"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = json::parse(r.out);
+    EXPECT_GT(out["full_step_us"].get<double>(), 0);
+    EXPECT_GT(out["decision_step_us"].get<double>(), 0);
+    EXPECT_GT(out["reference_step_us"].get<double>(), 0);
+}
+
 }  // namespace
 }  // namespace maf::test

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <signal.h>
+#include <regex>
 #include <sstream>
 
 #include "support.hpp"
@@ -49,10 +50,14 @@ TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400)
     temp_dir dir;
     const auto r = run_maf({"run", reference.string(), "--duration", "3.5"}, dir.path());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_NE(r.out.find("[[HelloWorldController says hello 1] | [HelloWorldAgent says hello 1]] | "
-                         "[HelloWorldEnvironment says hello"),
-              std::string::npos)
-        << r.out;
+    // In real time the processes' phases decide which counters meet; the shape is the paper's.
+    const std::regex message(R"(\[\[HelloWorldController says hello (\d+)\] \| \[HelloWorldAgent says hello \1\]\] \| \[HelloWorldEnvironment says hello \d+\])");
+    std::istringstream printed(r.out);
+    int full = 0;
+    for (std::string line; std::getline(printed, line);) {
+        full += std::regex_match(line, message) ? 1 : 0;
+    }
+    EXPECT_GE(full, 2) << r.out;
     EXPECT_NE(r.err.find("started as process"), std::string::npos);
     EXPECT_EQ(server.key_count(), 0) << "the run's keys are removed at the end";
     const auto run = std::filesystem::directory_iterator(dir.path() / "runs" / "hello_world")->path();

@@ -1,0 +1,19 @@
+#pragma once
+// Subcommands of maf beyond run/validate/plugins, each taking its parsed options.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace maf::cli {
+
+/// `maf field SCENARIO.json [--reference]`: the field, its 3x3 pooling and the action, as JSON on stdout.
+int field_command(const std::filesystem::path& scenario, bool reference);
+
+/// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
+int metrics_command(const std::filesystem::path& run_dir, double threshold);
+
+/// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
+int bench_perception(int repetitions);
+
+}  // namespace maf::cli

@@ -1,0 +1,123 @@
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "field/field.hpp"
+#include "maf/config.hpp"
+#include "record/metrics.hpp"
+#include "runtime/experiment.hpp"
+
+namespace maf::cli {
+
+namespace {
+
+std::vector<field::vec2> read_points(config_reader& r, std::string_view key) {
+    std::vector<field::vec2> out;
+    const json* list = r.raw(key);
+    if (list == nullptr) {
+        return out;
+    }
+    r.check(list->is_array(), key, "expected an array of [x, y] pairs");
+    for (std::size_t i = 0; i < list->size(); ++i) {
+        const json& p = (*list)[i];
+        if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number()) {
+            throw config_error(r.path_of(key) + fmt::format("[{}]", i), "expected [x, y], found " + describe(p));
+        }
+        out.push_back({p[0].get<double>(), p[1].get<double>()});
+    }
+    return out;
+}
+
+field::vec2 read_pair(config_reader& r, std::string_view key, std::optional<field::vec2> fallback) {
+    const json* p = r.raw(key);
+    if (p == nullptr) {
+        if (fallback) {
+            return *fallback;
+        }
+        throw config_error(r.path_of(key), "required key is missing");
+    }
+    if (!p->is_array() || p->size() != 2 || !(*p)[0].is_number() || !(*p)[1].is_number()) {
+        throw config_error(r.path_of(key), "expected [x, y], found " + describe(*p));
+    }
+    return {(*p)[0].get<double>(), (*p)[1].get<double>()};
+}
+
+/// One case of the golden file's schema, evaluated.
+json evaluate(const json& c, const std::string& path, bool reference) {
+    config_reader r(c, path);
+    const auto neighbours = read_points(r, "neighbours");
+    const auto points = read_points(r, "points_of_interest");
+    field::params p;
+    p.vicinity = read_pair(r, "vicinity_limit", p.vicinity);
+    if (const json* size = r.raw("field_size")) {
+        const bool pair = size->is_array() && size->size() == 2 && (*size)[0].is_number_integer() && (*size)[0] == (*size)[1];
+        r.check(size->is_number_integer() || pair, "field_size", "expected a size or a square [size, size]");
+        p.size = size->is_array() ? (*size)[0].get<int>() : size->get<int>();
+    }
+    p.clip_size_factor = r.optional<double>("clip_size_factor", p.clip_size_factor);
+    p.sigma = r.positive("sigma", p.sigma);
+    p.neighbour_amplitude = r.optional<double>("neighbour_amplitude", p.neighbour_amplitude);
+    p.poi_amplitude = r.optional<double>("poi_amplitude", p.poi_amplitude);
+    p.wall_value = r.optional<double>("wall_value", p.wall_value);
+    const auto pooling = r.optional<std::string>("pooling", "sum");
+    const auto reward = field::parse_reward(pooling);
+    r.check(reward.has_value(), "pooling", "expected sum, avg, min or max");
+    p.pooling = *reward;
+    config_reader l = r.object("space_limit");
+    const field::limits d;
+    const field::limits limits{l.optional<double>("x_min", d.x_min), l.optional<double>("x_max", d.x_max),
+                               l.optional<double>("y_min", d.y_min), l.optional<double>("y_max", d.y_max)};
+    const field::scene s{read_pair(r, "center", std::nullopt), neighbours, points, limits};
+    for (const auto* expected : {"field", "pooled_sum", "action"}) {
+        static_cast<void>(r.raw(expected));  // a golden case carries its expected outputs: accepted, ignored
+    }
+    r.finish();
+
+    std::vector<float> values(static_cast<std::size_t>(p.size) * p.size);
+    field::pooled g{};
+    if (reference) {
+        const auto f = field::reference_field(s, p);
+        std::copy(f.begin(), f.end(), values.begin());
+        g = field::pool<double>(f, p.size, p.pooling);
+    } else {
+        field::perception fast(p);
+        g = fast.field(s, values);
+    }
+    json rows = json::array();
+    for (int row = 0; row < p.size; ++row) {
+        rows.push_back(std::vector<float>(values.begin() + static_cast<std::ptrdiff_t>(row) * p.size,
+                                          values.begin() + static_cast<std::ptrdiff_t>(row + 1) * p.size));
+    }
+    json pooled = json::array();
+    for (int i = 0; i < 3; ++i) {
+        pooled.push_back({g[3 * i], g[3 * i + 1], g[3 * i + 2]});
+    }
+    return {{"field", rows}, {"pooled_" + pooling, pooled}, {"action", field::to_string(field::decide(g))}};
+}
+
+}  // namespace
+
+int field_command(const std::filesystem::path& scenario, bool reference) {
+    const json doc = read_json_file(scenario);
+    if (doc.is_object() && doc.contains("cases")) {
+        if (!doc["cases"].is_array()) {
+            throw config_error("cases", "expected an array of scenarios");
+        }
+        json results = json::array();
+        for (std::size_t i = 0; i < doc["cases"].size(); ++i) {
+            results.push_back(evaluate(doc["cases"][i], fmt::format("cases[{}]", i), reference));
+        }
+        std::cout << json{{"results", results}}.dump() << '\n';
+    } else {
+        std::cout << evaluate(doc, "", reference).dump() << '\n';
+    }
+    return 0;
+}
+
+int metrics_command(const std::filesystem::path& run_dir, double threshold) {
+    std::cout << record::run_metrics(run_dir, threshold).dump(2) << '\n';
+    return 0;
+}
+
+}  // namespace maf::cli
