@@ -147,7 +147,7 @@ TEST(cli, an_experiment_with_a_missing_plugin_is_a_config_error) {
 
 TEST(cli, field_reproduces_the_golden_cases_with_both_paths) {
     const auto golden = json::parse(read_file(shared_dir() / "golden" / "fields.json"));
-    for (const std::vector<std::string> extra : {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
+    for (const std::vector<std::string>& extra : {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
         std::vector<std::string> args{"field", (shared_dir() / "golden" / "fields.json").string()};
         args.insert(args.end(), extra.begin(), extra.end());
         const auto r = run_maf(args);
