@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -102,14 +104,34 @@ public:
     [[nodiscard]] virtual Action predict(const Input& input) = 0;
 };
 
-/// What a component's constructor receives: its `params.config`, and for agents the controller
-/// that `params.controller` describes.
+/// Immutable values that the components of one run share, built once by the first that asks
+/// (lookup tables for ten thousand agents of one kind, say). Owned by the runtime, not process-wide.
+class shared_values {
+public:
+    template <class T, class F>
+    [[nodiscard]] std::shared_ptr<const T> get(const std::string& key, F&& make) {
+        const std::lock_guard lock(mutex_);
+        auto& slot = values_[key];
+        if (!slot) {
+            slot = std::shared_ptr<const T>(make());
+        }
+        return std::static_pointer_cast<const T>(slot);
+    }
+
+private:
+    std::mutex mutex_;
+    std::map<std::string, std::shared_ptr<const void>> values_;
+};
+
+/// What a component's constructor receives: its `params.config`, for agents the controller that
+/// `params.controller` describes, and the run's shared values.
 class component_args {
 public:
     component_args(config_reader& config, std::unique_ptr<controller> ctrl, std::string controller_path,
-                   std::string controller_class);
+                   std::string controller_class, shared_values& shared);
 
     config_reader& config;
+    shared_values& shared;
 
     /// Takes the configured controller as a `C` (usually a `controller_of<...>`); a missing or
     /// incompatible controller is a config_error naming the controller's path.

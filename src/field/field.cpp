@@ -196,74 +196,86 @@ action decide(const pooled& g) noexcept {
     return static_cast<action>(std::find_if(g.begin(), g.end(), [&](double v) { return v >= best - tie; }) - g.begin());
 }
 
-perception::perception(params p) : p_(p), clip_(clip_of(p.size, p.clip_size_factor)), block_(p.size / 3) {
-    check(p_);
-    const int n = p_.size;
-    const int c = clip_.size;
-    kernel_.resize(static_cast<std::size_t>(n) + 1);
+perception_tables::perception_tables(params parameters)
+    : p(parameters), clip(clip_of(p.size, p.clip_size_factor)), block(p.size / 3) {
+    check(p);
+    const int n = p.size;
+    const int c = clip.size;
+    kernel.resize(static_cast<std::size_t>(n) + 1);
     for (int d = 0; d <= n; ++d) {
-        kernel_[d] = std::exp(-static_cast<double>(d * d) / (2 * p_.sigma * p_.sigma));
+        kernel[d] = std::exp(-static_cast<double>(d * d) / (2 * p.sigma * p.sigma));
     }
-    resize_floor_.resize(n);
-    resize_weight_.resize(n);
+    resize_floor.resize(n);
+    resize_weight.resize(n);
     // block_weight[b][i]: how much clip cell i contributes to the sum of output block b after resizing.
     std::vector<double> block_weight(static_cast<std::size_t>(3) * c, 0.0);
     for (int o = 0; o < n; ++o) {
         const auto [lower, weight] = resize_source(o, c, n);
-        resize_floor_[o] = lower;
-        resize_weight_[o] = weight;
-        const int b = o / block_;
+        resize_floor[o] = lower;
+        resize_weight[o] = weight;
+        const int b = o / block;
         if (b < 3) {
             block_weight[static_cast<std::size_t>(b) * c + lower] += 1 - weight;
             block_weight[static_cast<std::size_t>(b) * c + std::min(lower + 1, c - 1)] += weight;
         }
     }
-    prefix_.assign(static_cast<std::size_t>(n) * 3 * (c + 1), 0.0);
-    mask_prefix_.assign(static_cast<std::size_t>(3) * (c + 1), 0.0);
+    prefix.assign(static_cast<std::size_t>(n) * 3 * (c + 1), 0.0);
+    mask_prefix.assign(static_cast<std::size_t>(3) * (c + 1), 0.0);
     for (int b = 0; b < 3; ++b) {
         for (int i = 0; i < c; ++i) {
-            mask_prefix_[b * (c + 1) + i + 1] = mask_prefix_[b * (c + 1) + i] + block_weight[b * c + i];
+            mask_prefix[b * (c + 1) + i + 1] = mask_prefix[b * (c + 1) + i] + block_weight[b * c + i];
         }
         for (int centre = 0; centre < n; ++centre) {
-            double* row = prefix_.data() + (static_cast<std::size_t>(centre) * 3 + b) * (c + 1);
+            double* row = prefix.data() + (static_cast<std::size_t>(centre) * 3 + b) * (c + 1);
             for (int i = 0; i < c; ++i) {
-                row[i + 1] = row[i] + block_weight[b * c + i] * kernel_[std::abs(clip_.start + i - centre)];
+                row[i + 1] = row[i] + block_weight[b * c + i] * kernel[std::abs(clip.start + i - centre)];
             }
         }
     }
-    gaussian_table_.resize(static_cast<std::size_t>(n) * n);
+    gaussian_table.resize(static_cast<std::size_t>(n) * n);
     for (int centre = 0; centre < n; ++centre) {
         for (int o = 0; o < n; ++o) {
-            gaussian_table_[static_cast<std::size_t>(centre) * n + o] =
+            gaussian_table[static_cast<std::size_t>(centre) * n + o] =
                 static_cast<float>(resized_gaussian(centre, o, 0, c - 1));
         }
     }
 }
 
+double perception_tables::resized_gaussian(int centre, int o, int lo, int hi) const {
+    const int lower = resize_floor[o];
+    const int upper = std::min(lower + 1, clip.size - 1);
+    auto value = [&](int i) { return i < lo || i > hi ? 0.0 : kernel[std::abs(clip.start + i - centre)]; };
+    return value(lower) * (1 - resize_weight[o]) + value(upper) * resize_weight[o];
+}
+
+perception::perception(params p) : perception(std::make_shared<const perception_tables>(p)) {}
+
+perception::perception(std::shared_ptr<const perception_tables> tables) : t_(std::move(tables)) {}
+
 void perception::look(const scene& s) {
-    const mapping map(s, p_);
+    const mapping map(s, t_->p);
     view_.points.clear();
     for (const auto& v : s.neighbours) {
-        if (in_view(v, s.center, p_.vicinity)) {
-            view_.points.push_back({map.q(v.x), map.r(v.y), p_.neighbour_amplitude});
+        if (in_view(v, s.center, t_->p.vicinity)) {
+            view_.points.push_back({map.q(v.x), map.r(v.y), t_->p.neighbour_amplitude});
         }
     }
     for (const auto& v : s.points_of_interest) {
-        if (in_view(v, s.center, p_.vicinity)) {
-            view_.points.push_back({map.q(v.x), map.r(v.y), p_.poi_amplitude});
+        if (in_view(v, s.center, t_->p.vicinity)) {
+            view_.points.push_back({map.q(v.x), map.r(v.y), t_->p.poi_amplitude});
         }
     }
     // Cells q < q_min, q > q_max, r < r_min, r > r_max are walls; in clip coordinates:
-    const int last = clip_.size - 1;
-    view_.q_lo = std::max(map.q(s.space.x_min) - clip_.start, 0);
-    view_.q_hi = std::min(map.q(s.space.x_max) - clip_.start, last);
-    view_.r_lo = std::max(map.r(s.space.y_min) - clip_.start, 0);
-    view_.r_hi = std::min(map.r(s.space.y_max) - clip_.start, last);
+    const int last = t_->clip.size - 1;
+    view_.q_lo = std::max(map.q(s.space.x_min) - t_->clip.start, 0);
+    view_.q_hi = std::min(map.q(s.space.x_max) - t_->clip.start, last);
+    view_.r_lo = std::max(map.r(s.space.y_min) - t_->clip.start, 0);
+    view_.r_hi = std::min(map.r(s.space.y_max) - t_->clip.start, last);
     view_.walls = view_.q_lo > 0 || view_.q_hi < last || view_.r_lo > 0 || view_.r_hi < last;
 }
 
 pooled perception::pool_view() const {
-    const int c1 = clip_.size + 1;
+    const int c1 = t_->clip.size + 1;
     // Block sums of a resized, masked vector are differences of prefix sums.
     auto sums = [&](const double* prefix, int lo, int hi) {
         std::array<double, 3> out{};
@@ -276,8 +288,8 @@ pooled perception::pool_view() const {
     };
     pooled g{};
     for (const auto& pt : view_.points) {
-        const auto col = sums(prefix_.data() + static_cast<std::size_t>(pt.q) * 3 * c1, view_.q_lo, view_.q_hi);
-        const auto row = sums(prefix_.data() + static_cast<std::size_t>(pt.r) * 3 * c1, view_.r_lo, view_.r_hi);
+        const auto col = sums(t_->prefix.data() + static_cast<std::size_t>(pt.q) * 3 * c1, view_.q_lo, view_.q_hi);
+        const auto row = sums(t_->prefix.data() + static_cast<std::size_t>(pt.r) * 3 * c1, view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
                 g[static_cast<std::size_t>(3 * i + j)] += pt.amplitude * row[i] * col[j];
@@ -286,53 +298,46 @@ pooled perception::pool_view() const {
     }
     if (view_.walls) {
         // Kept apart from the gaussians: wall * (1 - mask_x (x) mask_y) is exactly 0 inside the arena.
-        const auto col = sums(mask_prefix_.data(), view_.q_lo, view_.q_hi);
-        const auto row = sums(mask_prefix_.data(), view_.r_lo, view_.r_hi);
+        const auto col = sums(t_->mask_prefix.data(), view_.q_lo, view_.q_hi);
+        const auto row = sums(t_->mask_prefix.data(), view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                g[static_cast<std::size_t>(3 * i + j)] += p_.wall_value * (block_ * block_ - row[i] * col[j]);
+                g[static_cast<std::size_t>(3 * i + j)] += t_->p.wall_value * (t_->block * t_->block - row[i] * col[j]);
             }
         }
     }
-    if (p_.pooling == reward::avg) {
+    if (t_->p.pooling == reward::avg) {
         for (double& v : g) {
-            v /= block_ * block_;
+            v /= t_->block * t_->block;
         }
     }
     return g;
 }
 
-double perception::resized_gaussian(int centre, int o, int lo, int hi) const {
-    const int lower = resize_floor_[o];
-    const int upper = std::min(lower + 1, clip_.size - 1);
-    auto value = [&](int i) { return i < lo || i > hi ? 0.0 : kernel_[std::abs(clip_.start + i - centre)]; };
-    return value(lower) * (1 - resize_weight_[o]) + value(upper) * resize_weight_[o];
-}
-
 void perception::gaussian_vector(int centre, int lo, int hi, float scale, float* out) const {
-    const int n = p_.size;
-    const float* unmasked = gaussian_table_.data() + static_cast<std::size_t>(centre) * n;
+    const int n = t_->p.size;
+    const float* unmasked = t_->gaussian_table.data() + static_cast<std::size_t>(centre) * n;
     for (int o = 0; o < n; ++o) {
         out[o] = scale * unmasked[o];
     }
-    if (lo == 0 && hi == clip_.size - 1) {
+    if (lo == 0 && hi == t_->clip.size - 1) {
         return;
     }
     for (int o = 0; o < n; ++o) {  // outputs that read a cell beyond a wall
-        const int lower = resize_floor_[o];
-        if (lower < lo || std::min(lower + 1, clip_.size - 1) > hi) {
-            out[o] = scale * static_cast<float>(resized_gaussian(centre, o, lo, hi));
+        const int lower = t_->resize_floor[o];
+        if (lower < lo || std::min(lower + 1, t_->clip.size - 1) > hi) {
+            out[o] = scale * static_cast<float>(t_->resized_gaussian(centre, o, lo, hi));
         }
     }
 }
 
 void perception::mask_vector(int lo, int hi, float* out) const {
-    for (int o = 0; o < p_.size; ++o) {
-        const int lower = resize_floor_[o];
-        const int upper = std::min(lower + 1, clip_.size - 1);
+    for (int o = 0; o < t_->p.size; ++o) {
+        const int lower = t_->resize_floor[o];
+        const int upper = std::min(lower + 1, t_->clip.size - 1);
         const double a = lower < lo || lower > hi ? 0.0 : 1.0;
         const double b = upper < lo || upper > hi ? 0.0 : 1.0;
-        out[o] = static_cast<float>(a * (1 - resize_weight_[o]) + b * resize_weight_[o]);
+        out[o] = static_cast<float>(a * (1 - t_->resize_weight[o]) + b * t_->resize_weight[o]);
     }
 }
 
@@ -373,7 +378,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void outer_products(
 }  // namespace
 
 pooled perception::field(const scene& s, std::span<float> out) {
-    const int n = p_.size;
+    const int n = t_->p.size;
     if (out.size() != static_cast<std::size_t>(n) * n) {
         throw std::invalid_argument("field buffer has the wrong size");
     }
@@ -392,15 +397,15 @@ pooled perception::field(const scene& s, std::span<float> out) {
         gaussian_vector(pt.r, view_.r_lo, view_.r_hi, static_cast<float>(pt.amplitude),
                         rows_.data() + static_cast<std::size_t>(k) * n);
     }
-    outer_products(out.data(), rows_.data(), cols_.data(), terms, n, padded, static_cast<float>(p_.wall_value),
+    outer_products(out.data(), rows_.data(), cols_.data(), terms, n, padded, static_cast<float>(t_->p.wall_value),
                    wall_rows, wall_cols);
-    const bool separable = p_.pooling == reward::sum || p_.pooling == reward::avg;
-    return separable ? pool_view() : pool<float>(out, n, p_.pooling);
+    const bool separable = t_->p.pooling == reward::sum || t_->p.pooling == reward::avg;
+    return separable ? pool_view() : pool<float>(out, n, t_->p.pooling);
 }
 
 pooled perception::pool_only(const scene& s) {
-    if (p_.pooling == reward::min || p_.pooling == reward::max) {
-        std::vector<float> f(static_cast<std::size_t>(p_.size) * p_.size);
+    if (t_->p.pooling == reward::min || t_->p.pooling == reward::max) {
+        std::vector<float> f(static_cast<std::size_t>(t_->p.size) * t_->p.size);
         return field(s, f);
     }
     look(s);

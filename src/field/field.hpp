@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string_view>
@@ -82,12 +83,32 @@ struct clip_window {
 };
 [[nodiscard]] clip_window clip_of(int size, double factor);
 
-/// The fast paths. Holds tables and scratch buffers: one per thread.
+/// The immutable tables of the fast paths for one set of parameters; shared by every agent that uses them.
+struct perception_tables {
+    explicit perception_tables(params p);
+
+    params p;
+    clip_window clip;
+    int block;
+    std::vector<double> kernel;         // exp(-d^2 / 2 sigma^2) for d = 0 .. size
+    std::vector<int> resize_floor;      // per output index: the input cell below it
+    std::vector<double> resize_weight;  // per output index: the weight of the cell above
+    // prefix[(c * 3 + b) * (clip + 1) + i]: sum over clip cells < i of (block b's resize weight) * gaussian(c)
+    std::vector<double> prefix;
+    std::vector<double> mask_prefix;    // the same for a constant 1: [b * (clip + 1) + i]
+    std::vector<float> gaussian_table;  // [c * size + o]: the resized gaussian of centre cell c, no walls
+
+    /// Output `o` of the resized gaussian of centre cell `c`, clip cells outside [lo, hi] zeroed.
+    [[nodiscard]] double resized_gaussian(int c, int o, int lo, int hi) const;
+};
+
+/// The fast paths: shared tables and scratch buffers of its own (one per agent or thread).
 class perception {
 public:
     explicit perception(params p);
+    explicit perception(std::shared_ptr<const perception_tables> tables);
 
-    [[nodiscard]] const params& parameters() const noexcept { return p_; }
+    [[nodiscard]] const params& parameters() const noexcept { return t_->p; }
 
     /// The full field into `out` (size * size floats, row-major); returns its pooled values (computed from
     /// the separable terms in double, so `decide` gives the same action as `pool_only`).
@@ -110,23 +131,12 @@ private:
     void look(const scene& s);
     /// The resized, wall-masked gaussian of centre cell `c` along one axis, into `out` (size values).
     void gaussian_vector(int c, int lo, int hi, float scale, float* out) const;
-    /// Output `o` of the resized gaussian of centre cell `c`, clip cells outside [lo, hi] zeroed.
-    [[nodiscard]] double resized_gaussian(int c, int o, int lo, int hi) const;
     /// The resized wall mask along one axis (1 inside the walls), into `out` (size values).
     void mask_vector(int lo, int hi, float* out) const;
     [[nodiscard]] pooled pool_view() const;
 
-    params p_;
-    clip_window clip_;
-    int block_;
-    std::vector<double> kernel_;         // exp(-d^2 / 2 sigma^2) for d = 0 .. size
-    std::vector<int> resize_floor_;      // per output index: the input cell below it
-    std::vector<double> resize_weight_;  // per output index: the weight of the cell above
-    // prefix_[(c * 3 + b) * (clip + 1) + i]: sum over clip cells < i of (block b's resize weight) * gaussian(c)
-    std::vector<double> prefix_;
-    std::vector<double> mask_prefix_;    // the same for a constant 1: [b * (clip + 1) + i]
+    std::shared_ptr<const perception_tables> t_;
     view view_;
-    std::vector<float> gaussian_table_;  // [c * size + o]: the resized gaussian of centre cell c, no walls
     std::vector<float> cols_;
     std::vector<float> rows_;
 };

@@ -19,8 +19,8 @@ void context::print(std::string_view line) {
 }
 
 component_args::component_args(config_reader& cfg, std::unique_ptr<controller> ctrl, std::string controller_path,
-                               std::string controller_class)
-    : config(cfg), controller_(std::move(ctrl)), controller_path_(std::move(controller_path)),
+                               std::string controller_class, shared_values& values)
+    : config(cfg), shared(values), controller_(std::move(ctrl)), controller_path_(std::move(controller_path)),
       controller_class_(std::move(controller_class)) {}
 
 }  // namespace maf

@@ -161,7 +161,7 @@ std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, 
     return c;
 }
 
-std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg) {
+std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg, shared_values& shared) {
     const auto& r = find_class(reg, spec.what, spec.class_name, spec.path + ".class_name");
     std::unique_ptr<controller> ctrl;
     const std::string controller_path = spec.path + ".params.controller";
@@ -173,7 +173,7 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
     }
     config_reader config(spec.config, spec.path + ".params.config");
     static_cast<void>(config.positive("delay", r.default_delay_ms));  // read by the runtime; known to every component
-    component_args args(config, std::move(ctrl), controller_path, spec.controller_class);
+    component_args args(config, std::move(ctrl), controller_path, spec.controller_class, shared);
     auto c = std::get<component_factory>(r.factory)(args);
     config.finish();
     if (args.has_untaken_controller()) {
@@ -241,6 +241,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     }
 
     std::set<std::string> agent_ids;
+    shared_values shared;
     for (const auto& [section, what] : component_sections) {
         const json* list = top.raw(section);
         if (list == nullptr) {
@@ -300,7 +301,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
                 throw config_error(spec.path + ".params.config.agent_id",
                                    fmt::format("agent id \"{}\" is used by another agent", spec.id));
             }
-            static_cast<void>(build_component(spec, reg));
+            static_cast<void>(build_component(spec, reg, shared));
             const double delay_ms = spec.config.value("delay", reg.find(what, spec.class_name)->default_delay_ms);
             spec.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
 

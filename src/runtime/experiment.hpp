@@ -82,7 +82,8 @@ struct experiment {
                                          const run_overrides& overrides, registry& reg);
 
 /// Builds one component (and its controller) from its spec.
-[[nodiscard]] std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg);
+[[nodiscard]] std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg,
+                                                         shared_values& shared);
 
 /// Builds one communicator from its spec.
 [[nodiscard]] std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, const registry& reg,

@@ -304,6 +304,7 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         task t;
     };
     std::vector<local> locals;
+    shared_values values;
     supervisor children({options.executable.string(), "worker", "--run-dir", dir.string(), "--run-id", run_id,
                          "--log-level", options.log_level},
                         *log, control);
@@ -316,7 +317,7 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
                                              spec.name(), [&control](std::string_view reason) {
                                                  control.request_stop(std::string(reason));
                                              });
-        auto target = build_component(spec, reg);
+        auto target = build_component(spec, reg, values);
         task t{target.get(), ctx.get(), spec.period};
         locals.push_back({std::move(target), std::move(ctx), t});
     }
@@ -427,7 +428,8 @@ int run_child(const std::filesystem::path& run_dir, const std::string& component
                     control.request_stop(std::string(reason));
                     comm->request_stop(reason);
                 });
-    auto target = build_component(*spec, reg);
+    shared_values shared;
+    auto target = build_component(*spec, reg, shared);
     task t{target.get(), &ctx, spec->period};
     bool initialised = false;
     try {

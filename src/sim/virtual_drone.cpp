@@ -11,12 +11,17 @@ namespace maf::swarm {
 
 namespace {
 
-field::params drone_perception(component_args& args, const control::drone_controller* controller) {
+/// The drone's perception; its tables are shared by every drone of the run with the same parameters.
+field::perception drone_perception(component_args& args, const control::drone_controller* controller) {
     field::params p = read_perception(args.config);
     if (const auto* pc = dynamic_cast<const control::pooling_controller*>(controller)) {
         p.pooling = pc->pooling();
     }
-    return p;
+    const std::string key = fmt::format("field.tables {} {} {} {} {} {} {} {} {}", p.vicinity.x, p.vicinity.y, p.size,
+                                        p.clip_size_factor, p.sigma, p.neighbour_amplitude, p.poi_amplitude,
+                                        p.wall_value, static_cast<int>(p.pooling));
+    return field::perception(
+        args.shared.get<field::perception_tables>(key, [&] { return std::make_shared<field::perception_tables>(p); }));
 }
 
 }  // namespace

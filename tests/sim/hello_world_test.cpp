@@ -22,7 +22,7 @@ protected:
         spec.config = std::move(cfg);
         spec.controller_class = std::move(controller);
         spec.controller_config = json::object();
-        return build_component(spec, reg);
+        return build_component(spec, reg, shared);
     }
 
     context make_context(const std::string& id) {
@@ -30,6 +30,7 @@ protected:
     }
 
     registry reg;
+    shared_values shared;
     json empty = json::object();
     config_reader config{empty, ""};
     memory_communicator comm;
