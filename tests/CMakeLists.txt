@@ -30,7 +30,7 @@ endfunction()
 maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runtime/registry_test.cpp
                        runtime/scheduler_test.cpp)
 maf_test(comm_tests comm/communicator_conformance_test.cpp)
-maf_test(sim_tests sim/hello_world_test.cpp)
+maf_test(sim_tests sim/hello_world_test.cpp sim/spatial_grid_test.cpp)
 maf_test(field_tests field/field_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.
 maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp

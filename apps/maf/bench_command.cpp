@@ -1,5 +1,10 @@
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <thread>
 #include <iostream>
 #include <vector>
 
@@ -7,6 +12,9 @@
 
 #include "commands.hpp"
 #include "field/field.hpp"
+#include "maf/registry.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/runtime.hpp"
 
 namespace maf::cli {
 
@@ -52,6 +60,65 @@ int bench_perception(int repetitions) {
                              {"speedup_full_vs_reference", reference / full},
                              {"repetitions", repetitions},
                              {"scene", "4 neighbours and 5 points of interest in view, a wall in view, 84x84"}};
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
+
+int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
+    using nlohmann::json;
+    const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
+    const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
+    std::mt19937_64 rng(1);
+    std::uniform_real_distribution<double> coordinate(-side / 2, side / 2);
+    json points = json::array();
+    for (auto i = static_cast<long>(side * side); i > 0; --i) {  // 1 point of interest per square metre
+        points.push_back({{"x", coordinate(rng)}, {"y", coordinate(rng)}});
+    }
+    json uniform = area;
+    uniform["seed"] = 2;
+    const json config = {
+        {"run", {{"name", "bench_swarm"}, {"clock", "virtual"}, {"duration", ticks * 0.1}, {"threads", threads}}},
+        {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
+                                       {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
+        {"agents",
+         json::array({{{"class_name", "VirtualDrone2D"},
+                       {"count", agents},
+                       {"params",
+                        {{"config",
+                          {{"agent_id", "d{i}"},
+                           {"initial_position", {{"uniform", uniform}}},
+                           {"record_field", !decision_only},
+                           {"publish_field", false}}},
+                         {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
+    registry reg;
+    register_builtins(reg);
+    char pattern[] = "/tmp/maf-bench-XXXXXX";
+    if (mkdtemp(pattern) == nullptr) {
+        throw std::runtime_error("cannot make a temporary directory");
+    }
+    const std::filesystem::path dir(pattern);
+    run_overrides o;
+    o.out = dir / "run";
+    const auto setup_start = std::chrono::steady_clock::now();
+    const auto ex = load_experiment(config, "bench_swarm.json", o, reg);
+    run_options options;
+    options.log_level = "warn";
+    const int status = run_root(ex, reg, options);
+    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
+    const json summary = json::parse(std::ifstream(dir / "run" / "summary.json"));
+    std::filesystem::remove_all(dir);
+    if (status != 0) {
+        throw std::runtime_error("the benchmark run failed: " + summary.value("reason", std::string("?")));
+    }
+    const double wall = summary["wall_s"].get<double>();
+    const json out{{"agents", agents},
+                   {"ticks", ticks},
+                   {"decision_only", decision_only},
+                   {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
+                   {"wall_s", wall},
+                   {"setup_s", total_s - wall},
+                   {"ticks_per_s", ticks / wall},
+                   {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
     std::cout << out.dump(2) << '\n';
     return 0;
 }

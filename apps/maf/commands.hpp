@@ -16,4 +16,8 @@ int metrics_command(const std::filesystem::path& run_dir, double threshold);
 /// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
 int bench_perception(int repetitions);
 
+/// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
+/// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
+int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
+
 }  // namespace maf::cli

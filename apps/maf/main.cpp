@@ -114,6 +114,16 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(1, 1000));
 
+    unsigned bench_agents = 1000;
+    unsigned bench_ticks = 50;
+    bool decision_only = false;
+    unsigned bench_threads = 0;
+    auto* bench_swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
+    bench_swarm->add_option("--agents", bench_agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
+    bench_swarm->add_option("--ticks", bench_ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
+    bench_swarm->add_flag("--decision-only", decision_only, "decide from pooled values without building fields");
+    bench_swarm->add_option("--threads", bench_threads, "threads (default: one per core)");
+
     std::string run_dir;
     std::string component;
     std::string run_id;
@@ -177,6 +187,9 @@ int main(int argc, char** argv) {
         }
         if (*bench_perception) {
             return maf::cli::bench_perception(repetitions);
+        }
+        if (*bench_swarm) {
+            return maf::cli::bench_swarm(bench_agents, bench_ticks, decision_only, bench_threads);
         }
         install_signal_handlers();
         return maf::run_child(run_dir, component, run_id, options);

@@ -1,6 +1,7 @@
 #pragma once
 // The shared state of an experiment: the latest state each component published, and the stop signal.
 
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -92,6 +93,23 @@ public:
         return std::static_pointer_cast<const T>(do_read(channel, id, codec_of<T>()));
     }
 
+    /// A value computed from every state of `channel` by `make(std::vector<entry<T>>)`, which returns a
+    /// `std::shared_ptr<const D>` (a spatial index, say). Communicators that know when a channel changes
+    /// compute it once per change and hand the same value to every caller; others compute it per call.
+    template <class T, class D, class F>
+    [[nodiscard]] std::shared_ptr<const D> derive(std::string_view channel, F&& make) {
+        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)> erased =
+            [&make](std::vector<erased_entry> entries) -> std::shared_ptr<const void> {
+            std::vector<entry<T>> typed;
+            typed.reserve(entries.size());
+            for (auto& e : entries) {
+                typed.push_back({std::move(e.id), std::static_pointer_cast<const T>(std::move(e.state))});
+            }
+            return std::shared_ptr<const D>(make(std::move(typed)));
+        };
+        return std::static_pointer_cast<const D>(do_derive(channel, codec_of<T>(), typeid(D), erased));
+    }
+
     /// Asks every component of the experiment, in every process, to stop.
     virtual void request_stop(std::string_view reason) = 0;
     [[nodiscard]] virtual bool stop_requested() = 0;
@@ -114,6 +132,12 @@ protected:
                             const codec& c) = 0;
     virtual std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) = 0;
     virtual std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) = 0;
+    virtual std::shared_ptr<const void> do_derive(
+        std::string_view channel, const codec& c, std::type_index derived,
+        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {
+        static_cast<void>(derived);
+        return make(do_read_all(channel, c));
+    }
 };
 
 }  // namespace maf

@@ -119,7 +119,8 @@ private:
         if constexpr (std::is_same_v<T, bool>) {
             return v.is_boolean();
         } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
-            return v.is_number_unsigned() || (v.is_number_float() && is_whole(v.get<double>()) && v.get<double>() >= 0);
+            return v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0) ||
+                   (v.is_number_float() && is_whole(v.get<double>()) && v.get<double>() >= 0);
         } else if constexpr (std::is_integral_v<T>) {
             return v.is_number_integer() || (v.is_number_float() && is_whole(v.get<double>()));
         } else if constexpr (std::is_floating_point_v<T>) {

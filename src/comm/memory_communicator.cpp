@@ -32,6 +32,7 @@ void memory_communicator::do_publish(std::string_view channel, std::string_view 
         ch = visible_.emplace(std::string(channel), channel_map{}).first;
     }
     ch->second.insert_or_assign(std::string(id), slot{std::move(state), &c});
+    ++versions_[std::string(channel)];
 }
 
 void memory_communicator::commit() {
@@ -45,6 +46,7 @@ void memory_communicator::commit() {
         for (auto& [id, s] : states) {
             target.insert_or_assign(id, std::move(s));
         }
+        ++versions_[name];
     }
     pending_.clear();
 }
@@ -82,6 +84,27 @@ std::shared_ptr<const void> memory_communicator::do_read(std::string_view channe
 void memory_communicator::clear() {
     const std::unique_lock lock(mutex_);
     visible_.clear();
+    for (auto& [name, version] : versions_) {
+        ++version;
+    }
+}
+
+std::shared_ptr<const void> memory_communicator::do_derive(
+    std::string_view channel, const codec& c, std::type_index derived,
+    const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {
+    // The first caller after a change builds the value; the others wait for it and share it.
+    const std::lock_guard lock(derived_mutex_);
+    std::uint64_t version = 0;
+    {
+        const std::shared_lock read(mutex_);
+        const auto v = versions_.find(channel);
+        version = v == versions_.end() ? 0 : v->second;
+    }
+    auto& cached = derived_[{std::string(channel), derived}];
+    if (!cached.value || cached.version != version) {
+        cached = {version, make(do_read_all(channel, c))};
+    }
+    return cached.value;
 }
 
 }  // namespace maf

@@ -6,6 +6,7 @@
 #include <mutex>
 #include <shared_mutex>
 #include <string>
+#include <typeindex>
 
 #include "maf/communicator.hpp"
 #include "maf/registry.hpp"
@@ -28,6 +29,9 @@ protected:
                     const codec& c) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
+    std::shared_ptr<const void> do_derive(
+        std::string_view channel, const codec& c, std::type_index derived,
+        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) override;
 
 private:
     struct slot {
@@ -36,6 +40,10 @@ private:
     };
     using channel_map = std::map<std::string, slot, std::less<>>;
     using store = std::map<std::string, channel_map, std::less<>>;
+    struct derived_value {
+        std::uint64_t version;
+        std::shared_ptr<const void> value;
+    };
 
     static void check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c);
 
@@ -45,6 +53,9 @@ private:
     store pending_;
     std::mutex pending_mutex_;
     std::atomic<bool> stopped_{false};
+    std::map<std::string, std::uint64_t, std::less<>> versions_;  // per channel, bumped by every visible change
+    std::mutex derived_mutex_;
+    std::map<std::pair<std::string, std::type_index>, derived_value> derived_;
 };
 
 }  // namespace maf

@@ -1,6 +1,9 @@
 #include "runtime/experiment.hpp"
 
+#include <cmath>
 #include <fstream>
+#include <functional>
+#include <random>
 #include <map>
 #include <set>
 #include <sstream>
@@ -13,6 +16,12 @@ namespace {
 
 constexpr std::array<std::pair<std::string_view, kind>, 3> component_sections{
     {{"environments", kind::environment}, {"agents", kind::agent}, {"log_handlers", kind::log_handler}}};
+
+struct field_position {
+    double x;
+    double y;
+    double z;
+};
 
 std::string index_path(std::string_view section, std::size_t i) { return fmt::format("{}[{}]", section, i); }
 
@@ -121,6 +130,75 @@ std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std
         }
     }
     return {line, column};
+}
+
+bool has_position_rule(const json& config) {
+    const json& p = config.is_object() ? config.value("initial_position", json()) : json();
+    return p.is_object() && (p.contains("grid") || p.contains("uniform"));
+}
+
+/// The configs of `count` copies of one entry: `agent_id` with `{i}` replaced by 0 .. count-1, and an
+/// `initial_position` rule (`{"grid": {x_min, x_max, y_min, y_max}}`, or `{"uniform": {..., "seed"}}`)
+/// turned into each copy's position.
+std::vector<json> expand(const json& config, unsigned count, const std::string& path, std::uint64_t run_seed) {
+    const std::string config_path = path + ".params.config";
+    std::string pattern;
+    if (config.contains("agent_id") && config["agent_id"].is_string()) {
+        pattern = config["agent_id"].get<std::string>();
+        if (count > 1 && pattern.find("{i}") == std::string::npos) {
+            throw config_error(config_path + ".agent_id",
+                               fmt::format("with \"count\": {}, the id needs \"{{i}}\" (e.g. \"drone-{{i}}\")", count));
+        }
+    }
+    std::function<field_position(unsigned)> position;
+    if (has_position_rule(config)) {
+        config_reader rule(config["initial_position"], config_path + ".initial_position");
+        const bool grid = rule.raw("grid") != nullptr;
+        config_reader area = rule.object(grid ? "grid" : "uniform");
+        const double x_min = area.required<double>("x_min");
+        const double x_max = area.required<double>("x_max");
+        const double y_min = area.required<double>("y_min");
+        const double y_max = area.required<double>("y_max");
+        area.check(x_min < x_max && y_min < y_max, "x_max", "the area must have x_min < x_max and y_min < y_max");
+        const double z = rule.optional<double>("z", 0);
+        const auto seed = grid ? 0 : area.optional<std::uint64_t>("seed", run_seed);
+        rule.finish();
+        if (grid) {
+            const double w = x_max - x_min;
+            const double h = y_max - y_min;
+            const auto cols = static_cast<unsigned>(std::ceil(std::sqrt(count * w / h)));
+            const unsigned rows = (count + cols - 1) / cols;
+            position = [=](unsigned k) {
+                return field_position{x_min + (k % cols + 0.5) * w / cols, y_min + (k / cols + 0.5) * h / rows, z};
+            };
+        } else {
+            auto rng = std::make_shared<std::mt19937_64>(seed);
+            position = [=](unsigned) {
+                std::uniform_real_distribution<double> x(x_min, x_max);
+                std::uniform_real_distribution<double> y(y_min, y_max);
+                const double px = x(*rng);
+                return field_position{px, y(*rng), z};
+            };
+        }
+    }
+    std::vector<json> out;
+    out.reserve(count);
+    for (unsigned k = 0; k < count; ++k) {
+        json c = config;
+        if (!pattern.empty()) {
+            std::string id = pattern;
+            for (auto at = id.find("{i}"); at != std::string::npos; at = id.find("{i}", at)) {
+                id.replace(at, 3, std::to_string(k));
+            }
+            c["agent_id"] = id;
+        }
+        if (position) {
+            const auto p = position(k);
+            c["initial_position"] = {{"x", p.x}, {"y", p.y}, {"z", p.z}};
+        }
+        out.push_back(std::move(c));
+    }
+    return out;
 }
 
 }  // namespace
@@ -292,18 +370,9 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
             } else {
                 comm = {"MemoryCommunicator", json::object(), "communicators"};
             }
+            const auto count = entry.optional<unsigned>("count", 1);
+            entry.check(count >= 1, "count", "must be at least 1");
             entry.finish();
-
-            spec.id = spec.config.is_object() && spec.config.contains("agent_id") && spec.config["agent_id"].is_string()
-                          ? spec.config["agent_id"].get<std::string>()
-                          : spec.path;
-            if (what == kind::agent && !agent_ids.insert(spec.id).second) {
-                throw config_error(spec.path + ".params.config.agent_id",
-                                   fmt::format("agent id \"{}\" is used by another agent", spec.id));
-            }
-            static_cast<void>(build_component(spec, reg, shared));
-            const double delay_ms = spec.config.value("delay", reg.find(what, spec.class_name)->default_delay_ms);
-            spec.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
 
             // One instance per distinct communicator configuration.
             auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(), [&](const auto& c) {
@@ -315,7 +384,27 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
                 same = std::prev(ex.communicators.end());
             }
             spec.communicator = static_cast<std::size_t>(same - ex.communicators.begin());
-            ex.components.push_back(std::move(spec));
+
+            const auto clones = count == 1 && !has_position_rule(spec.config)
+                                    ? std::vector<json>{spec.config}
+                                    : expand(spec.config, count, spec.path, ex.run.seed);
+            for (std::size_t k = 0; k < clones.size(); ++k) {
+                component_spec clone = spec;
+                clone.config = clones[k];
+                if (count > 1) {
+                    clone.path = fmt::format("{}#{}", spec.path, k);
+                }
+                const json& id = clone.config.is_object() ? clone.config.value("agent_id", json()) : json();
+                clone.id = id.is_string() ? id.get<std::string>() : clone.path;
+                if (what == kind::agent && !agent_ids.insert(clone.id).second) {
+                    throw config_error(clone.path + ".params.config.agent_id",
+                                       fmt::format("agent id \"{}\" is used by another agent", clone.id));
+                }
+                static_cast<void>(build_component(clone, reg, shared));  // checks `delay` among the rest
+                const double delay_ms = clone.config.value("delay", reg.find(what, clone.class_name)->default_delay_ms);
+                clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
+                ex.components.push_back(std::move(clone));
+            }
         }
     }
     top.finish();

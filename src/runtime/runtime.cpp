@@ -391,9 +391,22 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
     json summary{{"experiment", ex.run.name}, {"reason", control.reason()}, {"failed", control.failed()},
                  {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()}, {"components", stats}};
     std::ofstream(dir / "summary.json") << summary.dump(2) << '\n';
-    for (const auto& s : stats) {
-        log->info("{}: {} steps, {} overruns ({} periods skipped), longest step {:.3f} ms", s.component, s.steps,
-                  s.overruns, s.skipped, s.longest_step_ms);
+    constexpr std::size_t listed = 50;  // beyond this, one line for all (summary.json has every component)
+    if (stats.size() <= listed) {
+        for (const auto& s : stats) {
+            log->info("{}: {} steps, {} overruns ({} periods skipped), longest step {:.3f} ms", s.component, s.steps,
+                      s.overruns, s.skipped, s.longest_step_ms);
+        }
+    } else {
+        component_stats all{fmt::format("{} components", stats.size())};
+        for (const auto& s : stats) {
+            all.steps += s.steps;
+            all.overruns += s.overruns;
+            all.skipped += s.skipped;
+            all.longest_step_ms = std::max(all.longest_step_ms, s.longest_step_ms);
+        }
+        log->info("{}: {} steps, {} overruns ({} periods skipped), longest step {:.3f} ms; each in summary.json",
+                  all.component, all.steps, all.overruns, all.skipped, all.longest_step_ms);
     }
     if (control.failed()) {
         log->error("run failed: {}; records so far are in {}", control.reason(), dir.string());

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include <fmt/format.h>
 
@@ -24,7 +25,31 @@ field::perception drone_perception(component_args& args, const control::drone_co
         args.shared.get<field::perception_tables>(key, [&] { return std::make_shared<field::perception_tables>(p); }));
 }
 
+constexpr double grid_cell_m = 0.5;
+
 }  // namespace
+
+std::shared_ptr<const drone_index> make_drone_index(std::vector<entry<drone_state>> drones) {
+    auto index = std::make_shared<drone_index>();
+    for (const auto& d : drones) {
+        index->ids.push_back(d.id);
+        index->positions.push_back({d.state->x, d.state->y});
+    }
+    index->grid = spatial_grid(index->positions, grid_cell_m);
+    return index;
+}
+
+std::shared_ptr<const world_index> make_world_index(std::vector<entry<world_state>> worlds) {
+    auto index = std::make_shared<world_index>();
+    if (!worlds.empty()) {
+        index->space_limit = worlds.front().state->space_limit;
+    }
+    for (const auto& w : worlds) {
+        index->points.insert(index->points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
+    }
+    index->grid = spatial_grid(index->points, grid_cell_m);
+    return index;
+}
 
 virtual_drone::virtual_drone(component_args& args)
     : controller_(args.take_controller<control::drone_controller>(
@@ -60,22 +85,21 @@ void virtual_drone::step(context& ctx, const tick& t) {
     state_.z = default_height_;
     state_.action = field::to_string(a);
 
-    world_state world{{-INFINITY, INFINITY, -INFINITY, INFINITY}, {}};
-    const auto worlds = ctx.comm().read_all<world_state>(world_channel);
-    if (!worlds.empty()) {
-        world.space_limit = worlds.front().state->space_limit;
-        for (const auto& w : worlds) {
-            world.points_of_interest.insert(world.points_of_interest.end(), w.state->points_of_interest.begin(),
-                                            w.state->points_of_interest.end());
-        }
-    }
+    // One index of the world and one of the drones per change of their channel, shared by every drone.
+    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
+    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
+    const field::vec2& v = perception_.parameters().vicinity;
+    const field::vec2 lo{state_.x - v.x, state_.y - v.y};
+    const field::vec2 hi{state_.x + v.x, state_.y + v.y};
     neighbours_.clear();
-    for (const auto& e : ctx.comm().read_all<drone_state>(drones_channel)) {
-        if (e.id != id_) {
-            neighbours_.push_back({e.state->x, e.state->y});
+    drones->grid.query(lo, hi, [&](std::size_t i) {
+        if (drones->ids[i] != id_) {
+            neighbours_.push_back(drones->positions[i]);
         }
-    }
-    const field::scene s{{state_.x, state_.y}, neighbours_, world.points_of_interest, world.space_limit};
+    });
+    points_.clear();
+    world->grid.query(lo, hi, [&](std::size_t i) { points_.push_back(world->points[i]); });
+    const field::scene s{{state_.x, state_.y}, neighbours_, points_, world->space_limit};
     pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
 
     auto published = std::make_shared<drone_state>(state_);
@@ -89,8 +113,27 @@ field_environment::field_environment(component_args& args)
     : world_{read_limits(args.config, "space_limit"), {}},
       center_(read_point(args.config, "rotation_center", {0, 0})),
       theta_rad_(args.config.optional<double>("theta", 0) * std::numbers::pi / 180) {
-    if (const json* list = args.config.raw("modulations")) {
-        args.config.check(list->is_array(), "modulations", "expected an array of {x, y} points");
+    const json* list = args.config.raw("modulations");
+    if (list != nullptr && list->is_object()) {
+        // A rule for large arenas: {"uniform": {"count", "x_min", "x_max", "y_min", "y_max", "seed"}}.
+        config_reader rule = args.config.object("modulations");
+        config_reader area = rule.object("uniform");
+        const auto count = area.required<unsigned>("count");
+        const double x_min = area.required<double>("x_min");
+        const double x_max = area.required<double>("x_max");
+        const double y_min = area.required<double>("y_min");
+        const double y_max = area.required<double>("y_max");
+        area.check(x_min < x_max && y_min < y_max, "x_max", "the area must have x_min < x_max and y_min < y_max");
+        std::mt19937_64 rng(area.optional<std::uint64_t>("seed", 0));
+        std::uniform_real_distribution<double> x(x_min, x_max);
+        std::uniform_real_distribution<double> y(y_min, y_max);
+        for (unsigned i = 0; i < count; ++i) {
+            const double px = x(rng);
+            world_.points_of_interest.push_back({px, y(rng)});
+        }
+    } else if (list != nullptr) {
+        args.config.check(list->is_array(), "modulations",
+                          "expected an array of {x, y} points or {\"uniform\": {count, x_min, x_max, y_min, y_max, seed}}");
         for (std::size_t i = 0; i < list->size(); ++i) {
             config_reader point((*list)[i], args.config.path_of("modulations") + fmt::format("[{}]", i));
             world_.points_of_interest.push_back({point.required<double>("x"), point.required<double>("y")});

@@ -1,6 +1,7 @@
 #pragma once
 // The simulated drone and the environment of the field-modulation experiments.
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -9,9 +10,26 @@
 #include "field/field.hpp"
 #include "maf/component.hpp"
 #include "maf/registry.hpp"
+#include "sim/spatial_grid.hpp"
 #include "sim/swarm.hpp"
 
 namespace maf::swarm {
+
+/// Every drone's latest position, indexed for neighbour lookups (built once per tick, shared).
+struct drone_index {
+    std::vector<std::string> ids;
+    std::vector<field::vec2> positions;
+    spatial_grid grid{{}, 1.0};
+};
+[[nodiscard]] std::shared_ptr<const drone_index> make_drone_index(std::vector<entry<drone_state>> drones);
+
+/// The environments' walls and points of interest, indexed.
+struct world_index {
+    field::limits space_limit{-INFINITY, INFINITY, -INFINITY, INFINITY};  // no environment yet: no walls
+    std::vector<field::vec2> points;
+    spatial_grid grid{{}, 1.0};
+};
+[[nodiscard]] std::shared_ptr<const world_index> make_world_index(std::vector<entry<world_state>> worlds);
 
 /// VirtualDrone2D (spec "Simulated drone"): each step its controller picks an action from the current
 /// state; it moves by velocity * delay at `default_height`, perceives the field at its new position from
@@ -38,6 +56,7 @@ private:
     std::vector<float> field_;
     field::pooled pooled_{};
     std::vector<field::vec2> neighbours_;
+    std::vector<field::vec2> points_;
 };
 
 /// FieldModulationEnvironment: the walls (`space_limit`) and the points of interest (`modulations`),

@@ -191,6 +191,33 @@ TEST_P(conformance, clear_removes_the_run_state) {
     EXPECT_TRUE(c->read_all<position>("agents").empty());
 }
 
+TEST_P(conformance, derived_values_follow_the_channel) {
+    auto c = backend_->make(true);
+    int builds = 0;
+    auto count_x = [&](std::vector<entry<position>> all) {
+        ++builds;
+        double sum = 0;
+        for (const auto& e : all) {
+            sum += e.state->x;
+        }
+        return std::make_shared<const double>(sum);
+    };
+    c->publish("agents", "a", position{1, 0, {}});
+    c->publish("agents", "b", position{2, 0, {}});
+    c->commit();
+    EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3);
+    EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3);
+    c->publish("agents", "b", position{5, 0, {}});
+    EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3) << "staged: not visible before the commit";
+    c->commit();
+    EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 6);
+    if (GetParam() == "memory") {
+        EXPECT_EQ(builds, 2) << "built once per change of the channel";
+    } else {
+        EXPECT_EQ(builds, 4);
+    }
+}
+
 INSTANTIATE_TEST_SUITE_P(communicators, conformance, ::testing::Values("memory", "redis"),
                          [](const auto& p) { return p.param; });
 

@@ -192,5 +192,23 @@ TEST(cli, bench_perception_prints_the_medians_as_json) {
     EXPECT_GT(out["reference_step_us"].get<double>(), 0);
 }
 
+TEST(cli, bench_swarm_prints_its_figures_as_json) {
+    for (const auto* mode : {"", "--decision-only"}) {
+        std::vector<std::string> args{"bench", "swarm", "--agents", "300", "--ticks", "5"};
+        if (*mode != 0) {
+            args.emplace_back(mode);
+        }
+        const auto r = run_maf(args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const auto out = json::parse(r.out);
+        EXPECT_EQ(out["agents"], 300);
+        EXPECT_EQ(out["ticks"], 5);
+        EXPECT_EQ(out["decision_only"], *mode != 0);
+        for (const auto* key : {"wall_s", "ticks_per_s", "agent_steps_per_s"}) {
+            EXPECT_GT(out[key].get<double>(), 0) << key;
+        }
+    }
+}
+
 }  // namespace
 }  // namespace maf::test

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 
 #include "support.hpp"
 
@@ -186,6 +187,57 @@ TEST(load_experiment_errors, duplicate_agent_id_and_stray_controller) {
     json env = hello();
     env["environments"][0]["params"]["controller"] = {{"class_name", "HelloWorldController"}};
     EXPECT_EQ(error_of(env).path(), "environments[0].params.controller");
+}
+
+json swarm(json position_rule, unsigned count = 6) {
+    return {{"run", {{"seed", 3}}},
+            {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                     {"count", count},
+                                     {"params",
+                                      {{"config", {{"agent_id", "d-{i}"}, {"initial_position", std::move(position_rule)}}},
+                                       {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
+}
+
+TEST(load_experiment, count_expands_ids_and_a_grid_of_initial_positions) {
+    registry reg;
+    const auto ex = load(swarm({{"grid", {{"x_min", 0}, {"x_max", 3}, {"y_min", 0}, {"y_max", 2}}}}), reg);
+    ASSERT_EQ(ex.components.size(), 6U);
+    EXPECT_EQ(ex.components[0].id, "d-0");
+    EXPECT_EQ(ex.components[5].id, "d-5");
+    EXPECT_EQ(ex.components[4].path, "agents[0]#4");
+    std::set<std::pair<double, double>> cells;
+    for (const auto& c : ex.components) {
+        const auto& p = c.config["initial_position"];
+        EXPECT_GT(p["x"].get<double>(), 0);
+        EXPECT_LT(p["x"].get<double>(), 3);
+        EXPECT_GT(p["y"].get<double>(), 0);
+        EXPECT_LT(p["y"].get<double>(), 2);
+        cells.insert({p["x"].get<double>(), p["y"].get<double>()});
+    }
+    EXPECT_EQ(cells.size(), 6U) << "one agent per grid cell";
+    EXPECT_EQ(ex.document["agents"][0]["count"], 6) << "the saved config stays compact";
+}
+
+TEST(load_experiment, uniform_positions_follow_the_seed) {
+    registry a;
+    registry b;
+    const json rule = {{"uniform", {{"x_min", -1}, {"x_max", 1}, {"y_min", -1}, {"y_max", 1}, {"seed", 9}}}};
+    const auto one = load(swarm(rule), a);
+    const auto two = load(swarm(rule), b);
+    for (std::size_t i = 0; i < one.components.size(); ++i) {
+        EXPECT_EQ(one.components[i].config["initial_position"], two.components[i].config["initial_position"]);
+    }
+    EXPECT_NE(one.components[0].config["initial_position"], one.components[1].config["initial_position"]);
+}
+
+TEST(load_experiment_errors, count_needs_an_id_pattern) {
+    json doc = swarm({{"x", 0}, {"y", 0}});
+    doc["agents"][0]["params"]["config"]["agent_id"] = "drone";
+    const auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "agents[0].params.config.agent_id");
+    EXPECT_NE(std::string(e.what()).find("{i}"), std::string::npos);
+    json bad_rule = swarm({{"grid", {{"x_min", 0}, {"x_max", -1}, {"y_min", 0}, {"y_max", 1}}}});
+    EXPECT_EQ(error_of(bad_rule).path(), "agents[0].params.config.initial_position.grid.x_max");
 }
 
 TEST(read_json_file, reports_line_and_column_of_a_syntax_error) {
