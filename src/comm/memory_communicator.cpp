@@ -18,50 +18,74 @@ void memory_communicator::check_type(std::string_view channel, std::string_view 
     }
 }
 
+std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memory_communicator::slot_of(
+    std::string_view channel, std::string_view id) {
+    {
+        const std::shared_lock lock(mutex_);
+        const auto ch = channels_.find(channel);
+        if (ch != channels_.end()) {
+            const auto s = ch->second.index.find(id);
+            if (s != ch->second.index.end()) {
+                return {&ch->second, s->second};
+            }
+        }
+    }
+    const std::unique_lock lock(mutex_);  // a new id: rare
+    auto ch = channels_.find(channel);
+    if (ch == channels_.end()) {
+        ch = channels_.emplace(std::string(channel), channel_store{}).first;
+    }
+    auto [node, inserted] = ch->second.ordered.try_emplace(std::string(id));
+    if (inserted) {
+        ch->second.index.emplace(node->first, &node->second);
+    }
+    return {&ch->second, &node->second};
+}
+
 void memory_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                      const codec& c) {
+    auto [ch, target] = slot_of(channel, id);
     if (staged_) {
         const std::lock_guard lock(pending_mutex_);
-        auto& ch = pending_[std::string(channel)];
-        ch.insert_or_assign(std::string(id), slot{std::move(state), &c});
+        pending_.push_back({ch, target, {std::move(state), &c}});
         return;
     }
     const std::unique_lock lock(mutex_);
-    auto ch = visible_.find(channel);
-    if (ch == visible_.end()) {
-        ch = visible_.emplace(std::string(channel), channel_map{}).first;
-    }
-    ch->second.insert_or_assign(std::string(id), slot{std::move(state), &c});
-    ++versions_[std::string(channel)];
+    *target = {std::move(state), &c};
+    ++ch->version;
 }
 
 void memory_communicator::commit() {
     if (!staged_) {
         return;
     }
-    const std::lock_guard pending_lock(pending_mutex_);
-    const std::unique_lock lock(mutex_);
-    for (auto& [name, states] : pending_) {
-        auto& target = visible_[name];
-        for (auto& [id, s] : states) {
-            target.insert_or_assign(id, std::move(s));
-        }
-        ++versions_[name];
+    std::vector<staged_publish> batch;
+    {
+        const std::lock_guard lock(pending_mutex_);
+        batch.swap(pending_);
     }
-    pending_.clear();
+    {
+        const std::unique_lock lock(mutex_);
+        for (auto& p : batch) {
+            std::swap(*p.target, p.value);  // the old states are released below, outside the lock
+            ++p.channel->version;
+        }
+    }
 }
 
 std::vector<erased_entry> memory_communicator::do_read_all(std::string_view channel, const codec& c) {
     const std::shared_lock lock(mutex_);
     std::vector<erased_entry> out;
-    const auto ch = visible_.find(channel);
-    if (ch == visible_.end()) {
+    const auto ch = channels_.find(channel);
+    if (ch == channels_.end()) {
         return out;
     }
-    out.reserve(ch->second.size());
-    for (const auto& [id, s] : ch->second) {
-        check_type(channel, id, s, c);
-        out.push_back({id, s.state});
+    out.reserve(ch->second.ordered.size());
+    for (const auto& [id, s] : ch->second.ordered) {
+        if (s.state) {  // a slot made by a publish that is not committed yet
+            check_type(channel, id, s, c);
+            out.push_back({id, s.state});
+        }
     }
     return out;
 }
@@ -69,23 +93,29 @@ std::vector<erased_entry> memory_communicator::do_read_all(std::string_view chan
 std::shared_ptr<const void> memory_communicator::do_read(std::string_view channel, std::string_view id,
                                                          const codec& c) {
     const std::shared_lock lock(mutex_);
-    const auto ch = visible_.find(channel);
-    if (ch == visible_.end()) {
+    const auto ch = channels_.find(channel);
+    if (ch == channels_.end()) {
         return nullptr;
     }
-    const auto it = ch->second.find(id);
-    if (it == ch->second.end()) {
+    const auto it = ch->second.index.find(id);
+    if (it == ch->second.index.end() || !it->second->state) {
         return nullptr;
     }
-    check_type(channel, id, it->second, c);
-    return it->second.state;
+    check_type(channel, id, *it->second, c);
+    return it->second->state;
 }
 
 void memory_communicator::clear() {
+    {
+        const std::lock_guard lock(pending_mutex_);
+        pending_.clear();
+    }
     const std::unique_lock lock(mutex_);
-    visible_.clear();
-    for (auto& [name, version] : versions_) {
-        ++version;
+    for (auto& [name, ch] : channels_) {
+        for (auto& [id, s] : ch.ordered) {
+            s = {};
+        }
+        ++ch.version;
     }
 }
 
@@ -97,8 +127,8 @@ std::shared_ptr<const void> memory_communicator::do_derive(
     std::uint64_t version = 0;
     {
         const std::shared_lock read(mutex_);
-        const auto v = versions_.find(channel);
-        version = v == versions_.end() ? 0 : v->second;
+        const auto ch = channels_.find(channel);
+        version = ch == channels_.end() ? 0 : ch->second.version;
     }
     auto& cached = derived_[{std::string(channel), derived}];
     if (!cached.value || cached.version != version) {

@@ -7,6 +7,7 @@
 #include <shared_mutex>
 #include <string>
 #include <typeindex>
+#include <unordered_map>
 
 #include "maf/communicator.hpp"
 #include "maf/registry.hpp"
@@ -36,24 +37,34 @@ protected:
 private:
     struct slot {
         std::shared_ptr<const void> state;
-        const codec* type;
+        const codec* type = nullptr;
     };
-    using channel_map = std::map<std::string, slot, std::less<>>;
-    using store = std::map<std::string, channel_map, std::less<>>;
+    /// Slots in id order (for read_all) with a hash index (for publish); map nodes never move.
+    struct channel_store {
+        std::map<std::string, slot, std::less<>> ordered;
+        std::unordered_map<std::string_view, slot*> index;
+        std::uint64_t version = 0;  ///< bumped by every visible change
+    };
+    struct staged_publish {
+        channel_store* channel;
+        slot* target;
+        slot value;
+    };
     struct derived_value {
         std::uint64_t version;
         std::shared_ptr<const void> value;
     };
 
     static void check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c);
+    /// The slot of (channel, id), created empty the first time; stable until clear().
+    std::pair<channel_store*, slot*> slot_of(std::string_view channel, std::string_view id);
 
     bool staged_;
-    std::shared_mutex mutex_;
-    store visible_;
-    store pending_;
+    std::shared_mutex mutex_;  // guards the channels and their slots
+    std::map<std::string, channel_store, std::less<>> channels_;
     std::mutex pending_mutex_;
+    std::vector<staged_publish> pending_;
     std::atomic<bool> stopped_{false};
-    std::map<std::string, std::uint64_t, std::less<>> versions_;  // per channel, bumped by every visible change
     std::mutex derived_mutex_;
     std::map<std::pair<std::string, std::type_index>, derived_value> derived_;
 };

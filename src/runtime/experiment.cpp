@@ -32,15 +32,13 @@ const registration& find_class(const registry& reg, kind what, const std::string
     std::vector<std::string> known = reg.names(what);
     std::string message = fmt::format("unknown {} class \"{}\"", to_string(what), name);
     const std::string close = closest_match(name, known);
-    if (!close.empty()) {
-        message += fmt::format("; did you mean \"{}\"?", close);
-    }
     for (kind other : {kind::agent, kind::controller, kind::environment, kind::log_handler, kind::communicator}) {
         if (other != what && reg.find(other, name) != nullptr) {
             message += fmt::format(" ({} is a {}, not a {})", name, to_string(other), to_string(what));
         }
     }
-    message += fmt::format(". Known {} classes: {}", to_string(what), fmt::join(known, ", "));
+    message += close.empty() ? "." : fmt::format("; did you mean \"{}\"?", close);
+    message += fmt::format(" Known {} classes: {}", to_string(what), fmt::join(known, ", "));
     throw config_error(path, message);
 }
 

@@ -78,7 +78,8 @@ void virtual_drone::step(context& ctx, const tick& t) {
     if (t.seconds() >= total_time_s_) {
         return;
     }
-    const field::action a = controller_->predict({{state_.x, state_.y}, field_, pooled_});
+    const field::vec2 seen{state_.x, state_.y};  // where the others see this drone now
+    const field::action a = controller_->predict({seen, field_, pooled_});
     const field::vec2 d = field::direction(a, normalise_diagonals_);
     state_.x += d.x * max_vel_ * delay_s_;
     state_.y += d.y * max_vel_ * delay_s_;
@@ -93,8 +94,10 @@ void virtual_drone::step(context& ctx, const tick& t) {
     const field::vec2 hi{state_.x + v.x, state_.y + v.y};
     neighbours_.clear();
     drones->grid.query(lo, hi, [&](std::size_t i) {
-        if (drones->ids[i] != id_) {
-            neighbours_.push_back(drones->positions[i]);
+        const field::vec2& p = drones->positions[i];
+        const bool self = p.x == seen.x && p.y == seen.y && drones->ids[i] == id_;  // ids compared rarely
+        if (!self) {
+            neighbours_.push_back(p);
         }
     });
     points_.clear();

@@ -64,6 +64,17 @@ TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400)
     EXPECT_GE(line_count(run / "hello_world.csv"), 3U);
     const auto summary = json::parse(read_file(run / "summary.json"));
     EXPECT_EQ(summary["components"].size(), 3U) << "every child reported its statistics after shutdown";
+
+    // The reference's swarm experiments too (one server on 6400 for all, so in this one test).
+    for (const auto* name : {"circle_spin", "circle_around_center"}) {
+        const auto out = dir.path() / name;
+        const auto c = run_maf({"run", (shared_dir() / "reference-configs" / (std::string(name) + ".json")).string(),
+                                "--duration", "3", "--out", out.string()});
+        ASSERT_EQ(c.exit_code, 0) << name << ": " << c.err;
+        EXPECT_GE(line_count(out / "positions.csv"), 1 + 5 * 20U) << name;
+        EXPECT_GE(line_count(out / "fields" / "X.csv"), 1 + 20U) << name;
+        EXPECT_EQ(server.key_count(), 0) << name;
+    }
 }
 
 TEST(process_workers, sigint_stops_every_process_through_the_communicator) {
