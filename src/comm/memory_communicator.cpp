@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <iterator>
+#include <thread>
+
 namespace maf {
 
 memory_communicator::memory_communicator(config_reader& config, const communicator_options& options)
@@ -42,17 +45,23 @@ std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memor
     return {&ch->second, &node->second};
 }
 
+memory_communicator::shard& memory_communicator::my_shard() {
+    return shards_[std::hash<std::thread::id>{}(std::this_thread::get_id()) % shard_count];
+}
+
 void memory_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                      const codec& c) {
-    auto [ch, target] = slot_of(channel, id);
     if (staged_) {
-        const std::lock_guard lock(pending_mutex_);
-        pending_.push_back({ch, target, {std::move(state), &c}});
+        shard& s = my_shard();
+        const std::lock_guard lock(s.mutex);
+        s.pending.push_back({std::string(channel), std::string(id), {std::move(state), &c}});
         return;
     }
+    auto [ch, target] = slot_of(channel, id);
     const std::unique_lock lock(mutex_);
     *target = {std::move(state), &c};
     ++ch->version;
+    epoch_.fetch_add(1, std::memory_order_release);
 }
 
 void memory_communicator::commit() {
@@ -60,17 +69,29 @@ void memory_communicator::commit() {
         return;
     }
     std::vector<staged_publish> batch;
-    {
-        const std::lock_guard lock(pending_mutex_);
-        batch.swap(pending_);
-    }
-    {
-        const std::unique_lock lock(mutex_);
-        for (auto& p : batch) {
-            std::swap(*p.target, p.value);  // the old states are released below, outside the lock
-            ++p.channel->version;
+    for (auto& s : shards_) {
+        const std::lock_guard lock(s.mutex);
+        if (batch.empty()) {
+            batch.swap(s.pending);
+        } else {
+            std::move(s.pending.begin(), s.pending.end(), std::back_inserter(batch));
+            s.pending.clear();
         }
     }
+    if (batch.empty()) {
+        return;
+    }
+    std::vector<std::pair<channel_store*, slot*>> targets;
+    targets.reserve(batch.size());
+    for (const auto& p : batch) {
+        targets.push_back(slot_of(p.channel, p.id));
+    }
+    const std::unique_lock lock(mutex_);
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+        std::swap(*targets[i].second, batch[i].value);  // the old states are released with `batch`
+        ++targets[i].first->version;
+    }
+    epoch_.fetch_add(1, std::memory_order_release);
 }
 
 std::vector<erased_entry> memory_communicator::do_read_all(std::string_view channel, const codec& c) {
@@ -106,9 +127,9 @@ std::shared_ptr<const void> memory_communicator::do_read(std::string_view channe
 }
 
 void memory_communicator::clear() {
-    {
-        const std::lock_guard lock(pending_mutex_);
-        pending_.clear();
+    for (auto& s : shards_) {
+        const std::lock_guard lock(s.mutex);
+        s.pending.clear();
     }
     const std::unique_lock lock(mutex_);
     for (auto& [name, ch] : channels_) {
@@ -117,12 +138,21 @@ void memory_communicator::clear() {
         }
         ++ch.version;
     }
+    epoch_.fetch_add(1, std::memory_order_release);
 }
 
 std::shared_ptr<const void> memory_communicator::do_derive(
     std::string_view channel, const codec& c, std::type_index derived,
     const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {
-    // The first caller after a change builds the value; the others wait for it and share it.
+    // Fast path: this thread's shard already holds the value for the current epoch.
+    const std::uint64_t epoch = epoch_.load(std::memory_order_acquire);
+    shard& mine = my_shard();
+    const std::lock_guard mine_lock(mine.mutex);
+    auto& local = mine.derived[{std::string(channel), derived}];
+    if (local.second && local.first == epoch) {
+        return local.second;
+    }
+    // Else the first caller after a change of the channel builds it; the others share it.
     const std::lock_guard lock(derived_mutex_);
     std::uint64_t version = 0;
     {
@@ -134,6 +164,7 @@ std::shared_ptr<const void> memory_communicator::do_derive(
     if (!cached.value || cached.version != version) {
         cached = {version, make(do_read_all(channel, c))};
     }
+    local = {epoch, cached.value};
     return cached.value;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The embedded communicator: threads of one process share states by pointer, never copied.
 
+#include <array>
 #include <atomic>
 #include <map>
 #include <mutex>
@@ -46,10 +47,19 @@ private:
         std::uint64_t version = 0;  ///< bumped by every visible change
     };
     struct staged_publish {
-        channel_store* channel;
-        slot* target;
+        std::string channel;
+        std::string id;
         slot value;
     };
+    /// Per-thread-ish buffers (by a hash of the thread id), so that threads publishing in one tick do not
+    /// contend on one lock; and per-shard copies of derived values, for the same reason.
+    struct alignas(64) shard {
+        std::mutex mutex;
+        std::vector<staged_publish> pending;
+        std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>> derived;
+    };
+    static constexpr std::size_t shard_count = 16;
+    shard& my_shard();
     struct derived_value {
         std::uint64_t version;
         std::shared_ptr<const void> value;
@@ -62,8 +72,8 @@ private:
     bool staged_;
     std::shared_mutex mutex_;  // guards the channels and their slots
     std::map<std::string, channel_store, std::less<>> channels_;
-    std::mutex pending_mutex_;
-    std::vector<staged_publish> pending_;
+    std::array<shard, shard_count> shards_;
+    std::atomic<std::uint64_t> epoch_{0};  ///< bumped by every visible change of any channel
     std::atomic<bool> stopped_{false};
     std::mutex derived_mutex_;
     std::map<std::pair<std::string, std::type_index>, derived_value> derived_;

@@ -173,8 +173,11 @@ public:
 
 private:
     void drain() {
-        for (std::size_t i = next_.fetch_add(1); i < n_; i = next_.fetch_add(1)) {
-            (*fn_)(i);
+        constexpr std::size_t chunk = 64;  // tasks taken at a time: few atomic operations for big swarms
+        for (std::size_t i = next_.fetch_add(chunk); i < n_; i = next_.fetch_add(chunk)) {
+            for (std::size_t j = i; j < std::min(i + chunk, n_); ++j) {
+                (*fn_)(j);
+            }
         }
     }
     void work() {

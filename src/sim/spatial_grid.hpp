@@ -35,14 +35,17 @@ public:
             start_[c] += start_[c - 1];
         }
         order_.resize(points.size());
+        sorted_.resize(points.size());
         std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
         for (std::size_t i = 0; i < points.size(); ++i) {
-            order_[fill[cell_of(points[i])]++] = static_cast<std::uint32_t>(i);  // keeps index order per cell
+            const auto at = fill[cell_of(points[i])]++;  // keeps index order within a cell
+            order_[at] = static_cast<std::uint32_t>(i);
+            sorted_[at] = points[i];
         }
     }
 
-    /// Calls `visit(index)` for every point in a cell that meets the rectangle [lo, hi] (a superset of the
-    /// points inside it), in a fixed order.
+    /// Calls `visit(index, point)` for every point in a cell that meets the rectangle [lo, hi] (a superset
+    /// of the points inside it), in a fixed order. The points of a column of cells are read in sequence.
     template <class F>
     void query(field::vec2 lo, field::vec2 hi, F&& visit) const {
         if (order_.empty() || hi.x < lo_.x || hi.y < lo_.y || lo.x > hi_.x || lo.y > hi_.y) {
@@ -55,7 +58,7 @@ public:
         for (auto c = c_lo; c <= c_hi; ++c) {
             const std::size_t base = static_cast<std::size_t>(c) * rows_;
             for (auto k = start_[base + r_lo]; k < start_[base + r_hi + 1]; ++k) {
-                visit(order_[k]);
+                visit(order_[k], sorted_[k]);
             }
         }
     }
@@ -75,6 +78,7 @@ private:
     std::int64_t rows_ = 0;
     std::vector<std::uint32_t> start_;  // per cell, column-major: first position in order_
     std::vector<std::uint32_t> order_;  // point indices grouped by cell
+    std::vector<field::vec2> sorted_;   // the points in the same order
 };
 
 }  // namespace maf::swarm

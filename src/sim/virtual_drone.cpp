@@ -93,15 +93,14 @@ void virtual_drone::step(context& ctx, const tick& t) {
     const field::vec2 lo{state_.x - v.x, state_.y - v.y};
     const field::vec2 hi{state_.x + v.x, state_.y + v.y};
     neighbours_.clear();
-    drones->grid.query(lo, hi, [&](std::size_t i) {
-        const field::vec2& p = drones->positions[i];
+    drones->grid.query(lo, hi, [&](std::size_t i, const field::vec2& p) {
         const bool self = p.x == seen.x && p.y == seen.y && drones->ids[i] == id_;  // ids compared rarely
         if (!self) {
             neighbours_.push_back(p);
         }
     });
     points_.clear();
-    world->grid.query(lo, hi, [&](std::size_t i) { points_.push_back(world->points[i]); });
+    world->grid.query(lo, hi, [&](std::size_t, const field::vec2& p) { points_.push_back(p); });
     const field::scene s{{state_.x, state_.y}, neighbours_, points_, world->space_limit};
     pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
 

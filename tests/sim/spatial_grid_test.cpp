@@ -21,7 +21,11 @@ TEST(spatial_grid, finds_every_point_in_a_rectangle_as_brute_force_does) {
         const field::vec2 c{coordinate(rng), coordinate(rng)};
         const double h = half(rng);
         std::set<std::size_t> found;
-        grid.query({c.x - h, c.y - h}, {c.x + h, c.y + h}, [&](std::size_t i) { EXPECT_TRUE(found.insert(i).second); });
+        grid.query({c.x - h, c.y - h}, {c.x + h, c.y + h}, [&](std::size_t i, const field::vec2& p) {
+            EXPECT_TRUE(found.insert(i).second);
+            EXPECT_EQ(p.x, points[i].x);
+            EXPECT_EQ(p.y, points[i].y);
+        });
         for (std::size_t i = 0; i < points.size(); ++i) {
             const bool inside = std::abs(points[i].x - c.x) <= h && std::abs(points[i].y - c.y) <= h;
             if (inside) {
@@ -35,10 +39,10 @@ TEST(spatial_grid, finds_every_point_in_a_rectangle_as_brute_force_does) {
 TEST(spatial_grid, handles_negative_and_empty) {
     const spatial_grid empty({}, 1.0);
     int calls = 0;
-    empty.query({-1, -1}, {1, 1}, [&](std::size_t) { ++calls; });
+    empty.query({-1, -1}, {1, 1}, [&](std::size_t, const field::vec2&) { ++calls; });
     EXPECT_EQ(calls, 0);
     const spatial_grid one({{-0.01, -0.01}}, 1.0);
-    one.query({-0.5, -0.5}, {0.5, 0.5}, [&](std::size_t i) { calls += static_cast<int>(i) + 1; });
+    one.query({-0.5, -0.5}, {0.5, 0.5}, [&](std::size_t i, const field::vec2&) { calls += static_cast<int>(i) + 1; });
     EXPECT_EQ(calls, 1);
 }
 
