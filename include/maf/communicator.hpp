@@ -77,6 +77,21 @@ public:
         publish<T>(channel, id, std::make_shared<const T>(std::move(state)));
     }
 
+    /// Where one publisher publishes again and again: `publish(where, state)` skips the lookup of
+    /// (channel, id) that `publish(channel, id, state)` makes each time. Valid while the communicator lives.
+    struct place {
+        std::string channel;
+        std::string id;
+        void* slot = nullptr;  ///< the communicator's own handle, if it has one
+    };
+    [[nodiscard]] place place_of(std::string_view channel, std::string_view id) {
+        return {std::string(channel), std::string(id), do_place(channel, id)};
+    }
+    template <class T>
+    void publish(const place& where, std::shared_ptr<const T> state) {
+        do_publish_at(where, std::move(state), codec_of<T>());
+    }
+
     /// Every state of `channel`, ordered by id.
     template <class T>
     [[nodiscard]] std::vector<entry<T>> read_all(std::string_view channel) {
@@ -132,6 +147,14 @@ protected:
                             const codec& c) = 0;
     virtual std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) = 0;
     virtual std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) = 0;
+    virtual void* do_place(std::string_view channel, std::string_view id) {
+        static_cast<void>(channel);
+        static_cast<void>(id);
+        return nullptr;
+    }
+    virtual void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) {
+        do_publish(where.channel, where.id, std::move(state), c);
+    }
     virtual std::shared_ptr<const void> do_derive(
         std::string_view channel, const codec& c, std::type_index derived,
         const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {

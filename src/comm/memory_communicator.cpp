@@ -51,13 +51,32 @@ memory_communicator::shard& memory_communicator::my_shard() {
 
 void memory_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                      const codec& c) {
+    auto [ch, target] = slot_of(channel, id);
+    publish_to(ch, target, std::move(state), c);
+}
+
+void* memory_communicator::do_place(std::string_view channel, std::string_view id) {
+    auto [ch, target] = slot_of(channel, id);
+    const std::lock_guard lock(places_mutex_);
+    return places_.emplace_back(std::make_unique<place_handle>(place_handle{ch, target})).get();
+}
+
+void memory_communicator::do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) {
+    const auto* handle = static_cast<const place_handle*>(where.slot);
+    publish_to(handle->channel, handle->target, std::move(state), c);
+}
+
+void memory_communicator::publish_to(channel_store* ch, slot* target, std::shared_ptr<const void> state,
+                                     const codec& c) {
     if (staged_) {
+        // The lookups and the freeing of replaced states happen here, on the threads of the tick, so
+        // that the commit between ticks is only a swap per publish.
         shard& s = my_shard();
         const std::lock_guard lock(s.mutex);
-        s.pending.push_back({std::string(channel), std::string(id), {std::move(state), &c}});
+        s.released.clear();
+        s.pending.push_back({ch, target, {std::move(state), &c}});
         return;
     }
-    auto [ch, target] = slot_of(channel, id);
     const std::unique_lock lock(mutex_);
     *target = {std::move(state), &c};
     ++ch->version;
@@ -68,30 +87,21 @@ void memory_communicator::commit() {
     if (!staged_) {
         return;
     }
-    std::vector<staged_publish> batch;
-    for (auto& s : shards_) {
-        const std::lock_guard lock(s.mutex);
-        if (batch.empty()) {
-            batch.swap(s.pending);
-        } else {
-            std::move(s.pending.begin(), s.pending.end(), std::back_inserter(batch));
-            s.pending.clear();
-        }
-    }
-    if (batch.empty()) {
-        return;
-    }
-    std::vector<std::pair<channel_store*, slot*>> targets;
-    targets.reserve(batch.size());
-    for (const auto& p : batch) {
-        targets.push_back(slot_of(p.channel, p.id));
-    }
+    bool changed = false;
     const std::unique_lock lock(mutex_);
-    for (std::size_t i = 0; i < batch.size(); ++i) {
-        std::swap(*targets[i].second, batch[i].value);  // the old states are released with `batch`
-        ++targets[i].first->version;
+    for (auto& s : shards_) {
+        const std::lock_guard shard_lock(s.mutex);
+        for (auto& p : s.pending) {
+            std::swap(*p.target, p.value);
+            ++p.channel->version;
+        }
+        changed = changed || !s.pending.empty();
+        std::move(s.pending.begin(), s.pending.end(), std::back_inserter(s.released));
+        s.pending.clear();
     }
-    epoch_.fetch_add(1, std::memory_order_release);
+    if (changed) {
+        epoch_.fetch_add(1, std::memory_order_release);
+    }
 }
 
 std::vector<erased_entry> memory_communicator::do_read_all(std::string_view channel, const codec& c) {
@@ -130,6 +140,7 @@ void memory_communicator::clear() {
     for (auto& s : shards_) {
         const std::lock_guard lock(s.mutex);
         s.pending.clear();
+        s.released.clear();
     }
     const std::unique_lock lock(mutex_);
     for (auto& [name, ch] : channels_) {

@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <shared_mutex>
 #include <string>
@@ -31,6 +32,8 @@ protected:
                     const codec& c) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
+    void* do_place(std::string_view channel, std::string_view id) override;
+    void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override;
     std::shared_ptr<const void> do_derive(
         std::string_view channel, const codec& c, std::type_index derived,
         const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) override;
@@ -47,15 +50,16 @@ private:
         std::uint64_t version = 0;  ///< bumped by every visible change
     };
     struct staged_publish {
-        std::string channel;
-        std::string id;
-        slot value;
+        channel_store* channel;
+        slot* target;
+        slot value;  ///< the new state; after the commit, the old one until it is released
     };
     /// Per-thread-ish buffers (by a hash of the thread id), so that threads publishing in one tick do not
     /// contend on one lock; and per-shard copies of derived values, for the same reason.
     struct alignas(64) shard {
         std::mutex mutex;
         std::vector<staged_publish> pending;
+        std::vector<staged_publish> released;  ///< replaced states, freed by the publishing thread later
         std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>> derived;
     };
     static constexpr std::size_t shard_count = 16;
@@ -65,6 +69,12 @@ private:
         std::shared_ptr<const void> value;
     };
 
+    /// What a place's handle points to.
+    struct place_handle {
+        channel_store* channel;
+        slot* target;
+    };
+    void publish_to(channel_store* ch, slot* target, std::shared_ptr<const void> state, const codec& c);
     static void check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c);
     /// The slot of (channel, id), created empty the first time; stable until clear().
     std::pair<channel_store*, slot*> slot_of(std::string_view channel, std::string_view id);
@@ -76,6 +86,8 @@ private:
     std::atomic<std::uint64_t> epoch_{0};  ///< bumped by every visible change of any channel
     std::atomic<bool> stopped_{false};
     std::mutex derived_mutex_;
+    std::mutex places_mutex_;
+    std::vector<std::unique_ptr<place_handle>> places_;
     std::map<std::pair<std::string, std::type_index>, derived_value> derived_;
 };
 

@@ -108,7 +108,10 @@ void virtual_drone::step(context& ctx, const tick& t) {
     if (publish_field_) {
         published->field = field_;
     }
-    ctx.comm().publish<drone_state>(drones_channel, id_, std::move(published));
+    if (!place_) {
+        place_ = ctx.comm().place_of(drones_channel, id_);
+    }
+    ctx.comm().publish<drone_state>(*place_, std::move(published));
 }
 
 field_environment::field_environment(component_args& args)

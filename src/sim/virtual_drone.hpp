@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,7 @@ private:
     field::pooled pooled_{};
     std::vector<field::vec2> neighbours_;
     std::vector<field::vec2> points_;
+    std::optional<communicator::place> place_;  // where it publishes, looked up once
 };
 
 /// FieldModulationEnvironment: the walls (`space_limit`) and the points of interest (`modulations`),
