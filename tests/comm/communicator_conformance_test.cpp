@@ -191,6 +191,22 @@ TEST_P(conformance, clear_removes_the_run_state) {
     EXPECT_TRUE(c->read_all<position>("agents").empty());
 }
 
+TEST_P(conformance, publishing_at_a_place_is_publishing_under_its_channel_and_id) {
+    auto c = backend_->make(false);
+    const auto here = c->place_of("agents", "p");
+    c->publish<position>(here, std::make_shared<const position>(position{7, 8, {}}));
+    EXPECT_EQ(c->read<position>("agents", "p")->x, 7);
+    c->publish<position>(here, std::make_shared<const position>(position{9, 8, {}}));
+    EXPECT_EQ(c->read<position>("agents", "p")->x, 9);
+    EXPECT_EQ(c->read_all<position>("agents").size(), 1U);
+    auto staged = backend_->make(true);
+    const auto there = staged->place_of("agents", "q");
+    staged->publish<position>(there, std::make_shared<const position>(position{1, 2, {}}));
+    EXPECT_EQ(staged->read<position>("agents", "q"), nullptr);
+    staged->commit();
+    EXPECT_EQ(staged->read<position>("agents", "q")->y, 2);
+}
+
 TEST_P(conformance, derived_values_follow_the_channel) {
     auto c = backend_->make(true);
     int builds = 0;
