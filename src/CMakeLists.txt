@@ -17,6 +17,7 @@ add_library(maf_core SHARED
   record/npy.cpp
   record/loggers.cpp
   record/metrics.cpp
+  record/field_png.cpp
 )
 add_library(maf::core ALIAS maf_core)
 # The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.
@@ -27,7 +28,7 @@ target_include_directories(maf_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(maf_core
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog Threads::Threads
-  PRIVATE PkgConfig::hiredis ${CMAKE_DL_LIBS} maf_warnings)
+  PRIVATE PkgConfig::hiredis PkgConfig::cairo ${CMAKE_DL_LIBS} maf_warnings)
 set_target_properties(maf_core PROPERTIES OUTPUT_NAME maf VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # Internal headers for the command line and the tests (not part of the plugin SDK).

@@ -7,8 +7,9 @@
 
 namespace maf::cli {
 
-/// `maf field SCENARIO.json [--reference]`: the field, its 3x3 pooling and the action, as JSON on stdout.
-int field_command(const std::filesystem::path& scenario, bool reference);
+/// `maf field SCENARIO.json [--reference] [--png FILE]`: the field, its 3x3 pooling and the action, as JSON
+/// on stdout; with `png`, also a heatmap (for a file of cases, FILE gets the case number before .png).
+int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png);
 
 /// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
 int metrics_command(const std::filesystem::path& run_dir, double threshold);

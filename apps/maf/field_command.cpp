@@ -5,6 +5,7 @@
 #include "commands.hpp"
 #include "field/field.hpp"
 #include "maf/config.hpp"
+#include "record/field_png.hpp"
 #include "record/metrics.hpp"
 #include "runtime/experiment.hpp"
 
@@ -44,7 +45,7 @@ field::vec2 read_pair(config_reader& r, std::string_view key, std::optional<fiel
 }
 
 /// One case of the golden file's schema, evaluated.
-json evaluate(const json& c, const std::string& path, bool reference) {
+json evaluate(const json& c, const std::string& path, bool reference, const std::filesystem::path& png) {
     config_reader r(c, path);
     const auto neighbours = read_points(r, "neighbours");
     const auto points = read_points(r, "points_of_interest");
@@ -84,6 +85,11 @@ json evaluate(const json& c, const std::string& path, bool reference) {
         field::perception fast(p);
         g = fast.field(s, values);
     }
+    if (!png.empty()) {
+        record::write_field_png(png, values, p.size, g, field::decide(g),
+                                fmt::format("field at ({:.3f}, {:.3f}), {} neighbours, {} points of interest",
+                                            s.center.x, s.center.y, neighbours.size(), points.size()));
+    }
     json rows = json::array();
     for (int row = 0; row < p.size; ++row) {
         rows.push_back(std::vector<float>(values.begin() + static_cast<std::ptrdiff_t>(row) * p.size,
@@ -98,7 +104,7 @@ json evaluate(const json& c, const std::string& path, bool reference) {
 
 }  // namespace
 
-int field_command(const std::filesystem::path& scenario, bool reference) {
+int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png) {
     const json doc = read_json_file(scenario);
     if (doc.is_object() && doc.contains("cases")) {
         if (!doc["cases"].is_array()) {
@@ -106,11 +112,15 @@ int field_command(const std::filesystem::path& scenario, bool reference) {
         }
         json results = json::array();
         for (std::size_t i = 0; i < doc["cases"].size(); ++i) {
-            results.push_back(evaluate(doc["cases"][i], fmt::format("cases[{}]", i), reference));
+            auto numbered = png;
+            if (!png.empty()) {
+                numbered.replace_filename(fmt::format("{}-{}{}", png.stem().string(), i, png.extension().string()));
+            }
+            results.push_back(evaluate(doc["cases"][i], fmt::format("cases[{}]", i), reference, numbered));
         }
         std::cout << json{{"results", results}}.dump() << '\n';
     } else {
-        std::cout << evaluate(doc, "", reference).dump() << '\n';
+        std::cout << evaluate(doc, "", reference, png).dump() << '\n';
     }
     return 0;
 }

@@ -97,6 +97,8 @@ int main(int argc, char** argv) {
         ->required()
         ->check(CLI::ExistingFile);
     field->add_flag("--reference", reference, "use the plain reference implementation instead of the fast path");
+    std::string png;
+    field->add_option("--png", png, "also write a heatmap with the 3x3 grid and the chosen action");
 
     std::string metrics_dir;
     double threshold = 0.3;
@@ -180,7 +182,7 @@ int main(int argc, char** argv) {
             return print_plugins(reg);
         }
         if (*field) {
-            return maf::cli::field_command(scenario, reference);
+            return maf::cli::field_command(scenario, reference, png);
         }
         if (*metrics) {
             return maf::cli::metrics_command(metrics_dir, threshold);

@@ -183,6 +183,26 @@ TEST(cli, field_reads_one_scenario_and_reports_its_errors_by_path) {
     EXPECT_NE(e.err.find("neighbours[0]"), std::string::npos) << e.err;
 }
 
+TEST(cli, field_png_writes_a_heatmap_per_case) {
+    temp_dir dir;
+    const auto one = dir.write_json("one.json", {{"center", {0, 0}}, {"points_of_interest", {{0.3, 0.2}}}});
+    const auto r = run_maf({"field", one.string(), "--png", (dir.path() / "f.png").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string png = read_file(dir.path() / "f.png");
+    ASSERT_GT(png.size(), 1000U);
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+    auto be32 = [&](std::size_t at) {
+        return (static_cast<unsigned char>(png[at]) << 24U) | (static_cast<unsigned char>(png[at + 1]) << 16U) |
+               (static_cast<unsigned char>(png[at + 2]) << 8U) | static_cast<unsigned char>(png[at + 3]);
+    };
+    EXPECT_EQ(be32(16), 84U * 6 + 80);  // IHDR width: 6 px a cell and the margins
+    const auto many = run_maf({"field", (shared_dir() / "golden" / "fields.json").string(), "--png",
+                               (dir.path() / "case.png").string()});
+    ASSERT_EQ(many.exit_code, 0) << many.err;
+    EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-0.png"));
+    EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-23.png"));
+}
+
 TEST(cli, bench_perception_prints_the_medians_as_json) {
     const auto r = run_maf({"bench", "perception", "--repetitions", "3"});
     ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -1,0 +1,107 @@
+#include "record/field_png.hpp"
+
+#include <cairo.h>
+
+#include <algorithm>
+#include <array>
+#include <memory>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace maf::record {
+
+namespace {
+
+struct rgb {
+    double r, g, b;
+};
+
+/// A perceptually ordered colour map (viridis, by a few stops): low values dark blue, high values yellow.
+rgb colour(double t) {
+    static constexpr std::array<rgb, 5> stops{{{0.267, 0.005, 0.329},
+                                               {0.231, 0.322, 0.545},
+                                               {0.129, 0.569, 0.549},
+                                               {0.369, 0.788, 0.384},
+                                               {0.993, 0.906, 0.144}}};
+    t = std::clamp(t, 0.0, 1.0) * (stops.size() - 1);
+    const auto i = std::min(static_cast<std::size_t>(t), stops.size() - 2);
+    const double f = t - static_cast<double>(i);
+    return {stops[i].r + f * (stops[i + 1].r - stops[i].r), stops[i].g + f * (stops[i + 1].g - stops[i].g),
+            stops[i].b + f * (stops[i + 1].b - stops[i].b)};
+}
+
+}  // namespace
+
+void write_field_png(const std::filesystem::path& file, std::span<const float> field, int size,
+                     const field::pooled& pooled, field::action action, std::string_view title) {
+    constexpr int cell = 6;
+    constexpr int margin = 40;
+    const int side = size * cell;
+    const int width = side + 2 * margin;
+    const int height = side + 3 * margin;
+    const std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
+        cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
+    const std::unique_ptr<cairo_t, decltype(&cairo_destroy)> cr(cairo_create(surface.get()), cairo_destroy);
+    cairo_t* c = cr.get();
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+
+    const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
+    const double range = std::max(1e-9, static_cast<double>(*hi - *lo));
+    for (int r = 0; r < size; ++r) {
+        for (int q = 0; q < size; ++q) {
+            const rgb v = colour((field[static_cast<std::size_t>(r) * size + q] - *lo) / range);
+            cairo_set_source_rgb(c, v.r, v.g, v.b);
+            // Row 0 is the lowest y: drawn at the bottom, so +y points up and +x right.
+            cairo_rectangle(c, margin + q * cell, 2 * margin + (size - 1 - r) * cell, cell, cell);
+            cairo_fill(c);
+        }
+    }
+    const int block = size / 3;
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_set_line_width(c, 1.5);
+    for (int k = 0; k <= 3; ++k) {
+        cairo_move_to(c, margin + k * block * cell, 2 * margin);
+        cairo_line_to(c, margin + k * block * cell, 2 * margin + side);
+        cairo_move_to(c, margin, 2 * margin + side - k * block * cell);
+        cairo_line_to(c, margin + side, 2 * margin + side - k * block * cell);
+    }
+    cairo_stroke(c);
+
+    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_BOLD);
+    cairo_set_font_size(c, 13);
+    const auto chosen = static_cast<std::size_t>(action);
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            const auto k = static_cast<std::size_t>(3 * i + j);
+            const std::string label = fmt::format("{:.3g}", pooled[k]);
+            cairo_text_extents_t ext;
+            cairo_text_extents(c, label.c_str(), &ext);
+            const double x = margin + (j + 0.5) * block * cell - ext.width / 2;
+            const double y = 2 * margin + side - (i + 0.5) * block * cell + ext.height / 2;
+            cairo_set_source_rgb(c, 0, 0, 0);
+            cairo_rectangle(c, x - 3, y - ext.height - 3, ext.width + 6, ext.height + 6);
+            cairo_fill(c);
+            cairo_set_source_rgb(c, k == chosen ? 1.0 : 0.9, k == chosen ? 0.3 : 0.9, k == chosen ? 0.3 : 0.9);
+            cairo_move_to(c, x, y);
+            cairo_show_text(c, label.c_str());
+        }
+    }
+    cairo_set_source_rgb(c, 0, 0, 0);
+    cairo_set_font_size(c, 15);
+    cairo_move_to(c, margin, margin * 0.8);
+    cairo_show_text(c, std::string(title).c_str());
+    cairo_set_font_size(c, 13);
+    cairo_move_to(c, margin, margin * 1.6);
+    const std::string subtitle = fmt::format("action {}   range [{:.3g}, {:.3g}]   +x right, +y up",
+                                             field::to_string(action), *lo, *hi);
+    cairo_show_text(c, subtitle.c_str());
+    cairo_move_to(c, margin, 2 * margin + side + margin * 0.7);
+    cairo_show_text(c, "x: BACK ... FRONT");
+    if (cairo_surface_write_to_png(surface.get(), file.c_str()) != CAIRO_STATUS_SUCCESS) {
+        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
+    }
+}
+
+}  // namespace maf::record

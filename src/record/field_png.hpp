@@ -1,0 +1,17 @@
+#pragma once
+// A picture of one field: heatmap, 3x3 pooling grid with its values, and the chosen action.
+
+#include <filesystem>
+#include <span>
+#include <string_view>
+
+#include "field/field.hpp"
+
+namespace maf::record {
+
+/// Writes `file` (PNG): the size x size `field` (row 0 at the bottom: +y up, +x right), the pooling grid,
+/// the nine pooled values and `action`. Throws std::runtime_error when the file cannot be written.
+void write_field_png(const std::filesystem::path& file, std::span<const float> field, int size,
+                     const field::pooled& pooled, field::action action, std::string_view title);
+
+}  // namespace maf::record
