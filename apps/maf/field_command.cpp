@@ -8,6 +8,7 @@
 #include "record/field_png.hpp"
 #include "record/metrics.hpp"
 #include "runtime/experiment.hpp"
+#include "sim/swarm.hpp"
 
 namespace maf::cli {
 
@@ -30,16 +31,13 @@ std::vector<field::vec2> read_points(config_reader& r, std::string_view key) {
     return out;
 }
 
-field::vec2 read_pair(config_reader& r, std::string_view key, std::optional<field::vec2> fallback) {
-    const json* p = r.raw(key);
+field::vec2 read_center(config_reader& r) {
+    const json* p = r.raw("center");
     if (p == nullptr) {
-        if (fallback) {
-            return *fallback;
-        }
-        throw config_error(r.path_of(key), "required key is missing");
+        throw config_error(r.path_of("center"), "required key is missing");
     }
     if (!p->is_array() || p->size() != 2 || !(*p)[0].is_number() || !(*p)[1].is_number()) {
-        throw config_error(r.path_of(key), "expected [x, y], found " + describe(*p));
+        throw config_error(r.path_of("center"), "expected [x, y], found " + describe(*p));
     }
     return {(*p)[0].get<double>(), (*p)[1].get<double>()};
 }
@@ -49,27 +47,13 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     config_reader r(c, path);
     const auto neighbours = read_points(r, "neighbours");
     const auto points = read_points(r, "points_of_interest");
-    field::params p;
-    p.vicinity = read_pair(r, "vicinity_limit", p.vicinity);
-    if (const json* size = r.raw("field_size")) {
-        const bool pair = size->is_array() && size->size() == 2 && (*size)[0].is_number_integer() && (*size)[0] == (*size)[1];
-        r.check(size->is_number_integer() || pair, "field_size", "expected a size or a square [size, size]");
-        p.size = size->is_array() ? (*size)[0].get<int>() : size->get<int>();
-    }
-    p.clip_size_factor = r.optional<double>("clip_size_factor", p.clip_size_factor);
-    p.sigma = r.positive("sigma", p.sigma);
-    p.neighbour_amplitude = r.optional<double>("neighbour_amplitude", p.neighbour_amplitude);
-    p.poi_amplitude = r.optional<double>("poi_amplitude", p.poi_amplitude);
-    p.wall_value = r.optional<double>("wall_value", p.wall_value);
+    field::params p = swarm::read_perception(r);
     const auto pooling = r.optional<std::string>("pooling", "sum");
     const auto reward = field::parse_reward(pooling);
     r.check(reward.has_value(), "pooling", "expected sum, avg, min or max");
     p.pooling = *reward;
-    config_reader l = r.object("space_limit");
-    const field::limits d;
-    const field::limits limits{l.optional<double>("x_min", d.x_min), l.optional<double>("x_max", d.x_max),
-                               l.optional<double>("y_min", d.y_min), l.optional<double>("y_max", d.y_max)};
-    const field::scene s{read_pair(r, "center", std::nullopt), neighbours, points, limits};
+    const field::limits limits = swarm::read_limits(r, "space_limit");
+    const field::scene s{read_center(r), neighbours, points, limits};
     for (const auto* expected : {"field", "pooled_sum", "action"}) {
         static_cast<void>(r.raw(expected));  // a golden case carries its expected outputs: accepted, ignored
     }

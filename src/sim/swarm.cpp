@@ -53,12 +53,33 @@ field::limits read_limits(config_reader& parent, std::string_view key) {
     return l;
 }
 
+namespace {
+
+/// `{x, y}` as in experiment files, or `[x, y]` as in the golden cases.
+field::vec2 read_xy(config_reader& config, std::string_view key, field::vec2 fallback) {
+    const json* v = config.raw(key);
+    if (v != nullptr && v->is_array()) {
+        config.check(v->size() == 2 && (*v)[0].is_number() && (*v)[1].is_number(), key,
+                     "expected [x, y] or {\"x\": .., \"y\": ..}, found " + describe(*v));
+        return {(*v)[0].get<double>(), (*v)[1].get<double>()};
+    }
+    return read_point(config, key, fallback);
+}
+
+}  // namespace
+
 field::params read_perception(config_reader& config) {
     field::params p;
-    config_reader v = config.object("vicinity_limit");
-    p.vicinity = {v.optional<double>("x", p.vicinity.x), v.optional<double>("y", p.vicinity.y)};
-    v.check(p.vicinity.x > 0 && p.vicinity.y > 0, "x", "the vicinity must be positive");
-    p.size = config.optional<int>("field_size", p.size);
+    p.vicinity = read_xy(config, "vicinity_limit", p.vicinity);
+    config.check(p.vicinity.x > 0 && p.vicinity.y > 0, "vicinity_limit", "the vicinity must be positive");
+    if (const json* size = config.raw("field_size"); size != nullptr && size->is_array()) {
+        // The golden cases' [size, size]; only square fields exist.
+        config.check(size->size() == 2 && (*size)[0].is_number_integer() && (*size)[0] == (*size)[1], "field_size",
+                     "expected a size or a square [size, size], found " + describe(*size));
+        p.size = (*size)[0].get<int>();
+    } else {
+        p.size = config.optional<int>("field_size", p.size);
+    }
     config.check(p.size >= 3, "field_size", fmt::format("must be at least 3, found {}", p.size));
     p.clip_size_factor = config.optional<double>("clip_size_factor", p.clip_size_factor);
     config.check(p.clip_size_factor >= 1, "clip_size_factor", "must be at least 1");
