@@ -175,8 +175,11 @@ std::shared_ptr<const void> memory_communicator::do_derive(
     if (!cached.value || cached.version != version) {
         cached = {version, make(do_read_all(channel, c))};
     }
-    local = {epoch, cached.value};
-    return cached.value;
+    // This shard's copy gets a control block of its own, so that the threads taking copies of it do not
+    // all count references on one shared cache line.
+    auto holder = std::make_shared<const std::shared_ptr<const void>>(cached.value);
+    local = {epoch, std::shared_ptr<const void>(holder, holder->get())};
+    return local.second;
 }
 
 }  // namespace maf
