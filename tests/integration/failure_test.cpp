@@ -75,11 +75,8 @@ TEST(failures, a_process_that_does_not_stop_is_killed_after_the_grace_period) {
     config["log_handlers"] = json::array({agent("SlowLogger", {{"shutdown_s", 120}}, "Process")});
     const auto file = dir.write_json("slow.json", config);
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});
-    std::vector<pid_t> children;
-    ASSERT_TRUE(eventually([&] {
-        children = children_of(p.pid());
-        return children.size() == 1;
-    }));
+    const auto children = worker_processes(p.pid(), 1);
+    ASSERT_EQ(children.size(), 1U);
     std::this_thread::sleep_for(300ms);
     p.signal(SIGTERM);
     const int status = p.wait(20s);
@@ -99,11 +96,8 @@ TEST(failures, workers_stop_when_the_root_process_is_killed) {
     config["communicators"][0]["params"]["config"] = {{"port", server.port()}};
     const auto file = dir.write_json("hello.json", config);
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});
-    std::vector<pid_t> children;
-    ASSERT_TRUE(eventually([&] {
-        children = children_of(p.pid());
-        return children.size() == 3;
-    }));
+    const auto children = worker_processes(p.pid(), 3);
+    ASSERT_EQ(children.size(), 3U);
     p.signal(SIGKILL);
     static_cast<void>(p.wait(5s));
     for (const pid_t c : children) {

@@ -29,16 +29,6 @@ std::filesystem::path reference_on(const temp_dir& dir, int port, json extra = j
     return dir.write_json("hello_redis.json", config);
 }
 
-/// The maf worker processes of a root, once it has started all `n`.
-std::vector<pid_t> workers(pid_t root, std::size_t n) {
-    std::vector<pid_t> found;
-    EXPECT_TRUE(eventually([&] {
-        found = children_of(root);
-        return found.size() == n;
-    })) << "found " << found.size() << " children";
-    return found;
-}
-
 void expect_gone(const std::vector<pid_t>& pids) {
     for (const pid_t pid : pids) {
         EXPECT_FALSE(process_exists(pid)) << "orphan process " << pid;
@@ -82,7 +72,8 @@ TEST(process_workers, sigint_stops_every_process_through_the_communicator) {
     temp_dir dir;
     const auto config = reference_on(dir, server.port());
     child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
-    const auto children = workers(p.pid(), 3);
+    const auto children = worker_processes(p.pid(), 3);
+    ASSERT_EQ(children.size(), 3U) << p.err();
     ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 3; }));
     p.signal(SIGINT);
     const int status = p.wait(10s);
@@ -100,7 +91,8 @@ TEST(process_workers, a_child_killed_with_sigkill_stops_the_run_and_is_reported)
     temp_dir dir;
     const auto config = reference_on(dir, server.port());
     child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
-    const auto children = workers(p.pid(), 3);
+    const auto children = worker_processes(p.pid(), 3);
+    ASSERT_EQ(children.size(), 3U) << p.err();
     ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 2; }));
     // The agent is the second component started.
     pid_t agent = -1;
@@ -130,14 +122,16 @@ TEST(process_workers, restart_on_failure_brings_a_dead_child_back) {
     config["agents"][0]["restart"] = "on-failure";
     const auto file = dir.write_json("restart.json", config);
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});
-    const auto first = workers(p.pid(), 3);
+    const auto first = worker_processes(p.pid(), 3);
+    ASSERT_EQ(first.size(), 3U) << p.err();
     for (const pid_t c : first) {
         if (read_file("/proc/" + std::to_string(c) + "/cmdline").find("agents[0]") != std::string::npos) {
             ::kill(c, SIGKILL);
         }
     }
     ASSERT_TRUE(eventually([&] { return p.err().find("restarting it (1 of 3)") != std::string::npos; })) << p.err();
-    const auto again = workers(p.pid(), 3);
+    const auto again = worker_processes(p.pid(), 3);
+    ASSERT_EQ(again.size(), 3U) << p.err();
     p.signal(SIGTERM);
     const int status = p.wait(10s);
     ASSERT_TRUE(WIFEXITED(status));
@@ -150,7 +144,8 @@ TEST(process_workers, redis_killed_mid_run_stops_with_a_clear_message_and_intact
     temp_dir dir;
     const auto config = reference_on(dir, server->port(), {{"reconnect_timeout_s", 1}});
     child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
-    const auto children = workers(p.pid(), 3);
+    const auto children = worker_processes(p.pid(), 3);
+    ASSERT_EQ(children.size(), 3U) << p.err();
     const auto csv = dir.path() / "r" / "hello_world.csv";
     ASSERT_TRUE(eventually([&] { return line_count(csv) >= 3; }));
     const auto before = read_file(csv);

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -218,6 +219,17 @@ std::vector<pid_t> children_of(pid_t pid) {
         }
     }
     return out;
+}
+
+std::vector<pid_t> worker_processes(pid_t root, std::size_t n) {
+    std::vector<pid_t> found;
+    const bool ready = eventually([&] {
+        found = children_of(root);
+        return found.size() == n && std::all_of(found.begin(), found.end(), [](pid_t c) {
+                   return read_file("/proc/" + std::to_string(c) + "/cmdline").find("worker") != std::string::npos;
+               });
+    });
+    return ready ? found : std::vector<pid_t>{};
 }
 
 bool process_exists(pid_t pid) {

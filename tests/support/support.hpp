@@ -96,6 +96,10 @@ private:
     std::unique_ptr<child_process> process_;
 };
 
+/// The `n` maf worker processes of the root `root`, once all run the worker command (between fork and exec
+/// a child still shows the root's command line); empty after 10 s without them.
+[[nodiscard]] std::vector<pid_t> worker_processes(pid_t root, std::size_t n);
+
 /// Processes whose parent is `pid`.
 [[nodiscard]] std::vector<pid_t> children_of(pid_t pid);
 [[nodiscard]] bool process_exists(pid_t pid);
