@@ -46,7 +46,22 @@ std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memor
 }
 
 memory_communicator::shard& memory_communicator::my_shard() {
-    return shards_[std::hash<std::thread::id>{}(std::this_thread::get_id()) % shard_count];
+    // Each thread claims a shard of its own, starting at a hash of its id (ids are aligned addresses, so
+    // their bits are mixed first); with more threads than shards, the later ones share.
+    const auto me = std::this_thread::get_id();
+    std::uint64_t h = std::hash<std::thread::id>{}(me);
+    h ^= h >> 33U;
+    h *= 0xff51afd7ed558ccdULL;
+    h ^= h >> 33U;
+    const std::size_t first = h % shard_count;
+    for (std::size_t k = 0; k < shard_count; ++k) {
+        shard& s = shards_[(first + k) % shard_count];
+        auto owner = s.owner.load(std::memory_order_acquire);
+        if (owner == me || (owner == std::thread::id{} && s.owner.compare_exchange_strong(owner, me))) {
+            return s;
+        }
+    }
+    return shards_[first];
 }
 
 void memory_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <shared_mutex>
 #include <string>
+#include <thread>
 #include <typeindex>
 #include <unordered_map>
 
@@ -57,6 +58,7 @@ private:
     /// Per-thread-ish buffers (by a hash of the thread id), so that threads publishing in one tick do not
     /// contend on one lock; and per-shard copies of derived values, for the same reason.
     struct alignas(64) shard {
+        std::atomic<std::thread::id> owner{};
         std::mutex mutex;
         std::vector<staged_publish> pending;
         std::vector<staged_publish> released;  ///< replaced states, freed by the publishing thread later
