@@ -95,11 +95,7 @@ public:
     /// Every state of `channel`, ordered by id.
     template <class T>
     [[nodiscard]] std::vector<entry<T>> read_all(std::string_view channel) {
-        std::vector<entry<T>> out;
-        for (auto& e : do_read_all(channel, codec_of<T>())) {
-            out.push_back({std::move(e.id), std::static_pointer_cast<const T>(std::move(e.state))});
-        }
-        return out;
+        return typed<T>(do_read_all(channel, codec_of<T>()));
     }
 
     /// The state published under `id`, or null.
@@ -115,12 +111,7 @@ public:
     [[nodiscard]] std::shared_ptr<const D> derive(std::string_view channel, F&& make) {
         const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)> erased =
             [&make](std::vector<erased_entry> entries) -> std::shared_ptr<const void> {
-            std::vector<entry<T>> typed;
-            typed.reserve(entries.size());
-            for (auto& e : entries) {
-                typed.push_back({std::move(e.id), std::static_pointer_cast<const T>(std::move(e.state))});
-            }
-            return std::shared_ptr<const D>(make(std::move(typed)));
+            return std::shared_ptr<const D>(make(typed<T>(std::move(entries))));
         };
         return std::static_pointer_cast<const D>(do_derive(channel, codec_of<T>(), typeid(D), erased));
     }
@@ -141,6 +132,17 @@ public:
 
     /// "localhost:6400", "memory": where the state lives, for messages.
     [[nodiscard]] virtual std::string describe() const = 0;
+
+private:
+    template <class T>
+    static std::vector<entry<T>> typed(std::vector<erased_entry> entries) {
+        std::vector<entry<T>> out;
+        out.reserve(entries.size());
+        for (auto& e : entries) {
+            out.push_back({std::move(e.id), std::static_pointer_cast<const T>(std::move(e.state))});
+        }
+        return out;
+    }
 
 protected:
     virtual void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
