@@ -92,9 +92,9 @@ int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned th
                          {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
     registry reg;
     register_builtins(reg);
-    char pattern[] = "/tmp/maf-bench-XXXXXX";
-    if (mkdtemp(pattern) == nullptr) {
-        throw std::runtime_error("cannot make a temporary directory");
+    std::string pattern = (std::filesystem::temp_directory_path() / "maf-bench-XXXXXX").string();
+    if (mkdtemp(pattern.data()) == nullptr) {
+        throw std::runtime_error("cannot make a temporary directory for the benchmark run");
     }
     const std::filesystem::path dir(pattern);
     run_overrides o;
