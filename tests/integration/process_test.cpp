@@ -29,6 +29,16 @@ std::filesystem::path reference_on(const temp_dir& dir, int port, json extra = j
     return dir.write_json("hello_redis.json", config);
 }
 
+/// The worker among `workers` that runs the component at `path`, or -1.
+pid_t process_of(const std::vector<pid_t>& workers, const std::string& path) {
+    for (const pid_t c : workers) {
+        if (read_file("/proc/" + std::to_string(c) + "/cmdline").find(path) != std::string::npos) {
+            return c;
+        }
+    }
+    return -1;
+}
+
 void expect_gone(const std::vector<pid_t>& pids) {
     for (const pid_t pid : pids) {
         EXPECT_FALSE(process_exists(pid)) << "orphan process " << pid;
@@ -94,13 +104,7 @@ TEST(process_workers, a_child_killed_with_sigkill_stops_the_run_and_is_reported)
     const auto children = worker_processes(p.pid(), 3);
     ASSERT_EQ(children.size(), 3U) << p.err();
     ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 2; }));
-    // The agent is the second component started.
-    pid_t agent = -1;
-    for (const pid_t c : children) {
-        if (read_file("/proc/" + std::to_string(c) + "/cmdline").find("agents[0]") != std::string::npos) {
-            agent = c;
-        }
-    }
+    const pid_t agent = process_of(children, "agents[0]");
     ASSERT_GT(agent, 0);
     ::kill(agent, SIGKILL);
     const int status = p.wait(15s);
@@ -124,11 +128,9 @@ TEST(process_workers, restart_on_failure_brings_a_dead_child_back) {
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});
     const auto first = worker_processes(p.pid(), 3);
     ASSERT_EQ(first.size(), 3U) << p.err();
-    for (const pid_t c : first) {
-        if (read_file("/proc/" + std::to_string(c) + "/cmdline").find("agents[0]") != std::string::npos) {
-            ::kill(c, SIGKILL);
-        }
-    }
+    const pid_t agent = process_of(first, "agents[0]");
+    ASSERT_GT(agent, 0);
+    ::kill(agent, SIGKILL);
     ASSERT_TRUE(eventually([&] { return p.err().find("restarting it (1 of 3)") != std::string::npos; })) << p.err();
     const auto again = worker_processes(p.pid(), 3);
     ASSERT_EQ(again.size(), 3U) << p.err();
