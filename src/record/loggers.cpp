@@ -76,6 +76,15 @@ void field_state_logger::step(context& ctx, const tick& t) {
     index_.flush();
 }
 
+void field_state_logger::shutdown(context& ctx) {
+    if (!frames_) {
+        // A typo in agent_id, or an agent that keeps its field to itself, would otherwise pass unnoticed.
+        ctx.log().warn("{} recorded no field: agent \"{}\" never published one (check agent_id, and that the "
+                       "agent's publish_field is true)",
+                       ctx.name(), agent_id_);
+    }
+}
+
 void register_classes(registry& r) {
     r.add<position_logger>("PositionLogger", "records every drone's position and the points of interest as CSV");
     r.add<field_state_logger>("FieldStateLogger", "records one agent's fields as .npy frames with a CSV index");

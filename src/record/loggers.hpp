@@ -33,6 +33,7 @@ public:
     explicit field_state_logger(component_args& args);
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
+    void shutdown(context& ctx) override;
 
 private:
     std::string agent_id_;

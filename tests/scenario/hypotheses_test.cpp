@@ -106,6 +106,17 @@ TEST(records, numpy_and_the_csv_module_read_them_without_custom_code) {
     EXPECT_NE(p.out().find("ok 49"), std::string::npos) << p.out() << p.err();
 }
 
+TEST(records, a_field_logger_for_an_unknown_agent_says_so) {
+    temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "circle_spin.json"));
+    config["log_handlers"][1]["params"]["config"]["agent_id"] = "Z";
+    const auto file = dir.write_json("typo.json", config);
+    const auto r = run_maf({"run", file.string(), "--clock", "virtual", "--duration", "2", "--out",
+                            (dir.path() / "r").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("recorded no field: agent \"Z\" never published one"), std::string::npos) << r.err;
+}
+
 TEST(records, a_killed_run_keeps_readable_records) {
     temp_dir dir;
     child_process p({maf_binary().string(), "run", (source_dir() / "experiments" / "circle_spin.json").string(),
