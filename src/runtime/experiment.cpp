@@ -49,6 +49,16 @@ struct class_ref {
     std::string config_path;
 };
 
+/// `params.config` of an entry: an object, or {} when absent.
+json config_of(config_reader& params) {
+    const json* c = params.raw("config");
+    if (c == nullptr) {
+        return json::object();
+    }
+    params.check(c->is_object(), "config", "expected an object, found " + describe(*c));
+    return *c;
+}
+
 std::optional<class_ref> read_class_ref(config_reader& parent, std::string_view key) {
     if (parent.raw(key) == nullptr) {
         return std::nullopt;
@@ -56,10 +66,7 @@ std::optional<class_ref> read_class_ref(config_reader& parent, std::string_view 
     config_reader r = parent.object(key);
     class_ref ref{r.required<std::string>("class_name"), json::object(), r.path_of("params") + ".config"};
     config_reader params = r.object("params");
-    if (const json* c = params.raw("config")) {
-        params.check(c->is_object(), "config", "expected an object, found " + describe(*c));
-        ref.config = *c;
-    }
+    ref.config = config_of(params);
     return ref;
 }
 
@@ -302,12 +309,8 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
         for (std::size_t i = 0; i < list->size(); ++i) {
             config_reader entry((*list)[i], index_path("communicators", i));
             const auto cls = entry.required<std::string>("class_name");
-            communicator_spec spec{cls, json::object(), entry.path_of("params") + ".config"};
             config_reader params = entry.object("params");
-            if (const json* c = params.raw("config")) {
-                params.check(c->is_object(), "config", "expected an object, found " + describe(*c));
-                spec.config = *c;
-            }
+            communicator_spec spec{cls, config_of(params), entry.path_of("params") + ".config"};
             entry.finish();
             if (first_default.empty()) {
                 first_default = cls;
@@ -341,12 +344,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
             spec.max_restarts = entry.optional<unsigned>("max_restarts", 3);
 
             config_reader params = entry.object("params");
-            if (const json* c = params.raw("config")) {
-                params.check(c->is_object(), "config", "expected an object, found " + describe(*c));
-                spec.config = *c;
-            } else {
-                spec.config = json::object();
-            }
+            spec.config = config_of(params);
             if (auto ctrl = read_class_ref(params, "controller")) {
                 if (what != kind::agent) {
                     throw config_error(params.path_of("controller"), "only agents take a controller");
