@@ -405,8 +405,8 @@ pooled perception::field(const scene& s, std::span<float> out) {
 
 pooled perception::pool_only(const scene& s) {
     if (t_->p.pooling == reward::min || t_->p.pooling == reward::max) {
-        std::vector<float> f(static_cast<std::size_t>(t_->p.size) * t_->p.size);
-        return field(s, f);
+        dense_.resize(static_cast<std::size_t>(t_->p.size) * t_->p.size);
+        return field(s, dense_);
     }
     look(s);
     return pool_view();

@@ -139,6 +139,7 @@ private:
     view view_;
     std::vector<float> cols_;
     std::vector<float> rows_;
+    std::vector<float> dense_;  // the field that min and max pooling need, kept between calls
 };
 
 }  // namespace maf::field
