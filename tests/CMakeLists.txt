@@ -29,7 +29,7 @@ endfunction()
 # Unit tests of pure code, mirroring src/.
 maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runtime/registry_test.cpp
                        runtime/scheduler_test.cpp)
-maf_test(comm_tests comm/communicator_conformance_test.cpp)
+maf_test(comm_tests comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp)
 maf_test(sim_tests sim/hello_world_test.cpp sim/spatial_grid_test.cpp)
 maf_test(field_tests field/field_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.

@@ -1,6 +1,8 @@
 #pragma once
 // The shared state of an experiment: the latest state each component published, and the stop signal.
 
+#include <algorithm>
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -36,8 +38,7 @@ struct codec {
 template <class T>
 [[nodiscard]] const codec& codec_of() {
     static const codec instance{
-        typeid(T), T::type_name,
-        [](const void* state) { return json(*static_cast<const T*>(state)); },
+        typeid(T), T::type_name, [](const void* state) { return json(*static_cast<const T*>(state)); },
         [](const json& value) -> std::shared_ptr<const void> { return std::make_shared<const T>(value.get<T>()); }};
     return instance;
 }
@@ -53,6 +54,46 @@ struct entry {
 struct erased_entry {
     std::string id;
     std::shared_ptr<const void> state;
+};
+
+/// A published state seen by the `make` of `communicator::derive`: valid only while `make` runs.
+template <class T>
+struct entry_view {
+    std::string_view id;
+    const T* state;
+};
+
+/// The buffers of one publisher that publishes a state again and again: `next()` hands back one that no
+/// reader holds any more, with its old contents and capacity, so that publishing every tick does not
+/// allocate every tick (for 100,000 agents, the allocator was a fifth of the tick). Not thread-safe itself.
+template <class T>
+class state_buffers {
+public:
+    /// Makes `n` buffers now (in a component's init, say) rather than in the first ticks.
+    void reserve(std::size_t n) {
+        while (buffers_.size() < std::min(n, max_buffers)) {
+            buffers_.push_back(std::make_shared<T>());
+        }
+    }
+
+    [[nodiscard]] std::shared_ptr<T> next() {
+        for (auto& b : buffers_) {
+            if (b.use_count() == 1) {
+                // The readers' last reads happened before their release of the count we just saw.
+                std::atomic_thread_fence(std::memory_order_acquire);
+                return b;
+            }
+        }
+        auto fresh = std::make_shared<T>();
+        if (buffers_.size() < max_buffers) {
+            buffers_.push_back(fresh);
+        }
+        return fresh;
+    }
+
+private:
+    static constexpr std::size_t max_buffers = 4;  // the published state, the staged one, a lagging reader
+    std::vector<std::shared_ptr<T>> buffers_;
 };
 
 /// The interface every communicator implements (MemoryCommunicator, RedisCommunicator, plugins').
@@ -104,14 +145,21 @@ public:
         return std::static_pointer_cast<const T>(do_read(channel, id, codec_of<T>()));
     }
 
-    /// A value computed from every state of `channel` by `make(std::vector<entry<T>>)`, which returns a
-    /// `std::shared_ptr<const D>` (a spatial index, say). Communicators that know when a channel changes
-    /// compute it once per change and hand the same value to every caller; others compute it per call.
+    /// A value computed from every state of `channel` (in id order) by
+    /// `make(const std::vector<entry_view<T>>&)`, which returns a `std::shared_ptr<const D>` (a spatial
+    /// index, say). The views are valid only during `make`, which must not call the communicator; they
+    /// spare copying ids and counting references, which for 100,000 states is most of the work.
+    /// Communicators that know when a channel changes compute the value once per change and hand the same
+    /// one to every caller; others compute it per call.
     template <class T, class D, class F>
     [[nodiscard]] std::shared_ptr<const D> derive(std::string_view channel, F&& make) {
-        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)> erased =
-            [&make](std::vector<erased_entry> entries) -> std::shared_ptr<const void> {
-            return std::shared_ptr<const D>(make(typed<T>(std::move(entries))));
+        const erased_make erased = [&make](const std::vector<erased_view>& entries) -> std::shared_ptr<const void> {
+            std::vector<entry_view<T>> views;
+            views.reserve(entries.size());
+            for (const auto& e : entries) {
+                views.push_back({e.id, static_cast<const T*>(e.state)});
+            }
+            return std::shared_ptr<const D>(make(views));
         };
         return std::static_pointer_cast<const D>(do_derive(channel, codec_of<T>(), typeid(D), erased));
     }
@@ -145,6 +193,18 @@ private:
     }
 
 protected:
+    using erased_view = entry_view<void>;
+    using erased_make = std::function<std::shared_ptr<const void>(const std::vector<erased_view>&)>;
+    /// The views of `entries`, for the default do_derive and communicators that read copies.
+    [[nodiscard]] static std::vector<erased_view> views_of(const std::vector<erased_entry>& entries) {
+        std::vector<erased_view> out;
+        out.reserve(entries.size());
+        for (const auto& e : entries) {
+            out.push_back({e.id, e.state.get()});
+        }
+        return out;
+    }
+
     virtual void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                             const codec& c) = 0;
     virtual std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) = 0;
@@ -157,11 +217,10 @@ protected:
     virtual void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) {
         do_publish(where.channel, where.id, std::move(state), c);
     }
-    virtual std::shared_ptr<const void> do_derive(
-        std::string_view channel, const codec& c, std::type_index derived,
-        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {
+    virtual std::shared_ptr<const void> do_derive(std::string_view channel, const codec& c, std::type_index derived,
+                                                  const erased_make& make) {
         static_cast<void>(derived);
-        return make(do_read_all(channel, c));
+        return make(views_of(do_read_all(channel, c)));
     }
 };
 

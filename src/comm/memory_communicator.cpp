@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <iterator>
 #include <thread>
 
@@ -12,7 +13,9 @@ memory_communicator::memory_communicator(config_reader& config, const communicat
     static_cast<void>(config);  // no settings; finish() still rejects unknown keys
 }
 
-void memory_communicator::request_stop(std::string_view) { stopped_.store(true, std::memory_order_release); }
+void memory_communicator::request_stop(std::string_view) {
+    stopped_.store(true, std::memory_order_release);
+}
 
 void memory_communicator::check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c) {
     if (s.type->type != c.type) {
@@ -36,13 +39,16 @@ std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memor
     const std::unique_lock lock(mutex_);  // a new id: rare
     auto ch = channels_.find(channel);
     if (ch == channels_.end()) {
-        ch = channels_.emplace(std::string(channel), channel_store{}).first;
+        ch = channels_.try_emplace(std::string(channel)).first;
     }
-    auto [node, inserted] = ch->second.ordered.try_emplace(std::string(id));
-    if (inserted) {
-        ch->second.index.emplace(node->first, &node->second);
+    auto& store = ch->second;
+    const auto found = store.index.find(id);  // another thread may have made it meanwhile
+    if (found != store.index.end()) {
+        return {&store, found->second};
     }
-    return {&ch->second, &node->second};
+    auto& made = store.slots.emplace_back(named_slot{std::string(id), {}});
+    store.index.emplace(made.id, &made.value);
+    return {&store, &made.value};
 }
 
 memory_communicator::shard& memory_communicator::my_shard() {
@@ -119,20 +125,52 @@ void memory_communicator::commit() {
     }
 }
 
+template <class F>
+void memory_communicator::visit(std::string_view channel, const codec& c, F&& fn) const {
+    const auto ch = channels_.find(channel);
+    if (ch == channels_.end()) {
+        return;
+    }
+    const auto& slots = ch->second.by_id();
+    // The states live wherever their publishers allocated them: fetch a few ahead so that reading them
+    // does not wait for memory at every entry.
+    constexpr std::size_t ahead = 8;
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+        if (k + ahead < slots.size()) {
+            __builtin_prefetch(slots[k + ahead]);
+        }
+        const named_slot& s = *slots[k];
+        if (s.value.state) {  // a slot made by a publish that is not committed yet
+            check_type(channel, s.id, s.value, c);
+            fn(s.id, s.value.state);
+        }
+    }
+}
+
+const std::vector<const memory_communicator::named_slot*>& memory_communicator::channel_store::by_id() const {
+    const std::lock_guard lock(order_mutex_);
+    if (order_.size() != slots.size()) {  // slots are only ever added (under mutex_ held exclusively)
+        order_.clear();
+        for (const auto& s : slots) {
+            order_.push_back(&s);
+        }
+        std::sort(order_.begin(), order_.end(), [](const auto* a, const auto* b) { return a->id < b->id; });
+    }
+    return order_;
+}
+
+std::size_t memory_communicator::size_of(std::string_view channel) const {
+    const auto ch = channels_.find(channel);
+    return ch == channels_.end() ? 0 : ch->second.slots.size();
+}
+
 std::vector<erased_entry> memory_communicator::do_read_all(std::string_view channel, const codec& c) {
     const std::shared_lock lock(mutex_);
     std::vector<erased_entry> out;
-    const auto ch = channels_.find(channel);
-    if (ch == channels_.end()) {
-        return out;
-    }
-    out.reserve(ch->second.ordered.size());
-    for (const auto& [id, s] : ch->second.ordered) {
-        if (s.state) {  // a slot made by a publish that is not committed yet
-            check_type(channel, id, s, c);
-            out.push_back({id, s.state});
-        }
-    }
+    out.reserve(size_of(channel));
+    visit(channel, c, [&](const std::string& id, const std::shared_ptr<const void>& state) {
+        out.push_back({id, state});
+    });
     return out;
 }
 
@@ -159,17 +197,16 @@ void memory_communicator::clear() {
     }
     const std::unique_lock lock(mutex_);
     for (auto& [name, ch] : channels_) {
-        for (auto& [id, s] : ch.ordered) {
-            s = {};
+        for (auto& s : ch.slots) {
+            s.value = {};
         }
         ++ch.version;
     }
     epoch_.fetch_add(1, std::memory_order_release);
 }
 
-std::shared_ptr<const void> memory_communicator::do_derive(
-    std::string_view channel, const codec& c, std::type_index derived,
-    const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) {
+std::shared_ptr<const void> memory_communicator::do_derive(std::string_view channel, const codec& c,
+                                                           std::type_index derived, const erased_make& make) {
     // Fast path: this thread's shard already holds the value for the current epoch.
     const std::uint64_t epoch = epoch_.load(std::memory_order_acquire);
     shard& mine = my_shard();
@@ -180,15 +217,17 @@ std::shared_ptr<const void> memory_communicator::do_derive(
     }
     // Else the first caller after a change of the channel builds it; the others share it.
     const std::lock_guard lock(derived_mutex_);
-    std::uint64_t version = 0;
-    {
-        const std::shared_lock read(mutex_);
-        const auto ch = channels_.find(channel);
-        version = ch == channels_.end() ? 0 : ch->second.version;
-    }
+    const std::shared_lock read(mutex_);  // held while `make` reads the states in place
+    const auto ch = channels_.find(channel);
+    const std::uint64_t version = ch == channels_.end() ? 0 : ch->second.version;
     auto& cached = derived_[{std::string(channel), derived}];
     if (!cached.value || cached.version != version) {
-        cached = {version, make(do_read_all(channel, c))};
+        std::vector<erased_view> views;
+        views.reserve(size_of(channel));
+        visit(channel, c, [&](const std::string& id, const std::shared_ptr<const void>& state) {
+            views.push_back({id, state.get()});
+        });
+        cached = {version, make(views)};
     }
     // This shard's copy gets a control block of its own, so that the threads taking copies of it do not
     // all count references on one shared cache line.

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <atomic>
+#include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -35,20 +36,31 @@ protected:
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
     void* do_place(std::string_view channel, std::string_view id) override;
     void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override;
-    std::shared_ptr<const void> do_derive(
-        std::string_view channel, const codec& c, std::type_index derived,
-        const std::function<std::shared_ptr<const void>(std::vector<erased_entry>)>& make) override;
+    std::shared_ptr<const void> do_derive(std::string_view channel, const codec& c, std::type_index derived,
+                                          const erased_make& make) override;
 
 private:
     struct slot {
         std::shared_ptr<const void> state;
         const codec* type = nullptr;
     };
-    /// Slots in id order (for read_all) with a hash index (for publish); map nodes never move.
+    struct named_slot {
+        std::string id;
+        slot value;
+    };
+    /// A channel's slots, contiguous in order of creation (a deque: they never move), with a hash index
+    /// (for publish) and an id order (for read_all and derive) rebuilt after new ids. Walking 100,000 map
+    /// nodes in id order cost three times as much as walking this.
     struct channel_store {
-        std::map<std::string, slot, std::less<>> ordered;
+        std::deque<named_slot> slots;
         std::unordered_map<std::string_view, slot*> index;
         std::uint64_t version = 0;  ///< bumped by every visible change
+        /// The slots by id; readers holding mutex_ shared may rebuild it, one at a time.
+        [[nodiscard]] const std::vector<const named_slot*>& by_id() const;
+
+    private:
+        mutable std::mutex order_mutex_;
+        mutable std::vector<const named_slot*> order_;
     };
     struct staged_publish {
         channel_store* channel;
@@ -62,7 +74,8 @@ private:
         std::mutex mutex;
         std::vector<staged_publish> pending;
         std::vector<staged_publish> released;  ///< replaced states, freed by the publishing thread later
-        std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>> derived;
+        std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>>
+            derived;
     };
     static constexpr std::size_t shard_count = 16;
     shard& my_shard();
@@ -77,6 +90,10 @@ private:
         slot* target;
     };
     void publish_to(channel_store* ch, slot* target, std::shared_ptr<const void> state, const codec& c);
+    /// Calls `fn(id, state)` for every committed state of `channel`, in id order; the caller holds mutex_.
+    template <class F>
+    void visit(std::string_view channel, const codec& c, F&& fn) const;
+    [[nodiscard]] std::size_t size_of(std::string_view channel) const;
     static void check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c);
     /// The slot of (channel, id), created empty the first time; stable until clear().
     std::pair<channel_store*, slot*> slot_of(std::string_view channel, std::string_view id);

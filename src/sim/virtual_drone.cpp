@@ -18,9 +18,9 @@ field::perception drone_perception(component_args& args, const control::drone_co
     if (const auto* pc = dynamic_cast<const control::pooling_controller*>(controller)) {
         p.pooling = pc->pooling();
     }
-    const std::string key = fmt::format("field.tables {} {} {} {} {} {} {} {} {}", p.vicinity.x, p.vicinity.y, p.size,
-                                        p.clip_size_factor, p.sigma, p.neighbour_amplitude, p.poi_amplitude,
-                                        p.wall_value, static_cast<int>(p.pooling));
+    const std::string key =
+        fmt::format("field.tables {} {} {} {} {} {} {} {} {}", p.vicinity.x, p.vicinity.y, p.size, p.clip_size_factor,
+                    p.sigma, p.neighbour_amplitude, p.poi_amplitude, p.wall_value, static_cast<int>(p.pooling));
     return field::perception(
         args.shared.get<field::perception_tables>(key, [&] { return std::make_shared<field::perception_tables>(p); }));
 }
@@ -29,23 +29,26 @@ constexpr double grid_cell_m = 0.5;
 
 }  // namespace
 
-std::shared_ptr<const drone_index> make_drone_index(std::vector<entry<drone_state>> drones) {
+std::shared_ptr<const drone_index> make_drone_index(const std::vector<entry_view<drone_state>>& drones) {
     auto index = std::make_shared<drone_index>();
+    index->ids.reserve(drones.size());
+    index->positions.reserve(drones.size());
     for (const auto& d : drones) {
-        index->ids.push_back(d.id);
+        index->ids.emplace_back(d.id);
         index->positions.push_back({d.state->x, d.state->y});
     }
     index->grid = spatial_grid(index->positions, grid_cell_m);
     return index;
 }
 
-std::shared_ptr<const world_index> make_world_index(std::vector<entry<world_state>> worlds) {
+std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds) {
     auto index = std::make_shared<world_index>();
     if (!worlds.empty()) {
         index->space_limit = worlds.front().state->space_limit;
     }
     for (const auto& w : worlds) {
-        index->points.insert(index->points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
+        index->points.insert(index->points.end(), w.state->points_of_interest.begin(),
+                             w.state->points_of_interest.end());
     }
     index->grid = spatial_grid(index->points, grid_cell_m);
     return index;
@@ -72,6 +75,15 @@ virtual_drone::virtual_drone(component_args& args)
         const auto n = static_cast<std::size_t>(perception_.parameters().size);
         field_.assign(n * n, 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
     }
+}
+
+void virtual_drone::init(context& ctx) {
+    // What every step needs is made before the first tick: for 100,000 drones, making it in the first
+    // ticks made them several times longer than the others.
+    place_ = ctx.comm().place_of(drones_channel, id_);
+    published_.reserve(3);  // the committed state, the staged one, the one being written
+    neighbours_.reserve(16);
+    points_.reserve(16);
 }
 
 void virtual_drone::step(context& ctx, const tick& t) {
@@ -104,14 +116,12 @@ void virtual_drone::step(context& ctx, const tick& t) {
     const field::scene s{{state_.x, state_.y}, neighbours_, points_, world->space_limit};
     pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
 
-    auto published = std::make_shared<drone_state>(state_);
+    const auto published = published_.next();
+    *published = state_;
     if (publish_field_) {
         published->field = field_;
     }
-    if (!place_) {
-        place_ = ctx.comm().place_of(drones_channel, id_);
-    }
-    ctx.comm().publish<drone_state>(*place_, std::move(published));
+    ctx.comm().publish<drone_state>(*place_, published);
 }
 
 field_environment::field_environment(component_args& args)
@@ -137,8 +147,9 @@ field_environment::field_environment(component_args& args)
             world_.points_of_interest.push_back({px, y(rng)});
         }
     } else if (list != nullptr) {
-        args.config.check(list->is_array(), "modulations",
-                          "expected an array of {x, y} points or {\"uniform\": {count, x_min, x_max, y_min, y_max, seed}}");
+        args.config.check(
+            list->is_array(), "modulations",
+            "expected an array of {x, y} points or {\"uniform\": {count, x_min, x_max, y_min, y_max, seed}}");
         for (std::size_t i = 0; i < list->size(); ++i) {
             config_reader point((*list)[i], args.config.path_of("modulations") + fmt::format("[{}]", i));
             world_.points_of_interest.push_back({point.required<double>("x"), point.required<double>("y")});

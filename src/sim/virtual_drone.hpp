@@ -18,11 +18,11 @@ namespace maf::swarm {
 
 /// Every drone's latest position, indexed for neighbour lookups (built once per tick, shared).
 struct drone_index {
-    std::vector<std::string> ids;
+    std::vector<std::string> ids;  ///< in id order
     std::vector<field::vec2> positions;
     spatial_grid grid{{}, 1.0};
 };
-[[nodiscard]] std::shared_ptr<const drone_index> make_drone_index(std::vector<entry<drone_state>> drones);
+[[nodiscard]] std::shared_ptr<const drone_index> make_drone_index(const std::vector<entry_view<drone_state>>& drones);
 
 /// The environments' walls and points of interest, indexed.
 struct world_index {
@@ -30,7 +30,7 @@ struct world_index {
     std::vector<field::vec2> points;
     spatial_grid grid{{}, 1.0};
 };
-[[nodiscard]] std::shared_ptr<const world_index> make_world_index(std::vector<entry<world_state>> worlds);
+[[nodiscard]] std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds);
 
 /// VirtualDrone2D (spec "Simulated drone"): each step its controller picks an action from the current
 /// state; it moves by velocity * delay at `default_height`, perceives the field at its new position from
@@ -40,6 +40,7 @@ class virtual_drone final : public agent {
 public:
     static constexpr double default_delay_ms = 100;
     explicit virtual_drone(component_args& args);
+    void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
 
 private:
@@ -54,11 +55,12 @@ private:
     bool publish_field_;
     field::perception perception_;
     drone_state state_;
+    state_buffers<drone_state> published_;
     std::vector<float> field_;
     field::pooled pooled_{};
     std::vector<field::vec2> neighbours_;
     std::vector<field::vec2> points_;
-    std::optional<communicator::place> place_;  // where it publishes, looked up once
+    std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
 };
 
 /// FieldModulationEnvironment: the walls (`space_limit`) and the points of interest (`modulations`),

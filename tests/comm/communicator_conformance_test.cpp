@@ -21,7 +21,9 @@ struct position {
     double y = 0;
     std::vector<float> field;
 };
-void to_json(json& j, const position& p) { j = json{{"x", p.x}, {"y", p.y}, {"field", p.field}}; }
+void to_json(json& j, const position& p) {
+    j = json{{"x", p.x}, {"y", p.y}, {"field", p.field}};
+}
 void from_json(const json& j, position& p) {
     j.at("x").get_to(p.x);
     j.at("y").get_to(p.y);
@@ -32,8 +34,12 @@ struct label {
     static constexpr std::string_view type_name = "test.Label";
     std::string text;
 };
-void to_json(json& j, const label& l) { j = json{{"text", l.text}}; }
-void from_json(const json& j, label& l) { j.at("text").get_to(l.text); }
+void to_json(json& j, const label& l) {
+    j = json{{"text", l.text}};
+}
+void from_json(const json& j, label& l) {
+    j.at("text").get_to(l.text);
+}
 
 /// Makes communicators that share one backend (as components of one run do).
 class backend {
@@ -210,7 +216,7 @@ TEST_P(conformance, publishing_at_a_place_is_publishing_under_its_channel_and_id
 TEST_P(conformance, derived_values_follow_the_channel) {
     auto c = backend_->make(true);
     int builds = 0;
-    auto count_x = [&](std::vector<entry<position>> all) {
+    auto count_x = [&](const std::vector<entry_view<position>>& all) {
         ++builds;
         double sum = 0;
         for (const auto& e : all) {
@@ -248,7 +254,9 @@ TEST(memory_communicator, shares_states_without_copying_them) {
     EXPECT_FALSE(c.crosses_processes());
 }
 
-redisContext* raw_connection(int port) { return redisConnect("127.0.0.1", port); }
+redisContext* raw_connection(int port) {
+    return redisConnect("127.0.0.1", port);
+}
 
 std::unique_ptr<redis_communicator> make_redis(json config, std::string run_id = "r") {
     config_reader r(config, "communicators[0].params.config");
