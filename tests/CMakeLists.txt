@@ -37,3 +37,12 @@ maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test
                            integration/failure_test.cpp)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario/hypotheses_test.cpp)
+
+# One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
+find_program(MAF_CLANG_FORMAT clang-format)
+if(MAF_CLANG_FORMAT)
+  file(GLOB_RECURSE maf_formatted_sources CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/src/*.[ch]pp ${PROJECT_SOURCE_DIR}/apps/*.[ch]pp
+       ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp ${PROJECT_SOURCE_DIR}/bench/*.[ch]pp ${PROJECT_SOURCE_DIR}/examples/*.[ch]pp)
+  add_test(NAME style.clang_format COMMAND ${MAF_CLANG_FORMAT} --dry-run --Werror ${maf_formatted_sources})
+endif()

@@ -3,9 +3,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <thread>
-#include <iostream>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -80,16 +80,15 @@ int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned th
         {"run", {{"name", "bench_swarm"}, {"clock", "virtual"}, {"duration", ticks * 0.1}, {"threads", threads}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
                                        {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
-        {"agents",
-         json::array({{{"class_name", "VirtualDrone2D"},
-                       {"count", agents},
-                       {"params",
-                        {{"config",
-                          {{"agent_id", "d{i}"},
-                           {"initial_position", {{"uniform", uniform}}},
-                           {"record_field", !decision_only},
-                           {"publish_field", false}}},
-                         {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
+        {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                 {"count", agents},
+                                 {"params",
+                                  {{"config",
+                                    {{"agent_id", "d{i}"},
+                                     {"initial_position", {{"uniform", uniform}}},
+                                     {"record_field", !decision_only},
+                                     {"publish_field", false}}},
+                                   {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
     registry reg;
     register_builtins(reg);
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-bench-XXXXXX").string();

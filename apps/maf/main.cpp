@@ -3,8 +3,8 @@
 #include <csignal>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "commands.hpp"
 #include "maf/registry.hpp"
@@ -17,7 +17,9 @@ namespace {
 // POSIX signal delivery requires.
 std::atomic<int> received_signal{0};
 
-extern "C" void on_signal(int sig) { received_signal.store(sig); }
+extern "C" void on_signal(int sig) {
+    received_signal.store(sig);
+}
 
 void install_signal_handlers() {
     struct sigaction action {};
@@ -51,9 +53,10 @@ int print_plugins(const maf::registry& reg) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"maf: a multi-agent framework for collective-intelligence and drone-swarm research.\n"
-                 "Runs the experiment a JSON file describes, in threads or processes, in real or virtual time.",
-                 "maf"};
+    CLI::App app{
+        "maf: a multi-agent framework for collective-intelligence and drone-swarm research.\n"
+        "Runs the experiment a JSON file describes, in threads or processes, in real or virtual time.",
+        "maf"};
     app.set_version_flag("--version", std::string("maf ") + MAF_VERSION);
     app.require_subcommand(1);
 
@@ -71,10 +74,12 @@ int main(int argc, char** argv) {
 
     auto* run = app.add_subcommand("run", "run an experiment; records go to runs/<experiment>/<timestamp>/");
     run->add_option("config", config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
-    auto* clock_opt = run->add_option("--clock", clock, "realtime (default) or virtual (as fast as possible, deterministic)")
-                          ->check(CLI::IsMember({"realtime", "virtual"}));
-    auto* duration_opt = run->add_option("--duration", duration, "stop after this many seconds (simulated under --clock virtual)")
-                             ->check(CLI::PositiveNumber);
+    auto* clock_opt =
+        run->add_option("--clock", clock, "realtime (default) or virtual (as fast as possible, deterministic)")
+            ->check(CLI::IsMember({"realtime", "virtual"}));
+    auto* duration_opt =
+        run->add_option("--duration", duration, "stop after this many seconds (simulated under --clock virtual)")
+            ->check(CLI::PositiveNumber);
     auto* seed_opt = run->add_option("--seed", seed, "seed of every random choice in the run");
     auto* out_opt = run->add_option("--out", out, "write the run exactly in this directory");
     auto* threads_opt = run->add_option("--threads", threads, "threads for Thread workers (default: one per core)");
@@ -88,7 +93,8 @@ int main(int argc, char** argv) {
     std::vector<std::string> plugin_files;
     auto* plugins = app.add_subcommand("plugins", "list the classes an experiment can name");
     plugins->add_option("--plugin", plugin_files, "also load this plugin library (repeatable)");
-    plugins->add_option("--config", config_file, "also load the plugins this experiment lists")->check(CLI::ExistingFile);
+    plugins->add_option("--config", config_file, "also load the plugins this experiment lists")
+        ->check(CLI::ExistingFile);
 
     std::string scenario;
     bool reference = false;
@@ -103,7 +109,9 @@ int main(int argc, char** argv) {
     std::string metrics_dir;
     double threshold = 0.3;
     auto* metrics = app.add_subcommand("metrics", "figures of a recorded run: distances, encounters, limits, paths");
-    metrics->add_option("run_dir", metrics_dir, "a run directory with positions.csv")->required()->check(CLI::ExistingDirectory);
+    metrics->add_option("run_dir", metrics_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
     metrics->add_option("--threshold", threshold, "distance below which two agents count as a close encounter (m)")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
@@ -120,9 +128,14 @@ int main(int argc, char** argv) {
     unsigned bench_ticks = 50;
     bool decision_only = false;
     unsigned bench_threads = 0;
-    auto* bench_swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
-    bench_swarm->add_option("--agents", bench_agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
-    bench_swarm->add_option("--ticks", bench_ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
+    auto* bench_swarm =
+        bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
+    bench_swarm->add_option("--agents", bench_agents, "number of agents")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    bench_swarm->add_option("--ticks", bench_ticks, "ticks of 100 ms to run")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     bench_swarm->add_flag("--decision-only", decision_only, "decide from pooled values without building fields");
     bench_swarm->add_option("--threads", bench_threads, "threads (default: one per core)");
 

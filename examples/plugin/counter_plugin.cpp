@@ -15,8 +15,12 @@ struct counter_state {
     static constexpr std::string_view type_name = "example.CounterState";
     std::int64_t value = 0;
 };
-void to_json(maf::json& j, const counter_state& s) { j = maf::json{{"value", s.value}}; }
-void from_json(const maf::json& j, counter_state& s) { j.at("value").get_to(s.value); }
+void to_json(maf::json& j, const counter_state& s) {
+    j = maf::json{{"value", s.value}};
+}
+void from_json(const maf::json& j, counter_state& s) {
+    j.at("value").get_to(s.value);
+}
 
 /// Decides how much to add: `increment` (default 1), until `limit` (optional) is reached.
 class counter_controller final : public maf::controller_of<counter_state, std::int64_t> {

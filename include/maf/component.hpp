@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 
@@ -33,8 +33,8 @@ class context {
 public:
     using stop_function = std::function<void(std::string_view reason)>;
 
-    context(communicator& comm, std::filesystem::path run_dir, std::shared_ptr<spdlog::logger> log,
-            std::uint64_t seed, std::string id, std::string name, stop_function stop);
+    context(communicator& comm, std::filesystem::path run_dir, std::shared_ptr<spdlog::logger> log, std::uint64_t seed,
+            std::string id, std::string name, stop_function stop);
 
     [[nodiscard]] communicator& comm() const noexcept { return *comm_; }
     /// Where records go; exists before `init`.

@@ -23,15 +23,14 @@ enum class kind { agent, controller, environment, log_handler, communicator };
 
 /// What a communicator is built with besides its config.
 struct communicator_options {
-    bool staged = false;  ///< virtual clock: publishes become visible at `commit()`
-    std::string run_id;   ///< unique per run; communicators that outlive a run keep its keys apart
+    bool staged = false;                  ///< virtual clock: publishes become visible at `commit()`
+    std::string run_id;                   ///< unique per run; communicators that outlive a run keep its keys apart
     std::shared_ptr<spdlog::logger> log;  ///< for warnings such as reconnect attempts; may be null
 };
 
 using component_factory = std::function<std::unique_ptr<component>(component_args&)>;
 using controller_factory = std::function<std::unique_ptr<controller>(config_reader&)>;
-using communicator_factory =
-    std::function<std::unique_ptr<communicator>(config_reader&, const communicator_options&)>;
+using communicator_factory = std::function<std::unique_ptr<communicator>(config_reader&, const communicator_options&)>;
 
 /// One registered class.
 struct registration {
@@ -64,16 +63,17 @@ public:
                     return std::unique_ptr<communicator>(std::make_unique<T>(c, o));
                 }));
         } else if constexpr (std::is_base_of_v<controller, T>) {
-            add(kind::controller, std::move(name), std::move(description),
-                controller_factory([](config_reader& c) { return std::unique_ptr<controller>(std::make_unique<T>(c)); }));
+            add(kind::controller, std::move(name), std::move(description), controller_factory([](config_reader& c) {
+                    return std::unique_ptr<controller>(std::make_unique<T>(c));
+                }));
         } else {
             static_assert(std::is_base_of_v<component, T>, "T must derive from a maf base class");
             constexpr kind k = std::is_base_of_v<agent, T>         ? kind::agent
                                : std::is_base_of_v<environment, T> ? kind::environment
                                                                    : kind::log_handler;
-            static_assert(std::is_base_of_v<agent, T> || std::is_base_of_v<environment, T> ||
-                              std::is_base_of_v<log_handler, T>,
-                          "a component derives from maf::agent, maf::environment or maf::log_handler");
+            static_assert(
+                std::is_base_of_v<agent, T> || std::is_base_of_v<environment, T> || std::is_base_of_v<log_handler, T>,
+                "a component derives from maf::agent, maf::environment or maf::log_handler");
             double delay_ms = 1000;
             if constexpr (requires { T::default_delay_ms; }) {
                 delay_ms = T::default_delay_ms;

@@ -31,7 +31,9 @@ void append(redisContext* context, const std::vector<std::string>& args) {
 
 }  // namespace
 
-void redis_communicator::reply_deleter::operator()(redisReply* r) const { freeReplyObject(r); }
+void redis_communicator::reply_deleter::operator()(redisReply* r) const {
+    freeReplyObject(r);
+}
 
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
     : host_(config.optional<std::string>("host", "localhost")),
@@ -50,9 +52,13 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
     prefix_ = options.run_id.empty() ? ns : ns + ":" + options.run_id;
 }
 
-redis_communicator::~redis_communicator() { disconnect(); }
+redis_communicator::~redis_communicator() {
+    disconnect();
+}
 
-std::string redis_communicator::describe() const { return fmt::format("{}:{}", host_, port_); }
+std::string redis_communicator::describe() const {
+    return fmt::format("{}:{}", host_, port_);
+}
 
 void redis_communicator::disconnect() {
     if (context_ != nullptr) {
@@ -239,8 +245,7 @@ std::vector<erased_entry> redis_communicator::do_read_all(std::string_view chann
     return out;
 }
 
-std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel, std::string_view id,
-                                                        const codec& c) {
+std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel, std::string_view id, const codec& c) {
     reply_ptr reply;
     {
         const std::lock_guard lock(mutex_);

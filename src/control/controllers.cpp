@@ -18,8 +18,7 @@ hill_climbing::hill_climbing(config_reader& config) {
 }
 
 go_to_point::go_to_point(config_reader& config)
-    : target_(swarm::read_point(config, "target_position", {0, 0})),
-      tolerance_(config.positive("tolerance", 0.1)) {
+    : target_(swarm::read_point(config, "target_position", {0, 0})), tolerance_(config.positive("tolerance", 0.1)) {
     config.check(config.raw("target_position") != nullptr, "target_position", "required key is missing");
 }
 

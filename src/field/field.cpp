@@ -25,8 +25,11 @@ bool in_view(const vec2& v, const vec2& center, const vec2& vicinity) {
 
 struct mapping {
     mapping(const scene& s, const params& p)
-        : low_x(s.center.x - p.vicinity.x), low_y(s.center.y - p.vicinity.y), span_x(2 * p.vicinity.x),
-          span_y(2 * p.vicinity.y), n(p.size) {}
+        : low_x(s.center.x - p.vicinity.x),
+          low_y(s.center.y - p.vicinity.y),
+          span_x(2 * p.vicinity.x),
+          span_y(2 * p.vicinity.y),
+          n(p.size) {}
     [[nodiscard]] int q(double x) const { return cell(x, low_x, span_x, n); }
     [[nodiscard]] int r(double y) const { return cell(y, low_y, span_y, n); }
     double low_x, low_y, span_x, span_y;
@@ -57,7 +60,9 @@ void check(const params& p) {
 
 }  // namespace
 
-std::string_view to_string(action a) noexcept { return action_names[static_cast<std::size_t>(a)]; }
+std::string_view to_string(action a) noexcept {
+    return action_names[static_cast<std::size_t>(a)];
+}
 
 std::optional<action> parse_action(std::string_view name) noexcept {
     for (std::size_t k = 0; k < action_names.size(); ++k) {
@@ -184,8 +189,8 @@ template pooled pool<double>(std::span<const double>, int, reward);
 
 action decide(const pooled& g) noexcept {
     const double first = g[0];
-    const bool flat = std::all_of(g.begin(), g.end(),
-                                  [&](double v) { return std::abs(v - first) <= 1e-3 + 1e-5 * std::abs(first); });
+    const bool flat =
+        std::all_of(g.begin(), g.end(), [&](double v) { return std::abs(v - first) <= 1e-3 + 1e-5 * std::abs(first); });
     if (flat) {
         return action::stop;
     }
@@ -350,9 +355,10 @@ using float8 = float __attribute__((vector_size(32)));
 /// cancellation. Eight columns at a time stay in a register across all terms (`cols` and `wall_cols` have
 /// a stride of `padded`, a multiple of 8); compiled for AVX2 where the CPU has it.
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void outer_products(float* out, const float* rows,
-                                                                     const float* cols, int terms, int n, int padded,
-                                                                     float wall, const float* wall_rows,
-                                                                     const float* wall_cols) {
+                                                                                const float* cols, int terms, int n,
+                                                                                int padded, float wall,
+                                                                                const float* wall_rows,
+                                                                                const float* wall_cols) {
     for (int r = 0; r < n; ++r) {
         float* row = out + static_cast<std::ptrdiff_t>(r) * n;
         for (int c = 0; c < padded; c += 8) {

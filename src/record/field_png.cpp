@@ -94,8 +94,8 @@ void write_field_png(const std::filesystem::path& file, std::span<const float> f
     cairo_show_text(c, std::string(title).c_str());
     cairo_set_font_size(c, 13);
     cairo_move_to(c, margin, margin * 1.6);
-    const std::string subtitle = fmt::format("action {}   range [{:.3g}, {:.3g}]   +x right, +y up",
-                                             field::to_string(action), *lo, *hi);
+    const std::string subtitle =
+        fmt::format("action {}   range [{:.3g}, {:.3g}]   +x right, +y up", field::to_string(action), *lo, *hi);
     cairo_show_text(c, subtitle.c_str());
     cairo_move_to(c, margin, 2 * margin + side + margin * 0.7);
     cairo_show_text(c, "x: BACK ... FRONT");

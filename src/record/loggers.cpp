@@ -36,8 +36,8 @@ void position_logger::step(context& ctx, const tick& t) {
     std::string rows;
     for (const auto& e : ctx.comm().read_all<swarm::drone_state>(swarm::drones_channel)) {
         const auto& s = *e.state;
-        rows += fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f},{}\n", t.seconds(), csv_field(e.id), s.x, s.y, s.z,
-                            s.action);
+        rows +=
+            fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f},{}\n", t.seconds(), csv_field(e.id), s.x, s.y, s.z, s.action);
     }
     positions_ << rows << std::flush;
     rows.clear();
@@ -79,9 +79,10 @@ void field_state_logger::step(context& ctx, const tick& t) {
 void field_state_logger::shutdown(context& ctx) {
     if (!frames_) {
         // A typo in agent_id, or an agent that keeps its field to itself, would otherwise pass unnoticed.
-        ctx.log().warn("{} recorded no field: agent \"{}\" never published one (check agent_id, and that the "
-                       "agent's publish_field is true)",
-                       ctx.name(), agent_id_);
+        ctx.log().warn(
+            "{} recorded no field: agent \"{}\" never published one (check agent_id, and that the "
+            "agent's publish_field is true)",
+            ctx.name(), agent_id_);
     }
 }
 

@@ -47,7 +47,8 @@ std::vector<std::string> split_csv(const std::string& line) {
 std::vector<std::vector<std::string>> read_csv(const std::filesystem::path& file, const std::string& header) {
     std::ifstream in(file);
     if (!in) {
-        throw std::runtime_error(fmt::format("cannot read {}: is this a run directory of a PositionLogger?", file.string()));
+        throw std::runtime_error(
+            fmt::format("cannot read {}: is this a run directory of a PositionLogger?", file.string()));
     }
     std::string line;
     std::getline(in, line);

@@ -14,15 +14,22 @@ config_error::config_error(std::string path, const std::string& message)
 
 std::string describe(const json& value) {
     switch (value.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return fmt::format("boolean {}", value.get<bool>());
-    case json::value_t::string: return fmt::format("string {}", value.dump());
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned:
-    case json::value_t::number_float: return fmt::format("number {}", value.dump());
-    case json::value_t::array: return fmt::format("an array of {} elements", value.size());
-    case json::value_t::object: return "an object";
-    default: return "a binary value";
+        case json::value_t::null:
+            return "null";
+        case json::value_t::boolean:
+            return fmt::format("boolean {}", value.get<bool>());
+        case json::value_t::string:
+            return fmt::format("string {}", value.dump());
+        case json::value_t::number_integer:
+        case json::value_t::number_unsigned:
+        case json::value_t::number_float:
+            return fmt::format("number {}", value.dump());
+        case json::value_t::array:
+            return fmt::format("an array of {} elements", value.size());
+        case json::value_t::object:
+            return "an object";
+        default:
+            return "a binary value";
     }
 }
 
@@ -81,7 +88,9 @@ config_reader::config_reader(const json& n, std::string path) : tree_(std::make_
 
 config_reader::config_reader(std::shared_ptr<tree> t, node* n) : tree_(std::move(t)), node_(n) {}
 
-const std::string& config_reader::path() const noexcept { return node_->path; }
+const std::string& config_reader::path() const noexcept {
+    return node_->path;
+}
 
 std::string config_reader::path_of(std::string_view key) const {
     return node_->path.empty() ? std::string(key) : node_->path + "." + std::string(key);
@@ -96,7 +105,9 @@ const json* config_reader::lookup(std::string_view key) {
     return it == node_->value->end() ? nullptr : &*it;
 }
 
-bool config_reader::is_whole(double d) { return std::isfinite(d) && std::floor(d) == d; }
+bool config_reader::is_whole(double d) {
+    return std::isfinite(d) && std::floor(d) == d;
+}
 
 void config_reader::check_type(const json& value, std::string_view key, std::string_view expected, bool ok) const {
     if (!ok) {

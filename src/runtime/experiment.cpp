@@ -3,8 +3,8 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
-#include <random>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 
@@ -23,7 +23,9 @@ struct field_position {
     double z;
 };
 
-std::string index_path(std::string_view section, std::size_t i) { return fmt::format("{}[{}]", section, i); }
+std::string index_path(std::string_view section, std::size_t i) {
+    return fmt::format("{}[{}]", section, i);
+}
 
 const registration& find_class(const registry& reg, kind what, const std::string& name, const std::string& path) {
     if (const auto* r = reg.find(what, name)) {
@@ -231,7 +233,8 @@ json read_json_file(const std::filesystem::path& file) {
         if (const auto colon = what.find(": "); colon != std::string::npos) {
             what = what.substr(colon + 2);  // drop nlohmann's "[json.exception...] parse error at ..." prefix
         }
-        throw config_error("", fmt::format("{}: invalid JSON at line {}, column {}: {}", file.string(), line, column, what));
+        throw config_error(
+            "", fmt::format("{}: invalid JSON at line {}, column {}: {}", file.string(), line, column, what));
     }
 }
 
@@ -275,8 +278,8 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     ex.run = read_run(top, source);
     ex.document["run"]["name"] = ex.run.name;  // children read the resolved config from another file name
 
-    const auto base = source.has_parent_path() ? std::filesystem::absolute(source).parent_path()
-                                               : std::filesystem::current_path();
+    const auto base =
+        source.has_parent_path() ? std::filesystem::absolute(source).parent_path() : std::filesystem::current_path();
     if (const json* plugins = top.raw("plugins")) {
         top.check(plugins->is_array(), "plugins", "expected an array of library paths, found " + describe(*plugins));
         for (std::size_t i = 0; i < plugins->size(); ++i) {

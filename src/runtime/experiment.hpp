@@ -22,11 +22,11 @@ struct run_settings {
     clock_kind clock = clock_kind::realtime;
     std::optional<double> duration_s;  ///< none: until Ctrl-C or a component stops the run
     std::uint64_t seed = 0;
-    std::string name;                   ///< the experiment's name; default: the config file's stem
-    std::filesystem::path out;          ///< exact run directory; default: runs/<name>/<timestamp>
+    std::string name;           ///< the experiment's name; default: the config file's stem
+    std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
     std::filesystem::path runs_root = "runs";
-    unsigned threads = 0;               ///< Thread-worker pool size; 0: one per core
-    double grace_s = 5.0;               ///< how long stopping components get before they are killed
+    unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
+    double grace_s = 5.0;  ///< how long stopping components get before they are killed
 };
 
 /// Command-line overrides of `run`; they are written into the resolved config.
@@ -52,7 +52,7 @@ struct component_spec {
     worker_kind worker = worker_kind::thread;
     bool restart_on_failure = false;
     unsigned max_restarts = 3;
-    json config;  ///< params.config
+    json config;                   ///< params.config
     std::string controller_class;  ///< empty: none
     json controller_config;
     std::size_t communicator = 0;  ///< index into experiment::communicators

@@ -13,11 +13,16 @@ namespace maf {
 
 std::string_view to_string(kind k) noexcept {
     switch (k) {
-    case kind::agent: return "agent";
-    case kind::controller: return "controller";
-    case kind::environment: return "environment";
-    case kind::log_handler: return "log handler";
-    case kind::communicator: return "communicator";
+        case kind::agent:
+            return "agent";
+        case kind::controller:
+            return "controller";
+        case kind::environment:
+            return "environment";
+        case kind::log_handler:
+            return "log handler";
+        case kind::communicator:
+            return "communicator";
     }
     return "?";
 }
@@ -43,8 +48,8 @@ void registry::add(kind what, std::string name, std::string description,
                    double default_delay_ms) {
     for (const auto& e : entries_) {
         if (e.name == name) {
-            throw std::runtime_error(fmt::format("class name \"{}\" registered by {} is already registered by {}", name,
-                                                 origin_, e.origin));
+            throw std::runtime_error(
+                fmt::format("class name \"{}\" registered by {} is already registered by {}", name, origin_, e.origin));
         }
     }
     entries_.push_back({what, std::move(name), std::move(description), origin_, std::move(factory), default_delay_ms});
@@ -112,9 +117,8 @@ std::vector<const registration*> registry::all() const {
     for (const auto& e : entries_) {
         out.push_back(&e);
     }
-    std::sort(out.begin(), out.end(), [](const auto* a, const auto* b) {
-        return std::tie(a->what, a->name) < std::tie(b->what, b->name);
-    });
+    std::sort(out.begin(), out.end(),
+              [](const auto* a, const auto* b) { return std::tie(a->what, a->name) < std::tie(b->what, b->name); });
     return out;
 }
 

@@ -54,7 +54,8 @@ void from_json(const json& j, component_stats& s) {
 constexpr std::string_view stats_channel = "maf.stats";
 
 component_stats stats_of(const task& t) {
-    return {t.ctx->name(), t.steps, t.overruns, t.skipped, std::chrono::duration<double, std::milli>(t.longest_step).count()};
+    return {t.ctx->name(), t.steps, t.overruns, t.skipped,
+            std::chrono::duration<double, std::milli>(t.longest_step).count()};
 }
 
 std::shared_ptr<spdlog::logger> make_logger(const std::string& name, const std::filesystem::path& file,
@@ -92,7 +93,9 @@ std::string describe_exit(int status) {
     return fmt::format("ended with wait status {}", status);
 }
 
-bool abnormal(int status) { return !(WIFEXITED(status) && WEXITSTATUS(status) == 0); }
+bool abnormal(int status) {
+    return !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+}
 
 pid_t spawn(const std::vector<std::string>& args) {
     std::vector<char*> argv;
@@ -253,8 +256,8 @@ std::filesystem::path make_run_dir(const run_settings& run) {
     namespace fs = std::filesystem;
     if (!run.out.empty()) {
         if (fs::exists(run.out / "config.json")) {
-            throw std::runtime_error(fmt::format(
-                "{} already holds a run; choose another --out directory or remove it", run.out.string()));
+            throw std::runtime_error(
+                fmt::format("{} already holds a run; choose another --out directory or remove it", run.out.string()));
         }
         fs::create_directories(run.out);
         return run.out;
@@ -313,10 +316,9 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
             children.start(spec);
             continue;
         }
-        auto ctx = std::make_unique<context>(*comms[spec.communicator], dir, log, component_seed(ex, spec), spec.id,
-                                             spec.name(), [&control](std::string_view reason) {
-                                                 control.request_stop(std::string(reason));
-                                             });
+        auto ctx = std::make_unique<context>(
+            *comms[spec.communicator], dir, log, component_seed(ex, spec), spec.id, spec.name(),
+            [&control](std::string_view reason) { control.request_stop(std::string(reason)); });
         auto target = build_component(spec, reg, values);
         task t{target.get(), ctx.get(), spec.period};
         locals.push_back({std::move(target), std::move(ctx), t});
@@ -388,8 +390,11 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
             log->warn("could not collect the children's statistics: {}", e.what());
         }
     }
-    json summary{{"experiment", ex.run.name}, {"reason", control.reason()}, {"failed", control.failed()},
-                 {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()}, {"components", stats}};
+    json summary{{"experiment", ex.run.name},
+                 {"reason", control.reason()},
+                 {"failed", control.failed()},
+                 {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
+                 {"components", stats}};
     std::ofstream(dir / "summary.json") << summary.dump(2) << '\n';
     constexpr std::size_t listed = 50;  // beyond this, one line for all (summary.json has every component)
     if (stats.size() <= listed) {
@@ -436,11 +441,10 @@ int run_child(const std::filesystem::path& run_dir, const std::string& component
         return exit_failure;
     }
     run_control control;
-    context ctx(*comm, run_dir, log, component_seed(ex, *spec), spec->id, spec->name(),
-                [&](std::string_view reason) {
-                    control.request_stop(std::string(reason));
-                    comm->request_stop(reason);
-                });
+    context ctx(*comm, run_dir, log, component_seed(ex, *spec), spec->id, spec->name(), [&](std::string_view reason) {
+        control.request_stop(std::string(reason));
+        comm->request_stop(reason);
+    });
     shared_values shared;
     auto target = build_component(*spec, reg, shared);
     task t{target.get(), &ctx, spec->period};

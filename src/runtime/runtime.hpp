@@ -19,8 +19,8 @@ enum exit_status : int {
 
 struct run_options {
     std::string log_level = "info";
-    std::filesystem::path executable;           ///< this binary, re-executed for Process workers
-    const std::atomic<int>* signal = nullptr;   ///< set by the SIGINT/SIGTERM handler
+    std::filesystem::path executable;          ///< this binary, re-executed for Process workers
+    const std::atomic<int>* signal = nullptr;  ///< set by the SIGINT/SIGTERM handler
 };
 
 /// The root of a run. Creates the run directory, starts everything, stops everything, returns the exit status.

@@ -60,7 +60,9 @@ bool run_step(task& t, run_control& control, const tick& now) {
 
 namespace {
 
-bool later(const task* a, const task* b) { return a->next > b->next; }
+bool later(const task* a, const task* b) {
+    return a->next > b->next;
+}
 
 }  // namespace
 
@@ -74,7 +76,9 @@ realtime_scheduler::realtime_scheduler(std::vector<task*> tasks, unsigned thread
     }
 }
 
-realtime_scheduler::~realtime_scheduler() { stop(); }
+realtime_scheduler::~realtime_scheduler() {
+    stop();
+}
 
 void realtime_scheduler::stop() {
     {
@@ -242,4 +246,3 @@ void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& contro
 }
 
 }  // namespace maf
-

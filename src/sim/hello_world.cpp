@@ -6,14 +6,18 @@
 
 namespace maf::hello_world {
 
-void to_json(json& j, const state& s) { j = json{{"counter", s.counter}, {"message", s.message}}; }
+void to_json(json& j, const state& s) {
+    j = json{{"counter", s.counter}, {"message", s.message}};
+}
 
 void from_json(const json& j, state& s) {
     j.at("counter").get_to(s.counter);
     j.at("message").get_to(s.message);
 }
 
-controller::controller(config_reader& config) { static_cast<void>(config); }
+controller::controller(config_reader& config) {
+    static_cast<void>(config);
+}
 
 std::string controller::predict(const state& input) {
     static_cast<void>(input);
@@ -35,7 +39,9 @@ void agent::step(context& ctx, const tick& t) {
     ctx.comm().publish(agents_channel, agent_id_, state_);
 }
 
-environment::environment(component_args& args) { static_cast<void>(args); }
+environment::environment(component_args& args) {
+    static_cast<void>(args);
+}
 
 void environment::step(context& ctx, const tick& t) {
     static_cast<void>(t);

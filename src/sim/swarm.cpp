@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 namespace maf::field {
-void to_json(json& j, const vec2& v) { j = json{{"x", v.x}, {"y", v.y}}; }
+void to_json(json& j, const vec2& v) {
+    j = json{{"x", v.x}, {"y", v.y}};
+}
 void from_json(const json& j, vec2& v) {
     j.at("x").get_to(v.x);
     j.at("y").get_to(v.y);

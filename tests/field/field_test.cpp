@@ -42,7 +42,8 @@ std::vector<golden_case> load_golden() {
         g.s = {{c["center"][0].get<double>(), c["center"][1].get<double>()},
                {},
                {},
-               {sl["x_min"].get<double>(), sl["x_max"].get<double>(), sl["y_min"].get<double>(), sl["y_max"].get<double>()}};
+               {sl["x_min"].get<double>(), sl["x_max"].get<double>(), sl["y_min"].get<double>(),
+                sl["y_max"].get<double>()}};
         g.p.vicinity = {c["vicinity_limit"][0].get<double>(), c["vicinity_limit"][1].get<double>()};
         g.p.size = c["field_size"][0].get<int>();
         g.p.clip_size_factor = c["clip_size_factor"].get<double>();

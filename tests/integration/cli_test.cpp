@@ -9,7 +9,9 @@
 namespace maf::test {
 namespace {
 
-json hello_config() { return json::parse(read_file(source_dir() / "experiments" / "hello_world.json")); }
+json hello_config() {
+    return json::parse(read_file(source_dir() / "experiments" / "hello_world.json"));
+}
 
 TEST(cli, version_and_help) {
     const auto v = run_maf({"--version"});
@@ -68,7 +70,9 @@ struct bad_config {
     std::vector<std::string> expected;  ///< substrings of the error message
 };
 
-void PrintTo(const bad_config& c, std::ostream* os) { *os << c.name; }
+void PrintTo(const bad_config& c, std::ostream* os) {
+    *os << c.name;
+}
 
 class validate_errors : public ::testing::TestWithParam<bad_config> {};
 
@@ -91,17 +95,24 @@ TEST_P(validate_errors, exit_2_with_the_json_path_and_nothing_started) {
 INSTANTIATE_TEST_SUITE_P(
     kinds, validate_errors,
     ::testing::Values(
-        bad_config{"unknown_class", [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
-                   {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: HelloWorldAgent"}},
-        bad_config{"misspelt_key", [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
+        bad_config{
+            "unknown_class",
+            [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
+            {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: HelloWorldAgent"}},
+        bad_config{"misspelt_key",
+                   [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
                    {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},
-        bad_config{"missing_required_key", [](json& c) { c["agents"][0]["params"]["config"].erase("agent_id"); },
+        bad_config{"missing_required_key",
+                   [](json& c) { c["agents"][0]["params"]["config"].erase("agent_id"); },
                    {"agents[0].params.config.agent_id: required key is missing"}},
-        bad_config{"wrong_type", [](json& c) { c["environments"][0]["params"]["config"]["delay"] = "1s"; },
+        bad_config{"wrong_type",
+                   [](json& c) { c["environments"][0]["params"]["config"]["delay"] = "1s"; },
                    {"environments[0].params.config.delay: expected a number, found string \"1s\""}},
-        bad_config{"out_of_range", [](json& c) { c["agents"][0]["params"]["config"]["delay"] = -10; },
+        bad_config{"out_of_range",
+                   [](json& c) { c["agents"][0]["params"]["config"]["delay"] = -10; },
                    {"agents[0].params.config.delay: must be greater than 0, found -10"}},
-        bad_config{"process_on_memory", [](json& c) { c["agents"][0]["worker"] = "Process"; },
+        bad_config{"process_on_memory",
+                   [](json& c) { c["agents"][0]["worker"] = "Process"; },
                    {"agents[0].worker", "RedisCommunicator"}},
         bad_config{"virtual_without_duration", [](json& c) { c["run"]["clock"] = "virtual"; }, {"run.duration"}}),
     [](const auto& p) { return p.param.name; });
@@ -125,8 +136,9 @@ TEST(cli, an_experiment_loads_a_plugin_and_runs_its_classes) {
         {"agents", json::array({{{"class_name", "CounterAgent"},
                                  {"params",
                                   {{"config", {{"agent_id", "c"}, {"start", 10}}},
-                                   {"controller", {{"class_name", "CounterController"},
-                                                   {"params", {{"config", {{"increment", 2}, {"limit", 16}}}}}}}}}}})}};
+                                   {"controller",
+                                    {{"class_name", "CounterController"},
+                                     {"params", {{"config", {{"increment", 2}, {"limit", 16}}}}}}}}}}})}};
     const auto file = dir.write_json("plugin.json", config);
     const auto r = run_maf({"run", file.string(), "--out", (dir.path() / "run").string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -147,7 +159,8 @@ TEST(cli, an_experiment_with_a_missing_plugin_is_a_config_error) {
 
 TEST(cli, field_reproduces_the_golden_cases_with_both_paths) {
     const auto golden = json::parse(read_file(shared_dir() / "golden" / "fields.json"));
-    for (const std::vector<std::string>& extra : {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
+    for (const std::vector<std::string>& extra :
+         {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
         std::vector<std::string> args{"field", (shared_dir() / "golden" / "fields.json").string()};
         args.insert(args.end(), extra.begin(), extra.end());
         const auto r = run_maf(args);
@@ -196,8 +209,8 @@ TEST(cli, field_png_writes_a_heatmap_per_case) {
                (static_cast<unsigned char>(png[at + 2]) << 8U) | static_cast<unsigned char>(png[at + 3]);
     };
     EXPECT_EQ(be32(16), 84U * 6 + 80);  // IHDR width: 6 px a cell and the margins
-    const auto many = run_maf({"field", (shared_dir() / "golden" / "fields.json").string(), "--png",
-                               (dir.path() / "case.png").string()});
+    const auto many = run_maf(
+        {"field", (shared_dir() / "golden" / "fields.json").string(), "--png", (dir.path() / "case.png").string()});
     ASSERT_EQ(many.exit_code, 0) << many.err;
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-0.png"));
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-23.png"));

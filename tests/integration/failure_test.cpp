@@ -17,7 +17,9 @@ json with_plugin(json config) {
     return config;
 }
 
-json hello() { return json::parse(read_file(source_dir() / "experiments" / "hello_world.json")); }
+json hello() {
+    return json::parse(read_file(source_dir() / "experiments" / "hello_world.json"));
+}
 
 json agent(const std::string& cls, json config, const std::string& worker = "Thread") {
     return {{"worker", worker}, {"class_name", cls}, {"params", {{"config", std::move(config)}}}};
@@ -50,8 +52,8 @@ TEST(failures, a_component_can_end_the_run_from_a_process) {
     redis_server server;
     temp_dir dir;
     json config = with_plugin(hello());
-    config["communicators"] = json::array({{{"class_name", "RedisCommunicator"},
-                                            {"params", {{"config", {{"port", server.port()}}}}}}});
+    config["communicators"] =
+        json::array({{{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", server.port()}}}}}}});
     for (auto& section : {"environments", "agents", "log_handlers"}) {
         for (auto& c : config[section]) {
             c["params"].erase("communicator");
@@ -70,8 +72,8 @@ TEST(failures, a_process_that_does_not_stop_is_killed_after_the_grace_period) {
     temp_dir dir;
     json config = with_plugin(json::object());
     config["run"] = {{"grace_s", 1}};
-    config["communicators"] = json::array({{{"class_name", "RedisCommunicator"},
-                                            {"params", {{"config", {{"port", server.port()}}}}}}});
+    config["communicators"] =
+        json::array({{{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", server.port()}}}}}}});
     config["log_handlers"] = json::array({agent("SlowLogger", {{"shutdown_s", 120}}, "Process")});
     const auto file = dir.write_json("slow.json", config);
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});

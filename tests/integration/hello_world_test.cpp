@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <regex>
 #include <signal.h>
+#include <regex>
 #include <sstream>
 
 #include "support.hpp"
@@ -26,7 +26,8 @@ std::vector<std::string> lines(const std::string& text) {
 
 TEST(hello_world, virtual_clock_prints_and_records_the_paper_messages) {
     temp_dir dir;
-    const auto r = run_maf({"run", experiment, "--clock", "virtual", "--duration", "4", "--out", (dir.path() / "r").string()});
+    const auto r =
+        run_maf({"run", experiment, "--clock", "virtual", "--duration", "4", "--out", (dir.path() / "r").string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto printed = lines(r.out);
     // Steps at 0, 1, 2, 3 s; at 0 nothing was published yet, so the logger prints nothing.
@@ -38,7 +39,8 @@ TEST(hello_world, virtual_clock_prints_and_records_the_paper_messages) {
     EXPECT_EQ(rows[0], "time_s,environment,message");
     EXPECT_EQ(rows[2], "2.000,environments[0]," + paper_message);
     for (std::size_t i = 1; i < rows.size(); ++i) {
-        EXPECT_EQ(rows[i].find(printed[i - 1]), rows[i].size() - printed[i - 1].size()) << "printed and recorded differ";
+        EXPECT_EQ(rows[i].find(printed[i - 1]), rows[i].size() - printed[i - 1].size())
+            << "printed and recorded differ";
     }
 }
 
@@ -69,7 +71,8 @@ TEST(hello_world, realtime_run_writes_a_complete_run_directory) {
     for (const auto* f : {"config.json", "maf.log", "hello_world.csv", "summary.json"}) {
         EXPECT_TRUE(std::filesystem::exists(run / f)) << f;
     }
-    const std::regex message(R"(\[\[HelloWorldController says hello \d+\] \| \[HelloWorldAgent says hello \d+\]\] \| \[HelloWorldEnvironment says hello \d+\])");
+    const std::regex message(
+        R"(\[\[HelloWorldController says hello \d+\] \| \[HelloWorldAgent says hello \d+\]\] \| \[HelloWorldEnvironment says hello \d+\])");
     const auto printed = lines(r.out);
     ASSERT_GE(printed.size(), 2U) << r.out;
     EXPECT_TRUE(std::regex_match(printed.back(), message)) << printed.back();

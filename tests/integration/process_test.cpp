@@ -51,7 +51,8 @@ TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400)
     const auto r = run_maf({"run", reference.string(), "--duration", "3.5"}, dir.path());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     // In real time the processes' phases decide which counters meet; the shape is the paper's.
-    const std::regex message(R"(\[\[HelloWorldController says hello (\d+)\] \| \[HelloWorldAgent says hello \1\]\] \| \[HelloWorldEnvironment says hello \d+\])");
+    const std::regex message(
+        R"(\[\[HelloWorldController says hello (\d+)\] \| \[HelloWorldAgent says hello \1\]\] \| \[HelloWorldEnvironment says hello \d+\])");
     std::istringstream printed(r.out);
     int full = 0;
     for (std::string line; std::getline(printed, line);) {

@@ -11,8 +11,7 @@ namespace {
 /// Throws from its step number `fail_at`.
 class failing_agent final : public maf::agent {
 public:
-    explicit failing_agent(maf::component_args& args)
-        : fail_at_(args.config.optional<unsigned>("fail_at", 2)) {
+    explicit failing_agent(maf::component_args& args) : fail_at_(args.config.optional<unsigned>("fail_at", 2)) {
         static_cast<void>(args.config.required<std::string>("agent_id"));
     }
     void step(maf::context&, const maf::tick& t) override {

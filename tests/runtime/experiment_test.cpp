@@ -13,7 +13,8 @@ namespace {
 json hello(json communicator = {{"class_name", "MemoryCommunicator"}}) {
     return {
         {"communicators", json::array({communicator})},
-        {"environments", json::array({{{"class_name", "HelloWorldEnvironment"}, {"params", {{"config", {{"delay", 500}}}}}}})},
+        {"environments",
+         json::array({{{"class_name", "HelloWorldEnvironment"}, {"params", {{"config", {{"delay", 500}}}}}}})},
         {"agents", json::array({{{"class_name", "HelloWorldAgent"},
                                  {"params",
                                   {{"config", {{"agent_id", "A"}, {"delay", 250}}},
@@ -109,7 +110,8 @@ TEST(load_experiment_errors, class_of_the_wrong_kind_says_what_it_is) {
     doc["agents"][0]["params"]["controller"]["class_name"] = "HelloWorldAgent";
     const auto e = error_of(doc);
     EXPECT_EQ(e.path(), "agents[0].params.controller.class_name");
-    EXPECT_NE(std::string(e.what()).find("HelloWorldAgent is a agent, not a controller"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("HelloWorldAgent is a agent, not a controller"), std::string::npos)
+        << e.what();
 }
 
 TEST(load_experiment_errors, misspelt_key_gets_a_suggestion) {
@@ -190,12 +192,13 @@ TEST(load_experiment_errors, duplicate_agent_id_and_stray_controller) {
 }
 
 json swarm(json position_rule, unsigned count = 6) {
-    return {{"run", {{"seed", 3}}},
-            {"agents", json::array({{{"class_name", "VirtualDrone2D"},
-                                     {"count", count},
-                                     {"params",
-                                      {{"config", {{"agent_id", "d-{i}"}, {"initial_position", std::move(position_rule)}}},
-                                       {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
+    return {
+        {"run", {{"seed", 3}}},
+        {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                 {"count", count},
+                                 {"params",
+                                  {{"config", {{"agent_id", "d-{i}"}, {"initial_position", std::move(position_rule)}}},
+                                   {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
 }
 
 TEST(load_experiment, count_expands_ids_and_a_grid_of_initial_positions) {

@@ -96,11 +96,12 @@ TEST(plugins, an_experiment_names_plugin_classes) {
     register_builtins(reg);
     const json doc = {
         {"plugins", json::array({test::example_plugin().string()})},
-        {"agents", json::array({{{"class_name", "CounterAgent"},
-                                 {"params",
-                                  {{"config", {{"agent_id", "c"}}},
-                                   {"controller", {{"class_name", "CounterController"},
-                                                   {"params", {{"config", {{"increment", 2}}}}}}}}}}})}};
+        {"agents",
+         json::array({{{"class_name", "CounterAgent"},
+                       {"params",
+                        {{"config", {{"agent_id", "c"}}},
+                         {"controller",
+                          {{"class_name", "CounterController"}, {"params", {{"config", {{"increment", 2}}}}}}}}}}})}};
     const auto ex = load_experiment(doc, "p.json", {}, reg);
     ASSERT_EQ(ex.plugins.size(), 1U);
     EXPECT_EQ(ex.components[0].class_name, "CounterAgent");

@@ -51,9 +51,9 @@ private:
 struct harness {
     explicit harness(bool staged = false) : comm(config, {staged, "", nullptr}) {}
     task add(recorder& r, nanoseconds period) {
-        contexts.push_back(std::make_unique<context>(comm, "", spdlog::default_logger(), 0, "x",
-                                                     "recorder " + std::to_string(contexts.size()),
-                                                     [this](std::string_view why) { control.request_stop(std::string(why)); }));
+        contexts.push_back(std::make_unique<context>(
+            comm, "", spdlog::default_logger(), 0, "x", "recorder " + std::to_string(contexts.size()),
+            [this](std::string_view why) { control.request_stop(std::string(why)); }));
         return task{&r, contexts.back().get(), period};
     }
     json empty = json::object();
@@ -153,7 +153,8 @@ TEST(run_virtual, steps_every_task_at_its_own_period_and_commits_once_per_instan
     task ta = h.add(a, 3ms);
     task tb = h.add(b, 5ms);
     int commits = 0;
-    run_virtual({&ta, &tb}, 2, h.control, 30ms, [&] { ++commits; }, [] { return false; });
+    run_virtual(
+        {&ta, &tb}, 2, h.control, 30ms, [&] { ++commits; }, [] { return false; });
     EXPECT_EQ(a.ticks.size(), 10U);
     EXPECT_EQ(b.ticks.size(), 6U);
     EXPECT_EQ(commits, 14);  // 0 3 5 6 9 10 12 15 18 20 21 24 25 27
@@ -166,7 +167,8 @@ TEST(run_virtual, stops_when_interrupted) {
     recorder a;
     task ta = h.add(a, 1ms);
     int calls = 0;
-    run_virtual({&ta}, 1, h.control, 1000ms, [] {}, [&] { return ++calls > 5; });
+    run_virtual(
+        {&ta}, 1, h.control, 1000ms, [] {}, [&] { return ++calls > 5; });
     EXPECT_EQ(a.ticks.size(), 5U);
 }
 

@@ -111,8 +111,8 @@ TEST(records, a_field_logger_for_an_unknown_agent_says_so) {
     json config = json::parse(read_file(source_dir() / "experiments" / "circle_spin.json"));
     config["log_handlers"][1]["params"]["config"]["agent_id"] = "Z";
     const auto file = dir.write_json("typo.json", config);
-    const auto r = run_maf({"run", file.string(), "--clock", "virtual", "--duration", "2", "--out",
-                            (dir.path() / "r").string()});
+    const auto r =
+        run_maf({"run", file.string(), "--clock", "virtual", "--duration", "2", "--out", (dir.path() / "r").string()});
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("recorded no field: agent \"Z\" never published one"), std::string::npos) << r.err;
 }
@@ -122,13 +122,15 @@ TEST(records, a_killed_run_keeps_readable_records) {
     child_process p({maf_binary().string(), "run", (source_dir() / "experiments" / "circle_spin.json").string(),
                      "--out", (dir.path() / "r").string()});
     const auto npy = dir.path() / "r" / "fields" / "X.npy";
-    ASSERT_TRUE(eventually([&] { return std::filesystem::exists(npy) && std::filesystem::file_size(npy) > 128 + 20 * 84 * 84 * 4; }, 20s));
+    ASSERT_TRUE(eventually(
+        [&] { return std::filesystem::exists(npy) && std::filesystem::file_size(npy) > 128 + 20 * 84 * 84 * 4; }, 20s));
     p.signal(SIGKILL);
     static_cast<void>(p.wait());
     const auto script_file = dir.path() / "read.py";
     std::ofstream(script_file) << "import numpy as np, sys\n"
                                   "f = np.load(sys.argv[1] + '/fields/X.npy')\n"
-                                  "p = np.genfromtxt(sys.argv[1] + '/positions.csv', delimiter=',', names=True, dtype=None, encoding='utf-8')\n"
+                                  "p = np.genfromtxt(sys.argv[1] + '/positions.csv', delimiter=',', names=True, "
+                                  "dtype=None, encoding='utf-8')\n"
                                   "assert f.shape[0] >= 20 and len(p) >= 100\n"
                                   "print('ok')\n";
     child_process reader({"/usr/bin/python3", script_file.string(), (dir.path() / "r").string()});

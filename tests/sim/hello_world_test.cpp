@@ -69,7 +69,8 @@ TEST_F(hello_world_test, environment_joins_every_agent) {
     auto e = build(kind::environment, "HelloWorldEnvironment", json::object());
     auto ctx = make_context("env");
     e->step(ctx, {});
-    EXPECT_EQ(comm.read<state>(environments_channel, "env")->message, "[a] | [b] | [HelloWorldEnvironment says hello 1]");
+    EXPECT_EQ(comm.read<state>(environments_channel, "env")->message,
+              "[a] | [b] | [HelloWorldEnvironment says hello 1]");
 }
 
 TEST_F(hello_world_test, logger_records_each_message_as_csv) {

@@ -18,10 +18,18 @@
 
 namespace maf::test {
 
-std::filesystem::path maf_binary() { return MAF_TEST_BINARY; }
-std::filesystem::path example_plugin() { return MAF_TEST_EXAMPLE_PLUGIN; }
-std::filesystem::path source_dir() { return MAF_TEST_SOURCE_DIR; }
-std::filesystem::path shared_dir() { return source_dir().parent_path() / "shared"; }
+std::filesystem::path maf_binary() {
+    return MAF_TEST_BINARY;
+}
+std::filesystem::path example_plugin() {
+    return MAF_TEST_EXAMPLE_PLUGIN;
+}
+std::filesystem::path source_dir() {
+    return MAF_TEST_SOURCE_DIR;
+}
+std::filesystem::path shared_dir() {
+    return source_dir().parent_path() / "shared";
+}
 
 temp_dir::temp_dir() {
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-test-XXXXXX").string();
@@ -85,7 +93,9 @@ child_process::~child_process() {
     }
 }
 
-void child_process::signal(int sig) const { ::kill(pid_, sig); }
+void child_process::signal(int sig) const {
+    ::kill(pid_, sig);
+}
 
 bool child_process::running() {
     if (pid_ <= 0) {
