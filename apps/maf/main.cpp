@@ -1,3 +1,4 @@
+#include <algorithm>
 // The maf command line: run, validate, plugins; `worker` is the hidden entry of Process workers.
 
 #include <csignal>
@@ -31,8 +32,30 @@ void install_signal_handlers() {
 
 const std::vector<std::string> log_levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
 
-maf::experiment load(const std::string& file, const maf::run_overrides& overrides, maf::registry& reg) {
-    return maf::load_experiment(maf::read_json_file(file), file, overrides, reg);
+/// Where `maf run --viewer` adds a WebViewer, unless the experiment has one.
+struct viewer_request {
+    bool wanted = false;
+    std::string host = "127.0.0.1";
+    int port = 8080;
+};
+
+maf::experiment load(const std::string& file, const maf::run_overrides& overrides, maf::registry& reg,
+                     const viewer_request& viewer = {}) {
+    maf::json config = maf::read_json_file(file);
+    if (viewer.wanted && config.is_object()) {
+        auto& handlers = config["log_handlers"];
+        if (handlers.is_null()) {
+            handlers = maf::json::array();
+        }
+        const bool has_one = handlers.is_array() && std::any_of(handlers.begin(), handlers.end(), [](const auto& h) {
+                                 return h.is_object() && h.value("class_name", "") == "WebViewer";
+                             });
+        if (!has_one && handlers.is_array()) {
+            handlers.push_back({{"class_name", "WebViewer"},
+                                {"params", {{"config", {{"host", viewer.host}, {"port", viewer.port}}}}}});
+        }
+    }
+    return maf::load_experiment(config, file, overrides, reg);
 }
 
 int print_plugins(const maf::registry& reg) {
@@ -83,6 +106,12 @@ int main(int argc, char** argv) {
     auto* seed_opt = run->add_option("--seed", seed, "seed of every random choice in the run");
     auto* out_opt = run->add_option("--out", out, "write the run exactly in this directory");
     auto* threads_opt = run->add_option("--threads", threads, "threads for Thread workers (default: one per core)");
+    viewer_request viewer;
+    run->add_flag("--viewer", viewer.wanted, "also show the run live in a browser (adds a WebViewer, port 8080)");
+    auto* viewer_port = run->add_option("--viewer-port", viewer.port, "the viewer's port (implies --viewer)")
+                            ->check(CLI::Range(0, 65535));
+    auto* viewer_host =
+        run->add_option("--viewer-host", viewer.host, "the viewer's address; other than loopback, anyone can connect");
     run->add_option("--log-level", options.log_level, "console log level")
         ->check(CLI::IsMember(log_levels))
         ->capture_default_str();
@@ -175,7 +204,8 @@ int main(int argc, char** argv) {
         maf::registry reg;
         maf::register_builtins(reg);
         if (*run) {
-            const auto ex = load(config_file, overrides, reg);
+            viewer.wanted = viewer.wanted || *viewer_port || *viewer_host;
+            const auto ex = load(config_file, overrides, reg, viewer);
             install_signal_handlers();
             return maf::run_root(ex, reg, options);
         }

@@ -92,6 +92,9 @@ public:
     controller(const controller&) = delete;
     controller& operator=(const controller&) = delete;
     virtual ~controller() = default;
+    /// Called by its agent's `init`: the one chance to reach the communicator, for controllers whose
+    /// input arrives through it (KeyboardController's key events).
+    virtual void init(context& ctx) { static_cast<void>(ctx); }
 };
 
 /// A controller that maps an `Input` (what the agent perceives) to an `Action`. An agent accepts any

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "control/keyboard.hpp"
 #include "maf/registry.hpp"
 #include "sim/swarm.hpp"
 
@@ -37,6 +38,7 @@ field::action go_to_point::predict(const drone_observation& o) {
 void register_classes(registry& r) {
     r.add<hill_climbing>("HillClimbingController", "climbs the drone's pooled field; STOP when it is flat");
     r.add<go_to_point>("GoToPointController", "heads for target_position along the axis of the larger distance");
+    r.add<keyboard>("KeyboardController", "arrow keys and space in the web viewer drive the agent agent_id");
 }
 
 }  // namespace maf::control

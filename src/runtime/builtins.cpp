@@ -5,6 +5,7 @@
 #include "record/loggers.hpp"
 #include "sim/hello_world.hpp"
 #include "sim/virtual_drone.hpp"
+#include "viewer/web_viewer.hpp"
 
 namespace maf {
 
@@ -17,6 +18,7 @@ void register_builtins(registry& r) {
     swarm::register_classes(r);
     control::register_classes(r);
     record::register_classes(r);
+    viewer::register_classes(r);
 }
 
 }  // namespace maf

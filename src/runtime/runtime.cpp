@@ -16,6 +16,7 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 
+#include "maf/status.hpp"
 #include "runtime/scheduler.hpp"
 
 namespace maf {
@@ -51,7 +52,26 @@ void from_json(const json& j, component_stats& s) {
     j.at("longest_step_ms").get_to(s.longest_step_ms);
 }
 
+}  // namespace
+
+void to_json(json& j, const run_status& s) {
+    j = json{{"experiment", s.experiment}, {"running", s.running}, {"wall_s", s.wall_s},
+             {"components", s.components}, {"steps", s.steps},     {"overruns", s.overruns}};
+}
+
+void from_json(const json& j, run_status& s) {
+    j.at("experiment").get_to(s.experiment);
+    j.at("running").get_to(s.running);
+    j.at("wall_s").get_to(s.wall_s);
+    j.at("components").get_to(s.components);
+    j.at("steps").get_to(s.steps);
+    j.at("overruns").get_to(s.overruns);
+}
+
+namespace {
+
 constexpr std::string_view stats_channel = "maf.stats";
+constexpr auto status_period = std::chrono::milliseconds(500);
 
 component_stats stats_of(const task& t) {
     return {t.ctx->name(), t.steps, t.overruns, t.skipped,
@@ -336,6 +356,18 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
     }
 
     const auto start = clock_type::now();
+    const auto publish_status = [&](bool running) {
+        const run_status status{
+            ex.run.name,  running,         std::chrono::duration<double>(clock_type::now() - start).count(),
+            tasks.size(), control.steps(), control.overruns()};
+        for (auto& c : comms) {
+            try {
+                c->publish(status_channel, "root", status);
+            } catch (const communicator_error& e) {
+                log->warn("could not publish the run's status: {}", e.what());
+            }
+        }
+    };
     if (!control.stopping()) {
         if (virtual_clock) {
             run_virtual(
@@ -352,11 +384,21 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
             if (!tasks.empty()) {
                 scheduler.emplace(tasks, pool_size(ex.run), control, start);
             }
-            watch(control, options, start, ex.run.duration_s, shared, [&] { children.poll(); });
+            auto next_status = start;
+            watch(control, options, start, ex.run.duration_s, shared, [&] {
+                children.poll();
+                if (clock_type::now() >= next_status) {
+                    next_status += status_period;
+                    publish_status(true);
+                }
+            });
         }
     }
     const std::string reason = control.reason();
     log->log(control.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", reason);
+    if (!virtual_clock) {
+        publish_status(false);
+    }
 
     for (auto* c : shared) {
         try {

@@ -118,6 +118,7 @@ void realtime_scheduler::work() {
         ++t->steps;
         const auto step = advance_deadline(t->next, t->period, nanoseconds(ended - start_));
         t->overruns += step.skipped > 0 ? 1 : 0;
+        control_.count_step(step.skipped > 0);
         t->skipped += step.skipped;
         t->next = step.next;
 

@@ -48,7 +48,19 @@ public:
     /// Why the run stopped ("duration reached", "agents[0] (...) failed: ...").
     [[nodiscard]] std::string reason() const;
 
+    /// Run-wide counts of the real-time clock's steps, readable while the run goes (for its status).
+    void count_step(bool overrun) noexcept {
+        steps_.fetch_add(1, std::memory_order_relaxed);
+        if (overrun) {
+            overruns_.fetch_add(1, std::memory_order_relaxed);
+        }
+    }
+    [[nodiscard]] std::uint64_t steps() const noexcept { return steps_.load(std::memory_order_relaxed); }
+    [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_.load(std::memory_order_relaxed); }
+
 private:
+    std::atomic<std::uint64_t> steps_{0};
+    std::atomic<std::uint64_t> overruns_{0};
     std::atomic<bool> stop_{false};
     mutable std::mutex mutex_;
     std::string reason_;

@@ -80,6 +80,7 @@ virtual_drone::virtual_drone(component_args& args)
 void virtual_drone::init(context& ctx) {
     // What every step needs is made before the first tick: for 100,000 drones, making it in the first
     // ticks made them several times longer than the others.
+    controller_->init(ctx);
     place_ = ctx.comm().place_of(drones_channel, id_);
     published_.reserve(3);  // the committed state, the staged one, the one being written
     neighbours_.reserve(16);

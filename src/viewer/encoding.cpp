@@ -1,0 +1,76 @@
+#include "viewer/encoding.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace maf::viewer {
+
+namespace {
+
+std::string base64(std::span<const unsigned char> bytes) {
+    static constexpr std::string_view alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    out.reserve((bytes.size() + 2) / 3 * 4);
+    for (std::size_t i = 0; i < bytes.size(); i += 3) {
+        const std::size_t left = std::min<std::size_t>(3, bytes.size() - i);
+        std::uint32_t v = static_cast<std::uint32_t>(bytes[i]) << 16U;
+        if (left > 1) {
+            v |= static_cast<std::uint32_t>(bytes[i + 1]) << 8U;
+        }
+        if (left > 2) {
+            v |= bytes[i + 2];
+        }
+        out += alphabet[(v >> 18U) & 63U];
+        out += alphabet[(v >> 12U) & 63U];
+        out += left > 1 ? alphabet[(v >> 6U) & 63U] : '=';
+        out += left > 2 ? alphabet[v & 63U] : '=';
+    }
+    return out;
+}
+
+}  // namespace
+
+json millimetres(std::span<const field::vec2> points) {
+    json out = json::array();
+    out.get_ref<json::array_t&>().reserve(points.size() * 2);
+    for (const auto& p : points) {
+        out.push_back(std::lround(p.x * 1000));
+        out.push_back(std::lround(p.y * 1000));
+    }
+    return out;
+}
+
+char action_digit(std::string_view action) {
+    const auto a = field::parse_action(action);
+    return static_cast<char>('0' + static_cast<int>(a.value_or(field::action::stop)));
+}
+
+json action_names() {
+    json out = json::array();
+    for (int k = 0; k < 9; ++k) {
+        out.push_back(field::to_string(static_cast<field::action>(k)));
+    }
+    return out;
+}
+
+json limits_json(const field::limits& l) {
+    return {{"x_min", l.x_min}, {"x_max", l.x_max}, {"y_min", l.y_min}, {"y_max", l.y_max}};
+}
+
+std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n) {
+    const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
+    const float min = lo == field.end() ? 0.0F : *lo;
+    const float max = hi == field.end() ? 0.0F : *hi;
+    const float scale = max > min ? 255.0F / (max - min) : 0.0F;
+    std::vector<unsigned char> bytes(field.size());
+    std::transform(field.begin(), field.end(), bytes.begin(),
+                   [&](float v) { return static_cast<unsigned char>(std::lround((v - min) * scale)); });
+    const field::pooled pooled = field::pool<float>(field, n, field::reward::sum);
+    return json{{"agent", agent},   {"t", t},
+                {"n", n},           {"min", min},
+                {"max", max},       {"data", base64(bytes)},
+                {"pooled", pooled}, {"action", field::to_string(field::decide(pooled))}}
+        .dump();
+}
+
+}  // namespace maf::viewer

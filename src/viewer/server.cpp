@@ -1,0 +1,344 @@
+#include "viewer/server.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include <fmt/format.h>
+#include <httplib.h>
+
+namespace maf::viewer {
+
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr std::size_t max_body_bytes = 4096;  // a key command is some 40 bytes
+constexpr auto keepalive = 2s;                // a comment line on idle streams, to notice closed ones
+
+void answer_error(httplib::Response& res, int status, std::string_view message) {
+    res.status = status;
+    res.set_content(json{{"error", message}}.dump(), "application/json");
+}
+
+bool send_event(httplib::DataSink& sink, std::string_view event, const std::string& data) {
+    std::string text;
+    text.reserve(data.size() + 32);
+    if (!event.empty()) {
+        text += fmt::format("event: {}\n", event);
+    }
+    text += "data: ";
+    text += data;
+    text += "\n\n";
+    return sink.write(text.data(), text.size());
+}
+
+}  // namespace
+
+struct server::impl {
+    server_options options;
+    routes r;
+    httplib::Server http;
+    std::thread thread;
+    int port = 0;
+
+    mutable std::mutex mutex;
+    std::condition_variable changed;
+    bool stopping = false;
+    std::size_t streams = 0;
+    std::string frame = "{}";
+    std::uint64_t frame_seq = 0;
+    std::string ids = "[]";
+    std::uint64_t ids_rev = 0;
+    struct field_slot {
+        std::string data;
+        std::uint64_t seq = 0;
+        std::size_t watchers = 0;
+    };
+    std::map<std::string, field_slot, std::less<>> fields;
+
+    /// Takes a stream slot, or answers 503; the slot is given back when the stream ends.
+    bool open_stream(httplib::Response& res) {
+        const std::lock_guard lock(mutex);
+        if (stopping || streams >= options.max_streams) {
+            answer_error(res, 503, fmt::format("at most {} viewer streams at once", options.max_streams));
+            return false;
+        }
+        ++streams;
+        return true;
+    }
+    void close_stream() {
+        const std::lock_guard lock(mutex);
+        --streams;
+    }
+
+    void frames(httplib::Response& res) {
+        if (!open_stream(res)) {
+            return;
+        }
+        res.set_header("Cache-Control", "no-store");
+        struct progress {
+            std::uint64_t frame = 0;
+            std::uint64_t ids = ~std::uint64_t{0};  // no revision yet: the first frame brings the list
+            bool greeted = false;
+        };
+        auto seen = std::make_shared<progress>();
+        res.set_chunked_content_provider(
+            "text/event-stream",
+            [this, seen](std::size_t, httplib::DataSink& sink) {
+                if (!seen->greeted) {
+                    seen->greeted = true;
+                    static constexpr std::string_view retry = "retry: 1000\n\n";  // reconnect after 1 s
+                    return sink.write(retry.data(), retry.size());
+                }
+                std::unique_lock lock(mutex);
+                if (!changed.wait_for(lock, keepalive, [&] { return stopping || frame_seq != seen->frame; })) {
+                    lock.unlock();
+                    return sink.write(": idle\n\n", 9);
+                }
+                if (stopping) {
+                    return false;
+                }
+                std::string id_list;
+                if (seen->ids != ids_rev) {
+                    id_list = ids;
+                    seen->ids = ids_rev;
+                }
+                const std::string data = frame;  // sent without the lock: a slow browser holds up no one
+                seen->frame = frame_seq;
+                lock.unlock();
+                return (id_list.empty() || send_event(sink, "ids", id_list)) && send_event(sink, "", data);
+            },
+            [this](bool) { close_stream(); });
+    }
+
+    void field(const httplib::Request& req, httplib::Response& res) {
+        const std::string agent = req.get_param_value("agent");
+        if (agent.empty() || agent.size() > 256) {
+            answer_error(res, 400, "expected ?agent=ID");
+            return;
+        }
+        if (!open_stream(res)) {
+            return;
+        }
+        {
+            const std::lock_guard lock(mutex);
+            ++fields[agent].watchers;
+        }
+        res.set_header("Cache-Control", "no-store");
+        auto seen = std::make_shared<std::uint64_t>(0);
+        res.set_chunked_content_provider(
+            "text/event-stream",
+            [this, agent, seen](std::size_t, httplib::DataSink& sink) {
+                std::unique_lock lock(mutex);
+                auto& slot = fields[agent];
+                if (!changed.wait_for(lock, keepalive, [&] { return stopping || slot.seq != *seen; })) {
+                    lock.unlock();
+                    return sink.write(": idle\n\n", 9);
+                }
+                if (stopping) {
+                    return false;
+                }
+                const std::string data = slot.data;
+                *seen = slot.seq;
+                lock.unlock();
+                return send_event(sink, "", data);
+            },
+            [this, agent](bool) {
+                {
+                    const std::lock_guard lock(mutex);
+                    --fields[agent].watchers;
+                }
+                close_stream();
+            });
+    }
+
+    void key(const httplib::Request& req, httplib::Response& res) const {
+        const json body = json::parse(req.body, nullptr, false);
+        if (body.is_discarded() || !body.is_object()) {
+            answer_error(res, 400, "expected a JSON object {\"agent\": ID, \"action\": ACTION}");
+            return;
+        }
+        for (const auto& [k, v] : body.items()) {
+            if (k != "agent" && k != "action") {
+                answer_error(res, 400, fmt::format("unknown key \"{}\": expected agent and action", k));
+                return;
+            }
+            if (!v.is_string()) {
+                answer_error(res, 400, fmt::format("\"{}\" must be a string", k));
+                return;
+            }
+        }
+        if (!body.contains("agent") || !body.contains("action")) {
+            answer_error(res, 400, "expected both \"agent\" and \"action\"");
+            return;
+        }
+        if (const auto refused = r.key(body["agent"].get<std::string>(), body["action"].get<std::string>())) {
+            answer_error(res, refused->status, refused->message);
+            return;
+        }
+        res.status = 204;
+    }
+
+    void install() {
+        http.new_task_queue = [n = options.max_streams + 8] { return new httplib::ThreadPool(n); };
+        http.set_payload_max_length(max_body_bytes);
+        http.set_read_timeout(5s);
+        http.set_write_timeout(5s);
+        http.set_keep_alive_max_count(100);
+        http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+            if (req.path.find("..") != std::string::npos || req.path.size() > 256) {
+                answer_error(res, 400, "bad path");
+                return httplib::Server::HandlerResponse::Handled;
+            }
+            return httplib::Server::HandlerResponse::Unhandled;
+        });
+        http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+            std::string what = "internal error";
+            try {
+                std::rethrow_exception(ep);
+            } catch (const std::exception& e) {
+                what = e.what();
+            }
+            answer_error(res, 500, what);
+        });
+        http.set_error_handler([](const httplib::Request&, httplib::Response& res) {
+            if (res.body.empty()) {
+                answer_error(res, res.status, res.status == 404 ? "not found" : "refused");
+            }
+        });
+        http.Get("/", [](const httplib::Request&, httplib::Response& res) {
+            res.set_header("Cache-Control", "no-store");
+            res.set_content(page(), "text/html; charset=utf-8");
+        });
+        http.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) {
+            res.set_content((r.info ? r.info() : json::object()).dump(), "application/json");
+        });
+        http.Get("/api/state", [this](const httplib::Request&, httplib::Response& res) {
+            res.set_content(owner_frame(), "application/json");
+        });
+        http.Get("/api/stream", [this](const httplib::Request&, httplib::Response& res) { frames(res); });
+        http.Get("/api/field", [this](const httplib::Request& req, httplib::Response& res) { field(req, res); });
+        if (r.key) {
+            http.Post("/api/key", [this](const httplib::Request& req, httplib::Response& res) { key(req, res); });
+        }
+        if (r.replay) {
+            http.Get("/api/replay", [this](const httplib::Request&, httplib::Response& res) {
+                res.set_content(r.replay(), "application/json");
+            });
+        }
+        if (r.replay_field) {
+            http.Get("/api/replay/field", [this](const httplib::Request& req, httplib::Response& res) {
+                const std::string agent = req.get_param_value("agent");
+                const std::string frame_text = req.get_param_value("frame");
+                std::uint64_t frame_index = 0;
+                try {
+                    std::size_t used = 0;
+                    frame_index = std::stoull(frame_text, &used);
+                    if (used != frame_text.size()) {
+                        throw std::invalid_argument(frame_text);
+                    }
+                } catch (const std::exception&) {
+                    answer_error(res, 400, "expected ?agent=ID&frame=N");
+                    return;
+                }
+                if (const auto data = r.replay_field(agent, frame_index)) {
+                    res.set_content(*data, "application/json");
+                } else {
+                    answer_error(res, 404, "no such recorded field");
+                }
+            });
+        }
+    }
+
+    [[nodiscard]] std::string owner_frame() const {
+        const std::lock_guard lock(mutex);
+        return frame;
+    }
+};
+
+server::server(server_options options, routes r) : impl_(std::make_unique<impl>()) {
+    impl_->options = std::move(options);
+    impl_->r = std::move(r);
+    impl_->install();
+    auto& http = impl_->http;
+    const auto& o = impl_->options;
+    impl_->port = o.port == 0 ? http.bind_to_any_port(o.host) : (http.bind_to_port(o.host, o.port) ? o.port : -1);
+    if (impl_->port < 0) {
+        throw std::runtime_error(
+            fmt::format("cannot listen on {}:{} (is the port taken, by another run's viewer say?); choose another port "
+                        "in the viewer's config or with --viewer-port",
+                        o.host, o.port));
+    }
+    impl_->thread = std::thread([this] { impl_->http.listen_after_bind(); });
+}
+
+server::~server() {
+    stop();
+}
+
+void server::stop() {
+    {
+        const std::lock_guard lock(impl_->mutex);
+        impl_->stopping = true;
+    }
+    impl_->changed.notify_all();
+    impl_->http.stop();
+    if (impl_->thread.joinable()) {
+        impl_->thread.join();
+    }
+}
+
+int server::port() const noexcept {
+    return impl_->port;
+}
+
+std::string server::url() const {
+    const std::string& host = impl_->options.host;
+    const bool any = host == "0.0.0.0" || host == "::";
+    return fmt::format("http://{}:{}/", any ? "127.0.0.1" : host, impl_->port);
+}
+
+void server::publish_frame(std::string frame, std::string ids, std::uint64_t ids_revision) {
+    {
+        const std::lock_guard lock(impl_->mutex);
+        impl_->frame = std::move(frame);
+        ++impl_->frame_seq;
+        if (ids_revision != impl_->ids_rev) {
+            impl_->ids = std::move(ids);
+            impl_->ids_rev = ids_revision;
+        }
+    }
+    impl_->changed.notify_all();
+}
+
+void server::publish_field(const std::string& agent, std::string field) {
+    {
+        const std::lock_guard lock(impl_->mutex);
+        auto& slot = impl_->fields[agent];
+        slot.data = std::move(field);
+        ++slot.seq;
+    }
+    impl_->changed.notify_all();
+}
+
+std::set<std::string> server::watched_fields() const {
+    const std::lock_guard lock(impl_->mutex);
+    std::set<std::string> out;
+    for (const auto& [agent, slot] : impl_->fields) {
+        if (slot.watchers > 0) {
+            out.insert(agent);
+        }
+    }
+    return out;
+}
+
+std::string server::latest_frame() const {
+    return impl_->owner_frame();
+}
+
+}  // namespace maf::viewer

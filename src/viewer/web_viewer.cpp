@@ -1,0 +1,159 @@
+#include "viewer/web_viewer.hpp"
+
+#include <cmath>
+#include <fstream>
+
+#include <fmt/format.h>
+
+#include "control/keyboard.hpp"
+#include "maf/status.hpp"
+#include "sim/swarm.hpp"
+#include "viewer/encoding.hpp"
+
+namespace maf::viewer {
+
+namespace {
+
+bool loopback(const std::string& host) {
+    return host == "127.0.0.1" || host == "localhost" || host == "::1";
+}
+
+}  // namespace
+
+web_viewer::web_viewer(component_args& args) {
+    auto& c = args.config;
+    options_.host = c.optional<std::string>("host", "127.0.0.1");
+    options_.port = c.optional<int>("port", 8080);
+    c.check(options_.port >= 0 && options_.port <= 65535, "port",
+            fmt::format("expected 0 to 65535, found {}", options_.port));
+    static_cast<void>(c.positive("delay", default_delay_ms));  // read by the runtime; checked here
+    field_agent_ = c.maybe<std::string>("field_agent_id");
+}
+
+void web_viewer::init(context& ctx) {
+    experiment_ = ctx.run_dir().parent_path().filename().string();
+    std::ifstream config(ctx.run_dir() / "config.json");
+    if (const json resolved = json::parse(config, nullptr, false); resolved.is_object()) {
+        experiment_ = resolved.value("/run/name"_json_pointer, experiment_);
+    }
+    if (!loopback(options_.host)) {
+        ctx.log().warn(
+            "WebViewer listens on {}: anyone who can reach this machine can watch the run and "
+            "drive its keyboard agents",
+            options_.host);
+    }
+    routes r;
+    r.info = [this] { return info(); };
+    r.key = [this](const std::string& agent, const std::string& action) { return key(agent, action); };
+    server_ = std::make_unique<server>(options_, std::move(r));
+    ctx.log().info("WebViewer: open {} in a browser", server_->url());
+    context::print(fmt::format("viewer: {}", server_->url()));
+}
+
+json web_viewer::info() const {
+    const std::lock_guard lock(mutex_);
+    return {{"mode", "live"},
+            {"experiment", experiment_},
+            {"actions", action_names()},
+            {"field_agent", field_agent_ ? json(*field_agent_) : json(nullptr)}};
+}
+
+std::optional<refusal> web_viewer::key(const std::string& agent, const std::string& action) {
+    if (!field::parse_action(action)) {
+        return refusal{400, fmt::format("unknown action \"{}\"", action)};
+    }
+    const std::lock_guard lock(mutex_);
+    if (!keyboard_agents_.contains(agent)) {
+        return refusal{404, fmt::format("no KeyboardController drives agent \"{}\"", agent)};
+    }
+    constexpr std::size_t queued_at_most = 64;  // a flood of keys between two steps keeps the latest
+    if (keys_.size() >= queued_at_most) {
+        keys_.erase(keys_.begin());
+    }
+    keys_.emplace_back(agent, action);
+    return std::nullopt;
+}
+
+void web_viewer::step(context& ctx, const tick& t) {
+    publish(ctx, t, true);
+}
+
+void web_viewer::shutdown(context& ctx) {
+    if (server_) {
+        publish(ctx, last_, false);
+        server_->stop();
+    }
+}
+
+void web_viewer::publish(context& ctx, const tick& t, bool running) {
+    last_ = t;
+    auto& comm = ctx.comm();
+    std::vector<std::pair<std::string, std::string>> keys;
+    {
+        const std::lock_guard lock(mutex_);
+        keys.swap(keys_);
+    }
+    for (const auto& [agent, action] : keys) {
+        comm.publish(control::keys_channel, agent, control::keyboard_command{action, ++key_sequence_});
+    }
+
+    const auto drones = comm.read_all<swarm::drone_state>(swarm::drones_channel);
+    bool same_ids = drones.size() == ids_.size();
+    for (std::size_t i = 0; same_ids && i < drones.size(); ++i) {
+        same_ids = drones[i].id == ids_[i];
+    }
+    if (!same_ids) {
+        ids_.clear();
+        for (const auto& d : drones) {
+            ids_.push_back(d.id);
+        }
+        ++ids_revision_;
+    }
+    std::vector<field::vec2> positions;
+    std::string actions;
+    for (const auto& d : drones) {
+        positions.push_back({d.state->x, d.state->y});
+        actions += action_digit(d.state->action);
+    }
+    std::vector<field::vec2> points;
+    json limits = nullptr;
+    for (const auto& w : comm.read_all<swarm::world_state>(swarm::world_channel)) {
+        points.insert(points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
+        limits = limits_json(w.state->space_limit);
+    }
+    json status = nullptr;
+    for (const auto& s : comm.read_all<run_status>(status_channel)) {
+        status = *s.state;
+    }
+    json keyboard = json::array();
+    std::set<std::string> bound;
+    for (const auto& b : comm.read_all<control::keyboard_binding>(control::keyboard_channel)) {
+        keyboard.push_back({{"agent", b.state->agent_id}, {"hold_to_move", b.state->hold_to_move}});
+        bound.insert(b.state->agent_id);
+    }
+    {
+        const std::lock_guard lock(mutex_);
+        keyboard_agents_ = std::move(bound);
+    }
+    const json frame{{"t", t.seconds()}, {"running", running},         {"xy", millimetres(positions)},
+                     {"a", actions},     {"poi", millimetres(points)}, {"limits", limits},
+                     {"status", status}, {"keyboard", keyboard},       {"ids_revision", ids_revision_}};
+    server_->publish_frame(frame.dump(), json(ids_).dump(), ids_revision_);
+
+    for (const auto& agent : server_->watched_fields()) {
+        const auto d = comm.read<swarm::drone_state>(swarm::drones_channel, agent);
+        if (d && !d->field.empty()) {
+            const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(d->field.size()))));
+            server_->publish_field(agent, field_frame(agent, t.seconds(), d->field, n));
+        } else {
+            const char* why = d ? "this agent does not publish its field (publish_field is false)" : "no such agent";
+            server_->publish_field(agent, json{{"agent", agent}, {"t", t.seconds()}, {"unavailable", why}}.dump());
+        }
+    }
+}
+
+void register_classes(registry& r) {
+    r.add<web_viewer>("WebViewer", "shows the run live in a browser; drives KeyboardController agents");
+}
+
+}  // namespace maf::viewer
