@@ -18,6 +18,8 @@ add_library(maf_core SHARED
   record/npy.cpp
   record/loggers.cpp
   record/metrics.cpp
+  record/recording.cpp
+  record/plot.cpp
   record/field_png.cpp
   viewer/encoding.cpp
   viewer/server.cpp

@@ -21,4 +21,10 @@ int bench_perception(int repetitions);
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
 int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
 
+/// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
+int view_command(const std::filesystem::path& run_dir, const std::string& host, int port);
+
+/// `maf plot RUN_DIR [--out DIR]`: trajectories.png and .svg, and a contact sheet per recorded field.
+int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out);
+
 }  // namespace maf::cli

@@ -171,6 +171,27 @@ int main(int argc, char** argv) {
     std::string run_dir;
     std::string component;
     std::string run_id;
+    auto* view = app.add_subcommand("view", "replay a recorded run in the viewer's page, in a browser");
+    std::filesystem::path view_dir;
+    std::string view_host = "127.0.0.1";
+    int view_port = 8080;
+    view->add_option("run_dir", view_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    view->add_option("--port", view_port, "port to serve on (0: any free one)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 65535));
+    view->add_option("--host", view_host, "address to serve on; other than loopback, anyone can connect")
+        ->capture_default_str();
+
+    auto* plot = app.add_subcommand("plot", "draw a recorded run: trajectories.png/.svg and field contact sheets");
+    std::filesystem::path plot_dir;
+    std::filesystem::path plot_out;
+    plot->add_option("run_dir", plot_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    plot->add_option("--out", plot_out, "where the figures go (default: the run directory)");
+
     auto* worker = app.add_subcommand("worker", "");  // hidden: started by `maf run` for Process workers
     worker->group("");
     worker->add_option("--run-dir", run_dir)->required();
@@ -229,6 +250,12 @@ int main(int argc, char** argv) {
         }
         if (*metrics) {
             return maf::cli::metrics_command(metrics_dir, threshold);
+        }
+        if (*view) {
+            return maf::cli::view_command(view_dir, view_host, view_port);
+        }
+        if (*plot) {
+            return maf::cli::plot_command(plot_dir, plot_out);
         }
         if (*bench_perception) {
             return maf::cli::bench_perception(repetitions);

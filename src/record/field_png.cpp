@@ -33,6 +33,21 @@ rgb colour(double t) {
 
 }  // namespace
 
+void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<const float> field, int size) {
+    const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
+    const double range = std::max(1e-9, static_cast<double>(*hi - *lo));
+    const double cell = side / size;
+    for (int r = 0; r < size; ++r) {
+        for (int q = 0; q < size; ++q) {
+            const rgb v = colour((field[static_cast<std::size_t>(r) * size + q] - *lo) / range);
+            cairo_set_source_rgb(c, v.r, v.g, v.b);
+            // Row 0 is the lowest y: drawn at the bottom, so +y points up and +x right.
+            cairo_rectangle(c, x + q * cell, y + (size - 1 - r) * cell, cell + 0.5, cell + 0.5);
+            cairo_fill(c);
+        }
+    }
+}
+
 void write_field_png(const std::filesystem::path& file, std::span<const float> field, int size,
                      const field::pooled& pooled, field::action action, std::string_view title) {
     constexpr int cell = 6;
@@ -48,16 +63,7 @@ void write_field_png(const std::filesystem::path& file, std::span<const float> f
     cairo_paint(c);
 
     const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
-    const double range = std::max(1e-9, static_cast<double>(*hi - *lo));
-    for (int r = 0; r < size; ++r) {
-        for (int q = 0; q < size; ++q) {
-            const rgb v = colour((field[static_cast<std::size_t>(r) * size + q] - *lo) / range);
-            cairo_set_source_rgb(c, v.r, v.g, v.b);
-            // Row 0 is the lowest y: drawn at the bottom, so +y points up and +x right.
-            cairo_rectangle(c, margin + q * cell, 2 * margin + (size - 1 - r) * cell, cell, cell);
-            cairo_fill(c);
-        }
-    }
+    draw_field_heatmap(c, margin, 2 * margin, side, field, size);
     const int block = size / 3;
     cairo_set_source_rgb(c, 1, 1, 1);
     cairo_set_line_width(c, 1.5);

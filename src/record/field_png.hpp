@@ -7,7 +7,12 @@
 
 #include "field/field.hpp"
 
+using cairo_t = struct _cairo;
+
 namespace maf::record {
+
+/// Draws the size x size `field` as a heatmap in the square (x, y, side) of `c`: +x right, +y up.
+void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<const float> field, int size);
 
 /// Writes `file` (PNG): the size x size `field` (row 0 at the bottom: +y up, +x right), the pooling grid,
 /// the nine pooled values and `action`. Throws std::runtime_error when the file cannot be written.

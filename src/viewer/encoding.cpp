@@ -57,7 +57,8 @@ json limits_json(const field::limits& l) {
     return {{"x_min", l.x_min}, {"x_max", l.x_max}, {"y_min", l.y_min}, {"y_max", l.y_max}};
 }
 
-std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n) {
+std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n,
+                        std::string_view action) {
     const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
     const float min = lo == field.end() ? 0.0F : *lo;
     const float max = hi == field.end() ? 0.0F : *hi;
@@ -69,7 +70,7 @@ std::string field_frame(std::string_view agent, double t, std::span<const float>
     return json{{"agent", agent},   {"t", t},
                 {"n", n},           {"min", min},
                 {"max", max},       {"data", base64(bytes)},
-                {"pooled", pooled}, {"action", field::to_string(field::decide(pooled))}}
+                {"pooled", pooled}, {"action", action}}
         .dump();
 }
 

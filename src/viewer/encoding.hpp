@@ -23,7 +23,8 @@ using json = nlohmann::json;
 [[nodiscard]] json action_names();
 [[nodiscard]] json limits_json(const field::limits& l);
 /// One field frame: {"agent", "t", "n", "min", "max", "data" (n*n bytes, base64, row-major, 0 = min,
-/// 255 = max), "pooled" (3x3 sums, row-major), "action" (the decision on them)}.
-[[nodiscard]] std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n);
+/// 255 = max), "pooled" (3x3 sums, row-major), "action" (what the agent did)}.
+[[nodiscard]] std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n,
+                                      std::string_view action);
 
 }  // namespace maf::viewer

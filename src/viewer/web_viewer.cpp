@@ -144,7 +144,7 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         const auto d = comm.read<swarm::drone_state>(swarm::drones_channel, agent);
         if (d && !d->field.empty()) {
             const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(d->field.size()))));
-            server_->publish_field(agent, field_frame(agent, t.seconds(), d->field, n));
+            server_->publish_field(agent, field_frame(agent, t.seconds(), d->field, n, d->action));
         } else {
             const char* why = d ? "this agent does not publish its field (publish_field is false)" : "no such agent";
             server_->publish_field(agent, json{{"agent", agent}, {"t", t.seconds()}, {"unavailable", why}}.dump());

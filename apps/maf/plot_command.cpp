@@ -1,0 +1,16 @@
+// `maf plot RUN_DIR [--out DIR]`: figures of a recorded run.
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "record/plot.hpp"
+
+namespace maf::cli {
+
+int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out) {
+    const auto figures = record::plot_run(record::read_recording(run_dir), out.empty() ? run_dir : out);
+    std::cout << figures.dump(2) << '\n';
+    return 0;
+}
+
+}  // namespace maf::cli

@@ -1,0 +1,312 @@
+#include "record/plot.hpp"
+
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "record/field_png.hpp"
+
+namespace maf::record {
+
+namespace {
+
+using nlohmann::json;
+
+struct rgb {
+    double r, g, b;
+};
+
+/// Ten well-separated colours (matplotlib's tab10), then evenly spaced hues.
+rgb agent_colour(std::size_t i) {
+    static constexpr rgb tab10[] = {{0.122, 0.467, 0.706}, {1.000, 0.498, 0.055}, {0.173, 0.627, 0.173},
+                                    {0.839, 0.153, 0.157}, {0.580, 0.404, 0.741}, {0.549, 0.337, 0.294},
+                                    {0.890, 0.467, 0.761}, {0.498, 0.498, 0.498}, {0.737, 0.741, 0.133},
+                                    {0.090, 0.745, 0.812}};
+    if (i < std::size(tab10)) {
+        return tab10[i];
+    }
+    const double h = std::fmod(static_cast<double>(i) * 0.618034, 1.0) * 6;
+    const double f = h - std::floor(h);
+    const rgb wheel[] = {{1, f, 0}, {1 - f, 1, 0}, {0, 1, f}, {0, 1 - f, 1}, {f, 0, 1}, {1, 0, 1 - f}};
+    const rgb c = wheel[static_cast<int>(h) % 6];
+    return {0.15 + 0.7 * c.r, 0.15 + 0.7 * c.g, 0.15 + 0.7 * c.b};
+}
+
+std::string hex(const rgb& c) {
+    const auto byte = [](double v) { return static_cast<int>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
+    return fmt::format("#{:02x}{:02x}{:02x}", byte(c.r), byte(c.g), byte(c.b));
+}
+
+using surface_ptr = std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)>;
+using context_ptr = std::unique_ptr<cairo_t, decltype(&cairo_destroy)>;
+
+constexpr int width = 1200;
+constexpr int height = 900;
+constexpr std::size_t legend_rows = 32;  // beyond this the legend says how many more
+
+double nice_step(double span) {
+    const double raw = span / 8;
+    const double p = std::pow(10, std::floor(std::log10(raw)));
+    for (const double f : {1.0, 2.0, 5.0, 10.0}) {
+        if (f * p >= raw) {
+            return f * p;
+        }
+    }
+    return 10 * p;
+}
+
+void text(cairo_t* c, double x, double y, const std::string& s, double align_x, double align_y) {
+    cairo_text_extents_t e;
+    cairo_text_extents(c, s.c_str(), &e);
+    cairo_move_to(c, x - align_x * e.width - e.x_bearing, y + align_y * e.height);
+    cairo_show_text(c, s.c_str());
+}
+
+void draw_trajectories(cairo_t* c, const recording& r) {
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+    // The extent: the walls when known, else what was visited, with a margin.
+    field::limits b{INFINITY, -INFINITY, INFINITY, -INFINITY};
+    const auto grow = [&](const field::vec2& p) {
+        b = {std::min(b.x_min, p.x), std::max(b.x_max, p.x), std::min(b.y_min, p.y), std::max(b.y_max, p.y)};
+    };
+    if (r.limits) {
+        grow({r.limits->x_min, r.limits->y_min});
+        grow({r.limits->x_max, r.limits->y_max});
+    }
+    for (const auto& f : r.frames) {
+        for (const auto& s : f.samples) {
+            grow(s.position);
+        }
+    }
+    if (!std::isfinite(b.x_min)) {
+        b = {-1, 1, -1, 1};
+    }
+    const double pad = 0.05 * std::max(b.x_max - b.x_min, b.y_max - b.y_min) + 1e-3;
+    b = {b.x_min - pad, b.x_max + pad, b.y_min - pad, b.y_max + pad};
+
+    const double left = 90;
+    const double top = 60;
+    const double right = 240;  // the legend
+    const double bottom = 80;
+    const double w = width - left - right;
+    const double h = height - top - bottom;
+    const double scale = std::min(w / (b.x_max - b.x_min), h / (b.y_max - b.y_min));  // equal aspect
+    const double ox = left + (w - scale * (b.x_max - b.x_min)) / 2;
+    const double oy = top + (h + scale * (b.y_max - b.y_min)) / 2;
+    const auto sx = [&](double x) { return ox + (x - b.x_min) * scale; };
+    const auto sy = [&](double y) { return oy - (y - b.y_min) * scale; };
+
+    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(c, 15);
+    const double step = nice_step(std::max(b.x_max - b.x_min, b.y_max - b.y_min));
+    cairo_set_line_width(c, 1);
+    for (double x = std::ceil(b.x_min / step) * step; x <= b.x_max + 1e-9; x += step) {
+        cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
+        cairo_move_to(c, sx(x), sy(b.y_min));
+        cairo_line_to(c, sx(x), sy(b.y_max));
+        cairo_stroke(c);
+        cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
+        text(c, sx(x), sy(b.y_min) + 8, fmt::format("{:g}", std::round(x / step) * step), 0.5, 1);
+    }
+    for (double y = std::ceil(b.y_min / step) * step; y <= b.y_max + 1e-9; y += step) {
+        cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
+        cairo_move_to(c, sx(b.x_min), sy(y));
+        cairo_line_to(c, sx(b.x_max), sy(y));
+        cairo_stroke(c);
+        cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
+        text(c, sx(b.x_min) - 8, sy(y), fmt::format("{:g}", std::round(y / step) * step), 1, 0.5);
+    }
+    cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
+    cairo_rectangle(c, sx(b.x_min), sy(b.y_max), (b.x_max - b.x_min) * scale, (b.y_max - b.y_min) * scale);
+    cairo_stroke(c);
+    cairo_set_font_size(c, 17);
+    text(c, (sx(b.x_min) + sx(b.x_max)) / 2, sy(b.y_min) + 45, "x (m), +x FRONT", 0.5, 1);
+    cairo_save(c);
+    cairo_translate(c, sx(b.x_min) - 55, (sy(b.y_min) + sy(b.y_max)) / 2);
+    cairo_rotate(c, -M_PI / 2);
+    text(c, 0, 0, "y (m), +y LEFT", 0.5, 0.5);
+    cairo_restore(c);
+    cairo_set_font_size(c, 19);
+    text(c, left, 30, fmt::format("{}: trajectories", r.experiment), 0, 0.5);
+
+    if (r.limits) {
+        cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+        cairo_set_line_width(c, 2.5);
+        cairo_rectangle(c, sx(r.limits->x_min), sy(r.limits->y_max), (r.limits->x_max - r.limits->x_min) * scale,
+                        (r.limits->y_max - r.limits->y_min) * scale);
+        cairo_stroke(c);
+    }
+    cairo_set_source_rgba(c, 1.0, 0.6, 0.0, 0.12);  // points of interest, faint, wherever they were
+    for (const auto& [t, points] : r.points) {
+        for (const auto& p : points) {
+            cairo_new_path(c);
+            cairo_arc(c, sx(p.x), sy(p.y), 3, 0, 2 * M_PI);
+            cairo_fill(c);
+        }
+    }
+
+    std::vector<std::vector<field::vec2>> paths(r.ids.size());
+    for (const auto& f : r.frames) {
+        for (const auto& s : f.samples) {
+            paths[s.agent].push_back(s.position);
+        }
+    }
+    const double line = r.ids.size() > 50 ? 1.0 : 2.2;
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+        if (paths[i].empty()) {
+            continue;
+        }
+        const rgb col = agent_colour(i);
+        cairo_set_source_rgb(c, col.r, col.g, col.b);
+        cairo_set_line_width(c, line);
+        cairo_set_line_join(c, CAIRO_LINE_JOIN_ROUND);
+        cairo_move_to(c, sx(paths[i].front().x), sy(paths[i].front().y));
+        for (const auto& p : paths[i]) {
+            cairo_line_to(c, sx(p.x), sy(p.y));
+        }
+        cairo_stroke(c);
+        cairo_new_path(c);
+        cairo_arc(c, sx(paths[i].front().x), sy(paths[i].front().y), 6, 0, 2 * M_PI);  // start: a ring
+        cairo_set_line_width(c, 2.5);
+        cairo_stroke(c);
+        cairo_rectangle(c, sx(paths[i].back().x) - 5, sy(paths[i].back().y) - 5, 10, 10);  // end: a square
+        cairo_fill(c);
+    }
+
+    // The legend: one entry per agent (up to legend_rows), then the markers.
+    const double lx = width - right + 25;
+    double ly = top + 10;
+    cairo_set_font_size(c, 15);
+    for (std::size_t i = 0; i < r.ids.size() && i < legend_rows; ++i, ly += 22) {
+        const rgb col = agent_colour(i);
+        cairo_set_source_rgb(c, col.r, col.g, col.b);
+        cairo_rectangle(c, lx, ly - 6, 28, 12);
+        cairo_fill(c);
+        cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+        text(c, lx + 36, ly, r.ids[i], 0, 0.4);
+    }
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    if (r.ids.size() > legend_rows) {
+        text(c, lx, ly, fmt::format("and {} more", r.ids.size() - legend_rows), 0, 0.4);
+        ly += 22;
+    }
+    ly += 12;
+    cairo_set_line_width(c, 2);
+    cairo_new_path(c);  // show_text leaves a current point that an arc would join
+    cairo_arc(c, lx + 14, ly, 6, 0, 2 * M_PI);
+    cairo_stroke(c);
+    text(c, lx + 36, ly, "start", 0, 0.4);
+    ly += 22;
+    cairo_rectangle(c, lx + 9, ly - 5, 10, 10);
+    cairo_fill(c);
+    text(c, lx + 36, ly, "end", 0, 0.4);
+    ly += 22;
+    cairo_set_source_rgba(c, 1.0, 0.6, 0.0, 0.5);
+    cairo_new_path(c);
+    cairo_arc(c, lx + 14, ly, 4, 0, 2 * M_PI);
+    cairo_fill(c);
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    text(c, lx + 36, ly, "points of interest", 0, 0.4);
+}
+
+void check(cairo_status_t status, const std::filesystem::path& file) {
+    if (status != CAIRO_STATUS_SUCCESS) {
+        throw std::runtime_error(fmt::format("cannot write {}: {}", file.string(), cairo_status_to_string(status)));
+    }
+}
+
+/// Up to twelve of an agent's fields, evenly spread over the run, each with its time and action.
+void write_field_sheet(const field_record& f, const std::string& agent, const std::filesystem::path& file) {
+    constexpr std::size_t most = 12;
+    constexpr int columns = 4;
+    constexpr int tile = 240;
+    constexpr int gap = 50;
+    const std::size_t frames = f.times.size();
+    const std::size_t shown = std::min(most, frames);
+    const int rows = static_cast<int>((shown + columns - 1) / columns);
+    const surface_ptr surface(
+        cairo_image_surface_create(CAIRO_FORMAT_RGB24, columns * (tile + gap) + gap, rows * (tile + gap) + 2 * gap),
+        cairo_surface_destroy);
+    const context_ptr cr(cairo_create(surface.get()), cairo_destroy);
+    cairo_t* c = cr.get();
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    cairo_set_font_size(c, 18);
+    text(c, gap, gap * 0.6, fmt::format("fields of agent {} (+x right, +y up; dark low, yellow high)", agent), 0, 0.5);
+    cairo_set_font_size(c, 14);
+    for (std::size_t s = 0; s < shown; ++s) {
+        const std::size_t k = shown == 1 ? 0 : s * (frames - 1) / (shown - 1);
+        int n = 0;
+        std::vector<float> data;
+        try {
+            data = read_npy_frame(f.npy, k, n);
+        } catch (const std::out_of_range&) {
+            continue;  // a killed run: the csv has a row more than the npy a frame
+        }
+        const double x = gap + static_cast<double>(s % columns) * (tile + gap);
+        const double y = 1.2 * gap + static_cast<double>(s / columns) * (tile + gap);
+        draw_field_heatmap(c, x, y, tile, data, n);
+        cairo_set_source_rgb(c, 1, 1, 1);
+        cairo_set_line_width(c, 1);
+        for (int g = 1; g < 3; ++g) {
+            cairo_move_to(c, x + g * tile / 3.0, y);
+            cairo_line_to(c, x + g * tile / 3.0, y + tile);
+            cairo_move_to(c, x, y + g * tile / 3.0);
+            cairo_line_to(c, x + tile, y + tile * g / 3.0);
+        }
+        cairo_stroke(c);
+        cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+        text(c, x, y + tile + 20, fmt::format("t = {:.1f} s   {}", f.times[k], f.actions[k]), 0, 0.5);
+    }
+    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+}
+
+}  // namespace
+
+json plot_run(const recording& r, const std::filesystem::path& out) {
+    std::filesystem::create_directories(out);
+    json files = json::array();
+    {
+        const auto png = out / "trajectories.png";
+        const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
+        const context_ptr c(cairo_create(surface.get()), cairo_destroy);
+        draw_trajectories(c.get(), r);
+        check(cairo_surface_write_to_png(surface.get(), png.c_str()), png);
+        files.push_back(png.string());
+    }
+    {
+        const auto svg = out / "trajectories.svg";
+        const surface_ptr surface(cairo_svg_surface_create(svg.c_str(), width, height), cairo_surface_destroy);
+        {
+            const context_ptr c(cairo_create(surface.get()), cairo_destroy);
+            draw_trajectories(c.get(), r);
+        }
+        cairo_surface_finish(surface.get());
+        check(cairo_surface_status(surface.get()), svg);
+        files.push_back(svg.string());
+    }
+    for (const auto& [agent, f] : r.fields) {
+        if (f.times.empty()) {
+            continue;
+        }
+        const auto sheet = out / fmt::format("fields_{}.png", agent);
+        write_field_sheet(f, agent, sheet);
+        files.push_back(sheet.string());
+    }
+    json legend = json::array();
+    for (std::size_t i = 0; i < r.ids.size() && i < legend_rows; ++i) {
+        legend.push_back({{"agent", r.ids[i]}, {"colour", hex(agent_colour(i))}});
+    }
+    return {{"files", files}, {"width", width}, {"height", height}, {"legend", legend}};
+}
+
+}  // namespace maf::record
