@@ -46,3 +46,11 @@ if(MAF_CLANG_FORMAT)
        ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp ${PROJECT_SOURCE_DIR}/bench/*.[ch]pp ${PROJECT_SOURCE_DIR}/examples/*.[ch]pp)
   add_test(NAME style.clang_format COMMAND ${MAF_CLANG_FORMAT} --dry-run --Werror ${maf_formatted_sources})
 endif()
+
+# The web viewer in a real headless Chromium (Debian's chromium, driven by playwright-core from npm;
+# scripts/setup installs both). Screenshots and plots land in test-artefacts/.
+find_program(MAF_NODE node REQUIRED)
+add_test(NAME browser.viewer
+         COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_test.mjs --maf $<TARGET_FILE:maf>
+                 --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
+set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)

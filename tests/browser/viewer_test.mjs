@@ -1,0 +1,216 @@
+// The web viewer in a real headless Chromium: a live run with the viewer, keyboard driving, hostile
+// requests, reconnection to a restarted run, the replay of the recorded run, and `maf plot`'s figures.
+// Usage: node viewer_test.mjs --maf PATH --source DIR --artefacts DIR
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import net from "node:net";
+import os from "node:os";
+import path from "node:path";
+import { chromium } from "playwright-core";
+
+const arg = (name) => { const i = process.argv.indexOf(`--${name}`); assert(i > 0, `--${name} is required`); return process.argv[i + 1]; };
+const maf = arg("maf"), source = arg("source"), artefacts = arg("artefacts");
+fs.mkdirSync(artefacts, { recursive: true });
+const work = fs.mkdtempSync(path.join(os.tmpdir(), "maf-browser-"));
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const children = [];
+
+function freePort() {
+  return new Promise((resolve) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const { port } = s.address(); s.close(() => resolve(port)); }); });
+}
+
+/// Starts maf; resolves with the child and the URL it prints once the line matching `ready` appears.
+function startMaf(args, ready) {
+  const child = spawn(maf, args, { stdio: ["ignore", "pipe", "pipe"] });
+  children.push(child);
+  child.output = "";
+  child.exited = new Promise((resolve) => child.on("exit", (code) => resolve(code)));
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`maf ${args.join(" ")} printed no URL:\n${child.output}`)), 30000);
+    const scan = (chunk) => {
+      child.output += chunk;
+      const m = child.output.match(ready);
+      if (m) { clearTimeout(timer); resolve({ child, url: m[1] }); }
+    };
+    child.stdout.on("data", scan);
+    child.stderr.on("data", (c) => { child.output += c; });
+    child.on("exit", (code) => { clearTimeout(timer); reject(new Error(`maf exited with ${code}:\n${child.output}`)); });
+  });
+}
+
+async function waitFor(page, what, fn, arg, timeout = 15000) {
+  try {
+    await page.waitForFunction(fn, arg, { timeout, polling: 100 });
+  } catch (e) {
+    throw new Error(`timed out waiting for ${what}: ${e.message.split("\n")[0]}`);
+  }
+}
+
+function readCsv(file) {
+  const [header, ...lines] = fs.readFileSync(file, "utf8").trim().split("\n");
+  const keys = header.split(",");
+  return lines.map((l) => Object.fromEntries(l.split(",").map((v, i) => [keys[i], v])));
+}
+
+/// An experiment for the live run: default.json (with its keyboard agent X), real time, `seconds` long.
+function experiment(seconds) {
+  const config = JSON.parse(fs.readFileSync(path.join(source, "experiments", "default.json"), "utf8"));
+  config.run = { ...(config.run || {}), name: "browser", duration: seconds };
+  const file = path.join(work, `browser_${seconds}.json`);
+  fs.writeFileSync(file, JSON.stringify(config));
+  return file;
+}
+
+const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", headless: true, args: ["--no-sandbox"] });
+let failed = false;
+try {
+  const port = await freePort();
+  const runDir = path.join(work, "run");
+  const live = await startMaf(["run", experiment(16), "--out", runDir, "--viewer-port", String(port)], /viewer: (http:\S+)/);
+  const page = await browser.newPage({ viewport: { width: 1300, height: 800 } });
+  page.on("pageerror", (e) => { failed = true; console.error("page error:", e.message); });
+  await page.goto(live.url);
+
+  // Every agent shows up.
+  await waitFor(page, "nine agents", () => window.mafViewer.ids.length === 9 && window.mafViewer.updates > 3);
+  const ids = await page.evaluate(() => window.mafViewer.ids);
+  assert.deepEqual([...ids].sort(), ["1", "2", "3", "4", "A", "B", "C", "D", "X"]);
+  const snapshot = await page.evaluate(() => ({ t: window.mafViewer.t, ids: window.mafViewer.ids, positions: window.mafViewer.positions }));
+
+  // A second browser watches the same run.
+  const other = await browser.newPage();
+  await other.goto(live.url);
+  await waitFor(other, "updates in a second browser", () => window.mafViewer.updates > 3);
+  await other.close();
+
+  // Clicking agent B's dot selects it and shows its field.
+  const at = await page.evaluate(() => {
+    const v = view(), s = window.mafViewer, i = s.ids.indexOf("B"), [sx, sy] = v.toScreen(...s.positions[i]);
+    const c = document.getElementById("arena"), r = c.getBoundingClientRect();
+    return [r.left + sx * r.width / c.width, r.top + sy * r.height / c.height];
+  });
+  await page.mouse.click(at[0], at[1]);
+  await waitFor(page, "B's field", () => {
+    const f = window.mafViewer.field;
+    return window.mafViewer.selected === "B" && f && f.agent === "B" && f.pooled && f.pooled.length === 9 && f.max > f.min;
+  });
+
+  // Hostile and malformed requests get 4xx answers; the run goes on.
+  const post = (body, type = "application/json") => fetch(`${live.url}api/key`, { method: "POST", headers: { "Content-Type": type }, body });
+  assert.equal((await post("x".repeat(100000))).status, 413, "a huge body");
+  assert.equal((await post("{not json")).status, 400, "bad JSON");
+  assert.equal((await post(JSON.stringify({ agent: "X", action: "FRONT", extra: 1 }))).status, 400, "an unknown key");
+  assert.equal((await post(JSON.stringify({ agent: "X", action: "UPWARDS" }))).status, 400, "an unknown action");
+  assert.equal((await post(JSON.stringify({ agent: "A", action: "FRONT" }))).status, 404, "an agent no keyboard drives");
+  assert.equal((await fetch(`${live.url}etc/passwd`)).status, 404, "an unknown path");
+  assert.equal((await fetch(`${live.url}api/replay/field?agent=X&frame=1`)).status, 404, "replay routes of a live run");
+  const raw = await new Promise((resolve) => {
+    const s = net.connect(port, "127.0.0.1", () => s.write("GET /../../etc/passwd HTTP/1.1\r\nHost: x\r\n\r\n"));
+    let text = ""; s.on("data", (d) => { text += d; s.end(); }); s.on("end", () => resolve(text)); s.on("error", () => resolve(text));
+  });
+  assert.match(raw, /^HTTP\/1\.1 400/, "a path with ..");
+  const before = await page.evaluate(() => window.mafViewer.updates);
+  await sleep(1000);
+  assert((await page.evaluate(() => window.mafViewer.updates)) > before + 3, "the run kept streaming");
+
+  // ArrowUp drives the keyboard agent X to +x (FRONT) and it sticks; Space stops it.
+  await page.locator("body").click({ position: { x: 5, y: 5 } });
+  const xIndex = ids.indexOf("X");
+  const tUp = await page.evaluate(() => window.mafViewer.t);
+  await page.keyboard.press("ArrowUp");
+  await waitFor(page, "X moving FRONT", (i) => window.mafViewer.codes[i] === "5", xIndex, 5000);
+  await sleep(2000);
+  const tSpace = await page.evaluate(() => window.mafViewer.t);
+  await page.keyboard.press(" ");
+  await waitFor(page, "X stopped", (i) => window.mafViewer.codes[i] === "4", xIndex, 5000);
+  const tStopped = await page.evaluate(() => window.mafViewer.t);
+  await page.screenshot({ path: path.join(artefacts, "viewer.png") });
+
+  // The run ends by itself; the page says so, then reconnects to the next run on the same port.
+  assert.equal(await live.child.exited, 0, `the live run failed:\n${live.child.output}`);
+  await waitFor(page, "the page to show the run stopped", () => !window.mafViewer.connected || !window.mafViewer.running);
+  const second = await startMaf(["run", experiment(6), "--out", path.join(work, "run2"), "--viewer-port", String(port)], /viewer: (http:\S+)/);
+  const updates = await page.evaluate(() => window.mafViewer.updates);
+  await waitFor(page, "the page to reconnect", (n) => window.mafViewer.connected && window.mafViewer.running && window.mafViewer.updates > n + 3, updates, 20000);
+  assert.equal(await second.child.exited, 0, `the second run failed:\n${second.child.output}`);
+  await page.close();
+
+  // The page showed the positions the records hold.
+  const rows = readCsv(path.join(runDir, "positions.csv"));
+  snapshot.ids.forEach((id, i) => {
+    const mine = rows.filter((r) => r.agent_id === id);
+    const near = mine.reduce((a, b) => (Math.abs(b.time_s - snapshot.t) < Math.abs(a.time_s - snapshot.t) ? b : a));
+    assert(Math.abs(near.time_s - snapshot.t) < 0.15, `a record of ${id} near t = ${snapshot.t}`);
+    const d = Math.hypot(near.x - snapshot.positions[i][0], near.y - snapshot.positions[i][1]);
+    assert(d < 0.08, `${id} at (${snapshot.positions[i]}) in the page, (${near.x}, ${near.y}) in the records`);
+  });
+  // ArrowUp moved X along +x only, and Space stopped it.
+  const xs = rows.filter((r) => r.agent_id === "X").map((r) => ({ t: Number(r.time_s), x: Number(r.x), y: Number(r.y), a: r.action }));
+  const at_ = (t) => xs.reduce((a, b) => (Math.abs(b.t - t) < Math.abs(a.t - t) ? b : a));
+  const start = at_(tUp), pressed = at_(tSpace), end = xs[xs.length - 1];
+  assert(start.x < -0.49 && start.x > -0.51, `X starts at rest at x = -0.5, found ${start.x}`);
+  assert(pressed.x - start.x > 0.4, `X moved +x after ArrowUp: ${start.x} -> ${pressed.x}`);
+  assert(Math.abs(pressed.y - start.y) < 1e-6, "X kept its y");
+  assert(xs.some((r) => r.a === "FRONT" && r.t > tUp && r.t < tSpace), "X's action FRONT is in the records");
+  const after = xs.filter((r) => r.t > tStopped + 0.3);
+  assert(after.length > 5 && after.every((r) => r.a === "STOP" && Math.abs(r.x - end.x) < 1e-9), "X stays stopped after Space");
+
+  // The replay of the recorded run reaches its last frame, and shows X's recorded field.
+  const replayPort = await freePort();
+  const replay = await startMaf(["view", runDir, "--port", String(replayPort)], /open (http:\S+)/);
+  const rp = await browser.newPage({ viewport: { width: 1300, height: 800 } });
+  rp.on("pageerror", (e) => { failed = true; console.error("replay page error:", e.message); });
+  await rp.goto(replay.url);
+  await waitFor(rp, "the replay's frames", () => window.mafViewer.frames > 100 && window.mafViewer.ids.length === 9);
+  await rp.selectOption("#agent-select", "X");
+  await waitFor(rp, "X's recorded field", () => window.mafViewer.field && window.mafViewer.field.agent === "X" && window.mafViewer.field.pooled);
+  await rp.selectOption("#speed", "16");
+  await rp.click("#play");
+  await waitFor(rp, "the last frame", () => window.mafViewer.frame === window.mafViewer.frames - 1, undefined, 30000);
+  await rp.screenshot({ path: path.join(artefacts, "replay.png") });
+  await rp.close();
+  replay.child.kill("SIGINT");
+  assert.equal(await replay.child.exited, 0);
+
+  // maf plot: the figures' size, a drawing, one legend entry (in its colour) per agent.
+  const plotDir = path.join(artefacts, "plot");
+  const plot = await new Promise((resolve) => {
+    const c = spawn(maf, ["plot", runDir, "--out", plotDir]); let out = "";
+    c.stdout.on("data", (d) => { out += d; }); c.on("exit", (code) => resolve({ code, out }));
+  });
+  assert.equal(plot.code, 0);
+  const figures = JSON.parse(plot.out);
+  assert.deepEqual(figures.legend.map((l) => l.agent), [...ids].sort());
+  const png = fs.readFileSync(path.join(plotDir, "trajectories.png"));
+  assert.equal(png.readUInt32BE(16), figures.width); assert.equal(png.readUInt32BE(20), figures.height);
+  assert(fs.readFileSync(path.join(plotDir, "trajectories.svg"), "utf8").includes("<svg"));
+  assert(fs.existsSync(path.join(plotDir, "fields_X.png")), "a contact sheet of X's fields");
+  const img = await browser.newPage();
+  const pixels = await img.evaluate(async ({ data, colours }) => {
+    const im = new Image(); im.src = `data:image/png;base64,${data}`; await im.decode();
+    const c = document.createElement("canvas"); c.width = im.width; c.height = im.height;
+    const g = c.getContext("2d"); g.drawImage(im, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data, counts = Object.fromEntries(colours.map((k) => [k, 0]));
+    let ink = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i] < 250 || d[i + 1] < 250 || d[i + 2] < 250) ++ink;
+      const hex = "#" + [d[i], d[i + 1], d[i + 2]].map((v) => v.toString(16).padStart(2, "0")).join("");
+      if (hex in counts) ++counts[hex];
+    }
+    return { ink: ink / (d.length / 4), counts };
+  }, { data: png.toString("base64"), colours: figures.legend.map((l) => l.colour) });
+  assert(pixels.ink > 0.02, `the trajectories figure is drawn (${pixels.ink} of its pixels)`);
+  for (const l of figures.legend) assert(pixels.counts[l.colour] > 200, `agent ${l.agent} in ${l.colour}: ${pixels.counts[l.colour]} pixels`);
+  await img.close();
+  assert(!failed, "the pages raised no script error");
+  console.log("viewer tests passed; screenshots in", artefacts);
+} catch (e) {
+  console.error(e.stack || e.message);
+  failed = true;
+} finally {
+  await browser.close();
+  for (const c of children) if (c.exitCode === null) c.kill("SIGKILL");
+  fs.rmSync(work, { recursive: true, force: true });
+}
+process.exit(failed ? 1 : 0);
