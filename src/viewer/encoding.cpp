@@ -67,10 +67,8 @@ std::string field_frame(std::string_view agent, double t, std::span<const float>
     std::transform(field.begin(), field.end(), bytes.begin(),
                    [&](float v) { return static_cast<unsigned char>(std::lround((v - min) * scale)); });
     const field::pooled pooled = field::pool<float>(field, n, field::reward::sum);
-    return json{{"agent", agent},   {"t", t},
-                {"n", n},           {"min", min},
-                {"max", max},       {"data", base64(bytes)},
-                {"pooled", pooled}, {"action", action}}
+    return json{{"agent", agent},        {"t", t},           {"n", n},          {"min", min}, {"max", max},
+                {"data", base64(bytes)}, {"pooled", pooled}, {"action", action}}
         .dump();
 }
 
