@@ -32,9 +32,12 @@ maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runti
 maf_test(comm_tests comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp)
 maf_test(sim_tests sim/hello_world_test.cpp sim/spatial_grid_test.cpp)
 maf_test(field_tests field/field_test.cpp)
+maf_test(control_tests control/keyboard_test.cpp)
+maf_test(viewer_tests viewer/encoding_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.
 maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp
-                           integration/failure_test.cpp)
+                           integration/failure_test.cpp integration/viewer_test.cpp)
+target_link_libraries(integration_tests PRIVATE PkgConfig::httplib)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario/hypotheses_test.cpp)
 

@@ -1,0 +1,100 @@
+// The viewer and the keyboard across processes: the reference default experiment on a real redis-server,
+// its keyboard agent X in a process of its own, driven by key commands posted to the root's WebViewer.
+
+#include <gtest/gtest.h>
+
+#include <httplib.h>
+
+#include <map>
+#include <sstream>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct row {
+    double t;
+    double x;
+    double y;
+    std::string action;
+};
+
+std::vector<row> rows_of(const std::filesystem::path& positions, const std::string& agent) {
+    std::istringstream in(read_file(positions));
+    std::string line;
+    std::getline(in, line);
+    std::vector<row> out;
+    while (std::getline(in, line)) {
+        std::vector<std::string> f;
+        std::stringstream fields(line);
+        for (std::string v; std::getline(fields, v, ',');) {
+            f.push_back(v);
+        }
+        if (f.size() == 6 && f[1] == agent) {
+            out.push_back({std::stod(f[0]), std::stod(f[2]), std::stod(f[3]), f[5]});
+        }
+    }
+    return out;
+}
+
+TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
+    redis_server redis;
+    temp_dir dir;
+    json config = json::parse(read_file(shared_dir() / "reference-configs" / "default.json"));
+    config["communicators"][0]["params"]["config"] = {{"port", redis.port()}};
+    config["run"] = {{"name", "keys"}, {"duration", 9}};
+    for (auto& a : config["agents"]) {
+        if (a["params"]["config"]["agent_id"] == "X") {
+            a["worker"] = "Process";
+        }
+    }
+    const auto file = dir.write_json("keys.json", config);
+    const int port = free_port();
+    child_process run({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "run").string(),
+                       "--viewer-port", std::to_string(port)});
+    httplib::Client http("127.0.0.1", port);
+    http.set_connection_timeout(1s);
+    ASSERT_TRUE(eventually(
+        [&] {
+            const auto res = http.Get("/api/state");
+            return res && res->status == 200 && json::parse(res->body).value("keyboard", json::array()).size() == 1;
+        },
+        15s))
+        << run.err();
+    const auto post = [&](const std::string& action) {
+        const auto res = http.Post("/api/key", json{{"agent", "X"}, {"action", action}}.dump(), "application/json");
+        return res ? res->status : -1;
+    };
+    const auto sim_time = [&] { return json::parse(http.Get("/api/state")->body)["t"].get<double>(); };
+    const double t_left = sim_time();
+    ASSERT_EQ(post("LEFT"), 204);
+    std::this_thread::sleep_for(2s);
+    const double t_stop = sim_time();
+    ASSERT_EQ(post("STOP"), 204);
+    EXPECT_EQ(post("FLY"), 400);
+    EXPECT_EQ(run.wait(30s), 0) << run.err();
+
+    const auto x = rows_of(dir.path() / "run" / "positions.csv", "X");
+    ASSERT_FALSE(x.empty());
+    const auto at = [&](double t) {
+        return *std::min_element(x.begin(), x.end(),
+                                 [&](const row& a, const row& b) { return std::abs(a.t - t) < std::abs(b.t - t); });
+    };
+    const row start = at(t_left);
+    const row stopped = at(t_stop);
+    EXPECT_GT(stopped.y - start.y, 0.3) << "LEFT is +y";
+    EXPECT_NEAR(stopped.x, start.x, 1e-9);
+    const row end = x.back();
+    for (const auto& r : x) {
+        if (r.t > t_stop + 1.0) {
+            EXPECT_EQ(r.action, "STOP") << r.t;
+            EXPECT_NEAR(r.y, end.y, 1e-9) << r.t;
+        }
+    }
+}
+
+}  // namespace
+}  // namespace maf::test

@@ -1,0 +1,63 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "viewer/encoding.hpp"
+
+namespace maf::viewer {
+namespace {
+
+std::vector<unsigned char> unbase64(const std::string& text) {
+    const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::vector<unsigned char> out;
+    std::uint32_t bits = 0;
+    int count = 0;
+    for (const char c : text) {
+        if (c == '=') {
+            break;
+        }
+        bits = (bits << 6U) | static_cast<std::uint32_t>(alphabet.find(c));
+        count += 6;
+        if (count >= 8) {
+            count -= 8;
+            out.push_back(static_cast<unsigned char>((bits >> static_cast<unsigned>(count)) & 0xFFU));
+        }
+    }
+    return out;
+}
+
+TEST(viewer_encoding, positions_in_millimetres_and_actions_as_digits) {
+    const std::vector<field::vec2> points{{1.2344, -0.5}, {0.0006, 2}};
+    EXPECT_EQ(millimetres(points), json({1234, -500, 1, 2000}));
+    EXPECT_EQ(action_digit("STOP"), '4');
+    EXPECT_EQ(action_digit("FRONT_LEFT"), '8');
+    EXPECT_EQ(action_digit("nonsense"), '4');
+    EXPECT_EQ(action_names()[5], "FRONT");
+}
+
+TEST(viewer_encoding, a_field_frame_decodes_to_the_field) {
+    constexpr int n = 84;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> value(-1, 5);
+    std::vector<float> f(n * n);
+    for (auto& v : f) {
+        v = value(rng);
+    }
+    const json frame = json::parse(field_frame("A", 1.5, f, n, "LEFT"));
+    EXPECT_EQ(frame["agent"], "A");
+    EXPECT_EQ(frame["action"], "LEFT");
+    const auto bytes = unbase64(frame["data"]);
+    ASSERT_EQ(bytes.size(), f.size());
+    const float min = frame["min"];
+    const float max = frame["max"];
+    for (std::size_t i = 0; i < f.size(); ++i) {
+        ASSERT_NEAR(min + bytes[i] * (max - min) / 255, f[i], (max - min) / 255) << i;
+    }
+    const auto pooled = field::pool<float>(f, n, field::reward::sum);
+    for (std::size_t k = 0; k < 9; ++k) {
+        EXPECT_NEAR(frame["pooled"][k].get<double>(), pooled[k], 1e-6);
+    }
+}
+
+}  // namespace
+}  // namespace maf::viewer
