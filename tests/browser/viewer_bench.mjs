@@ -1,0 +1,43 @@
+// How smoothly the page follows a large live run: updates per second in a headless Chromium, with
+// 1,000 agents by default. A measurement, not a test. Usage:
+//   node viewer_bench.mjs --maf PATH [--agents N] [--seconds S]
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import net from "node:net";
+import os from "node:os";
+import path from "node:path";
+import { chromium } from "playwright-core";
+
+const option = (name, fallback) => { const i = process.argv.indexOf(`--${name}`); return i > 0 ? process.argv[i + 1] : fallback; };
+const maf = option("maf"), agents = Number(option("agents", 1000)), seconds = Number(option("seconds", 10));
+if (!maf) { console.error("usage: node viewer_bench.mjs --maf PATH [--agents N] [--seconds S]"); process.exit(2); }
+const work = fs.mkdtempSync(path.join(os.tmpdir(), "maf-viewer-bench-"));
+const side = Math.sqrt(agents / 2);
+const area = { x_min: -side / 2, x_max: side / 2, y_min: -side / 2, y_max: side / 2 };
+const config = {
+  run: { name: "viewer_bench", duration: seconds + 6 },
+  environments: [{ class_name: "FieldModulationEnvironment", params: { config: { space_limit: area, modulations: { uniform: { count: Math.round(side * side), ...area, seed: 1 } } } } }],
+  agents: [{ class_name: "VirtualDrone2D", count: agents, params: { config: { agent_id: "d{i}", initial_position: { uniform: { ...area, seed: 2 } } }, controller: { class_name: "HillClimbingController" } } }],
+};
+fs.writeFileSync(path.join(work, "bench.json"), JSON.stringify(config));
+const port = await new Promise((r) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => r(p)); }); });
+const run = spawn(maf, ["run", path.join(work, "bench.json"), "--out", path.join(work, "run"), "--viewer-port", String(port), "--log-level", "warn"], { stdio: ["ignore", "pipe", "inherit"] });
+await new Promise((resolve) => run.stdout.on("data", (d) => { if (String(d).includes("viewer:")) resolve(); }));
+const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", headless: true, args: ["--no-sandbox"] });
+const page = await browser.newPage({ viewport: { width: 1300, height: 800 } });
+await page.goto(`http://127.0.0.1:${port}/`);
+await page.waitForFunction((n) => window.mafViewer.ids.length === n, agents, { timeout: 30000 });
+await new Promise((r) => setTimeout(r, 2000));  // past the first frames
+const samples = [];
+for (let s = 0; s < seconds; ++s) {
+  const before = await page.evaluate(() => window.mafViewer.updates);
+  await new Promise((r) => setTimeout(r, 1000));
+  samples.push((await page.evaluate(() => window.mafViewer.updates)) - before);
+}
+const bytes = (await (await fetch(`http://127.0.0.1:${port}/api/state`)).text()).length;
+await browser.close();
+run.kill("SIGINT");
+await new Promise((r) => run.on("exit", r));
+fs.rmSync(work, { recursive: true, force: true });
+const sorted = [...samples].sort((a, b) => a - b);
+console.log(JSON.stringify({ agents, seconds, updates_per_s: samples, median_updates_per_s: sorted[Math.floor(sorted.length / 2)], frame_bytes: bytes }, null, 2));
