@@ -21,6 +21,7 @@ add_library(maf_core SHARED
   record/recording.cpp
   record/plot.cpp
   record/field_png.cpp
+  crazyflie/crtp.cpp
   viewer/encoding.cpp
   viewer/server.cpp
   viewer/web_viewer.cpp

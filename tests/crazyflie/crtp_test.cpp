@@ -1,0 +1,168 @@
+#include <gtest/gtest.h>
+
+#include "crazyflie/crtp.hpp"
+
+namespace maf::crazyflie {
+namespace {
+
+using bytes = std::vector<std::uint8_t>;
+
+packet parsed(const bytes& b) {
+    return packet::parse(b);
+}
+
+template <class F>
+std::string error_of(F&& f) {
+    try {
+        f();
+    } catch (const crtp_error& e) {
+        return e.what();
+    }
+    return "";
+}
+
+TEST(crtp, headers_as_cflib_writes_them_and_receivers_mask_them) {
+    EXPECT_EQ((packet{5, 1, {}}.bytes()), bytes{0x5D});
+    const packet p = parsed({0x5D, 1, 2});
+    EXPECT_EQ(p.port, 5);
+    EXPECT_EQ(p.channel, 1);
+    EXPECT_EQ(p.payload, (bytes{1, 2}));
+    EXPECT_TRUE(parsed({0xF3}).is_null());
+    EXPECT_TRUE(parsed({0xFF}).is_null());
+    EXPECT_NE(error_of([] { (void)packet::parse({}); }).find("empty"), std::string::npos);
+    EXPECT_NE(error_of([] { (void)packet::parse(bytes(32, 0)); }).find("32 bytes"), std::string::npos);
+    EXPECT_NE(error_of([] { (void)writer().raw(bytes(31, 0)).to(5, 0); }).find("31 bytes"), std::string::npos);
+}
+
+TEST(crtp, log_toc_info_and_items) {
+    EXPECT_EQ(toc_info_request(ports::log).bytes(), (bytes{0x5C, 0x03}));
+    EXPECT_EQ(toc_item_request(ports::log, 0x0102).bytes(), (bytes{0x5C, 0x02, 0x02, 0x01}));
+    const bytes info{0x5C, 0x03, 0x04, 0x00, 0x78, 0x56, 0x34, 0x12, 16, 128};
+    EXPECT_EQ(encode(ports::log, toc_info{4, 0x12345678, 16, 128}).bytes(), info);
+    const auto decoded = decode_toc_info(parsed(info));
+    EXPECT_EQ(decoded.count, 4);
+    EXPECT_EQ(decoded.crc, 0x12345678U);
+    EXPECT_NE(error_of([] {
+                  (void)decode_toc_info(parsed({0x5C, 0x03, 0x04, 0x00, 0x78}));
+              }).find("expected at least"),
+              std::string::npos);
+    const bytes item{0x5C, 0x02, 0x01, 0x00, 0x07, 's', 't', 'a', 't', 'e', 'E',
+                     's',  't',  'i',  'm',  'a',  't', 'e', 0,   'y', 0};
+    EXPECT_EQ(encode(ports::log, toc_item{1, 7, "stateEstimate", "y"}).bytes(), item);
+    const auto it = decode_toc_item(parsed(item));
+    ASSERT_TRUE(it);
+    EXPECT_EQ(it->full_name(), "stateEstimate.y");
+    EXPECT_FALSE(decode_toc_item(parsed({0x5C, 0x02})));  // out of range
+    bytes unterminated = item;
+    unterminated.pop_back();
+    EXPECT_NE(error_of([&] { (void)decode_toc_item(parsed(unterminated)); }).find("terminating zero"),
+              std::string::npos);
+}
+
+TEST(crtp, param_toc_info_has_no_block_limits) {
+    const bytes info{0x2C, 0x03, 0x02, 0x00, 0xEF, 0xBE, 0xAD, 0xDE};
+    EXPECT_EQ(encode(ports::param, toc_info{2, 0xDEADBEEF}).bytes(), info);
+    EXPECT_EQ(decode_toc_info(parsed(info)).count, 2);
+    EXPECT_NE(error_of([] {
+                  (void)decode_toc_info(parsed({0x2C, 0x03, 0x02, 0x00, 0xEF, 0xBE, 0xAD, 0xDE, 1}));
+              }).find("expected 7"),
+              std::string::npos);
+}
+
+TEST(crtp, log_blocks) {
+    const log_request create{log_command::create_v2, 1, {{7, 0}, {7, 1}, {7, 2}, {7, 3}}, 0};
+    const bytes created{0x5D, 0x06, 0x01, 0x77, 0, 0, 0x77, 1, 0, 0x77, 2, 0, 0x77, 3, 0};
+    EXPECT_EQ(encode(create).bytes(), created);
+    const auto back = decode_log_request(parsed(created));
+    ASSERT_EQ(back.entries.size(), 4U);
+    EXPECT_EQ(back.entries[2].id, 2);
+    EXPECT_EQ(back.entries[2].type, 7);
+    const bytes start{0x5D, 0x08, 0x01, 0x64, 0x00};
+    EXPECT_EQ(encode(log_request{log_command::start_v2, 1, {}, 100}).bytes(), start);
+    EXPECT_EQ(decode_log_request(parsed(start)).period_ms, 100);
+    EXPECT_EQ(encode(log_request{log_command::reset, 0, {}, 0}).bytes(), (bytes{0x5D, 0x05}));
+    EXPECT_EQ(encode(log_reply{log_command::create_v2, 1, 17}).bytes(), (bytes{0x5D, 0x06, 0x01, 0x11}));
+    EXPECT_EQ(decode_log_reply(parsed({0x5D, 0x06, 0x01, 0x11})).error, 17);
+    EXPECT_NE(error_of([] {
+                  (void)decode_log_request(parsed({0x5D, 0x06, 0x01, 0x77, 0}));
+              }).find("expected at least"),
+              std::string::npos);
+    EXPECT_NE(error_of([] {
+                  (void)decode_log_request(parsed({0x5D, 0x06, 0x01, 0x99, 0, 0}));
+              }).find("log type 9"),
+              std::string::npos);
+    bytes too_big{0x5D, 0x06, 0x01};
+    for (std::uint8_t i = 0; i < 7; ++i) {  // 28 bytes of floats
+        too_big.insert(too_big.end(), {0x77, i, 0});
+    }
+    EXPECT_NE(error_of([&] { (void)decode_log_request(parsed(too_big)); }).find("28 bytes"), std::string::npos);
+    EXPECT_NE(error_of([] {
+                  (void)decode_log_request(parsed({0x5D, 0x42}));
+              }).find("unknown command"),
+              std::string::npos);
+
+    const log_data d{1, 0x123456, {0, 0, 0x80, 0x3F}};
+    const bytes data{0x5E, 0x01, 0x56, 0x34, 0x12, 0, 0, 0x80, 0x3F};
+    EXPECT_EQ(encode(d).bytes(), data);
+    const auto dd = decode_log_data(parsed(data));
+    EXPECT_EQ(dd.timestamp_ms, 0x123456U);
+    EXPECT_EQ(dd.values.size(), 4U);
+    EXPECT_NE(error_of([] {
+                  (void)decode_log_data(parsed({0x5E, 0x01, 0x56}));
+              }).find("expected at least"),
+              std::string::npos);
+    EXPECT_NE(error_of([] {
+                  (void)decode_log_data(parsed({0x5D, 0x01, 0x56, 0, 0}));
+              }).find("expected port 5 channel 2"),
+              std::string::npos);
+}
+
+TEST(crtp, parameters) {
+    EXPECT_EQ(param_read_request(0x0001).bytes(), (bytes{0x2D, 0x01, 0x00}));
+    EXPECT_EQ(decode_param_read_request(parsed({0x2D, 0x01, 0x00})), 1);
+    EXPECT_EQ(encode_param_read_reply({1, 0, {1}}).bytes(), (bytes{0x2D, 0x01, 0x00, 0x00, 0x01}));
+    const auto v = decode_param_read_reply(parsed({0x2D, 0x01, 0x00, 0x00, 0x01}));
+    EXPECT_EQ(v.value, bytes{1});
+    EXPECT_EQ(param_write_request(1, bytes{0}).bytes(), (bytes{0x2E, 0x01, 0x00, 0x00}));
+    EXPECT_EQ(decode_param_write(parsed({0x2E, 0x01, 0x00, 0x00})).value, bytes{0});
+    EXPECT_EQ(param_type_size(0x48), 1U);  // read-only u8
+    EXPECT_EQ(param_type_size(0x06), 4U);
+    EXPECT_NE(error_of([] {
+                  (void)decode_param_read_request(parsed({0x2D, 0x01}));
+              }).find("expected at least"),
+              std::string::npos);
+}
+
+TEST(crtp, setpoints_and_high_level_commands) {
+    const bytes hover{0x7C, 0x0A, 0, 0, 0x80, 0x3F, 0, 0, 0, 0xBF, 0, 0, 0xA0, 0x40, 0xCD, 0xCC, 0x0C, 0x3F};
+    EXPECT_EQ(encode(setpoint{setpoint_type::hover, 1.0F, -0.5F, 5.0F, 0.55F}).bytes(), hover);
+    const auto s = decode_setpoint(parsed(hover));
+    EXPECT_FLOAT_EQ(s.b, -0.5F);
+    EXPECT_FLOAT_EQ(s.d, 0.55F);
+    EXPECT_EQ(encode(setpoint{}).bytes(), (bytes{0x7C, 0x00}));
+    EXPECT_EQ(notify_setpoint_stop(0).bytes(), (bytes{0x7D, 0, 0, 0, 0, 0}));
+    bytes short_hover = hover;
+    short_hover.pop_back();
+    EXPECT_NE(error_of([&] { (void)decode_setpoint(parsed(short_hover)); }).find("expected at least"),
+              std::string::npos);
+    EXPECT_NE(error_of([] { (void)decode_setpoint(parsed({0x7C, 0x03})); }).find("type 3"), std::string::npos);
+    const high_level takeoff{high_level_command::takeoff_2, 0, 0.5F, 0, true, 2.0F};
+    const bytes t{0x8C, 7, 0, 0, 0, 0, 0x3F, 0, 0, 0, 0, 1, 0, 0, 0, 0x40};
+    EXPECT_EQ(encode(takeoff).bytes(), t);
+    EXPECT_FLOAT_EQ(decode_high_level(parsed(t)).height, 0.5F);
+    EXPECT_EQ(encode(high_level{high_level_command::stop}).bytes(), (bytes{0x8C, 3, 0}));
+}
+
+TEST(crtp, connecting) {
+    EXPECT_EQ(name_request().bytes(), (bytes{0xFD, 0x00}));
+    const auto name = name_reply("Bitcraze Crazyflie");
+    EXPECT_EQ(name.payload.size(), 30U);
+    EXPECT_EQ(name.payload[0], 'B');
+    EXPECT_EQ(name.payload[29], 0);
+    EXPECT_EQ(protocol_version_request().bytes(), (bytes{0xDD, 0x00}));
+    EXPECT_EQ(decode_protocol_version(parsed({0xDD, 0x00, 12})), 12);
+    EXPECT_EQ(memory_count_request().bytes(), (bytes{0x4C, 0x01}));
+}
+
+}  // namespace
+}  // namespace maf::crazyflie
