@@ -22,6 +22,8 @@ add_library(maf_core SHARED
   record/plot.cpp
   record/field_png.cpp
   crazyflie/crtp.cpp
+  crazyflie/link.cpp
+  crazyflie/virtual_crazyflie.cpp
   viewer/encoding.cpp
   viewer/server.cpp
   viewer/web_viewer.cpp

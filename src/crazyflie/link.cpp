@@ -1,0 +1,103 @@
+#include "crazyflie/link.hpp"
+
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <regex>
+
+#include <fmt/format.h>
+
+namespace maf::crazyflie {
+
+namespace {
+
+/// One CRTP packet per datagram, on a connected socket (replies from elsewhere are dropped by the kernel).
+class udp_link final : public link {
+public:
+    udp_link(std::string uri, const std::string& host, const std::string& port) : uri_(std::move(uri)) {
+        addrinfo hints{};
+        hints.ai_family = AF_INET;
+        hints.ai_socktype = SOCK_DGRAM;
+        addrinfo* found = nullptr;
+        if (getaddrinfo(host.c_str(), port.c_str(), &hints, &found) != 0 || found == nullptr) {
+            throw link_error(fmt::format("{}: cannot resolve host \"{}\"", uri_, host));
+        }
+        fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+        const int connected = fd_ < 0 ? -1 : ::connect(fd_, found->ai_addr, found->ai_addrlen);
+        freeaddrinfo(found);
+        if (connected != 0) {
+            const std::string why = std::strerror(errno);
+            if (fd_ >= 0) {
+                ::close(fd_);
+            }
+            throw link_error(fmt::format("{}: cannot open a UDP socket: {}", uri_, why));
+        }
+    }
+    ~udp_link() override { ::close(fd_); }
+
+    void send(const packet& p) override {
+        const auto bytes = p.bytes();
+        // A refused datagram (nothing listens yet) is a lost packet: the client's timeouts handle it.
+        static_cast<void>(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL));
+    }
+
+    std::optional<packet> receive(std::chrono::milliseconds timeout) override {
+        const auto end = std::chrono::steady_clock::now() + timeout;
+        for (;;) {
+            const auto left =
+                std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
+            pollfd pfd{fd_, POLLIN, 0};
+            if (::poll(&pfd, 1, static_cast<int>(std::max<std::int64_t>(0, left.count()))) <= 0) {
+                return std::nullopt;
+            }
+            std::uint8_t buffer[64];
+            const auto n = ::recv(fd_, buffer, sizeof buffer, 0);
+            if (n > 0) {
+                try {
+                    return packet::parse({buffer, static_cast<std::size_t>(n)});
+                } catch (const crtp_error&) {
+                    // not a CRTP packet: skipped, as a radio drops a garbled frame
+                }
+            }
+            if (std::chrono::steady_clock::now() >= end) {
+                return std::nullopt;
+            }
+        }
+    }
+
+    const std::string& uri() const noexcept override { return uri_; }
+
+private:
+    std::string uri_;
+    int fd_ = -1;
+};
+
+}  // namespace
+
+std::unique_ptr<link> open_link(const std::string& uri) {
+    static const std::regex udp(R"(udp://([^:/]+):(\d{1,5}))");
+    static const std::regex radio(R"(radio://(\d+)/(\d{1,3})/(250K|1M|2M)/([0-9A-Fa-f]{1,10}))");
+    std::smatch m;
+    if (std::regex_match(uri, m, udp)) {
+        return std::make_unique<udp_link>(uri, m[1], m[2]);
+    }
+    if (std::regex_match(uri, m, radio)) {
+        throw link_error(fmt::format(
+            "{}: this build of maf drives Crazyradios only through a simulator link for now; fly the virtual "
+            "Crazyflie with udp://127.0.0.1:19850 (maf crazyflie-sim). On a machine with a Crazyradio, check that "
+            "lsusb lists 1915:7777 and that a udev rule gives you access to it (SUBSYSTEM==\"usb\", "
+            "ATTRS{{idVendor}}==\"1915\", ATTRS{{idProduct}}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\")",
+            uri));
+    }
+    throw link_error(
+        fmt::format("\"{}\" is not a Crazyflie URI: expected udp://HOST:PORT or radio://N/CHANNEL/RATE/ADDRESS (e.g. "
+                    "radio://0/80/2M/E7E7E7E7E7, rates 250K, 1M, 2M)",
+                    uri));
+}
+
+}  // namespace maf::crazyflie

@@ -1,0 +1,377 @@
+#include "crazyflie/virtual_crazyflie.hpp"
+
+#include <arpa/inet.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <deque>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace maf::crazyflie {
+
+namespace {
+
+// The minimum TOC of the spec: four log variables, two parameters.
+struct toc_entry {
+    std::uint8_t type;
+    const char* group;
+    const char* name;
+};
+constexpr toc_entry log_toc[] = {
+    {7, "stateEstimate", "x"}, {7, "stateEstimate", "y"}, {7, "stateEstimate", "z"}, {7, "stateEstimate", "yaw"}};
+constexpr toc_entry param_toc[] = {{0x08 | param_read_only, "deck", "bcLighthouse4"},
+                                   {0x08, "kalman", "resetEstimation"}};
+constexpr std::uint8_t protocol_version = 12;
+constexpr double tau_s = 0.15;       // the first-order response of velocity and height
+constexpr double level_out_s = 0.5;  // the firmware's setpoint watchdog
+constexpr double lock_s = 2.0;
+constexpr std::uint8_t enoent = 2;
+constexpr std::uint8_t eexist = 17;
+constexpr std::uint8_t enomem = 12;
+
+template <std::size_t N>
+std::uint32_t crc_of(const toc_entry (&toc)[N]) {
+    std::uint32_t h = 2166136261U;  // FNV-1a over the entries: stable, and changes with the TOC
+    for (const auto& e : toc) {
+        for (const char* s : {e.group, e.name}) {
+            for (; *s != 0; ++s) {
+                h = (h ^ static_cast<std::uint8_t>(*s)) * 16777619U;
+            }
+        }
+        h = (h ^ e.type) * 16777619U;
+    }
+    return h;
+}
+
+template <std::size_t N>
+std::vector<packet> toc_reply(std::uint8_t port, const toc_entry (&toc)[N], const packet& p) {
+    reader r(p.payload, "TOC request");
+    const auto command = r.u8();
+    if (command == toc_info_v2) {
+        return {encode(port, toc_info{static_cast<std::uint16_t>(N), crc_of(toc), 16, 128})};
+    }
+    if (command == toc_item_v2) {
+        const auto id = r.u16();
+        if (id >= N) {
+            return {writer().u8(toc_item_v2).to(port, 0)};
+        }
+        return {encode(port, toc_item{id, toc[id].type, toc[id].group, toc[id].name})};
+    }
+    return {};
+}
+
+}  // namespace
+
+crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck) : state_(start), deck_(lighthouse_deck) {}
+
+double crazyflie_model::log_value(std::uint16_t id) const {
+    switch (id) {
+        case 0:
+            return state_.x;
+        case 1:
+            return state_.y;
+        case 2:
+            return state_.z;
+        default:
+            return state_.yaw_deg;
+    }
+}
+
+std::vector<packet> crazyflie_model::handle_log_settings(const packet& p) {
+    const log_request r = decode_log_request(p);
+    std::uint8_t error = 0;
+    switch (r.command) {
+        case log_command::reset:
+            blocks_.clear();
+            break;
+        case log_command::create_v2:
+            if (blocks_.contains(r.block)) {
+                error = eexist;
+            } else if (blocks_.size() >= 16) {
+                error = enomem;
+            } else {
+                for (const auto& e : r.entries) {
+                    if (e.id >= std::size(log_toc)) {
+                        error = enoent;
+                    }
+                }
+                if (error == 0) {
+                    blocks_[r.block].entries = r.entries;
+                }
+            }
+            break;
+        case log_command::start_v2:
+            if (auto b = blocks_.find(r.block); b != blocks_.end() && r.period_ms > 0) {
+                b->second.period_s = r.period_ms / 1000.0;
+                b->second.next_s = now_s_;
+            } else {
+                error = enoent;
+            }
+            break;
+        case log_command::stop:
+            if (auto b = blocks_.find(r.block); b != blocks_.end()) {
+                b->second.period_s = 0;
+            } else {
+                error = enoent;
+            }
+            break;
+        default:  // remove
+            error = blocks_.erase(r.block) == 1 ? 0 : enoent;
+    }
+    return {encode(log_reply{r.command, r.block, error})};
+}
+
+std::vector<packet> crazyflie_model::handle_param(const packet& p) {
+    if (p.channel == 0) {
+        return toc_reply(ports::param, param_toc, p);
+    }
+    if (p.channel == 1) {
+        const auto id = decode_param_read_request(p);
+        if (id >= std::size(param_toc)) {
+            return {encode_param_read_reply({id, enoent, {}})};
+        }
+        const std::uint8_t value = id == 0 ? (deck_ ? 1 : 0) : kalman_reset_param_;
+        return {encode_param_read_reply({id, 0, {value}})};
+    }
+    if (p.channel == 2) {
+        const auto w = decode_param_write(p);
+        if (w.id >= std::size(param_toc)) {
+            return {writer().u16(w.id).u8(enoent).to(ports::param, 2)};
+        }
+        if ((param_toc[w.id].type & param_read_only) != 0 || w.value.size() != 1) {
+            return {};  // the firmware does not answer writes to read-only parameters
+        }
+        if (kalman_reset_param_ == 0 && w.value[0] == 1) {
+            ++kalman_resets_;
+        }
+        kalman_reset_param_ = w.value[0];
+        return {param_write_request(w.id, w.value)};
+    }
+    return {};
+}
+
+std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
+    try {
+        if (p.is_null()) {
+            return {packet{ports::link, 3, {}}};
+        }
+        switch (p.port) {
+            case ports::link:
+                if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 0) {
+                    return {name_reply("Bitcraze Crazyflie")};
+                }
+                return p.channel == 0 ? std::vector<packet>{p} : std::vector<packet>{};  // ping: echo
+            case ports::platform:
+                if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 0) {
+                    return {protocol_version_reply(protocol_version)};
+                }
+                return {};
+            case ports::memory:
+                if (p.channel == 0 && !p.payload.empty() && p.payload[0] == 1) {
+                    return {writer().u8(1).u8(0).to(ports::memory, 0)};
+                }
+                return {};
+            case ports::log:
+                if (p.channel == 0) {
+                    return toc_reply(ports::log, log_toc, p);
+                }
+                return p.channel == 1 ? handle_log_settings(p) : std::vector<packet>{};
+            case ports::param:
+                return handle_param(p);
+            case ports::setpoint:
+                if (p.channel == 0) {
+                    setpoint_ = decode_setpoint(p);
+                    setpoint_s_ = now_s;
+                }
+                return {};
+            case ports::high_level: {
+                const auto h = decode_high_level(p);
+                if (state_.locked) {
+                    return {};
+                }
+                if (h.command == high_level_command::takeoff_2 || h.command == high_level_command::land_2) {
+                    setpoint_ = {setpoint_type::hover, 0, 0, 0, h.height};
+                    setpoint_s_ = now_s + std::max(0.0F, h.duration_s);  // holds the target for its duration
+                } else {
+                    setpoint_ = {};
+                    setpoint_s_ = now_s;
+                }
+                return {writer().u8(h.command).u8(0).u8(0).u8(0).to(ports::high_level, 0)};
+            }
+            default:
+                return {};  // commander (RPYT), supervisor, console: accepted
+        }
+    } catch (const crtp_error&) {
+        return {};  // the firmware drops what it cannot decode
+    }
+}
+
+std::vector<packet> crazyflie_model::advance(double now_s) {
+    const double dt = std::max(0.0, now_s - now_s_);
+    now_s_ = now_s;
+    auto& s = state_;
+    const double age = setpoint_s_ < 0 ? INFINITY : now_s - setpoint_s_;
+    if (!s.locked && s.flying && age > lock_s) {
+        s.locked = true;  // free fall; locked until reboot
+    }
+    double target_vx = 0;
+    double target_vy = 0;
+    double yaw_rate = 0;
+    bool motors = false;
+    if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s) {
+        motors = true;
+        if (age <= level_out_s) {
+            if (setpoint_.type == setpoint_type::hover) {
+                const double yaw = s.yaw_deg * std::numbers::pi / 180;  // body frame to world
+                target_vx = setpoint_.a * std::cos(yaw) - setpoint_.b * std::sin(yaw);
+                target_vy = setpoint_.a * std::sin(yaw) + setpoint_.b * std::cos(yaw);
+                yaw_rate = setpoint_.c;
+                target_z_ = setpoint_.d;
+            } else {
+                target_vx = setpoint_.a;
+                target_vy = setpoint_.b;
+                yaw_rate = setpoint_.d;
+                target_z_ += setpoint_.c * dt;
+            }
+        }  // else level out: no velocity, hold the height
+    }
+    const double k = 1 - std::exp(-dt / tau_s);
+    if (motors) {
+        vx_ += (target_vx - vx_) * k;
+        vy_ += (target_vy - vy_) * k;
+        s.z += (std::max(0.0, target_z_) - s.z) * k;
+        s.yaw_deg = std::remainder(s.yaw_deg + yaw_rate * dt, 360.0);
+        s.flying = s.z > 0.02;
+    } else {
+        vx_ = vy_ = 0;
+        s.z = std::max(0.0, s.z - 2.0 * dt);  // motors off: down, fast
+        s.flying = false;
+    }
+    if (s.z > 0) {
+        s.x += vx_ * dt;
+        s.y += vy_ * dt;
+    }
+    std::vector<packet> out;
+    for (auto& [id, b] : blocks_) {
+        if (b.period_s > 0 && now_s >= b.next_s) {
+            b.next_s += b.period_s * std::max(1.0, std::ceil((now_s - b.next_s) / b.period_s));
+            writer values;
+            for (const auto& e : b.entries) {
+                values.f32(static_cast<float>(log_value(e.id)));
+            }
+            const auto payload = values.to(0, 0).payload;
+            out.push_back(encode(log_data{id, static_cast<std::uint32_t>(now_s * 1000), payload}));
+        }
+    }
+    return out;
+}
+
+// ---- The UDP server ------------------------------------------------------------------------------------
+
+virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::uint64_t seed, recorder record)
+    : port_(port), faults_(f), record_(std::move(record)), rng_(seed), model_(start, f.lighthouse_deck) {
+    fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (fd_ < 0 || ::bind(fd_, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0) {
+        const std::string why = std::strerror(errno);
+        if (fd_ >= 0) {
+            ::close(fd_);
+        }
+        throw std::runtime_error(
+            fmt::format("virtual Crazyflie: cannot listen on 127.0.0.1:{} ({}); is another one running?", port, why));
+    }
+    thread_ = std::thread([this] { run(); });
+}
+
+virtual_crazyflie::~virtual_crazyflie() {
+    quit_ = true;
+    thread_.join();
+    ::close(fd_);
+}
+
+std::string virtual_crazyflie::uri() const {
+    return fmt::format("udp://127.0.0.1:{}", port_);
+}
+
+true_state virtual_crazyflie::state() const {
+    const std::lock_guard lock(mutex_);
+    return model_.state();
+}
+
+void virtual_crazyflie::drop_link() {
+    dropped_ = true;
+}
+
+void virtual_crazyflie::run() {
+    const auto boot = std::chrono::steady_clock::now();
+    const auto now_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - boot).count(); };
+    std::uniform_real_distribution<double> chance(0, 1);
+    sockaddr_in peer{};
+    socklen_t peer_len = 0;
+    std::deque<std::pair<double, packet>> outbox;  // with their delivery times (latency)
+    double next_record = 0;
+    const std::string uri_text = uri();
+    while (!quit_) {
+        pollfd pfd{fd_, POLLIN, 0};
+        ::poll(&pfd, 1, 2);
+        std::vector<packet> replies;
+        const double t = now_s();
+        for (;;) {
+            std::uint8_t buffer[64];
+            sockaddr_in from{};
+            socklen_t from_len = sizeof from;
+            const auto n =
+                ::recvfrom(fd_, buffer, sizeof buffer, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &from_len);
+            if (n < 0) {
+                break;
+            }
+            if (dropped_ || chance(rng_) < faults_.loss || n == 0) {
+                continue;
+            }
+            peer = from;
+            peer_len = from_len;
+            packet p;
+            try {
+                p = packet::parse({buffer, static_cast<std::size_t>(n)});
+            } catch (const crtp_error&) {
+                continue;
+            }
+            const std::lock_guard lock(mutex_);
+            auto r = model_.handle(p, t);
+            replies.insert(replies.end(), r.begin(), r.end());
+        }
+        {
+            const std::lock_guard lock(mutex_);
+            auto logs = model_.advance(t);
+            replies.insert(replies.end(), logs.begin(), logs.end());
+            if (record_ && t >= next_record) {
+                next_record = t + 0.05;
+                record_(uri_text, t, model_.state());
+            }
+        }
+        for (auto& r : replies) {
+            outbox.emplace_back(t + faults_.latency_ms / 1000, std::move(r));
+        }
+        while (!outbox.empty() && outbox.front().first <= t) {
+            const auto bytes = outbox.front().second.bytes();
+            outbox.pop_front();
+            if (peer_len != 0 && !dropped_ && chance(rng_) >= faults_.loss) {
+                static_cast<void>(
+                    ::sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&peer), peer_len));
+            }
+        }
+    }
+}
+
+}  // namespace maf::crazyflie

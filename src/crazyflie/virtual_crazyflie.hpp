@@ -1,0 +1,98 @@
+#pragma once
+// The virtual Crazyflie: the firmware's side of CRTP (spec section 8) and a simple flight model, over UDP,
+// so that CFDrone2D (or any client that follows the protocol) can be flown and tested on any machine.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "crazyflie/crtp.hpp"
+
+namespace maf::crazyflie {
+
+/// The true state of a simulated drone.
+struct true_state {
+    double x = 0, y = 0, z = 0;
+    double yaw_deg = 0;
+    bool flying = false;
+    bool locked = false;  ///< the setpoint watchdog cut the motors until reboot
+};
+
+/// What the firmware does with packets, without the network: replies to requests, follows setpoints
+/// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s.
+class crazyflie_model {
+public:
+    explicit crazyflie_model(true_state start, bool lighthouse_deck = true);
+    /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
+    [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
+    /// Advances the flight model to `now_s` and returns the log packets due by then.
+    [[nodiscard]] std::vector<packet> advance(double now_s);
+    [[nodiscard]] const true_state& state() const noexcept { return state_; }
+    [[nodiscard]] int kalman_resets() const noexcept { return kalman_resets_; }
+
+private:
+    struct block {
+        std::vector<log_entry> entries;
+        double period_s = 0;  ///< 0: not started
+        double next_s = 0;
+    };
+    [[nodiscard]] std::vector<packet> handle_log_settings(const packet& p);
+    [[nodiscard]] std::vector<packet> handle_param(const packet& p);
+    [[nodiscard]] double log_value(std::uint16_t id) const;
+
+    true_state state_;
+    bool deck_;
+    double now_s_ = 0;
+    std::map<std::uint8_t, block> blocks_;
+    setpoint setpoint_{};
+    double setpoint_s_ = -1;  ///< when the last low-level setpoint arrived; < 0: none yet
+    double vx_ = 0, vy_ = 0;
+    double target_z_ = 0;
+    std::uint8_t kalman_reset_param_ = 0;
+    int kalman_resets_ = 0;
+};
+
+/// Faults a test can inject.
+struct faults {
+    double loss = 0;        ///< probability that a datagram (either way) is lost
+    double latency_ms = 0;  ///< delay of every reply and log packet
+    bool lighthouse_deck = true;
+};
+
+/// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed.
+class virtual_crazyflie {
+public:
+    using recorder = std::function<void(const std::string& uri, double t, const true_state&)>;
+    /// Binds the port (throws std::runtime_error when it is taken); `record` is called 20 times a second.
+    virtual_crazyflie(int port, true_state start, faults f, std::uint64_t seed, recorder record = {});
+    virtual_crazyflie(const virtual_crazyflie&) = delete;
+    virtual_crazyflie& operator=(const virtual_crazyflie&) = delete;
+    ~virtual_crazyflie();
+
+    [[nodiscard]] std::string uri() const;
+    [[nodiscard]] true_state state() const;
+    /// From now on nothing goes in or out, as when a radio link drops.
+    void drop_link();
+
+private:
+    void run();
+    int port_;
+    int fd_ = -1;
+    faults faults_;
+    recorder record_;
+    std::mt19937_64 rng_;
+    mutable std::mutex mutex_;
+    crazyflie_model model_;
+    std::atomic<bool> dropped_{false};
+    std::atomic<bool> quit_{false};
+    std::thread thread_;
+};
+
+}  // namespace maf::crazyflie
