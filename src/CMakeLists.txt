@@ -23,6 +23,7 @@ add_library(maf_core SHARED
   record/field_png.cpp
   crazyflie/crtp.cpp
   crazyflie/link.cpp
+  crazyflie/client.cpp
   crazyflie/virtual_crazyflie.cpp
   viewer/encoding.cpp
   viewer/server.cpp

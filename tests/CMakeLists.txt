@@ -34,7 +34,7 @@ maf_test(sim_tests sim/hello_world_test.cpp sim/spatial_grid_test.cpp)
 maf_test(field_tests field/field_test.cpp)
 maf_test(control_tests control/keyboard_test.cpp)
 maf_test(viewer_tests viewer/encoding_test.cpp)
-maf_test(crazyflie_tests crazyflie/crtp_test.cpp)
+maf_test(crazyflie_tests crazyflie/crtp_test.cpp crazyflie/client_test.cpp)
 # Integration and scenario tests: the real maf binary, real redis-server processes.
 maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp
                            integration/failure_test.cpp integration/viewer_test.cpp)

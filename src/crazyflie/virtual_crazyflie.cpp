@@ -313,6 +313,11 @@ void virtual_crazyflie::drop_link() {
     dropped_ = true;
 }
 
+int virtual_crazyflie::kalman_resets_for_test() const {
+    const std::lock_guard lock(mutex_);
+    return model_.kalman_resets();
+}
+
 void virtual_crazyflie::run() {
     const auto boot = std::chrono::steady_clock::now();
     const auto now_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - boot).count(); };

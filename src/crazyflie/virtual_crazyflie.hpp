@@ -80,6 +80,7 @@ public:
     [[nodiscard]] true_state state() const;
     /// From now on nothing goes in or out, as when a radio link drops.
     void drop_link();
+    [[nodiscard]] int kalman_resets_for_test() const;
 
 private:
     void run();

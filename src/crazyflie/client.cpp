@@ -1,0 +1,307 @@
+#include "crazyflie/client.hpp"
+
+#include <bit>
+#include <cstring>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+namespace maf::crazyflie {
+
+namespace {
+
+using nlohmann::json;
+
+double decode_value(std::uint8_t type, std::span<const std::uint8_t> bytes, bool param) {
+    reader r(bytes, "value");
+    if (param) {
+        switch (type & 0x0FU) {
+            case 0x08:
+                return r.u8();
+            case 0x09:
+                return r.u16();
+            case 0x0A:
+                return r.u32();
+            case 0x00:
+                return static_cast<std::int8_t>(r.u8());
+            case 0x01:
+                return static_cast<std::int16_t>(r.u16());
+            case 0x02:
+                return static_cast<std::int32_t>(r.u32());
+            case 0x06:
+                return r.f32();
+            default:
+                throw crtp_error(fmt::format("parameter type {:#04x} is not supported", type));
+        }
+    }
+    switch (type) {
+        case 1:
+            return r.u8();
+        case 2:
+            return r.u16();
+        case 3:
+            return r.u32();
+        case 4:
+            return static_cast<std::int8_t>(r.u8());
+        case 5:
+            return static_cast<std::int16_t>(r.u16());
+        case 6:
+            return static_cast<std::int32_t>(r.u32());
+        case 7:
+            return r.f32();
+        default:
+            throw crtp_error(fmt::format("log type {} is not supported", type));
+    }
+}
+
+std::vector<std::uint8_t> encode_param(std::uint8_t type, double v) {
+    writer w;
+    switch (type & 0x0FU) {
+        case 0x08:
+        case 0x00:
+            w.u8(static_cast<std::uint8_t>(static_cast<std::int64_t>(v)));
+            break;
+        case 0x09:
+        case 0x01:
+            w.u16(static_cast<std::uint16_t>(static_cast<std::int64_t>(v)));
+            break;
+        case 0x0A:
+        case 0x02:
+            w.u32(static_cast<std::uint32_t>(static_cast<std::int64_t>(v)));
+            break;
+        case 0x06:
+            w.f32(static_cast<float>(v));
+            break;
+        default:
+            throw crtp_error(fmt::format("parameter type {:#04x} is not supported", type));
+    }
+    return w.to(0, 0).payload;
+}
+
+}  // namespace
+
+client::client(std::unique_ptr<link> l, client_options options)
+    : link_(std::move(l)), options_(std::move(options)), last_heard_(std::chrono::steady_clock::now()) {
+    receiver_ = std::thread([this] { receive_loop(); });
+}
+
+client::~client() {
+    {
+        const std::lock_guard lock(mutex_);
+        quit_ = true;
+    }
+    receiver_.join();
+}
+
+void client::receive_loop() {
+    for (;;) {
+        {
+            const std::lock_guard lock(mutex_);
+            if (quit_) {
+                return;
+            }
+        }
+        auto p = link_->receive(std::chrono::milliseconds(20));
+        if (!p) {
+            continue;
+        }
+        std::unique_lock lock(mutex_);
+        last_heard_ = std::chrono::steady_clock::now();
+        if (p->is(ports::log, 2)) {
+            try {
+                const auto d = decode_log_data(*p);
+                const auto b = blocks_.find(d.block);
+                if (b == blocks_.end()) {
+                    continue;
+                }
+                std::vector<double> values;
+                std::size_t at = 0;
+                for (const auto type : b->second.first) {
+                    const auto size = log_type_size(type);
+                    if (at + size > d.values.size()) {
+                        throw crtp_error("log data: shorter than its block");
+                    }
+                    values.push_back(decode_value(type, std::span(d.values).subspan(at, size), false));
+                    at += size;
+                }
+                const auto callback = b->second.second;
+                lock.unlock();
+                callback(d.timestamp_ms, values);
+            } catch (const crtp_error&) {
+                // a garbled log packet is dropped; the next one comes a period later
+            }
+            continue;
+        }
+        if (!p->is_null()) {
+            inbox_.push_back(std::move(*p));
+            if (inbox_.size() > 64) {
+                inbox_.pop_front();
+            }
+            arrived_.notify_all();
+        }
+    }
+}
+
+packet client::request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what) {
+    for (int attempt = 0; attempt < options_.tries; ++attempt) {
+        link_->send(p);
+        std::unique_lock lock(mutex_);
+        const auto until = std::chrono::steady_clock::now() + options_.timeout;
+        for (;;) {
+            for (auto it = inbox_.begin(); it != inbox_.end(); ++it) {
+                bool taken = false;
+                try {
+                    taken = accept(*it);
+                } catch (const crtp_error&) {
+                    taken = false;  // a malformed answer is not the answer
+                }
+                if (taken) {
+                    packet out = std::move(*it);
+                    inbox_.erase(it);
+                    return out;
+                }
+            }
+            if (arrived_.wait_until(lock, until) == std::cv_status::timeout) {
+                break;
+            }
+        }
+    }
+    throw link_error(fmt::format("{}: no answer to {} after {} tries of {} ms; is the drone on and in range?",
+                                 link_->uri(), what, options_.tries, options_.timeout.count()));
+}
+
+client::toc client::fetch_toc(std::uint8_t port) {
+    const char* kind = port == ports::log ? "log" : "param";
+    const auto info = decode_toc_info(request(
+        toc_info_request(port),
+        [port](const packet& r) { return r.is(port, 0) && !r.payload.empty() && r.payload[0] == toc_info_v2; },
+        fmt::format("the {} TOC info", kind)));
+    const auto cache = options_.toc_cache.empty() ? std::filesystem::path()
+                                                  : options_.toc_cache / fmt::format("{}_{:08x}.json", kind, info.crc);
+    toc out;
+    if (!cache.empty() && std::filesystem::exists(cache)) {
+        const json j = json::parse(std::ifstream(cache), nullptr, false);
+        if (j.is_array() && j.size() == info.count) {
+            for (const auto& e : j) {
+                toc_item item{e.at("id"), e.at("type"), e.at("group"), e.at("name")};
+                out.emplace(item.full_name(), item);
+            }
+            return out;
+        }
+    }
+    json saved = json::array();
+    for (std::uint16_t id = 0; id < info.count; ++id) {
+        const auto item = decode_toc_item(request(
+            toc_item_request(port, id),
+            [port, id](const packet& r) {
+                return r.is(port, 0) && r.payload.size() >= 3 && r.payload[0] == toc_item_v2 &&
+                       (r.payload[1] | r.payload[2] << 8U) == id;
+            },
+            fmt::format("{} TOC item {}", kind, id)));
+        if (item) {
+            out.emplace(item->full_name(), *item);
+            saved.push_back({{"id", item->id}, {"type", item->type}, {"group", item->group}, {"name", item->name}});
+        }
+    }
+    if (!cache.empty()) {
+        std::filesystem::create_directories(options_.toc_cache);
+        std::ofstream(cache) << saved.dump() << '\n';
+    }
+    return out;
+}
+
+void client::connect() {
+    version_ = decode_protocol_version(request(
+        protocol_version_request(), [](const packet& r) { return r.is(ports::platform, 1); }, "the protocol version"));
+    if (version_ < 4) {
+        throw link_error(
+            fmt::format("{}: protocol version {}; maf needs 4 or later (update the firmware)", uri(), version_));
+    }
+    static_cast<void>(request(
+        encode(log_request{log_command::reset, 0, {}, 0}),
+        [](const packet& r) { return r.is(ports::log, 1) && !r.payload.empty() && r.payload[0] == log_command::reset; },
+        "the log reset"));
+    logs_ = fetch_toc(ports::log);
+    static_cast<void>(request(
+        memory_count_request(), [](const packet& r) { return r.is(ports::memory, 0); }, "the memory count"));
+    params_ = fetch_toc(ports::param);
+}
+
+const toc_item& client::param(const std::string& name) const {
+    const auto p = params_.find(name);
+    if (p == params_.end()) {
+        throw link_error(fmt::format("{}: the drone has no parameter {}", uri(), name));
+    }
+    return p->second;
+}
+
+double client::read_param(const std::string& name) {
+    const auto& item = param(name);
+    const auto reply = decode_param_read_reply(request(
+        param_read_request(item.id),
+        [&](const packet& r) {
+            return r.is(ports::param, 1) && r.payload.size() >= 2 && (r.payload[0] | r.payload[1] << 8U) == item.id;
+        },
+        "reading " + name));
+    if (reply.status != 0) {
+        throw link_error(fmt::format("{}: reading {} failed with error {}", uri(), name, reply.status));
+    }
+    return decode_value(item.type, reply.value, true);
+}
+
+void client::write_param(const std::string& name, double value) {
+    const auto& item = param(name);
+    if ((item.type & param_read_only) != 0) {
+        throw link_error(fmt::format("{}: parameter {} is read-only", uri(), name));
+    }
+    const auto bytes = encode_param(item.type, value);
+    static_cast<void>(request(
+        param_write_request(item.id, bytes),
+        [&](const packet& r) {
+            return r.is(ports::param, 2) && r.payload.size() >= 2 && (r.payload[0] | r.payload[1] << 8U) == item.id;
+        },
+        "writing " + name));
+}
+
+void client::start_log(const std::vector<std::string>& variables, std::uint16_t period_ms, log_callback on_data) {
+    log_request create{log_command::create_v2, 1, {}, 0};
+    std::vector<std::uint8_t> types;
+    for (const auto& v : variables) {
+        const auto it = logs_.find(v);
+        if (it == logs_.end()) {
+            throw link_error(fmt::format("{}: the drone has no log variable {}", uri(), v));
+        }
+        create.entries.push_back({it->second.type, it->second.id});
+        types.push_back(it->second.type);
+    }
+    {
+        const std::lock_guard lock(mutex_);
+        blocks_[create.block] = {types, std::move(on_data)};
+    }
+    const auto reply_to = [](std::uint8_t command) {
+        return
+            [command](const packet& r) { return r.is(ports::log, 1) && !r.payload.empty() && r.payload[0] == command; };
+    };
+    const auto created =
+        decode_log_reply(request(encode(create), reply_to(log_command::create_v2), "creating the log block"));
+    if (created.error != 0 && created.error != 17) {  // EEXIST: a resend that was applied
+        throw link_error(fmt::format("{}: creating the log block failed with error {}", uri(), created.error));
+    }
+    const auto started = decode_log_reply(request(encode(log_request{log_command::start_v2, 1, {}, period_ms}),
+                                                  reply_to(log_command::start_v2), "starting the log block"));
+    if (started.error != 0) {
+        throw link_error(fmt::format("{}: starting the log block failed with error {}", uri(), started.error));
+    }
+}
+
+void client::send(const packet& p) {
+    link_->send(p);
+}
+
+std::chrono::steady_clock::time_point client::last_heard() const {
+    const std::lock_guard lock(mutex_);
+    return last_heard_;
+}
+
+}  // namespace maf::crazyflie

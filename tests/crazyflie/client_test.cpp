@@ -1,0 +1,96 @@
+// The client against the virtual Crazyflie over real UDP sockets: connect, parameters, logs, flight.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+#include "crazyflie/client.hpp"
+#include "crazyflie/virtual_crazyflie.hpp"
+#include "support.hpp"
+
+namespace maf::crazyflie {
+namespace {
+
+using namespace std::chrono_literals;
+
+TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virtual_crazyflie) {
+    const int port = test::free_port();
+    virtual_crazyflie drone(port, {0.5, -0.25, 0, 0}, {}, 1);
+    test::temp_dir cache;
+    client c(open_link(drone.uri()), {250ms, 8, cache.path()});
+    c.connect();
+    EXPECT_EQ(c.protocol_version(), 12);
+    EXPECT_EQ(c.read_param("deck.bcLighthouse4"), 1);
+    c.write_param("kalman.resetEstimation", 1);
+    c.write_param("kalman.resetEstimation", 0);
+    EXPECT_THROW(c.write_param("deck.bcLighthouse4", 0), link_error) << "read-only";
+    EXPECT_THROW(static_cast<void>(c.read_param("no.such")), link_error);
+    std::atomic<int> frames{0};
+    std::atomic<double> x{0};
+    c.start_log({"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"}, 20,
+                [&](std::uint32_t, const std::vector<double>& v) {
+                    x = v[0];
+                    ++frames;
+                });
+    EXPECT_TRUE(test::eventually([&] { return frames > 10; }, 3s));
+    EXPECT_NEAR(x.load(), 0.5, 1e-6);
+    // Climb to 0.5 m, then move +x at 0.3 m/s for a second, with hover setpoints at 50 Hz.
+    const auto fly = [&](float vx, std::chrono::milliseconds for_how_long) {
+        const auto end = std::chrono::steady_clock::now() + for_how_long;
+        while (std::chrono::steady_clock::now() < end) {
+            c.send(encode(setpoint{setpoint_type::hover, vx, 0, 0, 0.5F}));
+            std::this_thread::sleep_for(20ms);
+        }
+    };
+    fly(0, 1500ms);
+    EXPECT_TRUE(drone.state().flying);
+    EXPECT_NEAR(drone.state().z, 0.5, 0.05);
+    fly(0.3F, 1000ms);
+    EXPECT_GT(drone.state().x, 0.65);
+    EXPECT_NEAR(drone.state().y, -0.25, 0.01);
+    EXPECT_EQ(drone.kalman_resets_for_test(), 1);
+    // Silence: the watchdog levels out, then locks the drone after 2 s.
+    std::this_thread::sleep_for(2500ms);
+    EXPECT_TRUE(drone.state().locked);
+    EXPECT_FALSE(drone.state().flying);
+
+    // A second client finds the TOCs in the cache (no TOC item requests needed: same CRC).
+    EXPECT_EQ(std::distance(std::filesystem::directory_iterator(cache.path()), std::filesystem::directory_iterator{}),
+              2);
+}
+
+TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
+    const int port = test::free_port();  // nothing listens
+    client c(open_link("udp://127.0.0.1:" + std::to_string(port)), {50ms, 2, {}});
+    try {
+        c.connect();
+        FAIL() << "connected to nothing";
+    } catch (const link_error& e) {
+        EXPECT_NE(std::string(e.what()).find("no answer to the protocol version after 2 tries"), std::string::npos)
+            << e.what();
+    }
+}
+
+TEST(crazyflie_link, uris_are_checked) {
+    EXPECT_THROW(static_cast<void>(open_link("tcp://x")), link_error);
+    try {
+        static_cast<void>(open_link("radio://0/80/2M/E7E7E7E7E7"));
+        FAIL();
+    } catch (const link_error& e) {
+        EXPECT_NE(std::string(e.what()).find("1915"), std::string::npos) << e.what();
+    }
+}
+
+TEST(crazyflie_model, ignores_garbage_and_answers_the_connect_table) {
+    crazyflie_model m({}, false);
+    EXPECT_TRUE(m.handle(packet{ports::setpoint, 0, {8, 1}}, 0).empty()) << "a short setpoint is dropped";
+    EXPECT_EQ(m.handle(name_request(), 0).at(0).payload.size(), 30U);
+    EXPECT_EQ(decode_protocol_version(m.handle(protocol_version_request(), 0).at(0)), 12);
+    const auto deck = decode_param_read_reply(m.handle(param_read_request(0), 0).at(0));
+    EXPECT_EQ(deck.value, std::vector<std::uint8_t>{0}) << "no Lighthouse deck";
+    EXPECT_TRUE(m.handle(param_write_request(0, std::vector<std::uint8_t>{1}), 0).empty()) << "read-only: no reply";
+}
+
+}  // namespace
+}  // namespace maf::crazyflie
