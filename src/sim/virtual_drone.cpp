@@ -54,6 +54,55 @@ std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view
     return index;
 }
 
+drone_senses::drone_senses(component_args& args, const control::drone_controller& controller)
+    : record_field_(args.config.optional<bool>("record_field", true)),
+      publish_field_(args.config.optional<bool>("publish_field", true)),
+      perception_(drone_perception(args, &controller)) {
+    if (record_field_) {
+        const auto n = static_cast<std::size_t>(perception_.parameters().size);
+        field_.assign(n * n, 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
+    }
+}
+
+void drone_senses::init(context& ctx, const std::string& id) {
+    // What every step needs is made before the first tick: for 100,000 drones, making it in the first
+    // ticks made them several times longer than the others.
+    id_ = id;
+    place_ = ctx.comm().place_of(drones_channel, id_);
+    published_.reserve(3);  // the committed state, the staged one, the one being written
+    neighbours_.reserve(16);
+    points_.reserve(16);
+}
+
+void drone_senses::perceive(context& ctx, field::vec2 at, field::vec2 self) {
+    // One index of the world and one of the drones per change of their channel, shared by every drone.
+    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
+    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
+    const field::vec2& v = perception_.parameters().vicinity;
+    const field::vec2 lo{at.x - v.x, at.y - v.y};
+    const field::vec2 hi{at.x + v.x, at.y + v.y};
+    neighbours_.clear();
+    drones->grid.query(lo, hi, [&](std::size_t i, const field::vec2& p) {
+        const bool is_self = p.x == self.x && p.y == self.y && drones->ids[i] == id_;  // ids compared rarely
+        if (!is_self) {
+            neighbours_.push_back(p);
+        }
+    });
+    points_.clear();
+    world->grid.query(lo, hi, [&](std::size_t, const field::vec2& p) { points_.push_back(p); });
+    const field::scene s{at, neighbours_, points_, world->space_limit};
+    pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
+}
+
+void drone_senses::publish(context& ctx, const drone_state& state) {
+    const auto published = published_.next();
+    *published = state;
+    if (publish_field_) {
+        published->field = field_;
+    }
+    ctx.comm().publish<drone_state>(*place_, published);
+}
+
 virtual_drone::virtual_drone(component_args& args)
     : controller_(args.take_controller<control::drone_controller>(
           "a drone controller such as HillClimbingController or GoToPointController")),
@@ -63,28 +112,17 @@ virtual_drone::virtual_drone(component_args& args)
       default_height_(args.config.optional<double>("default_height", 0.55)),
       total_time_s_(args.config.positive("total_time", 600)),
       normalise_diagonals_(args.config.optional<bool>("normalise_diagonals", false)),
-      record_field_(args.config.optional<bool>("record_field", true)),
-      publish_field_(args.config.optional<bool>("publish_field", true)),
-      perception_(drone_perception(args, controller_.get())) {
+      senses_(args, *controller_) {
     args.config.check(max_vel_ >= 0, "max_vel", fmt::format("must be >= 0, found {}", max_vel_));
     const field::vec2 start = read_point(args.config, "initial_position", {0, 0});
     state_.x = start.x;
     state_.y = start.y;
     state_.z = args.config.object("initial_position").optional<double>("z", 0);
-    if (record_field_) {
-        const auto n = static_cast<std::size_t>(perception_.parameters().size);
-        field_.assign(n * n, 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
-    }
 }
 
 void virtual_drone::init(context& ctx) {
-    // What every step needs is made before the first tick: for 100,000 drones, making it in the first
-    // ticks made them several times longer than the others.
     controller_->init(ctx);
-    place_ = ctx.comm().place_of(drones_channel, id_);
-    published_.reserve(3);  // the committed state, the staged one, the one being written
-    neighbours_.reserve(16);
-    points_.reserve(16);
+    senses_.init(ctx, id_);
 }
 
 void virtual_drone::step(context& ctx, const tick& t) {
@@ -92,37 +130,14 @@ void virtual_drone::step(context& ctx, const tick& t) {
         return;
     }
     const field::vec2 seen{state_.x, state_.y};  // where the others see this drone now
-    const field::action a = controller_->predict({seen, field_, pooled_});
+    const field::action a = controller_->predict(senses_.observation(seen));
     const field::vec2 d = field::direction(a, normalise_diagonals_);
     state_.x += d.x * max_vel_ * delay_s_;
     state_.y += d.y * max_vel_ * delay_s_;
     state_.z = default_height_;
     state_.action = field::to_string(a);
-
-    // One index of the world and one of the drones per change of their channel, shared by every drone.
-    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
-    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
-    const field::vec2& v = perception_.parameters().vicinity;
-    const field::vec2 lo{state_.x - v.x, state_.y - v.y};
-    const field::vec2 hi{state_.x + v.x, state_.y + v.y};
-    neighbours_.clear();
-    drones->grid.query(lo, hi, [&](std::size_t i, const field::vec2& p) {
-        const bool self = p.x == seen.x && p.y == seen.y && drones->ids[i] == id_;  // ids compared rarely
-        if (!self) {
-            neighbours_.push_back(p);
-        }
-    });
-    points_.clear();
-    world->grid.query(lo, hi, [&](std::size_t, const field::vec2& p) { points_.push_back(p); });
-    const field::scene s{{state_.x, state_.y}, neighbours_, points_, world->space_limit};
-    pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
-
-    const auto published = published_.next();
-    *published = state_;
-    if (publish_field_) {
-        published->field = field_;
-    }
-    ctx.comm().publish<drone_state>(*place_, published);
+    senses_.perceive(ctx, {state_.x, state_.y}, seen);
+    senses_.publish(ctx, state_);
 }
 
 field_environment::field_environment(component_args& args)

@@ -32,6 +32,35 @@ struct world_index {
 };
 [[nodiscard]] std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds);
 
+/// What a drone of the field-modulation swarm perceives and how it publishes itself: the part that
+/// VirtualDrone2D and CFDrone2D share (config: the perception parameters, `record_field`, `publish_field`).
+class drone_senses {
+public:
+    drone_senses(component_args& args, const control::drone_controller& controller);
+    /// Before the first step: where to publish, and buffers.
+    void init(context& ctx, const std::string& id);
+    /// The field at `at` from the others' latest positions and the environment; `self` is where this drone
+    /// was published last (so it is not its own neighbour).
+    void perceive(context& ctx, field::vec2 at, field::vec2 self);
+    [[nodiscard]] control::drone_observation observation(field::vec2 position) const {
+        return {position, field_, pooled_};
+    }
+    /// Publishes `state` (with the field when `publish_field`).
+    void publish(context& ctx, const drone_state& state);
+
+private:
+    std::string id_;
+    bool record_field_;  ///< materialise the field (else decide from pooled values only)
+    bool publish_field_;
+    field::perception perception_;
+    std::vector<float> field_;
+    field::pooled pooled_{};
+    std::vector<field::vec2> neighbours_;
+    std::vector<field::vec2> points_;
+    state_buffers<drone_state> published_;
+    std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
+};
+
 /// VirtualDrone2D (spec "Simulated drone"): each step its controller picks an action from the current
 /// state; it moves by velocity * delay at `default_height`, perceives the field at its new position from
 /// the others' latest positions and the environment, and publishes its state. It holds its position
@@ -51,16 +80,8 @@ private:
     double default_height_;
     double total_time_s_;
     bool normalise_diagonals_;
-    bool record_field_;  ///< materialise the field (else decide from pooled values only)
-    bool publish_field_;
-    field::perception perception_;
+    drone_senses senses_;
     drone_state state_;
-    state_buffers<drone_state> published_;
-    std::vector<float> field_;
-    field::pooled pooled_{};
-    std::vector<field::vec2> neighbours_;
-    std::vector<field::vec2> points_;
-    std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
 };
 
 /// FieldModulationEnvironment: the walls (`space_limit`) and the points of interest (`modulations`),
