@@ -24,6 +24,7 @@ add_library(maf_core SHARED
   crazyflie/crtp.cpp
   crazyflie/link.cpp
   crazyflie/client.cpp
+  crazyflie/cf_drone.cpp
   crazyflie/virtual_crazyflie.cpp
   viewer/encoding.cpp
   viewer/server.cpp

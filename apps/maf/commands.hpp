@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace maf::cli {
 
@@ -26,5 +27,19 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
 
 /// `maf plot RUN_DIR [--out DIR]`: trajectories.png and .svg, and a contact sheet per recorded field.
 int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out);
+
+/// Returns after SIGINT or SIGTERM (for the commands that serve until stopped).
+void wait_for_stop_signal();
+
+struct crazyflie_sim_options {
+    int port = 19850;
+    unsigned count = 1;
+    std::filesystem::path out = ".";
+    double loss = 0;
+    double latency_ms = 0;
+    std::vector<unsigned> without_deck;
+};
+/// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.
+int crazyflie_sim_command(const crazyflie_sim_options& options);
 
 }  // namespace maf::cli

@@ -192,6 +192,18 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingDirectory);
     plot->add_option("--out", plot_out, "where the figures go (default: the run directory)");
 
+    auto* cf_sim = app.add_subcommand("crazyflie-sim", "virtual Crazyflies on UDP ports (udp://127.0.0.1:PORT...)");
+    maf::cli::crazyflie_sim_options cf;
+    cf_sim->add_option("--port", cf.port, "the first drone's port; the others follow")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 65535));
+    cf_sim->add_option("--count", cf.count, "number of drones")->capture_default_str()->check(CLI::Range(1U, 100U));
+    cf_sim->add_option("--out", cf.out, "where crazyflie_sim.csv goes")->capture_default_str();
+    cf_sim->add_option("--loss", cf.loss, "probability that a datagram is lost, either way")
+        ->check(CLI::Range(0.0, 0.99));
+    cf_sim->add_option("--latency-ms", cf.latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
+    cf_sim->add_option("--without-deck", cf.without_deck, "drones (0, 1, ...) without a Lighthouse deck");
+
     auto* worker = app.add_subcommand("worker", "");  // hidden: started by `maf run` for Process workers
     worker->group("");
     worker->add_option("--run-dir", run_dir)->required();
@@ -253,6 +265,9 @@ int main(int argc, char** argv) {
         }
         if (*view) {
             return maf::cli::view_command(view_dir, view_host, view_port);
+        }
+        if (*cf_sim) {
+            return maf::cli::crazyflie_sim_command(cf);
         }
         if (*plot) {
             return maf::cli::plot_command(plot_dir, plot_out);

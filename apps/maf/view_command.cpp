@@ -60,11 +60,19 @@ std::string replay_json(const record::recording& r) {
 }
 
 volatile std::sig_atomic_t stop_signal = 0;
-extern "C" void on_stop(int) {
+extern "C" void maf_cli_on_stop(int) {
     stop_signal = 1;
 }
 
 }  // namespace
+
+void wait_for_stop_signal() {
+    std::signal(SIGINT, maf_cli_on_stop);
+    std::signal(SIGTERM, maf_cli_on_stop);
+    while (stop_signal == 0) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+}
 
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
     const record::recording rec = record::read_recording(run_dir);
@@ -97,11 +105,7 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
     fmt::print("replaying {} ({} frames of {} agents): open {}\n", run_dir.string(), rec.frames.size(), rec.ids.size(),
                s.url());
     std::fflush(stdout);
-    std::signal(SIGINT, on_stop);
-    std::signal(SIGTERM, on_stop);
-    while (stop_signal == 0) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
+    wait_for_stop_signal();
     return 0;
 }
 

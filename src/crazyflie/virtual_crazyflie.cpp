@@ -327,11 +327,13 @@ void virtual_crazyflie::run() {
     std::deque<std::pair<double, packet>> outbox;  // with their delivery times (latency)
     double next_record = 0;
     const std::string uri_text = uri();
+    double t_last = 0;
     while (!quit_) {
         pollfd pfd{fd_, POLLIN, 0};
         ::poll(&pfd, 1, 2);
         std::vector<packet> replies;
         const double t = now_s();
+        t_last = t;
         for (;;) {
             std::uint8_t buffer[64];
             sockaddr_in from{};
@@ -376,6 +378,10 @@ void virtual_crazyflie::run() {
                     ::sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&peer), peer_len));
             }
         }
+    }
+    if (record_) {  // the state it ended in
+        const std::lock_guard lock(mutex_);
+        record_(uri_text, t_last, model_.state());
     }
 }
 

@@ -6,6 +6,7 @@
 
 #include "maf/registry.hpp"
 #include "record/csv.hpp"
+#include "record/recording.hpp"
 #include "sim/swarm.hpp"
 
 namespace maf::record {
@@ -58,7 +59,7 @@ field_state_logger::field_state_logger(component_args& args)
 void field_state_logger::init(context& ctx) {
     const auto dir = ctx.run_dir() / "fields";
     std::filesystem::create_directories(dir);
-    index_ = open_csv(dir / (agent_id_ + ".csv"), "frame,time_s,action");
+    index_ = open_csv(dir / (file_stem(agent_id_) + ".csv"), "frame,time_s,action");
 }
 
 void field_state_logger::step(context& ctx, const tick& t) {
@@ -68,7 +69,7 @@ void field_state_logger::step(context& ctx, const tick& t) {
     }
     if (!frames_) {
         const auto n = static_cast<std::size_t>(std::lround(std::sqrt(static_cast<double>(s->field.size()))));
-        frames_ = std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (agent_id_ + ".npy"),
+        frames_ = std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (file_stem(agent_id_) + ".npy"),
                                                std::vector<std::size_t>{n, n});
     }
     index_ << fmt::format("{},{:.3f},{}\n", frames_->frames(), t.seconds(), s->action);

@@ -1,6 +1,7 @@
 #include "record/recording.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <regex>
 #include <set>
@@ -81,6 +82,16 @@ double number(const std::string& text, const std::filesystem::path& file) {
 
 }  // namespace
 
+std::string file_stem(std::string_view agent_id) {
+    std::string out(agent_id);
+    for (char& c : out) {
+        if (std::isalnum(static_cast<unsigned char>(c)) == 0 && c != '.' && c != '-' && c != '_') {
+            c = '_';
+        }
+    }
+    return out;
+}
+
 recording read_recording(const std::filesystem::path& dir) {
     recording r;
     r.dir = dir;
@@ -141,7 +152,10 @@ recording read_recording(const std::filesystem::path& dir) {
                 fr.times.push_back(number(row[1], entry.path()));
                 fr.actions.push_back(row[2]);
             }
-            r.fields.emplace(entry.path().stem().string(), std::move(fr));
+            const std::string stem = entry.path().stem().string();
+            const auto id =
+                std::find_if(r.ids.begin(), r.ids.end(), [&](const auto& i) { return file_stem(i) == stem; });
+            r.fields.emplace(id == r.ids.end() ? stem : *id, std::move(fr));
         }
     }
     return r;

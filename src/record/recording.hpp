@@ -42,6 +42,10 @@ struct recording {
     std::map<std::string, field_record> fields;
 };
 
+/// The file name an agent's records get: its id with every character but letters, digits, '.', '-' and '_'
+/// replaced by '_' (a CFDrone2D's id is a URI such as udp://127.0.0.1:19850).
+[[nodiscard]] std::string file_stem(std::string_view agent_id);
+
 /// Reads `dir` (positions.csv is required; points_of_interest.csv, config.json and fields/ are read when
 /// there). Throws std::runtime_error naming the file and what is wrong with it.
 [[nodiscard]] recording read_recording(const std::filesystem::path& dir);

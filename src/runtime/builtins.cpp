@@ -1,6 +1,7 @@
 #include "comm/memory_communicator.hpp"
 #include "comm/redis_communicator.hpp"
 #include "control/controllers.hpp"
+#include "crazyflie/cf_drone.hpp"
 #include "maf/registry.hpp"
 #include "record/loggers.hpp"
 #include "sim/hello_world.hpp"
@@ -19,6 +20,7 @@ void register_builtins(registry& r) {
     control::register_classes(r);
     record::register_classes(r);
     viewer::register_classes(r);
+    crazyflie::register_classes(r);
 }
 
 }  // namespace maf

@@ -1,0 +1,341 @@
+#include "crazyflie/cf_drone.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+namespace maf::crazyflie {
+
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr auto pilot_period = 50ms;     // 20 Hz: the firmware wants >= 10 Hz
+constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
+constexpr double landed_height = 0.05;  // below this a landing cuts the motors
+constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
+constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
+
+std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
+    return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
+}
+
+}  // namespace
+
+cf_drone::cf_drone(component_args& args)
+    : controller_(args.take_controller<control::drone_controller>("a drone controller such as HillClimbingController")),
+      uri_(args.config.required<std::string>("agent_id")),
+      delay_s_(args.config.positive("delay", default_delay_ms) / 1000),
+      max_vel_(args.config.optional<double>("max_vel", 0.35)),
+      default_height_(args.config.positive("default_height", 0.55)),
+      total_time_s_(args.config.positive("total_time", 600)),
+      log_variables_(args.config.optional<std::vector<std::string>>(
+          "log_variables", {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"})),
+      log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
+      required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
+      kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 2.0)),
+      senses_(args, *controller_),
+      fleet_(args.shared.get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); })) {
+    args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
+                      fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
+    args.config.check(
+        uri_.starts_with("udp://") || uri_.starts_with("radio://"), "agent_id",
+        fmt::format("expected the drone's URI (radio://0/80/2M/E7E7E7E7E7 or udp://HOST:PORT), found \"{}\"", uri_));
+    x_at_ = index_of(log_variables_, "stateEstimate.x");
+    y_at_ = index_of(log_variables_, "stateEstimate.y");
+    z_at_ = index_of(log_variables_, "stateEstimate.z");
+    yaw_at_ = index_of(log_variables_, "stateEstimate.yaw");
+    args.config.check(x_at_ < log_variables_.size() && y_at_ < log_variables_.size(), "log_variables",
+                      "must include stateEstimate.x and stateEstimate.y (the position the controller needs)");
+    has_z_ = z_at_ < log_variables_.size();
+    has_yaw_ = yaw_at_ < log_variables_.size();
+    std::size_t bytes = 0;
+    for (const auto& v : log_variables_) {
+        args.config.check(v.find('.') != std::string::npos, "log_variables",
+                          fmt::format("\"{}\" is not group.name", v));
+        bytes += 4;  // floats: stateEstimate.*
+    }
+    args.config.check(bytes <= 26, "log_variables", "at most 6 float variables fit in one log block");
+}
+
+void cf_drone::fleet::add(cf_drone* d) const {
+    const std::lock_guard lock(mutex_);
+    drones_.push_back(d);
+}
+
+void cf_drone::fleet::remove(cf_drone* d) const {
+    const std::lock_guard lock(mutex_);
+    drones_.erase(std::remove(drones_.begin(), drones_.end(), d), drones_.end());
+}
+
+void cf_drone::fleet::land_all() const {
+    const std::lock_guard lock(mutex_);
+    for (auto* d : drones_) {
+        d->land();
+    }
+}
+
+cf_drone::~cf_drone() {
+    fleet_->remove(this);
+    land();
+    if (pilot_.joinable()) {
+        pilot_.join();
+    }
+}
+
+void cf_drone::init(context& ctx) {
+    log_ = std::shared_ptr<spdlog::logger>(&ctx.log(), [](spdlog::logger*) {});
+    fleet_->add(this);
+    controller_->init(ctx);
+    senses_.init(ctx, uri_);
+    client_options options;
+    options.toc_cache = ctx.run_dir().parent_path().parent_path() / ".toc-cache";
+    client_ = std::make_unique<client>(open_link(uri_), options);
+    client_->connect();
+    if (!required_deck_.empty()) {
+        if (!client_->has_param(required_deck_) || client_->read_param(required_deck_) != 1) {
+            throw std::runtime_error(fmt::format(
+                "drone {}: {} is not 1, so the deck is missing and the drone cannot know where it is; refusing to "
+                "take off (attach the deck, or set required_deck to another deck or to \"\")",
+                uri_, required_deck_));
+        }
+    }
+    client_->write_param("kalman.resetEstimation", 1);
+    std::this_thread::sleep_for(100ms);
+    client_->write_param("kalman.resetEstimation", 0);
+    std::this_thread::sleep_for(std::chrono::duration<double>(kalman_settle_s_));
+    client_->start_log(log_variables_, log_interval_ms_, [this](std::uint32_t, const std::vector<double>& v) {
+        const std::lock_guard lock(mutex_);
+        x_ = v[x_at_];
+        y_ = v[y_at_];
+        z_ = has_z_ ? v[z_at_] : z_;
+        yaw_deg_ = has_yaw_ ? v[yaw_at_] : yaw_deg_;
+        estimated_ = true;
+        changed_.notify_all();
+    });
+    {
+        std::unique_lock lock(mutex_);
+        if (!changed_.wait_for(lock, 3s, [this] { return estimated_; })) {
+            throw link_error(fmt::format("drone {}: no position logged within 3 s of starting the log", uri_));
+        }
+        phase_ = phase::taking_off;
+    }
+    ctx.log().info("drone {}: taking off to {} m", uri_, default_height_);
+    pilot_ = std::thread([this] { pilot(); });
+}
+
+void cf_drone::pilot() {
+    try {
+        double z_target = 0;
+        auto next = std::chrono::steady_clock::now();
+        for (;;) {
+            next += pilot_period;
+            std::this_thread::sleep_until(next);
+            const double dt = std::chrono::duration<double>(pilot_period).count();
+            setpoint sp{setpoint_type::hover};
+            {
+                std::unique_lock lock(mutex_);
+                if (phase_ != phase::landing &&
+                    std::chrono::steady_clock::now() - client_->last_heard() > link_patience) {
+                    if (log_) {
+                        log_->warn("drone {}: no packet for {} ms: the link degraded, landing", uri_,
+                                   link_patience.count());
+                    }
+                    phase_ = phase::landing;
+                }
+                if (phase_ == phase::taking_off) {
+                    z_target = std::min(default_height_, z_target + climb_rate * dt);
+                    if (z_target >= default_height_) {
+                        phase_ = phase::flying;
+                    }
+                } else if (phase_ == phase::landing) {
+                    z_target = std::max(0.0, std::min(z_target, z_) - climb_rate * dt);
+                    if (z_target <= landed_height) {
+                        phase_ = phase::landed;
+                    }
+                }
+                if (phase_ == phase::landed) {
+                    lock.unlock();
+                    // Motors off, resent until the drone reports it is down (a lost packet must not leave it
+                    // hovering at 5 cm until the watchdog), for at most a second.
+                    const auto give_up = std::chrono::steady_clock::now() + 1s;
+                    do {
+                        client_->send(encode(setpoint{}));
+                        client_->send(notify_setpoint_stop(0));
+                        std::this_thread::sleep_for(pilot_period);
+                        lock.lock();
+                        const bool down = z_ < 0.02;
+                        lock.unlock();
+                        if (down) {
+                            break;
+                        }
+                    } while (std::chrono::steady_clock::now() < give_up);
+                    changed_.notify_all();
+                    return;
+                }
+                // The controller's command is in the world frame; hover setpoints are in the body frame.
+                const double yaw = yaw_deg_ * std::numbers::pi / 180;
+                const double vx = phase_ == phase::flying ? command_vx_ : 0;
+                const double vy = phase_ == phase::flying ? command_vy_ : 0;
+                sp.a = static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy);
+                sp.b = static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy);
+                const double to_180 = std::remainder(180.0 - yaw_deg_, 360.0);  // the reference's yaw hold
+                sp.c = static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit));
+                sp.d = static_cast<float>(z_target);
+            }
+            client_->send(encode(sp));
+        }
+    } catch (...) {
+        // Carried to the agent's next step, which fails the run; the drone is no longer commanded, so the
+        // firmware's watchdog levels it out and then stops it.
+        const std::lock_guard lock(mutex_);
+        pilot_error_ = std::current_exception();
+        phase_ = phase::landed;
+        changed_.notify_all();
+    }
+}
+
+void cf_drone::land() {
+    const std::lock_guard lock(mutex_);
+    if (phase_ == phase::taking_off || phase_ == phase::flying) {
+        phase_ = phase::landing;
+        if (log_) {
+            log_->info("drone {}: landing", uri_);
+        }
+    }
+}
+
+void cf_drone::step(context& ctx, const tick& t) {
+    double x = 0;
+    double y = 0;
+    double z = 0;
+    {
+        const std::lock_guard lock(mutex_);
+        if (pilot_error_) {
+            std::rethrow_exception(pilot_error_);
+        }
+        x = x_;
+        y = y_;
+        z = z_;
+    }
+    if (t.seconds() >= total_time_s_) {
+        land();
+    }
+    try {
+        senses_.perceive(ctx, {x, y}, published_at_.value_or(field::vec2{NAN, NAN}));
+        const field::action a = controller_->predict(senses_.observation({x, y}));
+        const field::vec2 d = field::direction(a, false);
+        {
+            const std::lock_guard lock(mutex_);
+            command_vx_ = d.x * max_vel_;
+            command_vy_ = d.y * max_vel_;
+        }
+        swarm::drone_state state;
+        state.x = x;
+        state.y = y;
+        state.z = z;
+        state.action = field::to_string(a);
+        senses_.publish(ctx, state);
+        published_at_ = field::vec2{x, y};
+    } catch (...) {
+        land();  // an error in the agent's own code: down first, then report it
+        throw;
+    }
+    static_cast<void>(delay_s_);
+}
+
+void cf_drone::shutdown(context& ctx) {
+    fleet_->land_all();
+    if (pilot_.joinable()) {
+        pilot_.join();
+    }
+    const std::lock_guard lock(mutex_);
+    ctx.log().info("drone {}: {}", uri_, pilot_error_ ? "stopped after an error" : "landed, motors off");
+}
+
+// ---- VirtualCrazyflies ------------------------------------------------------------------------------------
+
+sim_recorder::sim_recorder(const std::filesystem::path& file) : out_(file), flushed_(std::chrono::steady_clock::now()) {
+    if (!out_) {
+        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
+    }
+    out_ << "time_s,uri,x,y,z,yaw,flying,locked\n";
+}
+
+void sim_recorder::operator()(const std::string& uri, double t, const true_state& s) {
+    const std::lock_guard lock(mutex_);
+    out_ << fmt::format("{:.3f},{},{:.4f},{:.4f},{:.4f},{:.2f},{},{}\n", t, uri, s.x, s.y, s.z, s.yaw_deg,
+                        s.flying ? 1 : 0, s.locked ? 1 : 0);
+    const auto now = std::chrono::steady_clock::now();
+    if (now - flushed_ >= 1s) {  // a killed run loses at most the last second
+        out_.flush();
+        flushed_ = now;
+    }
+}
+
+virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config.optional<int>("port", 19850)) {
+    auto& c = args.config;
+    const auto count = c.optional<unsigned>("count", 5);
+    c.check(count >= 1 && count <= 100, "count", fmt::format("expected 1 to 100 drones, found {}", count));
+    c.check(port_ > 0 && port_ + static_cast<int>(count) <= 65536, "port", "the drones' ports must lie in 1 to 65535");
+    if (const json* list = c.raw("initial_positions")) {
+        c.check(list->is_array() && list->size() == count, "initial_positions",
+                fmt::format("expected {} positions {{x, y}}", count));
+        for (std::size_t i = 0; i < count; ++i) {
+            config_reader p((*list)[i], c.path_of("initial_positions") + fmt::format("[{}]", i));
+            starts_.push_back({p.required<double>("x"), p.required<double>("y")});
+            p.finish();
+        }
+    } else {
+        starts_.assign(count, {0, 0});
+    }
+    faults_.loss = c.optional<double>("loss", 0);
+    c.check(faults_.loss >= 0 && faults_.loss < 1, "loss", "expected a probability in [0, 1)");
+    faults_.latency_ms = c.optional<double>("latency_ms", 0);
+    without_deck_ = c.optional<std::vector<std::size_t>>("without_deck", {});
+    if (const json* drops = c.raw("drop_link")) {
+        c.check(drops->is_array(), "drop_link", "expected [{\"drone\": index, \"at_s\": seconds}]");
+        for (std::size_t i = 0; i < drops->size(); ++i) {
+            config_reader d((*drops)[i], c.path_of("drop_link") + fmt::format("[{}]", i));
+            drops_.push_back({d.required<std::size_t>("drone"), d.required<double>("at_s")});
+            d.finish();
+        }
+    }
+}
+
+void virtual_crazyflies::init(context& ctx) {
+    recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
+    for (std::size_t i = 0; i < starts_.size(); ++i) {
+        faults f = faults_;
+        f.lighthouse_deck = std::find(without_deck_.begin(), without_deck_.end(), i) == without_deck_.end();
+        drones_.push_back(std::make_unique<virtual_crazyflie>(
+            port_ + static_cast<int>(i), true_state{starts_[i].x, starts_[i].y, 0, 0}, f, ctx.seed() + i,
+            [r = recorder_](const std::string& uri, double t, const true_state& s) { (*r)(uri, t, s); }));
+    }
+    ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
+                   port_ + static_cast<int>(starts_.size()) - 1);
+}
+
+void virtual_crazyflies::step(context& ctx, const tick& t) {
+    for (auto& d : drops_) {
+        if (!d.done && t.seconds() >= d.at_s && d.drone < drones_.size()) {
+            drones_[d.drone]->drop_link();
+            d.done = true;
+            ctx.log().warn("virtual Crazyflie {}: link dropped (fault injection)", drones_[d.drone]->uri());
+        }
+    }
+}
+
+void virtual_crazyflies::shutdown(context& ctx) {
+    // The drones keep flying their last setpoints until the agents have landed them; they stop at the end
+    // of the run, when the environment is destroyed.
+    static_cast<void>(ctx);
+}
+
+void register_classes(registry& r) {
+    r.add<cf_drone>("CFDrone2D", "a Crazyflie (radio:// or udp://) flown by a field-modulation controller");
+    r.add<virtual_crazyflies>("VirtualCrazyflies", "virtual Crazyflies on UDP ports for the run, with faults");
+}
+
+}  // namespace maf::crazyflie
