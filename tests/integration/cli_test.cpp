@@ -98,7 +98,7 @@ INSTANTIATE_TEST_SUITE_P(
         bad_config{
             "unknown_class",
             [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
-            {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: HelloWorldAgent"}},
+            {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: CFDrone2D, HelloWorldAgent, VirtualDrone2D"}},
         bad_config{"misspelt_key",
                    [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
                    {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},
