@@ -95,10 +95,10 @@ TEST_P(validate_errors, exit_2_with_the_json_path_and_nothing_started) {
 INSTANTIATE_TEST_SUITE_P(
     kinds, validate_errors,
     ::testing::Values(
-        bad_config{
-            "unknown_class",
-            [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
-            {"agents[0].class_name", "unknown agent class \"HelloAgent\"", "Known agent classes: CFDrone2D, HelloWorldAgent, VirtualDrone2D"}},
+        bad_config{"unknown_class",
+                   [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
+                   {"agents[0].class_name", "unknown agent class \"HelloAgent\"",
+                    "Known agent classes: CFDrone2D, HelloWorldAgent, VirtualDrone2D"}},
         bad_config{"misspelt_key",
                    [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
                    {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},
