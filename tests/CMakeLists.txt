@@ -15,7 +15,7 @@ add_dependencies(maf_test_support maf maf_example_plugin)
 add_library(maf_not_a_plugin MODULE runtime/not_a_plugin.cpp)
 # Components that fail, stop the run or hang on purpose.
 add_library(maf_test_components MODULE integration/test_components_plugin.cpp)
-target_link_libraries(maf_test_components PRIVATE maf::core maf_warnings)
+target_link_libraries(maf_test_components PRIVATE maf_internal maf_warnings)
 
 function(maf_test name)
   add_executable(${name} ${ARGN})
@@ -40,7 +40,7 @@ maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test
                            integration/failure_test.cpp integration/viewer_test.cpp)
 target_link_libraries(integration_tests PRIVATE PkgConfig::httplib)
 # Scenario tests: small experiments judged by their outcome.
-maf_test(scenario_tests scenario/hypotheses_test.cpp)
+maf_test(scenario_tests scenario/hypotheses_test.cpp scenario/crazyflie_test.cpp)
 
 # One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
 find_program(MAF_CLANG_FORMAT clang-format)

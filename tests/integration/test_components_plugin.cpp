@@ -6,6 +6,8 @@
 
 #include <maf/plugin.hpp>
 
+#include "control/controllers.hpp"
+
 namespace {
 
 /// Throws from its step number `fail_at`.
@@ -51,9 +53,27 @@ private:
     double seconds_;
 };
 
+/// A drone controller that hovers (STOP) and throws at its prediction number `fail_at`: a controller
+/// that dies mid-flight.
+class failing_controller final : public maf::control::drone_controller {
+public:
+    explicit failing_controller(maf::config_reader& config) : fail_at_(config.optional<unsigned>("fail_at", 30)) {}
+    maf::field::action predict(const maf::control::drone_observation&) override {
+        if (++predictions_ >= fail_at_) {
+            throw std::runtime_error("controller crashed");
+        }
+        return maf::field::action::stop;
+    }
+
+private:
+    unsigned fail_at_;
+    unsigned predictions_ = 0;
+};
+
 }  // namespace
 
 MAF_PLUGIN(registry) {
+    registry.add<failing_controller>("FailingController", "test: a drone controller that throws mid-flight");
     registry.add<failing_agent>("FailingAgent", "test: throws from a step");
     registry.add<stopping_agent>("StoppingAgent", "test: asks the run to stop");
     registry.add<slow_logger>("SlowLogger", "test: takes long to shut down");

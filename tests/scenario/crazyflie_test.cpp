@@ -1,0 +1,168 @@
+// Five CFDrone2D agents flying five virtual Crazyflies over UDP: take-off, flight without collisions and
+// landing on SIGINT, also with packet loss and latency; a drone without its deck; a controller that dies
+// mid-flight; a dropped link. Judged by the virtual Crazyflies' true states (crazyflie_sim.csv).
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <map>
+#include <sstream>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct sim_row {
+    double t;
+    double z;
+    bool flying;
+    bool locked;
+};
+
+/// Each drone's rows of crazyflie_sim.csv, in time order.
+std::map<std::string, std::vector<sim_row>> sim_rows(const std::filesystem::path& file) {
+    std::istringstream in(read_file(file));
+    std::string line;
+    std::getline(in, line);
+    EXPECT_EQ(line, "time_s,uri,x,y,z,yaw,flying,locked");
+    std::map<std::string, std::vector<sim_row>> out;
+    while (std::getline(in, line)) {
+        std::vector<std::string> f;
+        std::stringstream fields(line);
+        for (std::string v; std::getline(fields, v, ',');) {
+            f.push_back(v);
+        }
+        if (f.size() == 8) {
+            out[f[1]].push_back({std::stod(f[0]), std::stod(f[4]), f[6] == "1", f[7] == "1"});
+        }
+    }
+    return out;
+}
+
+/// experiments/circle_around_center_cf.json on free ports, with a short Kalman settle, changed by `edit`.
+std::filesystem::path experiment(const temp_dir& dir, const std::function<void(json&)>& edit = {}) {
+    json config = json::parse(read_file(source_dir() / "experiments" / "circle_around_center_cf.json"));
+    int port = free_port();
+    while (port + 5 > 65535 || port < 1024) {
+        port = free_port();
+    }
+    auto& sims = config["environments"][1]["params"]["config"];
+    sims["port"] = port;
+    for (std::size_t i = 0; i < config["agents"].size(); ++i) {
+        auto& c = config["agents"][i]["params"]["config"];
+        c["agent_id"] = "udp://127.0.0.1:" + std::to_string(port + static_cast<int>(i));
+        c["kalman_settle_s"] = 0.2;
+    }
+    config["log_handlers"][1]["params"]["config"]["agent_id"] = config["agents"][4]["params"]["config"]["agent_id"];
+    if (edit) {
+        edit(config);
+    }
+    return dir.write_json("cf.json", config);
+}
+
+/// Runs the experiment for `flight`, then stops it with SIGINT; returns the exit code.
+int fly(const temp_dir& dir, const std::filesystem::path& file, std::chrono::seconds flight,
+        std::string* err = nullptr) {
+    child_process run({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "run").string()});
+    std::this_thread::sleep_for(flight);
+    run.signal(SIGINT);
+    const int status = run.wait(60s);
+    if (err != nullptr) {
+        *err = run.err();
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void expect_all_flew_and_landed(const std::map<std::string, std::vector<sim_row>>& drones, std::size_t count) {
+    ASSERT_EQ(drones.size(), count);
+    for (const auto& [uri, rows] : drones) {
+        ASSERT_FALSE(rows.empty());
+        EXPECT_TRUE(std::any_of(rows.begin(), rows.end(), [](const sim_row& r) { return r.flying && r.z > 0.4; }))
+            << uri << " never reached its height";
+        EXPECT_FALSE(rows.back().flying) << uri << " still flying at the end";
+        EXPECT_FALSE(rows.back().locked) << uri << " locked: it fell rather than landed";
+        EXPECT_LT(rows.back().z, 0.02) << uri;
+    }
+}
+
+TEST(crazyflies, five_take_off_fly_apart_and_land_on_sigint) {
+    temp_dir dir;
+    std::string err;
+    ASSERT_EQ(fly(dir, experiment(dir), 16s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+    const auto metrics = run_maf({"metrics", (dir.path() / "run").string()});
+    ASSERT_EQ(metrics.exit_code, 0) << metrics.err;
+    const json m = json::parse(metrics.out);
+    EXPECT_GT(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m.dump(2);
+    EXPECT_GT(m["steps"].get<int>(), 50);
+}
+
+TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["loss"] = 0.2;
+        c["environments"][1]["params"]["config"]["latency_ms"] = 50;
+    });
+    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
+TEST(crazyflies, a_drone_without_its_lighthouse_deck_never_takes_off_and_the_run_says_why) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) { c["environments"][1]["params"]["config"]["without_deck"] = {2}; });
+    EXPECT_EQ(fly(dir, file, 8s, &err), 1);
+    EXPECT_NE(err.find("deck.bcLighthouse4 is not 1"), std::string::npos) << err;
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    const std::string third = json::parse(read_file(file))["agents"][2]["params"]["config"]["agent_id"];
+    EXPECT_NE(err.find(third), std::string::npos) << "names the drone: " << err;
+    ASSERT_TRUE(drones.contains(third));
+    for (const auto& r : drones.at(third)) {
+        ASSERT_FALSE(r.flying) << "took off at " << r.t;
+    }
+    for (const auto& [uri, rows] : drones) {
+        EXPECT_FALSE(rows.back().flying) << uri << " left flying";
+    }
+}
+
+TEST(crazyflies, a_controller_that_dies_mid_flight_still_lands_its_drone) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["plugins"] = json::array({MAF_TEST_COMPONENTS});
+        c["agents"][0]["params"]["controller"] = {{"class_name", "FailingController"},
+                                                  {"params", {{"config", {{"fail_at", 70}}}}}};
+    });
+    EXPECT_EQ(fly(dir, file, 20s, &err), 1);
+    EXPECT_NE(err.find("controller crashed"), std::string::npos) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
+TEST(crazyflies, a_dropped_link_ends_in_a_locked_or_landed_drone_never_a_stale_command) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["drop_link"] = {{{"drone", 0}, {"at_s", 9}}};
+    });
+    fly(dir, file, 16s, &err);
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    const std::string first = json::parse(read_file(file))["agents"][0]["params"]["config"]["agent_id"];
+    ASSERT_TRUE(drones.contains(first));
+    const auto& rows = drones.at(first);
+    EXPECT_TRUE(std::any_of(rows.begin(), rows.end(), [](const sim_row& r) { return r.flying; }));
+    // The link drops 9 s into the run and the run lasts 16 s (plus the landing of the others): the drone
+    // stopped flying seconds before the end (the watchdog locks it 2 s after its last setpoint), it did not
+    // go on with its last command.
+    const auto last_flying = std::find_if(rows.rbegin(), rows.rend(), [](const sim_row& r) { return r.flying; });
+    EXPECT_LT(last_flying->t, rows.back().t - 3) << "flew until " << last_flying->t << " of " << rows.back().t;
+    EXPECT_FALSE(rows.back().flying);
+    EXPECT_TRUE(rows.back().locked || rows.back().z < 0.02);
+}
+
+}  // namespace
+}  // namespace maf::test
