@@ -58,3 +58,10 @@ add_test(NAME browser.viewer
          COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_test.mjs --maf $<TARGET_FILE:maf>
                  --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
 set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# Fuzzing (libFuzzer, clang's address and undefined-behaviour sanitizers): the CRTP decoder and the virtual
+# Crazyflie's packet handler, 60 s each from a corpus of valid packets (scripts/fuzz).
+foreach(target crtp sim)
+  add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 60 ${CMAKE_BINARY_DIR}/fuzz)
+  set_tests_properties(fuzz.${target} PROPERTIES TIMEOUT 300)
+endforeach()

@@ -68,6 +68,11 @@ std::vector<packet> toc_reply(std::uint8_t port, const toc_entry (&toc)[N], cons
     return {};
 }
 
+/// A finite value within +-limit.
+bool sane(float v, float limit) {
+    return std::isfinite(v) && std::abs(v) <= limit;
+}
+
 }  // namespace
 
 crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck) : state_(start), deck_(lighthouse_deck) {}
@@ -188,13 +193,17 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                 return handle_param(p);
             case ports::setpoint:
                 if (p.channel == 0) {
-                    setpoint_ = decode_setpoint(p);
+                    const auto sp = decode_setpoint(p);
+                    if (!sane(sp.a, 10) || !sane(sp.b, 10) || !sane(sp.c, 1000) || !sane(sp.d, 10)) {
+                        return {};  // NaN, infinity or beyond what a Crazyflie flies: dropped (found by fuzzing)
+                    }
+                    setpoint_ = sp;
                     setpoint_s_ = now_s;
                 }
                 return {};
             case ports::high_level: {
                 const auto h = decode_high_level(p);
-                if (state_.locked) {
+                if (state_.locked || !sane(h.height, 10) || !sane(h.duration_s, 3600) || !sane(h.yaw, 1000)) {
                     return {};
                 }
                 if (h.command == high_level_command::takeoff_2 || h.command == high_level_command::land_2) {
