@@ -23,6 +23,7 @@ add_library(maf_core SHARED
   record/field_png.cpp
   crazyflie/crtp.cpp
   crazyflie/link.cpp
+  crazyflie/radio.cpp
   crazyflie/client.cpp
   crazyflie/cf_drone.cpp
   crazyflie/virtual_crazyflie.cpp
@@ -47,7 +48,7 @@ target_include_directories(maf_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(maf_core
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog Threads::Threads
-  PRIVATE PkgConfig::hiredis PkgConfig::cairo PkgConfig::httplib ${CMAKE_DL_LIBS} maf_warnings)
+  PRIVATE PkgConfig::hiredis PkgConfig::cairo PkgConfig::httplib PkgConfig::libusb ${CMAKE_DL_LIBS} maf_warnings)
 set_target_properties(maf_core PROPERTIES OUTPUT_NAME maf VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # Internal headers for the command line and the tests (not part of the plugin SDK).

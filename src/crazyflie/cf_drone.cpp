@@ -36,7 +36,8 @@ cf_drone::cf_drone(component_args& args)
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
       kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 2.0)),
       senses_(args, *controller_),
-      fleet_(args.shared.get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); })) {
+      fleet_(args.shared.get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); })),
+      radios_(args.shared.get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); })) {
     args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
                       fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
     args.config.check(
@@ -91,7 +92,7 @@ void cf_drone::init(context& ctx) {
     senses_.init(ctx, uri_);
     client_options options;
     options.toc_cache = ctx.run_dir().parent_path().parent_path() / ".toc-cache";
-    client_ = std::make_unique<client>(open_link(uri_), options);
+    client_ = std::make_unique<client>(open_link(uri_, *radios_), options);
     client_->connect();
     if (!required_deck_.empty()) {
         if (!client_->has_param(required_deck_) || client_->read_param(required_deck_) != 1) {

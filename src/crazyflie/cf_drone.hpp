@@ -14,6 +14,7 @@
 
 #include "control/controllers.hpp"
 #include "crazyflie/client.hpp"
+#include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "maf/component.hpp"
 #include "maf/registry.hpp"
@@ -80,6 +81,7 @@ private:
     std::shared_ptr<spdlog::logger> log_;
     std::optional<field::vec2> published_at_;
     std::shared_ptr<const fleet> fleet_;
+    std::shared_ptr<const radio_pool> radios_;
 };
 
 /// The CSV recorder of virtual Crazyflies (`time_s,uri,x,y,z,yaw,flying,locked`), flushed every second.

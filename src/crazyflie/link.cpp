@@ -12,6 +12,8 @@
 
 #include <fmt/format.h>
 
+#include "crazyflie/radio.hpp"
+
 namespace maf::crazyflie {
 
 namespace {
@@ -79,20 +81,14 @@ private:
 
 }  // namespace
 
-std::unique_ptr<link> open_link(const std::string& uri) {
+std::unique_ptr<link> open_link(const std::string& uri, const radio_pool& radios) {
     static const std::regex udp(R"(udp://([^:/]+):(\d{1,5}))");
-    static const std::regex radio(R"(radio://(\d+)/(\d{1,3})/(250K|1M|2M)/([0-9A-Fa-f]{1,10}))");
     std::smatch m;
     if (std::regex_match(uri, m, udp)) {
         return std::make_unique<udp_link>(uri, m[1], m[2]);
     }
-    if (std::regex_match(uri, m, radio)) {
-        throw link_error(fmt::format(
-            "{}: this build of maf drives Crazyradios only through a simulator link for now; fly the virtual "
-            "Crazyflie with udp://127.0.0.1:19850 (maf crazyflie-sim). On a machine with a Crazyradio, check that "
-            "lsusb lists 1915:7777 and that a udev rule gives you access to it (SUBSYSTEM==\"usb\", "
-            "ATTRS{{idVendor}}==\"1915\", ATTRS{{idProduct}}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\")",
-            uri));
+    if (uri.starts_with("radio://")) {
+        return radios.open(uri);
     }
     throw link_error(
         fmt::format("\"{}\" is not a Crazyflie URI: expected udp://HOST:PORT or radio://N/CHANNEL/RATE/ADDRESS (e.g. "

@@ -30,7 +30,10 @@ public:
     [[nodiscard]] virtual const std::string& uri() const noexcept = 0;
 };
 
-/// Opens the link a URI names; throws link_error (with what to check) when it cannot.
-[[nodiscard]] std::unique_ptr<link> open_link(const std::string& uri);
+class radio_pool;
+
+/// Opens the link a URI names (radio links through `radios`, which shares dongles between links); throws
+/// link_error (with what to check) when it cannot.
+[[nodiscard]] std::unique_ptr<link> open_link(const std::string& uri, const radio_pool& radios);
 
 }  // namespace maf::crazyflie

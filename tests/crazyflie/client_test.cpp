@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "crazyflie/client.hpp"
+#include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "support.hpp"
 
@@ -18,7 +19,8 @@ TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virt
     const int port = test::free_port();
     virtual_crazyflie drone(port, {0.5, -0.25, 0, 0}, {}, 1);
     test::temp_dir cache;
-    client c(open_link(drone.uri()), {250ms, 8, cache.path()});
+    const radio_pool radios;
+    client c(open_link(drone.uri(), radios), {250ms, 8, cache.path()});
     c.connect();
     EXPECT_EQ(c.protocol_version(), 12);
     EXPECT_EQ(c.read_param("deck.bcLighthouse4"), 1);
@@ -62,7 +64,8 @@ TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virt
 
 TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
     const int port = test::free_port();  // nothing listens
-    client c(open_link("udp://127.0.0.1:" + std::to_string(port)), {50ms, 2, {}});
+    const radio_pool radios;
+    client c(open_link("udp://127.0.0.1:" + std::to_string(port), radios), {50ms, 2, {}});
     try {
         c.connect();
         FAIL() << "connected to nothing";
@@ -72,14 +75,48 @@ TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
     }
 }
 
-TEST(crazyflie_link, uris_are_checked) {
-    EXPECT_THROW(static_cast<void>(open_link("tcp://x")), link_error);
+TEST(crazyflie_link, uris_are_checked_and_a_missing_crazyradio_says_what_to_check) {
+    const radio_pool radios;
+    EXPECT_THROW(static_cast<void>(open_link("tcp://x", radios)), link_error);
+    EXPECT_THROW(static_cast<void>(open_link("radio://0/126/2M/E7E7E7E7E7", radios)), link_error) << "channel > 125";
+    // No Crazyradio on this machine (the test needs none): the error names the device and the udev rule.
     try {
-        static_cast<void>(open_link("radio://0/80/2M/E7E7E7E7E7"));
-        FAIL();
+        static_cast<void>(open_link("radio://0/80/2M/E7E7E7E7E7", radios));
+        GTEST_SKIP() << "a Crazyradio is plugged in";
     } catch (const link_error& e) {
-        EXPECT_NE(std::string(e.what()).find("1915"), std::string::npos) << e.what();
+        const std::string what = e.what();
+        EXPECT_NE(what.find("radio://0/80/2M/E7E7E7E7E7"), std::string::npos) << what;
+        EXPECT_NE(what.find("1915:7777"), std::string::npos) << what;
+        EXPECT_NE(what.find("udev"), std::string::npos) << what;
     }
+}
+
+TEST(crazyradio, uris_acks_and_safelink) {
+    const auto a = parse_radio_uri("radio://1/80/250K/E7E7E7E70A");
+    EXPECT_EQ(a.dongle, 1U);
+    EXPECT_EQ(a.channel, 80U);
+    EXPECT_EQ(a.rate, 0U);
+    EXPECT_EQ(a.address, (std::array<std::uint8_t, 5>{0xE7, 0xE7, 0xE7, 0xE7, 0x0A}));
+    EXPECT_EQ(parse_radio_uri("radio://0/2/2M/A").address, (std::array<std::uint8_t, 5>{0, 0, 0, 0, 0x0A}))
+        << "left-padded to 10 digits";
+    EXPECT_THROW(static_cast<void>(parse_radio_uri("radio://0/80/3M/E7E7E7E7E7")), link_error);
+
+    const auto ack = parse_radio_ack(std::vector<std::uint8_t>{0x31, 0xF3});
+    EXPECT_TRUE(ack.ack);
+    EXPECT_EQ(ack.retransmissions, 3U) << "bits 7-4";
+    EXPECT_EQ(ack.payload, std::vector<std::uint8_t>{0xF3});
+    EXPECT_FALSE(parse_radio_ack(std::vector<std::uint8_t>{0x00}).ack) << "the 2.0 without an ack";
+    EXPECT_FALSE(parse_radio_ack({}).ack);
+
+    safelink s;
+    const packet p{ports::log, 1, {5}};
+    EXPECT_EQ(s.stamp(p)[0], 0x51) << "both bits 0 at first";
+    s.acked();
+    EXPECT_EQ(s.stamp(p)[0], 0x59) << "the up bit flips after an acked uplink";
+    EXPECT_TRUE(s.accept(std::vector<std::uint8_t>{0x50}));  // down bit 0: expected
+    EXPECT_FALSE(s.accept(std::vector<std::uint8_t>{0x50})) << "a repeat is dropped";
+    EXPECT_TRUE(s.accept(std::vector<std::uint8_t>{0x54}));
+    EXPECT_EQ(s.stamp(p)[0], 0x59) << "expects down bit 0 again";
 }
 
 TEST(crazyflie_model, ignores_garbage_and_answers_the_connect_table) {

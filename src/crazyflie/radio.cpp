@@ -1,0 +1,378 @@
+#include "crazyflie/radio.hpp"
+
+#include <libusb-1.0/libusb.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <regex>
+#include <thread>
+
+#include <fmt/format.h>
+
+namespace maf::crazyflie {
+
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr std::uint16_t vendor_id = 0x1915;
+constexpr std::uint16_t product_id = 0x7777;
+constexpr int lost_after = 100;  // consecutive exchanges without an ack
+constexpr std::string_view permissions_hint =
+    "check that lsusb lists 1915:7777 (a Crazyradio PA or 2.0) and that you may use it: a udev rule such as "
+    "SUBSYSTEM==\"usb\", ATTRS{idVendor}==\"1915\", ATTRS{idProduct}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\" "
+    "in /etc/udev/rules.d/99-crazyradio.rules, your user in plugdev, and the dongle plugged in again";
+
+enum request : std::uint8_t {
+    set_channel = 0x01,
+    set_address = 0x02,
+    set_data_rate = 0x03,
+    set_power = 0x04,
+    set_ard = 0x05,
+    set_arc = 0x06,
+    ack_enable = 0x10,
+    set_cont_carrier = 0x20,
+};
+
+}  // namespace
+
+radio_address parse_radio_uri(const std::string& uri) {
+    static const std::regex form(R"(radio://(\d+)/(\d{1,3})/(250K|1M|2M)/([0-9A-Fa-f]{1,10}))");
+    std::smatch m;
+    if (!std::regex_match(uri, m, form)) {
+        throw link_error(
+            fmt::format("\"{}\" is not a radio URI: expected radio://N/CHANNEL/RATE/ADDRESS, e.g. "
+                        "radio://0/80/2M/E7E7E7E7E7 (rates 250K, 1M, 2M)",
+                        uri));
+    }
+    radio_address a;
+    a.dongle = static_cast<unsigned>(std::stoul(m[1]));
+    a.channel = static_cast<unsigned>(std::stoul(m[2]));
+    if (a.channel > 125) {
+        throw link_error(fmt::format("{}: channel {} is beyond 125", uri, a.channel));
+    }
+    a.rate = m[3] == "250K" ? 0 : m[3] == "1M" ? 1 : 2;
+    const std::string hex = std::string(10 - m[4].length(), '0') + m[4].str();  // left-padded to 10 digits
+    for (std::size_t i = 0; i < 5; ++i) {
+        a.address[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
+    }
+    return a;
+}
+
+radio_ack parse_radio_ack(std::span<const std::uint8_t> reply) {
+    radio_ack out;
+    if (reply.empty()) {
+        return out;
+    }
+    out.ack = (reply[0] & 0x01U) != 0;
+    out.retransmissions = reply[0] >> 4U;  // bits 7-4 (the spec; not crazyflie-link-cpp's 2-5)
+    if (out.ack) {
+        out.payload.assign(reply.begin() + 1, reply.end());
+    }
+    return out;
+}
+
+std::vector<std::uint8_t> safelink::stamp(const packet& p) const {
+    auto bytes = p.bytes();
+    bytes[0] = static_cast<std::uint8_t>((bytes[0] & 0xF3U) | (up_ ? 0x08U : 0U) | (down_ ? 0x04U : 0U));
+    return bytes;
+}
+
+bool safelink::accept(std::span<const std::uint8_t> payload) noexcept {
+    if (payload.empty() || (((payload[0] & 0x04U) != 0) != down_)) {
+        return false;  // a repeat of what was already taken
+    }
+    down_ = !down_;
+    return true;
+}
+
+namespace {
+
+/// One Crazyradio dongle and its thread; every radio link on it is a `peer`.
+class dongle {
+public:
+    struct peer {
+        radio_address address;
+        std::mutex mutex;
+        std::condition_variable arrived;
+        std::deque<packet> inbox;
+        std::deque<packet> outbox;
+        std::string error;  ///< set once the link is lost
+        safelink bits;
+        bool safe = false;
+        int failures = 0;
+        std::optional<std::vector<std::uint8_t>> in_flight;  // resent until acked
+    };
+
+    explicit dongle(unsigned index) {
+        if (const int r = libusb_init(&usb_); r != 0) {
+            throw link_error(fmt::format("cannot start libusb ({}); {}", libusb_error_name(r), permissions_hint));
+        }
+        libusb_device** list = nullptr;
+        const auto count = libusb_get_device_list(usb_, &list);
+        unsigned seen = 0;
+        int opened = LIBUSB_ERROR_NO_DEVICE;
+        for (ssize_t i = 0; i < count && handle_ == nullptr; ++i) {
+            libusb_device_descriptor d{};
+            if (libusb_get_device_descriptor(list[i], &d) == 0 && d.idVendor == vendor_id &&
+                d.idProduct == product_id && seen++ == index) {
+                opened = libusb_open(list[i], &handle_);
+                firmware_ = d.bcdDevice;
+            }
+        }
+        libusb_free_device_list(list, 1);
+        if (handle_ == nullptr) {
+            libusb_exit(usb_);
+            throw link_error(fmt::format("no Crazyradio number {} ({}); {}", index,
+                                         opened == LIBUSB_ERROR_NO_DEVICE ? "none found" : libusb_error_name(opened),
+                                         permissions_hint));
+        }
+        if (libusb_set_configuration(handle_, 1) != 0 || libusb_claim_interface(handle_, 0) != 0) {
+            libusb_close(handle_);
+            libusb_exit(usb_);
+            throw link_error(
+                fmt::format("Crazyradio number {} is busy (another program holds it?); {}", index, permissions_hint));
+        }
+        if (firmware_ < 0x0003) {
+            libusb_close(handle_);
+            libusb_exit(usb_);
+            throw link_error(
+                fmt::format("Crazyradio number {} has firmware {:#06x}; 0.3 or later is needed", index, firmware_));
+        }
+        // The init order of the spec: 2M, channel 2, carrier off, default address, 0 dBm, ARC 3, ARD, acks on.
+        control(set_data_rate, 2);
+        control(set_channel, 2);
+        control(set_cont_carrier, 0);
+        configure_address({0xE7, 0xE7, 0xE7, 0xE7, 0xE7});
+        control(set_power, 3);
+        control(set_arc, 3);
+        control(set_ard, 0xA0);
+        control(ack_enable, 1);
+        thread_ = std::thread([this] { run(); });
+    }
+    ~dongle() {
+        quit_ = true;
+        thread_.join();
+        libusb_release_interface(handle_, 0);
+        libusb_close(handle_);
+        libusb_exit(usb_);
+    }
+    dongle(const dongle&) = delete;
+    dongle& operator=(const dongle&) = delete;
+
+    std::shared_ptr<peer> attach(const radio_address& a) {
+        auto p = std::make_shared<peer>();
+        p->address = a;
+        const std::lock_guard lock(mutex_);
+        peers_.push_back(p);
+        return p;
+    }
+    void detach(const std::shared_ptr<peer>& p) {
+        const std::lock_guard lock(mutex_);
+        std::erase(peers_, p);
+    }
+
+private:
+    void control(std::uint8_t r, std::uint16_t value, std::span<const std::uint8_t> data = {}) {
+        const int done = libusb_control_transfer(handle_, 0x40, r, value, 0, const_cast<std::uint8_t*>(data.data()),
+                                                 static_cast<std::uint16_t>(data.size()), 1000);
+        if (done < 0) {
+            throw link_error(
+                fmt::format("Crazyradio: configuration request {:#04x} failed ({})", r, libusb_error_name(done)));
+        }
+    }
+    void configure_address(const std::array<std::uint8_t, 5>& a) {
+        control(set_address, 0, a);
+        address_ = a;
+    }
+    void tune(const radio_address& a) {
+        if (a.channel != channel_) {
+            control(set_channel, static_cast<std::uint16_t>(a.channel));
+            channel_ = a.channel;
+        }
+        if (a.rate != rate_) {
+            control(set_data_rate, static_cast<std::uint16_t>(a.rate));
+            rate_ = a.rate;
+        }
+        if (a.address != address_) {
+            configure_address(a.address);
+        }
+    }
+    /// One exchange: the bytes out, the dongle's reply back.
+    radio_ack exchange(std::span<const std::uint8_t> bytes) {
+        int moved = 0;
+        if (libusb_bulk_transfer(handle_, 0x01, const_cast<std::uint8_t*>(bytes.data()), static_cast<int>(bytes.size()),
+                                 &moved, 100) != 0) {
+            return {};
+        }
+        std::uint8_t reply[64];
+        if (libusb_bulk_transfer(handle_, 0x81, reply, sizeof reply, &moved, 100) != 0) {
+            return {};
+        }
+        return parse_radio_ack({reply, static_cast<std::size_t>(moved)});
+    }
+    void serve(peer& p) {
+        std::unique_lock lock(p.mutex);
+        if (!p.error.empty()) {
+            return;
+        }
+        if (!p.in_flight) {
+            if (!p.outbox.empty()) {
+                p.in_flight = p.safe ? p.bits.stamp(p.outbox.front()) : p.outbox.front().bytes();
+                p.outbox.pop_front();
+            } else {
+                p.in_flight = std::vector<std::uint8_t>{0xFF};  // a poll: the Crazyflie answers in its ack
+            }
+        }
+        const auto bytes = *p.in_flight;
+        lock.unlock();
+        const radio_ack a = exchange(bytes);
+        lock.lock();
+        if (!a.ack) {
+            if (++p.failures >= lost_after) {
+                p.error = fmt::format("the Crazyflie stopped answering ({} exchanges without an ack): the link is lost",
+                                      lost_after);
+                p.arrived.notify_all();
+            }
+            return;  // the same bytes go again next time
+        }
+        p.failures = 0;
+        if (bytes.size() > 1 && p.safe) {
+            p.bits.acked();
+        }
+        p.in_flight.reset();
+        if (!a.payload.empty() && (!p.safe || p.bits.accept(a.payload))) {
+            try {
+                auto in = packet::parse(a.payload);
+                if (!in.is_null() || !in.payload.empty()) {  // empty null packets are the Crazyflie's idle acks
+                    p.inbox.push_back(std::move(in));
+                    p.arrived.notify_all();
+                }
+            } catch (const crtp_error&) {
+                // a garbled ack payload: dropped
+            }
+        }
+    }
+    void run() {
+        while (!quit_) {
+            std::vector<std::shared_ptr<peer>> peers;
+            {
+                const std::lock_guard lock(mutex_);
+                peers = peers_;
+            }
+            if (peers.empty()) {
+                std::this_thread::sleep_for(10ms);
+                continue;
+            }
+            for (const auto& p : peers) {
+                try {
+                    tune(p->address);
+                    serve(*p);
+                } catch (const std::exception& e) {
+                    const std::lock_guard lock(p->mutex);
+                    p->error = e.what();  // reaches the agent through receive(), never vanishes
+                    p->arrived.notify_all();
+                }
+            }
+        }
+    }
+
+    libusb_context* usb_ = nullptr;
+    libusb_device_handle* handle_ = nullptr;
+    std::uint16_t firmware_ = 0;
+    unsigned channel_ = 2;
+    unsigned rate_ = 2;
+    std::array<std::uint8_t, 5> address_{};
+    std::mutex mutex_;
+    std::vector<std::shared_ptr<peer>> peers_;
+    std::atomic<bool> quit_{false};
+    std::thread thread_;
+};
+
+class radio_link final : public link {
+public:
+    radio_link(std::string uri, std::shared_ptr<dongle> d, const radio_address& a)
+        : uri_(std::move(uri)), dongle_(std::move(d)), peer_(dongle_->attach(a)) {
+        enable_safelink();
+    }
+    ~radio_link() override { dongle_->detach(peer_); }
+
+    void send(const packet& p) override {
+        const std::lock_guard lock(peer_->mutex);
+        check();
+        peer_->outbox.push_back(p);
+    }
+    std::optional<packet> receive(std::chrono::milliseconds timeout) override {
+        std::unique_lock lock(peer_->mutex);
+        peer_->arrived.wait_for(lock, timeout, [&] { return !peer_->inbox.empty() || !peer_->error.empty(); });
+        check();
+        if (peer_->inbox.empty()) {
+            return std::nullopt;
+        }
+        packet p = std::move(peer_->inbox.front());
+        peer_->inbox.pop_front();
+        return p;
+    }
+    const std::string& uri() const noexcept override { return uri_; }
+
+private:
+    void check() const {
+        if (!peer_->error.empty()) {
+            throw link_error(fmt::format("{}: {}", uri_, peer_->error));
+        }
+    }
+    /// `FF 05 01`, up to 10 times; the Crazyflie echoes it when it speaks safelink.
+    void enable_safelink() {
+        for (int attempt = 0; attempt < 10; ++attempt) {
+            {
+                const std::lock_guard lock(peer_->mutex);
+                peer_->outbox.push_back(packet{ports::link, 3, {0x05, 0x01}});
+            }
+            const auto end = std::chrono::steady_clock::now() + 100ms;
+            while (std::chrono::steady_clock::now() < end) {
+                const auto p = receive(10ms);
+                if (p && p->port == ports::link && p->payload == std::vector<std::uint8_t>{0x05, 0x01}) {
+                    const std::lock_guard lock(peer_->mutex);
+                    peer_->safe = true;
+                    return;
+                }
+            }
+        }  // no echo: without safelink; the client's timeouts resend what expects an answer
+    }
+
+    std::string uri_;
+    std::shared_ptr<dongle> dongle_;
+    std::shared_ptr<dongle::peer> peer_;
+};
+
+}  // namespace
+
+struct radio_pool::impl {
+    std::mutex mutex;
+    std::map<unsigned, std::weak_ptr<dongle>> dongles;
+};
+
+radio_pool::radio_pool() : impl_(std::make_unique<impl>()) {}
+radio_pool::~radio_pool() = default;
+
+std::unique_ptr<link> radio_pool::open(const std::string& uri) const {
+    const radio_address a = parse_radio_uri(uri);
+    std::shared_ptr<dongle> d;
+    try {
+        const std::lock_guard lock(impl_->mutex);
+        d = impl_->dongles[a.dongle].lock();
+        if (!d) {
+            d = std::make_shared<dongle>(a.dongle);
+            impl_->dongles[a.dongle] = d;
+        }
+    } catch (const link_error& e) {
+        throw link_error(fmt::format("{}: {}", uri, e.what()));
+    }
+    return std::make_unique<radio_link>(uri, std::move(d), a);
+}
+
+}  // namespace maf::crazyflie
