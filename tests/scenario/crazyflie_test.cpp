@@ -164,5 +164,28 @@ TEST(crazyflies, a_dropped_link_ends_in_a_locked_or_landed_drone_never_a_stale_c
     EXPECT_TRUE(rows.back().locked || rows.back().z < 0.02);
 }
 
+TEST(crazyflies, fly_in_one_run_with_a_virtual_drone) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        auto& sims = c["environments"][1]["params"]["config"];
+        sims["count"] = 4;
+        sims["initial_positions"].erase(4);
+        c["agents"][4] = {{"class_name", "VirtualDrone2D"},
+                          {"params",
+                           {{"config", {{"agent_id", "X"}, {"initial_position", {{"x", -0.5}, {"y", 0.5}}}}},
+                            {"controller", {{"class_name", "HillClimbingController"}}}}}};
+        c["log_handlers"][1]["params"]["config"]["agent_id"] = "X";
+    });
+    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 4);
+    const auto metrics = run_maf({"metrics", (dir.path() / "run").string()});
+    ASSERT_EQ(metrics.exit_code, 0) << metrics.err;
+    const json m = json::parse(metrics.out);
+    EXPECT_EQ(m["agents"], 5) << "four Crazyflies and the virtual drone in one record";
+    EXPECT_TRUE(m["per_agent"].contains("X"));
+    EXPECT_GT(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m.dump(2);
+}
+
 }  // namespace
 }  // namespace maf::test
