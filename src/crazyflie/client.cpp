@@ -102,7 +102,16 @@ void client::receive_loop() {
                 return;
             }
         }
-        auto p = link_->receive(std::chrono::milliseconds(20));
+        std::optional<packet> p;
+        try {
+            p = link_->receive(std::chrono::milliseconds(20));
+        } catch (const std::exception&) {
+            // A lost link: every later request and send rethrows it, so that it reaches the agent.
+            const std::lock_guard lock(mutex_);
+            error_ = std::current_exception();
+            arrived_.notify_all();
+            return;
+        }
         if (!p) {
             continue;
         }
@@ -145,7 +154,7 @@ void client::receive_loop() {
 
 packet client::request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what) {
     for (int attempt = 0; attempt < options_.tries; ++attempt) {
-        link_->send(p);
+        send(p);
         std::unique_lock lock(mutex_);
         const auto until = std::chrono::steady_clock::now() + options_.timeout;
         for (;;) {
@@ -161,6 +170,9 @@ packet client::request(const packet& p, const std::function<bool(const packet&)>
                     inbox_.erase(it);
                     return out;
                 }
+            }
+            if (error_) {
+                std::rethrow_exception(error_);
             }
             if (arrived_.wait_until(lock, until) == std::cv_status::timeout) {
                 break;
@@ -296,6 +308,12 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
 }
 
 void client::send(const packet& p) {
+    {
+        const std::lock_guard lock(mutex_);
+        if (error_) {
+            std::rethrow_exception(error_);
+        }
+    }
     link_->send(p);
 }
 

@@ -44,7 +44,7 @@ public:
     void write_param(const std::string& name, double value);
     /// Creates and starts a log block of `variables` (group.name); `on_data` runs on the receive thread.
     void start_log(const std::vector<std::string>& variables, std::uint16_t period_ms, log_callback on_data);
-    /// Sends without waiting for an answer (setpoints).
+    /// Sends without waiting for an answer (setpoints). Throws what the link's thread raised, if anything.
     void send(const packet& p);
     /// When the last packet of any kind arrived.
     [[nodiscard]] std::chrono::steady_clock::time_point last_heard() const;
@@ -68,6 +68,7 @@ private:
     std::deque<packet> inbox_;
     std::map<std::uint8_t, std::pair<std::vector<std::uint8_t>, log_callback>> blocks_;  // types, callback
     std::chrono::steady_clock::time_point last_heard_;
+    std::exception_ptr error_;  ///< raised by the link while receiving; rethrown to the caller
     bool quit_ = false;
     std::thread receiver_;
 };

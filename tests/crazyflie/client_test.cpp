@@ -75,6 +75,30 @@ TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
     }
 }
 
+/// A link whose driver thread has failed, as a Crazyradio link does when the drone is gone.
+class lost_link final : public link {
+public:
+    void send(const packet&) override {}
+    std::optional<packet> receive(std::chrono::milliseconds) override {
+        throw link_error("radio://0/80/2M/E7: link lost");
+    }
+    const std::string& uri() const noexcept override { return uri_; }
+
+private:
+    std::string uri_ = "radio://0/80/2M/E7";
+};
+
+TEST(crazyflie_client, an_error_in_the_link_reaches_the_caller) {
+    client c(std::make_unique<lost_link>(), {50ms, 3, {}});
+    try {
+        c.connect();
+        FAIL() << "connected over a lost link";
+    } catch (const link_error& e) {
+        EXPECT_NE(std::string(e.what()).find("link lost"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(c.send(encode(setpoint{})), link_error) << "and every later send";
+}
+
 TEST(crazyflie_link, uris_are_checked_and_a_missing_crazyradio_says_what_to_check) {
     const radio_pool radios;
     EXPECT_THROW(static_cast<void>(open_link("tcp://x", radios)), link_error);
