@@ -105,7 +105,6 @@ void cf_drone::init(context& ctx) {
     client_->write_param("kalman.resetEstimation", 1);
     std::this_thread::sleep_for(100ms);
     client_->write_param("kalman.resetEstimation", 0);
-    std::this_thread::sleep_for(std::chrono::duration<double>(kalman_settle_s_));
     client_->start_log(log_variables_, log_interval_ms_, [this](std::uint32_t, const std::vector<double>& v) {
         const std::lock_guard lock(mutex_);
         x_ = v[x_at_];
@@ -120,9 +119,9 @@ void cf_drone::init(context& ctx) {
         if (!changed_.wait_for(lock, 3s, [this] { return estimated_; })) {
             throw link_error(fmt::format("drone {}: no position logged within 3 s of starting the log", uri_));
         }
-        phase_ = phase::taking_off;
     }
-    ctx.log().info("drone {}: taking off to {} m", uri_, default_height_);
+    ctx.log().info("drone {}: Kalman estimate reset; taking off to {} m in {} s", uri_, default_height_,
+                   kalman_settle_s_);
     pilot_ = std::thread([this] { pilot(); });
 }
 
@@ -130,6 +129,9 @@ void cf_drone::pilot() {
     try {
         double z_target = 0;
         auto next = std::chrono::steady_clock::now();
+        // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
+        const auto take_off_at = next + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                            std::chrono::duration<double>(kalman_settle_s_));
         for (;;) {
             next += pilot_period;
             std::this_thread::sleep_until(next);
@@ -137,6 +139,15 @@ void cf_drone::pilot() {
             setpoint sp{setpoint_type::hover};
             {
                 std::unique_lock lock(mutex_);
+                if (phase_ == phase::grounded) {
+                    if (stay_down_) {
+                        return;  // asked to land before it took off: it never flies
+                    }
+                    if (std::chrono::steady_clock::now() < take_off_at) {
+                        continue;
+                    }
+                    phase_ = phase::taking_off;
+                }
                 if (phase_ != phase::landing &&
                     std::chrono::steady_clock::now() - client_->last_heard() > link_patience) {
                     if (log_) {
@@ -199,6 +210,7 @@ void cf_drone::pilot() {
 
 void cf_drone::land() {
     const std::lock_guard lock(mutex_);
+    stay_down_ = true;
     if (phase_ == phase::taking_off || phase_ == phase::flying) {
         phase_ = phase::landing;
         if (log_) {

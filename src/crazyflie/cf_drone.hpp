@@ -76,6 +76,7 @@ private:
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
     double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
     phase phase_ = phase::grounded;
+    bool stay_down_ = false;  ///< a landing was asked for
     std::exception_ptr pilot_error_;
     std::thread pilot_;
     std::shared_ptr<spdlog::logger> log_;
