@@ -26,7 +26,6 @@ std::size_t index_of(const std::vector<std::string>& names, const std::string& n
 cf_drone::cf_drone(component_args& args)
     : controller_(args.take_controller<control::drone_controller>("a drone controller such as HillClimbingController")),
       uri_(args.config.required<std::string>("agent_id")),
-      delay_s_(args.config.positive("delay", default_delay_ms) / 1000),
       max_vel_(args.config.optional<double>("max_vel", 0.35)),
       default_height_(args.config.positive("default_height", 0.55)),
       total_time_s_(args.config.positive("total_time", 600)),
@@ -38,6 +37,7 @@ cf_drone::cf_drone(component_args& args)
       senses_(args, *controller_),
       fleet_(args.shared.get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); })),
       radios_(args.shared.get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); })) {
+    static_cast<void>(args.config.positive("delay", default_delay_ms));  // the runtime steps it at this period
     args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
                       fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
     args.config.check(
@@ -255,7 +255,6 @@ void cf_drone::step(context& ctx, const tick& t) {
         land();  // an error in the agent's own code: down first, then report it
         throw;
     }
-    static_cast<void>(delay_s_);
 }
 
 void cf_drone::shutdown(context& ctx) {
@@ -338,12 +337,6 @@ void virtual_crazyflies::step(context& ctx, const tick& t) {
             ctx.log().warn("virtual Crazyflie {}: link dropped (fault injection)", drones_[d.drone]->uri());
         }
     }
-}
-
-void virtual_crazyflies::shutdown(context& ctx) {
-    // The drones keep flying their last setpoints until the agents have landed them; they stop at the end
-    // of the run, when the environment is destroyed.
-    static_cast<void>(ctx);
 }
 
 void register_classes(registry& r) {

@@ -57,7 +57,6 @@ private:
 
     std::unique_ptr<control::drone_controller> controller_;
     std::string uri_;
-    double delay_s_;
     double max_vel_;
     double default_height_;
     double total_time_s_;
@@ -99,14 +98,14 @@ private:
 
 /// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], and faults: `loss`,
 /// `latency_ms`, `without_deck` [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
-/// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv.
+/// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv. They
+/// live until the environment is destroyed, after every agent's shutdown, so the agents can land them.
 class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
     explicit virtual_crazyflies(component_args& args);
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
-    void shutdown(context& ctx) override;
 
 private:
     struct drop {
