@@ -73,6 +73,51 @@ namespace {
 constexpr std::string_view stats_channel = "maf.stats";
 constexpr auto status_period = std::chrono::milliseconds(500);
 
+/// Publishes a process's `run_status` (under "root", or a worker's component path) every status_period.
+class status_publisher {
+public:
+    status_publisher(std::string experiment, std::string id, std::size_t components, const run_control& control,
+                     std::vector<communicator*> comms, spdlog::logger& log)
+        : experiment_(std::move(experiment)),
+          id_(std::move(id)),
+          components_(components),
+          control_(control),
+          comms_(std::move(comms)),
+          log_(log),
+          start_(clock_type::now()),
+          next_(start_) {}
+
+    /// Publishes when the period is over.
+    void poll() {
+        if (clock_type::now() >= next_) {
+            next_ += status_period;
+            publish(true);
+        }
+    }
+    void publish(bool running) {
+        const run_status status{
+            experiment_, running,          std::chrono::duration<double>(clock_type::now() - start_).count(),
+            components_, control_.steps(), control_.overruns()};
+        for (auto* c : comms_) {
+            try {
+                c->publish(status_channel, id_, status);
+            } catch (const communicator_error& e) {
+                log_.warn("could not publish the run's status: {}", e.what());
+            }
+        }
+    }
+
+private:
+    std::string experiment_;
+    std::string id_;
+    std::size_t components_;
+    const run_control& control_;
+    std::vector<communicator*> comms_;
+    spdlog::logger& log_;
+    clock_type::time_point start_;
+    clock_type::time_point next_;
+};
+
 component_stats stats_of(const task& t) {
     return {t.ctx->name(), t.steps, t.overruns, t.skipped,
             std::chrono::duration<double, std::milli>(t.longest_step).count()};
@@ -356,18 +401,11 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
     }
 
     const auto start = clock_type::now();
-    const auto publish_status = [&](bool running) {
-        const run_status status{
-            ex.run.name,  running,         std::chrono::duration<double>(clock_type::now() - start).count(),
-            tasks.size(), control.steps(), control.overruns()};
-        for (auto& c : comms) {
-            try {
-                c->publish(status_channel, "root", status);
-            } catch (const communicator_error& e) {
-                log->warn("could not publish the run's status: {}", e.what());
-            }
-        }
-    };
+    std::vector<communicator*> all_comms;
+    for (auto& c : comms) {
+        all_comms.push_back(c.get());
+    }
+    status_publisher status(ex.run.name, "root", tasks.size(), control, all_comms, *log);
     if (!control.stopping()) {
         if (virtual_clock) {
             run_virtual(
@@ -384,20 +422,16 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
             if (!tasks.empty()) {
                 scheduler.emplace(tasks, pool_size(ex.run), control, start);
             }
-            auto next_status = start;
             watch(control, options, start, ex.run.duration_s, shared, [&] {
                 children.poll();
-                if (clock_type::now() >= next_status) {
-                    next_status += status_period;
-                    publish_status(true);
-                }
+                status.poll();
             });
         }
     }
     const std::string reason = control.reason();
     log->log(control.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", reason);
     if (!virtual_clock) {
-        publish_status(false);
+        status.publish(false);
     }
 
     for (auto* c : shared) {
@@ -501,10 +535,12 @@ int run_child(const std::filesystem::path& run_dir, const std::string& component
         const auto start = clock_type::now();
         const pid_t parent = getppid();
         realtime_scheduler scheduler({&t}, 1, control, start);
+        status_publisher status(ex.run.name, spec->path, 1, control, {comm.get()}, *log);
         watch(control, options, start, std::nullopt, {comm.get()}, [&] {
             if (getppid() != parent) {
                 control.request_stop("the root process is gone");
             }
+            status.poll();
         });
         scheduler.stop();
         try {

@@ -121,9 +121,17 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         points.insert(points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
         limits = limits_json(w.state->space_limit);
     }
+    // The root's status and its Process workers', as one.
     json status = nullptr;
+    run_status all;
     for (const auto& s : comm.read_all<run_status>(status_channel)) {
-        status = *s.state;
+        all.experiment = s.state->experiment;
+        all.running = status.is_null() ? s.state->running : all.running || s.state->running;
+        all.wall_s = std::max(all.wall_s, s.state->wall_s);
+        all.components += s.state->components;
+        all.steps += s.state->steps;
+        all.overruns += s.state->overruns;
+        status = all;
     }
     json keyboard = json::array();
     std::set<std::string> bound;

@@ -64,6 +64,14 @@ TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
         },
         15s))
         << run.err();
+    // The status counts every component, in the root and in the four worker processes.
+    EXPECT_TRUE(eventually(
+        [&] {
+            const auto res = http.Get("/api/state");
+            return res && json::parse(res->body)["status"].value("components", 0) == 13;
+        },
+        5s))
+        << http.Get("/api/state")->body;
     const auto post = [&](const std::string& action) {
         const auto res = http.Post("/api/key", json{{"agent", "X"}, {"action", action}}.dump(), "application/json");
         return res ? res->status : -1;
