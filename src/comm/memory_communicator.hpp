@@ -80,7 +80,7 @@ private:
     static constexpr std::size_t shard_count = 16;
     shard& my_shard();
     struct derived_value {
-        std::uint64_t version;
+        std::uint64_t version = 0;
         std::shared_ptr<const void> value;
     };
 

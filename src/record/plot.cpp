@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 
@@ -72,7 +73,8 @@ void draw_trajectories(cairo_t* c, const recording& r) {
     cairo_set_source_rgb(c, 1, 1, 1);
     cairo_paint(c);
     // The extent: the walls when known, else what was visited, with a margin.
-    field::limits b{INFINITY, -INFINITY, INFINITY, -INFINITY};
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    field::limits b{inf, -inf, inf, -inf};
     const auto grow = [&](const field::vec2& p) {
         b = {std::min(b.x_min, p.x), std::max(b.x_max, p.x), std::min(b.y_min, p.y), std::max(b.y_max, p.y)};
     };
@@ -107,21 +109,23 @@ void draw_trajectories(cairo_t* c, const recording& r) {
     cairo_set_font_size(c, 15);
     const double step = nice_step(std::max(b.x_max - b.x_min, b.y_max - b.y_min));
     cairo_set_line_width(c, 1);
-    for (double x = std::ceil(b.x_min / step) * step; x <= b.x_max + 1e-9; x += step) {
+    for (auto k = static_cast<long>(std::ceil(b.x_min / step)); static_cast<double>(k) * step <= b.x_max + 1e-9; ++k) {
+        const double x = static_cast<double>(k) * step;
         cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
         cairo_move_to(c, sx(x), sy(b.y_min));
         cairo_line_to(c, sx(x), sy(b.y_max));
         cairo_stroke(c);
         cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
-        text(c, sx(x), sy(b.y_min) + 8, fmt::format("{:g}", std::round(x / step) * step), 0.5, 1);
+        text(c, sx(x), sy(b.y_min) + 8, fmt::format("{:g}", x), 0.5, 1);
     }
-    for (double y = std::ceil(b.y_min / step) * step; y <= b.y_max + 1e-9; y += step) {
+    for (auto k = static_cast<long>(std::ceil(b.y_min / step)); static_cast<double>(k) * step <= b.y_max + 1e-9; ++k) {
+        const double y = static_cast<double>(k) * step;
         cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
         cairo_move_to(c, sx(b.x_min), sy(y));
         cairo_line_to(c, sx(b.x_max), sy(y));
         cairo_stroke(c);
         cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
-        text(c, sx(b.x_min) - 8, sy(y), fmt::format("{:g}", std::round(y / step) * step), 1, 0.5);
+        text(c, sx(b.x_min) - 8, sy(y), fmt::format("{:g}", y), 1, 0.5);
     }
     cairo_set_source_rgb(c, 0.2, 0.2, 0.2);
     cairo_rectangle(c, sx(b.x_min), sy(b.y_max), (b.x_max - b.x_min) * scale, (b.y_max - b.y_min) * scale);
@@ -253,7 +257,7 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
             continue;  // a killed run: the csv has a row more than the npy a frame
         }
         const double x = gap + static_cast<double>(s % columns) * (tile + gap);
-        const double y = 1.2 * gap + static_cast<double>(s / columns) * (tile + gap);
+        const double y = 1.2 * gap + static_cast<double>(s / columns) * (tile + gap);  // row s / columns
         draw_field_heatmap(c, x, y, tile, data, n);
         cairo_set_source_rgb(c, 1, 1, 1);
         cairo_set_line_width(c, 1);

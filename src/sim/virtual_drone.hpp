@@ -2,6 +2,7 @@
 // The simulated drone and the environment of the field-modulation experiments.
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -26,7 +27,8 @@ struct drone_index {
 
 /// The environments' walls and points of interest, indexed.
 struct world_index {
-    field::limits space_limit{-INFINITY, INFINITY, -INFINITY, INFINITY};  // no environment yet: no walls
+    static constexpr double inf = std::numeric_limits<double>::infinity();
+    field::limits space_limit{-inf, inf, -inf, inf};  // no environment yet: no walls
     std::vector<field::vec2> points;
     spatial_grid grid{{}, 1.0};
 };

@@ -200,9 +200,11 @@ struct server::impl {
         http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
             std::string what = "internal error";
             try {
-                std::rethrow_exception(ep);
+                std::rethrow_exception(std::move(ep));
             } catch (const std::exception& e) {
                 what = e.what();
+            } catch (...) {
+                what = "internal error (not a std::exception)";  // answered 500 all the same, never a crash
             }
             answer_error(res, 500, what);
         });
