@@ -100,8 +100,8 @@ struct server::impl {
                     lock.unlock();
                     return sink.write(": idle\n\n", 9);
                 }
-                if (stopping) {
-                    return false;
+                if (frame_seq == seen->frame) {
+                    return false;  // stopping, and the last frame (running: false) went out already
                 }
                 std::string id_list;
                 if (seen->ids != ids_rev) {
