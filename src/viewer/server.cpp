@@ -72,8 +72,11 @@ struct server::impl {
         return true;
     }
     void close_stream() {
-        const std::lock_guard lock(mutex);
-        --streams;
+        {
+            const std::lock_guard lock(mutex);
+            --streams;
+        }
+        changed.notify_all();
     }
 
     void frames(httplib::Response& res) {
@@ -285,10 +288,12 @@ server::~server() {
 
 void server::stop() {
     {
-        const std::lock_guard lock(impl_->mutex);
+        std::unique_lock lock(impl_->mutex);
         impl_->stopping = true;
+        impl_->changed.notify_all();
+        // The streams send their last frame and end; a browser that does not take it is not waited for long.
+        impl_->changed.wait_for(lock, std::chrono::seconds(1), [this] { return impl_->streams == 0; });
     }
-    impl_->changed.notify_all();
     impl_->http.stop();
     if (impl_->thread.joinable()) {
         impl_->thread.join();

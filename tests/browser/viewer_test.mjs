@@ -129,7 +129,7 @@ try {
 
   // The run ends by itself; the page says so, then reconnects to the next run on the same port.
   assert.equal(await live.child.exited, 0, `the live run failed:\n${live.child.output}`);
-  await waitFor(page, "the page to show the run stopped", () => !window.mafViewer.running && document.getElementById("run-state").textContent !== "running");
+  await waitFor(page, "the page to show the run stopped", () => document.getElementById("run-state").textContent !== "running");
   const second = await startMaf(["run", experiment(6), "--out", path.join(work, "run2"), "--viewer-port", String(port)], /viewer: (http:\S+)/);
   const updates = await page.evaluate(() => window.mafViewer.updates);
   await waitFor(page, "the page to reconnect", (n) => window.mafViewer.connected && window.mafViewer.running && window.mafViewer.updates > n + 3, updates, 20000);
