@@ -1,6 +1,7 @@
 #pragma once
 // Subcommands of maf beyond run/validate/plugins, each taking its parsed options.
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -23,13 +24,15 @@ int bench_perception(int repetitions);
 int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
 
 /// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
-int view_command(const std::filesystem::path& run_dir, const std::string& host, int port);
+int view_command(const std::filesystem::path& run_dir, const std::string& host, int port,
+                 const std::atomic<int>& received_signal);
 
 /// `maf plot RUN_DIR [--out DIR]`: trajectories.png and .svg, and a contact sheet per recorded field.
 int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out);
 
-/// Returns after SIGINT or SIGTERM (for the commands that serve until stopped).
-void wait_for_stop_signal();
+/// Returns once `received_signal` (set by maf's SIGINT and SIGTERM handler) is set: for the commands that
+/// serve until stopped.
+void wait_for_stop_signal(const std::atomic<int>& received_signal);
 
 struct crazyflie_sim_options {
     int port = 19850;
@@ -37,9 +40,9 @@ struct crazyflie_sim_options {
     std::filesystem::path out = ".";
     double loss = 0;
     double latency_ms = 0;
-    std::vector<unsigned> without_deck;
+    std::vector<std::size_t> without_deck;
 };
 /// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.
-int crazyflie_sim_command(const crazyflie_sim_options& options);
+int crazyflie_sim_command(const crazyflie_sim_options& options, const std::atomic<int>& received_signal);
 
 }  // namespace maf::cli

@@ -7,23 +7,22 @@
 
 namespace maf::cli {
 
-int crazyflie_sim_command(const crazyflie_sim_options& o) {
+int crazyflie_sim_command(const crazyflie_sim_options& o, const std::atomic<int>& received_signal) {
     std::filesystem::create_directories(o.out);
-    auto recorder = std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv");
-    std::vector<std::unique_ptr<crazyflie::virtual_crazyflie>> drones;
+    std::vector<field::vec2> starts;
     for (unsigned i = 0; i < o.count; ++i) {
-        crazyflie::faults f{o.loss, o.latency_ms,
-                            std::find(o.without_deck.begin(), o.without_deck.end(), i) == o.without_deck.end()};
-        const double x = 0.5 * static_cast<double>(i);  // a row along +x, half a metre apart
-        drones.push_back(std::make_unique<crazyflie::virtual_crazyflie>(
-            o.port + static_cast<int>(i), crazyflie::true_state{x, 0, 0, 0}, f, i,
-            [recorder](const std::string& uri, double t, const crazyflie::true_state& s) { (*recorder)(uri, t, s); }));
-        fmt::print("virtual Crazyflie at {}{}\n", drones.back()->uri(),
-                   f.lighthouse_deck ? "" : " (no Lighthouse deck)");
+        starts.push_back({0.5 * static_cast<double>(i), 0});  // a row along +x, half a metre apart
+    }
+    const auto drones =
+        crazyflie::start_virtual_crazyflies(o.port, starts, {o.loss, o.latency_ms, true}, o.without_deck, 0,
+                                            std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv"));
+    for (std::size_t i = 0; i < drones.size(); ++i) {
+        const bool deck = std::find(o.without_deck.begin(), o.without_deck.end(), i) == o.without_deck.end();
+        fmt::print("virtual Crazyflie at {}{}\n", drones[i]->uri(), deck ? "" : " (no Lighthouse deck)");
     }
     fmt::print("true states in {}; Ctrl-C stops\n", (o.out / "crazyflie_sim.csv").string());
     std::fflush(stdout);
-    wait_for_stop_signal();
+    wait_for_stop_signal(received_signal);
     return 0;
 }
 

@@ -264,10 +264,12 @@ int main(int argc, char** argv) {
             return maf::cli::metrics_command(metrics_dir, threshold);
         }
         if (*view) {
-            return maf::cli::view_command(view_dir, view_host, view_port);
+            install_signal_handlers();
+            return maf::cli::view_command(view_dir, view_host, view_port, received_signal);
         }
         if (*cf_sim) {
-            return maf::cli::crazyflie_sim_command(cf);
+            install_signal_handlers();
+            return maf::cli::crazyflie_sim_command(cf, received_signal);
         }
         if (*plot) {
             return maf::cli::plot_command(plot_dir, plot_out);

@@ -1,6 +1,5 @@
 // `maf view RUN_DIR`: the viewer's page replaying a recorded run.
 
-#include <csignal>
 #include <thread>
 
 #include <fmt/format.h>
@@ -59,22 +58,16 @@ std::string replay_json(const record::recording& r) {
         .dump();
 }
 
-volatile std::sig_atomic_t stop_signal = 0;
-extern "C" void maf_cli_on_stop(int) {
-    stop_signal = 1;
-}
-
 }  // namespace
 
-void wait_for_stop_signal() {
-    std::signal(SIGINT, maf_cli_on_stop);
-    std::signal(SIGTERM, maf_cli_on_stop);
-    while (stop_signal == 0) {
+void wait_for_stop_signal(const std::atomic<int>& received_signal) {
+    while (received_signal.load() == 0) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
 }
 
-int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
+int view_command(const std::filesystem::path& run_dir, const std::string& host, int port,
+                 const std::atomic<int>& received_signal) {
     const record::recording rec = record::read_recording(run_dir);
     const std::string replay = replay_json(rec);
     viewer::routes r;
@@ -99,13 +92,13 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
         }
     };
     viewer::server s({host, port}, std::move(r));
-    if (host != "127.0.0.1" && host != "localhost" && host != "::1") {
+    if (!viewer::is_loopback(host)) {
         fmt::print(stderr, "maf view: listening on {}: anyone who can reach this machine can watch\n", host);
     }
     fmt::print("replaying {} ({} frames of {} agents): open {}\n", run_dir.string(), rec.frames.size(), rec.ids.size(),
                s.url());
     std::fflush(stdout);
-    wait_for_stop_signal();
+    wait_for_stop_signal(received_signal);
     return 0;
 }
 

@@ -316,15 +316,23 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
     }
 }
 
-void virtual_crazyflies::init(context& ctx) {
-    recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
-    for (std::size_t i = 0; i < starts_.size(); ++i) {
-        faults f = faults_;
-        f.lighthouse_deck = std::find(without_deck_.begin(), without_deck_.end(), i) == without_deck_.end();
-        drones_.push_back(std::make_unique<virtual_crazyflie>(
-            port_ + static_cast<int>(i), true_state{starts_[i].x, starts_[i].y, 0, 0}, f, ctx.seed() + i,
-            [r = recorder_](const std::string& uri, double t, const true_state& s) { (*r)(uri, t, s); }));
+std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
+    int port, const std::vector<field::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
+    std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder) {
+    std::vector<std::unique_ptr<virtual_crazyflie>> drones;
+    for (std::size_t i = 0; i < starts.size(); ++i) {
+        faults mine = f;
+        mine.lighthouse_deck = std::find(without_deck.begin(), without_deck.end(), i) == without_deck.end();
+        drones.push_back(std::make_unique<virtual_crazyflie>(
+            port + static_cast<int>(i), true_state{starts[i].x, starts[i].y, 0, 0}, mine, seed + i,
+            [recorder](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
     }
+    return drones;
+}
+
+void virtual_crazyflies::init(context& ctx) {
+    drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(),
+                                       std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv"));
     ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
                    port_ + static_cast<int>(starts_.size()) - 1);
 }

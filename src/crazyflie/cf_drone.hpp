@@ -96,6 +96,12 @@ private:
     std::chrono::steady_clock::time_point flushed_;
 };
 
+/// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, all recorded by
+/// `recorder`; those whose index is in `without_deck` lack the Lighthouse deck.
+[[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
+    int port, const std::vector<field::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
+    std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder);
+
 /// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], and faults: `loss`,
 /// `latency_ms`, `without_deck` [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
 /// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv. They
@@ -118,7 +124,6 @@ private:
     faults faults_;
     std::vector<std::size_t> without_deck_;
     std::vector<drop> drops_;
-    std::shared_ptr<sim_recorder> recorder_;
     std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
 };
 

@@ -304,6 +304,10 @@ int server::port() const noexcept {
     return impl_->port;
 }
 
+bool is_loopback(const std::string& host) {
+    return host == "127.0.0.1" || host == "localhost" || host == "::1";
+}
+
 std::string server::url() const {
     const std::string& host = impl_->options.host;
     const bool any = host == "0.0.0.0" || host == "::";

@@ -68,6 +68,9 @@ private:
     std::unique_ptr<impl> impl_;
 };
 
+/// 127.0.0.1, localhost or ::1: an address only this machine reaches.
+[[nodiscard]] bool is_loopback(const std::string& host);
+
 /// The page (HTML with its script and style inline), built into maf.
 [[nodiscard]] const std::string& page();
 

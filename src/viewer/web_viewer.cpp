@@ -12,14 +12,6 @@
 
 namespace maf::viewer {
 
-namespace {
-
-bool loopback(const std::string& host) {
-    return host == "127.0.0.1" || host == "localhost" || host == "::1";
-}
-
-}  // namespace
-
 web_viewer::web_viewer(component_args& args) {
     auto& c = args.config;
     options_.host = c.optional<std::string>("host", "127.0.0.1");
@@ -36,7 +28,7 @@ void web_viewer::init(context& ctx) {
     if (const json resolved = json::parse(config, nullptr, false); resolved.is_object()) {
         experiment_ = resolved.value("/run/name"_json_pointer, experiment_);
     }
-    if (!loopback(options_.host)) {
+    if (!is_loopback(options_.host)) {
         ctx.log().warn(
             "WebViewer listens on {}: anyone who can reach this machine can watch the run and "
             "drive its keyboard agents",
