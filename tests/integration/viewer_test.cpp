@@ -6,7 +6,6 @@
 #include <httplib.h>
 
 #include <map>
-#include <sstream>
 
 #include "support.hpp"
 
@@ -23,17 +22,9 @@ struct row {
 };
 
 std::vector<row> rows_of(const std::filesystem::path& positions, const std::string& agent) {
-    std::istringstream in(read_file(positions));
-    std::string line;
-    std::getline(in, line);
     std::vector<row> out;
-    while (std::getline(in, line)) {
-        std::vector<std::string> f;
-        std::stringstream fields(line);
-        for (std::string v; std::getline(fields, v, ',');) {
-            f.push_back(v);
-        }
-        if (f.size() == 6 && f[1] == agent) {
+    for (const auto& f : csv_rows(positions, "time_s,agent_id,x,y,z,action")) {
+        if (f[1] == agent) {
             out.push_back({std::stod(f[0]), std::stod(f[2]), std::stod(f[3]), f[5]});
         }
     }

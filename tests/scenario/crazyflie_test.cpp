@@ -7,7 +7,6 @@
 #include <signal.h>
 
 #include <map>
-#include <sstream>
 
 #include "support.hpp"
 
@@ -25,20 +24,9 @@ struct sim_row {
 
 /// Each drone's rows of crazyflie_sim.csv, in time order.
 std::map<std::string, std::vector<sim_row>> sim_rows(const std::filesystem::path& file) {
-    std::istringstream in(read_file(file));
-    std::string line;
-    std::getline(in, line);
-    EXPECT_EQ(line, "time_s,uri,x,y,z,yaw,flying,locked");
     std::map<std::string, std::vector<sim_row>> out;
-    while (std::getline(in, line)) {
-        std::vector<std::string> f;
-        std::stringstream fields(line);
-        for (std::string v; std::getline(fields, v, ',');) {
-            f.push_back(v);
-        }
-        if (f.size() == 8) {
-            out[f[1]].push_back({std::stod(f[0]), std::stod(f[4]), f[6] == "1", f[7] == "1"});
-        }
+    for (const auto& f : csv_rows(file, "time_s,uri,x,y,z,yaw,flying,locked")) {
+        out[f[1]].push_back({std::stod(f[0]), std::stod(f[4]), f[6] == "1", f[7] == "1"});
     }
     return out;
 }

@@ -57,6 +57,32 @@ std::string read_file(const std::filesystem::path& file) {
     return s.str();
 }
 
+std::vector<std::vector<std::string>> csv_rows(const std::filesystem::path& file, const std::string& header) {
+    const auto split = [](const std::string& line) {
+        std::vector<std::string> fields;
+        std::stringstream in(line);
+        for (std::string v; std::getline(in, v, ',');) {
+            fields.push_back(v);
+        }
+        return fields;
+    };
+    std::istringstream in(read_file(file));
+    std::string line;
+    std::getline(in, line);
+    if (line != header) {
+        throw std::runtime_error(file.string() + " starts with \"" + line + "\", expected \"" + header + "\"");
+    }
+    const std::size_t columns = split(header).size();
+    std::vector<std::vector<std::string>> rows;
+    while (std::getline(in, line)) {
+        auto fields = split(line);
+        if (fields.size() == columns) {
+            rows.push_back(std::move(fields));
+        }
+    }
+    return rows;
+}
+
 child_process::child_process(const std::vector<std::string>& args, const std::filesystem::path& cwd)
     : out_file_(io_.path() / "stdout"), err_file_(io_.path() / "stderr") {
     std::vector<char*> argv;

@@ -38,6 +38,10 @@ private:
 };
 
 [[nodiscard]] std::string read_file(const std::filesystem::path& file);
+/// The rows of a CSV record whose first line must be `header` (else std::runtime_error), split at commas;
+/// rows with another number of fields than the header (a last line cut short) are left out.
+[[nodiscard]] std::vector<std::vector<std::string>> csv_rows(const std::filesystem::path& file,
+                                                             const std::string& header);
 
 /// A child process with its standard output and error captured in files.
 class child_process {
