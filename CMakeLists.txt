@@ -5,9 +5,12 @@ option(MAF_WERROR "Treat compiler warnings as errors" OFF)
 option(MAF_BUILD_TESTS "Build the test suite" ON)
 option(MAF_BUILD_EXAMPLES "Build the example plugin" ON)
 option(MAF_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+set(MAF_SANITIZE "" CACHE STRING "Build with sanitizers: address (ASan and UBSan) or thread (TSan); empty for none")
+set_property(CACHE MAF_SANITIZE PROPERTY STRINGS "" address thread)
 
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(fmt REQUIRED)
@@ -20,13 +23,12 @@ pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(libusb REQUIRED IMPORTED_TARGET libusb-1.0)
 find_package(Threads REQUIRED)
 
-# Warning flags travel with targets, not with the directory.
-add_library(maf_warnings INTERFACE)
-target_compile_options(maf_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
-                                              $<$<BOOL:${MAF_WERROR}>:-Werror>)
+include(cmake/maf_targets.cmake)
 
+# The libraries, by layer: the SDK, the runtime, one library per domain (src/); the composition root and the
+# command line (apps/).
 add_subdirectory(src)
-add_subdirectory(apps/maf)
+add_subdirectory(apps)
 if(MAF_BUILD_EXAMPLES)
   add_subdirectory(examples/plugin)
 endif()
@@ -37,3 +39,4 @@ if(MAF_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+include(cmake/install.cmake)

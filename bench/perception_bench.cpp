@@ -3,7 +3,7 @@
 
 #include <vector>
 
-#include "field/field.hpp"
+#include "swarm/field.hpp"
 
 namespace {
 

@@ -1,9 +1,13 @@
+# The tests mirror src/: unit tests of pure code per library, integration tests of the real maf binary with
+# real redis-server processes, scenario tests that judge small experiments by their outcome, the viewer in a
+# real Chromium, fuzzers and the install. Every test carries a label: `ctest -L unit` runs in seconds.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_library(maf_test_support STATIC support/support.cpp)
 target_include_directories(maf_test_support PUBLIC support)
-target_link_libraries(maf_test_support PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::hiredis maf_warnings)
+target_link_libraries(maf_test_support PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::hiredis maf_warnings
+                                                                                     maf_sanitizers)
 target_compile_features(maf_test_support PUBLIC cxx_std_20)
 target_compile_definitions(maf_test_support PRIVATE
   MAF_TEST_BINARY="$<TARGET_FILE:maf>"
@@ -13,34 +17,41 @@ add_dependencies(maf_test_support maf maf_example_plugin)
 
 # A shared library without maf's entry points, to test the loader's error.
 add_library(maf_not_a_plugin MODULE runtime/not_a_plugin.cpp)
+target_link_libraries(maf_not_a_plugin PRIVATE maf_sanitizers)
 # Components that fail, stop the run or hang on purpose.
 add_library(maf_test_components MODULE integration/test_components_plugin.cpp)
-target_link_libraries(maf_test_components PRIVATE maf_internal maf_warnings)
+target_link_libraries(maf_test_components PRIVATE maf::sdk maf_warnings maf_sanitizers)
 
-function(maf_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE maf_internal maf_test_support GTest::gtest_main PkgConfig::hiredis maf_warnings)
+# maf_test(NAME LABEL SOURCES... [LIBS libs...]): a GoogleTest program whose tests carry LABEL.
+function(maf_test name label)
+  cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ${arg_LIBS} maf_test_support GTest::gtest_main maf_warnings maf_sanitizers)
   target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>"
                                               MAF_TEST_COMPONENTS="$<TARGET_FILE:maf_test_components>")
   add_dependencies(${name} maf_not_a_plugin maf_test_components)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS ${label})
 endfunction()
 
-# Unit tests of pure code, mirroring src/.
-maf_test(runtime_tests runtime/config_test.cpp runtime/experiment_test.cpp runtime/registry_test.cpp
-                       runtime/scheduler_test.cpp)
-maf_test(comm_tests comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp)
-maf_test(sim_tests sim/hello_world_test.cpp sim/spatial_grid_test.cpp)
-maf_test(field_tests field/field_test.cpp)
-maf_test(control_tests control/keyboard_test.cpp)
-maf_test(viewer_tests viewer/encoding_test.cpp)
-maf_test(crazyflie_tests crazyflie/crtp_test.cpp crazyflie/client_test.cpp)
-# Integration and scenario tests: the real maf binary, real redis-server processes.
-maf_test(integration_tests integration/cli_test.cpp integration/hello_world_test.cpp integration/process_test.cpp
-                           integration/failure_test.cpp integration/viewer_test.cpp)
-target_link_libraries(integration_tests PRIVATE PkgConfig::httplib)
+# Unit tests, one program per library.
+maf_test(sdk_tests unit sdk/config_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/scheduler_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(comm_tests unit comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp LIBS maf::runtime
+                                                                                                 PkgConfig::hiredis)
+maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
+                          swarm/controllers_test.cpp swarm/placement_test.cpp
+         LIBS maf::swarm maf::runtime)
+maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp LIBS maf::record)
+maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
+maf_test(viewer_tests unit viewer/encoding_test.cpp LIBS maf::viewer maf::swarm)
+maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
+# Integration tests: the real maf binary, real redis-server processes, plugins.
+maf_test(integration_tests integration integration/cli_test.cpp integration/hello_world_test.cpp
+                                       integration/process_test.cpp integration/failure_test.cpp
+                                       integration/viewer_test.cpp integration/plugin_test.cpp
+         LIBS PkgConfig::httplib)
 # Scenario tests: small experiments judged by their outcome.
-maf_test(scenario_tests scenario/hypotheses_test.cpp scenario/crazyflie_test.cpp)
+maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/crazyflie_test.cpp)
 
 # One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
 find_program(MAF_CLANG_FORMAT clang-format)
@@ -48,8 +59,17 @@ if(MAF_CLANG_FORMAT)
   file(GLOB_RECURSE maf_formatted_sources CONFIGURE_DEPENDS
        ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/src/*.[ch]pp ${PROJECT_SOURCE_DIR}/apps/*.[ch]pp
        ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp ${PROJECT_SOURCE_DIR}/bench/*.[ch]pp ${PROJECT_SOURCE_DIR}/examples/*.[ch]pp)
+  list(FILTER maf_formatted_sources EXCLUDE REGEX "/node_modules/")
   add_test(NAME style.clang_format COMMAND ${MAF_CLANG_FORMAT} --dry-run --Werror ${maf_formatted_sources})
+  set_tests_properties(style.clang_format PROPERTIES LABELS unit)
 endif()
+
+# The install: cmake --install into a prefix, the example plugin built out of tree against it with
+# find_package(maf), and an experiment that loads it run by the installed maf.
+add_test(NAME install.find_package
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/find_package_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/install-test)
+set_tests_properties(install.find_package PROPERTIES LABELS integration TIMEOUT 300)
 
 # The web viewer in a real headless Chromium (Debian's chromium, driven by playwright-core from npm;
 # scripts/setup installs both). Screenshots and plots land in test-artefacts/.
@@ -57,11 +77,11 @@ find_program(MAF_NODE node REQUIRED)
 add_test(NAME browser.viewer
          COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_test.mjs --maf $<TARGET_FILE:maf>
                  --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
-set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS browser)
 
 # Fuzzing (libFuzzer, clang's address and undefined-behaviour sanitizers): the CRTP decoder and the virtual
 # Crazyflie's packet handler, 60 s each from a corpus of valid packets (scripts/fuzz).
 foreach(target crtp sim)
   add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 60 ${CMAKE_BINARY_DIR}/fuzz)
-  set_tests_properties(fuzz.${target} PROPERTIES TIMEOUT 300)
+  set_tests_properties(fuzz.${target} PROPERTIES TIMEOUT 300 LABELS fuzz)
 endforeach()

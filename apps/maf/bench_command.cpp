@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "field/field.hpp"
+#include "swarm/field.hpp"
 #include "maf/registry.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
@@ -35,8 +35,6 @@ double median_us(int repetitions, int batch, F&& f) {
     std::nth_element(means.begin(), means.begin() + static_cast<std::ptrdiff_t>(means.size() / 2), means.end());
     return means[means.size() / 2];
 }
-
-}  // namespace
 
 int bench_perception(int repetitions) {
     using namespace field;
@@ -64,7 +62,7 @@ int bench_perception(int repetitions) {
     return 0;
 }
 
-int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
+int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
     using nlohmann::json;
     const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
     const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
@@ -89,8 +87,6 @@ int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned th
                                      {"record_field", !decision_only},
                                      {"publish_field", false}}},
                                    {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
-    registry reg;
-    register_builtins(reg);
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-bench-XXXXXX").string();
     if (mkdtemp(pattern.data()) == nullptr) {
         throw std::runtime_error("cannot make a temporary directory for the benchmark run");
@@ -120,6 +116,35 @@ int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned th
                    {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
     std::cout << out.dump(2) << '\n';
     return 0;
+}
+
+}  // namespace
+
+void add_bench_commands(CLI::App& app, registry& reg, int& status) {
+    struct options {
+        int repetitions = 15;
+        unsigned agents = 1000;
+        unsigned ticks = 50;
+        bool decision_only = false;
+        unsigned threads = 0;
+    };
+    auto o = std::make_shared<options>();
+    auto* bench = app.add_subcommand("bench", "measure speed");
+    bench->require_subcommand(1);
+    auto* perception = bench->add_subcommand("perception", "median times of one perception step, as JSON");
+    perception->add_option("--repetitions", o->repetitions, "batches to take the median of")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000));
+    perception->callback([o, &status] { status = bench_perception(o->repetitions); });
+
+    auto* swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
+    swarm->add_option("--agents", o->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_option("--ticks", o->ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_flag("--decision-only", o->decision_only, "decide from pooled values without building fields");
+    swarm->add_option("--threads", o->threads, "threads (default: one per core)");
+    swarm->callback([o, &reg, &status] {
+        status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads);
+    });
 }
 
 }  // namespace maf::cli

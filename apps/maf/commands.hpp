@@ -1,5 +1,7 @@
 #pragma once
-// Subcommands of maf beyond run/validate/plugins, each taking its parsed options.
+// The subcommands of maf. Each `add_*` declares its subcommand and options on `app`; its callback runs the
+// command and leaves maf's exit status in `status`. Errors are thrown: config_error (exit 2) or another
+// std::exception (exit 1), reported by main.
 
 #include <atomic>
 #include <cstdint>
@@ -7,42 +9,43 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
+#include "maf/registry.hpp"
+
 namespace maf::cli {
+
+/// `maf run`, `maf validate`, `maf plugins` and the hidden `maf worker` of Process workers, with the classes
+/// of `reg`.
+void add_run_commands(CLI::App& app, registry& reg, int& status);
 
 /// `maf field SCENARIO.json [--reference] [--png FILE]`: the field, its 3x3 pooling and the action, as JSON
 /// on stdout; with `png`, also a heatmap (for a file of cases, FILE gets the case number before .png).
-int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png);
+void add_field_command(CLI::App& app, int& status);
 
 /// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
-int metrics_command(const std::filesystem::path& run_dir, double threshold);
+void add_metrics_command(CLI::App& app, int& status);
 
 /// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
-int bench_perception(int repetitions);
-
 /// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
-int bench_swarm(unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
+void add_bench_commands(CLI::App& app, registry& reg, int& status);
 
 /// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
-int view_command(const std::filesystem::path& run_dir, const std::string& host, int port,
-                 const std::atomic<int>& received_signal);
+void add_view_command(CLI::App& app, int& status);
 
 /// `maf plot RUN_DIR [--out DIR]`: trajectories.png and .svg, and a contact sheet per recorded field.
-int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out);
+void add_plot_command(CLI::App& app, int& status);
 
-/// Returns once `received_signal` (set by maf's SIGINT and SIGTERM handler) is set: for the commands that
-/// serve until stopped.
-void wait_for_stop_signal(const std::atomic<int>& received_signal);
-
-struct crazyflie_sim_options {
-    int port = 19850;
-    unsigned count = 1;
-    std::filesystem::path out = ".";
-    double loss = 0;
-    double latency_ms = 0;
-    std::vector<std::size_t> without_deck;
-};
 /// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.
-int crazyflie_sim_command(const crazyflie_sim_options& options, const std::atomic<int>& received_signal);
+void add_crazyflie_sim_command(CLI::App& app, int& status);
+
+/// Handles SIGINT and SIGTERM from now on by recording the signal (see `received_signal`).
+void install_signal_handlers();
+/// The signal that arrived (0: none yet), set by the handlers: the one piece of process-wide state that
+/// POSIX signal delivery requires.
+[[nodiscard]] const std::atomic<int>& received_signal();
+/// Returns once SIGINT or SIGTERM arrived: for the commands that serve until stopped.
+void wait_for_stop_signal();
 
 }  // namespace maf::cli

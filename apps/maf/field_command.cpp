@@ -3,19 +3,18 @@
 #include <iostream>
 
 #include "commands.hpp"
-#include "field/field.hpp"
+#include "swarm/field.hpp"
 #include "maf/config.hpp"
 #include "record/field_png.hpp"
-#include "record/metrics.hpp"
 #include "runtime/experiment.hpp"
-#include "sim/swarm.hpp"
+#include "swarm/readers.hpp"
 
 namespace maf::cli {
 
 namespace {
 
-std::vector<field::vec2> read_points(config_reader& r, std::string_view key) {
-    std::vector<field::vec2> out;
+std::vector<swarm::vec2> read_points(config_reader& r, std::string_view key) {
+    std::vector<swarm::vec2> out;
     const json* list = r.raw(key);
     if (list == nullptr) {
         return out;
@@ -31,7 +30,7 @@ std::vector<field::vec2> read_points(config_reader& r, std::string_view key) {
     return out;
 }
 
-field::vec2 read_center(config_reader& r) {
+swarm::vec2 read_center(config_reader& r) {
     const json* p = r.raw("center");
     if (p == nullptr) {
         throw config_error(r.path_of("center"), "required key is missing");
@@ -49,10 +48,10 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     const auto points = read_points(r, "points_of_interest");
     field::params p = swarm::read_perception(r);
     const auto pooling = r.optional<std::string>("pooling", "sum");
-    const auto reward = field::parse_reward(pooling);
+    const auto reward = swarm::parse_reward(pooling);
     r.check(reward.has_value(), "pooling", "expected sum, avg, min or max");
     p.pooling = *reward;
-    const field::limits limits = swarm::read_limits(r, "space_limit");
+    const swarm::limits limits = swarm::read_rect(r.object("space_limit"), swarm::limits{});
     const field::scene s{read_center(r), neighbours, points, limits};
     for (const auto* expected : {"field", "pooled_sum", "action"}) {
         static_cast<void>(r.raw(expected));  // a golden case carries its expected outputs: accepted, ignored
@@ -60,7 +59,7 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     r.finish();
 
     std::vector<float> values(static_cast<std::size_t>(p.size) * p.size);
-    field::pooled g{};
+    swarm::pooled g{};
     if (reference) {
         const auto f = field::reference_field(s, p);
         std::copy(f.begin(), f.end(), values.begin());
@@ -83,10 +82,12 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     for (int i = 0; i < 3; ++i) {
         pooled.push_back({g[3 * i], g[3 * i + 1], g[3 * i + 2]});
     }
-    return {{"field", rows}, {"pooled_" + pooling, pooled}, {"action", field::to_string(field::decide(g))}};
+    return {{"field", rows}, {"pooled_" + pooling, pooled}, {"action", swarm::to_string(field::decide(g))}};
 }
 
 }  // namespace
+
+namespace {
 
 int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png) {
     const json doc = read_json_file(scenario);
@@ -109,9 +110,22 @@ int field_command(const std::filesystem::path& scenario, bool reference, const s
     return 0;
 }
 
-int metrics_command(const std::filesystem::path& run_dir, double threshold) {
-    std::cout << record::run_metrics(run_dir, threshold).dump(2) << '\n';
-    return 0;
+}  // namespace
+
+void add_field_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path scenario;
+        bool reference = false;
+        std::filesystem::path png;
+    };
+    auto o = std::make_shared<options>();
+    auto* field = app.add_subcommand("field", "what an agent perceives in a scenario: field, 3x3 pooling and action");
+    field->add_option("scenario", o->scenario, "a scenario, or {\"cases\": [...]}, in the golden file's schema")
+        ->required()
+        ->check(CLI::ExistingFile);
+    field->add_flag("--reference", o->reference, "use the plain reference implementation instead of the fast path");
+    field->add_option("--png", o->png, "also write a heatmap with the 3x3 grid and the chosen action");
+    field->callback([o, &status] { status = field_command(o->scenario, o->reference, o->png); });
 }
 
 }  // namespace maf::cli

@@ -1,7 +1,5 @@
 // `maf view RUN_DIR`: the viewer's page replaying a recorded run.
 
-#include <thread>
-
 #include <fmt/format.h>
 
 #include "commands.hpp"
@@ -18,7 +16,7 @@ using nlohmann::json;
 /// The whole recording in the viewer's encoding: every frame's positions aligned with `ids` (an agent
 /// missing from a frame keeps its last position).
 std::string replay_json(const record::recording& r) {
-    std::vector<field::vec2> last(r.ids.size());
+    std::vector<swarm::vec2> last(r.ids.size());
     std::vector<std::string> last_action(r.ids.size(), "STOP");
     std::vector<bool> seen(r.ids.size(), false);
     for (const auto& f : r.frames) {  // before its first sample an agent shows where it first appears
@@ -58,16 +56,7 @@ std::string replay_json(const record::recording& r) {
         .dump();
 }
 
-}  // namespace
-
-void wait_for_stop_signal(const std::atomic<int>& received_signal) {
-    while (received_signal.load() == 0) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-}
-
-int view_command(const std::filesystem::path& run_dir, const std::string& host, int port,
-                 const std::atomic<int>& received_signal) {
+int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
     const record::recording rec = record::read_recording(run_dir);
     const std::string replay = replay_json(rec);
     viewer::routes r;
@@ -98,8 +87,32 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
     fmt::print("replaying {} ({} frames of {} agents): open {}\n", run_dir.string(), rec.frames.size(), rec.ids.size(),
                s.url());
     std::fflush(stdout);
-    wait_for_stop_signal(received_signal);
+    wait_for_stop_signal();
     return 0;
+}
+
+}  // namespace
+
+void add_view_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path run_dir;
+        std::string host = "127.0.0.1";
+        int port = 8080;
+    };
+    auto o = std::make_shared<options>();
+    auto* view = app.add_subcommand("view", "replay a recorded run in the viewer's page, in a browser");
+    view->add_option("run_dir", o->run_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    view->add_option("--port", o->port, "port to serve on (0: any free one)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 65535));
+    view->add_option("--host", o->host, "address to serve on; other than loopback, anyone can connect")
+        ->capture_default_str();
+    view->callback([o, &status] {
+        install_signal_handlers();
+        status = view_command(o->run_dir, o->host, o->port);
+    });
 }
 
 }  // namespace maf::cli

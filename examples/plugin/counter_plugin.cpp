@@ -1,5 +1,7 @@
 // An example maf plugin: CounterAgent counts with the step its CounterController chooses and records
-// each value in counter_<agent_id>.csv. Build it as a shared library and list it in an experiment:
+// each value in counter_<agent_id>.csv; HomingController (homing_controller.cpp) flies a swarm drone home.
+// Build it as a shared library (against an installed maf: find_package(maf), link maf::sdk) and list it
+// in an experiment:
 //   "plugins": ["path/to/libmaf_example_plugin.so"]
 
 #include <cstdint>
@@ -8,6 +10,8 @@
 #include <fmt/format.h>
 
 #include <maf/plugin.hpp>
+
+#include "example_plugin.hpp"
 
 namespace {
 
@@ -66,4 +70,5 @@ private:
 MAF_PLUGIN(registry) {
     registry.add<counter_agent>("CounterAgent", "example plugin agent: counts by its controller's increments");
     registry.add<counter_controller>("CounterController", "example plugin controller: a fixed increment up to a limit");
+    register_homing_controller(registry);
 }

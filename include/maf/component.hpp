@@ -9,8 +9,11 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 #include <string_view>
+#include <typeindex>
+#include <utility>
 
 #include <spdlog/logger.h>
 
@@ -28,24 +31,93 @@ struct tick {
     [[nodiscard]] double seconds() const noexcept { return std::chrono::duration<double>(now).count(); }
 };
 
-/// What the runtime gives a component: its communicator, run directory, log, seed and identity.
+/// Who a component is in its run, as the runtime tells it.
+struct component_identity {
+    std::string id;          ///< what it publishes under: an agent's `agent_id`, else its config path
+    std::string name;        ///< for messages: `agents[0] (HelloWorldAgent "A")`
+    std::string experiment;  ///< the experiment's name (`run.name`, by default the config file's stem)
+    std::chrono::nanoseconds period{};  ///< between its steps: its config's `delay` or its class's default
+    std::uint64_t seed = 0;  ///< from the run's seed and its place in the config: reproducible per component
+};
+
+/// Objects of one run keyed by name, made by the first component that asks and handed to the others.
+/// `shared_values` and `run_services` are its two uses.
+template <class Pointee>
+class keyed_store {
+public:
+    /// The object under `key`, made by `make()` (a `std::shared_ptr<T>` or something convertible to it) if
+    /// there is none yet. Asking for one key with two types is a programming error (std::logic_error).
+    template <class T, class F>
+    [[nodiscard]] std::shared_ptr<T> get(const std::string& key, F&& make) {
+        const std::lock_guard lock(mutex_);
+        auto& slot = values_[key];
+        if (!slot.value) {
+            slot = {std::shared_ptr<T>(make()), typeid(T)};
+        } else if (slot.type != typeid(T)) {
+            throw std::logic_error("\"" + key + "\" holds another type than the one asked for");
+        }
+        return std::static_pointer_cast<T>(slot.value);
+    }
+
+private:
+    struct slot_type {
+        std::shared_ptr<Pointee> value;
+        std::type_index type = typeid(void);
+    };
+    std::mutex mutex_;
+    std::map<std::string, slot_type, std::less<>> values_;
+};
+
+/// Immutable values that the components of one run share, built once by the first that asks (the
+/// perception's lookup tables for ten thousand drones, a placement's positions). Owned by the runtime,
+/// not process-wide; available from construction on, so `maf validate` builds them too.
+class shared_values {
+public:
+    template <class T, class F>
+    [[nodiscard]] std::shared_ptr<const T> get(const std::string& key, F&& make) {
+        return store_.get<const T>(key, std::forward<F>(make));
+    }
+
+private:
+    keyed_store<const void> store_;
+};
+
+/// Mutable objects that live for one run of one process and serve several components (the Crazyradio
+/// dongles, the fleet that lands every Crazyflie at once). Reached from `init` on through the context;
+/// each service is thread-safe itself, since components call it concurrently.
+class run_services {
+public:
+    template <class T, class F>
+    [[nodiscard]] std::shared_ptr<T> get(const std::string& key, F&& make) {
+        return store_.get<T>(key, std::forward<F>(make));
+    }
+
+private:
+    keyed_store<void> store_;
+};
+
+/// What the runtime gives a component from `init` on: its communicator, run directory, log, identity and
+/// the run's services. The context outlives the component's `shutdown`.
 class context {
 public:
     using stop_function = std::function<void(std::string_view reason)>;
 
-    context(communicator& comm, std::filesystem::path run_dir, std::shared_ptr<spdlog::logger> log, std::uint64_t seed,
-            std::string id, std::string name, stop_function stop);
+    context(communicator& comm, std::filesystem::path run_dir, std::shared_ptr<spdlog::logger> log,
+            component_identity who, run_services& services, stop_function stop);
 
     [[nodiscard]] communicator& comm() const noexcept { return *comm_; }
     /// Where records go; exists before `init`.
     [[nodiscard]] const std::filesystem::path& run_dir() const noexcept { return run_dir_; }
     [[nodiscard]] spdlog::logger& log() const noexcept { return *log_; }
-    /// Derived from the run's seed and the component's place in the config: reproducible per component.
-    [[nodiscard]] std::uint64_t seed() const noexcept { return seed_; }
-    /// The id it publishes under (an agent's `agent_id`, else its config path such as `environments[0]`).
-    [[nodiscard]] const std::string& id() const noexcept { return id_; }
-    /// For messages: `agents[0] (HelloWorldAgent "A")`.
-    [[nodiscard]] const std::string& name() const noexcept { return name_; }
+    /// The same logger, for components that hand it to threads of their own.
+    [[nodiscard]] const std::shared_ptr<spdlog::logger>& log_ptr() const noexcept { return log_; }
+    [[nodiscard]] std::uint64_t seed() const noexcept { return who_.seed; }
+    [[nodiscard]] const std::string& id() const noexcept { return who_.id; }
+    [[nodiscard]] const std::string& name() const noexcept { return who_.name; }
+    [[nodiscard]] const std::string& experiment() const noexcept { return who_.experiment; }
+    [[nodiscard]] std::chrono::nanoseconds period() const noexcept { return who_.period; }
+    [[nodiscard]] double period_s() const noexcept { return std::chrono::duration<double>(who_.period).count(); }
+    [[nodiscard]] run_services& services() const noexcept { return *services_; }
     /// Ends the whole experiment (e.g. an agent whose `total_time` is over).
     void request_stop(std::string_view reason) const { stop_(reason); }
     /// Writes one line to standard output, whole even when other components print at once.
@@ -55,14 +127,27 @@ private:
     communicator* comm_;
     std::filesystem::path run_dir_;
     std::shared_ptr<spdlog::logger> log_;
-    std::uint64_t seed_;
-    std::string id_;
-    std::string name_;
+    component_identity who_;
+    run_services* services_;
     stop_function stop_;
 };
 
-/// Lifecycle of everything the runtime steps. Constructors only parse configuration (so that
-/// `maf validate` can build and discard components); side effects belong in `init`.
+/// Lifecycle of everything the runtime steps.
+///
+/// - The constructor only reads the configuration (through `component_args`) and checks it: `maf validate`
+///   builds every component once and discards it, so a constructor must not open files, sockets or threads.
+///   A config mistake is a `config_error` (exit status 2, nothing started).
+/// - `init` runs once, before any component's first step, on the thread that starts the run; side effects
+///   (files, connections, threads) start here. An exception fails the run: no component steps, and
+///   `shutdown` is called on the components whose `init` succeeded, then none other.
+/// - `step` runs at the component's period (`context::period`). The runtime never runs two steps of one
+///   component at once, but different components step concurrently on a thread pool, and one component's
+///   steps may run on different threads: keep state in the component, share it only through the
+///   communicator or a thread-safe service. An exception fails the run, which then stops.
+/// - `shutdown` runs once, after the last step (also when the run stops early, on Ctrl-C, a failure or
+///   `request_stop`), for every component whose `init` succeeded; flush records here. An exception in it is
+///   reported and fails the run, and the other components still shut down.
+/// - The destructor runs after every component's `shutdown`.
 class component {
 public:
     component() = default;
@@ -85,7 +170,9 @@ class environment : public component {};
 /// Reads the shared state and records or shows it.
 class log_handler : public component {};
 
-/// Pure decision logic. Concrete controllers derive from `controller_of`.
+/// Pure decision logic. Concrete controllers derive from `controller_of`; their constructor reads the
+/// controller's `params.config` (a `config_reader&`). The agent that owns a controller calls it from its own
+/// `init` and `step`, so a controller is never called from two threads at once.
 class controller {
 public:
     controller() = default;
@@ -107,34 +194,25 @@ public:
     [[nodiscard]] virtual Action predict(const Input& input) = 0;
 };
 
-/// Immutable values that the components of one run share, built once by the first that asks
-/// (lookup tables for ten thousand agents of one kind, say). Owned by the runtime, not process-wide.
-class shared_values {
-public:
-    template <class T, class F>
-    [[nodiscard]] std::shared_ptr<const T> get(const std::string& key, F&& make) {
-        const std::lock_guard lock(mutex_);
-        auto& slot = values_[key];
-        if (!slot) {
-            slot = std::shared_ptr<const T>(make());
-        }
-        return std::static_pointer_cast<const T>(slot);
-    }
-
-private:
-    std::mutex mutex_;
-    std::map<std::string, std::shared_ptr<const void>> values_;
+/// Which copy of its config entry a component is: an entry with `"count": N` makes N components, and the
+/// runtime replaces `{i}` in its `agent_id` by the index. Position rules and the like are the component's.
+struct copy_info {
+    std::size_t index = 0;
+    std::size_t count = 1;
+    std::string entry;  ///< the entry's config path, the same for every copy: `agents[0]`
 };
 
 /// What a component's constructor receives: its `params.config`, for agents the controller that
-/// `params.controller` describes, and the run's shared values.
+/// `params.controller` describes, the run's shared values, which copy of its entry it is and the run's seed.
 class component_args {
 public:
     component_args(config_reader& config, std::unique_ptr<controller> ctrl, std::string controller_path,
-                   std::string controller_class, shared_values& shared);
+                   std::string controller_class, shared_values& shared, copy_info copy, std::uint64_t run_seed);
 
     config_reader& config;
     shared_values& shared;
+    const copy_info copy;
+    const std::uint64_t run_seed;  ///< `run.seed`: the default seed of the component's random choices
 
     /// Takes the configured controller as a `C` (usually a `controller_of<...>`); a missing or
     /// incompatible controller is a config_error naming the controller's path.

@@ -105,7 +105,4 @@ private:
     std::vector<std::unique_ptr<library>> libraries_;
 };
 
-/// Registers maf's own classes (explicitly, so no linker can drop them).
-void register_builtins(registry& r);
-
 }  // namespace maf

@@ -24,7 +24,7 @@ std::size_t index_of(const std::vector<std::string>& names, const std::string& n
 }  // namespace
 
 cf_drone::cf_drone(component_args& args)
-    : controller_(args.take_controller<control::drone_controller>("a drone controller such as HillClimbingController")),
+    : controller_(args.take_controller<swarm::drone_controller>("a drone controller such as HillClimbingController")),
       uri_(args.config.required<std::string>("agent_id")),
       max_vel_(args.config.optional<double>("max_vel", 0.35)),
       default_height_(args.config.positive("default_height", 0.55)),
@@ -34,10 +34,7 @@ cf_drone::cf_drone(component_args& args)
       log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
       kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 2.0)),
-      senses_(args, *controller_),
-      fleet_(args.shared.get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); })),
-      radios_(args.shared.get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); })) {
-    static_cast<void>(args.config.positive("delay", default_delay_ms));  // the runtime steps it at this period
+      senses_(args, *controller_) {
     args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
                       fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
     args.config.check(
@@ -60,17 +57,17 @@ cf_drone::cf_drone(component_args& args)
     args.config.check(bytes <= 26, "log_variables", "at most 6 float variables fit in one log block");
 }
 
-void cf_drone::fleet::add(cf_drone* d) const {
+void cf_drone::fleet::add(cf_drone* d) {
     const std::lock_guard lock(mutex_);
     drones_.push_back(d);
 }
 
-void cf_drone::fleet::remove(cf_drone* d) const {
+void cf_drone::fleet::remove(cf_drone* d) {
     const std::lock_guard lock(mutex_);
     drones_.erase(std::remove(drones_.begin(), drones_.end(), d), drones_.end());
 }
 
-void cf_drone::fleet::land_all() const {
+void cf_drone::fleet::land_all() {
     const std::lock_guard lock(mutex_);
     for (auto* d : drones_) {
         d->land();
@@ -78,7 +75,9 @@ void cf_drone::fleet::land_all() const {
 }
 
 cf_drone::~cf_drone() {
-    fleet_->remove(this);
+    if (fleet_) {
+        fleet_->remove(this);
+    }
     land();
     if (pilot_.joinable()) {
         pilot_.join();
@@ -86,7 +85,9 @@ cf_drone::~cf_drone() {
 }
 
 void cf_drone::init(context& ctx) {
-    log_ = std::shared_ptr<spdlog::logger>(&ctx.log(), [](spdlog::logger*) {});
+    log_ = ctx.log_ptr();
+    fleet_ = ctx.services().get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); });
+    radios_ = ctx.services().get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); });
     fleet_->add(this);
     controller_->init(ctx);
     senses_.init(ctx, uri_);
@@ -236,9 +237,9 @@ void cf_drone::step(context& ctx, const tick& t) {
         land();
     }
     try {
-        senses_.perceive(ctx, {x, y}, published_at_.value_or(field::vec2{NAN, NAN}));
-        const field::action a = controller_->predict(senses_.observation({x, y}));
-        const field::vec2 d = field::direction(a, false);
+        senses_.perceive(ctx, {x, y}, published_at_.value_or(swarm::vec2{NAN, NAN}));
+        const swarm::action a = controller_->predict(senses_.observation({x, y}));
+        const swarm::vec2 d = swarm::direction(a, false);
         {
             const std::lock_guard lock(mutex_);
             command_vx_ = d.x * max_vel_;
@@ -248,9 +249,9 @@ void cf_drone::step(context& ctx, const tick& t) {
         state.x = x;
         state.y = y;
         state.z = z;
-        state.action = field::to_string(a);
+        state.action = swarm::to_string(a);
         senses_.publish(ctx, state);
-        published_at_ = field::vec2{x, y};
+        published_at_ = swarm::vec2{x, y};
     } catch (...) {
         land();  // an error in the agent's own code: down first, then report it
         throw;
@@ -317,7 +318,7 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
 }
 
 std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
-    int port, const std::vector<field::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
+    int port, const std::vector<swarm::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
     std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder) {
     std::vector<std::unique_ptr<virtual_crazyflie>> drones;
     for (std::size_t i = 0; i < starts.size(); ++i) {

@@ -81,7 +81,7 @@ private:
 
 }  // namespace
 
-std::unique_ptr<link> open_link(const std::string& uri, const radio_pool& radios) {
+std::unique_ptr<link> open_link(const std::string& uri, radio_pool& radios) {
     static const std::regex udp(R"(udp://([^:/]+):(\d{1,5}))");
     std::smatch m;
     if (std::regex_match(uri, m, udp)) {

@@ -19,7 +19,7 @@ namespace maf::crazyflie {
 
 namespace {
 
-// The minimum TOC of the spec: four log variables, two parameters.
+// The minimum TOC of docs/crazyflie-protocol.md: four log variables, two parameters.
 struct toc_entry {
     std::uint8_t type;
     const char* group;

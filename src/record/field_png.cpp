@@ -49,7 +49,7 @@ void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<c
 }
 
 void write_field_png(const std::filesystem::path& file, std::span<const float> field, int size,
-                     const field::pooled& pooled, field::action action, std::string_view title) {
+                     const swarm::pooled& pooled, swarm::action action, std::string_view title) {
     constexpr int cell = 6;
     constexpr int margin = 40;
     const int side = size * cell;
@@ -101,7 +101,7 @@ void write_field_png(const std::filesystem::path& file, std::span<const float> f
     cairo_set_font_size(c, 13);
     cairo_move_to(c, margin, margin * 1.6);
     const std::string subtitle =
-        fmt::format("action {}   range [{:.3g}, {:.3g}]   +x right, +y up", field::to_string(action), *lo, *hi);
+        fmt::format("action {}   range [{:.3g}, {:.3g}]   +x right, +y up", swarm::to_string(action), *lo, *hi);
     cairo_show_text(c, subtitle.c_str());
     cairo_move_to(c, margin, 2 * margin + side + margin * 0.7);
     cairo_show_text(c, "x: BACK ... FRONT");

@@ -5,9 +5,9 @@
 #include <fmt/format.h>
 
 #include "maf/registry.hpp"
-#include "record/csv.hpp"
+#include "maf/csv.hpp"
 #include "record/recording.hpp"
-#include "sim/swarm.hpp"
+#include "maf/swarm/drone.hpp"
 
 namespace maf::record {
 

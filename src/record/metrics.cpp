@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "field/field.hpp"
+#include "maf/swarm/geometry.hpp"
 #include "record/recording.hpp"
 
 namespace maf::record {
@@ -22,7 +22,7 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
         double poi_distance_sum = 0;
         std::size_t poi_samples = 0;
         std::size_t outside = 0;
-        std::optional<field::vec2> last;
+        std::optional<swarm::vec2> last;
     };
     std::map<std::string, agent_figures> agents;
     double min_distance = std::numeric_limits<double>::infinity();
@@ -35,7 +35,7 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
         while (poi_index + 1 < rec.points.size() && rec.points[poi_index + 1].first <= t) {
             ++poi_index;
         }
-        const std::vector<field::vec2>* poi =
+        const std::vector<swarm::vec2>* poi =
             poi_index < rec.points.size() && rec.points[poi_index].first <= t ? &rec.points[poi_index].second : nullptr;
         for (std::size_t i = 0; i < samples.size(); ++i) {
             const auto& s = samples[i].position;

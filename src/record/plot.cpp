@@ -74,8 +74,8 @@ void draw_trajectories(cairo_t* c, const recording& r) {
     cairo_paint(c);
     // The extent: the walls when known, else what was visited, with a margin.
     constexpr double inf = std::numeric_limits<double>::infinity();
-    field::limits b{inf, -inf, inf, -inf};
-    const auto grow = [&](const field::vec2& p) {
+    swarm::limits b{inf, -inf, inf, -inf};
+    const auto grow = [&](const swarm::vec2& p) {
         b = {std::min(b.x_min, p.x), std::max(b.x_max, p.x), std::min(b.y_min, p.y), std::max(b.y_max, p.y)};
     };
     if (r.limits) {
@@ -156,7 +156,7 @@ void draw_trajectories(cairo_t* c, const recording& r) {
         }
     }
 
-    std::vector<std::vector<field::vec2>> paths(r.ids.size());
+    std::vector<std::vector<swarm::vec2>> paths(r.ids.size());
     for (const auto& f : r.frames) {
         for (const auto& s : f.samples) {
             paths[s.agent].push_back(s.position);

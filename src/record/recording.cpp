@@ -104,7 +104,7 @@ recording read_recording(const std::filesystem::path& dir) {
                 const auto& c = env.value("params", json::object()).value("config", json::object());
                 if (c.contains("space_limit") && c["space_limit"].is_object()) {
                     const auto& l = c["space_limit"];
-                    r.limits = field::limits{l.value("x_min", -2.5), l.value("x_max", 1.5), l.value("y_min", -1.0),
+                    r.limits = swarm::limits{l.value("x_min", -2.5), l.value("x_max", 1.5), l.value("y_min", -1.0),
                                              l.value("y_max", 2.0)};
                     break;
                 }
@@ -133,7 +133,7 @@ recording read_recording(const std::filesystem::path& dir) {
 
     const auto poi = dir / "points_of_interest.csv";
     if (std::filesystem::exists(poi)) {
-        std::map<double, std::vector<field::vec2>> points;
+        std::map<double, std::vector<swarm::vec2>> points;
         for (const auto& row : read_csv(poi, "time_s,index,x,y")) {
             points[number(row[0], poi)].push_back({number(row[2], poi), number(row[3], poi)});
         }

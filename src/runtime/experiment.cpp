@@ -4,7 +4,6 @@
 #include <fstream>
 #include <functional>
 #include <map>
-#include <random>
 #include <set>
 #include <sstream>
 
@@ -16,12 +15,6 @@ namespace {
 
 constexpr std::array<std::pair<std::string_view, kind>, 3> component_sections{
     {{"environments", kind::environment}, {"agents", kind::agent}, {"log_handlers", kind::log_handler}}};
-
-struct field_position {
-    double x;
-    double y;
-    double z;
-};
 
 std::string index_path(std::string_view section, std::size_t i) {
     return fmt::format("{}[{}]", section, i);
@@ -139,73 +132,193 @@ std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std
     return {line, column};
 }
 
-bool has_position_rule(const json& config) {
-    const json& p = config.is_object() ? config.value("initial_position", json()) : json();
-    return p.is_object() && (p.contains("grid") || p.contains("uniform"));
+/// The id of copy `k` of an entry: `{i}` in the `agent_id` pattern replaced by k. An entry of more than one
+/// copy needs the `{i}`, so that its copies have different ids.
+std::string copy_id(const std::string& pattern, std::size_t k) {
+    std::string id = pattern;
+    for (auto at = id.find("{i}"); at != std::string::npos; at = id.find("{i}", at)) {
+        id.replace(at, 3, std::to_string(k));
+    }
+    return id;
 }
 
-/// The configs of `count` copies of one entry: `agent_id` with `{i}` replaced by 0 .. count-1, and an
-/// `initial_position` rule (`{"grid": {x_min, x_max, y_min, y_max}}`, or `{"uniform": {..., "seed"}}`)
-/// turned into each copy's position.
-std::vector<json> expand(const json& config, unsigned count, const std::string& path, std::uint64_t run_seed) {
-    const std::string config_path = path + ".params.config";
-    std::string pattern;
-    if (config.contains("agent_id") && config["agent_id"].is_string()) {
-        pattern = config["agent_id"].get<std::string>();
-        if (count > 1 && pattern.find("{i}") == std::string::npos) {
-            throw config_error(config_path + ".agent_id",
-                               fmt::format("with \"count\": {}, the id needs \"{{i}}\" (e.g. \"drone-{{i}}\")", count));
+/// Top-level communicators give the defaults, by class; the first is the default of the components that
+/// name none.
+struct communicator_defaults {
+    std::map<std::string, communicator_spec> by_class;
+    std::string first;
+};
+
+communicator_defaults read_communicators(config_reader& top) {
+    communicator_defaults d;
+    const json* list = top.raw("communicators");
+    if (list == nullptr) {
+        return d;
+    }
+    top.check(list->is_array(), "communicators", "expected an array, found " + describe(*list));
+    for (std::size_t i = 0; i < list->size(); ++i) {
+        config_reader entry((*list)[i], index_path("communicators", i));
+        const auto cls = entry.required<std::string>("class_name");
+        config_reader params = entry.object("params");
+        communicator_spec spec{cls, config_of(params), entry.path_of("params") + ".config"};
+        entry.finish();
+        if (d.first.empty()) {
+            d.first = cls;
+        }
+        d.by_class.emplace(cls, std::move(spec));
+    }
+    return d;
+}
+
+/// The communicator of one component entry: its own `params.communicator` (over the default of its class),
+/// else the first top-level one, else a MemoryCommunicator.
+communicator_spec read_entry_communicator(config_reader& params, const communicator_defaults& defaults) {
+    if (auto ref = read_class_ref(params, "communicator")) {
+        const auto d = defaults.by_class.find(ref->class_name);
+        communicator_spec comm = d != defaults.by_class.end()
+                                     ? d->second
+                                     : communicator_spec{ref->class_name, json::object(), ref->config_path};
+        if (!ref->config.empty()) {
+            comm.config.update(ref->config);
+            comm.path = ref->config_path;
+        }
+        return comm;
+    }
+    if (!defaults.first.empty()) {
+        return defaults.by_class.at(defaults.first);
+    }
+    return {"MemoryCommunicator", json::object(), "communicators"};
+}
+
+void load_plugins(config_reader& top, const std::filesystem::path& source, registry& reg, experiment& ex) {
+    const json* plugins = top.raw("plugins");
+    if (plugins == nullptr) {
+        return;
+    }
+    const auto base =
+        source.has_parent_path() ? std::filesystem::absolute(source).parent_path() : std::filesystem::current_path();
+    top.check(plugins->is_array(), "plugins", "expected an array of library paths, found " + describe(*plugins));
+    for (std::size_t i = 0; i < plugins->size(); ++i) {
+        const json& p = (*plugins)[i];
+        const std::string path = index_path("plugins", i);
+        if (!p.is_string()) {
+            throw config_error(path, "expected a library path, found " + describe(p));
+        }
+        auto file = std::filesystem::path(p.get<std::string>());
+        if (file.is_relative()) {
+            file = base / file;
+        }
+        try {
+            reg.load_plugin(file);
+        } catch (const config_error&) {
+            throw;
+        } catch (const std::exception& e) {
+            throw config_error(path, e.what());
+        }
+        ex.plugins.push_back(file);
+        ex.document["plugins"][i] = file.string();
+    }
+}
+
+/// One distinct communicator per configuration: the index of `comm` in `ex.communicators`, added if new.
+std::size_t communicator_index(communicator_spec comm, const registry& reg, experiment& ex) {
+    auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(), [&](const auto& c) {
+        return c.class_name == comm.class_name && c.config == comm.config;
+    });
+    if (same == ex.communicators.end()) {
+        comm.crosses_processes = build_communicator(comm, reg, {})->crosses_processes();
+        ex.communicators.push_back(std::move(comm));
+        same = std::prev(ex.communicators.end());
+    }
+    return static_cast<std::size_t>(same - ex.communicators.begin());
+}
+
+/// The spec of one entry of a component section, before it is copied `count` times.
+struct entry_spec {
+    component_spec spec;
+    unsigned count = 1;
+};
+
+entry_spec read_entry(const json& node, kind what, const std::string& path, const communicator_defaults& defaults,
+                      const registry& reg, experiment& ex) {
+    entry_spec e;
+    component_spec& spec = e.spec;
+    spec.what = what;
+    spec.path = path;
+    config_reader entry(node, spec.path);
+    spec.class_name = entry.required<std::string>("class_name");
+    const auto worker = entry.optional<std::string>("worker", "Thread");
+    entry.check(worker == "Thread" || worker == "Process", "worker",
+                fmt::format("expected \"Thread\" or \"Process\", found \"{}\"", worker));
+    spec.worker = worker == "Process" ? worker_kind::process : worker_kind::thread;
+    const auto restart = entry.optional<std::string>("restart", "never");
+    entry.check(restart == "never" || restart == "on-failure", "restart",
+                fmt::format("expected \"never\" or \"on-failure\", found \"{}\"", restart));
+    spec.restart_on_failure = restart == "on-failure";
+    spec.max_restarts = entry.optional<unsigned>("max_restarts", 3);
+
+    config_reader params = entry.object("params");
+    spec.config = config_of(params);
+    if (auto ctrl = read_class_ref(params, "controller")) {
+        if (what != kind::agent) {
+            throw config_error(params.path_of("controller"), "only agents take a controller");
+        }
+        spec.controller_class = ctrl->class_name;
+        spec.controller_config = ctrl->config;
+    }
+    spec.communicator = communicator_index(read_entry_communicator(params, defaults), reg, ex);
+    e.count = entry.optional<unsigned>("count", 1);
+    entry.check(e.count >= 1, "count", "must be at least 1");
+    entry.finish();
+    const json& id = spec.config.value("agent_id", json());
+    if (id.is_string() && e.count > 1 && id.get<std::string>().find("{i}") == std::string::npos) {
+        throw config_error(spec.path + ".params.config.agent_id",
+                           fmt::format("with \"count\": {}, the id needs \"{{i}}\" (e.g. \"drone-{{i}}\")", e.count));
+    }
+    return e;
+}
+
+/// The `count` components of one entry, each built once (and discarded) to check its config.
+void add_copies(const entry_spec& e, const registry& reg, shared_values& shared, std::set<std::string>& agent_ids,
+                experiment& ex) {
+    const json& pattern = e.spec.config.value("agent_id", json());
+    for (std::size_t k = 0; k < e.count; ++k) {
+        component_spec clone = e.spec;
+        clone.copy = {k, e.count, e.spec.path};
+        if (e.count > 1) {
+            clone.path = fmt::format("{}#{}", e.spec.path, k);
+        }
+        if (pattern.is_string()) {
+            clone.config["agent_id"] = copy_id(pattern.get<std::string>(), k);
+        }
+        clone.id = pattern.is_string() ? clone.config["agent_id"].get<std::string>() : clone.path;
+        if (clone.what == kind::agent && !agent_ids.insert(clone.id).second) {
+            throw config_error(clone.path + ".params.config.agent_id",
+                               fmt::format("agent id \"{}\" is used by another agent", clone.id));
+        }
+        static_cast<void>(build_component(clone, reg, shared, ex.run.seed));  // checks `delay` among the rest
+        const double delay_ms = clone.config.value("delay", reg.find(clone.what, clone.class_name)->default_delay_ms);
+        clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
+        ex.components.push_back(std::move(clone));
+    }
+}
+
+/// The checks that span components: workers against the clock and the communicators.
+void check_workers(const experiment& ex) {
+    for (const auto& spec : ex.components) {
+        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time) {
+            throw config_error(spec.path + ".worker",
+                               "the virtual clock runs every component in one process: use \"worker\": \"Thread\" "
+                               "(or the realtime clock)");
+        }
+        if (spec.worker == worker_kind::process && !ex.communicators[spec.communicator].crosses_processes) {
+            throw config_error(
+                spec.path + ".worker",
+                fmt::format("a Process worker needs a communicator that crosses processes, and {} does not: use "
+                            "\"worker\": \"Thread\", or a RedisCommunicator",
+                            ex.communicators[spec.communicator].class_name));
         }
     }
-    std::function<field_position(unsigned)> position;
-    if (has_position_rule(config)) {
-        config_reader rule(config["initial_position"], config_path + ".initial_position");
-        const bool grid = rule.raw("grid") != nullptr;
-        config_reader area = rule.object(grid ? "grid" : "uniform");
-        const double x_min = area.required<double>("x_min");
-        const double x_max = area.required<double>("x_max");
-        const double y_min = area.required<double>("y_min");
-        const double y_max = area.required<double>("y_max");
-        area.check(x_min < x_max && y_min < y_max, "x_max", "the area must have x_min < x_max and y_min < y_max");
-        const double z = rule.optional<double>("z", 0);
-        const auto seed = grid ? 0 : area.optional<std::uint64_t>("seed", run_seed);
-        rule.finish();
-        if (grid) {
-            const double w = x_max - x_min;
-            const double h = y_max - y_min;
-            const auto cols = static_cast<unsigned>(std::ceil(std::sqrt(count * w / h)));
-            const unsigned rows = (count + cols - 1) / cols;
-            position = [=](unsigned k) {
-                return field_position{x_min + (k % cols + 0.5) * w / cols, y_min + (k / cols + 0.5) * h / rows, z};
-            };
-        } else {
-            auto rng = std::make_shared<std::mt19937_64>(seed);
-            position = [=](unsigned) {
-                std::uniform_real_distribution<double> x(x_min, x_max);
-                std::uniform_real_distribution<double> y(y_min, y_max);
-                const double px = x(*rng);
-                return field_position{px, y(*rng), z};
-            };
-        }
-    }
-    std::vector<json> out;
-    out.reserve(count);
-    for (unsigned k = 0; k < count; ++k) {
-        json c = config;
-        if (!pattern.empty()) {
-            std::string id = pattern;
-            for (auto at = id.find("{i}"); at != std::string::npos; at = id.find("{i}", at)) {
-                id.replace(at, 3, std::to_string(k));
-            }
-            c["agent_id"] = id;
-        }
-        if (position) {
-            const auto p = position(k);
-            c["initial_position"] = {{"x", p.x}, {"y", p.y}, {"z", p.z}};
-        }
-        out.push_back(std::move(c));
-    }
-    return out;
 }
 
 }  // namespace
@@ -247,19 +360,22 @@ std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, 
     return c;
 }
 
-std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg, shared_values& shared) {
-    const auto& r = find_class(reg, spec.what, spec.class_name, spec.path + ".class_name");
+std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg, shared_values& shared,
+                                           std::uint64_t run_seed) {
+    // Errors name the entry's path in the file, also for its copies ("agents[0]", not "agents[0]#3").
+    const std::string& at = spec.copy.entry.empty() ? spec.path : spec.copy.entry;
+    const auto& r = find_class(reg, spec.what, spec.class_name, at + ".class_name");
     std::unique_ptr<controller> ctrl;
-    const std::string controller_path = spec.path + ".params.controller";
+    const std::string controller_path = at + ".params.controller";
     if (!spec.controller_class.empty()) {
         const auto& cr = find_class(reg, kind::controller, spec.controller_class, controller_path + ".class_name");
         config_reader cc(spec.controller_config, controller_path + ".params.config");
         ctrl = std::get<controller_factory>(cr.factory)(cc);
         cc.finish();
     }
-    config_reader config(spec.config, spec.path + ".params.config");
+    config_reader config(spec.config, at + ".params.config");
     static_cast<void>(config.positive("delay", r.default_delay_ms));  // read by the runtime; known to every component
-    component_args args(config, std::move(ctrl), controller_path, spec.controller_class, shared);
+    component_args args(config, std::move(ctrl), controller_path, spec.controller_class, shared, spec.copy, run_seed);
     auto c = std::get<component_factory>(r.factory)(args);
     config.finish();
     if (args.has_untaken_controller()) {
@@ -277,50 +393,8 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     config_reader top(ex.document, "");
     ex.run = read_run(top, source);
     ex.document["run"]["name"] = ex.run.name;  // children read the resolved config from another file name
-
-    const auto base =
-        source.has_parent_path() ? std::filesystem::absolute(source).parent_path() : std::filesystem::current_path();
-    if (const json* plugins = top.raw("plugins")) {
-        top.check(plugins->is_array(), "plugins", "expected an array of library paths, found " + describe(*plugins));
-        for (std::size_t i = 0; i < plugins->size(); ++i) {
-            const json& p = (*plugins)[i];
-            const std::string path = index_path("plugins", i);
-            if (!p.is_string()) {
-                throw config_error(path, "expected a library path, found " + describe(p));
-            }
-            auto file = std::filesystem::path(p.get<std::string>());
-            if (file.is_relative()) {
-                file = base / file;
-            }
-            try {
-                reg.load_plugin(file);
-            } catch (const config_error&) {
-                throw;
-            } catch (const std::exception& e) {
-                throw config_error(path, e.what());
-            }
-            ex.plugins.push_back(file);
-            ex.document["plugins"][i] = file.string();
-        }
-    }
-
-    // Top-level communicators give the defaults; a component's own entry of the same class overrides keys.
-    std::map<std::string, communicator_spec> defaults;
-    std::string first_default;
-    if (const json* list = top.raw("communicators")) {
-        top.check(list->is_array(), "communicators", "expected an array, found " + describe(*list));
-        for (std::size_t i = 0; i < list->size(); ++i) {
-            config_reader entry((*list)[i], index_path("communicators", i));
-            const auto cls = entry.required<std::string>("class_name");
-            config_reader params = entry.object("params");
-            communicator_spec spec{cls, config_of(params), entry.path_of("params") + ".config"};
-            entry.finish();
-            if (first_default.empty()) {
-                first_default = cls;
-            }
-            defaults.emplace(cls, std::move(spec));
-        }
-    }
+    load_plugins(top, source, reg, ex);
+    const communicator_defaults defaults = read_communicators(top);
 
     std::set<std::string> agent_ids;
     shared_values shared;
@@ -331,98 +405,12 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
         }
         top.check(list->is_array(), section, "expected an array of components, found " + describe(*list));
         for (std::size_t i = 0; i < list->size(); ++i) {
-            component_spec spec;
-            spec.what = what;
-            spec.path = index_path(section, i);
-            config_reader entry((*list)[i], spec.path);
-            spec.class_name = entry.required<std::string>("class_name");
-            const auto worker = entry.optional<std::string>("worker", "Thread");
-            entry.check(worker == "Thread" || worker == "Process", "worker",
-                        fmt::format("expected \"Thread\" or \"Process\", found \"{}\"", worker));
-            spec.worker = worker == "Process" ? worker_kind::process : worker_kind::thread;
-            const auto restart = entry.optional<std::string>("restart", "never");
-            entry.check(restart == "never" || restart == "on-failure", "restart",
-                        fmt::format("expected \"never\" or \"on-failure\", found \"{}\"", restart));
-            spec.restart_on_failure = restart == "on-failure";
-            spec.max_restarts = entry.optional<unsigned>("max_restarts", 3);
-
-            config_reader params = entry.object("params");
-            spec.config = config_of(params);
-            if (auto ctrl = read_class_ref(params, "controller")) {
-                if (what != kind::agent) {
-                    throw config_error(params.path_of("controller"), "only agents take a controller");
-                }
-                spec.controller_class = ctrl->class_name;
-                spec.controller_config = ctrl->config;
-            }
-            communicator_spec comm;
-            if (auto ref = read_class_ref(params, "communicator")) {
-                const auto d = defaults.find(ref->class_name);
-                comm = d != defaults.end() ? d->second
-                                           : communicator_spec{ref->class_name, json::object(), ref->config_path};
-                if (!ref->config.empty()) {
-                    comm.config.update(ref->config);
-                    comm.path = ref->config_path;
-                }
-            } else if (!first_default.empty()) {
-                comm = defaults.at(first_default);
-            } else {
-                comm = {"MemoryCommunicator", json::object(), "communicators"};
-            }
-            const auto count = entry.optional<unsigned>("count", 1);
-            entry.check(count >= 1, "count", "must be at least 1");
-            entry.finish();
-
-            // One instance per distinct communicator configuration.
-            auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(), [&](const auto& c) {
-                return c.class_name == comm.class_name && c.config == comm.config;
-            });
-            if (same == ex.communicators.end()) {
-                comm.crosses_processes = build_communicator(comm, reg, {})->crosses_processes();
-                ex.communicators.push_back(comm);
-                same = std::prev(ex.communicators.end());
-            }
-            spec.communicator = static_cast<std::size_t>(same - ex.communicators.begin());
-
-            const auto clones = count == 1 && !has_position_rule(spec.config)
-                                    ? std::vector<json>{spec.config}
-                                    : expand(spec.config, count, spec.path, ex.run.seed);
-            for (std::size_t k = 0; k < clones.size(); ++k) {
-                component_spec clone = spec;
-                clone.config = clones[k];
-                if (count > 1) {
-                    clone.path = fmt::format("{}#{}", spec.path, k);
-                }
-                const json& id = clone.config.is_object() ? clone.config.value("agent_id", json()) : json();
-                clone.id = id.is_string() ? id.get<std::string>() : clone.path;
-                if (what == kind::agent && !agent_ids.insert(clone.id).second) {
-                    throw config_error(clone.path + ".params.config.agent_id",
-                                       fmt::format("agent id \"{}\" is used by another agent", clone.id));
-                }
-                static_cast<void>(build_component(clone, reg, shared));  // checks `delay` among the rest
-                const double delay_ms = clone.config.value("delay", reg.find(what, clone.class_name)->default_delay_ms);
-                clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
-                ex.components.push_back(std::move(clone));
-            }
+            const entry_spec e = read_entry((*list)[i], what, index_path(section, i), defaults, reg, ex);
+            add_copies(e, reg, shared, agent_ids, ex);
         }
     }
     top.finish();
-
-    // Checks that span components.
-    for (const auto& spec : ex.components) {
-        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time) {
-            throw config_error(spec.path + ".worker",
-                               "the virtual clock runs every component in one process: use \"worker\": \"Thread\" "
-                               "(or the realtime clock)");
-        }
-        if (spec.worker == worker_kind::process && !ex.communicators[spec.communicator].crosses_processes) {
-            throw config_error(
-                spec.path + ".worker",
-                fmt::format("a Process worker needs a communicator that crosses processes, and {} does not: use "
-                            "\"worker\": \"Thread\", or a RedisCommunicator",
-                            ex.communicators[spec.communicator].class_name));
-        }
-    }
+    check_workers(ex);
     if (ex.components.empty()) {
         throw config_error("", "the experiment has no components: add agents, environments or log_handlers");
     }

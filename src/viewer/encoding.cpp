@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "maf/swarm/action.hpp"
+#include "swarm/field.hpp"
+
 namespace maf::viewer {
 
 namespace {
@@ -30,7 +33,7 @@ std::string base64(std::span<const unsigned char> bytes) {
 
 }  // namespace
 
-json millimetres(std::span<const field::vec2> points) {
+json millimetres(std::span<const swarm::vec2> points) {
     json out = json::array();
     out.get_ref<json::array_t&>().reserve(points.size() * 2);
     for (const auto& p : points) {
@@ -41,19 +44,19 @@ json millimetres(std::span<const field::vec2> points) {
 }
 
 char action_digit(std::string_view action) {
-    const auto a = field::parse_action(action);
-    return static_cast<char>('0' + static_cast<int>(a.value_or(field::action::stop)));
+    const auto a = swarm::parse_action(action);
+    return static_cast<char>('0' + static_cast<int>(a.value_or(swarm::action::stop)));
 }
 
 json action_names() {
     json out = json::array();
     for (int k = 0; k < 9; ++k) {
-        out.push_back(field::to_string(static_cast<field::action>(k)));
+        out.push_back(swarm::to_string(static_cast<swarm::action>(k)));
     }
     return out;
 }
 
-json limits_json(const field::limits& l) {
+json limits_json(const swarm::limits& l) {
     return {{"x_min", l.x_min}, {"x_max", l.x_max}, {"y_min", l.y_min}, {"y_max", l.y_max}};
 }
 
@@ -66,7 +69,7 @@ std::string field_frame(std::string_view agent, double t, std::span<const float>
     std::vector<unsigned char> bytes(field.size());
     std::transform(field.begin(), field.end(), bytes.begin(),
                    [&](float v) { return static_cast<unsigned char>(std::lround((v - min) * scale)); });
-    const field::pooled pooled = field::pool<float>(field, n, field::reward::sum);
+    const swarm::pooled pooled = field::pool<float>(field, n, swarm::reward::sum);
     return json{{"agent", agent},        {"t", t},           {"n", n},          {"min", min}, {"max", max},
                 {"data", base64(bytes)}, {"pooled", pooled}, {"action", action}}
         .dump();

@@ -5,9 +5,9 @@
 
 #include <fmt/format.h>
 
-#include "control/keyboard.hpp"
+#include "swarm/keyboard.hpp"
 #include "maf/status.hpp"
-#include "sim/swarm.hpp"
+#include "maf/swarm/drone.hpp"
 #include "viewer/encoding.hpp"
 
 namespace maf::viewer {
@@ -18,16 +18,11 @@ web_viewer::web_viewer(component_args& args) {
     options_.port = c.optional<int>("port", 8080);
     c.check(options_.port >= 0 && options_.port <= 65535, "port",
             fmt::format("expected 0 to 65535, found {}", options_.port));
-    static_cast<void>(c.positive("delay", default_delay_ms));  // read by the runtime; checked here
     field_agent_ = c.maybe<std::string>("field_agent_id");
 }
 
 void web_viewer::init(context& ctx) {
-    experiment_ = ctx.run_dir().parent_path().filename().string();
-    std::ifstream config(ctx.run_dir() / "config.json");
-    if (const json resolved = json::parse(config, nullptr, false); resolved.is_object()) {
-        experiment_ = resolved.value("/run/name"_json_pointer, experiment_);
-    }
+    experiment_ = ctx.experiment();
     if (!is_loopback(options_.host)) {
         ctx.log().warn(
             "WebViewer listens on {}: anyone who can reach this machine can watch the run and "
@@ -51,7 +46,7 @@ json web_viewer::info() const {
 }
 
 std::optional<refusal> web_viewer::key(const std::string& agent, const std::string& action) {
-    if (!field::parse_action(action)) {
+    if (!swarm::parse_action(action)) {
         return refusal{400, fmt::format("unknown action \"{}\"", action)};
     }
     const std::lock_guard lock(mutex_);
@@ -86,7 +81,7 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         keys.swap(keys_);
     }
     for (const auto& [agent, action] : keys) {
-        comm.publish(control::keys_channel, agent, control::keyboard_command{action, ++key_sequence_});
+        comm.publish(swarm::keys_channel, agent, swarm::keyboard_command{action, ++key_sequence_});
     }
 
     const auto drones = comm.read_all<swarm::drone_state>(swarm::drones_channel);
@@ -101,13 +96,13 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         }
         ++ids_revision_;
     }
-    std::vector<field::vec2> positions;
+    std::vector<swarm::vec2> positions;
     std::string actions;
     for (const auto& d : drones) {
         positions.push_back({d.state->x, d.state->y});
         actions += action_digit(d.state->action);
     }
-    std::vector<field::vec2> points;
+    std::vector<swarm::vec2> points;
     json limits = nullptr;
     for (const auto& w : comm.read_all<swarm::world_state>(swarm::world_channel)) {
         points.insert(points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
@@ -127,7 +122,7 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
     }
     json keyboard = json::array();
     std::set<std::string> bound;
-    for (const auto& b : comm.read_all<control::keyboard_binding>(control::keyboard_channel)) {
+    for (const auto& b : comm.read_all<swarm::keyboard_binding>(swarm::keyboard_channel)) {
         keyboard.push_back({{"agent", b.state->agent_id}, {"hold_to_move", b.state->hold_to_move}});
         bound.insert(b.state->agent_id);
     }

@@ -19,7 +19,7 @@ TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virt
     const int port = test::free_port();
     virtual_crazyflie drone(port, {0.5, -0.25, 0, 0}, {}, 1);
     test::temp_dir cache;
-    const radio_pool radios;
+    radio_pool radios;
     client c(open_link(drone.uri(), radios), {250ms, 8, cache.path()});
     c.connect();
     EXPECT_EQ(c.protocol_version(), 12);
@@ -64,7 +64,7 @@ TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virt
 
 TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
     const int port = test::free_port();  // nothing listens
-    const radio_pool radios;
+    radio_pool radios;
     client c(open_link("udp://127.0.0.1:" + std::to_string(port), radios), {50ms, 2, {}});
     try {
         c.connect();
@@ -100,7 +100,7 @@ TEST(crazyflie_client, an_error_in_the_link_reaches_the_caller) {
 }
 
 TEST(crazyflie_link, uris_are_checked_and_a_missing_crazyradio_says_what_to_check) {
-    const radio_pool radios;
+    radio_pool radios;
     EXPECT_THROW(static_cast<void>(open_link("tcp://x", radios)), link_error);
     EXPECT_THROW(static_cast<void>(open_link("radio://0/126/2M/E7E7E7E7E7", radios)), link_error) << "channel > 125";
     // No Crazyradio on this machine (the test needs none): the error names the device and the udev rule.

@@ -60,7 +60,7 @@ TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
         ++shipped;
     }
     EXPECT_GE(shipped, 2);
-    const auto ref = run_maf({"validate", (shared_dir() / "reference-configs" / "hello_world.json").string()});
+    const auto ref = run_maf({"validate", (test_data() / "reference-configs" / "hello_world.json").string()});
     EXPECT_EQ(ref.exit_code, 0) << ref.err;
 }
 
@@ -158,10 +158,10 @@ TEST(cli, an_experiment_with_a_missing_plugin_is_a_config_error) {
 }
 
 TEST(cli, field_reproduces_the_golden_cases_with_both_paths) {
-    const auto golden = json::parse(read_file(shared_dir() / "golden" / "fields.json"));
+    const auto golden = json::parse(read_file(test_data() / "golden" / "fields.json"));
     for (const std::vector<std::string>& extra :
          {std::vector<std::string>{}, std::vector<std::string>{"--reference"}}) {
-        std::vector<std::string> args{"field", (shared_dir() / "golden" / "fields.json").string()};
+        std::vector<std::string> args{"field", (test_data() / "golden" / "fields.json").string()};
         args.insert(args.end(), extra.begin(), extra.end());
         const auto r = run_maf(args);
         ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -210,7 +210,7 @@ TEST(cli, field_png_writes_a_heatmap_per_case) {
     };
     EXPECT_EQ(be32(16), 84U * 6 + 80);  // IHDR width: 6 px a cell and the margins
     const auto many = run_maf(
-        {"field", (shared_dir() / "golden" / "fields.json").string(), "--png", (dir.path() / "case.png").string()});
+        {"field", (test_data() / "golden" / "fields.json").string(), "--png", (dir.path() / "case.png").string()});
     ASSERT_EQ(many.exit_code, 0) << many.err;
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-0.png"));
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-23.png"));

@@ -94,7 +94,7 @@ TEST(failures, a_process_that_does_not_stop_is_killed_after_the_grace_period) {
 TEST(failures, workers_stop_when_the_root_process_is_killed) {
     redis_server server;
     temp_dir dir;
-    json config = json::parse(read_file(shared_dir() / "reference-configs" / "hello_world.json"));
+    json config = json::parse(read_file(test_data() / "reference-configs" / "hello_world.json"));
     config["communicators"][0]["params"]["config"] = {{"port", server.port()}};
     const auto file = dir.write_json("hello.json", config);
     child_process p({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "r").string()});

@@ -14,7 +14,7 @@ namespace {
 
 using namespace std::chrono_literals;
 
-const std::filesystem::path reference = shared_dir() / "reference-configs" / "hello_world.json";
+const std::filesystem::path reference = test_data() / "reference-configs" / "hello_world.json";
 
 std::size_t line_count(const std::filesystem::path& file) {
     const auto text = read_file(file);
@@ -69,7 +69,7 @@ TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400)
     // The reference's swarm experiments too (one server on 6400 for all, so in this one test).
     for (const auto* name : {"circle_spin", "circle_around_center"}) {
         const auto out = dir.path() / name;
-        const auto c = run_maf({"run", (shared_dir() / "reference-configs" / (std::string(name) + ".json")).string(),
+        const auto c = run_maf({"run", (test_data() / "reference-configs" / (std::string(name) + ".json")).string(),
                                 "--duration", "3", "--out", out.string()});
         ASSERT_EQ(c.exit_code, 0) << name << ": " << c.err;
         EXPECT_GE(line_count(out / "positions.csv"), 1 + 5 * 20U) << name;

@@ -6,7 +6,7 @@
 
 #include <maf/plugin.hpp>
 
-#include "control/controllers.hpp"
+#include "maf/swarm/controller.hpp"
 
 namespace {
 
@@ -55,14 +55,14 @@ private:
 
 /// A drone controller that hovers (STOP) and throws at its prediction number `fail_at`: a controller
 /// that dies mid-flight.
-class failing_controller final : public maf::control::drone_controller {
+class failing_controller final : public maf::swarm::drone_controller {
 public:
     explicit failing_controller(maf::config_reader& config) : fail_at_(config.optional<unsigned>("fail_at", 30)) {}
-    maf::field::action predict(const maf::control::drone_observation&) override {
+    maf::swarm::action predict(const maf::swarm::drone_observation&) override {
         if (++predictions_ >= fail_at_) {
             throw std::runtime_error("controller crashed");
         }
-        return maf::field::action::stop;
+        return maf::swarm::action::stop;
     }
 
 private:

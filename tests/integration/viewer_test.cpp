@@ -34,7 +34,7 @@ std::vector<row> rows_of(const std::filesystem::path& positions, const std::stri
 TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
     redis_server redis;
     temp_dir dir;
-    json config = json::parse(read_file(shared_dir() / "reference-configs" / "default.json"));
+    json config = json::parse(read_file(test_data() / "reference-configs" / "default.json"));
     config["communicators"][0]["params"]["config"] = {{"port", redis.port()}};
     config["run"] = {{"name", "keys"}, {"duration", 9}};
     for (auto& a : config["agents"]) {

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <set>
 
+#include "builtins.hpp"
 #include "support.hpp"
 
 namespace maf {
@@ -201,36 +202,22 @@ json swarm(json position_rule, unsigned count = 6) {
                                    {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
 }
 
-TEST(load_experiment, count_expands_ids_and_a_grid_of_initial_positions) {
+TEST(load_experiment, count_expands_ids_and_hands_each_copy_its_index) {
     registry reg;
-    const auto ex = load(swarm({{"grid", {{"x_min", 0}, {"x_max", 3}, {"y_min", 0}, {"y_max", 2}}}}), reg);
+    const json rule = {{"grid", {{"x_min", 0}, {"x_max", 3}, {"y_min", 0}, {"y_max", 2}}}};
+    const auto ex = load(swarm(rule), reg);
     ASSERT_EQ(ex.components.size(), 6U);
     EXPECT_EQ(ex.components[0].id, "d-0");
     EXPECT_EQ(ex.components[5].id, "d-5");
     EXPECT_EQ(ex.components[4].path, "agents[0]#4");
-    std::set<std::pair<double, double>> cells;
-    for (const auto& c : ex.components) {
-        const auto& p = c.config["initial_position"];
-        EXPECT_GT(p["x"].get<double>(), 0);
-        EXPECT_LT(p["x"].get<double>(), 3);
-        EXPECT_GT(p["y"].get<double>(), 0);
-        EXPECT_LT(p["y"].get<double>(), 2);
-        cells.insert({p["x"].get<double>(), p["y"].get<double>()});
+    for (std::size_t k = 0; k < ex.components.size(); ++k) {
+        const auto& c = ex.components[k];
+        EXPECT_EQ(c.copy.index, k);
+        EXPECT_EQ(c.copy.count, 6U);
+        EXPECT_EQ(c.copy.entry, "agents[0]");
+        EXPECT_EQ(c.config["initial_position"], rule) << "the drones apply their position rules themselves";
     }
-    EXPECT_EQ(cells.size(), 6U) << "one agent per grid cell";
     EXPECT_EQ(ex.document["agents"][0]["count"], 6) << "the saved config stays compact";
-}
-
-TEST(load_experiment, uniform_positions_follow_the_seed) {
-    registry a;
-    registry b;
-    const json rule = {{"uniform", {{"x_min", -1}, {"x_max", 1}, {"y_min", -1}, {"y_max", 1}, {"seed", 9}}}};
-    const auto one = load(swarm(rule), a);
-    const auto two = load(swarm(rule), b);
-    for (std::size_t i = 0; i < one.components.size(); ++i) {
-        EXPECT_EQ(one.components[i].config["initial_position"], two.components[i].config["initial_position"]);
-    }
-    EXPECT_NE(one.components[0].config["initial_position"], one.components[1].config["initial_position"]);
 }
 
 TEST(load_experiment_errors, count_needs_an_id_pattern) {

@@ -52,12 +52,14 @@ struct harness {
     explicit harness(bool staged = false) : comm(config, {staged, "", nullptr}) {}
     task add(recorder& r, nanoseconds period) {
         contexts.push_back(std::make_unique<context>(
-            comm, "", spdlog::default_logger(), 0, "x", "recorder " + std::to_string(contexts.size()),
+            comm, "", spdlog::default_logger(),
+            component_identity{"x", "recorder " + std::to_string(contexts.size()), "test", period, 0}, services,
             [this](std::string_view why) { control.request_stop(std::string(why)); }));
         return task{&r, contexts.back().get(), period};
     }
     json empty = json::object();
     config_reader config{empty, ""};
+    run_services services;
     memory_communicator comm;
     run_control control;
     std::vector<std::unique_ptr<context>> contexts;
@@ -135,7 +137,8 @@ TEST(realtime_scheduler, a_throwing_step_fails_the_run_with_the_component_name) 
     };
     harness h;
     thrower bad;
-    h.contexts.push_back(std::make_unique<context>(h.comm, "", spdlog::default_logger(), 0, "x", "agents[3] (Bad)",
+    h.contexts.push_back(std::make_unique<context>(h.comm, "", spdlog::default_logger(),
+                                                   component_identity{"x", "agents[3] (Bad)", "test", 10ms, 0}, h.services,
                                                    [](std::string_view) {}));
     task t{&bad, h.contexts.back().get(), 10ms};
     realtime_scheduler s({&t}, 1, h.control, std::chrono::steady_clock::now());

@@ -27,8 +27,8 @@ std::filesystem::path example_plugin() {
 std::filesystem::path source_dir() {
     return MAF_TEST_SOURCE_DIR;
 }
-std::filesystem::path shared_dir() {
-    return source_dir().parent_path() / "shared";
+std::filesystem::path test_data() {
+    return source_dir() / "tests" / "data";
 }
 
 temp_dir::temp_dir() {

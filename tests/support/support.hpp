@@ -20,7 +20,8 @@ using json = nlohmann::json;
 [[nodiscard]] std::filesystem::path maf_binary();
 [[nodiscard]] std::filesystem::path example_plugin();
 [[nodiscard]] std::filesystem::path source_dir();
-[[nodiscard]] std::filesystem::path shared_dir();
+/// tests/data: the golden cases and the reference configurations (tests/data/README.md).
+[[nodiscard]] std::filesystem::path test_data();
 
 /// A fresh directory, removed with its contents at the end of the test.
 class temp_dir {

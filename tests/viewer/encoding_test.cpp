@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "swarm/field.hpp"
 #include "viewer/encoding.hpp"
 
 namespace maf::viewer {
@@ -27,7 +28,7 @@ std::vector<unsigned char> unbase64(const std::string& text) {
 }
 
 TEST(viewer_encoding, positions_in_millimetres_and_actions_as_digits) {
-    const std::vector<field::vec2> points{{1.2344, -0.5}, {0.0006, 2}};
+    const std::vector<swarm::vec2> points{{1.2344, -0.5}, {0.0006, 2}};
     EXPECT_EQ(millimetres(points), json({1234, -500, 1, 2000}));
     EXPECT_EQ(action_digit("STOP"), '4');
     EXPECT_EQ(action_digit("FRONT_LEFT"), '8');
@@ -53,7 +54,7 @@ TEST(viewer_encoding, a_field_frame_decodes_to_the_field) {
     for (std::size_t i = 0; i < f.size(); ++i) {
         ASSERT_NEAR(min + bytes[i] * (max - min) / 255, f[i], (max - min) / 255) << i;
     }
-    const auto pooled = field::pool<float>(f, n, field::reward::sum);
+    const auto pooled = field::pool<float>(f, n, swarm::reward::sum);
     for (std::size_t k = 0; k < 9; ++k) {
         EXPECT_NEAR(frame["pooled"][k].get<double>(), pooled[k], 1e-6);
     }

@@ -1,0 +1,2 @@
+add_subdirectory(builtins)
+add_subdirectory(maf)

@@ -1,0 +1,53 @@
+// A drone controller written against the public swarm SDK only (maf/swarm/controller.hpp): it flies the
+// drone home. VirtualDrone2D and CFDrone2D take it like any built-in controller:
+//   "controller": {"class_name": "HomingController", "params": {"config": {"home": {"x": 0, "y": 0}}}}
+
+#include <cmath>
+#include <limits>
+
+#include <maf/swarm/controller.hpp>
+
+#include "example_plugin.hpp"
+
+namespace {
+
+/// Of the nine actions, the one whose direction ends nearest `home` after one step of `step_m` metres
+/// (config `home` {x, y}, `step_m` 0.035: max_vel 0.35 m/s for 100 ms); STOP within `tolerance` (0.05 m).
+class homing_controller final : public maf::swarm::drone_controller {
+public:
+    explicit homing_controller(maf::config_reader& config)
+        : step_m_(config.positive("step_m", 0.035)), tolerance_(config.positive("tolerance", 0.05)) {
+        maf::config_reader home = config.object("home");
+        home_ = {home.required<double>("x"), home.required<double>("y")};
+    }
+
+    [[nodiscard]] maf::swarm::action predict(const maf::swarm::drone_observation& o) override {
+        if (std::hypot(home_.x - o.position.x, home_.y - o.position.y) < tolerance_) {
+            return maf::swarm::action::stop;
+        }
+        auto best = maf::swarm::action::stop;
+        double nearest = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < maf::swarm::action_count; ++k) {
+            const auto a = static_cast<maf::swarm::action>(k);
+            const maf::swarm::vec2 d = maf::swarm::direction(a);
+            const double distance =
+                std::hypot(home_.x - (o.position.x + d.x * step_m_), home_.y - (o.position.y + d.y * step_m_));
+            if (distance < nearest) {
+                nearest = distance;
+                best = a;
+            }
+        }
+        return best;
+    }
+
+private:
+    maf::swarm::vec2 home_;
+    double step_m_;
+    double tolerance_;
+};
+
+}  // namespace
+
+void register_homing_controller(maf::registry& registry) {
+    registry.add<homing_controller>("HomingController", "example plugin drone controller: flies the drone home");
+}

@@ -1,0 +1,50 @@
+#pragma once
+// The nine discrete moves of a swarm drone, and the order every controller and record uses.
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "maf/swarm/geometry.hpp"
+
+namespace maf::swarm {
+
+/// The actions, numbered as the cells of the 3x3 pooling (k = 3 i + j: row i along y from RIGHT to LEFT,
+/// column j along x from BACK to FRONT). This order is the order of `pooled` values and of a learned
+/// controller's nine outputs (docs/perception.md).
+enum class action : std::uint8_t { back_right, right, front_right, back, stop, front, back_left, left, front_left };
+
+inline constexpr std::size_t action_count = 9;
+
+/// The names in records and in the viewer, in action order: "BACK_RIGHT", ..., "FRONT_LEFT".
+inline constexpr std::array<std::string_view, action_count> action_names{
+    "BACK_RIGHT", "RIGHT", "FRONT_RIGHT", "BACK", "STOP", "FRONT", "BACK_LEFT", "LEFT", "FRONT_LEFT"};
+
+[[nodiscard]] constexpr std::string_view to_string(action a) noexcept {
+    return action_names[static_cast<std::size_t>(a)];
+}
+
+[[nodiscard]] constexpr std::optional<action> parse_action(std::string_view name) noexcept {
+    for (std::size_t k = 0; k < action_names.size(); ++k) {
+        if (action_names[k] == name) {
+            return static_cast<action>(k);
+        }
+    }
+    return std::nullopt;
+}
+
+/// Unit direction of an action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
+[[nodiscard]] inline vec2 direction(action a, bool normalise_diagonals = false) noexcept {
+    const auto k = static_cast<int>(a);
+    vec2 d{static_cast<double>(k % 3 - 1), static_cast<double>(k / 3 - 1)};
+    if (normalise_diagonals && d.x != 0 && d.y != 0) {
+        d.x /= std::sqrt(2.0);
+        d.y /= std::sqrt(2.0);
+    }
+    return d;
+}
+
+}  // namespace maf::swarm

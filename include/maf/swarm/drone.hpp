@@ -1,0 +1,60 @@
+#pragma once
+// The states a field-modulation swarm publishes: drones on `drones_channel`, the world on `world_channel`.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "maf/communicator.hpp"
+#include "maf/swarm/geometry.hpp"
+
+namespace maf::swarm {
+
+inline constexpr std::string_view drones_channel = "drones";
+inline constexpr std::string_view world_channel = "world";
+
+/// A drone's published state (VirtualDrone2D, CFDrone2D): its position, its last action and, when it
+/// shares it, its field.
+struct drone_state {
+    static constexpr std::string_view type_name = "DroneState";
+    double x = 0;
+    double y = 0;
+    double z = 0;
+    std::string action = "STOP";  ///< an action name (maf/swarm/action.hpp)
+    std::vector<float> field;     ///< row-major size x size (84 x 84 by default), or empty
+};
+
+/// What an environment publishes (FieldModulationEnvironment): the walls and the points of interest.
+struct world_state {
+    static constexpr std::string_view type_name = "FieldModulationState";
+    limits space_limit;
+    std::vector<vec2> points_of_interest;
+};
+
+inline void to_json(json& j, const drone_state& s) {
+    j = json{{"x", s.x}, {"y", s.y}, {"z", s.z}, {"action", s.action}, {"field", s.field}};
+}
+inline void from_json(const json& j, drone_state& s) {
+    j.at("x").get_to(s.x);
+    j.at("y").get_to(s.y);
+    j.at("z").get_to(s.z);
+    j.at("action").get_to(s.action);
+    j.at("field").get_to(s.field);
+}
+
+inline void to_json(json& j, const world_state& s) {
+    j = json{{"space_limit",
+              {{"x_min", s.space_limit.x_min},
+               {"x_max", s.space_limit.x_max},
+               {"y_min", s.space_limit.y_min},
+               {"y_max", s.space_limit.y_max}}},
+             {"points_of_interest", s.points_of_interest}};
+}
+inline void from_json(const json& j, world_state& s) {
+    const auto& l = j.at("space_limit");
+    s.space_limit = {l.at("x_min").get<double>(), l.at("x_max").get<double>(), l.at("y_min").get<double>(),
+                     l.at("y_max").get<double>()};
+    j.at("points_of_interest").get_to(s.points_of_interest);
+}
+
+}  // namespace maf::swarm

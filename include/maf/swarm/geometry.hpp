@@ -1,0 +1,31 @@
+#pragma once
+// Geometry of the swarm's arena: points and the walls, in metres (+x FRONT, +y LEFT).
+
+#include <nlohmann/json.hpp>
+
+namespace maf::swarm {
+
+/// A point or a direction in the plane.
+struct vec2 {
+    double x = 0;
+    double y = 0;
+};
+
+/// The arena walls; the defaults are the paper's arena.
+struct limits {
+    double x_min = -2.5;
+    double x_max = 1.5;
+    double y_min = -1.0;
+    double y_max = 2.0;
+};
+
+/// `{"x": .., "y": ..}`, as in experiment files and published states.
+inline void to_json(nlohmann::json& j, const vec2& v) {
+    j = nlohmann::json{{"x", v.x}, {"y", v.y}};
+}
+inline void from_json(const nlohmann::json& j, vec2& v) {
+    j.at("x").get_to(v.x);
+    j.at("y").get_to(v.y);
+}
+
+}  // namespace maf::swarm

@@ -1,0 +1,132 @@
+#pragma once
+// CFDrone2D: a real (or virtual) Crazyflie flown by a field-modulation controller, interchangeable with
+// VirtualDrone2D; and VirtualCrazyflies, an environment that runs virtual Crazyflies for an experiment.
+
+#include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "maf/swarm/controller.hpp"
+#include "crazyflie/client.hpp"
+#include "crazyflie/radio.hpp"
+#include "crazyflie/virtual_crazyflie.hpp"
+#include "maf/component.hpp"
+#include "maf/registry.hpp"
+#include "swarm/senses.hpp"
+
+namespace maf::crazyflie {
+
+/// CFDrone2D (the reference's keys: `agent_id` = the drone's URI, `delay`, `default_height`, `max_vel`,
+/// `log_variables`, `log_interval_ms`, `total_time`; plus `required_deck`, "deck.bcLighthouse4" or "" for
+/// none, and the perception parameters of VirtualDrone2D). In init it connects, refuses to fly without the
+/// deck, resets the Kalman estimate and starts taking off; a pilot thread streams hover setpoints at 20 Hz
+/// whatever the controller's period. It lands on stop, at `total_time`, on an error, and when the link
+/// degrades (no packet for 1 s).
+class cf_drone final : public agent {
+public:
+    /// The CFDrone2Ds of a process (a run service): the first to shut down lands them all at once, so that
+    /// none keeps flying its last command while the others land one after the other.
+    class fleet {
+    public:
+        void add(cf_drone* d);
+        void remove(cf_drone* d);
+        void land_all();
+
+    private:
+        std::mutex mutex_;
+        std::vector<cf_drone*> drones_;
+    };
+
+    static constexpr double default_delay_ms = 100;
+    explicit cf_drone(component_args& args);
+    ~cf_drone() override;
+    void init(context& ctx) override;
+    void step(context& ctx, const tick& t) override;
+    void shutdown(context& ctx) override;
+
+private:
+    enum class phase { grounded, taking_off, flying, landing, landed };
+    void pilot();
+    void land();
+
+    std::unique_ptr<swarm::drone_controller> controller_;
+    std::string uri_;
+    double max_vel_;
+    double default_height_;
+    double total_time_s_;
+    std::vector<std::string> log_variables_;
+    std::uint16_t log_interval_ms_;
+    std::string required_deck_;
+    double kalman_settle_s_;
+    swarm::drone_senses senses_;
+    std::unique_ptr<client> client_;
+    std::size_t x_at_ = 0, y_at_ = 0, z_at_ = 0, yaw_at_ = 0;  // indices in log_variables_
+    bool has_z_ = false, has_yaw_ = false;
+
+    std::mutex mutex_;
+    std::condition_variable changed_;
+    bool estimated_ = false;
+    double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
+    double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
+    phase phase_ = phase::grounded;
+    bool stay_down_ = false;  ///< a landing was asked for
+    std::exception_ptr pilot_error_;
+    std::thread pilot_;
+    std::shared_ptr<spdlog::logger> log_;
+    std::optional<swarm::vec2> published_at_;
+    std::shared_ptr<fleet> fleet_;        // run services, from init on
+    std::shared_ptr<radio_pool> radios_;
+};
+
+/// The CSV recorder of virtual Crazyflies (`time_s,uri,x,y,z,yaw,flying,locked`), flushed every second.
+class sim_recorder {
+public:
+    explicit sim_recorder(const std::filesystem::path& file);
+    void operator()(const std::string& uri, double t, const true_state& s);
+
+private:
+    std::mutex mutex_;
+    std::ofstream out_;
+    std::chrono::steady_clock::time_point flushed_;
+};
+
+/// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, all recorded by
+/// `recorder`; those whose index is in `without_deck` lack the Lighthouse deck.
+[[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
+    int port, const std::vector<swarm::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
+    std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder);
+
+/// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], and faults: `loss`,
+/// `latency_ms`, `without_deck` [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
+/// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv. They
+/// live until the environment is destroyed, after every agent's shutdown, so the agents can land them.
+class virtual_crazyflies final : public environment {
+public:
+    static constexpr double default_delay_ms = 100;
+    explicit virtual_crazyflies(component_args& args);
+    void init(context& ctx) override;
+    void step(context& ctx, const tick& t) override;
+
+private:
+    struct drop {
+        std::size_t drone;
+        double at_s;
+        bool done = false;
+    };
+    int port_;
+    std::vector<swarm::vec2> starts_;
+    faults faults_;
+    std::vector<std::size_t> without_deck_;
+    std::vector<drop> drops_;
+    std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
+};
+
+void register_classes(registry& r);
+
+}  // namespace maf::crazyflie

@@ -1,0 +1,67 @@
+#pragma once
+// The Crazyradio (PA and 2.0) side of `radio://` links (spec sections 2 and 3): the dongle's USB
+// configuration, the polling loop, safelink, acks and retries, and link-loss detection. One radio thread
+// serves every Crazyflie on the dongle, switching address (and channel, rate) per packet.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "crazyflie/link.hpp"
+
+namespace maf::crazyflie {
+
+/// What a `radio://N/CH/RATE/ADDRESS` URI says.
+struct radio_address {
+    unsigned dongle = 0;
+    unsigned channel = 2;                                               ///< 0..125
+    unsigned rate = 2;                                                  ///< 0 = 250K, 1 = 1M, 2 = 2M
+    std::array<std::uint8_t, 5> address{0xE7, 0xE7, 0xE7, 0xE7, 0xE7};  ///< most significant byte first
+};
+/// Throws link_error with the expected form when `uri` is not a radio URI.
+[[nodiscard]] radio_address parse_radio_uri(const std::string& uri);
+
+/// The reply the dongle gives to one exchange: ack status and the Crazyflie's payload.
+struct radio_ack {
+    bool ack = false;
+    unsigned retransmissions = 0;
+    std::vector<std::uint8_t> payload;  ///< a CRTP packet from the Crazyflie, maybe empty
+};
+/// Reads the dongle's reply (status byte, then the ack payload; a lone 0x00 on the 2.0 is no ack).
+[[nodiscard]] radio_ack parse_radio_ack(std::span<const std::uint8_t> reply);
+
+/// Safelink's up and down bits (bits 3 and 2 of the header) for one Crazyflie.
+class safelink {
+public:
+    /// The bytes to send for `p`, stamped with the up bit and the down bit expected next.
+    [[nodiscard]] std::vector<std::uint8_t> stamp(const packet& p) const;
+    /// After an acked uplink: flip the up bit.
+    void acked() noexcept { up_ = !up_; }
+    /// A downlink payload: true (and the down bit flips) when it is the one expected; false for a repeat.
+    [[nodiscard]] bool accept(std::span<const std::uint8_t> payload) noexcept;
+
+private:
+    bool up_ = false;
+    bool down_ = false;
+};
+
+/// The Crazyradios of a run: links to Crazyflies on one dongle share it and its thread. Owned by the run
+/// (a run service, context::services), not by the process.
+class radio_pool {
+public:
+    radio_pool();
+    ~radio_pool();
+    /// A link to the Crazyflie at `uri` through its dongle, opened on first use; throws link_error (with the
+    /// USB permissions to check) when no Crazyradio answers.
+    [[nodiscard]] std::unique_ptr<link> open(const std::string& uri);
+
+private:
+    struct impl;
+    std::unique_ptr<impl> impl_;
+};
+
+}  // namespace maf::crazyflie

@@ -1,0 +1,67 @@
+#pragma once
+// What the root process and a Process worker share when they run components.
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "runtime/experiment.hpp"
+#include "runtime/runtime.hpp"
+#include "runtime/scheduler.hpp"
+
+namespace maf {
+
+/// A logger to stderr (at `level`) and to `file` (everything from debug on).
+[[nodiscard]] std::shared_ptr<spdlog::logger> make_logger(const std::string& name, const std::filesystem::path& file,
+                                                          const std::string& level);
+
+/// The identity a component's context gets: its id, name, period, the experiment and its own seed (from
+/// the run's seed and the component's place in the config, so the same in whichever process it runs).
+[[nodiscard]] component_identity identity_of(const experiment& ex, const component_spec& spec);
+
+/// The size of the Thread workers' pool: `run.threads`, or one thread per core.
+[[nodiscard]] unsigned pool_size(const run_settings& run);
+
+/// True (and the run stopping) once SIGINT or SIGTERM arrived.
+bool stopped_by_signal(run_control& control, const run_options& options);
+
+/// Polls what can end a real-time run (a signal, the duration, a stop through a communicator that crosses
+/// processes, a lost communicator) every 10 ms, and calls `extra()` each time, until the run is stopping.
+template <class Extra>
+void watch(run_control& control, const run_options& options, std::chrono::steady_clock::time_point start,
+           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra);
+
+/// One poll of `shared`'s stop signals (part of `watch`).
+void poll_stop_requests(run_control& control, const std::vector<communicator*>& shared);
+
+template <class Extra>
+void watch(run_control& control, const run_options& options, std::chrono::steady_clock::time_point start,
+           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra) {
+    using namespace std::chrono_literals;
+    auto next_comm_poll = std::chrono::steady_clock::now();
+    while (!control.stopping()) {
+        std::this_thread::sleep_for(10ms);
+        if (stopped_by_signal(control, options)) {
+            break;
+        }
+        const auto now = std::chrono::steady_clock::now();
+        if (duration_s && now - start >= std::chrono::duration<double>(*duration_s)) {
+            control.request_stop("duration reached");
+            break;
+        }
+        if (now >= next_comm_poll) {
+            next_comm_poll = now + 50ms;
+            poll_stop_requests(control, shared);
+        }
+        extra();
+    }
+}
+
+}  // namespace maf

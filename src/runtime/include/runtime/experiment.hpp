@@ -1,0 +1,93 @@
+#pragma once
+// An experiment file, parsed and checked: everything the runtime needs before it starts anything.
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "maf/component.hpp"
+#include "maf/registry.hpp"
+
+namespace maf {
+
+enum class clock_kind { realtime, virtual_time };
+enum class worker_kind { thread, process };
+
+/// Run-level settings: the `run` object of a config, overridden by the command line.
+struct run_settings {
+    clock_kind clock = clock_kind::realtime;
+    std::optional<double> duration_s;  ///< none: until Ctrl-C or a component stops the run
+    std::uint64_t seed = 0;
+    std::string name;           ///< the experiment's name; default: the config file's stem
+    std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
+    std::filesystem::path runs_root = "runs";
+    unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
+    double grace_s = 5.0;  ///< how long stopping components get before they are killed
+};
+
+/// Command-line overrides of `run`; they are written into the resolved config.
+struct run_overrides {
+    std::optional<std::string> clock;
+    std::optional<double> duration_s;
+    std::optional<std::uint64_t> seed;
+    std::optional<std::filesystem::path> out;
+    std::optional<unsigned> threads;
+};
+
+struct communicator_spec {
+    std::string class_name;
+    json config;
+    std::string path;  ///< JSON path of its config, for errors
+    bool crosses_processes = false;
+};
+
+struct component_spec {
+    kind what = kind::agent;
+    std::string path;  ///< "agents[0]"
+    std::string class_name;
+    worker_kind worker = worker_kind::thread;
+    bool restart_on_failure = false;
+    unsigned max_restarts = 3;
+    json config;                   ///< params.config
+    std::string controller_class;  ///< empty: none
+    json controller_config;
+    std::size_t communicator = 0;  ///< index into experiment::communicators
+    std::string id;
+    std::chrono::nanoseconds period{};
+    copy_info copy;  ///< which copy of its entry (an entry with `count` makes several)
+
+    /// `agents[0] (HelloWorldAgent "A")`.
+    [[nodiscard]] std::string name() const;
+};
+
+struct experiment {
+    std::filesystem::path source;
+    json document;  ///< the resolved config: overrides applied, plugin paths absolute
+    run_settings run;
+    std::vector<std::filesystem::path> plugins;
+    std::vector<communicator_spec> communicators;
+    std::vector<component_spec> components;
+};
+
+/// Reads a JSON file; a syntax error becomes a config_error with line and column.
+[[nodiscard]] json read_json_file(const std::filesystem::path& file);
+
+/// Parses and checks a whole experiment: plugins are loaded into `reg`, every component and
+/// communicator is built once from its config (and discarded) so that every config error is found
+/// now. Throws config_error (or std::runtime_error for a plugin that cannot load).
+[[nodiscard]] experiment load_experiment(json document, const std::filesystem::path& source,
+                                         const run_overrides& overrides, registry& reg);
+
+/// Builds one component (and its controller) from its spec.
+[[nodiscard]] std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg,
+                                                         shared_values& shared, std::uint64_t run_seed);
+
+/// Builds one communicator from its spec.
+[[nodiscard]] std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, const registry& reg,
+                                                               const communicator_options& options);
+
+}  // namespace maf

@@ -1,0 +1,37 @@
+#pragma once
+// Runs a loaded experiment: the root process with its Thread components and supervised Process children,
+// and the child side of a Process worker.
+
+#include <atomic>
+#include <filesystem>
+#include <string>
+
+#include "runtime/experiment.hpp"
+
+namespace maf {
+
+/// Exit statuses of `maf run` (also in the README).
+enum exit_status : int {
+    exit_ok = 0,            ///< the run ended as asked: duration, Ctrl-C, SIGTERM or a component's request
+    exit_failure = 1,       ///< a component failed, a child died, or the communicator was lost
+    exit_config_error = 2,  ///< nothing was started
+};
+
+struct run_options {
+    std::string log_level = "info";
+    std::filesystem::path executable;          ///< this binary, re-executed for Process workers
+    const std::atomic<int>* signal = nullptr;  ///< set by the SIGINT/SIGTERM handler
+};
+
+/// The root of a run. Creates the run directory, starts everything, stops everything, returns the exit status.
+[[nodiscard]] int run_root(const experiment& ex, const registry& reg, const run_options& options);
+
+/// The child side of a Process worker: runs the component at `component_path` of the run in `run_dir`,
+/// with the classes of `reg` (the same the root had: the composition root fills both).
+[[nodiscard]] int run_child(const std::filesystem::path& run_dir, const std::string& component_path,
+                            const std::string& run_id, registry& reg, const run_options& options);
+
+/// `runs/<name>/<timestamp>` (or `run.out` exactly), created; a second run in the same second gets a suffix.
+[[nodiscard]] std::filesystem::path make_run_dir(const run_settings& run);
+
+}  // namespace maf

@@ -1,0 +1,247 @@
+// The root process of a run: the run directory, the communicators, the Thread components on the clock,
+// the supervised Process workers, the stop and the summary.
+
+#include <fstream>
+#include <random>
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include "common.hpp"
+#include "runtime/runtime.hpp"
+#include "status.hpp"
+#include "supervisor.hpp"
+
+namespace maf {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+/// One Thread component of the root with what the scheduler counts of it.
+struct local_component {
+    std::unique_ptr<component> target;
+    std::unique_ptr<context> ctx;
+    task t;
+};
+
+class root_run {
+public:
+    root_run(const experiment& ex, const registry& reg, const run_options& options)
+        : ex_(ex),
+          reg_(reg),
+          options_(options),
+          dir_(make_run_dir(ex.run)),
+          virtual_clock_(ex.run.clock == clock_kind::virtual_time) {
+        write_config();
+        log_ = make_logger("maf", dir_ / "maf.log", options.log_level);
+        std::random_device entropy;
+        run_id_ = fmt::format("{}-{:08x}{:08x}", ex.run.name, entropy(), entropy());
+        log_->info("experiment {}: {} components, {} clock, records in {}", ex.run.name, ex.components.size(),
+                   virtual_clock_ ? "virtual" : "realtime", dir_.string());
+    }
+
+    int run() {
+        if (!open_communicators()) {
+            return exit_failure;
+        }
+        supervisor children({options_.executable.string(), "worker", "--run-dir", dir_.string(), "--run-id", run_id_,
+                             "--log-level", options_.log_level},
+                            *log_, control_);
+        start_components(children);
+        init_components();
+        const auto start = clock_type::now();
+        status_publisher status(ex_.run.name, "root", tasks_.size(), control_, all_comms(), *log_);
+        if (!control_.stopping()) {
+            run_clock(start, children, status);
+        }
+        log_->log(control_.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", control_.reason());
+        if (!virtual_clock_) {
+            status.publish(false);
+        }
+        stop_components();
+        // Children stop on the communicator's signal; after the grace period the rest are killed.
+        children.stop(std::chrono::duration<double>(ex_.run.grace_s));
+        write_summary(collect_stats(), start);
+        if (control_.failed()) {
+            log_->error("run failed: {}; records so far are in {}", control_.reason(), dir_.string());
+            return exit_failure;
+        }
+        log_->info("run finished; records in {}", dir_.string());
+        return exit_ok;
+    }
+
+private:
+    /// The resolved config, so that the run can be repeated as it is.
+    void write_config() const {
+        json resolved = ex_.document;
+        resolved["run"].erase("out");
+        std::ofstream(dir_ / "config.json") << resolved.dump(2) << '\n';
+    }
+
+    bool open_communicators() {
+        for (const auto& spec : ex_.communicators) {
+            comms_.push_back(build_communicator(spec, reg_, {virtual_clock_, run_id_, log_}));
+            try {
+                comms_.back()->open();
+            } catch (const communicator_error& e) {
+                log_->error("{}", e.what());
+                return false;
+            }
+            if (comms_.back()->crosses_processes()) {
+                shared_.push_back(comms_.back().get());
+            }
+        }
+        return true;
+    }
+
+    [[nodiscard]] std::vector<communicator*> all_comms() const {
+        std::vector<communicator*> all;
+        for (const auto& c : comms_) {
+            all.push_back(c.get());
+        }
+        return all;
+    }
+
+    void start_components(supervisor& children) {
+        for (const auto& spec : ex_.components) {
+            if (spec.worker == worker_kind::process) {
+                children.start(spec);
+                continue;
+            }
+            auto ctx = std::make_unique<context>(
+                *comms_[spec.communicator], dir_, log_, identity_of(ex_, spec), services_,
+                [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
+            auto target = build_component(spec, reg_, values_, ex_.run.seed);
+            task t{target.get(), ctx.get(), spec.period};
+            locals_.push_back({std::move(target), std::move(ctx), t});
+        }
+    }
+
+    /// In config order; the first failure stops the rest from starting.
+    void init_components() {
+        for (auto& l : locals_) {
+            try {
+                l.target->init(*l.ctx);
+                tasks_.push_back(&l.t);
+            } catch (const std::exception& e) {
+                control_.fail(l.ctx->name(), fmt::format("init: {}", e.what()));
+                break;
+            }
+        }
+    }
+
+    void run_clock(clock_type::time_point start, supervisor& children, status_publisher& status) {
+        if (virtual_clock_) {
+            run_virtual(
+                tasks_, pool_size(ex_.run), control_,
+                std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex_.run.duration_s)),
+                [this] {
+                    for (auto& c : comms_) {
+                        c->commit();
+                    }
+                },
+                [this] { return stopped_by_signal(control_, options_); });
+            return;
+        }
+        std::optional<realtime_scheduler> scheduler;
+        if (!tasks_.empty()) {
+            scheduler.emplace(tasks_, pool_size(ex_.run), control_, start);
+        }
+        watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
+            children.poll();
+            status.poll();
+        });
+    }
+
+    /// Sends the stop to other processes, then shuts down this process's components.
+    void stop_components() {
+        for (auto* c : shared_) {
+            try {
+                c->request_stop(control_.reason());
+            } catch (const communicator_error& e) {
+                log_->warn("could not send the stop signal: {}", e.what());
+            }
+        }
+        for (auto* t : tasks_) {
+            try {
+                t->target->shutdown(*t->ctx);
+            } catch (const std::exception& e) {
+                control_.fail(t->ctx->name(), fmt::format("shutdown: {}", e.what()));
+            }
+        }
+    }
+
+    /// This process's components, and what the workers reported through the communicators.
+    std::vector<component_stats> collect_stats() {
+        std::vector<component_stats> stats;
+        for (auto* t : tasks_) {
+            stats.push_back(stats_of(*t));
+        }
+        for (auto* c : shared_) {
+            try {
+                for (const auto& e : c->read_all<component_stats>(stats_channel)) {
+                    stats.push_back(*e.state);
+                }
+                c->clear();
+            } catch (const communicator_error& e) {
+                log_->warn("could not collect the children's statistics: {}", e.what());
+            }
+        }
+        return stats;
+    }
+
+    void write_summary(const std::vector<component_stats>& stats, clock_type::time_point start) const {
+        const json summary{{"experiment", ex_.run.name},
+                           {"reason", control_.reason()},
+                           {"failed", control_.failed()},
+                           {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
+                           {"components", stats}};
+        std::ofstream(dir_ / "summary.json") << summary.dump(2) << '\n';
+        log_stats(*log_, stats);
+    }
+
+    const experiment& ex_;
+    const registry& reg_;
+    const run_options& options_;
+    std::filesystem::path dir_;
+    bool virtual_clock_;
+    std::shared_ptr<spdlog::logger> log_;
+    std::string run_id_;
+    run_control control_;
+    std::vector<std::unique_ptr<communicator>> comms_;
+    std::vector<communicator*> shared_;  // the communicators that cross processes
+    shared_values values_;
+    run_services services_;
+    std::vector<local_component> locals_;
+    std::vector<task*> tasks_;  // the locals whose init succeeded
+};
+
+}  // namespace
+
+std::filesystem::path make_run_dir(const run_settings& run) {
+    namespace fs = std::filesystem;
+    if (!run.out.empty()) {
+        if (fs::exists(run.out / "config.json")) {
+            throw std::runtime_error(
+                fmt::format("{} already holds a run; choose another --out directory or remove it", run.out.string()));
+        }
+        fs::create_directories(run.out);
+        return run.out;
+    }
+    const fs::path parent = run.runs_root / run.name;
+    fs::create_directories(parent);
+    const auto stamp = fmt::format("{:%Y-%m-%dT%H-%M-%S}", fmt::localtime(std::time(nullptr)));
+    for (int i = 1;; ++i) {
+        const fs::path dir = parent / (i == 1 ? stamp : fmt::format("{}-{}", stamp, i));
+        if (fs::create_directory(dir)) {
+            return dir;
+        }
+    }
+}
+
+int run_root(const experiment& ex, const registry& reg, const run_options& options) {
+    return root_run(ex, reg, options).run();
+}
+
+}  // namespace maf

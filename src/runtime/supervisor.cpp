@@ -1,0 +1,126 @@
+#include "supervisor.hpp"
+
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <thread>
+
+#include <fmt/format.h>
+
+namespace maf {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+bool abnormal(int status) {
+    return !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+}
+
+pid_t spawn(const std::vector<std::string>& args) {
+    std::vector<char*> argv;
+    for (const auto& a : args) {
+        argv.push_back(const_cast<char*>(a.c_str()));
+    }
+    argv.push_back(nullptr);
+    const pid_t parent = getpid();
+    const pid_t pid = fork();
+    if (pid < 0) {
+        throw std::runtime_error(fmt::format("cannot start a process: {}", std::strerror(errno)));
+    }
+    if (pid == 0) {
+        // Own process group: a terminal's Ctrl-C reaches the root only, which stops children in order.
+        setpgid(0, 0);
+        prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (getppid() != parent) {
+            _exit(1);
+        }
+        execv(argv[0], argv.data());
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    return pid;
+}
+
+}  // namespace
+
+std::string describe_exit(int status) {
+    if (WIFSIGNALED(status)) {
+        return fmt::format("was killed by signal {} ({})", WTERMSIG(status), strsignal(WTERMSIG(status)));
+    }
+    if (WIFEXITED(status)) {
+        return WEXITSTATUS(status) == 0 ? "exited" : fmt::format("exited with status {}", WEXITSTATUS(status));
+    }
+    return fmt::format("ended with wait status {}", status);
+}
+
+supervisor::supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control)
+    : worker_args_(std::move(worker_args)), log_(log), control_(control) {}
+
+supervisor::~supervisor() {
+    stop(std::chrono::seconds(0));
+}
+
+void supervisor::start(const component_spec& spec) {
+    children_.push_back({&spec});
+    launch(children_.back());
+}
+
+void supervisor::poll() {
+    for (auto& c : children_) {
+        int status = 0;
+        if (c.pid <= 0 || waitpid(c.pid, &status, WNOHANG) != c.pid) {
+            continue;
+        }
+        const pid_t pid = std::exchange(c.pid, -1);
+        if (!abnormal(status)) {
+            log_.warn("{} (process {}) exited before the run ended", c.spec->name(), pid);
+        } else if (c.spec->restart_on_failure && c.restarts < c.spec->max_restarts) {
+            ++c.restarts;
+            log_.warn("{} (process {}) {}; restarting it ({} of {})", c.spec->name(), pid, describe_exit(status),
+                      c.restarts, c.spec->max_restarts);
+            launch(c);
+        } else {
+            fail(c, pid, status);
+        }
+    }
+}
+
+void supervisor::stop(std::chrono::duration<double> grace) {
+    using namespace std::chrono_literals;
+    const auto give_up = clock_type::now() + grace;
+    for (auto& c : children_) {
+        while (c.pid > 0) {
+            int status = 0;
+            if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
+                if (abnormal(status)) {
+                    fail(c, c.pid, status);
+                }
+                c.pid = -1;
+            } else if (clock_type::now() >= give_up) {
+                log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->name(), c.pid, grace.count());
+                kill(-c.pid, SIGKILL);
+                waitpid(c.pid, &status, 0);
+                c.pid = -1;
+            } else {
+                std::this_thread::sleep_for(10ms);
+            }
+        }
+    }
+}
+
+void supervisor::launch(child& c) {
+    auto args = worker_args_;
+    args.insert(args.end(), {"--component", c.spec->path});
+    c.pid = spawn(args);
+    log_.info("{} started as process {}", c.spec->name(), c.pid);
+}
+
+void supervisor::fail(const child& c, pid_t pid, int status) {
+    control_.fail(c.spec->name(), fmt::format("its process {} {}", pid, describe_exit(status)));
+}
+
+}  // namespace maf

@@ -1,0 +1,52 @@
+#pragma once
+// The root's side of Process workers: starting them and watching them die.
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "runtime/experiment.hpp"
+#include "runtime/scheduler.hpp"
+
+namespace maf {
+
+/// "was killed by signal 9 (Killed)", "exited with status 1": a wait status for messages.
+[[nodiscard]] std::string describe_exit(int status);
+
+/// Starts the Process workers of a run and watches them: a child that dies is restarted (when its entry
+/// asks for it) or fails the run, reported with its component name, pid and signal. Never leaves a child
+/// behind: the destructor kills what still runs.
+class supervisor {
+public:
+    /// `worker_args`: the command line of a worker, to which `--component PATH` is added.
+    supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control);
+    supervisor(const supervisor&) = delete;
+    supervisor& operator=(const supervisor&) = delete;
+    ~supervisor();
+
+    void start(const component_spec& spec);
+    /// During the run: handles children that ended.
+    void poll();
+    /// After the stop signal: waits up to `grace` for every child to exit, then kills the rest.
+    void stop(std::chrono::duration<double> grace);
+
+private:
+    struct child {
+        const component_spec* spec;
+        pid_t pid = -1;
+        unsigned restarts = 0;
+    };
+    void launch(child& c);
+    void fail(const child& c, pid_t pid, int status);
+
+    std::vector<std::string> worker_args_;
+    spdlog::logger& log_;
+    run_control& control_;
+    std::vector<child> children_;
+};
+
+}  // namespace maf

@@ -1,0 +1,12 @@
+# maf_swarm: the field-modulation swarm: perception, VirtualDrone2D, the environment, placement, and the
+# hill-climbing, go-to-point and keyboard controllers.
+maf_library(swarm
+  SOURCES classes.cpp controllers.cpp environment.cpp field.cpp keyboard.cpp placement.cpp readers.cpp senses.cpp
+          virtual_drone.cpp
+  PUBLIC maf::sdk)
+# The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.
+set_source_files_properties(field.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>")
+# target_clones dispatches before ThreadSanitizer starts, which crashes every TSan binary at load.
+if(MAF_SANITIZE STREQUAL "thread")
+  set_source_files_properties(field.cpp PROPERTIES COMPILE_DEFINITIONS MAF_NO_TARGET_CLONES)
+endif()

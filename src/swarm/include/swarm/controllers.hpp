@@ -1,0 +1,33 @@
+#pragma once
+// Controllers of the field-modulation drones: pure decision logic, no I/O.
+
+#include "maf/config.hpp"
+#include "maf/swarm/controller.hpp"
+#include "swarm/field.hpp"
+
+namespace maf::swarm {
+
+/// The paper's hill climber: the pooled cell with the highest reward (config `pooling_function`,
+/// "sum" by default, or "avg", "min", "max"); STOP on a flat field.
+class hill_climbing final : public drone_controller, public pooling_controller {
+public:
+    explicit hill_climbing(config_reader& config);
+    [[nodiscard]] action predict(const drone_observation& o) override { return field::decide(o.pooled); }
+    [[nodiscard]] reward pooling() const noexcept override { return pooling_; }
+
+private:
+    reward pooling_;
+};
+
+/// Heads for `target_position` along the axis of the larger distance; STOP within `tolerance` (0.1 m).
+class go_to_point final : public drone_controller {
+public:
+    explicit go_to_point(config_reader& config);
+    [[nodiscard]] action predict(const drone_observation& o) override;
+
+private:
+    vec2 target_;
+    double tolerance_;
+};
+
+}  // namespace maf::swarm

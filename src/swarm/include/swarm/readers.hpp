@@ -1,0 +1,21 @@
+#pragma once
+// Reading the swarm's geometry and perception parameters from a component's config.
+
+#include <optional>
+#include <string_view>
+
+#include "maf/config.hpp"
+#include "maf/swarm/geometry.hpp"
+#include "swarm/field.hpp"
+
+namespace maf::swarm {
+
+/// `{x, y}` objects of a config.
+[[nodiscard]] vec2 read_point(config_reader& parent, std::string_view key, vec2 fallback);
+/// The rectangle `{x_min, x_max, y_min, y_max}` that `r` reads (walls, the area of a placement rule): each
+/// key falls back to `fallback`'s, or is required without one; min < max is checked.
+[[nodiscard]] limits read_rect(config_reader r, std::optional<limits> fallback = std::nullopt);
+/// The perception parameters of a drone's config, with the defaults of docs/perception.md.
+[[nodiscard]] field::params read_perception(config_reader& config);
+
+}  // namespace maf::swarm

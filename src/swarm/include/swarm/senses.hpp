@@ -1,0 +1,64 @@
+#pragma once
+// What a drone of the field-modulation swarm perceives, and how it publishes itself: the part that
+// VirtualDrone2D and CFDrone2D share.
+
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "maf/component.hpp"
+#include "maf/swarm/controller.hpp"
+#include "maf/swarm/drone.hpp"
+#include "swarm/field.hpp"
+#include "swarm/spatial_grid.hpp"
+
+namespace maf::swarm {
+
+/// Every drone's latest position, indexed for neighbour lookups (built once per change of the drone
+/// channel and shared by every drone of the process).
+struct drone_index {
+    std::vector<std::string> ids;  ///< in id order
+    std::vector<vec2> positions;
+    spatial_grid grid{{}, 1.0};
+};
+[[nodiscard]] std::shared_ptr<const drone_index> make_drone_index(const std::vector<entry_view<drone_state>>& drones);
+
+/// The environments' walls and points of interest, indexed.
+struct world_index {
+    static constexpr double inf = std::numeric_limits<double>::infinity();
+    limits space_limit{-inf, inf, -inf, inf};  // no environment yet: no walls
+    std::vector<vec2> points;
+    spatial_grid grid{{}, 1.0};
+};
+[[nodiscard]] std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds);
+
+/// A drone's perception and publishing (config: the perception parameters, `record_field`,
+/// `publish_field`). Its lookup tables are shared by every drone of the run with the same parameters.
+class drone_senses {
+public:
+    drone_senses(component_args& args, const drone_controller& controller);
+    /// Before the first step: where to publish, and buffers.
+    void init(context& ctx, const std::string& id);
+    /// The field at `at` from the others' latest positions and the environment; `self` is where this drone
+    /// was published last (so it is not its own neighbour).
+    void perceive(context& ctx, vec2 at, vec2 self);
+    [[nodiscard]] drone_observation observation(vec2 position) const { return {position, field_, pooled_}; }
+    /// Publishes `state` (with the field when `publish_field`).
+    void publish(context& ctx, const drone_state& state);
+
+private:
+    std::string id_;
+    bool record_field_;  ///< materialise the field (else decide from pooled values only)
+    bool publish_field_;
+    field::perception perception_;
+    std::vector<float> field_;
+    pooled pooled_{};
+    std::vector<vec2> neighbours_;
+    std::vector<vec2> points_;
+    state_buffers<drone_state> published_;
+    std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
+};
+
+}  // namespace maf::swarm

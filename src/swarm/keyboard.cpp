@@ -1,0 +1,45 @@
+#include "swarm/keyboard.hpp"
+
+namespace maf::swarm {
+
+void to_json(json& j, const keyboard_binding& b) {
+    j = json{{"agent_id", b.agent_id}, {"hold_to_move", b.hold_to_move}};
+}
+
+void from_json(const json& j, keyboard_binding& b) {
+    j.at("agent_id").get_to(b.agent_id);
+    j.at("hold_to_move").get_to(b.hold_to_move);
+}
+
+void to_json(json& j, const keyboard_command& c) {
+    j = json{{"action", c.action}, {"sequence", c.sequence}};
+}
+
+void from_json(const json& j, keyboard_command& c) {
+    j.at("action").get_to(c.action);
+    j.at("sequence").get_to(c.sequence);
+}
+
+keyboard::keyboard(config_reader& config)
+    : binding_{config.required<std::string>("agent_id"), config.optional<bool>("hold_to_move", false)} {}
+
+void keyboard::init(context& ctx) {
+    comm_ = &ctx.comm();
+    comm_->publish(keyboard_channel, binding_.agent_id, binding_);
+}
+
+action keyboard::predict(const drone_observation& o) {
+    static_cast<void>(o);
+    if (comm_ == nullptr) {
+        throw std::logic_error("KeyboardController: its agent did not call init() on it");
+    }
+    if (const auto command = comm_->read<keyboard_command>(keys_channel, binding_.agent_id)) {
+        // The viewer only sends valid actions; anything else (another publisher's) keeps the last one.
+        if (const auto a = parse_action(command->action)) {
+            last_ = *a;
+        }
+    }
+    return last_;
+}
+
+}  // namespace maf::swarm

@@ -1,0 +1,60 @@
+#include "swarm/readers.hpp"
+
+#include <fmt/format.h>
+
+namespace maf::swarm {
+
+vec2 read_point(config_reader& parent, std::string_view key, vec2 fallback) {
+    config_reader r = parent.object(key);
+    return {r.optional<double>("x", fallback.x), r.optional<double>("y", fallback.y)};
+}
+
+limits read_rect(config_reader r, std::optional<limits> fallback) {
+    const auto side = [&](std::string_view key, double limits::*member) {
+        return fallback ? r.optional<double>(key, (*fallback).*member) : r.required<double>(key);
+    };
+    const limits l{side("x_min", &limits::x_min), side("x_max", &limits::x_max), side("y_min", &limits::y_min),
+                   side("y_max", &limits::y_max)};
+    r.check(l.x_min < l.x_max, "x_max", fmt::format("must be greater than x_min ({}), found {}", l.x_min, l.x_max));
+    r.check(l.y_min < l.y_max, "y_max", fmt::format("must be greater than y_min ({}), found {}", l.y_min, l.y_max));
+    return l;
+}
+
+namespace {
+
+/// `{x, y}` as in experiment files, or `[x, y]` as in the golden cases.
+vec2 read_xy(config_reader& config, std::string_view key, vec2 fallback) {
+    const json* v = config.raw(key);
+    if (v != nullptr && v->is_array()) {
+        config.check(v->size() == 2 && (*v)[0].is_number() && (*v)[1].is_number(), key,
+                     "expected [x, y] or {\"x\": .., \"y\": ..}, found " + describe(*v));
+        return {(*v)[0].get<double>(), (*v)[1].get<double>()};
+    }
+    return read_point(config, key, fallback);
+}
+
+}  // namespace
+
+field::params read_perception(config_reader& config) {
+    field::params p;
+    p.vicinity = read_xy(config, "vicinity_limit", p.vicinity);
+    config.check(p.vicinity.x > 0 && p.vicinity.y > 0, "vicinity_limit", "the vicinity must be positive");
+    if (const json* size = config.raw("field_size"); size != nullptr && size->is_array()) {
+        // The golden cases' [size, size]; only square fields exist.
+        config.check(size->size() == 2 && (*size)[0].is_number_integer() && (*size)[0] == (*size)[1], "field_size",
+                     "expected a size or a square [size, size], found " + describe(*size));
+        p.size = (*size)[0].get<int>();
+    } else {
+        p.size = config.optional<int>("field_size", p.size);
+    }
+    config.check(p.size >= 3, "field_size", fmt::format("must be at least 3, found {}", p.size));
+    p.clip_size_factor = config.optional<double>("clip_size_factor", p.clip_size_factor);
+    config.check(p.clip_size_factor >= 1, "clip_size_factor", "must be at least 1");
+    p.sigma = config.positive("sigma", p.sigma);
+    p.neighbour_amplitude = config.optional<double>("neighbour_amplitude", p.neighbour_amplitude);
+    p.poi_amplitude = config.optional<double>("poi_amplitude", p.poi_amplitude);
+    p.wall_value = config.optional<double>("wall_value", p.wall_value);
+    return p;
+}
+
+}  // namespace maf::swarm

@@ -1,0 +1,30 @@
+#pragma once
+// The viewer's compact encoding, shared by live runs and replays (docs/viewer.md): positions in
+// millimetres as flat integer arrays, actions as one digit per agent, fields as base64 bytes.
+
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "maf/swarm/geometry.hpp"
+
+namespace maf::viewer {
+
+using json = nlohmann::json;
+
+/// [x0, y0, x1, y1, ...] in whole millimetres.
+[[nodiscard]] json millimetres(std::span<const swarm::vec2> points);
+/// One digit per agent: the action's number (k = 3 i + j of the spec), '4' (STOP) when unknown.
+[[nodiscard]] char action_digit(std::string_view action);
+/// The action names by number, for the page.
+[[nodiscard]] json action_names();
+[[nodiscard]] json limits_json(const swarm::limits& l);
+/// One field frame: {"agent", "t", "n", "min", "max", "data" (n*n bytes, base64, row-major, 0 = min,
+/// 255 = max), "pooled" (3x3 sums, row-major), "action" (what the agent did)}.
+[[nodiscard]] std::string field_frame(std::string_view agent, double t, std::span<const float> field, int n,
+                                      std::string_view action);
+
+}  // namespace maf::viewer

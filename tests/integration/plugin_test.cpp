@@ -1,0 +1,49 @@
+// A drone controller from a plugin, written against the public swarm SDK only (examples/plugin), flies the
+// built-in VirtualDrone2D.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+TEST(plugin_drone_controller, flies_virtual_drones_home) {
+    const temp_dir dir;
+    const auto homing = [](double x, double y) {
+        return json{{"class_name", "HomingController"}, {"params", {{"config", {{"home", {{"x", x}, {"y", y}}}}}}}};
+    };
+    const json config = {
+        {"run", {{"name", "homing"}}},
+        {"plugins", json::array({example_plugin().string()})},
+        {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                 {"params",
+                                  {{"config", {{"agent_id", "a"}, {"initial_position", {{"x", 1.0}, {"y", 1.0}}}}},
+                                   {"controller", homing(0, 0)}}}},
+                                {{"class_name", "VirtualDrone2D"},
+                                 {"params",
+                                  {{"config", {{"agent_id", "b"}, {"initial_position", {{"x", -1.0}, {"y", 0.0}}}}},
+                                   {"controller", homing(-1, 1.5)}}}}})},
+        {"log_handlers", json::array({{{"class_name", "PositionLogger"}}})}};
+    const auto run = dir.path() / "run";
+    const auto r = run_maf({"run", dir.write_json("homing.json", config).string(), "--clock", "virtual", "--duration",
+                            "10", "--out", run.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::map<std::string, std::pair<double, double>> last;
+    std::set<std::string> actions;
+    for (const auto& row : csv_rows(run / "positions.csv", "time_s,agent_id,x,y,z,action")) {
+        last[row[1]] = {std::stod(row[2]), std::stod(row[3])};
+        actions.insert(row[5]);
+    }
+    ASSERT_EQ(last.size(), 2U);
+    // From 1.41 m and 1.5 m away at 0.35 m/s, both are home (within the controller's 5 cm) after 10 s.
+    EXPECT_LT(std::hypot(last["a"].first, last["a"].second), 0.05);
+    EXPECT_LT(std::hypot(last["b"].first + 1, last["b"].second - 1.5), 0.05);
+    EXPECT_TRUE(actions.count("BACK_RIGHT") == 1 && actions.count("LEFT") == 1 && actions.count("STOP") == 1)
+        << "a flies the diagonal, b flies along y, both stop";
+}
+
+}  // namespace
+}  // namespace maf::test
