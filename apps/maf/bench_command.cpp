@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "swarm/field.hpp"
 #include "maf/registry.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
+#include "swarm/field.hpp"
 
 namespace maf::cli {
 
@@ -142,9 +142,8 @@ void add_bench_commands(CLI::App& app, registry& reg, int& status) {
     swarm->add_option("--ticks", o->ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
     swarm->add_flag("--decision-only", o->decision_only, "decide from pooled values without building fields");
     swarm->add_option("--threads", o->threads, "threads (default: one per core)");
-    swarm->callback([o, &reg, &status] {
-        status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads);
-    });
+    swarm->callback(
+        [o, &reg, &status] { status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads); });
 }
 
 }  // namespace maf::cli

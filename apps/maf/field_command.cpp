@@ -3,10 +3,10 @@
 #include <iostream>
 
 #include "commands.hpp"
-#include "swarm/field.hpp"
 #include "maf/config.hpp"
 #include "record/field_png.hpp"
 #include "runtime/experiment.hpp"
+#include "swarm/field.hpp"
 #include "swarm/readers.hpp"
 
 namespace maf::cli {

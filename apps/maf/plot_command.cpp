@@ -19,8 +19,7 @@ void add_plot_command(CLI::App& app, int& status) {
         ->check(CLI::ExistingDirectory);
     plot->add_option("--out", o->out, "where the figures go (default: the run directory)");
     plot->callback([o, &status] {
-        const auto figures =
-            record::plot_run(record::read_recording(o->run_dir), o->out.empty() ? o->run_dir : o->out);
+        const auto figures = record::plot_run(record::read_recording(o->run_dir), o->out.empty() ? o->run_dir : o->out);
         std::cout << figures.dump(2) << '\n';
         status = 0;
     });

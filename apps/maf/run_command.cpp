@@ -79,8 +79,9 @@ int print_plugins(const registry& reg) {
 void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
     auto* run = app.add_subcommand("run", "run an experiment; records go to runs/<experiment>/<timestamp>/");
     run->add_option("config", o->config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
-    auto* clock = run->add_option("--clock", o->clock, "realtime (default) or virtual (as fast as possible, deterministic)")
-                      ->check(CLI::IsMember({"realtime", "virtual"}));
+    auto* clock =
+        run->add_option("--clock", o->clock, "realtime (default) or virtual (as fast as possible, deterministic)")
+            ->check(CLI::IsMember({"realtime", "virtual"}));
     auto* duration =
         run->add_option("--duration", o->duration, "stop after this many seconds (simulated under --clock virtual)")
             ->check(CLI::PositiveNumber);
@@ -90,8 +91,8 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
     run->add_flag("--viewer", o->viewer.wanted, "also show the run live in a browser (adds a WebViewer, port 8080)");
     auto* viewer_port = run->add_option("--viewer-port", o->viewer.port, "the viewer's port (implies --viewer)")
                             ->check(CLI::Range(0, 65535));
-    auto* viewer_host =
-        run->add_option("--viewer-host", o->viewer.host, "the viewer's address; other than loopback, anyone can connect");
+    auto* viewer_host = run->add_option("--viewer-host", o->viewer.host,
+                                        "the viewer's address; other than loopback, anyone can connect");
     run->add_option("--log-level", o->run.log_level, "console log level")
         ->check(CLI::IsMember(log_levels))
         ->capture_default_str();

@@ -33,11 +33,11 @@ struct tick {
 
 /// Who a component is in its run, as the runtime tells it.
 struct component_identity {
-    std::string id;          ///< what it publishes under: an agent's `agent_id`, else its config path
-    std::string name;        ///< for messages: `agents[0] (HelloWorldAgent "A")`
-    std::string experiment;  ///< the experiment's name (`run.name`, by default the config file's stem)
+    std::string id;                     ///< what it publishes under: an agent's `agent_id`, else its config path
+    std::string name;                   ///< for messages: `agents[0] (HelloWorldAgent "A")`
+    std::string experiment;             ///< the experiment's name (`run.name`, by default the config file's stem)
     std::chrono::nanoseconds period{};  ///< between its steps: its config's `delay` or its class's default
-    std::uint64_t seed = 0;  ///< from the run's seed and its place in the config: reproducible per component
+    std::uint64_t seed = 0;             ///< from the run's seed and its place in the config: reproducible per component
 };
 
 /// Objects of one run keyed by name, made by the first component that asks and handed to the others.

@@ -143,7 +143,8 @@ public:
             throw link_error(
                 fmt::format("Crazyradio number {} has firmware {:#06x}; 0.3 or later is needed", index, firmware_));
         }
-        // The init order of docs/crazyflie-protocol.md (section 3): 2M, channel 2, carrier off, default address, 0 dBm, ARC 3, ARD, acks on.
+        // The init order of docs/crazyflie-protocol.md (section 3): 2M, channel 2, carrier off, default address, 0 dBm,
+        // ARC 3, ARD, acks on.
         control(set_data_rate, 2);
         control(set_channel, 2);
         control(set_cont_carrier, 0);

@@ -4,10 +4,10 @@
 
 #include <fmt/format.h>
 
-#include "maf/registry.hpp"
 #include "maf/csv.hpp"
-#include "record/recording.hpp"
+#include "maf/registry.hpp"
 #include "maf/swarm/drone.hpp"
+#include "record/recording.hpp"
 
 namespace maf::record {
 

@@ -222,9 +222,8 @@ void load_plugins(config_reader& top, const std::filesystem::path& source, regis
 
 /// One distinct communicator per configuration: the index of `comm` in `ex.communicators`, added if new.
 std::size_t communicator_index(communicator_spec comm, const registry& reg, experiment& ex) {
-    auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(), [&](const auto& c) {
-        return c.class_name == comm.class_name && c.config == comm.config;
-    });
+    auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(),
+                             [&](const auto& c) { return c.class_name == comm.class_name && c.config == comm.config; });
     if (same == ex.communicators.end()) {
         comm.crosses_processes = build_communicator(comm, reg, {})->crosses_processes();
         ex.communicators.push_back(std::move(comm));

@@ -135,7 +135,8 @@ private:
         if (virtual_clock_) {
             run_virtual(
                 tasks_, pool_size(ex_.run), control_,
-                std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex_.run.duration_s)),
+                std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::duration<double>(*ex_.run.duration_s)),
                 [this] {
                     for (auto& c : comms_) {
                         c->commit();

@@ -23,8 +23,7 @@ void context::print(std::string_view line) {
 }
 
 component_args::component_args(config_reader& cfg, std::unique_ptr<controller> ctrl, std::string controller_path,
-                               std::string controller_class, shared_values& values, copy_info which,
-                               std::uint64_t seed)
+                               std::string controller_class, shared_values& values, copy_info which, std::uint64_t seed)
     : config(cfg),
       shared(values),
       copy(std::move(which)),

@@ -319,11 +319,8 @@ using float8 = float __attribute__((vector_size(32)));
 /// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
 /// cancellation. Eight columns at a time stay in a register across all terms (`cols` and `wall_cols` have
 /// a stride of `padded`, a multiple of 8); compiled for AVX2 where the CPU has it.
-MAF_AVX2_CLONES void outer_products(float* out, const float* rows,
-                                                                                const float* cols, int terms, int n,
-                                                                                int padded, float wall,
-                                                                                const float* wall_rows,
-                                                                                const float* wall_cols) {
+MAF_AVX2_CLONES void outer_products(float* out, const float* rows, const float* cols, int terms, int n, int padded,
+                                    float wall, const float* wall_rows, const float* wall_cols) {
     for (int r = 0; r < n; ++r) {
         float* row = out + static_cast<std::ptrdiff_t>(r) * n;
         for (int c = 0; c < padded; c += 8) {

@@ -50,10 +50,9 @@ position3 start_position(component_args& args) {
         return {p.x, p.y, z};
     }
     const auto seed = area_config.optional<std::uint64_t>("seed", args.run_seed);
-    const auto points = args.shared.get<std::vector<vec2>>(
-        fmt::format("swarm.placement {} {}", entry, seed), [&] {
-            return std::make_shared<std::vector<vec2>>(uniform_points(area, count, seed));
-        });
+    const auto points = args.shared.get<std::vector<vec2>>(fmt::format("swarm.placement {} {}", entry, seed), [&] {
+        return std::make_shared<std::vector<vec2>>(uniform_points(area, count, seed));
+    });
     return {(*points)[index].x, (*points)[index].y, z};
 }
 

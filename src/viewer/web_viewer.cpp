@@ -5,9 +5,9 @@
 
 #include <fmt/format.h>
 
-#include "swarm/keyboard.hpp"
 #include "maf/status.hpp"
 #include "maf/swarm/drone.hpp"
+#include "swarm/keyboard.hpp"
 #include "viewer/encoding.hpp"
 
 namespace maf::viewer {

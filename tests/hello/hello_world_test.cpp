@@ -27,7 +27,8 @@ protected:
     }
 
     context make_context(const std::string& id) {
-        return context(comm, dir.path(), spdlog::default_logger(), {id, id, "hello_world", {}, 0}, services, [](std::string_view) {});
+        return context(comm, dir.path(), spdlog::default_logger(), {id, id, "hello_world", {}, 0}, services,
+                       [](std::string_view) {});
     }
 
     registry reg;

@@ -138,8 +138,8 @@ TEST(realtime_scheduler, a_throwing_step_fails_the_run_with_the_component_name) 
     harness h;
     thrower bad;
     h.contexts.push_back(std::make_unique<context>(h.comm, "", spdlog::default_logger(),
-                                                   component_identity{"x", "agents[3] (Bad)", "test", 10ms, 0}, h.services,
-                                                   [](std::string_view) {}));
+                                                   component_identity{"x", "agents[3] (Bad)", "test", 10ms, 0},
+                                                   h.services, [](std::string_view) {}));
     task t{&bad, h.contexts.back().get(), 10ms};
     realtime_scheduler s({&t}, 1, h.control, std::chrono::steady_clock::now());
     for (int i = 0; i < 500 && !h.control.stopping(); ++i) {

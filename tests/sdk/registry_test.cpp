@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "runtime/experiment.hpp"
 #include "builtins.hpp"
+#include "runtime/experiment.hpp"
 #include "support.hpp"
 
 namespace maf {

@@ -42,10 +42,10 @@ TEST(hill_climbing, reads_its_pooling_function_and_refuses_others) {
 
 TEST(go_to_point, heads_along_the_axis_of_the_larger_distance_and_stops_near_the_target) {
     auto c = make<go_to_point>({{"target_position", {{"x", 1.0}, {"y", 0.5}}}});
-    EXPECT_EQ(c->predict(at(0, 0)), action::front);     // dx 1 > dy 0.5
-    EXPECT_EQ(c->predict(at(2, 0)), action::back);      // dx -1
-    EXPECT_EQ(c->predict(at(1, -1)), action::left);     // dy 1.5 > dx 0
-    EXPECT_EQ(c->predict(at(1, 2)), action::right);     // dy -1.5
+    EXPECT_EQ(c->predict(at(0, 0)), action::front);       // dx 1 > dy 0.5
+    EXPECT_EQ(c->predict(at(2, 0)), action::back);        // dx -1
+    EXPECT_EQ(c->predict(at(1, -1)), action::left);       // dy 1.5 > dx 0
+    EXPECT_EQ(c->predict(at(1, 2)), action::right);       // dy -1.5
     EXPECT_EQ(c->predict(at(1.05, 0.45)), action::stop);  // within 0.1 on both axes
     auto loose = make<go_to_point>({{"target_position", {{"x", 0.0}, {"y", 0.0}}}, {"tolerance", 0.5}});
     EXPECT_EQ(loose->predict(at(0.4, -0.4)), action::stop);

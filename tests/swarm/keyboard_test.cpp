@@ -16,7 +16,11 @@ struct keyboard_fixture : ::testing::Test {
     config_reader comm_config{empty, ""};
     memory_communicator comm{comm_config, communicator_options{false, "", nullptr}};
     run_services services;
-    context ctx{comm, std::filesystem::temp_directory_path(), spdlog::default_logger(), {"X", "X", "test", {}, 0}, services,
+    context ctx{comm,
+                std::filesystem::temp_directory_path(),
+                spdlog::default_logger(),
+                {"X", "X", "test", {}, 0},
+                services,
                 [](std::string_view) {}};
 
     std::unique_ptr<keyboard> make(json config) {

@@ -53,7 +53,7 @@ enum class reward { sum, avg, min, max };
 struct drone_observation {
     vec2 position;                 ///< metres, in the arena's frame
     std::span<const float> field;  ///< row-major size x size (r along y, q along x); empty when decision-only
-    swarm::pooled pooled{};             ///< the field pooled 3x3 with the controller's pooling (sum by default)
+    swarm::pooled pooled{};        ///< the field pooled 3x3 with the controller's pooling (sum by default)
 };
 
 /// The interface of every drone controller (HillClimbingController, GoToPointController,

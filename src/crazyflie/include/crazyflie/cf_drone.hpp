@@ -12,12 +12,12 @@
 #include <thread>
 #include <vector>
 
-#include "maf/swarm/controller.hpp"
 #include "crazyflie/client.hpp"
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "maf/component.hpp"
 #include "maf/registry.hpp"
+#include "maf/swarm/controller.hpp"
 #include "swarm/senses.hpp"
 
 namespace maf::crazyflie {
@@ -80,7 +80,7 @@ private:
     std::thread pilot_;
     std::shared_ptr<spdlog::logger> log_;
     std::optional<swarm::vec2> published_at_;
-    std::shared_ptr<fleet> fleet_;        // run services, from init on
+    std::shared_ptr<fleet> fleet_;  // run services, from init on
     std::shared_ptr<radio_pool> radios_;
 };
 

@@ -2,7 +2,8 @@
 // Field modulation perception (docs/perception.md): pure functions, no I/O.
 //
 // Two implementations of one algorithm:
-//  - `reference_field`: the algorithm of docs/perception.md step by step (dense 84x84 in double); the readable definition.
+//  - `reference_field`: the algorithm of docs/perception.md step by step (dense 84x84 in double); the readable
+//  definition.
 //  - `perception`: the fast paths. The field is a sum of separable terms (each gaussian, masked by the
 //    walls, is an outer product of a column vector and a row vector; the walls add two more), and the
 //    clip and bilinear resize act on each vector alone. So the full field costs K outer products of
@@ -50,7 +51,8 @@ struct scene {
     limits space;
 };
 
-/// The algorithm of docs/perception.md step by step: the size x size field, row-major (`field[r * size + q]`, r along y, q along x).
+/// The algorithm of docs/perception.md step by step: the size x size field, row-major (`field[r * size + q]`, r along
+/// y, q along x).
 [[nodiscard]] std::vector<double> reference_field(const scene& s, const params& p);
 
 /// Pools a row-major size x size field into 3x3 blocks of size/3 cells with the reward function.
