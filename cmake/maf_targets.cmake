@@ -9,11 +9,13 @@ target_compile_options(maf_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow 
 # its libraries, the tests and the plugins they load are all instrumented.
 add_library(maf_sanitizers INTERFACE)
 if(MAF_SANITIZE STREQUAL "address")
+  # GCC's -Wmaybe-uninitialized gives false positives in instrumented code (std::regex here); the plain
+  # builds keep the warning.
   target_compile_options(maf_sanitizers INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=undefined
-                                                  -fno-omit-frame-pointer)
+                                                  -fno-omit-frame-pointer -Wno-maybe-uninitialized)
   target_link_options(maf_sanitizers INTERFACE -fsanitize=address,undefined)
 elseif(MAF_SANITIZE STREQUAL "thread")
-  target_compile_options(maf_sanitizers INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_compile_options(maf_sanitizers INTERFACE -fsanitize=thread -fno-omit-frame-pointer -Wno-maybe-uninitialized)
   target_link_options(maf_sanitizers INTERFACE -fsanitize=thread)
 elseif(NOT MAF_SANITIZE STREQUAL "")
   message(FATAL_ERROR "MAF_SANITIZE must be address, thread or empty, not ${MAF_SANITIZE}")

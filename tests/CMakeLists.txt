@@ -22,22 +22,25 @@ target_link_libraries(maf_not_a_plugin PRIVATE maf_sanitizers)
 add_library(maf_test_components MODULE integration/test_components_plugin.cpp)
 target_link_libraries(maf_test_components PRIVATE maf::sdk maf_warnings maf_sanitizers)
 
-# maf_test(NAME LABEL SOURCES... [LIBS libs...]): a GoogleTest program whose tests carry LABEL.
-function(maf_test name label)
+# maf_test(NAME LABELS SOURCES... [LIBS libs...]): a GoogleTest program whose tests carry LABELS (a ;-list).
+# The label `sanitizer` marks the concurrency tests (scheduler, communicators, Process workers and failures,
+# viewer, Crazyflie scenarios) that CI also runs under ThreadSanitizer (the tsan preset).
+function(maf_test name labels)
   cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE ${arg_LIBS} maf_test_support GTest::gtest_main maf_warnings maf_sanitizers)
   target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>"
                                               MAF_TEST_COMPONENTS="$<TARGET_FILE:maf_test_components>")
   add_dependencies(${name} maf_not_a_plugin maf_test_components)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180 LABELS ${label})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS "${labels}")
 endfunction()
 
-# Unit tests, one program per library.
+# Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
 maf_test(sdk_tests unit sdk/config_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
-maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/scheduler_test.cpp LIBS maf_builtins maf::runtime)
-maf_test(comm_tests unit comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp LIBS maf::runtime
-                                                                                                 PkgConfig::hiredis)
+maf_test(runtime_tests unit runtime/experiment_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime)
+maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
+         LIBS maf::runtime PkgConfig::hiredis)
 maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
                           swarm/controllers_test.cpp swarm/placement_test.cpp
          LIBS maf::swarm maf::runtime)
@@ -46,12 +49,13 @@ maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtin
 maf_test(viewer_tests unit viewer/encoding_test.cpp LIBS maf::viewer maf::swarm)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
-maf_test(integration_tests integration integration/cli_test.cpp integration/hello_world_test.cpp
-                                       integration/process_test.cpp integration/failure_test.cpp
-                                       integration/viewer_test.cpp integration/plugin_test.cpp
+maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp)
+maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
+                                               integration/failure_test.cpp integration/viewer_test.cpp
          LIBS PkgConfig::httplib)
 # Scenario tests: small experiments judged by their outcome.
-maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/crazyflie_test.cpp)
+maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
+maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
 
 # One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
 find_program(MAF_CLANG_FORMAT clang-format)

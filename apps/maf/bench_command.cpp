@@ -36,6 +36,8 @@ double median_us(int repetitions, int batch, F&& f) {
     return means[means.size() / 2];
 }
 
+}  // namespace
+
 int bench_perception(int repetitions) {
     using namespace field;
     // The scene: 4 neighbours and 5 points of interest in view, a wall in view.
@@ -116,34 +118,6 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
                    {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
     std::cout << out.dump(2) << '\n';
     return 0;
-}
-
-}  // namespace
-
-void add_bench_commands(CLI::App& app, registry& reg, int& status) {
-    struct options {
-        int repetitions = 15;
-        unsigned agents = 1000;
-        unsigned ticks = 50;
-        bool decision_only = false;
-        unsigned threads = 0;
-    };
-    auto o = std::make_shared<options>();
-    auto* bench = app.add_subcommand("bench", "measure speed");
-    bench->require_subcommand(1);
-    auto* perception = bench->add_subcommand("perception", "median times of one perception step, as JSON");
-    perception->add_option("--repetitions", o->repetitions, "batches to take the median of")
-        ->capture_default_str()
-        ->check(CLI::Range(1, 1000));
-    perception->callback([o, &status] { status = bench_perception(o->repetitions); });
-
-    auto* swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
-    swarm->add_option("--agents", o->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
-    swarm->add_option("--ticks", o->ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
-    swarm->add_flag("--decision-only", o->decision_only, "decide from pooled values without building fields");
-    swarm->add_option("--threads", o->threads, "threads (default: one per core)");
-    swarm->callback(
-        [o, &reg, &status] { status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads); });
 }
 
 }  // namespace maf::cli

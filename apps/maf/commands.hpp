@@ -1,7 +1,6 @@
 #pragma once
-// The subcommands of maf. Each `add_*` declares its subcommand and options on `app`; its callback runs the
-// command and leaves maf's exit status in `status`. Errors are thrown: config_error (exit 2) or another
-// std::exception (exit 1), reported by main.
+// The subcommands of maf, each taking its parsed options (main.cpp declares them on the command line).
+// Errors are thrown: config_error (exit 2) or another std::exception (exit 1), reported by main.
 
 #include <atomic>
 #include <cstdint>
@@ -9,36 +8,56 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "maf/registry.hpp"
+#include "runtime/experiment.hpp"
 
 namespace maf::cli {
 
-/// `maf run`, `maf validate`, `maf plugins` and the hidden `maf worker` of Process workers, with the classes
-/// of `reg`.
-void add_run_commands(CLI::App& app, registry& reg, int& status);
+/// Where `maf run --viewer` adds a WebViewer, unless the experiment has one.
+struct viewer_request {
+    bool wanted = false;
+    std::string host = "127.0.0.1";
+    int port = 8080;
+};
+
+/// Reads and checks an experiment file (`maf run`, `validate`, `plugins --config`), with a WebViewer added
+/// when `viewer.wanted`.
+[[nodiscard]] experiment load(const std::string& file, const run_overrides& overrides, registry& reg,
+                              const viewer_request& viewer = {});
+
+/// `maf plugins`: every class of `reg` by kind, with its description and origin.
+int print_plugins(const registry& reg);
 
 /// `maf field SCENARIO.json [--reference] [--png FILE]`: the field, its 3x3 pooling and the action, as JSON
 /// on stdout; with `png`, also a heatmap (for a file of cases, FILE gets the case number before .png).
-void add_field_command(CLI::App& app, int& status);
+int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png);
 
 /// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
-void add_metrics_command(CLI::App& app, int& status);
+int metrics_command(const std::filesystem::path& run_dir, double threshold);
 
 /// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
+int bench_perception(int repetitions);
+
 /// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
-void add_bench_commands(CLI::App& app, registry& reg, int& status);
+int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
 
 /// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
-void add_view_command(CLI::App& app, int& status);
+int view_command(const std::filesystem::path& run_dir, const std::string& host, int port);
 
 /// `maf plot RUN_DIR [--out DIR]`: trajectories.png and .svg, and a contact sheet per recorded field.
-void add_plot_command(CLI::App& app, int& status);
+int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out);
 
+struct crazyflie_sim_options {
+    int port = 19850;
+    unsigned count = 1;
+    std::filesystem::path out = ".";
+    double loss = 0;
+    double latency_ms = 0;
+    std::vector<std::size_t> without_deck;
+};
 /// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.
-void add_crazyflie_sim_command(CLI::App& app, int& status);
+int crazyflie_sim_command(const crazyflie_sim_options& options);
 
 /// Handles SIGINT and SIGTERM from now on by recording the signal (see `received_signal`).
 void install_signal_handlers();

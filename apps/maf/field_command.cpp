@@ -87,8 +87,6 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
 
 }  // namespace
 
-namespace {
-
 int field_command(const std::filesystem::path& scenario, bool reference, const std::filesystem::path& png) {
     const json doc = read_json_file(scenario);
     if (doc.is_object() && doc.contains("cases")) {
@@ -108,24 +106,6 @@ int field_command(const std::filesystem::path& scenario, bool reference, const s
         std::cout << evaluate(doc, "", reference, png).dump() << '\n';
     }
     return 0;
-}
-
-}  // namespace
-
-void add_field_command(CLI::App& app, int& status) {
-    struct options {
-        std::filesystem::path scenario;
-        bool reference = false;
-        std::filesystem::path png;
-    };
-    auto o = std::make_shared<options>();
-    auto* field = app.add_subcommand("field", "what an agent perceives in a scenario: field, 3x3 pooling and action");
-    field->add_option("scenario", o->scenario, "a scenario, or {\"cases\": [...]}, in the golden file's schema")
-        ->required()
-        ->check(CLI::ExistingFile);
-    field->add_flag("--reference", o->reference, "use the plain reference implementation instead of the fast path");
-    field->add_option("--png", o->png, "also write a heatmap with the 3x3 grid and the chosen action");
-    field->callback([o, &status] { status = field_command(o->scenario, o->reference, o->png); });
 }
 
 }  // namespace maf::cli

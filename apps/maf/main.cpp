@@ -1,5 +1,6 @@
-// The maf command line: one subcommand per file (commands.hpp), the built-in classes from the composition
-// root, and the exit statuses of the README (0 done, 1 failed, 2 config or usage error).
+// The maf command line: one function per subcommand declares its options and calls the command
+// (commands.hpp), with the built-in classes from the composition root; the exit statuses of the README
+// (0 done, 1 failed, 2 config or usage error). CLI11 is used in this file only.
 
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
@@ -7,6 +8,244 @@
 #include "builtins.hpp"
 #include "commands.hpp"
 #include "runtime/runtime.hpp"
+
+namespace maf::cli {
+namespace {
+
+const std::vector<std::string> log_levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
+
+/// The options of `run`; `validate`, `plugins` and `worker` use some of them.
+struct run_command_options {
+    std::string config_file;
+    std::string clock;
+    double duration = 0;
+    std::uint64_t seed = 0;
+    std::string out;
+    unsigned threads = 0;
+    viewer_request viewer;
+    run_options run;
+    run_overrides overrides;
+};
+
+/// `maf run CONFIG.json [overrides] [--viewer...]`: the experiment, from start to summary.
+void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
+    auto* run = app.add_subcommand("run", "run an experiment; records go to runs/<experiment>/<timestamp>/");
+    run->add_option("config", o->config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
+    auto* clock =
+        run->add_option("--clock", o->clock, "realtime (default) or virtual (as fast as possible, deterministic)")
+            ->check(CLI::IsMember({"realtime", "virtual"}));
+    auto* duration =
+        run->add_option("--duration", o->duration, "stop after this many seconds (simulated under --clock virtual)")
+            ->check(CLI::PositiveNumber);
+    auto* seed = run->add_option("--seed", o->seed, "seed of every random choice in the run");
+    auto* out = run->add_option("--out", o->out, "write the run exactly in this directory");
+    auto* threads = run->add_option("--threads", o->threads, "threads for Thread workers (default: one per core)");
+    run->add_flag("--viewer", o->viewer.wanted, "also show the run live in a browser (adds a WebViewer, port 8080)");
+    auto* viewer_port = run->add_option("--viewer-port", o->viewer.port, "the viewer's port (implies --viewer)")
+                            ->check(CLI::Range(0, 65535));
+    auto* viewer_host = run->add_option("--viewer-host", o->viewer.host,
+                                        "the viewer's address; other than loopback, anyone can connect");
+    run->add_option("--log-level", o->run.log_level, "console log level")
+        ->check(CLI::IsMember(log_levels))
+        ->capture_default_str();
+    run->callback([=, &reg, &status] {
+        if (*clock) {
+            o->overrides.clock = o->clock;
+        }
+        if (*duration) {
+            o->overrides.duration_s = o->duration;
+        }
+        if (*seed) {
+            o->overrides.seed = o->seed;
+        }
+        if (*out) {
+            o->overrides.out = o->out;
+        }
+        if (*threads) {
+            o->overrides.threads = o->threads;
+        }
+        o->viewer.wanted = o->viewer.wanted || *viewer_port || *viewer_host;
+        const auto ex = load(o->config_file, o->overrides, reg, o->viewer);
+        install_signal_handlers();
+        status = run_root(ex, reg, o->run);
+    });
+}
+
+/// `maf validate CONFIG.json`: every check of `run`, and nothing started.
+void add_validate(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
+    auto* validate = app.add_subcommand("validate", "check an experiment file without running it (exit 2 on error)");
+    validate->add_option("config", o->config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
+    validate->callback([o, &reg, &status] {
+        const auto ex = load(o->config_file, {}, reg);
+        fmt::print("{}: valid ({} components, {} communicators)\n", o->config_file, ex.components.size(),
+                   ex.communicators.size());
+        status = 0;
+    });
+}
+
+/// `maf plugins [--plugin LIB] [--config CONFIG.json]`: the classes an experiment can name.
+void add_plugins(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
+    auto files = std::make_shared<std::vector<std::string>>();
+    auto* plugins = app.add_subcommand("plugins", "list the classes an experiment can name");
+    plugins->add_option("--plugin", *files, "also load this plugin library (repeatable)");
+    plugins->add_option("--config", o->config_file, "also load the plugins this experiment lists")
+        ->check(CLI::ExistingFile);
+    plugins->callback([o, files, &reg, &status] {
+        for (const auto& p : *files) {
+            reg.load_plugin(p);
+        }
+        if (!o->config_file.empty()) {
+            static_cast<void>(load(o->config_file, {}, reg));
+        }
+        status = print_plugins(reg);
+    });
+}
+
+/// The hidden `maf worker`, started by the root for each Process worker.
+void add_worker(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
+    struct worker_options {
+        std::string run_dir;
+        std::string component;
+        std::string run_id;
+    };
+    auto w = std::make_shared<worker_options>();
+    auto* worker = app.add_subcommand("worker", "");  // hidden: started by `maf run` for Process workers
+    worker->group("");
+    worker->add_option("--run-dir", w->run_dir)->required();
+    worker->add_option("--component", w->component)->required();
+    worker->add_option("--run-id", w->run_id)->required();
+    worker->add_option("--log-level", o->run.log_level)->check(CLI::IsMember(log_levels));
+    worker->callback([o, w, &reg, &status] {
+        install_signal_handlers();
+        status = run_child(w->run_dir, w->component, w->run_id, reg, o->run);
+    });
+}
+
+/// run, validate, plugins and worker, which share their options.
+void add_run_commands(CLI::App& app, registry& reg, int& status) {
+    auto o = std::make_shared<run_command_options>();
+    o->run.executable = std::filesystem::read_symlink("/proc/self/exe");
+    o->run.signal = &received_signal();
+    add_run(app, reg, status, o);
+    add_validate(app, reg, status, o);
+    add_plugins(app, reg, status, o);
+    add_worker(app, reg, status, o);
+}
+
+void add_field_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path scenario;
+        bool reference = false;
+        std::filesystem::path png;
+    };
+    auto o = std::make_shared<options>();
+    auto* field = app.add_subcommand("field", "what an agent perceives in a scenario: field, 3x3 pooling and action");
+    field->add_option("scenario", o->scenario, "a scenario, or {\"cases\": [...]}, in the golden file's schema")
+        ->required()
+        ->check(CLI::ExistingFile);
+    field->add_flag("--reference", o->reference, "use the plain reference implementation instead of the fast path");
+    field->add_option("--png", o->png, "also write a heatmap with the 3x3 grid and the chosen action");
+    field->callback([o, &status] { status = field_command(o->scenario, o->reference, o->png); });
+}
+
+void add_metrics_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path run_dir;
+        double threshold = 0.3;
+    };
+    auto o = std::make_shared<options>();
+    auto* metrics = app.add_subcommand("metrics", "figures of a recorded run: distances, encounters, limits, paths");
+    metrics->add_option("run_dir", o->run_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    metrics->add_option("--threshold", o->threshold, "distance below which two agents count as a close encounter (m)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    metrics->callback([o, &status] { status = metrics_command(o->run_dir, o->threshold); });
+}
+
+/// `maf bench perception` and `maf bench swarm`.
+void add_bench_commands(CLI::App& app, registry& reg, int& status) {
+    struct options {
+        int repetitions = 15;
+        unsigned agents = 1000;
+        unsigned ticks = 50;
+        bool decision_only = false;
+        unsigned threads = 0;
+    };
+    auto o = std::make_shared<options>();
+    auto* bench = app.add_subcommand("bench", "measure speed");
+    bench->require_subcommand(1);
+    auto* perception = bench->add_subcommand("perception", "median times of one perception step, as JSON");
+    perception->add_option("--repetitions", o->repetitions, "batches to take the median of")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000));
+    perception->callback([o, &status] { status = bench_perception(o->repetitions); });
+
+    auto* swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
+    swarm->add_option("--agents", o->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_option("--ticks", o->ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_flag("--decision-only", o->decision_only, "decide from pooled values without building fields");
+    swarm->add_option("--threads", o->threads, "threads (default: one per core)");
+    swarm->callback(
+        [o, &reg, &status] { status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads); });
+}
+
+void add_view_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path run_dir;
+        std::string host = "127.0.0.1";
+        int port = 8080;
+    };
+    auto o = std::make_shared<options>();
+    auto* view = app.add_subcommand("view", "replay a recorded run in the viewer's page, in a browser");
+    view->add_option("run_dir", o->run_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    view->add_option("--port", o->port, "port to serve on (0: any free one)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 65535));
+    view->add_option("--host", o->host, "address to serve on; other than loopback, anyone can connect")
+        ->capture_default_str();
+    view->callback([o, &status] {
+        install_signal_handlers();
+        status = view_command(o->run_dir, o->host, o->port);
+    });
+}
+
+void add_plot_command(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path run_dir;
+        std::filesystem::path out;
+    };
+    auto o = std::make_shared<options>();
+    auto* plot = app.add_subcommand("plot", "draw a recorded run: trajectories.png/.svg and field contact sheets");
+    plot->add_option("run_dir", o->run_dir, "a run directory with positions.csv")
+        ->required()
+        ->check(CLI::ExistingDirectory);
+    plot->add_option("--out", o->out, "where the figures go (default: the run directory)");
+    plot->callback([o, &status] { status = plot_command(o->run_dir, o->out); });
+}
+
+void add_crazyflie_sim_command(CLI::App& app, int& status) {
+    auto o = std::make_shared<crazyflie_sim_options>();
+    auto* sim = app.add_subcommand("crazyflie-sim", "virtual Crazyflies on UDP ports (udp://127.0.0.1:PORT...)");
+    sim->add_option("--port", o->port, "the first drone's port; the others follow")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 65535));
+    sim->add_option("--count", o->count, "number of drones")->capture_default_str()->check(CLI::Range(1U, 100U));
+    sim->add_option("--out", o->out, "where crazyflie_sim.csv goes")->capture_default_str();
+    sim->add_option("--loss", o->loss, "probability that a datagram is lost, either way")->check(CLI::Range(0.0, 0.99));
+    sim->add_option("--latency-ms", o->latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
+    sim->add_option("--without-deck", o->without_deck, "drones (0, 1, ...) without a Lighthouse deck");
+    sim->callback([o, &status] {
+        install_signal_handlers();
+        status = crazyflie_sim_command(*o);
+    });
+}
+
+}  // namespace
+}  // namespace maf::cli
 
 int main(int argc, char** argv) {
     CLI::App app{

@@ -56,6 +56,8 @@ std::string replay_json(const record::recording& r) {
         .dump();
 }
 
+}  // namespace
+
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
     const record::recording rec = record::read_recording(run_dir);
     const std::string replay = replay_json(rec);
@@ -89,30 +91,6 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
     std::fflush(stdout);
     wait_for_stop_signal();
     return 0;
-}
-
-}  // namespace
-
-void add_view_command(CLI::App& app, int& status) {
-    struct options {
-        std::filesystem::path run_dir;
-        std::string host = "127.0.0.1";
-        int port = 8080;
-    };
-    auto o = std::make_shared<options>();
-    auto* view = app.add_subcommand("view", "replay a recorded run in the viewer's page, in a browser");
-    view->add_option("run_dir", o->run_dir, "a run directory with positions.csv")
-        ->required()
-        ->check(CLI::ExistingDirectory);
-    view->add_option("--port", o->port, "port to serve on (0: any free one)")
-        ->capture_default_str()
-        ->check(CLI::Range(0, 65535));
-    view->add_option("--host", o->host, "address to serve on; other than loopback, anyone can connect")
-        ->capture_default_str();
-    view->callback([o, &status] {
-        install_signal_handlers();
-        status = view_command(o->run_dir, o->host, o->port);
-    });
 }
 
 }  // namespace maf::cli

@@ -29,8 +29,10 @@ vec2 grid_point(const limits& area, std::size_t index, std::size_t count) {
     const double h = area.y_max - area.y_min;
     const auto cols = static_cast<std::size_t>(std::ceil(std::sqrt(static_cast<double>(count) * w / h)));
     const std::size_t rows = (count + cols - 1) / cols;
-    return {area.x_min + (static_cast<double>(index % cols) + 0.5) * w / static_cast<double>(cols),
-            area.y_min + (static_cast<double>(index / cols) + 0.5) * h / static_cast<double>(rows)};
+    const std::size_t column = index % cols;
+    const std::size_t row = index / cols;
+    return {area.x_min + (static_cast<double>(column) + 0.5) * w / static_cast<double>(cols),
+            area.y_min + (static_cast<double>(row) + 0.5) * h / static_cast<double>(rows)};
 }
 
 }  // namespace

@@ -39,7 +39,9 @@ inline constexpr std::array<std::string_view, action_count> action_names{
 /// Unit direction of an action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
 [[nodiscard]] inline vec2 direction(action a, bool normalise_diagonals = false) noexcept {
     const auto k = static_cast<int>(a);
-    vec2 d{static_cast<double>(k % 3 - 1), static_cast<double>(k / 3 - 1)};
+    const int column = k % 3;  // j: BACK, -, FRONT along x
+    const int row = k / 3;     // i: RIGHT, -, LEFT along y
+    vec2 d{static_cast<double>(column - 1), static_cast<double>(row - 1)};
     if (normalise_diagonals && d.x != 0 && d.y != 0) {
         d.x /= std::sqrt(2.0);
         d.y /= std::sqrt(2.0);
