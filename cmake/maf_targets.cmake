@@ -21,6 +21,8 @@ elseif(NOT MAF_SANITIZE STREQUAL "")
   message(FATAL_ERROR "MAF_SANITIZE must be address, thread or empty, not ${MAF_SANITIZE}")
 endif()
 
+option(MAF_UNITY_BUILD "Compile each library and test program as one translation unit (faster clean builds)" ON)
+
 # maf_library(NAME SOURCES ... [PUBLIC deps] [PRIVATE deps])
 # A shared library of maf: C++20, the warnings, and the include directory `include/` beside its sources as
 # its interface. Only what a target links can be included, so a layer cannot reach a library it does not
@@ -34,7 +36,10 @@ function(maf_library name)
     target_include_directories(maf_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
   endif()
   target_link_libraries(maf_${name} PUBLIC ${arg_PUBLIC} PRIVATE ${arg_PRIVATE} maf_warnings maf_sanitizers)
+  # One translation unit per library (MAF_UNITY_BUILD): its sources instantiate the same JSON, fmt and spdlog
+  # templates, which took most of each file's compile.
   set_target_properties(maf_${name} PROPERTIES EXPORT_NAME ${name} VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
-                                               INSTALL_RPATH "$ORIGIN")
+                                               INSTALL_RPATH "$ORIGIN" UNITY_BUILD ${MAF_UNITY_BUILD}
+                                               UNITY_BUILD_BATCH_SIZE 0)
   install(TARGETS maf_${name} EXPORT maf-targets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endfunction()

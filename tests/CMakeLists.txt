@@ -28,7 +28,10 @@ target_link_libraries(maf_test_components PRIVATE maf::sdk maf_warnings maf_sani
 function(maf_test name labels)
   cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
-  target_link_libraries(${name} PRIVATE ${arg_LIBS} maf_test_support GTest::gtest_main maf_warnings maf_sanitizers)
+  # One translation unit per program (MAF_UNITY_BUILD): its files instantiate the same GoogleTest and JSON
+  # templates.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ${MAF_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 0)
+  target_link_libraries(${name} PRIVATE ${arg_LIBS} maf::sdk maf_test_support GTest::gtest_main maf_warnings maf_sanitizers)
   target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>"
                                               MAF_TEST_COMPONENTS="$<TARGET_FILE:maf_test_components>")
   add_dependencies(${name} maf_not_a_plugin maf_test_components)

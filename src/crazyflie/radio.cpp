@@ -90,7 +90,8 @@ bool safelink::accept(std::span<const std::uint8_t> payload) noexcept {
     return true;
 }
 
-namespace {
+// Named, not anonymous: radio_pool::impl (a member of an exported class) holds its dongles.
+namespace dongles {
 
 /// One Crazyradio dongle and its thread; every radio link on it is a `peer`.
 class dongle {
@@ -350,11 +351,11 @@ private:
     std::shared_ptr<dongle::peer> peer_;
 };
 
-}  // namespace
+}  // namespace dongles
 
 struct radio_pool::impl {
     std::mutex mutex;
-    std::map<unsigned, std::weak_ptr<dongle>> dongles;
+    std::map<unsigned, std::weak_ptr<dongles::dongle>> open;
 };
 
 radio_pool::radio_pool() : impl_(std::make_unique<impl>()) {}
@@ -362,18 +363,18 @@ radio_pool::~radio_pool() = default;
 
 std::unique_ptr<link> radio_pool::open(const std::string& uri) {
     const radio_address a = parse_radio_uri(uri);
-    std::shared_ptr<dongle> d;
+    std::shared_ptr<dongles::dongle> d;
     try {
         const std::lock_guard lock(impl_->mutex);
-        d = impl_->dongles[a.dongle].lock();
+        d = impl_->open[a.dongle].lock();
         if (!d) {
-            d = std::make_shared<dongle>(a.dongle);
-            impl_->dongles[a.dongle] = d;
+            d = std::make_shared<dongles::dongle>(a.dongle);
+            impl_->open[a.dongle] = d;
         }
     } catch (const link_error& e) {
         throw link_error(fmt::format("{}: {}", uri, e.what()));
     }
-    return std::make_unique<radio_link>(uri, std::move(d), a);
+    return std::make_unique<dongles::radio_link>(uri, std::move(d), a);
 }
 
 }  // namespace maf::crazyflie

@@ -1,5 +1,7 @@
 #include "record/field_png.hpp"
 
+#include "colour.hpp"
+
 #include <cairo.h>
 
 #include <algorithm>
@@ -11,27 +13,7 @@
 
 namespace maf::record {
 
-namespace {
-
-struct rgb {
-    double r, g, b;
-};
-
-/// A perceptually ordered colour map (viridis, by a few stops): low values dark blue, high values yellow.
-rgb colour(double t) {
-    static constexpr std::array<rgb, 5> stops{{{0.267, 0.005, 0.329},
-                                               {0.231, 0.322, 0.545},
-                                               {0.129, 0.569, 0.549},
-                                               {0.369, 0.788, 0.384},
-                                               {0.993, 0.906, 0.144}}};
-    t = std::clamp(t, 0.0, 1.0) * (stops.size() - 1);
-    const auto i = std::min(static_cast<std::size_t>(t), stops.size() - 2);
-    const double f = t - static_cast<double>(i);
-    return {stops[i].r + f * (stops[i + 1].r - stops[i].r), stops[i].g + f * (stops[i + 1].g - stops[i].g),
-            stops[i].b + f * (stops[i + 1].b - stops[i].b)};
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<const float> field, int size) {
     const auto [lo, hi] = std::minmax_element(field.begin(), field.end());
@@ -39,7 +21,7 @@ void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<c
     const double cell = side / size;
     for (int r = 0; r < size; ++r) {
         for (int q = 0; q < size; ++q) {
-            const rgb v = colour((field[static_cast<std::size_t>(r) * size + q] - *lo) / range);
+            const rgb v = viridis((field[static_cast<std::size_t>(r) * size + q] - *lo) / range);
             cairo_set_source_rgb(c, v.r, v.g, v.b);
             // Row 0 is the lowest y: drawn at the bottom, so +y points up and +x right.
             cairo_rectangle(c, x + q * cell, y + (size - 1 - r) * cell, cell + 0.5, cell + 0.5);

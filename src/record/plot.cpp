@@ -1,5 +1,7 @@
 #include "record/plot.hpp"
 
+#include "colour.hpp"
+
 #include <cairo-svg.h>
 #include <cairo.h>
 
@@ -18,31 +20,6 @@ namespace maf::record {
 namespace {
 
 using nlohmann::json;
-
-struct rgb {
-    double r, g, b;
-};
-
-/// Ten well-separated colours (matplotlib's tab10), then evenly spaced hues.
-rgb agent_colour(std::size_t i) {
-    static constexpr rgb tab10[] = {{0.122, 0.467, 0.706}, {1.000, 0.498, 0.055}, {0.173, 0.627, 0.173},
-                                    {0.839, 0.153, 0.157}, {0.580, 0.404, 0.741}, {0.549, 0.337, 0.294},
-                                    {0.890, 0.467, 0.761}, {0.498, 0.498, 0.498}, {0.737, 0.741, 0.133},
-                                    {0.090, 0.745, 0.812}};
-    if (i < std::size(tab10)) {
-        return tab10[i];
-    }
-    const double h = std::fmod(static_cast<double>(i) * 0.618034, 1.0) * 6;
-    const double f = h - std::floor(h);
-    const rgb wheel[] = {{1, f, 0}, {1 - f, 1, 0}, {0, 1, f}, {0, 1 - f, 1}, {f, 0, 1}, {1, 0, 1 - f}};
-    const rgb c = wheel[static_cast<int>(h) % 6];
-    return {0.15 + 0.7 * c.r, 0.15 + 0.7 * c.g, 0.15 + 0.7 * c.b};
-}
-
-std::string hex(const rgb& c) {
-    const auto byte = [](double v) { return static_cast<int>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
-    return fmt::format("#{:02x}{:02x}{:02x}", byte(c.r), byte(c.g), byte(c.b));
-}
 
 using surface_ptr = std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)>;
 using context_ptr = std::unique_ptr<cairo_t, decltype(&cairo_destroy)>;

@@ -5,7 +5,8 @@ maf_library(swarm
           virtual_drone.cpp
   PUBLIC maf::sdk)
 # The perception kernels are the hot path of every agent step: let the compiler vectorise them fully.
-set_source_files_properties(field.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>")
+set_source_files_properties(field.cpp PROPERTIES COMPILE_OPTIONS "$<$<NOT:$<CONFIG:Debug>>:-O3>"
+                                                SKIP_UNITY_BUILD_INCLUSION ON)
 # target_clones dispatches before ThreadSanitizer starts, which crashes every TSan binary at load.
 if(MAF_SANITIZE STREQUAL "thread")
   set_source_files_properties(field.cpp PROPERTIES COMPILE_DEFINITIONS MAF_NO_TARGET_CLONES)
