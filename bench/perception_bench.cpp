@@ -18,7 +18,7 @@ struct fixture {
 void reference_step(benchmark::State& state) {
     fixture f;
     params p;
-    for (auto _ : state) {
+    for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): Google Benchmark's loop
         const auto field = reference_field(f.s, p);
         benchmark::DoNotOptimize(decide(pool<double>(field, p.size, p.pooling)));
     }
@@ -28,8 +28,8 @@ BENCHMARK(reference_step);
 void full_step(benchmark::State& state) {
     fixture f;
     perception fast{params{}};
-    std::vector<float> field(84 * 84);
-    for (auto _ : state) {
+    std::vector<float> field(std::size_t{84} * 84);
+    for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): Google Benchmark's loop
         benchmark::DoNotOptimize(decide(fast.field(f.s, field)));
         benchmark::ClobberMemory();
     }
@@ -39,7 +39,7 @@ BENCHMARK(full_step);
 void decision_step(benchmark::State& state) {
     fixture f;
     perception fast{params{}};
-    for (auto _ : state) {
+    for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): Google Benchmark's loop
         benchmark::DoNotOptimize(decide(fast.pool_only(f.s)));
     }
 }

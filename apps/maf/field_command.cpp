@@ -80,7 +80,7 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     }
     json pooled = json::array();
     for (int i = 0; i < 3; ++i) {
-        pooled.push_back({g[3 * i], g[3 * i + 1], g[3 * i + 2]});
+        pooled.push_back({g[swarm::pooled_index(i, 0)], g[swarm::pooled_index(i, 1)], g[swarm::pooled_index(i, 2)]});
     }
     return {{"field", rows}, {"pooled_" + pooling, pooled}, {"action", swarm::to_string(field::decide(g))}};
 }

@@ -60,7 +60,7 @@ std::string replay_json(const record::recording& r) {
 
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
     const record::recording rec = record::read_recording(run_dir);
-    const std::string replay = replay_json(rec);
+    std::string replay = replay_json(rec);
     viewer::routes r;
     r.info = [&] {
         return json{{"mode", "replay"},

@@ -15,12 +15,12 @@
 
 #define MAF_PLUGIN_ABI_VERSION 1
 
-#define MAF_PLUGIN(registry_name)                                                                    \
-    static void maf_plugin_body(::maf::registry& registry_name);                                     \
-    extern "C" __attribute__((visibility("default"))) int maf_plugin_abi() {                         \
-        return MAF_PLUGIN_ABI_VERSION;                                                               \
-    }                                                                                                \
-    extern "C" __attribute__((visibility("default"))) void maf_register_plugin(::maf::registry* r) { \
-        maf_plugin_body(*r);                                                                         \
-    }                                                                                                \
-    static void maf_plugin_body(::maf::registry& registry_name)
+#define MAF_PLUGIN(registry_name)                                                                         \
+    static void maf_plugin_body(::maf::registry& registry_name); /* NOLINT(bugprone-macro-parentheses) */ \
+    extern "C" __attribute__((visibility("default"))) int maf_plugin_abi() {                              \
+        return MAF_PLUGIN_ABI_VERSION;                                                                    \
+    }                                                                                                     \
+    extern "C" __attribute__((visibility("default"))) void maf_register_plugin(::maf::registry* r) {      \
+        maf_plugin_body(*r);                                                                              \
+    }                                                                                                     \
+    static void maf_plugin_body(::maf::registry& registry_name) /* NOLINT(bugprone-macro-parentheses) */

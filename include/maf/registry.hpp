@@ -34,7 +34,7 @@ using communicator_factory = std::function<std::unique_ptr<communicator>(config_
 
 /// One registered class.
 struct registration {
-    kind what;
+    kind what = kind::agent;
     std::string name;
     std::string description;  ///< one line, shown by `maf plugins`
     std::string origin;       ///< "built-in" or the plugin's path

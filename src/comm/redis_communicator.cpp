@@ -184,8 +184,8 @@ std::string redis_communicator::channel_key(std::string_view channel) const {
     return fmt::format("{}:state:{}", prefix_, channel);
 }
 
-std::string redis_communicator::encode(std::shared_ptr<const void> state, const codec& c) const {
-    return json{{"type", c.type_name}, {"state", c.encode(state.get())}}.dump();
+std::string redis_communicator::encode(const void* state, const codec& c) const {
+    return json{{"type", c.type_name}, {"state", c.encode(state)}}.dump();
 }
 
 std::shared_ptr<const void> redis_communicator::decode(std::string_view channel, std::string_view id,
@@ -206,7 +206,7 @@ std::shared_ptr<const void> redis_communicator::decode(std::string_view channel,
 
 void redis_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                     const codec& c) {
-    argv command{"HSET", channel_key(channel), std::string(id), encode(std::move(state), c)};
+    argv command{"HSET", channel_key(channel), std::string(id), encode(state.get(), c)};
     const std::lock_guard lock(mutex_);
     if (staged_) {
         pending_.push_back(std::move(command));

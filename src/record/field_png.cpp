@@ -62,7 +62,7 @@ void write_field_png(const std::filesystem::path& file, std::span<const float> f
     const auto chosen = static_cast<std::size_t>(action);
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
-            const auto k = static_cast<std::size_t>(3 * i + j);
+            const auto k = swarm::pooled_index(i, j);
             const std::string label = fmt::format("{:.3g}", pooled[k]);
             cairo_text_extents_t ext;
             cairo_text_extents(c, label.c_str(), &ext);

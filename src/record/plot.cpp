@@ -233,8 +233,10 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
         } catch (const std::out_of_range&) {
             continue;  // a killed run: the csv has a row more than the npy a frame
         }
-        const double x = gap + static_cast<double>(s % columns) * (tile + gap);
-        const double y = 1.2 * gap + static_cast<double>(s / columns) * (tile + gap);  // row s / columns
+        const std::size_t column = s % columns;
+        const std::size_t row = s / columns;
+        const double x = gap + static_cast<double>(column) * (tile + gap);
+        const double y = 1.2 * gap + static_cast<double>(row) * (tile + gap);
         draw_field_heatmap(c, x, y, tile, data, n);
         cairo_set_source_rgb(c, 1, 1, 1);
         cairo_set_line_width(c, 1);

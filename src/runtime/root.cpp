@@ -234,7 +234,7 @@ std::filesystem::path make_run_dir(const run_settings& run) {
     fs::create_directories(parent);
     const auto stamp = fmt::format("{:%Y-%m-%dT%H-%M-%S}", fmt::localtime(std::time(nullptr)));
     for (int i = 1;; ++i) {
-        const fs::path dir = parent / (i == 1 ? stamp : fmt::format("{}-{}", stamp, i));
+        fs::path dir = parent / (i == 1 ? stamp : fmt::format("{}-{}", stamp, i));
         if (fs::create_directory(dir)) {
             return dir;
         }

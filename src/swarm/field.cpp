@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 namespace maf::field {
@@ -128,14 +129,15 @@ pooled pool(std::span<const T> field, int size, reward r) {
     pooled g{};
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
-            double acc = r == reward::min ? INFINITY : r == reward::max ? -INFINITY : 0.0;
+            constexpr double inf = std::numeric_limits<double>::infinity();
+            double acc = r == reward::min ? inf : r == reward::max ? -inf : 0.0;
             for (int row = block * i; row < block * (i + 1); ++row) {
                 for (int col = block * j; col < block * (j + 1); ++col) {
                     const double v = field[static_cast<std::size_t>(row) * size + col];
                     acc = r == reward::min ? std::min(acc, v) : r == reward::max ? std::max(acc, v) : acc + v;
                 }
             }
-            g[static_cast<std::size_t>(3 * i + j)] = r == reward::avg ? acc / (block * block) : acc;
+            g[pooled_index(i, j)] = r == reward::avg ? acc / (block * block) : acc;
         }
     }
     return g;
@@ -254,7 +256,7 @@ pooled perception::pool_view() const {
         const auto row = sums(t_->prefix.data() + static_cast<std::size_t>(pt.r) * 3 * c1, view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                g[static_cast<std::size_t>(3 * i + j)] += pt.amplitude * row[i] * col[j];
+                g[pooled_index(i, j)] += pt.amplitude * row[i] * col[j];
             }
         }
     }
@@ -264,7 +266,7 @@ pooled perception::pool_view() const {
         const auto row = sums(t_->mask_prefix.data(), view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                g[static_cast<std::size_t>(3 * i + j)] += t_->p.wall_value * (t_->block * t_->block - row[i] * col[j]);
+                g[pooled_index(i, j)] += t_->p.wall_value * (t_->block * t_->block - row[i] * col[j]);
             }
         }
     }

@@ -46,16 +46,17 @@ position3 start_position(component_args& args) {
     }
     config_reader area_config = start.object(grid ? "grid" : "uniform");
     const limits area = read_rect(area_config);
-    const auto& [index, count, entry] = args.copy;
+    const copy_info& copy = args.copy;
     if (grid) {
-        const vec2 p = grid_point(area, index, count);
+        const vec2 p = grid_point(area, copy.index, copy.count);
         return {p.x, p.y, z};
     }
     const auto seed = area_config.optional<std::uint64_t>("seed", args.run_seed);
-    const auto points = args.shared.get<std::vector<vec2>>(fmt::format("swarm.placement {} {}", entry, seed), [&] {
-        return std::make_shared<std::vector<vec2>>(uniform_points(area, count, seed));
+    const auto points = args.shared.get<std::vector<vec2>>(fmt::format("swarm.placement {} {}", copy.entry, seed), [&] {
+        return std::make_shared<std::vector<vec2>>(uniform_points(area, copy.count, seed));
     });
-    return {(*points)[index].x, (*points)[index].y, z};
+    const vec2 p = (*points)[copy.index];
+    return {p.x, p.y, z};
 }
 
 }  // namespace maf::swarm

@@ -10,3 +10,5 @@ maf_library(viewer
   SOURCES encoding.cpp server.cpp web_viewer.cpp ${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp
   PUBLIC maf::sdk
   PRIVATE maf::swarm PkgConfig::httplib)
+# Generated, and a megabyte of string: compiled on its own (and not checked by clang-tidy).
+set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/viewer_page.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -17,6 +17,7 @@
 // The drone calls `init` from its own `init` and `predict` once per step, from one thread at a time.
 
 #include <array>
+#include <cstddef>
 #include <optional>
 #include <span>
 #include <string_view>
@@ -29,6 +30,11 @@ namespace maf::swarm {
 
 /// The field pooled 3x3, in action order (index 3 i + j: i along y, j along x; see action.hpp).
 using pooled = std::array<double, action_count>;
+
+/// The index of pooled cell (row i, column j), 0 <= i, j < 3.
+[[nodiscard]] constexpr std::size_t pooled_index(int i, int j) noexcept {
+    return 3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j);
+}
 
 /// How the 84x84 field is pooled into 3x3 cells (the paper's "reward function").
 enum class reward { sum, avg, min, max };

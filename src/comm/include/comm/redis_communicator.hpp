@@ -53,7 +53,7 @@ private:
     std::string connect_once();  // empty on success, else the reason
     void disconnect();
     [[nodiscard]] std::string channel_key(std::string_view channel) const;
-    [[nodiscard]] std::string encode(std::shared_ptr<const void> state, const codec& c) const;
+    [[nodiscard]] std::string encode(const void* state, const codec& c) const;
     [[nodiscard]] std::shared_ptr<const void> decode(std::string_view channel, std::string_view id,
                                                      std::string_view text, const codec& c) const;
 

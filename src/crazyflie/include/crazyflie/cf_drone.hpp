@@ -115,8 +115,8 @@ public:
 
 private:
     struct drop {
-        std::size_t drone;
-        double at_s;
+        std::size_t drone = 0;
+        double at_s = 0;
         bool done = false;
     };
     int port_;

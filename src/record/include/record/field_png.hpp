@@ -7,7 +7,7 @@
 
 #include "maf/swarm/controller.hpp"
 
-using cairo_t = struct _cairo;
+using cairo_t = struct _cairo;  // NOLINT(bugprone-reserved-identifier): cairo's own name for its context
 
 namespace maf::record {
 

@@ -28,6 +28,7 @@ namespace maf::field {
 using swarm::action;
 using swarm::limits;
 using swarm::pooled;
+using swarm::pooled_index;
 using swarm::reward;
 using swarm::vec2;
 
@@ -112,8 +113,9 @@ private:
             double amplitude;
         };
         std::vector<point> points;
-        int q_lo, q_hi, r_lo, r_hi;  // inclusive ranges of clip cells inside the walls (lo > hi: none)
-        bool walls;                  // any clip cell beyond a wall
+        int q_lo = 0, q_hi = -1, r_lo = 0,
+            r_hi = -1;       // inclusive ranges of clip cells inside the walls (lo > hi: none)
+        bool walls = false;  // any clip cell beyond a wall
     };
     void look(const scene& s);
     /// The resized, wall-masked gaussian of centre cell `c` along one axis, into `out` (size values).
