@@ -41,6 +41,9 @@ TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
         if (a["params"]["config"]["agent_id"] == "X") {
             a["worker"] = "Process";
         }
+        // Fields are not what this test is about; without them each step reads kilobytes from Redis, not a
+        // megabyte of JSON, so the drones keep their period in the sanitizer builds too.
+        a["params"]["config"]["publish_field"] = false;
     }
     const auto file = dir.write_json("keys.json", config);
     const int port = free_port();
