@@ -35,7 +35,11 @@ function(maf_test name labels)
   target_compile_definitions(${name} PRIVATE MAF_TEST_NOT_A_PLUGIN="$<TARGET_FILE:maf_not_a_plugin>"
                                               MAF_TEST_COMPONENTS="$<TARGET_FILE:maf_test_components>")
   add_dependencies(${name} maf_not_a_plugin maf_test_components)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS "${labels}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_tests PROPERTIES TIMEOUT 300)
+  # The labels are set when ctest reads the discovered tests: gtest_discover_tests cannot pass a list.
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake
+       "foreach(t IN LISTS ${name}_tests)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${labels}\")\nendforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
 endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).

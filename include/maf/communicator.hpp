@@ -80,7 +80,11 @@ public:
         for (auto& b : buffers_) {
             if (b.use_count() == 1) {
                 // The readers' last reads happened before their release of the count we just saw.
+#ifndef __SANITIZE_THREAD__
                 std::atomic_thread_fence(std::memory_order_acquire);
+#endif
+                // (ThreadSanitizer models no fences. There the acquire is the copy below: libstdc++ increments
+                // the count with an acq_rel operation, which TSan does model.)
                 return b;
             }
         }

@@ -207,33 +207,43 @@ void memory_communicator::clear() {
 
 std::shared_ptr<const void> memory_communicator::do_derive(std::string_view channel, const codec& c,
                                                            std::type_index derived, const erased_make& make) {
-    // Fast path: this thread's shard already holds the value for the current epoch.
+    // Fast path: this thread's shard already holds the value for the current epoch. The shard's lock is not
+    // held while the channel's are taken below: commit() takes them in the other order.
     const std::uint64_t epoch = epoch_.load(std::memory_order_acquire);
     shard& mine = my_shard();
-    const std::lock_guard mine_lock(mine.mutex);
-    auto& local = mine.derived[{std::string(channel), derived}];
-    if (local.second && local.first == epoch) {
-        return local.second;
+    const std::pair<std::string, std::type_index> key{std::string(channel), derived};
+    {
+        const std::lock_guard mine_lock(mine.mutex);
+        const auto& local = mine.derived[key];
+        if (local.second && local.first == epoch) {
+            return local.second;
+        }
     }
     // Else the first caller after a change of the channel builds it; the others share it.
-    const std::lock_guard lock(derived_mutex_);
-    const std::shared_lock read(mutex_);  // held while `make` reads the states in place
-    const auto ch = channels_.find(channel);
-    const std::uint64_t version = ch == channels_.end() ? 0 : ch->second.version;
-    auto& cached = derived_[{std::string(channel), derived}];
-    if (!cached.value || cached.version != version) {
-        std::vector<erased_view> views;
-        views.reserve(size_of(channel));
-        visit(channel, c, [&](const std::string& id, const std::shared_ptr<const void>& state) {
-            views.push_back({id, state.get()});
-        });
-        cached = {version, make(views)};
+    std::shared_ptr<const void> value;
+    {
+        const std::lock_guard lock(derived_mutex_);
+        const std::shared_lock read(mutex_);  // held while `make` reads the states in place
+        const auto ch = channels_.find(channel);
+        const std::uint64_t version = ch == channels_.end() ? 0 : ch->second.version;
+        auto& cached = derived_[key];
+        if (!cached.value || cached.version != version) {
+            std::vector<erased_view> views;
+            views.reserve(size_of(channel));
+            visit(channel, c, [&](const std::string& id, const std::shared_ptr<const void>& state) {
+                views.push_back({id, state.get()});
+            });
+            cached = {version, make(views)};
+        }
+        value = cached.value;
     }
     // This shard's copy gets a control block of its own, so that the threads taking copies of it do not
     // all count references on one shared cache line.
-    auto holder = std::make_shared<const std::shared_ptr<const void>>(cached.value);
-    local = {epoch, std::shared_ptr<const void>(holder, holder->get())};
-    return local.second;
+    auto holder = std::make_shared<const std::shared_ptr<const void>>(std::move(value));
+    std::shared_ptr<const void> copy(holder, holder->get());
+    const std::lock_guard mine_lock(mine.mutex);
+    mine.derived[key] = {epoch, copy};
+    return copy;
 }
 
 }  // namespace maf

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <thread>
 
@@ -238,6 +239,34 @@ TEST_P(conformance, derived_values_follow_the_channel) {
     } else {
         EXPECT_EQ(builds, 4);
     }
+}
+
+TEST_P(conformance, deriving_while_another_thread_commits_never_deadlocks) {
+    // commit() and derive() take the communicator's locks; in opposite orders they deadlocked within a second
+    // (and ThreadSanitizer reports the inversion even when the timing spares it).
+    auto c = backend_->make(true);
+    const auto sum_x = [](const std::vector<entry_view<position>>& all) {
+        double sum = 0;
+        for (const auto& e : all) {
+            sum += e.state->x;
+        }
+        return std::make_shared<const double>(sum);
+    };
+    std::atomic<bool> done{false};
+    std::thread committer([&] {
+        for (int i = 0; !done.load(); ++i) {
+            c->publish("agents", "a", position{static_cast<double>(i), 0, {}});
+            c->commit();
+        }
+    });
+    double last = 0;
+    for (int i = 0; i < 2000; ++i) {
+        const auto d = c->derive<position, double>("agents", sum_x);
+        last = *d;
+    }
+    done = true;
+    committer.join();
+    EXPECT_GE(last, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(communicators, conformance, ::testing::Values("memory", "redis"),

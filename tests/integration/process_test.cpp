@@ -70,7 +70,7 @@ TEST(process_workers, the_reference_hello_world_runs_unchanged_on_redis_at_6400)
     for (const auto* name : {"circle_spin", "circle_around_center"}) {
         const auto out = dir.path() / name;
         const auto c = run_maf({"run", (test_data() / "reference-configs" / (std::string(name) + ".json")).string(),
-                                "--duration", "3", "--out", out.string()});
+                                "--duration", std::to_string(3 * time_scale()), "--out", out.string()});
         ASSERT_EQ(c.exit_code, 0) << name << ": " << c.err;
         EXPECT_GE(line_count(out / "positions.csv"), 1 + 5 * 20U) << name;
         EXPECT_GE(line_count(out / "fields" / "X.csv"), 1 + 20U) << name;

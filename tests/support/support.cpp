@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -29,6 +30,11 @@ std::filesystem::path source_dir() {
 }
 std::filesystem::path test_data() {
     return source_dir() / "tests" / "data";
+}
+
+double time_scale() {
+    const char* scale = std::getenv("MAF_TEST_TIME_SCALE");
+    return scale == nullptr ? 1.0 : std::max(1.0, std::atof(scale));
 }
 
 temp_dir::temp_dir() {

@@ -23,6 +23,10 @@ using json = nlohmann::json;
 /// tests/data: the golden cases and the reference configurations (tests/data/README.md).
 [[nodiscard]] std::filesystem::path test_data();
 
+/// How much longer than in a plain build a run needs to do the same work: MAF_TEST_TIME_SCALE (the sanitizer
+/// presets set it; 1 when unset). Tests that give a real-time run a fixed time to do something scale it.
+[[nodiscard]] double time_scale();
+
 /// A fresh directory, removed with its contents at the end of the test.
 class temp_dir {
 public:
