@@ -75,6 +75,20 @@ if(MAF_CLANG_FORMAT)
   set_tests_properties(style.clang_format PROPERTIES LABELS unit)
 endif()
 
+# Layering: a target that links the runtime only cannot include a domain header (the build of the first
+# fails), and can include the runtime's (the second builds, so the failure is the include's).
+foreach(check runtime_includes_swarm runtime_includes_runtime)
+  add_executable(layering_${check} EXCLUDE_FROM_ALL layering/${check}.cpp)
+  target_link_libraries(layering_${check} PRIVATE maf::runtime)
+endforeach()
+add_test(NAME layering.runtime_cannot_include_a_domain
+         COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layering_runtime_includes_swarm)
+add_test(NAME layering.runtime_includes_its_own_headers
+         COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layering_runtime_includes_runtime)
+set_tests_properties(layering.runtime_cannot_include_a_domain PROPERTIES LABELS unit RUN_SERIAL TRUE
+                     PASS_REGULAR_EXPRESSION "swarm/field.hpp: No such file or directory")
+set_tests_properties(layering.runtime_includes_its_own_headers PROPERTIES LABELS unit RUN_SERIAL TRUE)
+
 # The install: cmake --install into a prefix, the example plugin built out of tree against it with
 # find_package(maf), and an experiment that loads it run by the installed maf.
 add_test(NAME install.find_package
