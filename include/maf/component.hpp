@@ -137,9 +137,11 @@ private:
 /// - The constructor only reads the configuration (through `component_args`) and checks it: `maf validate`
 ///   builds every component once and discards it, so a constructor must not open files, sockets or threads.
 ///   A config mistake is a `config_error` (exit status 2, nothing started).
-/// - `init` runs once, before any component's first step, on the thread that starts the run; side effects
-///   (files, connections, threads) start here. An exception fails the run: no component steps, and
-///   `shutdown` is called on the components whose `init` succeeded, then none other.
+/// - `init` runs once, before the component's first step, on the thread that starts its process; side
+///   effects (files, connections, threads) start here. The Thread components of the root are all initialised,
+///   in config order, before any of them steps; a Process worker initialises in its own process, at its own
+///   time. An exception fails the run: the components after it are not initialised, none steps, and
+///   `shutdown` is called on those whose `init` succeeded.
 /// - `step` runs at the component's period (`context::period`). The runtime never runs two steps of one
 ///   component at once, but different components step concurrently on a thread pool, and one component's
 ///   steps may run on different threads: keep state in the component, share it only through the
