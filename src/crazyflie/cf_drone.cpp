@@ -82,6 +82,9 @@ cf_drone::~cf_drone() {
     if (pilot_.joinable()) {
         pilot_.join();
     }
+    // The client's receiver thread runs the log callback, which uses mutex_ and changed_: stop it before
+    // they are destroyed (they are declared after the client).
+    client_.reset();
 }
 
 void cf_drone::init(context& ctx) {
