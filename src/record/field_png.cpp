@@ -1,7 +1,5 @@
 #include "record/field_png.hpp"
 
-#include "colour.hpp"
-
 #include <cairo.h>
 
 #include <algorithm>
@@ -11,9 +9,9 @@
 
 #include <fmt/format.h>
 
-namespace maf::record {
+#include "colour.hpp"
 
-namespace {}  // namespace
+namespace maf::record {
 
 void draw_field_heatmap(cairo_t* c, double x, double y, double side, std::span<const float> field, int size) {
     const auto [lo, hi] = std::minmax_element(field.begin(), field.end());

@@ -1,7 +1,5 @@
 #include "record/plot.hpp"
 
-#include "colour.hpp"
-
 #include <cairo-svg.h>
 #include <cairo.h>
 
@@ -13,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "colour.hpp"
 #include "record/field_png.hpp"
 
 namespace maf::record {

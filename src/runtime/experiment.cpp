@@ -1,8 +1,6 @@
 #include "runtime/experiment.hpp"
 
-#include <cmath>
 #include <fstream>
-#include <functional>
 #include <map>
 #include <set>
 #include <sstream>

@@ -113,8 +113,11 @@ private:
             double amplitude;
         };
         std::vector<point> points;
-        int q_lo = 0, q_hi = -1, r_lo = 0,
-            r_hi = -1;       // inclusive ranges of clip cells inside the walls (lo > hi: none)
+        // Inclusive ranges of clip cells inside the walls (lo > hi: none).
+        int q_lo = 0;
+        int q_hi = -1;
+        int r_lo = 0;
+        int r_hi = -1;
         bool walls = false;  // any clip cell beyond a wall
     };
     void look(const scene& s);

@@ -5,7 +5,8 @@
 #include <string>
 #include <string_view>
 
-#include "swarm/controllers.hpp"
+#include "maf/communicator.hpp"
+#include "maf/swarm/controller.hpp"
 
 namespace maf::swarm {
 

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "swarm/field.hpp"
+#include "maf/swarm/geometry.hpp"
 
 namespace maf::swarm {
 
