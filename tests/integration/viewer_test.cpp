@@ -61,8 +61,13 @@ TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
     // The status counts every component, in the root and in the four worker processes.
     EXPECT_TRUE(eventually(
         [&] {
+            // Until the first status arrives the state has "status": null.
             const auto res = http.Get("/api/state");
-            return res && json::parse(res->body)["status"].value("components", 0) == 13;
+            if (!res) {
+                return false;
+            }
+            const json status = json::parse(res->body).value("status", json{});
+            return status.is_object() && status.value("components", 0) == 13;
         },
         5s))
         << http.Get("/api/state")->body;
