@@ -7,3 +7,5 @@ add_subdirectory(record)
 add_subdirectory(viewer)
 add_subdirectory(crazyflie)
 add_subdirectory(hello)
+# Learning drives experiments (maf train runs them tick by tick), so it uses the runtime and the records.
+add_subdirectory(learning)

@@ -4,5 +4,5 @@ add_library(maf_builtins STATIC builtins.cpp)
 set_target_properties(maf_builtins PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(maf_builtins PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(maf_builtins PUBLIC maf::sdk
-                                   PRIVATE maf::runtime maf::swarm maf::record maf::viewer maf::crazyflie maf::hello
+                                   PRIVATE maf::runtime maf::swarm maf::record maf::viewer maf::crazyflie maf::hello maf::learning
                                            maf_warnings maf_sanitizers)

@@ -3,6 +3,7 @@
 #include "comm/classes.hpp"
 #include "crazyflie/cf_drone.hpp"
 #include "hello/hello_world.hpp"
+#include "learning/classes.hpp"
 #include "record/loggers.hpp"
 #include "swarm/classes.hpp"
 #include "viewer/web_viewer.hpp"
@@ -16,6 +17,7 @@ void register_builtins(registry& r) {
     record::register_classes(r);
     viewer::register_classes(r);
     crazyflie::register_classes(r);
+    learning::register_classes(r);
 }
 
 }  // namespace maf

@@ -18,6 +18,8 @@
 
 namespace maf::cli {
 
+using nlohmann::json;
+
 namespace {
 
 /// Median over `repetitions` batches of the mean time of one call, in microseconds.
@@ -64,8 +66,10 @@ int bench_perception(int repetitions) {
     return 0;
 }
 
-int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
-    using nlohmann::json;
+namespace {
+
+/// The swarm of `maf bench swarm`: 2 agents and 1 point of interest per square metre, virtual clock.
+json swarm_config(unsigned agents, unsigned ticks, bool decision_only, unsigned threads, const json& controller) {
     const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
     const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
     std::mt19937_64 rng(1);
@@ -76,7 +80,7 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
     }
     json uniform = area;
     uniform["seed"] = 2;
-    const json config = {
+    return {
         {"run", {{"name", "bench_swarm"}, {"clock", "virtual"}, {"duration", ticks * 0.1}, {"threads", threads}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
                                        {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
@@ -88,12 +92,19 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
                                      {"initial_position", {{"uniform", uniform}}},
                                      {"record_field", !decision_only},
                                      {"publish_field", false}}},
-                                   {"controller", {{"class_name", "HillClimbingController"}}}}}}})}};
+                                   {"controller", controller}}}}})}};
+}
+
+std::filesystem::path temp_dir() {
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-bench-XXXXXX").string();
     if (mkdtemp(pattern.data()) == nullptr) {
         throw std::runtime_error("cannot make a temporary directory for the benchmark run");
     }
-    const std::filesystem::path dir(pattern);
+    return pattern;
+}
+
+/// Runs `config` in `dir`/run and returns its figures.
+json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
     run_overrides o;
     o.out = dir / "run";
     const auto setup_start = std::chrono::steady_clock::now();
@@ -103,19 +114,52 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
     const int status = run_root(ex, reg, options);
     const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
     const json summary = json::parse(std::ifstream(dir / "run" / "summary.json"));
-    std::filesystem::remove_all(dir);
+    std::filesystem::remove_all(dir / "run");
     if (status != 0) {
         throw std::runtime_error("the benchmark run failed: " + summary.value("reason", std::string("?")));
     }
     const double wall = summary["wall_s"].get<double>();
-    const json out{{"agents", agents},
-                   {"ticks", ticks},
-                   {"decision_only", decision_only},
-                   {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
-                   {"wall_s", wall},
-                   {"setup_s", total_s - wall},
-                   {"ticks_per_s", ticks / wall},
-                   {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
+    return {{"agents", agents},
+            {"ticks", ticks},
+            {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
+            {"wall_s", wall},
+            {"setup_s", total_s - wall},
+            {"ticks_per_s", ticks / wall},
+            {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
+}
+
+}  // namespace
+
+int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
+    const auto dir = temp_dir();
+    json out = timed_run(reg, swarm_config(agents, ticks, decision_only, threads, {{"class_name", "HillClimbingController"}}),
+                         dir, agents, ticks);
+    std::filesystem::remove_all(dir);
+    out["decision_only"] = decision_only;
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
+
+int bench_dqn(registry& reg, unsigned threads) {
+    const unsigned t = threads == 0 ? std::thread::hardware_concurrency() : threads;
+    json out{{"networks", learning::bench_networks(t)}};
+    const auto dir = temp_dir();
+    json swarms = json::array();
+    // The targets: 1,000 pooled DQN drones and 100 field DQN drones at >= 10 ticks/s.
+    for (const bool field : {false, true}) {
+        learning::input_spec input;
+        input.what = field ? learning::input_spec::kind::field : learning::input_spec::kind::pooled;
+        const auto model = dir / (field ? "field.pt" : "pooled.pt");
+        learning::write_random_model(model, input, 1);
+        const unsigned agents = field ? 100 : 1000;
+        const json controller{{"class_name", "DQNController"},
+                              {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
+        json r = timed_run(reg, swarm_config(agents, 50, !field, threads, controller), dir, agents, 50);
+        r["input"] = input.describe();
+        swarms.push_back(r);
+    }
+    std::filesystem::remove_all(dir);
+    out["swarms"] = swarms;
     std::cout << out.dump(2) << '\n';
     return 0;
 }

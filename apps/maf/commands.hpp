@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "learning/train.hpp"
 #include "maf/registry.hpp"
 #include "runtime/experiment.hpp"
 
@@ -41,6 +42,16 @@ int bench_perception(int repetitions);
 /// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
 int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
+
+/// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
+int bench_dqn(registry& reg, unsigned threads);
+
+/// `maf train TRAINING.json [--out DIR] [--threads K]`: trains and prints the summary as JSON.
+int train_command(registry& reg, const std::filesystem::path& file, const std::filesystem::path& out, unsigned threads);
+
+/// `maf eval MODEL EXPERIMENT [...]`: the experiment as written beside it flown by MODEL, as a table (or JSON).
+int eval_command(registry& reg, const std::filesystem::path& model, const std::filesystem::path& experiment,
+                 const learning::eval_options& options, bool as_json);
 
 /// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port);

@@ -189,6 +189,69 @@ void add_bench_commands(CLI::App& app, registry& reg, int& status) {
     swarm->add_option("--threads", o->threads, "threads (default: one per core)");
     swarm->callback(
         [o, &reg, &status] { status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads); });
+
+    auto* dqn = bench->add_subcommand(
+        "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");
+    dqn->add_option("--threads", o->threads, "threads (default: one per core)");
+    dqn->callback([o, &reg, &status] { status = bench_dqn(reg, o->threads); });
+}
+
+/// `maf train TRAINING.json` and `maf eval MODEL EXPERIMENT`.
+void add_learning_commands(CLI::App& app, registry& reg, int& status) {
+    struct options {
+        std::filesystem::path file;
+        std::filesystem::path out;
+        unsigned threads = 1;
+        std::filesystem::path model;
+        std::filesystem::path experiment;
+        learning::eval_options eval;
+        std::string reward;
+        bool json = false;
+    };
+    auto o = std::make_shared<options>();
+    auto* train = app.add_subcommand("train", "train a Q-network for DQNController (Double DQN or imitation)");
+    train->footer("A training file:\n" + learning::example_training_file() +
+                  "\nRelative paths start at the training file's folder. Writes model.pt, best.pt, train.csv, "
+                  "learning_curve.png and summary.json into --out (docs/learning.md).");
+    train->add_option("training", o->file, "training file (JSON)")->required()->check(CLI::ExistingFile);
+    train->add_option("--out", o->out, "where the models and train.csv go (default: <training>-out beside the file)");
+    train->add_option("--threads", o->threads, "simulation and libtorch threads; results repeat for a given count")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 256U));
+    train->callback([o, &reg, &status] { status = train_command(reg, o->file, o->out, o->threads); });
+
+    auto* eval = app.add_subcommand(
+        "eval", "fly a model on an experiment beside the experiment's own controllers, and compare their figures");
+    eval->add_option("model", o->model, "a TorchScript Q-network (maf train's model.pt)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    eval->add_option("experiment", o->experiment, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
+    eval->add_option("--input", o->eval.input, "the model's input")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"pooled", "field"}));
+    eval->add_option("--frames", o->eval.frames, "stacked fields of a field model")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 64));
+    eval->add_option("--duration", o->eval.duration_s, "simulated seconds of each run")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    eval->add_option("--out", o->eval.out, "where both runs' records go (default: runs/eval/<experiment>)");
+    eval->add_option("--reward", o->reward, "the reward's weights as JSON, e.g. '{\"outside\": 5}'");
+    eval->add_option("--threads", o->eval.threads, "threads")->capture_default_str()->check(CLI::Range(1U, 256U));
+    eval->add_flag("--json", o->json, "print both sides' figures as JSON");
+    eval->callback([o, &reg, &status] {
+        if (o->eval.out.empty()) {
+            o->eval.out = std::filesystem::path("runs") / "eval" / o->experiment.stem();
+        }
+        if (!o->reward.empty()) {
+            try {
+                o->eval.reward = nlohmann::json::parse(o->reward);
+            } catch (const nlohmann::json::parse_error& e) {
+                throw config_error("--reward", fmt::format("not JSON: {}", e.what()));
+            }
+        }
+        status = eval_command(reg, o->model, o->experiment, o->eval, o->json);
+    });
 }
 
 void add_view_command(CLI::App& app, int& status) {
@@ -263,6 +326,7 @@ int main(int argc, char** argv) {
         maf::cli::add_field_command(app, status);
         maf::cli::add_metrics_command(app, status);
         maf::cli::add_bench_commands(app, reg, status);
+        maf::cli::add_learning_commands(app, reg, status);
         maf::cli::add_view_command(app, status);
         maf::cli::add_plot_command(app, status);
         maf::cli::add_crazyflie_sim_command(app, status);

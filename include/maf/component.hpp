@@ -194,6 +194,10 @@ public:
     using input_type = Input;
     using action_type = Action;
     [[nodiscard]] virtual Action predict(const Input& input) = 0;
+    /// Called by agents that perceive ahead of deciding (VirtualDrone2D at the end of its step, CFDrone2D
+    /// just before `predict`) with what their next `predict` receives, so that a controller can start its
+    /// work early and batch it with other agents' (DQNController evaluates a process's drones together).
+    virtual void observe(const Input& input) { static_cast<void>(input); }
 };
 
 /// Which copy of its config entry a component is: an entry with `"count": N` makes N components, and the

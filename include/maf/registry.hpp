@@ -29,7 +29,7 @@ struct communicator_options {
 };
 
 using component_factory = std::function<std::unique_ptr<component>(component_args&)>;
-using controller_factory = std::function<std::unique_ptr<controller>(config_reader&)>;
+using controller_factory = std::function<std::unique_ptr<controller>(config_reader&, shared_values&)>;
 using communicator_factory = std::function<std::unique_ptr<communicator>(config_reader&, const communicator_options&)>;
 
 /// One registered class.
@@ -52,7 +52,8 @@ public:
     ~registry();
 
     /// Registers `T` under `name`; its kind follows from its base class. Component types are built
-    /// from `component_args&`, controllers from `config_reader&`, communicators from
+    /// from `component_args&`, controllers from `config_reader&` (or `(config_reader&, shared_values&)`, for
+    /// those that share what they load, such as a model, with the other copies), communicators from
     /// `(config_reader&, const communicator_options&)`. A component's period defaults to
     /// `T::default_delay_ms` when it declares one, else 1000 ms. A name already taken is an error.
     template <class T>
@@ -63,8 +64,13 @@ public:
                     return std::unique_ptr<communicator>(std::make_unique<T>(c, o));
                 }));
         } else if constexpr (std::is_base_of_v<controller, T>) {
-            add(kind::controller, std::move(name), std::move(description), controller_factory([](config_reader& c) {
-                    return std::unique_ptr<controller>(std::make_unique<T>(c));
+            add(kind::controller, std::move(name), std::move(description),
+                controller_factory([](config_reader& c, [[maybe_unused]] shared_values& shared) {
+                    if constexpr (std::is_constructible_v<T, config_reader&, shared_values&>) {
+                        return std::unique_ptr<controller>(std::make_unique<T>(c, shared));
+                    } else {
+                        return std::unique_ptr<controller>(std::make_unique<T>(c));
+                    }
                 }));
         } else {
             static_assert(std::is_base_of_v<component, T>, "T must derive from a maf base class");

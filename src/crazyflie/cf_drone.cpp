@@ -241,7 +241,9 @@ void cf_drone::step(context& ctx, const tick& t) {
     }
     try {
         senses_.perceive(ctx, {x, y}, published_at_.value_or(swarm::vec2{NAN, NAN}));
-        const swarm::action a = controller_->predict(senses_.observation({x, y}));
+        const auto seen = senses_.observation({x, y});
+        controller_->observe(seen);
+        const swarm::action a = controller_->predict(seen);
         const swarm::vec2 d = swarm::direction(a, false);
         {
             const std::lock_guard lock(mutex_);

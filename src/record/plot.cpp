@@ -252,7 +252,97 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
     check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
 }
 
+/// One panel of write_line_charts, in the rectangle (x0, y0, w, h).
+void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, double h, std::size_t colour) {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    double x_lo = inf;
+    double x_hi = -inf;
+    double y_lo = inf;
+    double y_hi = -inf;
+    for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+        if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
+            x_lo = std::min(x_lo, s.x[i]);
+            x_hi = std::max(x_hi, s.x[i]);
+            y_lo = std::min(y_lo, s.y[i]);
+            y_hi = std::max(y_hi, s.y[i]);
+        }
+    }
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    cairo_set_font_size(c, 16);
+    text(c, x0, y0 - 10, s.name, 0, 0);
+    cairo_set_line_width(c, 1);
+    cairo_rectangle(c, x0, y0, w, h);
+    cairo_stroke(c);
+    if (!std::isfinite(x_lo)) {
+        text(c, x0 + w / 2, y0 + h / 2, "no data", 0.5, 0.5);
+        return;
+    }
+    if (x_hi - x_lo < 1e-12) {
+        x_hi = x_lo + 1;
+    }
+    if (y_hi - y_lo < 1e-12) {
+        y_lo -= 0.5;
+        y_hi += 0.5;
+    }
+    const auto px = [&](double x) { return x0 + (x - x_lo) / (x_hi - x_lo) * w; };
+    const auto py = [&](double y) { return y0 + h - (y - y_lo) / (y_hi - y_lo) * h; };
+    cairo_set_font_size(c, 12);
+    const double ys = nice_step(y_hi - y_lo);
+    for (double v = std::ceil(y_lo / ys) * ys; v <= y_hi + 1e-9; v += ys) {
+        cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
+        cairo_move_to(c, x0, py(v));
+        cairo_line_to(c, x0 + w, py(v));
+        cairo_stroke(c);
+        cairo_set_source_rgb(c, 0.3, 0.3, 0.3);
+        text(c, x0 - 6, py(v), fmt::format("{:g}", v), 1, 0.4);
+    }
+    const double xs = nice_step(x_hi - x_lo);
+    for (double v = std::ceil(x_lo / xs) * xs; v <= x_hi + 1e-9; v += xs) {
+        text(c, px(v), y0 + h + 16, fmt::format("{:g}", v), 0.5, 0.5);
+    }
+    const auto rgb = agent_colour(colour);
+    cairo_set_source_rgb(c, rgb.r, rgb.g, rgb.b);
+    cairo_set_line_width(c, 2);
+    bool started = false;
+    for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+            continue;
+        }
+        if (started) {
+            cairo_line_to(c, px(s.x[i]), py(s.y[i]));
+        } else {
+            cairo_move_to(c, px(s.x[i]), py(s.y[i]));
+            started = true;
+        }
+    }
+    cairo_stroke(c);
+}
+
 }  // namespace
+
+void write_line_charts(const std::filesystem::path& file, const std::string& title, const std::string& x_label,
+                       const std::vector<series>& lines) {
+    constexpr int panel_h = 220;
+    constexpr int margin = 80;
+    const int h = margin + static_cast<int>(std::max<std::size_t>(lines.size(), 1)) * (panel_h + margin);
+    const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, h), cairo_surface_destroy);
+    const context_ptr cr(cairo_create(surface.get()), cairo_destroy);
+    cairo_t* c = cr.get();
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    cairo_set_font_size(c, 20);
+    text(c, margin, margin * 0.4, title, 0, 0.5);
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        const double y0 = margin + static_cast<double>(i) * (panel_h + margin);
+        draw_panel(c, lines[i], margin, y0, width - 2 * margin, panel_h, i);
+        cairo_set_source_rgb(c, 0.3, 0.3, 0.3);
+        cairo_set_font_size(c, 13);
+        text(c, width - margin, y0 + panel_h + 34, x_label, 1, 0.5);
+    }
+    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+}
 
 json plot_run(const recording& r, const std::filesystem::path& out) {
     std::filesystem::create_directories(out);

@@ -367,7 +367,7 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
     if (!spec.controller_class.empty()) {
         const auto& cr = find_class(reg, kind::controller, spec.controller_class, controller_path + ".class_name");
         config_reader cc(spec.controller_config, controller_path + ".params.config");
-        ctrl = std::get<controller_factory>(cr.factory)(cc);
+        ctrl = std::get<controller_factory>(cr.factory)(cc, shared);
         cc.finish();
     }
     config_reader config(spec.config, at + ".params.config");

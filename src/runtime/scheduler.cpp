@@ -131,8 +131,6 @@ void realtime_scheduler::work() {
     }
 }
 
-namespace {
-
 /// A fork-join pool for the tasks of one virtual tick.
 class batch_pool {
 public:
@@ -215,34 +213,46 @@ private:
     bool quit_ = false;
 };
 
-}  // namespace
+virtual_clock::virtual_clock(std::vector<task*> tasks, unsigned threads, run_control& control, nanoseconds duration,
+                             std::function<void()> commit)
+    : tasks_(std::move(tasks)),
+      pool_(std::make_unique<batch_pool>(std::max(1U, threads))),
+      control_(control),
+      duration_(duration),
+      commit_(std::move(commit)) {}
+
+virtual_clock::~virtual_clock() = default;
+
+bool virtual_clock::advance() {
+    if (control_.stopping() || tasks_.empty()) {
+        return false;
+    }
+    const nanoseconds now =
+        (*std::min_element(tasks_.begin(), tasks_.end(), [](auto* a, auto* b) { return a->next < b->next; }))->next;
+    if (now >= duration_) {
+        control_.request_stop("duration reached");
+        return false;
+    }
+    now_ = now;
+    due_.clear();
+    for (task* t : tasks_) {
+        if (t->next == now) {
+            due_.push_back(t);
+        }
+    }
+    pool_->run(due_.size(), [&](std::size_t i) { run_step(*due_[i], control_, tick{now, due_[i]->steps}); });
+    commit_();
+    for (task* t : due_) {
+        ++t->steps;
+        t->next += t->period;
+    }
+    return true;
+}
 
 void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& control, nanoseconds duration,
                  const std::function<void()>& commit, const std::function<bool()>& interrupted) {
-    batch_pool pool(std::max(1U, threads));
-    std::vector<task*> due;
-    while (!control.stopping() && !tasks.empty()) {
-        const nanoseconds now =
-            (*std::min_element(tasks.begin(), tasks.end(), [](auto* a, auto* b) { return a->next < b->next; }))->next;
-        if (now >= duration) {
-            control.request_stop("duration reached");
-            break;
-        }
-        if (interrupted()) {
-            break;
-        }
-        due.clear();
-        for (task* t : tasks) {
-            if (t->next == now) {
-                due.push_back(t);
-            }
-        }
-        pool.run(due.size(), [&](std::size_t i) { run_step(*due[i], control, tick{now, due[i]->steps}); });
-        commit();
-        for (task* t : due) {
-            ++t->steps;
-            t->next += t->period;
-        }
+    virtual_clock clock(std::move(tasks), threads, control, duration, commit);
+    while (!interrupted() && clock.advance()) {
     }
 }
 

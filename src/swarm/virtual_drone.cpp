@@ -26,6 +26,7 @@ void virtual_drone::init(context& ctx) {
     period_s_ = ctx.period_s();
     controller_->init(ctx);
     senses_.init(ctx, id_);
+    controller_->observe(senses_.observation({state_.x, state_.y}));
 }
 
 void virtual_drone::step(context& ctx, const tick& t) {
@@ -40,6 +41,7 @@ void virtual_drone::step(context& ctx, const tick& t) {
     state_.z = default_height_;
     state_.action = to_string(a);
     senses_.perceive(ctx, {state_.x, state_.y}, seen);
+    controller_->observe(senses_.observation({state_.x, state_.y}));
     senses_.publish(ctx, state_);
 }
 

@@ -2,6 +2,8 @@
 // Figures of a recorded run (`maf plot`): trajectories like the paper's, and contact sheets of fields.
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -13,5 +15,17 @@ namespace maf::record {
 /// fields_<id>.png; returns what it wrote: {"files": [...], "width", "height", "legend": [{"agent",
 /// "colour": "#rrggbb"}]}.
 [[nodiscard]] nlohmann::json plot_run(const recording& r, const std::filesystem::path& out);
+
+/// One line of a chart: its name (the legend) and its points.
+struct series {
+    std::string name;
+    std::vector<double> x;
+    std::vector<double> y;
+};
+
+/// Writes `file` (PNG): `lines` against a common x axis, one panel per line (learning curves: reward,
+/// loss, agreement), each with its own y scale. Non-finite points are skipped.
+void write_line_charts(const std::filesystem::path& file, const std::string& title, const std::string& x_label,
+                       const std::vector<series>& lines);
 
 }  // namespace maf::record

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <exception>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -92,9 +93,35 @@ private:
     std::vector<std::thread> threads_;
 };
 
-/// Steps tasks in simulated time: every task due at time t runs (in parallel on `threads`), then
-/// `commit` makes their publishes visible, then time jumps to the next due step. Deterministic.
-/// Returns when `duration` is reached or the run is stopped.
+class batch_pool;
+
+/// Steps tasks in simulated time, one tick per `advance`: every task due at the next time t runs (in
+/// parallel on `threads`), then `commit` makes their publishes visible, then time moves to the next due
+/// step. Deterministic.
+class virtual_clock {
+public:
+    virtual_clock(std::vector<task*> tasks, unsigned threads, run_control& control, std::chrono::nanoseconds duration,
+                  std::function<void()> commit);
+    virtual_clock(const virtual_clock&) = delete;
+    virtual_clock& operator=(const virtual_clock&) = delete;
+    ~virtual_clock();
+    /// One tick. False, with nothing stepped, once the run is stopping or the next step would be at or
+    /// after `duration` (then the run stops with "duration reached").
+    [[nodiscard]] bool advance();
+    /// The time of the last tick (0 before the first).
+    [[nodiscard]] std::chrono::nanoseconds now() const noexcept { return now_; }
+
+private:
+    std::vector<task*> tasks_;
+    std::unique_ptr<batch_pool> pool_;
+    run_control& control_;
+    std::chrono::nanoseconds duration_;
+    std::function<void()> commit_;
+    std::chrono::nanoseconds now_{};
+    std::vector<task*> due_;
+};
+
+/// Runs a virtual clock until `duration`, a stop, or `interrupted()`.
 void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& control, std::chrono::nanoseconds duration,
                  const std::function<void()>& commit, const std::function<bool()>& interrupted);
 

@@ -1,0 +1,101 @@
+#pragma once
+// Q-networks as TorchScript files: what DQNController runs and `maf train` writes (docs/learning.md).
+// This header keeps libtorch out of its users' builds.
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "maf/config.hpp"
+#include "maf/swarm/action.hpp"
+#include "maf/swarm/controller.hpp"
+
+namespace maf::learning {
+
+/// What a Q-network sees of a drone (docs/learning.md, "Input"):
+/// - `pooled`: the nine pooled sums of the field divided by the cells of a pooled block (the block means),
+///   shape [batch, 9];
+/// - `field`: the last `frames` 84x84 fields, oldest first, shape [batch, frames, 84, 84].
+struct input_spec {
+    enum class kind { pooled, field };
+    kind what = kind::pooled;
+    int frames = 1;
+    int size = 84;
+
+    /// Floats per drone.
+    [[nodiscard]] std::size_t values() const noexcept;
+    /// The tensor shape of a batch, e.g. [batch, 9].
+    [[nodiscard]] std::vector<std::int64_t> shape(std::int64_t batch) const;
+    /// "pooled" or "field with 12 frames".
+    [[nodiscard]] std::string describe() const;
+    friend bool operator==(const input_spec&, const input_spec&) = default;
+};
+
+/// `input` ("pooled" or "field") and `frames` (field only, >= 1) of a config.
+[[nodiscard]] input_spec read_input_spec(config_reader& config);
+
+/// A model that cannot be used: a missing or corrupt file, or a forward that does not map the input to
+/// nine Q-values. The message names the file and, for shapes, the expected and the found.
+class model_error : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Appends drone observations to a batch in the layout of an `input_spec`. One per drone: it keeps the
+/// drone's last frames.
+class input_encoder {
+public:
+    explicit input_encoder(input_spec spec);
+    /// Writes the input for `o` into `out` (`spec.values()` floats); the first field fills every frame.
+    void encode(const swarm::drone_observation& o, std::span<float> out);
+
+private:
+    input_spec spec_;
+    std::vector<float> frames_;  // frames x size x size, oldest first
+    bool seen_ = false;
+};
+
+/// The nine pooled block means of a size x size field (the `pooled` input of a recorded field).
+void encode_pooled(std::span<const float> field, int size, std::span<float> out);
+
+/// A Q-network: a TorchScript module whose `forward` maps a batch of inputs to [batch, 9] Q-values, in
+/// the action order of docs/perception.md.
+class q_model {
+public:
+    /// Loads `file` and checks, with a zero batch of 2, that `forward` takes `input`'s shape and returns
+    /// nine Q-values. Throws model_error.
+    [[nodiscard]] static q_model load(const std::filesystem::path& file, const input_spec& input);
+    /// A fresh network for `input` (`architecture`: docs/learning.md, "Networks"), seeded.
+    [[nodiscard]] static q_model create(const nlohmann::json& architecture, const input_spec& input,
+                                        std::uint64_t seed);
+
+    q_model(q_model&&) noexcept;
+    q_model& operator=(q_model&&) noexcept;
+    ~q_model();
+
+    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats.
+    [[nodiscard]] std::vector<float> q_values(std::span<const float> inputs, std::size_t batch) const;
+    /// The greedy actions of `batch` inputs (first maximum).
+    [[nodiscard]] std::vector<swarm::action> greedy(std::span<const float> inputs, std::size_t batch) const;
+    /// A copy with its own parameters.
+    [[nodiscard]] q_model clone() const;
+    /// Writes a TorchScript file that `torch.jit.load` (PyTorch) opens.
+    void save(const std::filesystem::path& file) const;
+    [[nodiscard]] const input_spec& input() const noexcept;
+    [[nodiscard]] std::size_t parameter_count() const;
+
+    struct impl;
+    [[nodiscard]] impl& internals() noexcept { return *impl_; }
+    [[nodiscard]] const impl& internals() const noexcept { return *impl_; }
+
+private:
+    explicit q_model(std::unique_ptr<impl> i);
+    std::unique_ptr<impl> impl_;
+};
+
+}  // namespace maf::learning

@@ -1,0 +1,49 @@
+#pragma once
+// `maf train` and `maf eval`: the learning loop of the paper around DQNController (docs/learning.md).
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "learning/model.hpp"
+#include "maf/registry.hpp"
+
+namespace maf::learning {
+
+struct train_options {
+    std::filesystem::path out;  ///< where the models, train.csv and the curve go; default: next to the file
+    unsigned threads = 1;       ///< the simulation's pool and libtorch's threads; results repeat per count
+    bool progress = true;       ///< a line per episode (or epoch) on stderr
+};
+
+/// Trains as the training file says (`method`: "dqn" or "imitation"; docs/learning.md) and returns a
+/// summary, also written to OUT/summary.json. Throws config_error for a wrong file (exit 2).
+[[nodiscard]] nlohmann::json train(const std::filesystem::path& training_file, const train_options& options,
+                                   registry& reg);
+
+/// An example training file, for `maf train --help`.
+[[nodiscard]] std::string example_training_file();
+
+struct eval_options {
+    std::filesystem::path out;  ///< run directories of both sides
+    double duration_s = 150;
+    unsigned threads = 1;
+    std::string input = "pooled";
+    int frames = 1;
+    nlohmann::json reward;  ///< the reward's weights (docs/learning.md); empty: the defaults
+};
+
+/// `maf eval MODEL EXPERIMENT`: the experiment as written and with its drones flown by `model`, each under
+/// the virtual clock, recorded, with `maf metrics`' figures and the mean reward side by side.
+[[nodiscard]] nlohmann::json evaluate(const std::filesystem::path& model, const std::filesystem::path& experiment,
+                                      const eval_options& options, registry& reg);
+
+/// `maf bench dqn`, the networks' part: DQN updates per second (batch 64) and greedy inference per
+/// agent-step batched over 1, 100 and 1,000 drones, for the default `pooled` and `field` networks.
+[[nodiscard]] nlohmann::json bench_networks(unsigned threads);
+
+/// Writes a freshly initialised default network for `input` (benchmarks, tests).
+void write_random_model(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed);
+
+}  // namespace maf::learning

@@ -1,0 +1,339 @@
+#include <random>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "network.hpp"
+
+namespace maf::learning {
+
+std::size_t input_spec::values() const noexcept {
+    return what == kind::pooled ? swarm::action_count
+                                : static_cast<std::size_t>(frames) * static_cast<std::size_t>(size) * size;
+}
+
+std::vector<std::int64_t> input_spec::shape(std::int64_t batch) const {
+    if (what == kind::pooled) {
+        return {batch, static_cast<std::int64_t>(swarm::action_count)};
+    }
+    return {batch, frames, size, size};
+}
+
+std::string input_spec::describe() const {
+    return what == kind::pooled ? std::string("pooled") : fmt::format("field with {} frame{}", frames, frames == 1 ? "" : "s");
+}
+
+input_spec read_input_spec(config_reader& config) {
+    input_spec s;
+    const auto name = config.optional<std::string>("input", "pooled");
+    config.check(name == "pooled" || name == "field", "input",
+                 fmt::format("expected \"pooled\" or \"field\", found \"{}\"", name));
+    s.what = name == "pooled" ? input_spec::kind::pooled : input_spec::kind::field;
+    s.frames = config.optional<int>("frames", 1);
+    config.check(s.frames >= 1 && s.frames <= 64, "frames", fmt::format("must be 1 to 64, found {}", s.frames));
+    config.check(s.what == input_spec::kind::field || s.frames == 1, "frames",
+                 "frames are stacked fields: they need \"input\": \"field\"");
+    return s;
+}
+
+input_encoder::input_encoder(input_spec spec) : spec_(spec) {
+    if (spec_.what == input_spec::kind::field) {
+        frames_.assign(spec_.values(), 0.0F);
+    }
+}
+
+void encode_pooled(std::span<const float> field, int size, std::span<float> out) {
+    const int block = size / 3;
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+            double sum = 0;
+            for (int r = i * block; r < (i + 1) * block; ++r) {
+                for (int q = j * block; q < (j + 1) * block; ++q) {
+                    sum += field[static_cast<std::size_t>(r) * size + q];
+                }
+            }
+            out[swarm::pooled_index(i, j)] = static_cast<float>(sum / (block * block));
+        }
+    }
+}
+
+void input_encoder::encode(const swarm::drone_observation& o, std::span<float> out) {
+    if (spec_.what == input_spec::kind::pooled) {
+        const double cells = static_cast<double>(spec_.size / 3) * (spec_.size / 3);
+        for (std::size_t k = 0; k < swarm::action_count; ++k) {
+            out[k] = static_cast<float>(o.pooled[k] / cells);
+        }
+        return;
+    }
+    const std::size_t n = static_cast<std::size_t>(spec_.size) * spec_.size;
+    if (o.field.size() != n) {
+        throw std::runtime_error(fmt::format(
+            "DQNController with \"input\": \"field\" needs the drone's {}x{} field, and the drone gave {} values "
+            "(set the drone's record_field to true)",
+            spec_.size, spec_.size, o.field.size()));
+    }
+    if (!seen_) {
+        for (int k = 0; k < spec_.frames; ++k) {
+            std::copy(o.field.begin(), o.field.end(), frames_.begin() + static_cast<std::ptrdiff_t>(k * n));
+        }
+        seen_ = true;
+    } else {
+        std::copy(frames_.begin() + static_cast<std::ptrdiff_t>(n), frames_.end(), frames_.begin());
+        std::copy(o.field.begin(), o.field.end(), frames_.end() - static_cast<std::ptrdiff_t>(n));
+    }
+    std::copy(frames_.begin(), frames_.end(), out.begin());
+}
+
+std::string first_line(const std::exception& e) {
+    const std::string what = e.what();
+    return what.substr(0, what.find('\n'));
+}
+
+torch::Tensor q_model::impl::view(std::span<const float> inputs, std::size_t batch) const {
+    // from_blob does not write through a const pointer that forward only reads.
+    return torch::from_blob(const_cast<float*>(inputs.data()),  // NOLINT(cppcoreguidelines-pro-type-const-cast)
+                            input.shape(static_cast<std::int64_t>(batch)), torch::kFloat32);
+}
+
+torch::Tensor q_model::impl::forward(const torch::Tensor& x) {
+    return module.forward({x}).toTensor();
+}
+
+std::vector<torch::Tensor> q_model::impl::parameters() const {
+    std::vector<torch::Tensor> out;
+    for (const auto& p : module.parameters()) {
+        out.push_back(p);
+    }
+    return out;
+}
+
+namespace {
+
+std::string shape_of(const torch::Tensor& t) {
+    return fmt::format("[{}]", fmt::join(t.sizes(), ", "));
+}
+
+/// A weight or bias drawn from U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's default for linear and
+/// convolution layers), from our own generator so that a seed gives the same network everywhere.
+torch::Tensor uniform(std::vector<std::int64_t> shape, std::int64_t fan_in, std::mt19937_64& rng) {
+    std::int64_t n = 1;
+    for (auto d : shape) {
+        n *= d;
+    }
+    const double bound = 1.0 / std::sqrt(static_cast<double>(fan_in));
+    std::uniform_real_distribution<double> u(-bound, bound);
+    std::vector<float> v(static_cast<std::size_t>(n));
+    for (auto& x : v) {
+        x = static_cast<float>(u(rng));
+    }
+    return torch::from_blob(v.data(), shape, torch::kFloat32).clone().requires_grad_(true);
+}
+
+std::vector<int> read_ints(const nlohmann::json& j, std::string_view key, std::vector<int> fallback) {
+    if (!j.contains(key)) {
+        return fallback;
+    }
+    const auto& v = j.at(std::string(key));
+    if (!v.is_array() || v.empty()) {
+        throw config_error(std::string(key), "expected a non-empty array of positive integers");
+    }
+    std::vector<int> out;
+    for (const auto& e : v) {
+        if (!e.is_number_integer() || e.get<int>() < 1 || e.get<int>() > 65536) {
+            throw config_error(std::string(key), fmt::format("expected positive integers, found {}", e.dump()));
+        }
+        out.push_back(e.get<int>());
+    }
+    return out;
+}
+
+/// An MLP on the flattened input: hidden layers with ReLU, then nine Q-values.
+void define_mlp(torch::jit::Module& m, const input_spec& input, const std::vector<int>& hidden, std::mt19937_64& rng) {
+    std::ostringstream code;
+    code << "def forward(self, x):\n    h = torch.flatten(x, 1)\n";
+    std::int64_t in = static_cast<std::int64_t>(input.values());
+    std::vector<int> layers = hidden;
+    layers.push_back(static_cast<int>(swarm::action_count));
+    for (std::size_t k = 0; k < layers.size(); ++k) {
+        const std::int64_t out = layers[k];
+        m.register_parameter(fmt::format("w{}", k), uniform({in, out}, in, rng), false);
+        m.register_parameter(fmt::format("b{}", k), uniform({out}, in, rng), false);
+        code << fmt::format("    h = torch.matmul(h, self.w{0}) + self.b{0}\n", k);
+        if (k + 1 < layers.size()) {
+            code << "    h = torch.relu(h)\n";
+        }
+        in = out;
+    }
+    code << "    return h\n";
+    m.define(code.str());
+}
+
+/// Convolutions over the stacked fields. `small`: two convolutions that tile the field (kernel = stride =
+/// size/12, then 4: a 3x3 map, the pooling grid), then one hidden layer. `nature`: Mnih et al. 2015's network
+/// (32 8x8/4, 64 4x4/2, 64 3x3/1, 512), as Yan et al. 2020 use it.
+void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, const nlohmann::json& arch,
+                 std::mt19937_64& rng) {
+    struct layer {
+        int out;
+        int kernel;
+        int stride;
+    };
+    std::vector<layer> convs;
+    int hidden = 0;
+    if (nature) {
+        convs = {{32, 8, 4}, {64, 4, 2}, {64, 3, 1}};
+        hidden = 512;
+    } else {
+        if (input.size % 12 != 0) {
+            throw config_error("network.type", fmt::format("\"conv\" needs a field size divisible by 12, found {}", input.size));
+        }
+        const auto channels = read_ints(arch, "channels", {16, 32});
+        if (channels.size() != 2) {
+            throw config_error("network.channels", "\"conv\" takes two channel counts");
+        }
+        convs = {{channels[0], input.size / 12, input.size / 12}, {channels[1], 4, 4}};
+        hidden = read_ints(arch, "hidden", {128}).front();
+    }
+    std::ostringstream code;
+    code << "def forward(self, x):\n    h = x\n";
+    std::int64_t in = input.frames;
+    std::int64_t side = input.size;
+    for (std::size_t k = 0; k < convs.size(); ++k) {
+        const auto& c = convs[k];
+        const std::int64_t fan_in = in * c.kernel * c.kernel;
+        m.register_parameter(fmt::format("c{}", k), uniform({c.out, in, c.kernel, c.kernel}, fan_in, rng), false);
+        m.register_parameter(fmt::format("cb{}", k), uniform({c.out}, fan_in, rng), false);
+        code << fmt::format("    h = torch.relu(torch.conv2d(h, self.c{0}, self.cb{0}, [{1}, {1}]))\n", k, c.stride);
+        side = (side - c.kernel) / c.stride + 1;
+        in = c.out;
+    }
+    const std::int64_t flat = in * side * side;
+    m.register_parameter("w0", uniform({flat, hidden}, flat, rng), false);
+    m.register_parameter("b0", uniform({hidden}, flat, rng), false);
+    const auto actions = static_cast<std::int64_t>(swarm::action_count);
+    m.register_parameter("w1", uniform({hidden, actions}, hidden, rng), false);
+    m.register_parameter("b1", uniform({actions}, hidden, rng), false);
+    code << "    h = torch.relu(torch.matmul(torch.flatten(h, 1), self.w0) + self.b0)\n"
+            "    return torch.matmul(h, self.w1) + self.b1\n";
+    m.define(code.str());
+}
+
+/// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, 9].
+void check_shape(q_model::impl& m, const std::string& what) {
+    const auto expected = m.input.shape(2);
+    torch::Tensor out;
+    try {
+        const torch::NoGradGuard no_grad;
+        const auto result = m.module.forward({torch::zeros(expected)});
+        if (!result.isTensor()) {
+            throw model_error(fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, 9]", what,
+                                          result.tagKind()));
+        }
+        out = result.toTensor();
+    } catch (const c10::Error& e) {
+        throw model_error(fmt::format("{}: forward does not take the input {} of shape [{}] (expected for \"{}\"): {}",
+                                      what, m.input.describe(), fmt::join(expected, ", "), m.input.describe(),
+                                      first_line(e)));
+    }
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
+        throw model_error(fmt::format(
+            "{}: forward maps the input [{}] to {}, expected [2, 9] (nine Q-values per drone, in action order)", what,
+            fmt::join(expected, ", "), shape_of(out)));
+    }
+}
+
+}  // namespace
+
+q_model::q_model(std::unique_ptr<impl> i) : impl_(std::move(i)) {}
+q_model::q_model(q_model&&) noexcept = default;
+q_model& q_model::operator=(q_model&&) noexcept = default;
+q_model::~q_model() = default;
+
+q_model q_model::load(const std::filesystem::path& file, const input_spec& input) {
+    const auto path = std::filesystem::absolute(file);
+    if (!std::filesystem::is_regular_file(path)) {
+        throw model_error(fmt::format("model file {} does not exist (paths are relative to the working directory)",
+                                      path.string()));
+    }
+    auto i = std::make_unique<impl>();
+    i->input = input;
+    try {
+        i->module = torch::jit::load(path.string());
+    } catch (const c10::Error& e) {
+        throw model_error(fmt::format("{} is not a TorchScript model: {}", path.string(), first_line(e)));
+    }
+    i->module.eval();
+    check_shape(*i, path.string());
+    return q_model(std::move(i));
+}
+
+q_model q_model::create(const nlohmann::json& architecture, const input_spec& input, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    auto i = std::make_unique<impl>();
+    i->input = input;
+    i->module = torch::jit::Module("MafQNetwork");
+    const std::string type = architecture.value(
+        "type", std::string(input.what == input_spec::kind::pooled ? "mlp" : "conv"));
+    if (type == "mlp") {
+        define_mlp(i->module, input, read_ints(architecture, "hidden", {64, 64}), rng);
+    } else if (type == "conv" || type == "nature") {
+        if (input.what != input_spec::kind::field) {
+            throw config_error("network.type", fmt::format("\"{}\" networks take \"input\": \"field\"", type));
+        }
+        define_conv(i->module, input, type == "nature", architecture, rng);
+    } else {
+        throw config_error("network.type", fmt::format("expected \"mlp\", \"conv\" or \"nature\", found \"{}\"", type));
+    }
+    check_shape(*i, "the new network");
+    return q_model(std::move(i));
+}
+
+std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t batch) const {
+    const torch::NoGradGuard no_grad;
+    const auto q = impl_->forward(impl_->view(inputs, batch)).contiguous();
+    const float* p = q.data_ptr<float>();
+    return {p, p + q.numel()};
+}
+
+std::vector<swarm::action> q_model::greedy(std::span<const float> inputs, std::size_t batch) const {
+    const auto q = q_values(inputs, batch);
+    std::vector<swarm::action> out(batch);
+    for (std::size_t b = 0; b < batch; ++b) {
+        const auto* row = q.data() + b * swarm::action_count;
+        out[b] = static_cast<swarm::action>(std::max_element(row, row + swarm::action_count) - row);
+    }
+    return out;
+}
+
+q_model q_model::clone() const {
+    auto i = std::make_unique<impl>();
+    i->input = impl_->input;
+    i->module = impl_->module.deepcopy();
+    return q_model(std::move(i));
+}
+
+void q_model::save(const std::filesystem::path& file) const {
+    if (file.has_parent_path()) {
+        std::filesystem::create_directories(file.parent_path());
+    }
+    try {
+        impl_->module.save(file.string());
+    } catch (const c10::Error& e) {
+        throw std::runtime_error(fmt::format("cannot write the model {}: {}", file.string(), first_line(e)));
+    }
+}
+
+const input_spec& q_model::input() const noexcept {
+    return impl_->input;
+}
+
+std::size_t q_model::parameter_count() const {
+    std::size_t n = 0;
+    for (const auto& p : impl_->module.parameters()) {
+        n += static_cast<std::size_t>(p.numel());
+    }
+    return n;
+}
+
+}  // namespace maf::learning

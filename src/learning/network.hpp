@@ -1,0 +1,25 @@
+#pragma once
+// libtorch behind q_model: the one header of maf that includes torch (private to maf_learning).
+
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include "learning/model.hpp"
+
+namespace maf::learning {
+
+struct q_model::impl {
+    torch::jit::Module module;
+    input_spec input;
+
+    /// [batch, ...] view of `inputs`, without a copy.
+    [[nodiscard]] torch::Tensor view(std::span<const float> inputs, std::size_t batch) const;
+    /// forward(x) -> [batch, 9].
+    [[nodiscard]] torch::Tensor forward(const torch::Tensor& x);
+    [[nodiscard]] std::vector<torch::Tensor> parameters() const;
+};
+
+/// The first line of a libtorch error: its messages carry a C++ backtrace after it.
+[[nodiscard]] std::string first_line(const std::exception& e);
+
+}  // namespace maf::learning

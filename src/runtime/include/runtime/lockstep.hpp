@@ -1,0 +1,68 @@
+#pragma once
+// An experiment stepped by its caller one tick at a time: what training loops and environments for
+// reinforcement learning drive (maf train, maf.ParallelEnv).
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "runtime/experiment.hpp"
+#include "runtime/scheduler.hpp"
+
+namespace maf {
+
+struct lockstep_options {
+    std::filesystem::path run_dir;         ///< where components write their records; created if missing
+    std::shared_ptr<spdlog::logger> log;   ///< the components' log; none: warnings and errors to stderr
+    shared_values* shared = nullptr;       ///< values kept across runs (the perception's tables); none: the run's own
+    std::function<void(run_services&)> prepare;  ///< called before any `init`: services the caller provides
+};
+
+/// The Thread components of an experiment, in this process, under the virtual clock, stepped by `step()`.
+/// Its ticks are those of `maf run --clock virtual`: the same components, seeds and order, so a lock-step run
+/// records what that run records. Process workers are refused (config_error): they keep their own time.
+class lockstep_run {
+public:
+    /// Builds and initialises every component; a failing `init` throws std::runtime_error naming it.
+    lockstep_run(const experiment& ex, const registry& reg, lockstep_options options);
+    lockstep_run(const lockstep_run&) = delete;
+    lockstep_run& operator=(const lockstep_run&) = delete;
+    /// Shuts the components down if `finish` was not called (errors are logged, not thrown).
+    ~lockstep_run();
+
+    /// One tick: every component due at the next time steps, then their publishes become visible. False,
+    /// with nothing stepped, once the experiment's duration is reached or a component asked to stop. A
+    /// component that throws fails the run: std::runtime_error naming it.
+    [[nodiscard]] bool step();
+    /// The time of the last tick.
+    [[nodiscard]] std::chrono::nanoseconds now() const noexcept { return clock_->now(); }
+    /// The experiment's first communicator, where its components publish.
+    [[nodiscard]] communicator& comm() const noexcept { return *comms_.front(); }
+    [[nodiscard]] run_services& services() noexcept { return services_; }
+    /// Why the run stopped, once it has.
+    [[nodiscard]] std::string reason() const { return control_.reason(); }
+    /// Shuts every component down (records flushed); throws std::runtime_error if a shutdown failed.
+    void finish();
+
+private:
+    struct local;
+    void shut_down();
+    const experiment& ex_;
+    std::shared_ptr<spdlog::logger> log_;
+    run_control control_;
+    std::vector<std::unique_ptr<communicator>> comms_;
+    std::optional<shared_values> own_shared_;
+    run_services services_;
+    std::vector<std::unique_ptr<local>> locals_;
+    std::vector<task*> tasks_;
+    std::unique_ptr<virtual_clock> clock_;
+    bool finished_ = false;
+};
+
+}  // namespace maf
