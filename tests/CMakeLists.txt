@@ -49,8 +49,11 @@ maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::r
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
          LIBS maf::runtime PkgConfig::hiredis)
 maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
-                          swarm/controllers_test.cpp swarm/placement_test.cpp
+                          swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
          LIBS maf::swarm maf::runtime)
+maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
+# The batch of DQN drones is private to the library; its test reads the header where it lives.
+target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/learning)
 maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
 maf_test(viewer_tests unit viewer/encoding_test.cpp LIBS maf::viewer maf::swarm)

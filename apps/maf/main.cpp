@@ -235,6 +235,9 @@ void add_learning_commands(CLI::App& app, registry& reg, int& status) {
     eval->add_option("--duration", o->eval.duration_s, "simulated seconds of each run")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
+    eval->add_option("--epsilon", o->eval.epsilon, "the model's exploration (1: a random policy)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 1.0));
     eval->add_option("--out", o->eval.out, "where both runs' records go (default: runs/eval/<experiment>)");
     eval->add_option("--reward", o->reward, "the reward's weights as JSON, e.g. '{\"outside\": 5}'");
     eval->add_option("--threads", o->eval.threads, "threads")->capture_default_str()->check(CLI::Range(1U, 256U));

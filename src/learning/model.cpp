@@ -86,7 +86,11 @@ void input_encoder::encode(const swarm::drone_observation& o, std::span<float> o
 }
 
 std::string first_line(const std::exception& e) {
-    const std::string what = e.what();
+    std::string what = e.what();
+    // The interpreter's errors start with a TorchScript traceback; the cause is on the RuntimeError line.
+    if (const auto at = what.find("RuntimeError: "); at != std::string::npos) {
+        what = what.substr(at + 14);
+    }
     return what.substr(0, what.find('\n'));
 }
 
@@ -222,20 +226,20 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
 /// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, 9].
 void check_shape(q_model::impl& m, const std::string& what) {
     const auto expected = m.input.shape(2);
-    torch::Tensor out;
+    c10::IValue result;
     try {
         const torch::NoGradGuard no_grad;
-        const auto result = m.module.forward({torch::zeros(expected)});
-        if (!result.isTensor()) {
-            throw model_error(fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, 9]", what,
-                                          result.tagKind()));
-        }
-        out = result.toTensor();
-    } catch (const c10::Error& e) {
+        result = m.module.forward({torch::zeros(expected)});
+    } catch (const std::exception& e) {  // c10::Error, or the interpreter's JITException
         throw model_error(fmt::format("{}: forward does not take the input {} of shape [{}] (expected for \"{}\"): {}",
                                       what, m.input.describe(), fmt::join(expected, ", "), m.input.describe(),
                                       first_line(e)));
     }
+    if (!result.isTensor()) {
+        throw model_error(
+            fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, 9]", what, result.tagKind()));
+    }
+    const auto out = result.toTensor();
     if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
         throw model_error(fmt::format(
             "{}: forward maps the input [{}] to {}, expected [2, 9] (nine Q-values per drone, in action order)", what,

@@ -19,7 +19,7 @@ struct q_model::impl {
     [[nodiscard]] std::vector<torch::Tensor> parameters() const;
 };
 
-/// The first line of a libtorch error: its messages carry a C++ backtrace after it.
+/// What a libtorch error says, in one line: its messages carry a C++ backtrace or a TorchScript traceback.
 [[nodiscard]] std::string first_line(const std::exception& e);
 
 }  // namespace maf::learning

@@ -51,7 +51,9 @@ json prepare_experiment(json doc, const session_settings& s) {
         if (!s.model || !params.contains("controller")) {
             continue;
         }
-        json c{{"model", s.model->string()}, {"input", s.input.what == input_spec::kind::pooled ? "pooled" : "field"}};
+        json c{{"model", s.model->string()},
+               {"input", s.input.what == input_spec::kind::pooled ? "pooled" : "field"},
+               {"epsilon", s.epsilon}};
         if (s.input.what == input_spec::kind::field) {
             c["frames"] = s.input.frames;
             config["record_field"] = true;

@@ -25,6 +25,7 @@ struct session_settings {
     unsigned threads = 1;
     bool records = false;  ///< keep the log handlers (eval), else drop them (training)
     double jitter_m = 0;   ///< drones starting at a point start up to this far from it (seeded)
+    double epsilon = 0;    ///< the DQN drones' exploration
 };
 
 /// The experiment `doc` ready for a lock-step run: one MemoryCommunicator, Thread workers, the virtual

@@ -492,6 +492,10 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
         runs.push_back(resolve(c.base, r));
     }
     im.check(!runs.empty(), "runs", "name at least one recorded run");
+    std::vector<std::filesystem::path> holdout_runs;
+    for (const auto& r : im.optional<std::vector<std::string>>("holdout_runs", {})) {
+        holdout_runs.push_back(resolve(c.base, r));
+    }
     const auto epochs = im.optional<unsigned>("epochs", 20);
     const auto batch_size = im.optional<std::size_t>("batch_size", 128);
     const double learning_rate = im.positive("learning_rate", 1e-3);
@@ -501,7 +505,13 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
     im.check(holdout > 0 && holdout < 1, "holdout", "must be between 0 and 1");
     top.finish();
 
-    const auto sequences = read_sequences(runs);
+    // Held out: the fields of `holdout_runs` (other situations than the training runs'), else a random
+    // `holdout` share of the training runs' fields.
+    auto sequences = read_sequences(runs);
+    const std::size_t training_sequences = sequences.size();
+    for (auto& seq : read_sequences(holdout_runs)) {
+        sequences.push_back(std::move(seq));
+    }
     struct sample_ref {
         std::size_t seq;
         std::size_t frame;
@@ -522,10 +532,22 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
         throw config_error("imitation.runs", fmt::format("{} labelled fields are too few to learn from", samples.size()));
     }
     std::mt19937_64 rng(c.seed);
-    std::shuffle(samples.begin(), samples.end(), rng);
-    const auto held = std::max<std::size_t>(1, static_cast<std::size_t>(holdout * static_cast<double>(samples.size())));
-    const std::vector<sample_ref> test(samples.begin(), samples.begin() + static_cast<std::ptrdiff_t>(held));
-    std::vector<sample_ref> train(samples.begin() + static_cast<std::ptrdiff_t>(held), samples.end());
+    std::vector<sample_ref> test;
+    std::vector<sample_ref> train;
+    if (holdout_runs.empty()) {
+        std::shuffle(samples.begin(), samples.end(), rng);
+        const auto held =
+            std::max<std::size_t>(1, static_cast<std::size_t>(holdout * static_cast<double>(samples.size())));
+        test.assign(samples.begin(), samples.begin() + static_cast<std::ptrdiff_t>(held));
+        train.assign(samples.begin() + static_cast<std::ptrdiff_t>(held), samples.end());
+    } else {
+        for (const auto& ref : samples) {
+            (ref.seq < training_sequences ? train : test).push_back(ref);
+        }
+        if (test.empty()) {
+            throw config_error("imitation.holdout_runs", "the held-out runs have no labelled fields");
+        }
+    }
 
     const std::size_t n = static_cast<std::size_t>(c.input.size) * c.input.size;
     const std::size_t values = c.input.values();
@@ -767,6 +789,7 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
             ss.model = std::filesystem::absolute(model);
         }
         ss.input = input;
+        ss.epsilon = options.epsilon;
         ss.duration_s = options.duration_s;
         ss.seed = 1;
         ss.threads = options.threads;

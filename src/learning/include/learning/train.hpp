@@ -31,6 +31,7 @@ struct eval_options {
     unsigned threads = 1;
     std::string input = "pooled";
     int frames = 1;
+    double epsilon = 0;     ///< the model's exploration (1: a random policy, for comparison)
     nlohmann::json reward;  ///< the reward's weights (docs/learning.md); empty: the defaults
 };
 

@@ -1,0 +1,192 @@
+// Q-networks as TorchScript files: round trips, models made by PyTorch, shape and file errors, inputs,
+// and the batch that evaluates a process's drones together.
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include "learning/model.hpp"
+#include "q_batch.hpp"
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using learning::input_spec;
+using learning::q_model;
+
+input_spec field_input(int frames = 1) {
+    input_spec s;
+    s.what = input_spec::kind::field;
+    s.frames = frames;
+    return s;
+}
+
+std::vector<float> random_inputs(std::size_t n, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<float> d(0, 1);
+    std::vector<float> v(n);
+    for (auto& x : v) {
+        x = d(rng);
+    }
+    return v;
+}
+
+TEST(q_model, a_saved_and_loaded_network_gives_the_same_q_values) {
+    temp_dir dir;
+    for (const auto& input : {input_spec{}, field_input(3)}) {
+        const auto model = q_model::create(json::object(), input, 5);
+        model.save(dir.path() / "m.pt");
+        const auto loaded = q_model::load(dir.path() / "m.pt", input);
+        const auto x = random_inputs(4 * input.values(), 1);
+        EXPECT_EQ(model.q_values(x, 4), loaded.q_values(x, 4)) << input.describe();
+        EXPECT_EQ(model.q_values(x, 4).size(), 4 * 9U);
+    }
+}
+
+TEST(q_model, a_seed_makes_the_same_network_and_another_seed_another) {
+    const auto x = random_inputs(2 * 9, 2);
+    const auto a = q_model::create(json::object(), {}, 1).q_values(x, 2);
+    EXPECT_EQ(a, q_model::create(json::object(), {}, 1).q_values(x, 2));
+    EXPECT_NE(a, q_model::create(json::object(), {}, 2).q_values(x, 2));
+}
+
+TEST(q_model, a_model_made_by_pytorch_gives_pytorchs_q_values) {
+    const auto expected = json::parse(read_file(test_data() / "models" / "pytorch_pooled.json"));
+    const auto model = q_model::load(test_data() / "models" / "pytorch_pooled.pt", {});
+    std::vector<float> x;
+    for (const auto& row : expected["inputs"]) {
+        for (const auto& v : row) {
+            x.push_back(v.get<float>());
+        }
+    }
+    const auto q = model.q_values(x, 3);
+    std::size_t k = 0;
+    for (const auto& row : expected["q_values"]) {
+        for (const auto& v : row) {
+            EXPECT_NEAR(q[k++], v.get<double>(), 1e-5);
+        }
+    }
+    EXPECT_NO_THROW(static_cast<void>(q_model::load(test_data() / "models" / "pytorch_field.pt", field_input())));
+}
+
+std::string load_error(const std::filesystem::path& file, const input_spec& input) {
+    try {
+        static_cast<void>(q_model::load(file, input));
+    } catch (const learning::model_error& e) {
+        return e.what();
+    }
+    return "no error";
+}
+
+TEST(q_model, wrong_shapes_are_refused_with_the_expected_and_the_found_shape) {
+    const auto four = load_error(test_data() / "models" / "wrong_output.pt", {});
+    EXPECT_NE(four.find("[2, 9]"), std::string::npos) << four;
+    EXPECT_NE(four.find("[2, 4]"), std::string::npos) << four;
+    EXPECT_NE(four.find("wrong_output.pt"), std::string::npos) << four;
+    // A pooled network given fields.
+    const auto pooled_as_field = load_error(test_data() / "models" / "pytorch_pooled.pt", field_input());
+    EXPECT_NE(pooled_as_field.find("[2, 1, 84, 84]"), std::string::npos) << pooled_as_field;
+}
+
+TEST(q_model, missing_and_corrupt_files_are_named) {
+    temp_dir dir;
+    const auto missing = load_error(dir.path() / "none.pt", {});
+    EXPECT_NE(missing.find("none.pt does not exist"), std::string::npos) << missing;
+    std::ofstream(dir.path() / "bad.pt") << "not a zip archive";
+    const auto corrupt = load_error(dir.path() / "bad.pt", {});
+    EXPECT_NE(corrupt.find("bad.pt is not a TorchScript model"), std::string::npos) << corrupt;
+}
+
+TEST(input_encoder, pooled_input_is_the_block_means_and_field_frames_are_oldest_first) {
+    swarm::drone_observation o;
+    for (std::size_t k = 0; k < 9; ++k) {
+        o.pooled[k] = 784.0 * static_cast<double>(k);  // a block of 28 x 28 cells, each worth k
+    }
+    std::vector<float> out(9);
+    learning::input_encoder(input_spec{}).encode(o, out);
+    for (std::size_t k = 0; k < 9; ++k) {
+        EXPECT_FLOAT_EQ(out[k], static_cast<float>(k));
+    }
+    learning::input_encoder frames(field_input(3));
+    const std::size_t n = 84 * 84;
+    std::vector<float> stacked(3 * n);
+    std::vector<float> f(n, 1.0F);
+    o.field = f;
+    frames.encode(o, stacked);  // the first field fills every frame
+    EXPECT_EQ(stacked[0], 1.0F);
+    EXPECT_EQ(stacked[2 * n], 1.0F);
+    std::vector<float> g(n, 2.0F);
+    o.field = g;
+    frames.encode(o, stacked);
+    EXPECT_EQ(stacked[0], 1.0F);
+    EXPECT_EQ(stacked[n], 1.0F);
+    EXPECT_EQ(stacked[2 * n], 2.0F) << "the newest field is the last frame";
+    o.field = {};
+    EXPECT_THROW(frames.encode(o, stacked), std::runtime_error) << "a decision-only drone has no field";
+}
+
+TEST(input_encoder, encode_pooled_of_a_field_is_the_block_means) {
+    std::vector<float> field(84 * 84);
+    for (int r = 0; r < 84; ++r) {
+        for (int q = 0; q < 84; ++q) {
+            field[static_cast<std::size_t>(r) * 84 + q] = static_cast<float>(3 * (r / 28) + q / 28);
+        }
+    }
+    std::vector<float> out(9);
+    learning::encode_pooled(field, 84, out);
+    for (std::size_t k = 0; k < 9; ++k) {
+        EXPECT_FLOAT_EQ(out[k], static_cast<float>(k));
+    }
+}
+
+TEST(q_batch, drones_observed_in_one_tick_are_evaluated_in_one_forward_pass) {
+    auto model = std::make_shared<const q_model>(q_model::create(json::object(), {}, 3));
+    learning::q_batch batch(model);
+    std::vector<std::size_t> slots;
+    for (int i = 0; i < 50; ++i) {
+        slots.push_back(batch.join("d" + std::to_string(i), static_cast<std::uint64_t>(i), 0.0));
+    }
+    const auto x = random_inputs(50 * 9, 4);
+    for (int tick = 0; tick < 3; ++tick) {
+        for (std::size_t i = 0; i < slots.size(); ++i) {
+            swarm::drone_observation o;
+            for (std::size_t k = 0; k < 9; ++k) {
+                o.pooled[k] = 784.0 * x[i * 9 + k] * (tick + 1);
+            }
+            batch.observe(slots[i], o);
+        }
+        std::vector<float> inputs(x.size());
+        for (std::size_t i = 0; i < inputs.size(); ++i) {
+            inputs[i] = x[i] * static_cast<float>(tick + 1);
+        }
+        const auto expected = model->greedy(inputs, slots.size());
+        for (std::size_t i = 0; i < slots.size(); ++i) {
+            EXPECT_EQ(batch.act(slots[i]), expected[i]) << "drone " << i << ", tick " << tick;
+        }
+        EXPECT_EQ(batch.forward_passes(), static_cast<std::uint64_t>(tick + 1));
+    }
+}
+
+TEST(q_batch, epsilon_one_explores_every_action_from_the_drones_seed) {
+    auto model = std::make_shared<const q_model>(q_model::create(json::object(), {}, 3));
+    const auto actions = [&](std::uint64_t seed) {
+        learning::q_batch batch(model);
+        const auto slot = batch.join("a", seed, 1.0);
+        std::vector<swarm::action> out;
+        for (int i = 0; i < 200; ++i) {
+            batch.observe(slot, {});
+            out.push_back(batch.act(slot));
+        }
+        return out;
+    };
+    const auto a = actions(1);
+    EXPECT_EQ(a, actions(1));
+    EXPECT_NE(a, actions(2));
+    std::set<swarm::action> seen(a.begin(), a.end());
+    EXPECT_EQ(seen.size(), 9U);
+}
+
+}  // namespace
+}  // namespace maf::test
