@@ -44,7 +44,7 @@ endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
 maf_test(sdk_tests unit sdk/config_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
-maf_test(runtime_tests unit runtime/experiment_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/lockstep_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime)
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
          LIBS maf::runtime PkgConfig::hiredis)
@@ -63,6 +63,7 @@ maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp
          LIBS PkgConfig::httplib)
+maf_test(learning_integration_tests integration learning/training_test.cpp LIBS maf::learning)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
 maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)

@@ -64,12 +64,14 @@ std::string read_file(const std::filesystem::path& file) {
 }
 
 std::vector<std::vector<std::string>> csv_rows(const std::filesystem::path& file, const std::string& header) {
-    const auto split = [](const std::string& line) {
+    const auto split = [](const std::string& line) {  // keeps empty fields, the last one too
         std::vector<std::string> fields;
-        std::stringstream in(line);
-        for (std::string v; std::getline(in, v, ',');) {
-            fields.push_back(v);
+        std::size_t from = 0;
+        for (auto comma = line.find(','); comma != std::string::npos; comma = line.find(',', from)) {
+            fields.push_back(line.substr(from, comma - from));
+            from = comma + 1;
         }
+        fields.push_back(line.substr(from));
         return fields;
     };
     std::istringstream in(read_file(file));

@@ -1,0 +1,201 @@
+// maf train, maf eval and DQNController through the real maf binary: a short seeded training beats a random
+// policy, trainings repeat, imitation agrees with the hill climber, wrong models are refused, and PyTorch
+// opens what maf trains.
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "learning/model.hpp"
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::filesystem::path experiment_file(const std::string& name) {
+    return source_dir() / "experiments" / name;
+}
+
+/// A Double DQN training of a few seconds on circle_around_center.
+std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes) {
+    return dir.write_json("train.json",
+                          {{"experiment", experiment_file("circle_around_center.json").string()},
+                           {"method", "dqn"},
+                           {"input", "pooled"},
+                           {"seed", 3},
+                           {"episode", {{"duration", 15}, {"jitter", 0.2}}},
+                           {"dqn",
+                            {{"episodes", episodes},
+                             {"warmup", 200},
+                             {"eval_every", 0},
+                             {"epsilon", {{"start", 1.0}, {"end", 0.1}, {"steps", 3000}}}}}});
+}
+
+json eval_json(const std::filesystem::path& model, const std::filesystem::path& out, double epsilon) {
+    const auto r = run_maf({"eval", model.string(), experiment_file("circle_around_center.json").string(), "--json",
+                            "--duration", "60", "--epsilon", std::to_string(epsilon), "--out", out.string()},
+                           {}, 120s);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return json::parse(r.out);
+}
+
+TEST(train, a_seeded_dqn_training_of_seconds_beats_a_random_policy) {
+    temp_dir dir;
+    const auto r = run_maf({"train", dqn_training(dir, 12).string(), "--out", (dir.path() / "out").string()}, {}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("episode 12/12"), std::string::npos) << "progress on the terminal: " << r.err;
+    const auto summary = json::parse(r.out);
+    EXPECT_GT(summary["updates"].get<int>(), 1000);
+    for (const char* f : {"model.pt", "best.pt", "train.csv", "learning_curve.png", "summary.json"}) {
+        EXPECT_TRUE(std::filesystem::exists(dir.path() / "out" / f)) << f;
+    }
+    EXPECT_EQ(csv_rows(dir.path() / "out" / "train.csv",
+                       "episode,steps,mean_reward,loss,epsilon,updates,updates_per_s,elapsed_s,eval_reward")
+                  .size(),
+              12U);
+    const auto model = dir.path() / "out" / "model.pt";
+    const double trained = eval_json(model, dir.path() / "greedy", 0)["dqn"]["mean_reward_per_drone_step"].get<double>();
+    const double random = eval_json(model, dir.path() / "random", 1)["dqn"]["mean_reward_per_drone_step"].get<double>();
+    EXPECT_GT(trained, random + 0.1) << "trained " << trained << ", random " << random;
+}
+
+/// train.csv without its wall-clock columns.
+std::vector<std::vector<std::string>> figures_of(const std::filesystem::path& csv) {
+    auto rows = csv_rows(csv, "episode,steps,mean_reward,loss,epsilon,updates,updates_per_s,elapsed_s,eval_reward");
+    for (auto& row : rows) {
+        row.erase(row.begin() + 6, row.begin() + 8);
+    }
+    return rows;
+}
+
+TEST(train, two_seeded_trainings_give_identical_models) {
+    temp_dir dir;
+    const auto file = dqn_training(dir, 3);
+    for (const char* out : {"a", "b"}) {
+        const auto r = run_maf({"train", file.string(), "--out", (dir.path() / out).string(), "--threads", "2"}, {}, 300s);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    EXPECT_EQ(figures_of(dir.path() / "a" / "train.csv"), figures_of(dir.path() / "b" / "train.csv"));
+    const auto a = learning::q_model::load(dir.path() / "a" / "model.pt", {});
+    const auto b = learning::q_model::load(dir.path() / "b" / "model.pt", {});
+    std::vector<float> x(9 * 64);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        x[i] = static_cast<float>(std::sin(static_cast<double>(i)));
+    }
+    EXPECT_EQ(a.q_values(x, 64), b.q_values(x, 64));
+    const auto untrained = learning::q_model::create(json::object(), {}, 3);
+    EXPECT_NE(a.q_values(x, 64), untrained.q_values(x, 64)) << "the training changed the network";
+}
+
+TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_fields) {
+    temp_dir dir;
+    json config = json::parse(read_file(experiment_file("circle_around_center_fields.json")));
+    config["run"]["duration"] = 40;
+    const auto train_run = dir.write_json("record.json", config);
+    // Held out: the same experiment from other starting points.
+    const double shift[][2] = {{0.2, -0.1}, {-0.15, 0.2}, {0.1, 0.15}, {-0.2, -0.2}, {0.25, 0.05}};
+    for (std::size_t i = 0; i < config["agents"].size(); ++i) {
+        auto& p = config["agents"][i]["params"]["config"]["initial_position"];
+        p["x"] = p["x"].get<double>() + shift[i][0];
+        p["y"] = p["y"].get<double>() + shift[i][1];
+    }
+    const auto held_run = dir.write_json("held.json", config);
+    for (const auto& [file, out] : {std::pair{train_run, "recorded"}, std::pair{held_run, "held"}}) {
+        const auto r = run_maf({"run", file.string(), "--out", (dir.path() / out).string()}, {}, 120s);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    const auto training = dir.write_json(
+        "imitate.json", {{"method", "imitation"},
+                         {"input", "field"},
+                         {"seed", 1},
+                         {"imitation", {{"runs", {"recorded"}}, {"holdout_runs", {"held"}}, {"epochs", 4}}}});
+    const auto r = run_maf({"train", training.string(), "--out", (dir.path() / "out").string(), "--threads", "2"}, {},
+                           300s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto summary = json::parse(r.out);
+    EXPECT_GT(summary["held_out"].get<int>(), 500);
+    EXPECT_GE(summary["best_holdout_agreement"].get<double>(), 0.9) << r.err;
+}
+
+json dqn_experiment(const std::filesystem::path& model, const std::string& input) {
+    json config = json::parse(read_file(experiment_file("circle_around_center.json")));
+    for (auto& a : config["agents"]) {
+        a["params"]["controller"] = {{"class_name", "DQNController"},
+                                     {"params", {{"config", {{"model", model.string()}, {"input", input}}}}}};
+    }
+    config["run"]["clock"] = "virtual";
+    config["run"]["duration"] = 5;
+    return config;
+}
+
+TEST(dqn_controller, validate_refuses_a_model_of_the_wrong_shape_and_names_a_missing_file) {
+    temp_dir dir;
+    const auto wrong = dir.write_json("wrong.json", dqn_experiment(test_data() / "models" / "wrong_output.pt", "pooled"));
+    auto r = run_maf({"validate", wrong.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("agents[0].params.controller.params.config.model"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("[2, 9]"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("[2, 4]"), std::string::npos) << r.err;
+    const auto as_field = dir.write_json("as_field.json", dqn_experiment(test_data() / "models" / "pytorch_pooled.pt", "field"));
+    r = run_maf({"validate", as_field.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("[2, 1, 84, 84]"), std::string::npos) << r.err;
+    const auto missing = dir.write_json("missing.json", dqn_experiment(dir.path() / "nowhere.pt", "pooled"));
+    r = run_maf({"validate", missing.string()});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find((dir.path() / "nowhere.pt").string() + " does not exist"), std::string::npos) << r.err;
+}
+
+TEST(dqn_controller, flies_a_model_made_in_pytorch) {
+    temp_dir dir;
+    for (const auto& [model, input] : {std::pair{"pytorch_pooled.pt", "pooled"}, std::pair{"pytorch_field.pt", "field"}}) {
+        const auto file = dir.write_json(std::string(input) + ".json", dqn_experiment(test_data() / "models" / model, input));
+        const auto out = dir.path() / input;
+        const auto r = run_maf({"run", file.string(), "--out", out.string()}, {}, 120s);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const auto rows = csv_rows(out / "positions.csv", "time_s,agent_id,x,y,z,action");
+        EXPECT_GE(rows.size(), 5U * 45);
+        std::set<std::string> actions;
+        for (const auto& row : rows) {
+            actions.insert(row[5]);
+        }
+        EXPECT_GE(actions.size(), 1U);
+    }
+}
+
+bool python_has_torch() {
+    return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0;
+}
+
+TEST(dqn_controller, pytorch_loads_a_maf_trained_model_and_computes_the_same_q_values) {
+    if (!python_has_torch()) {
+        GTEST_SKIP() << "Debian's python3-torch is not installed (optional)";
+    }
+    temp_dir dir;
+    const auto model = learning::q_model::create(json::object(), {}, 11);
+    model.save(dir.path() / "maf.pt");
+    std::vector<float> x(9 * 4);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        x[i] = static_cast<float>(std::cos(static_cast<double>(i)));
+    }
+    std::ofstream(dir.path() / "check.py")
+        << "import json, sys, torch\n"
+           "m = torch.jit.load(sys.argv[1])\n"
+           "x = torch.tensor(json.loads(sys.argv[2]), dtype=torch.float32).reshape(4, 9)\n"
+           "print(json.dumps(m(x).flatten().tolist()))\n";
+    const std::string cmd = "/usr/bin/python3 " + (dir.path() / "check.py").string() + " " +
+                            (dir.path() / "maf.pt").string() + " '" + json(x).dump() + "' > " +
+                            (dir.path() / "q.json").string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    const auto from_pytorch = json::parse(read_file(dir.path() / "q.json")).get<std::vector<float>>();
+    const auto from_maf = model.q_values(x, 4);
+    ASSERT_EQ(from_pytorch.size(), from_maf.size());
+    for (std::size_t i = 0; i < from_maf.size(); ++i) {
+        EXPECT_NEAR(from_pytorch[i], from_maf[i], 1e-5);
+    }
+}
+
+}  // namespace
+}  // namespace maf::test
