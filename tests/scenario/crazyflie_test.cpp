@@ -89,6 +89,27 @@ TEST(crazyflies, five_take_off_fly_apart_and_land_on_sigint) {
     EXPECT_GT(m["steps"].get<int>(), 50);
 }
 
+TEST(crazyflies, a_dqn_driven_swarm_flies_and_lands_on_sigint) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        for (auto& a : c["agents"]) {
+            a["params"]["controller"] = {
+                {"class_name", "DQNController"},
+                {"params",
+                 {{"config",
+                   {{"model", (source_dir() / "experiments" / "models" / "circle_around_center_dqn.pt").string()},
+                    {"input", "pooled"}}}}}};
+        }
+    });
+    ASSERT_EQ(fly(dir, file, 12s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+    const auto metrics = run_maf({"metrics", (dir.path() / "run").string()});
+    ASSERT_EQ(metrics.exit_code, 0) << metrics.err;
+    const json m = json::parse(metrics.out);
+    EXPECT_GT(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m.dump(2);
+}
+
 TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
     temp_dir dir;
     std::string err;
