@@ -132,8 +132,9 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
 
 int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
     const auto dir = temp_dir();
-    json out = timed_run(reg, swarm_config(agents, ticks, decision_only, threads, {{"class_name", "HillClimbingController"}}),
-                         dir, agents, ticks);
+    json out =
+        timed_run(reg, swarm_config(agents, ticks, decision_only, threads, {{"class_name", "HillClimbingController"}}),
+                  dir, agents, ticks);
     std::filesystem::remove_all(dir);
     out["decision_only"] = decision_only;
     std::cout << out.dump(2) << '\n';
@@ -152,8 +153,9 @@ int bench_dqn(registry& reg, unsigned threads) {
         const auto model = dir / (field ? "field.pt" : "pooled.pt");
         learning::write_random_model(model, input, 1);
         const unsigned agents = field ? 100 : 1000;
-        const json controller{{"class_name", "DQNController"},
-                              {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
+        const json controller{
+            {"class_name", "DQNController"},
+            {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
         json r = timed_run(reg, swarm_config(agents, 50, !field, threads, controller), dir, agents, 50);
         r["input"] = input.describe();
         swarms.push_back(r);

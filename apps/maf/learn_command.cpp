@@ -57,8 +57,8 @@ int eval_command(registry& reg, const std::filesystem::path& model, const std::f
                agents_mean(a, "mean_distance_to_nearest_poi_m"), agents_mean(b, "mean_distance_to_nearest_poi_m"));
     fmt::print("{:<42} {:>14.2f} {:>14.2f}\n", "mean path length (m)", agents_mean(a, "path_length_m"),
                agents_mean(b, "path_length_m"));
-    fmt::print("{:<42} {:>14.4f} {:>14.4f}\n", "mean reward per drone-step", a["mean_reward_per_drone_step"].get<double>(),
-               b["mean_reward_per_drone_step"].get<double>());
+    fmt::print("{:<42} {:>14.4f} {:>14.4f}\n", "mean reward per drone-step",
+               a["mean_reward_per_drone_step"].get<double>(), b["mean_reward_per_drone_step"].get<double>());
     fmt::print("{:<42} {:>14.2f} {:>14.2f}\n", "reward per drone and episode",
                a["reward_per_drone_and_episode"].get<double>(), b["reward_per_drone_and_episode"].get<double>());
     fmt::print("records: {} and {}\n", a["run"].get<std::string>(), b["run"].get<std::string>());

@@ -29,8 +29,8 @@ std::string dqn_controller::batch_key(const std::filesystem::path& model, const 
 }
 
 void dqn_controller::init(context& ctx) {
-    batch_ = ctx.services().get<q_batch>(batch_key(model_path_, input_),
-                                         [&] { return std::make_shared<q_batch>(model_); });
+    batch_ =
+        ctx.services().get<q_batch>(batch_key(model_path_, input_), [&] { return std::make_shared<q_batch>(model_); });
     slot_ = batch_->join(ctx.id(), ctx.seed(), epsilon_);
 }
 

@@ -21,7 +21,8 @@ std::vector<std::int64_t> input_spec::shape(std::int64_t batch) const {
 }
 
 std::string input_spec::describe() const {
-    return what == kind::pooled ? std::string("pooled") : fmt::format("field with {} frame{}", frames, frames == 1 ? "" : "s");
+    return what == kind::pooled ? std::string("pooled")
+                                : fmt::format("field with {} frame{}", frames, frames == 1 ? "" : "s");
 }
 
 input_spec read_input_spec(config_reader& config) {
@@ -190,7 +191,8 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
         hidden = 512;
     } else {
         if (input.size % 12 != 0) {
-            throw config_error("network.type", fmt::format("\"conv\" needs a field size divisible by 12, found {}", input.size));
+            throw config_error("network.type",
+                               fmt::format("\"conv\" needs a field size divisible by 12, found {}", input.size));
         }
         const auto channels = read_ints(arch, "channels", {16, 32});
         if (channels.size() != 2) {
@@ -257,8 +259,8 @@ q_model::~q_model() = default;
 q_model q_model::load(const std::filesystem::path& file, const input_spec& input) {
     const auto path = std::filesystem::absolute(file);
     if (!std::filesystem::is_regular_file(path)) {
-        throw model_error(fmt::format("model file {} does not exist (paths are relative to the working directory)",
-                                      path.string()));
+        throw model_error(
+            fmt::format("model file {} does not exist (paths are relative to the working directory)", path.string()));
     }
     auto i = std::make_unique<impl>();
     i->input = input;
@@ -277,8 +279,8 @@ q_model q_model::create(const nlohmann::json& architecture, const input_spec& in
     auto i = std::make_unique<impl>();
     i->input = input;
     i->module = torch::jit::Module("MafQNetwork");
-    const std::string type = architecture.value(
-        "type", std::string(input.what == input_spec::kind::pooled ? "mlp" : "conv"));
+    const std::string type =
+        architecture.value("type", std::string(input.what == input_spec::kind::pooled ? "mlp" : "conv"));
     if (type == "mlp") {
         define_mlp(i->module, input, read_ints(architecture, "hidden", {64, 64}), rng);
     } else if (type == "conv" || type == "nature") {

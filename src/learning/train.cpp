@@ -283,7 +283,8 @@ public:
             const double elapsed = seconds_since(start);
             log.row(fmt::format("{},{},{:.6f},{},{:.4f},{},{:.1f},{:.2f},{}", ep, r.steps, mean,
                                 std::isnan(loss) ? std::string() : fmt::format("{:.6f}", loss), epsilon(), updates_,
-                                ups, elapsed, std::isnan(eval_reward) ? std::string() : fmt::format("{:.6f}", eval_reward)));
+                                ups, elapsed,
+                                std::isnan(eval_reward) ? std::string() : fmt::format("{:.6f}", eval_reward)));
             xs.push_back(ep);
             rewards.push_back(mean);
             losses.push_back(loss);
@@ -343,11 +344,10 @@ private:
         const experiment ex = load_experiment(doc, s_.experiment, {}, reg_);
         check_periods(ex);
         auto batch = std::make_shared<q_batch>(online_);
-        lockstep_run run(ex, reg_,
-                         {o_.out / "episode", nullptr, &shared_, [&](run_services& services) {
-                              static_cast<void>(services.get<q_batch>(
-                                  dqn_controller::batch_key(model_file_, c_.input), [&] { return batch; }));
-                          }});
+        lockstep_run run(ex, reg_, {o_.out / "episode", nullptr, &shared_, [&](run_services& services) {
+                                        static_cast<void>(services.get<q_batch>(
+                                            dqn_controller::batch_key(model_file_, c_.input), [&] { return batch; }));
+                                    }});
         batch->set_epsilon(learn ? epsilon() : 0.0);
         std::vector<std::string> ids;
         for (std::size_t i = 0; i < batch->size(); ++i) {
@@ -394,8 +394,9 @@ private:
                 continue;
             }
             if (period && c.period != *period) {
-                throw config_error(c.path + ".params.config.delay",
-                                   "every drone that learns must have the same delay, so that a transition is one step");
+                throw config_error(
+                    c.path + ".params.config.delay",
+                    "every drone that learns must have the same delay, so that a transition is one step");
             }
             period = c.period;
         }
@@ -444,7 +445,7 @@ private:
 
 /// One agent's recorded fields: frames and the action its drone took after each.
 struct recorded_sequence {
-    std::vector<float> frames;  // n x size x size
+    std::vector<float> frames;     // n x size x size
     std::vector<int> next_action;  // per frame; -1: none (the last frame, an unknown name)
     int size = 0;
 };
@@ -529,7 +530,8 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
         }
     }
     if (samples.size() < 10) {
-        throw config_error("imitation.runs", fmt::format("{} labelled fields are too few to learn from", samples.size()));
+        throw config_error("imitation.runs",
+                           fmt::format("{} labelled fields are too few to learn from", samples.size()));
     }
     std::mt19937_64 rng(c.seed);
     std::vector<sample_ref> test;
@@ -551,8 +553,8 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
 
     const std::size_t n = static_cast<std::size_t>(c.input.size) * c.input.size;
     const std::size_t values = c.input.values();
-    const auto fill = [&](const std::vector<sample_ref>& refs, std::size_t from, std::size_t count, std::vector<float>& x,
-                          std::vector<std::int64_t>& y) {
+    const auto fill = [&](const std::vector<sample_ref>& refs, std::size_t from, std::size_t count,
+                          std::vector<float>& x, std::vector<std::int64_t>& y) {
         x.resize(count * values);
         y.resize(count);
         for (std::size_t b = 0; b < count; ++b) {
@@ -625,9 +627,10 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
         }
         if (o.progress) {
             const double elapsed = seconds_since(start);
-            fmt::print(stderr,
-                       "maf train: epoch {}/{}  loss {:.4f}  agreement {:.1f}% (held out {:.1f}%)  elapsed {}  left {}\n",
-                       epoch, epochs, loss, 100 * tr, 100 * te, hms(elapsed), hms(elapsed / epoch * (epochs - epoch)));
+            fmt::print(
+                stderr,
+                "maf train: epoch {}/{}  loss {:.4f}  agreement {:.1f}% (held out {:.1f}%)  elapsed {}  left {}\n",
+                epoch, epochs, loss, 100 * tr, 100 * te, hms(elapsed), hms(elapsed / epoch * (epochs - epoch)));
         }
     }
     model.save(o.out / "model.pt");
@@ -696,7 +699,8 @@ json bench_networks(unsigned threads) {
             for (auto& v : inputs) {
                 v = noise(rng);
             }
-            const int calls = std::max<int>(1, static_cast<int>((input.what == input_spec::kind::pooled ? 20000 : 200) / batch));
+            const int calls =
+                std::max<int>(1, static_cast<int>((input.what == input_spec::kind::pooled ? 20000 : 200) / batch));
             const double t = median_s(5, [&] {
                 for (int i = 0; i < calls; ++i) {
                     static_cast<void>(online.greedy(inputs, batch));

@@ -41,9 +41,9 @@ lockstep_run::lockstep_run(const experiment& ex, const registry& reg, lockstep_o
     shared_values& shared = options.shared != nullptr ? *options.shared : own_shared_.emplace();
     for (const auto& spec : ex.components) {
         auto l = std::make_unique<local>();
-        l->ctx = std::make_unique<context>(*comms_[spec.communicator], options.run_dir, log_, identity_of(ex, spec),
-                                           services_,
-                                           [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
+        l->ctx = std::make_unique<context>(
+            *comms_[spec.communicator], options.run_dir, log_, identity_of(ex, spec), services_,
+            [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
         l->target = build_component(spec, reg, shared, ex.run.seed);
         l->t = task{l->target.get(), l->ctx.get(), spec.period};
         locals_.push_back(std::move(l));
@@ -60,9 +60,10 @@ lockstep_run::lockstep_run(const experiment& ex, const registry& reg, lockstep_o
         }
         tasks_.push_back(&l->t);
     }
-    const auto duration = ex.run.duration_s ? std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                                  std::chrono::duration<double>(*ex.run.duration_s))
-                                            : std::chrono::nanoseconds::max();
+    const auto duration =
+        ex.run.duration_s
+            ? std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex.run.duration_s))
+            : std::chrono::nanoseconds::max();
     clock_ = std::make_unique<virtual_clock>(tasks_, pool_size(ex.run), control_, duration, [this] {
         for (auto& c : comms_) {
             c->commit();

@@ -74,8 +74,8 @@ step_rewards reward_step(std::span<const drone_step> drones, std::span<const vec
         if (crowded) {
             r -= w.crowding;
         }
-        const bool outside = d.after.x < arena.x_min || d.after.x > arena.x_max || d.after.y < arena.y_min ||
-                             d.after.y > arena.y_max;
+        const bool outside =
+            d.after.x < arena.x_min || d.after.x > arena.x_max || d.after.y < arena.y_min || d.after.y > arena.y_max;
         if (outside) {
             r -= w.outside;
         }

@@ -20,17 +20,16 @@ std::filesystem::path experiment_file(const std::string& name) {
 
 /// A Double DQN training of a few seconds on circle_around_center.
 std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes) {
-    return dir.write_json("train.json",
-                          {{"experiment", experiment_file("circle_around_center.json").string()},
-                           {"method", "dqn"},
-                           {"input", "pooled"},
-                           {"seed", 3},
-                           {"episode", {{"duration", 15}, {"jitter", 0.2}}},
-                           {"dqn",
-                            {{"episodes", episodes},
-                             {"warmup", 200},
-                             {"eval_every", 0},
-                             {"epsilon", {{"start", 1.0}, {"end", 0.1}, {"steps", 3000}}}}}});
+    return dir.write_json("train.json", {{"experiment", experiment_file("circle_around_center.json").string()},
+                                         {"method", "dqn"},
+                                         {"input", "pooled"},
+                                         {"seed", 3},
+                                         {"episode", {{"duration", 15}, {"jitter", 0.2}}},
+                                         {"dqn",
+                                          {{"episodes", episodes},
+                                           {"warmup", 200},
+                                           {"eval_every", 0},
+                                           {"epsilon", {{"start", 1.0}, {"end", 0.1}, {"steps", 3000}}}}}});
 }
 
 json eval_json(const std::filesystem::path& model, const std::filesystem::path& out, double epsilon) {
@@ -56,7 +55,8 @@ TEST(train, a_seeded_dqn_training_of_seconds_beats_a_random_policy) {
                   .size(),
               12U);
     const auto model = dir.path() / "out" / "model.pt";
-    const double trained = eval_json(model, dir.path() / "greedy", 0)["dqn"]["mean_reward_per_drone_step"].get<double>();
+    const double trained =
+        eval_json(model, dir.path() / "greedy", 0)["dqn"]["mean_reward_per_drone_step"].get<double>();
     const double random = eval_json(model, dir.path() / "random", 1)["dqn"]["mean_reward_per_drone_step"].get<double>();
     EXPECT_GT(trained, random + 0.1) << "trained " << trained << ", random " << random;
 }
@@ -74,7 +74,8 @@ TEST(train, two_seeded_trainings_give_identical_models) {
     temp_dir dir;
     const auto file = dqn_training(dir, 3);
     for (const char* out : {"a", "b"}) {
-        const auto r = run_maf({"train", file.string(), "--out", (dir.path() / out).string(), "--threads", "2"}, {}, 300s);
+        const auto r =
+            run_maf({"train", file.string(), "--out", (dir.path() / out).string(), "--threads", "2"}, {}, 300s);
         ASSERT_EQ(r.exit_code, 0) << r.err;
     }
     EXPECT_EQ(figures_of(dir.path() / "a" / "train.csv"), figures_of(dir.path() / "b" / "train.csv"));
@@ -111,8 +112,8 @@ TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_field
                          {"input", "field"},
                          {"seed", 1},
                          {"imitation", {{"runs", {"recorded"}}, {"holdout_runs", {"held"}}, {"epochs", 4}}}});
-    const auto r = run_maf({"train", training.string(), "--out", (dir.path() / "out").string(), "--threads", "2"}, {},
-                           300s);
+    const auto r =
+        run_maf({"train", training.string(), "--out", (dir.path() / "out").string(), "--threads", "2"}, {}, 300s);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto summary = json::parse(r.out);
     EXPECT_GT(summary["held_out"].get<int>(), 500);
@@ -132,13 +133,15 @@ json dqn_experiment(const std::filesystem::path& model, const std::string& input
 
 TEST(dqn_controller, validate_refuses_a_model_of_the_wrong_shape_and_names_a_missing_file) {
     temp_dir dir;
-    const auto wrong = dir.write_json("wrong.json", dqn_experiment(test_data() / "models" / "wrong_output.pt", "pooled"));
+    const auto wrong =
+        dir.write_json("wrong.json", dqn_experiment(test_data() / "models" / "wrong_output.pt", "pooled"));
     auto r = run_maf({"validate", wrong.string()});
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("agents[0].params.controller.params.config.model"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[2, 9]"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[2, 4]"), std::string::npos) << r.err;
-    const auto as_field = dir.write_json("as_field.json", dqn_experiment(test_data() / "models" / "pytorch_pooled.pt", "field"));
+    const auto as_field =
+        dir.write_json("as_field.json", dqn_experiment(test_data() / "models" / "pytorch_pooled.pt", "field"));
     r = run_maf({"validate", as_field.string()});
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("[2, 1, 84, 84]"), std::string::npos) << r.err;
@@ -150,8 +153,10 @@ TEST(dqn_controller, validate_refuses_a_model_of_the_wrong_shape_and_names_a_mis
 
 TEST(dqn_controller, flies_a_model_made_in_pytorch) {
     temp_dir dir;
-    for (const auto& [model, input] : {std::pair{"pytorch_pooled.pt", "pooled"}, std::pair{"pytorch_field.pt", "field"}}) {
-        const auto file = dir.write_json(std::string(input) + ".json", dqn_experiment(test_data() / "models" / model, input));
+    for (const auto& [model, input] :
+         {std::pair{"pytorch_pooled.pt", "pooled"}, std::pair{"pytorch_field.pt", "field"}}) {
+        const auto file =
+            dir.write_json(std::string(input) + ".json", dqn_experiment(test_data() / "models" / model, input));
         const auto out = dir.path() / input;
         const auto r = run_maf({"run", file.string(), "--out", out.string()}, {}, 120s);
         ASSERT_EQ(r.exit_code, 0) << r.err;

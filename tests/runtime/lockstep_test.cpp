@@ -34,7 +34,8 @@ TEST(lockstep_run, records_what_maf_run_under_the_virtual_clock_records) {
     EXPECT_EQ(ticks, 50);
     EXPECT_EQ(run.reason(), "duration reached");
     EXPECT_EQ(read_file(dir.path() / "lockstep" / "positions.csv"), read_file(dir.path() / "run" / "positions.csv"));
-    EXPECT_EQ(read_file(dir.path() / "lockstep" / "fields" / "X.csv"), read_file(dir.path() / "run" / "fields" / "X.csv"));
+    EXPECT_EQ(read_file(dir.path() / "lockstep" / "fields" / "X.csv"),
+              read_file(dir.path() / "run" / "fields" / "X.csv"));
 }
 
 TEST(lockstep_run, refuses_process_workers) {

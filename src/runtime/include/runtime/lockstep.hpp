@@ -18,9 +18,9 @@
 namespace maf {
 
 struct lockstep_options {
-    std::filesystem::path run_dir;         ///< where components write their records; created if missing
-    std::shared_ptr<spdlog::logger> log;   ///< the components' log; none: warnings and errors to stderr
-    shared_values* shared = nullptr;       ///< values kept across runs (the perception's tables); none: the run's own
+    std::filesystem::path run_dir;        ///< where components write their records; created if missing
+    std::shared_ptr<spdlog::logger> log;  ///< the components' log; none: warnings and errors to stderr
+    shared_values* shared = nullptr;      ///< values kept across runs (the perception's tables); none: the run's own
     std::function<void(run_services&)> prepare;  ///< called before any `init`: services the caller provides
 };
 
