@@ -61,7 +61,8 @@ void encode_pooled(std::span<const float> field, int size, std::span<float> out)
 
 void input_encoder::encode(const swarm::drone_observation& o, std::span<float> out) {
     if (spec_.what == input_spec::kind::pooled) {
-        const double cells = static_cast<double>(spec_.size / 3) * (spec_.size / 3);
+        const int block = spec_.size / 3;  // cells along a pooled block's side
+        const double cells = static_cast<double>(block) * block;
         for (std::size_t k = 0; k < swarm::action_count; ++k) {
             out[k] = static_cast<float>(o.pooled[k] / cells);
         }
@@ -121,7 +122,7 @@ std::string shape_of(const torch::Tensor& t) {
 
 /// A weight or bias drawn from U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's default for linear and
 /// convolution layers), from our own generator so that a seed gives the same network everywhere.
-torch::Tensor uniform(std::vector<std::int64_t> shape, std::int64_t fan_in, std::mt19937_64& rng) {
+torch::Tensor uniform(const std::vector<std::int64_t>& shape, std::int64_t fan_in, std::mt19937_64& rng) {
     std::int64_t n = 1;
     for (auto d : shape) {
         n *= d;

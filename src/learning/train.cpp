@@ -127,7 +127,7 @@ std::filesystem::path resolve(const std::filesystem::path& base, const std::stri
 }
 
 void write_curve(const std::filesystem::path& file, const std::string& title, const std::string& x_label,
-                 std::vector<record::series> lines) {
+                 const std::vector<record::series>& lines) {
     record::write_line_charts(file, title, x_label, lines);
 }
 

@@ -288,7 +288,9 @@ void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, dou
     const auto py = [&](double y) { return y0 + h - (y - y_lo) / (y_hi - y_lo) * h; };
     cairo_set_font_size(c, 12);
     const double ys = nice_step(y_hi - y_lo);
-    for (double v = std::ceil(y_lo / ys) * ys; v <= y_hi + 1e-9; v += ys) {
+    const auto y_first = static_cast<long>(std::ceil(y_lo / ys));
+    for (long k = y_first; static_cast<double>(k) * ys <= y_hi + 1e-9; ++k) {
+        const double v = static_cast<double>(k) * ys;
         cairo_set_source_rgb(c, 0.9, 0.9, 0.9);
         cairo_move_to(c, x0, py(v));
         cairo_line_to(c, x0 + w, py(v));
@@ -297,7 +299,8 @@ void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, dou
         text(c, x0 - 6, py(v), fmt::format("{:g}", v), 1, 0.4);
     }
     const double xs = nice_step(x_hi - x_lo);
-    for (double v = std::ceil(x_lo / xs) * xs; v <= x_hi + 1e-9; v += xs) {
+    for (auto k = static_cast<long>(std::ceil(x_lo / xs)); static_cast<double>(k) * xs <= x_hi + 1e-9; ++k) {
+        const double v = static_cast<double>(k) * xs;
         text(c, px(v), y0 + h + 16, fmt::format("{:g}", v), 0.5, 0.5);
     }
     const auto rgb = agent_colour(colour);

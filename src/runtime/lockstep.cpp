@@ -25,8 +25,8 @@ std::shared_ptr<spdlog::logger> stderr_logger() {
 
 }  // namespace
 
-lockstep_run::lockstep_run(const experiment& ex, const registry& reg, lockstep_options options)
-    : ex_(ex), log_(options.log ? options.log : stderr_logger()) {
+lockstep_run::lockstep_run(const experiment& ex, const registry& reg, const lockstep_options& options)
+    : log_(options.log ? options.log : stderr_logger()) {
     for (const auto& spec : ex.components) {
         if (spec.worker == worker_kind::process) {
             throw config_error(spec.path + ".worker", "a lock-step run hosts Thread components only, found Process");

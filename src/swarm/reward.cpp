@@ -29,7 +29,8 @@ namespace {
 /// The nearest point of `points` to `at`, through `grid`; searched in growing squares.
 double nearest_distance(const spatial_grid& grid, std::span<const vec2> points, vec2 at) {
     double best = std::numeric_limits<double>::infinity();
-    for (double r = 0.5; r < 1e6; r *= 2) {
+    for (int doubling = 0; doubling < 21; ++doubling) {  // squares of 0.5 m to 500 km
+        const double r = 0.5 * static_cast<double>(1 << doubling);
         grid.query({at.x - r, at.y - r}, {at.x + r, at.y + r},
                    [&](std::size_t, const vec2& p) { best = std::min(best, std::hypot(p.x - at.x, p.y - at.y)); });
         if (best <= r) {  // nothing outside the square can be nearer

@@ -30,7 +30,7 @@ struct lockstep_options {
 class lockstep_run {
 public:
     /// Builds and initialises every component; a failing `init` throws std::runtime_error naming it.
-    lockstep_run(const experiment& ex, const registry& reg, lockstep_options options);
+    lockstep_run(const experiment& ex, const registry& reg, const lockstep_options& options);
     lockstep_run(const lockstep_run&) = delete;
     lockstep_run& operator=(const lockstep_run&) = delete;
     /// Shuts the components down if `finish` was not called (errors are logged, not thrown).
@@ -53,7 +53,6 @@ public:
 private:
     struct local;
     void shut_down();
-    const experiment& ex_;
     std::shared_ptr<spdlog::logger> log_;
     run_control control_;
     std::vector<std::unique_ptr<communicator>> comms_;
