@@ -55,7 +55,11 @@ TEST(cli, plugins_lists_builtins_and_plugin_classes_with_descriptions) {
 TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
     int shipped = 0;
     for (const auto& e : std::filesystem::directory_iterator(source_dir() / "experiments")) {
-        const auto r = run_maf({"validate", e.path().string()});
+        if (!e.is_regular_file()) {
+            continue;  // models/ and training/ hold what some experiments use, not experiments
+        }
+        // From the repository's root, as the README runs them: DQNController's model paths start there.
+        const auto r = run_maf({"validate", e.path().string()}, source_dir());
         EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.err;
         ++shipped;
     }
