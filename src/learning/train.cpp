@@ -126,11 +126,6 @@ std::filesystem::path resolve(const std::filesystem::path& base, const std::stri
     return path.is_absolute() ? path : base / path;
 }
 
-void write_curve(const std::filesystem::path& file, const std::string& title, const std::string& x_label,
-                 const std::vector<record::series>& lines) {
-    record::write_line_charts(file, title, x_label, lines);
-}
-
 // ---- Double DQN --------------------------------------------------------------------------------------
 
 struct dqn_settings {
@@ -310,10 +305,10 @@ public:
         }
         std::filesystem::remove(model_file_);
         std::filesystem::remove_all(o_.out / "episode");
-        write_curve(o_.out / "learning_curve.png", "maf train: Double DQN", "episode",
-                    {{"mean reward per drone-step (exploring)", xs, rewards},
-                     {"greedy evaluation: mean reward per drone-step", eval_x, evals},
-                     {"Huber loss", xs, losses}});
+        record::write_line_charts(o_.out / "learning_curve.png", "maf train: Double DQN", "episode",
+                                  {{"mean reward per drone-step (exploring)", xs, rewards},
+                                   {"greedy evaluation: mean reward per drone-step", eval_x, evals},
+                                   {"Huber loss", xs, losses}});
         return {{"method", "dqn"},
                 {"episodes", done},
                 {"stopped", stopped},
@@ -634,10 +629,10 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
         }
     }
     model.save(o.out / "model.pt");
-    write_curve(o.out / "learning_curve.png", "maf train: imitation", "epoch",
-                {{"cross-entropy loss", xs, losses},
-                 {"agreement with the recorded actions (training fields)", xs, train_agree},
-                 {"agreement with the recorded actions (held-out fields)", xs, test_agree}});
+    record::write_line_charts(o.out / "learning_curve.png", "maf train: imitation", "epoch",
+                              {{"cross-entropy loss", xs, losses},
+                               {"agreement with the recorded actions (training fields)", xs, train_agree},
+                               {"agreement with the recorded actions (held-out fields)", xs, test_agree}});
     return {{"method", "imitation"},
             {"samples", samples.size()},
             {"held_out", test.size()},

@@ -202,6 +202,25 @@ void check(cairo_status_t status, const std::filesystem::path& file) {
     }
 }
 
+/// A white image of w x h with `title` at (x, y) in dark sans-serif of `size` points; the font stays selected.
+struct page {
+    surface_ptr surface;
+    context_ptr context;
+};
+page titled_page(int w, int h, const std::string& title, double size, double x, double y) {
+    page p{surface_ptr(cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h), cairo_surface_destroy),
+           context_ptr(nullptr, cairo_destroy)};
+    p.context.reset(cairo_create(p.surface.get()));
+    cairo_t* c = p.context.get();
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    cairo_set_font_size(c, size);
+    text(c, x, y, title, 0, 0.5);
+    return p;
+}
+
 /// Up to twelve of an agent's fields, evenly spread over the run, each with its time and action.
 void write_field_sheet(const field_record& f, const std::string& agent, const std::filesystem::path& file) {
     constexpr std::size_t most = 12;
@@ -211,17 +230,10 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
     const std::size_t frames = f.times.size();
     const std::size_t shown = std::min(most, frames);
     const int rows = static_cast<int>((shown + columns - 1) / columns);
-    const surface_ptr surface(
-        cairo_image_surface_create(CAIRO_FORMAT_RGB24, columns * (tile + gap) + gap, rows * (tile + gap) + 2 * gap),
-        cairo_surface_destroy);
-    const context_ptr cr(cairo_create(surface.get()), cairo_destroy);
-    cairo_t* c = cr.get();
-    cairo_set_source_rgb(c, 1, 1, 1);
-    cairo_paint(c);
-    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
-    cairo_set_font_size(c, 18);
-    text(c, gap, gap * 0.6, fmt::format("fields of agent {} (+x right, +y up; dark low, yellow high)", agent), 0, 0.5);
+    const page p = titled_page(columns * (tile + gap) + gap, rows * (tile + gap) + 2 * gap,
+                               fmt::format("fields of agent {} (+x right, +y up; dark low, yellow high)", agent), 18,
+                               gap, gap * 0.6);
+    cairo_t* c = p.context.get();
     cairo_set_font_size(c, 14);
     for (std::size_t s = 0; s < shown; ++s) {
         const std::size_t k = shown == 1 ? 0 : s * (frames - 1) / (shown - 1);
@@ -249,7 +261,7 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
         cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
         text(c, x, y + tile + 20, fmt::format("t = {:.1f} s   {}", f.times[k], f.actions[k]), 0, 0.5);
     }
-    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+    check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
 }
 
 /// One panel of write_line_charts, in the rectangle (x0, y0, w, h).
@@ -328,15 +340,8 @@ void write_line_charts(const std::filesystem::path& file, const std::string& tit
     constexpr int panel_h = 220;
     constexpr int margin = 80;
     const int h = margin + static_cast<int>(std::max<std::size_t>(lines.size(), 1)) * (panel_h + margin);
-    const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, h), cairo_surface_destroy);
-    const context_ptr cr(cairo_create(surface.get()), cairo_destroy);
-    cairo_t* c = cr.get();
-    cairo_set_source_rgb(c, 1, 1, 1);
-    cairo_paint(c);
-    cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
-    cairo_set_font_size(c, 20);
-    text(c, margin, margin * 0.4, title, 0, 0.5);
+    const page p = titled_page(width, h, title, 20, margin, margin * 0.4);
+    cairo_t* c = p.context.get();
     for (std::size_t i = 0; i < lines.size(); ++i) {
         const double y0 = margin + static_cast<double>(i) * (panel_h + margin);
         draw_panel(c, lines[i], margin, y0, width - 2 * margin, panel_h, i);
@@ -344,7 +349,7 @@ void write_line_charts(const std::filesystem::path& file, const std::string& tit
         cairo_set_font_size(c, 13);
         text(c, width - margin, y0 + panel_h + 34, x_label, 1, 0.5);
     }
-    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+    check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
 }
 
 json plot_run(const recording& r, const std::filesystem::path& out) {
