@@ -1,8 +1,15 @@
 # The composition root: registers every library's classes. Front ends (the maf command, the tests) link it;
-# the runtime does not, it receives the filled registry.
+# the runtime does not, it receives the filled registry. maf_learning is opened on first use (dlopen), not
+# linked: libtorch's start-up would cost every maf process most of a second.
 add_library(maf_builtins STATIC builtins.cpp)
 set_target_properties(maf_builtins PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_include_directories(maf_builtins PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(maf_builtins PUBLIC maf::sdk
-                                   PRIVATE maf::runtime maf::swarm maf::record maf::viewer maf::crazyflie maf::hello maf::learning
+target_include_directories(maf_builtins PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                                                $<TARGET_PROPERTY:maf_learning,INTERFACE_INCLUDE_DIRECTORIES>)
+target_link_libraries(maf_builtins PUBLIC maf::sdk ${CMAKE_DL_LIBS}
+                                   PRIVATE maf::runtime maf::record maf::viewer maf::crazyflie maf::hello
                                            maf_warnings maf_sanitizers)
+target_compile_definitions(maf_builtins PRIVATE
+  MAF_LEARNING_LIBRARY_BUILT="$<TARGET_FILE:maf_learning>"
+  MAF_LEARNING_LIBRARY_NAME="$<TARGET_SONAME_FILE_NAME:maf_learning>"
+  MAF_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
+add_dependencies(maf_builtins maf_learning)

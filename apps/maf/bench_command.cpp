@@ -141,9 +141,9 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
     return 0;
 }
 
-int bench_dqn(registry& reg, unsigned threads) {
+int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
     const unsigned t = threads == 0 ? std::thread::hardware_concurrency() : threads;
-    json out{{"networks", learning::bench_networks(t)}};
+    json out{{"networks", learning.api().bench_networks(t)}};
     const auto dir = temp_dir();
     json swarms = json::array();
     // The targets: 1,000 pooled DQN drones and 100 field DQN drones at >= 10 ticks/s.
@@ -151,13 +151,13 @@ int bench_dqn(registry& reg, unsigned threads) {
         learning::input_spec input;
         input.what = field ? learning::input_spec::kind::field : learning::input_spec::kind::pooled;
         const auto model = dir / (field ? "field.pt" : "pooled.pt");
-        learning::write_random_model(model, input, 1);
+        learning.api().write_random_model(model, input, 1);
         const unsigned agents = field ? 100 : 1000;
         const json controller{
             {"class_name", "DQNController"},
             {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
         json r = timed_run(reg, swarm_config(agents, 50, !field, threads, controller), dir, agents, 50);
-        r["input"] = input.describe();
+        r["input"] = field ? "field" : "pooled";
         swarms.push_back(r);
     }
     std::filesystem::remove_all(dir);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "builtins.hpp"
 #include "learning/train.hpp"
 #include "maf/registry.hpp"
 #include "runtime/experiment.hpp"
@@ -44,14 +45,15 @@ int bench_perception(int repetitions);
 int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
 
 /// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
-int bench_dqn(registry& reg, unsigned threads);
+int bench_dqn(registry& reg, learning_library& learning, unsigned threads);
 
 /// `maf train TRAINING.json [--out DIR] [--threads K]`: trains and prints the summary as JSON.
-int train_command(registry& reg, const std::filesystem::path& file, const std::filesystem::path& out, unsigned threads);
+int train_command(registry& reg, learning_library& learning, const std::filesystem::path& file,
+                  const std::filesystem::path& out, unsigned threads);
 
 /// `maf eval MODEL EXPERIMENT [...]`: the experiment as written beside it flown by MODEL, as a table (or JSON).
-int eval_command(registry& reg, const std::filesystem::path& model, const std::filesystem::path& experiment,
-                 const learning::eval_options& options, bool as_json);
+int eval_command(registry& reg, learning_library& learning, const std::filesystem::path& model,
+                 const std::filesystem::path& experiment, const learning::eval_options& options, bool as_json);
 
 /// `maf view RUN_DIR [--host H] [--port P]`: serves the viewer's page replaying the run until SIGINT.
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port);

@@ -9,12 +9,12 @@
 
 namespace maf::cli {
 
-int train_command(registry& reg, const std::filesystem::path& file, const std::filesystem::path& out,
-                  unsigned threads) {
+int train_command(registry& reg, learning_library& learning, const std::filesystem::path& file,
+                  const std::filesystem::path& out, unsigned threads) {
     learning::train_options o;
     o.out = out;
     o.threads = threads;
-    const auto summary = learning::train(file, o, reg);
+    const auto summary = learning.api().train(file, o, reg);
     std::cout << summary.dump(2) << '\n';
     return 0;
 }
@@ -36,9 +36,9 @@ double agents_mean(const nlohmann::json& metrics, const std::string& key) {
 
 }  // namespace
 
-int eval_command(registry& reg, const std::filesystem::path& model, const std::filesystem::path& experiment,
-                 const learning::eval_options& options, bool as_json) {
-    const auto sides = learning::evaluate(model, experiment, options, reg);
+int eval_command(registry& reg, learning_library& learning, const std::filesystem::path& model,
+                 const std::filesystem::path& experiment, const learning::eval_options& options, bool as_json) {
+    const auto sides = learning.api().evaluate(model, experiment, options, reg);
     if (as_json) {
         std::cout << sides.dump(2) << '\n';
         return 0;

@@ -165,7 +165,7 @@ void add_metrics_command(CLI::App& app, int& status) {
 }
 
 /// `maf bench perception` and `maf bench swarm`.
-void add_bench_commands(CLI::App& app, registry& reg, int& status) {
+void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         int repetitions = 15;
         unsigned agents = 1000;
@@ -193,11 +193,11 @@ void add_bench_commands(CLI::App& app, registry& reg, int& status) {
     auto* dqn = bench->add_subcommand(
         "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");
     dqn->add_option("--threads", o->threads, "threads (default: one per core)");
-    dqn->callback([o, &reg, &status] { status = bench_dqn(reg, o->threads); });
+    dqn->callback([o, &reg, &learning, &status] { status = bench_dqn(reg, learning, o->threads); });
 }
 
 /// `maf train TRAINING.json` and `maf eval MODEL EXPERIMENT`.
-void add_learning_commands(CLI::App& app, registry& reg, int& status) {
+void add_learning_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         std::filesystem::path file;
         std::filesystem::path out;
@@ -210,7 +210,7 @@ void add_learning_commands(CLI::App& app, registry& reg, int& status) {
     };
     auto o = std::make_shared<options>();
     auto* train = app.add_subcommand("train", "train a Q-network for DQNController (Double DQN or imitation)");
-    train->footer("A training file:\n" + learning::example_training_file() +
+    train->footer("A training file:\n" + std::string(learning::example_training_file) +
                   "\nRelative paths start at the training file's folder. Writes model.pt, best.pt, train.csv, "
                   "learning_curve.png and summary.json into --out (docs/learning.md).");
     train->add_option("training", o->file, "training file (JSON)")->required()->check(CLI::ExistingFile);
@@ -218,7 +218,8 @@ void add_learning_commands(CLI::App& app, registry& reg, int& status) {
     train->add_option("--threads", o->threads, "simulation and libtorch threads; results repeat for a given count")
         ->capture_default_str()
         ->check(CLI::Range(1U, 256U));
-    train->callback([o, &reg, &status] { status = train_command(reg, o->file, o->out, o->threads); });
+    train->callback(
+        [o, &reg, &learning, &status] { status = train_command(reg, learning, o->file, o->out, o->threads); });
 
     auto* eval = app.add_subcommand(
         "eval", "fly a model on an experiment beside the experiment's own controllers, and compare their figures");
@@ -242,7 +243,7 @@ void add_learning_commands(CLI::App& app, registry& reg, int& status) {
     eval->add_option("--reward", o->reward, "the reward's weights as JSON, e.g. '{\"outside\": 5}'");
     eval->add_option("--threads", o->eval.threads, "threads")->capture_default_str()->check(CLI::Range(1U, 256U));
     eval->add_flag("--json", o->json, "print both sides' figures as JSON");
-    eval->callback([o, &reg, &status] {
+    eval->callback([o, &reg, &learning, &status] {
         if (o->eval.out.empty()) {
             o->eval.out = std::filesystem::path("runs") / "eval" / o->experiment.stem();
         }
@@ -253,7 +254,7 @@ void add_learning_commands(CLI::App& app, registry& reg, int& status) {
                 throw config_error("--reward", fmt::format("not JSON: {}", e.what()));
             }
         }
-        status = eval_command(reg, o->model, o->experiment, o->eval, o->json);
+        status = eval_command(reg, learning, o->model, o->experiment, o->eval, o->json);
     });
 }
 
@@ -324,12 +325,13 @@ int main(int argc, char** argv) {
     int status = 0;
     try {
         maf::registry reg;
-        maf::register_builtins(reg);
+        const auto learning = std::make_shared<maf::learning_library>();
+        maf::register_builtins(reg, learning);
         maf::cli::add_run_commands(app, reg, status);
         maf::cli::add_field_command(app, status);
         maf::cli::add_metrics_command(app, status);
-        maf::cli::add_bench_commands(app, reg, status);
-        maf::cli::add_learning_commands(app, reg, status);
+        maf::cli::add_bench_commands(app, reg, *learning, status);
+        maf::cli::add_learning_commands(app, reg, *learning, status);
         maf::cli::add_view_command(app, status);
         maf::cli::add_plot_command(app, status);
         maf::cli::add_crazyflie_sim_command(app, status);

@@ -2,6 +2,6 @@
 # `maf eval`), on libtorch. The one library that links libtorch, so that the rest builds without it.
 find_package(Torch REQUIRED)
 maf_library(learning
-  SOURCES classes.cpp dqn_controller.cpp model.cpp q_batch.cpp session.cpp train.cpp
+  SOURCES api.cpp dqn_controller.cpp model.cpp q_batch.cpp session.cpp train.cpp
   PUBLIC maf::sdk maf::swarm
   PRIVATE maf::runtime maf::record torch)

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -23,7 +24,19 @@ struct train_options {
                                    registry& reg);
 
 /// An example training file, for `maf train --help`.
-[[nodiscard]] std::string example_training_file();
+inline constexpr std::string_view example_training_file = R"({
+  "experiment": "circle_around_center.json",
+  "method": "dqn",
+  "input": "pooled",
+  "network": {"type": "mlp", "hidden": [64, 64]},
+  "seed": 1,
+  "reward": {"progress": 10, "distance": 1, "crowding": 1, "min_distance": 0.3, "outside": 10},
+  "episode": {"duration": 30, "jitter": 0.2},
+  "dqn": {"episodes": 200, "max_minutes": 10, "gamma": 0.95, "learning_rate": 0.001,
+          "batch_size": 64, "replay": 50000, "warmup": 1000, "target_update": 500,
+          "epsilon": {"start": 1.0, "end": 0.05, "steps": 20000}, "eval_every": 10}
+}
+(For behaviour cloning: "method": "imitation", "imitation": {"runs": ["runs/.../<run>"], "epochs": 20}.))";
 
 struct eval_options {
     std::filesystem::path out;  ///< run directories of both sides
