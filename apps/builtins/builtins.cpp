@@ -41,7 +41,7 @@ const learning::api& learning_library::api() {
     return *api_;
 }
 
-void register_builtins(registry& r, std::shared_ptr<learning_library> learning) {
+void register_builtins(registry& r, const std::shared_ptr<learning_library>& learning) {
     register_communicators(r);
     hello_world::register_classes(r);
     swarm::register_classes(r);

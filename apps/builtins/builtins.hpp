@@ -24,6 +24,7 @@ private:
 
 /// Registers maf's own classes (explicitly, so no linker can drop them). DQNController's factory opens
 /// maf_learning through `learning` when an experiment first names it.
-void register_builtins(registry& r, std::shared_ptr<learning_library> learning = std::make_shared<learning_library>());
+void register_builtins(registry& r,
+                       const std::shared_ptr<learning_library>& learning = std::make_shared<learning_library>());
 
 }  // namespace maf
