@@ -13,8 +13,3 @@ target_compile_definitions(maf_builtins PRIVATE
   MAF_LEARNING_LIBRARY_NAME="$<TARGET_SONAME_FILE_NAME:maf_learning>"
   MAF_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
 add_dependencies(maf_builtins maf_learning)
-if(MAF_SANITIZE STREQUAL "address")
-  # LeakSanitizer's check at exit crashes in a process that opened libtorch (with its OpenMP threads) by
-  # dlopen. Under ASan the library is loaded at start-up instead; learning_library's dlopen then finds it.
-  target_link_libraries(maf_builtins PUBLIC maf::learning)
-endif()

@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <atomic>
 #include <filesystem>
 #include <stdexcept>
 
@@ -11,6 +12,20 @@
 #include "record/loggers.hpp"
 #include "swarm/classes.hpp"
 #include "viewer/web_viewer.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+namespace {
+// Whether this process opened libtorch: the one process-wide fact the sanitizer's hook below can read.
+std::atomic<bool> torch_opened{false};  // NOLINT(cppcoreguidelines-avoid-non-const-global-variables)
+}  // namespace
+
+// LeakSanitizer's check at exit crashes (its tracer faults) in a process that opened libtorch by dlopen; the
+// ASan runtime asks this hook whether to check, and such a process is not checked for leaks. Its memory
+// errors are still caught.
+extern "C" int __lsan_is_turned_off() {  // NOLINT(bugprone-reserved-identifier)
+    return torch_opened.load() ? 1 : 0;
+}
+#endif
 
 namespace maf {
 
@@ -28,6 +43,9 @@ const learning::api& learning_library::api() {
             }
             using entry = const learning::api* (*)();
             if (auto* f = reinterpret_cast<entry>(dlsym(handle, "maf_learning_api"))) {
+#if defined(__SANITIZE_ADDRESS__)
+                torch_opened.store(true);
+#endif
                 api_ = f();
                 return;
             }
