@@ -26,9 +26,10 @@ find_package(Threads REQUIRED)
 include(cmake/maf_targets.cmake)
 
 # The libraries, by layer: the SDK, the runtime, one library per domain (src/); the composition root and the
-# command line (apps/).
+# command line (apps/); PythonController and the Python module (python/).
 add_subdirectory(src)
 add_subdirectory(apps)
+add_subdirectory(python)
 if(MAF_BUILD_EXAMPLES)
   add_subdirectory(examples/plugin)
 endif()

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "comm/classes.hpp"
 #include "crazyflie/cf_drone.hpp"
 #include "hello/hello_world.hpp"
@@ -29,37 +31,53 @@ extern "C" int __lsan_is_turned_off() {  // NOLINT(bugprone-reserved-identifier)
 
 namespace maf {
 
-const learning::api& learning_library::api() {
+optional_library::optional_library(std::string what, std::filesystem::path built, std::string file_name,
+                                   std::string symbol)
+    : what_(std::move(what)), built_(std::move(built)), file_name_(std::move(file_name)), symbol_(std::move(symbol)) {}
+
+const void* optional_library::table() {
     std::call_once(opened_, [this] {
-        // Installed: beside the maf binary's lib folder; in the build tree: where CMake built it.
+        // Installed: in the lib folder beside the maf binary's bin; in the build tree: where CMake built it.
         const auto exe = std::filesystem::read_symlink("/proc/self/exe");
-        const auto installed = exe.parent_path().parent_path() / MAF_INSTALL_LIBDIR / MAF_LEARNING_LIBRARY_NAME;
+        const auto installed = exe.parent_path().parent_path() / MAF_INSTALL_LIBDIR / file_name_;
         std::string errors;
-        for (const auto& file : {installed, std::filesystem::path(MAF_LEARNING_LIBRARY_BUILT)}) {
+        for (const auto& file : {installed, built_}) {
             void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);  // never closed: its objects outlive calls
             if (handle == nullptr) {
                 errors += std::string("\n  ") + dlerror();
                 continue;
             }
-            using entry = const learning::api* (*)();
-            if (auto* f = reinterpret_cast<entry>(dlsym(handle, "maf_learning_api"))) {
+            using entry = const void* (*)();
+            if (auto* f = reinterpret_cast<entry>(dlsym(handle, symbol_.c_str()))) {
 #if defined(__SANITIZE_ADDRESS__)
-                torch_opened.store(true);
+                if (symbol_ == "maf_learning_api") {
+                    torch_opened.store(true);
+                }
 #endif
-                api_ = f();
+                table_ = f();
                 return;
             }
-            errors += "\n  " + file.string() + " has no maf_learning_api";
+            errors += "\n  " + file.string() + " has no " + symbol_;
         }
-        throw std::runtime_error("cannot open maf's learning library (DQNController, maf train, maf eval):" + errors);
+        throw std::runtime_error(fmt::format("cannot open maf's library for {}:{}", what_, errors));
     });
-    if (api_ == nullptr) {
-        throw std::runtime_error("maf's learning library could not be opened (see the first error)");
+    if (table_ == nullptr) {
+        throw std::runtime_error(fmt::format("maf's library for {} could not be opened (see the first error)", what_));
     }
-    return *api_;
+    return table_;
 }
 
-void register_builtins(registry& r, const std::shared_ptr<learning_library>& learning) {
+std::shared_ptr<learning_library> make_learning_library() {
+    return std::make_shared<learning_library>("DQNController, maf train and maf eval", MAF_LEARNING_LIBRARY_BUILT,
+                                              MAF_LEARNING_LIBRARY_NAME, "maf_learning_api");
+}
+
+std::shared_ptr<python_library> make_python_library() {
+    return std::make_shared<python_library>("PythonController", MAF_PYTHON_LIBRARY_BUILT, MAF_PYTHON_LIBRARY_NAME,
+                                            "maf_python_api");
+}
+
+void register_builtins(registry& r, const optional_libraries& libraries) {
     register_communicators(r);
     hello_world::register_classes(r);
     swarm::register_classes(r);
@@ -67,8 +85,15 @@ void register_builtins(registry& r, const std::shared_ptr<learning_library>& lea
     viewer::register_classes(r);
     crazyflie::register_classes(r);
     r.add(kind::controller, "DQNController", "flies a drone with a TorchScript Q-network (pooled values or fields)",
-          controller_factory(
-              [learning](config_reader& c, shared_values& s) { return learning->api().make_dqn_controller(c, s); }));
+          controller_factory([learning = libraries.learning](config_reader& c, shared_values& s) {
+              return learning->api().make_dqn_controller(c, s);
+          }));
+    if (libraries.python) {
+        r.add(kind::controller, "PythonController", python::controller_description,
+              controller_factory([python = libraries.python](config_reader& c, shared_values& s) {
+                  return python->api().make_controller(c, s);
+              }));
+    }
 }
 
 }  // namespace maf

@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "maf/registry.hpp"
+#include "maf/swarm/controller.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
 #include "swarm/field.hpp"
@@ -162,6 +163,54 @@ int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
     }
     std::filesystem::remove_all(dir);
     out["swarms"] = swarms;
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
+
+int bench_python(registry& reg, int repetitions) {
+    const auto dir = temp_dir();
+    // A trivial policy shows the crossing into Python; a greedy one (numpy's argmax) what a real one adds.
+    std::ofstream(dir / "maf_bench_policies.py") << "import numpy as np\n"
+                                                    "class Stop:\n"
+                                                    "    def predict(self, observation):\n"
+                                                    "        return 'STOP'\n"
+                                                    "class Greedy:\n"
+                                                    "    def predict(self, observation):\n"
+                                                    "        return int(np.argmax(observation.pooled))\n";
+    shared_values shared;
+    const auto make = [&](const std::string& name, const json& config) {
+        const auto* r = reg.find(kind::controller, name);
+        if (r == nullptr) {
+            throw std::runtime_error(name + " is not registered");
+        }
+        config_reader c(config, "bench", dir);
+        auto made = std::get<controller_factory>(r->factory)(c, shared);
+        if (dynamic_cast<swarm::drone_controller*>(made.get()) == nullptr) {
+            throw std::runtime_error(name + " is not a drone controller");
+        }
+        return std::unique_ptr<swarm::drone_controller>(static_cast<swarm::drone_controller*>(made.release()));
+    };
+    std::vector<float> field(std::size_t{84} * 84, 0.5F);
+    swarm::drone_observation decision_only{{0.1, 0.2}, {}, {1, 2, 3, 4, 5, 6, 7, 8, 9}};
+    swarm::drone_observation with_field = decision_only;
+    with_field.field = field;
+    volatile int sink = 0;
+    const auto time = [&](swarm::drone_controller& c, const swarm::drone_observation& o) {
+        return median_us(repetitions, 2000, [&] { sink = sink + static_cast<int>(c.predict(o)); });
+    };
+    auto hill = make("HillClimbingController", json::object());
+    auto stop = make("PythonController", {{"module", "maf_bench_policies"}, {"class", "Stop"}});
+    auto greedy = make("PythonController", {{"module", "maf_bench_policies"}, {"class", "Greedy"}});
+    const double hill_us = time(*hill, decision_only);
+    const json out{{"hill_climbing_us", hill_us},
+                   {"python_stop_us", time(*stop, decision_only)},
+                   {"python_greedy_us", time(*greedy, decision_only)},
+                   {"python_greedy_with_field_us", time(*greedy, with_field)},
+                   {"repetitions", repetitions},
+                   {"note", "median time of one predict(); the Python policies get position, pooled and field"}};
+    stop.reset();
+    greedy.reset();
+    std::filesystem::remove_all(dir);
     std::cout << out.dump(2) << '\n';
     return 0;
 }

@@ -46,6 +46,8 @@ int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_on
 
 /// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
 int bench_dqn(registry& reg, learning_library& learning, unsigned threads);
+/// `maf bench python`: the cost of a decision in Python, against the same decision in C++.
+int bench_python(registry& reg, int repetitions);
 
 /// `maf train TRAINING.json [--out DIR] [--threads K]`: trains and prints the summary as JSON.
 int train_command(registry& reg, learning_library& learning, const std::filesystem::path& file,

@@ -164,7 +164,7 @@ void add_metrics_command(CLI::App& app, int& status) {
     metrics->callback([o, &status] { status = metrics_command(o->run_dir, o->threshold); });
 }
 
-/// `maf bench perception` and `maf bench swarm`.
+/// `maf bench perception`, `swarm`, `dqn` and `python`.
 void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         int repetitions = 15;
@@ -194,6 +194,13 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");
     dqn->add_option("--threads", o->threads, "threads (default: one per core)");
     dqn->callback([o, &reg, &learning, &status] { status = bench_dqn(reg, learning, o->threads); });
+
+    auto* python = bench->add_subcommand(
+        "python", "microseconds per decision of a PythonController against HillClimbingController, as JSON");
+    python->add_option("--repetitions", o->repetitions, "batches to take the median of")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000));
+    python->callback([o, &reg, &status] { status = bench_python(reg, o->repetitions); });
 }
 
 /// `maf train TRAINING.json` and `maf eval MODEL EXPERIMENT`.
@@ -325,13 +332,13 @@ int main(int argc, char** argv) {
     int status = 0;
     try {
         maf::registry reg;
-        const auto learning = std::make_shared<maf::learning_library>();
-        maf::register_builtins(reg, learning);
+        const maf::optional_libraries libraries;
+        maf::register_builtins(reg, libraries);
         maf::cli::add_run_commands(app, reg, status);
         maf::cli::add_field_command(app, status);
         maf::cli::add_metrics_command(app, status);
-        maf::cli::add_bench_commands(app, reg, *learning, status);
-        maf::cli::add_learning_commands(app, reg, *learning, status);
+        maf::cli::add_bench_commands(app, reg, *libraries.learning, status);
+        maf::cli::add_learning_commands(app, reg, *libraries.learning, status);
         maf::cli::add_view_command(app, status);
         maf::cli::add_plot_command(app, status);
         maf::cli::add_crazyflie_sim_command(app, status);

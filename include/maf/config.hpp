@@ -2,6 +2,7 @@
 // Typed access to a component's JSON configuration, with errors that name the JSON path.
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -37,8 +38,9 @@ private:
 /// Child readers made by `object()` are finished together with their root.
 class config_reader {
 public:
-    /// `node` must be an object or null (null reads as an empty object).
-    config_reader(const json& node, std::string path);
+    /// `node` must be an object or null (null reads as an empty object). `directory` is the folder of the
+    /// experiment file the config came from (empty: the document had no file).
+    config_reader(const json& node, std::string path, std::filesystem::path directory = {});
 
     template <class T>
     [[nodiscard]] T required(std::string_view key) {
@@ -75,6 +77,10 @@ public:
 
     /// Marks `key` as known and returns it raw (nullptr when absent).
     [[nodiscard]] const json* raw(std::string_view key) { return lookup(key); }
+    /// Every key of this object present in the file, sorted; listing them makes none of them known.
+    [[nodiscard]] std::vector<std::string> keys() const;
+    /// The folder of the experiment file (where files its config names are looked for); empty: none.
+    [[nodiscard]] const std::filesystem::path& directory() const noexcept;
 
     [[nodiscard]] std::string path_of(std::string_view key) const;
     [[nodiscard]] const std::string& path() const noexcept;

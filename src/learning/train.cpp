@@ -337,7 +337,7 @@ private:
         ss.jitter_m = s_.jitter_m;
         const json doc = prepare_experiment(s_.experiment_doc, ss);
         const experiment ex = load_experiment(doc, s_.experiment, {}, reg_);
-        check_periods(ex);
+        static_cast<void>(agents_period(ex, "DQNController", "every drone that learns"));
         auto batch = std::make_shared<q_batch>(online_);
         lockstep_run run(ex, reg_, {o_.out / "episode", nullptr, &shared_, [&](run_services& services) {
                                         static_cast<void>(services.get<q_batch>(
@@ -382,24 +382,6 @@ private:
     }
 
     /// Every DQN drone must step at every tick, or its transitions would span several.
-    static void check_periods(const experiment& ex) {
-        std::optional<std::chrono::nanoseconds> period;
-        for (const auto& c : ex.components) {
-            if (c.what != kind::agent || c.controller_class != "DQNController") {
-                continue;
-            }
-            if (period && c.period != *period) {
-                throw config_error(
-                    c.path + ".params.config.delay",
-                    "every drone that learns must have the same delay, so that a transition is one step");
-            }
-            period = c.period;
-        }
-        if (!period) {
-            throw config_error("experiment", "no agent with a controller to replace by DQNController");
-        }
-    }
-
     void update() {
         loss_sum_ += ddqn_update(online_->internals(), target_.internals(), *optimiser_,
                                  replay_.draw(s_.batch_size, rng_, c_.input), s_);

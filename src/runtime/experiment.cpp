@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -81,6 +82,10 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.runs_root = r.optional<std::string>("runs_root", "runs");
     s.threads = r.optional<unsigned>("threads", 0);
     s.grace_s = r.positive("grace_s", 5.0);
+    s.folder = r.optional<std::string>(
+        "folder", (source.empty() ? std::filesystem::current_path() : std::filesystem::absolute(source).parent_path())
+                      .lexically_normal()
+                      .string());
     if (s.clock == clock_kind::virtual_time && !s.duration_s) {
         throw config_error("run.duration",
                            "the virtual clock needs a duration in simulated seconds (set run.duration or --duration)");
@@ -242,6 +247,7 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
     component_spec& spec = e.spec;
     spec.what = what;
     spec.path = path;
+    spec.folder = ex.run.folder;
     config_reader entry(node, spec.path);
     spec.class_name = entry.required<std::string>("class_name");
     const auto worker = entry.optional<std::string>("worker", "Thread");
@@ -348,6 +354,24 @@ json read_json_file(const std::filesystem::path& file) {
     }
 }
 
+std::chrono::nanoseconds agents_period(const experiment& ex, std::string_view controller_class, std::string_view who) {
+    std::optional<std::chrono::nanoseconds> period;
+    for (const auto& c : ex.components) {
+        if (c.what != kind::agent || c.controller_class != controller_class) {
+            continue;
+        }
+        if (period && c.period != *period) {
+            throw config_error(c.path + ".params.config.delay",
+                               fmt::format("{} must have the same delay, so that a step is one step of all", who));
+        }
+        period = c.period;
+    }
+    if (!period) {
+        throw config_error("agents", fmt::format("no agent with a controller to replace by {}", controller_class));
+    }
+    return *period;
+}
+
 std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, const registry& reg,
                                                  const communicator_options& options) {
     const auto& r = find_class(reg, kind::communicator, spec.class_name, spec.path + ".class_name");
@@ -366,11 +390,11 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
     const std::string controller_path = at + ".params.controller";
     if (!spec.controller_class.empty()) {
         const auto& cr = find_class(reg, kind::controller, spec.controller_class, controller_path + ".class_name");
-        config_reader cc(spec.controller_config, controller_path + ".params.config");
+        config_reader cc(spec.controller_config, controller_path + ".params.config", spec.folder);
         ctrl = std::get<controller_factory>(cr.factory)(cc, shared);
         cc.finish();
     }
-    config_reader config(spec.config, at + ".params.config");
+    config_reader config(spec.config, at + ".params.config", spec.folder);
     static_cast<void>(config.positive("delay", r.default_delay_ms));  // read by the runtime; known to every component
     component_args args(config, std::move(ctrl), controller_path, spec.controller_class, shared, spec.copy, run_seed);
     auto c = std::get<component_factory>(r.factory)(args);
@@ -390,6 +414,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     config_reader top(ex.document, "");
     ex.run = read_run(top, source);
     ex.document["run"]["name"] = ex.run.name;  // children read the resolved config from another file name
+    ex.document["run"]["folder"] = ex.run.folder.string();
     load_plugins(top, source, reg, ex);
     const communicator_defaults defaults = read_communicators(top);
 

@@ -1,6 +1,7 @@
 #include "runtime/lockstep.hpp"
 
 #include <limits>
+#include <thread>
 
 #include <fmt/format.h>
 #include <spdlog/sinks/stdout_sinks.h>
@@ -26,7 +27,7 @@ std::shared_ptr<spdlog::logger> stderr_logger() {
 }  // namespace
 
 lockstep_run::lockstep_run(const experiment& ex, const registry& reg, const lockstep_options& options)
-    : log_(options.log ? options.log : stderr_logger()) {
+    : log_(options.log ? options.log : stderr_logger()), paced_(options.paced) {
     for (const auto& spec : ex.components) {
         if (spec.worker == worker_kind::process) {
             throw config_error(spec.path + ".worker", "a lock-step run hosts Thread components only, found Process");
@@ -81,6 +82,17 @@ lockstep_run::~lockstep_run() {
 }
 
 bool lockstep_run::step() {
+    if (paced_) {
+        const auto now = std::chrono::steady_clock::now();
+        if (!start_) {
+            start_ = now - clock_->next();
+        }
+        const auto due = *start_ + clock_->next();
+        if (now > due + std::chrono::milliseconds(1)) {
+            ++late_;
+        }
+        std::this_thread::sleep_until(due);
+    }
     const bool stepped = clock_->advance();
     if (control_.failed()) {
         throw std::runtime_error(control_.reason());

@@ -41,6 +41,8 @@ public:
                    virtual_clock_ ? "virtual" : "realtime", dir_.string());
     }
 
+    [[nodiscard]] const std::filesystem::path& dir() const noexcept { return dir_; }
+
     int run() {
         if (!open_communicators()) {
             return exit_failure;
@@ -242,7 +244,11 @@ std::filesystem::path make_run_dir(const run_settings& run) {
 }
 
 int run_root(const experiment& ex, const registry& reg, const run_options& options) {
-    return root_run(ex, reg, options).run();
+    root_run root(ex, reg, options);
+    if (options.run_dir != nullptr) {
+        *options.run_dir = root.dir();
+    }
+    return root.run();
 }
 
 }  // namespace maf

@@ -223,12 +223,18 @@ virtual_clock::virtual_clock(std::vector<task*> tasks, unsigned threads, run_con
 
 virtual_clock::~virtual_clock() = default;
 
+nanoseconds virtual_clock::next() const {
+    if (tasks_.empty()) {
+        return duration_;
+    }
+    return (*std::min_element(tasks_.begin(), tasks_.end(), [](auto* a, auto* b) { return a->next < b->next; }))->next;
+}
+
 bool virtual_clock::advance() {
     if (control_.stopping() || tasks_.empty()) {
         return false;
     }
-    const nanoseconds now =
-        (*std::min_element(tasks_.begin(), tasks_.end(), [](auto* a, auto* b) { return a->next < b->next; }))->next;
+    const nanoseconds now = next();
     if (now >= duration_) {
         control_.request_stop("duration reached");
         return false;

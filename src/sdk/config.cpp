@@ -77,9 +77,12 @@ struct config_reader::node {
 
 struct config_reader::tree {
     std::list<node> nodes;  // a list keeps node addresses stable
+    std::filesystem::path directory;
 };
 
-config_reader::config_reader(const json& n, std::string path) : tree_(std::make_shared<tree>()) {
+config_reader::config_reader(const json& n, std::string path, std::filesystem::path directory)
+    : tree_(std::make_shared<tree>()) {
+    tree_->directory = std::move(directory);
     if (!n.is_null() && !n.is_object()) {
         throw config_error(path, "expected an object, found " + describe(n));
     }
@@ -87,6 +90,20 @@ config_reader::config_reader(const json& n, std::string path) : tree_(std::make_
 }
 
 config_reader::config_reader(std::shared_ptr<tree> t, node* n) : tree_(std::move(t)), node_(n) {}
+
+std::vector<std::string> config_reader::keys() const {
+    std::vector<std::string> out;
+    if (node_->value->is_object()) {
+        for (const auto& [key, unused] : node_->value->items()) {
+            out.push_back(key);
+        }
+    }
+    return out;
+}
+
+const std::filesystem::path& config_reader::directory() const noexcept {
+    return tree_->directory;
+}
 
 const std::string& config_reader::path() const noexcept {
     return node_->path;

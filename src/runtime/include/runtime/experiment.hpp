@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "maf/component.hpp"
@@ -27,6 +28,9 @@ struct run_settings {
     std::filesystem::path runs_root = "runs";
     unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
     double grace_s = 5.0;  ///< how long stopping components get before they are killed
+    /// Where files that components' configs name are found (Python modules): the experiment file's folder,
+    /// written into the resolved config so that Process workers find the same files.
+    std::filesystem::path folder;
 };
 
 /// Command-line overrides of `run`; they are written into the resolved config.
@@ -59,6 +63,7 @@ struct component_spec {
     std::string id;
     std::chrono::nanoseconds period{};
     copy_info copy;  ///< which copy of its entry (an entry with `count` makes several)
+    std::filesystem::path folder;  ///< the experiment's folder (run_settings::folder)
 
     /// `agents[0] (HelloWorldAgent "A")`.
     [[nodiscard]] std::string name() const;
@@ -81,6 +86,11 @@ struct experiment {
 /// now. Throws config_error (or std::runtime_error for a plugin that cannot load).
 [[nodiscard]] experiment load_experiment(json document, const std::filesystem::path& source,
                                          const run_overrides& overrides, registry& reg);
+
+/// The period of the agents flown by `controller_class`, which must all have the same (`who` names them in
+/// the error: "every drone that learns"). Throws config_error when they differ or there is none.
+[[nodiscard]] std::chrono::nanoseconds agents_period(const experiment& ex, std::string_view controller_class,
+                                                     std::string_view who);
 
 /// Builds one component (and its controller) from its spec.
 [[nodiscard]] std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg,

@@ -22,11 +22,15 @@ struct lockstep_options {
     std::shared_ptr<spdlog::logger> log;  ///< the components' log; none: warnings and errors to stderr
     shared_values* shared = nullptr;      ///< values kept across runs (the perception's tables); none: the run's own
     std::function<void(run_services&)> prepare;  ///< called before any `init`: services the caller provides
+    /// Real time: each tick waits until its time has come on the wall clock (counted from the first tick),
+    /// for drones that fly for real. Otherwise ticks follow each other at once.
+    bool paced = false;
 };
 
 /// The Thread components of an experiment, in this process, under the virtual clock, stepped by `step()`.
 /// Its ticks are those of `maf run --clock virtual`: the same components, seeds and order, so a lock-step run
-/// records what that run records. Process workers are refused (config_error): they keep their own time.
+/// records what that run records (paced or not). Process workers are refused (config_error): they keep their
+/// own time.
 class lockstep_run {
 public:
     /// Builds and initialises every component; a failing `init` throws std::runtime_error naming it.
@@ -42,6 +46,11 @@ public:
     [[nodiscard]] bool step();
     /// The time of the last tick.
     [[nodiscard]] std::chrono::nanoseconds now() const noexcept { return clock_->now(); }
+    /// The time of the next tick (at or past the duration: there is none).
+    [[nodiscard]] std::chrono::nanoseconds next() const { return clock_->next(); }
+    /// Paced runs: ticks that began later than their time on the wall clock (the caller was slow, or the
+    /// steps were).
+    [[nodiscard]] std::size_t late_ticks() const noexcept { return late_; }
     /// The experiment's first communicator, where its components publish.
     [[nodiscard]] communicator& comm() const noexcept { return *comms_.front(); }
     [[nodiscard]] run_services& services() noexcept { return services_; }
@@ -61,6 +70,9 @@ private:
     std::vector<std::unique_ptr<local>> locals_;
     std::vector<task*> tasks_;
     std::unique_ptr<virtual_clock> clock_;
+    bool paced_;
+    std::optional<std::chrono::steady_clock::time_point> start_;  // paced: the wall time of tick 0
+    std::size_t late_ = 0;
     bool finished_ = false;
 };
 

@@ -21,6 +21,7 @@ struct run_options {
     std::string log_level = "info";
     std::filesystem::path executable;          ///< this binary, re-executed for Process workers
     const std::atomic<int>* signal = nullptr;  ///< set by the SIGINT/SIGTERM handler
+    std::filesystem::path* run_dir = nullptr;  ///< if given, set to the run directory once it is made
 };
 
 /// The root of a run. Creates the run directory, starts everything, stops everything, returns the exit status.

@@ -110,6 +110,8 @@ public:
     [[nodiscard]] bool advance();
     /// The time of the last tick (0 before the first).
     [[nodiscard]] std::chrono::nanoseconds now() const noexcept { return now_; }
+    /// The time of the next tick: the earliest step due (the duration when there is none).
+    [[nodiscard]] std::chrono::nanoseconds next() const;
 
 private:
     std::vector<task*> tasks_;

@@ -1,0 +1,97 @@
+"""maf from Python: run experiments, step them as a PettingZoo-style parallel environment, read runs back.
+
+    import maf
+    run_dir = maf.run("experiments/circle_around_center.json", clock="virtual", duration=20)
+    run = maf.load_run(run_dir)          # positions and points of interest as pandas DataFrames
+    env = maf.ParallelEnv("experiments/circle_around_center.json")
+    observations, infos = env.reset(seed=0)
+
+See docs/python.md.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+from typing import Any, Mapping, Optional, Union
+
+from . import _maf
+from ._maf import ConfigError
+
+__version__: str = _maf.version
+
+#: The nine actions, in action order: an action's index is its position here.
+ACTIONS: tuple = tuple(_maf.action_names)
+
+Config = Union[str, os.PathLike, Mapping[str, Any]]
+
+
+class RunError(RuntimeError):
+    """A run that started and failed: a component raised, a child process died, a server was lost."""
+
+
+_shared_registry: Optional[_maf.Registry] = None
+
+
+def _registry() -> _maf.Registry:
+    """maf's classes, made once per interpreter (plugins an experiment loads stay loaded)."""
+    global _shared_registry
+    if _shared_registry is None:
+        _shared_registry = _maf.Registry()
+    return _shared_registry
+
+
+def _document(config: Config) -> tuple:
+    """The JSON text of a config given as a file or a dict, and the file it counts as coming from (whose
+    folder is where the config's files and Python modules are found; for a dict, the working directory)."""
+    if isinstance(config, (str, os.PathLike)):
+        path = pathlib.Path(config)
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise ConfigError(f"cannot read {path}: {e.strerror}") from None
+        try:
+            json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
+        return text, str(path.resolve())
+    if isinstance(config, Mapping):
+        name = config.get("run", {}).get("name", "experiment") if isinstance(config.get("run"), Mapping) else "experiment"
+        return json.dumps(config), str(pathlib.Path.cwd() / f"{name}.json")
+    raise TypeError(f"config: a path to an experiment file or a dict, not {type(config).__name__}")
+
+
+def validate(config: Config) -> None:
+    """Checks an experiment as `maf validate` does; raises ConfigError naming the JSON path of a mistake."""
+    text, source = _document(config)
+    _maf.validate(_registry(), text, source)
+
+
+def run(config: Config, clock: Optional[str] = None, duration: Optional[float] = None, seed: Optional[int] = None,
+        out: Union[str, os.PathLike, None] = None, threads: Optional[int] = None,
+        log_level: str = "warning") -> pathlib.Path:
+    """Runs an experiment as `maf run` does and returns its run directory.
+
+    `clock` ("realtime" or "virtual"), `duration` (seconds), `seed`, `out` (the exact run directory) and
+    `threads` override the config's `run` section. Raises ConfigError before anything starts, RunError if
+    the run failed, and KeyboardInterrupt after a Ctrl-C has stopped the run (its records are complete)."""
+    text, source = _document(config)
+    try:
+        directory, interrupted = _maf.run(_registry(), text, source, clock, duration, seed,
+                                          None if out is None else os.fspath(out), threads, log_level)
+    except ConfigError:
+        raise
+    except RuntimeError as e:
+        raise RunError(str(e)) from None
+    if interrupted:
+        raise KeyboardInterrupt(f"the run was stopped; its records are in {directory}")
+    return pathlib.Path(directory)
+
+
+from . import spaces  # noqa: E402
+from .env import ParallelEnv  # noqa: E402
+from .records import Run, load_run  # noqa: E402
+
+__all__ = ["ACTIONS", "ConfigError", "ParallelEnv", "Run", "RunError", "__version__", "load_run", "run", "spaces",
+           "validate"]

@@ -1,0 +1,225 @@
+"""maf.ParallelEnv: an experiment as a multi-agent environment with the semantics of PettingZoo's Parallel
+API, stepped in lock step under the virtual clock (or paced in real time for real drones)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _maf, spaces
+
+STOP = 4  # the action of agents that are given none (see maf.ACTIONS)
+
+
+class ParallelEnv:
+    """The drones of an experiment, every one with a controller, take their actions from `step`.
+
+    - `observation`: "pooled" (each drone's field as 3x3 block means, 9 float32 in action order, what the
+      hill climber decides on; the drones then skip building fields) or "field" (the 84x84 field).
+    - `duration`: an episode's simulated seconds; every agent is truncated at the end.
+    - `seed`: the first episode's seed; `reset()` without a seed takes the next one.
+    - `realtime`: each step waits for the drones' period on the wall clock (CFDrone2D over real or virtual
+      Crazyflies); `close()` lands them.
+    - `out`: keep the experiment's log handlers; episode k records in `out/episode-k`.
+    - `reward`: weights of the reward terms (docs/learning.md, "Reward"); `jitter`: metres by which each
+      episode moves the drones' starting points (seeded).
+
+    An agent that leaves the arena is terminated: it leaves `agents` and hovers where it is. `step` also takes
+    an array of one action per possible agent and then returns arrays (the batched form, for large swarms).
+    """
+
+    metadata = {"name": "maf_parallel_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+
+    def __init__(self, config: Any, observation: str = "pooled", duration: float = 30.0, seed: int = 0,
+                 threads: int = 0, realtime: bool = False, out: Union[str, os.PathLike, None] = None,
+                 reward: Optional[Mapping[str, float]] = None, jitter: float = 0.0,
+                 render_mode: Optional[str] = "rgb_array"):
+        from . import _document, _registry
+
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: \"rgb_array\" or None, not {render_mode!r}")
+        text, source = _document(config)
+        self.render_mode = render_mode
+        self._core = _maf.Env(_registry(), text, source, observation, float(duration), int(seed), int(threads),
+                              bool(realtime), None if out is None else os.fspath(out), json.dumps(dict(reward or {})),
+                              float(jitter))
+        self.possible_agents = list(self._core.agents)
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents: list = []
+        self._done = np.zeros(len(self.possible_agents), dtype=bool)
+        self._observations: Optional[np.ndarray] = None
+        shape = (9,) if observation == "pooled" else (84, 84)
+        self._observation_space = functools.lru_cache(maxsize=None)(
+            lambda agent: spaces.box(-np.inf, np.inf, shape, np.float32))
+        self._action_space = functools.lru_cache(maxsize=None)(lambda agent: spaces.discrete(len(_maf.action_names)))
+        self.state_space = spaces.box(-np.inf, np.inf, (len(self.possible_agents), 2), np.float64)
+
+    # The Parallel API -----------------------------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> Any:
+        """The same object on every call for an agent."""
+        self._check_agent(agent)
+        return self._observation_space(agent)
+
+    def action_space(self, agent: str) -> Any:
+        """Discrete(9): an action's index in maf.ACTIONS. The same object on every call for an agent."""
+        self._check_agent(agent)
+        return self._action_space(agent)
+
+    @property
+    def num_agents(self) -> int:
+        return len(self.agents)
+
+    @property
+    def max_num_agents(self) -> int:
+        return len(self.possible_agents)
+
+    def reset(self, seed: Optional[int] = None, options: Optional[dict] = None) -> Tuple[dict, dict]:
+        """Starts an episode (the last one is shut down). Returns observations and infos for every agent."""
+        self._observations = self._core.reset(seed)
+        self._done[:] = False
+        self.agents = list(self.possible_agents)
+        observations = {a: self._observations[i] for i, a in enumerate(self.possible_agents)}
+        return observations, {a: {} for a in self.possible_agents}
+
+    def step(self, actions: Union[Mapping[str, Any], Sequence[int], np.ndarray]) -> tuple:
+        """One step of every drone. With a dict of actions (agents without one STOP): dicts of the agents
+        that were live, and finished agents leave `agents`. With an array of one action per possible agent:
+        arrays over all possible agents (observations, rewards, terminations, truncations) and an empty
+        infos dict; the actions of finished agents are ignored."""
+        if self._observations is None:
+            raise RuntimeError("step() before reset(): call reset() to start an episode")
+        if not self.agents:
+            raise RuntimeError("the episode is over (no live agents): call reset()")
+        batched = not isinstance(actions, Mapping)
+        chosen = self._batched_actions(actions) if batched else self._dict_actions(actions)
+        chosen[self._done] = STOP
+        live = ~self._done
+        observations, rewards, outside, truncated = self._core.step(chosen)
+        self._observations = observations
+        rewards[~live] = 0.0
+        self._done |= outside
+        terminations = self._done.copy()
+        truncations = np.full(len(self.possible_agents), bool(truncated))
+        if batched:
+            self.agents = [] if truncated else [a for a, d in zip(self.possible_agents, self._done) if not d]
+            return observations, rewards, terminations, truncations, {}
+        were_live = [a for a, l in zip(self.possible_agents, live) if l]
+        result = ({a: observations[self._index[a]] for a in were_live},
+                  {a: float(rewards[self._index[a]]) for a in were_live},
+                  {a: bool(terminations[self._index[a]]) for a in were_live},
+                  {a: bool(truncated) for a in were_live},
+                  {a: {} for a in were_live})
+        self.agents = [] if truncated else [a for a in were_live if not self._done[self._index[a]]]
+        return result
+
+    def state(self) -> np.ndarray:
+        """Every possible agent's position (x, y) in metres, shape (agents, 2)."""
+        return self._core.positions()
+
+    def render(self, size: int = 400) -> Optional[np.ndarray]:
+        """The arena as an RGB array (size x size x 3, uint8): walls grey, points of interest red, live drones
+        blue, finished ones grey. None when render_mode is None."""
+        if self.render_mode is None:
+            return None
+        image = np.full((size, size, 3), 255, dtype=np.uint8)
+        x_min, x_max, y_min, y_max = self._core.arena
+        positions = self._core.positions()
+        points = self._core.points()
+        if not np.all(np.isfinite([x_min, x_max, y_min, y_max])):  # no environment: frame the drones
+            everything = np.vstack([positions, points]) if len(points) else positions
+            x_min, y_min = everything.min(axis=0) - 0.5
+            x_max, y_max = everything.max(axis=0) + 0.5
+        span = max(x_max - x_min, y_max - y_min) * 1.1
+        cx, cy = (x_min + x_max) / 2, (y_min + y_max) / 2
+
+        def pixels(xy: np.ndarray) -> np.ndarray:
+            column = (xy[:, 0] - cx) / span * size + size / 2
+            row = size / 2 - (xy[:, 1] - cy) / span * size  # +y up
+            return np.stack([row, column], axis=1).round().astype(int)
+
+        corners = pixels(np.array([[x_min, y_max], [x_max, y_min]]))
+        (r0, c0), (r1, c1) = np.clip(corners, 0, size - 1)
+        image[r0, c0:c1 + 1] = image[r1, c0:c1 + 1] = 128
+        image[r0:r1 + 1, c0] = image[r0:r1 + 1, c1] = 128
+        radius = max(1, size // 200)
+
+        def dots(xy: np.ndarray, colour: Sequence[int]) -> None:
+            for r, c in pixels(xy) if len(xy) else []:
+                image[max(r - radius, 0):r + radius + 1, max(c - radius, 0):c + radius + 1] = colour
+
+        dots(points, (220, 40, 40))
+        dots(positions[~self._done], (40, 80, 220))
+        dots(positions[self._done], (150, 150, 150))
+        return image
+
+    def close(self) -> None:
+        """Ends the episode: records flushed, real drones landed."""
+        self._core.close()
+        self.agents = []
+
+    def __enter__(self) -> "ParallelEnv":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    @property
+    def unwrapped(self) -> "ParallelEnv":
+        return self
+
+    # More than the Parallel API ------------------------------------------------------------------------
+
+    @property
+    def period(self) -> float:
+        """Seconds of simulated (or real) time per step."""
+        return self._core.period_s
+
+    @property
+    def time(self) -> float:
+        """The episode's time at the last step, in seconds."""
+        return self._core.now_s
+
+    @property
+    def late_steps(self) -> int:
+        """Real-time episodes: steps that began after their time (the caller or the drones were slow)."""
+        return self._core.late_ticks
+
+    @property
+    def points_of_interest(self) -> np.ndarray:
+        return self._core.points()
+
+    # Helpers ---------------------------------------------------------------------------------------------
+
+    def _check_agent(self, agent: str) -> None:
+        if agent not in self._index:
+            raise KeyError(f"no agent {agent!r}: the agents are {self.possible_agents[:5]}"
+                           + (" ..." if len(self.possible_agents) > 5 else ""))
+
+    def _batched_actions(self, actions: Union[Sequence[int], np.ndarray]) -> np.ndarray:
+        chosen = np.array(actions, dtype=np.int64).reshape(-1)
+        if chosen.shape[0] != len(self.possible_agents):
+            raise ValueError(f"step() takes one action per possible agent: {len(self.possible_agents)} agents, "
+                             f"{chosen.shape[0]} actions")
+        return chosen
+
+    def _dict_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+        chosen = np.full(len(self.possible_agents), STOP, dtype=np.int64)
+        for agent, action in actions.items():
+            self._check_agent(agent)
+            chosen[self._index[agent]] = _action_index(action)
+        return chosen
+
+
+def _action_index(action: Any) -> int:
+    """An action by index (int or numpy integer) or by name ("FRONT")."""
+    if isinstance(action, str):
+        try:
+            return _maf.action_names.index(action)
+        except ValueError:
+            raise ValueError(f"no action {action!r}: the actions are {', '.join(_maf.action_names)}") from None
+    return int(action)

@@ -1,0 +1,261 @@
+// _maf: the extension module behind the `maf` Python package (python/maf). It links maf's libraries, not
+// the command's internals, and runs Python controllers in the interpreter that imported it.
+
+#include <csignal>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include "builtins.hpp"
+#include "env.hpp"
+#include "python/api.hpp"
+#include "python_controller.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/runtime.hpp"
+
+namespace py = pybind11;
+
+namespace maf::python {
+namespace {
+
+/// maf's classes, with PythonController running here and the environment's controller.
+std::unique_ptr<registry> make_registry() {
+    auto reg = std::make_unique<registry>();
+    optional_libraries libraries;
+    libraries.python = nullptr;
+    register_builtins(*reg, libraries);
+    reg->add<python_controller>("PythonController", controller_description);
+    reg->add<env_controller>(env_controller::class_name, "takes the actions a maf.ParallelEnv is given");
+    return reg;
+}
+
+std::atomic<int> interrupted{0};  // NOLINT: what a POSIX signal handler may write
+
+extern "C" void on_interrupt(int sig) {
+    interrupted.store(sig);
+}
+
+/// SIGINT and SIGTERM stop the run (records flushed) instead of killing Python; the handlers Python had are
+/// put back afterwards.
+class scoped_interrupt {
+public:
+    scoped_interrupt() {
+        interrupted.store(0);
+        struct sigaction action {};
+        action.sa_handler = on_interrupt;
+        sigemptyset(&action.sa_mask);
+        sigaction(SIGINT, &action, &old_int_);
+        sigaction(SIGTERM, &action, &old_term_);
+    }
+    scoped_interrupt(const scoped_interrupt&) = delete;
+    scoped_interrupt& operator=(const scoped_interrupt&) = delete;
+    ~scoped_interrupt() {
+        sigaction(SIGINT, &old_int_, nullptr);
+        sigaction(SIGTERM, &old_term_, nullptr);
+    }
+
+private:
+    struct sigaction old_int_ {};
+    struct sigaction old_term_ {};
+};
+
+std::filesystem::path maf_executable() {
+    if (const char* e = std::getenv("MAF_EXECUTABLE")) {
+        return e;
+    }
+    return MAF_BUILT_EXECUTABLE;
+}
+
+/// Runs an experiment as `maf run` does; returns its run directory and whether Ctrl-C stopped it.
+std::pair<std::string, bool> run(registry& reg, const std::string& document, const std::filesystem::path& source,
+                                 const run_overrides& overrides, const std::string& log_level) {
+    experiment ex = load_experiment(json::parse(document), source, overrides, reg);
+    std::filesystem::path dir;
+    int status = 0;
+    {
+        const scoped_interrupt handlers;
+        const py::gil_scoped_release unlocked;  // the run's Python controllers take the lock themselves
+        run_options o;
+        o.log_level = log_level;
+        o.executable = maf_executable();
+        o.signal = &interrupted;
+        o.run_dir = &dir;
+        status = run_root(ex, reg, o);
+    }
+    if (status == exit_config_error) {
+        throw config_error("", "the run did not start: see the messages above");
+    }
+    if (status != exit_ok) {
+        throw std::runtime_error(
+            fmt::format("the run failed (exit {}): see the messages above and {}", status, (dir / "maf.log").string()));
+    }
+    return {dir.string(), interrupted.load() == SIGINT};
+}
+
+template <class T>
+py::array_t<T> to_numpy(std::unique_ptr<std::vector<T>> data, std::vector<py::ssize_t> shape) {
+    auto* raw = data.release();
+    const py::capsule owner(raw, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    return py::array_t<T>(shape, raw->data(), owner);
+}
+
+template <class T>
+py::array_t<T> to_numpy(std::vector<T> data) {
+    const auto n = static_cast<py::ssize_t>(data.size());
+    return to_numpy(std::make_unique<std::vector<T>>(std::move(data)), {n});
+}
+
+class env_binding {
+public:
+    env_binding(registry& reg, const std::string& document, const std::filesystem::path& source,
+                const env_options& options)
+        : core_(json::parse(document), source, options, reg), kind_(options.observation) {}
+
+    py::array_t<float> reset(std::optional<std::uint64_t> seed) {
+        std::unique_ptr<std::vector<float>> obs;
+        {
+            const py::gil_scoped_release unlocked;
+            obs = core_.reset(seed);
+        }
+        return observations(std::move(obs));
+    }
+
+    py::tuple step(const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& actions) {
+        if (actions.ndim() != 1) {
+            throw std::invalid_argument("actions: a one-dimensional array of action indices, one per agent");
+        }
+        std::vector<swarm::action> a(static_cast<std::size_t>(actions.shape(0)));
+        const auto* in = actions.data();
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            if (in[i] < 0 || in[i] >= static_cast<std::int64_t>(swarm::action_count)) {
+                throw std::invalid_argument(fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i],
+                                                        swarm::action_count - 1));
+            }
+            a[i] = static_cast<swarm::action>(in[i]);
+        }
+        step_result r;
+        {
+            const py::gil_scoped_release unlocked;
+            r = core_.step(a);
+        }
+        std::vector<bool> outside(r.outside.begin(), r.outside.end());
+        py::array_t<bool> terminated(static_cast<py::ssize_t>(outside.size()));
+        std::copy(outside.begin(), outside.end(), terminated.mutable_data());
+        return py::make_tuple(observations(std::move(r.observations)), to_numpy(std::move(r.rewards)), terminated,
+                              r.truncated);
+    }
+
+    [[nodiscard]] py::array_t<double> positions() const {
+        const auto& p = core_.positions();
+        py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+        auto v = out.mutable_unchecked<2>();
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            v(static_cast<py::ssize_t>(i), 0) = p[i].x;
+            v(static_cast<py::ssize_t>(i), 1) = p[i].y;
+        }
+        return out;
+    }
+
+    [[nodiscard]] py::array_t<double> points() const {
+        const auto& p = core_.points();
+        py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+        auto v = out.mutable_unchecked<2>();
+        for (std::size_t i = 0; i < p.size(); ++i) {
+            v(static_cast<py::ssize_t>(i), 0) = p[i].x;
+            v(static_cast<py::ssize_t>(i), 1) = p[i].y;
+        }
+        return out;
+    }
+
+    env_core& core() { return core_; }
+
+private:
+    py::array_t<float> observations(std::unique_ptr<std::vector<float>> obs) const {
+        const auto n = static_cast<py::ssize_t>(core_.agents().size());
+        if (kind_ == observation_kind::pooled) {
+            return to_numpy(std::move(obs), {n, static_cast<py::ssize_t>(swarm::action_count)});
+        }
+        constexpr py::ssize_t side = action_board::field_side;
+        return to_numpy(std::move(obs), {n, side, side});
+    }
+
+    env_core core_;
+    observation_kind kind_;
+};
+
+}  // namespace
+}  // namespace maf::python
+
+PYBIND11_MODULE(_maf, m) {
+    using namespace maf;
+    using namespace maf::python;
+    m.doc() = "maf's runtime (use the maf package)";
+    m.attr("version") = MAF_VERSION;
+    m.attr("action_names") = std::vector<std::string>(swarm::action_names.begin(), swarm::action_names.end());
+    py::register_exception<config_error>(m, "ConfigError", PyExc_ValueError);
+    py::class_<registry, std::shared_ptr<registry>>(m, "Registry", "maf's classes (built-in and plugins)")
+        .def(py::init(&make_registry));
+
+    m.def(
+        "validate",
+        [](registry& reg, const std::string& document, const std::filesystem::path& source) {
+            static_cast<void>(load_experiment(json::parse(document), source, {}, reg));
+        },
+        py::arg("registry"), py::arg("document"), py::arg("source"));
+    m.def(
+        "run",
+        [](registry& reg, const std::string& document, const std::filesystem::path& source,
+           std::optional<std::string> clock, std::optional<double> duration, std::optional<std::uint64_t> seed,
+           std::optional<std::filesystem::path> out, std::optional<unsigned> threads, const std::string& log_level) {
+            return run(reg, document, source, {std::move(clock), duration, seed, std::move(out), threads}, log_level);
+        },
+        py::arg("registry"), py::arg("document"), py::arg("source"), py::arg("clock"), py::arg("duration"),
+        py::arg("seed"), py::arg("out"), py::arg("threads"), py::arg("log_level"));
+
+    py::class_<env_binding>(m, "Env", "the lock-step core of maf.ParallelEnv")
+        .def(py::init([](registry& reg, const std::string& document, const std::filesystem::path& source,
+                         const std::string& observation, double duration, std::uint64_t seed, unsigned threads,
+                         bool paced, std::optional<std::filesystem::path> out, const std::string& reward,
+                         double jitter) {
+                 env_options o;
+                 o.observation = parse_observation(observation, "observation");
+                 if (!(duration > 0)) {
+                     throw config_error("duration", fmt::format("must be greater than 0 seconds, found {}", duration));
+                 }
+                 o.duration_s = duration;
+                 o.seed = seed;
+                 o.threads = threads;
+                 o.paced = paced;
+                 o.out = std::move(out);
+                 const json weights = json::parse(reward);
+                 config_reader r(weights, "reward");
+                 o.reward = swarm::read_reward_weights(r);
+                 r.finish();
+                 o.jitter_m = jitter;
+                 return std::make_unique<env_binding>(reg, document, source, o);
+             }),
+             py::arg("registry"), py::arg("document"), py::arg("source"), py::arg("observation"), py::arg("duration"),
+             py::arg("seed"), py::arg("threads"), py::arg("paced"), py::arg("out"), py::arg("reward"),
+             py::arg("jitter"), py::keep_alive<1, 2>())
+        .def("reset", &env_binding::reset, py::arg("seed"))
+        .def("step", &env_binding::step, py::arg("actions"))
+        .def("positions", &env_binding::positions)
+        .def("points", &env_binding::points)
+        .def("close",
+             [](env_binding& e) {
+                 const py::gil_scoped_release unlocked;
+                 e.core().close();
+             })
+        .def_property_readonly("agents", [](env_binding& e) { return e.core().agents(); })
+        .def_property_readonly("arena",
+                               [](env_binding& e) {
+                                   const auto& a = e.core().arena();
+                                   return py::make_tuple(a.x_min, a.x_max, a.y_min, a.y_max);
+                               })
+        .def_property_readonly("period_s", [](env_binding& e) { return e.core().period_s(); })
+        .def_property_readonly("now_s", [](env_binding& e) { return e.core().now_s(); })
+        .def_property_readonly("late_ticks", [](env_binding& e) { return e.core().late_ticks(); })
+        .def_property_readonly("episode_seed", [](env_binding& e) { return e.core().episode_seed(); });
+}

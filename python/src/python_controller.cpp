@@ -1,0 +1,129 @@
+#include "python_controller.hpp"
+
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+namespace py = pybind11;
+
+namespace maf::python {
+
+std::string format_exception(py::error_already_set& e) {
+    try {
+        const py::list lines = py::module_::import("traceback").attr("format_exception")(e.type(), e.value(), e.trace());
+        std::string text;
+        for (const auto& line : lines) {
+            text += line.cast<std::string>();
+        }
+        while (!text.empty() && text.back() == '\n') {
+            text.pop_back();
+        }
+        return text;
+    } catch (const py::error_already_set&) {
+        return e.what();  // the traceback module itself failed: pybind11's own summary
+    }
+}
+
+namespace {
+
+/// The experiment's folder first on sys.path, once.
+void add_to_path(const std::filesystem::path& folder) {
+    const std::string dir = (folder.empty() ? std::filesystem::current_path() : folder).string();
+    py::list path = py::module_::import("sys").attr("path");
+    for (const auto& p : path) {
+        if (py::isinstance<py::str>(p) && p.cast<std::string>() == dir) {
+            return;
+        }
+    }
+    path.insert(0, dir);
+}
+
+py::object to_python(const json& value) {
+    return py::module_::import("json").attr("loads")(value.dump());
+}
+
+}  // namespace
+
+python_controller::python_controller(config_reader& config) {
+    const auto module_name = config.required<std::string>("module");
+    const auto class_name = config.required<std::string>("class");
+    json keywords = json::object();
+    for (const auto& key : config.keys()) {
+        if (key != "module" && key != "class") {
+            keywords[key] = *config.raw(key);
+        }
+    }
+    name_ = module_name + "." + class_name;
+    const py::gil_scoped_acquire gil;
+    add_to_path(config.directory());
+    py::module_ module;
+    try {
+        module = py::module_::import(module_name.c_str());
+    } catch (py::error_already_set& e) {
+        throw config_error(config.path_of("module"),
+                           fmt::format("cannot import Python module \"{}\" (looked in {}, then PYTHONPATH):\n{}",
+                                       module_name, config.directory().string(), format_exception(e)));
+    }
+    if (!py::hasattr(module, class_name.c_str())) {
+        throw config_error(config.path_of("class"),
+                           fmt::format("Python module \"{}\" ({}) has no class \"{}\"", module_name,
+                                       py::str(module.attr("__file__")).cast<std::string>(), class_name));
+    }
+    py::object policy;
+    try {
+        policy = module.attr(class_name.c_str())(**to_python(keywords));
+    } catch (py::error_already_set& e) {
+        throw config_error(config.path_of("class"),
+                           fmt::format("{}({}) raised:\n{}", name_, keywords.dump(), format_exception(e)));
+    }
+    if (!py::hasattr(policy, "predict")) {
+        throw config_error(config.path_of("class"), fmt::format("{} has no predict(observation) method", name_));
+    }
+    predict_ = policy.attr("predict");
+    namespace_ = py::module_::import("types").attr("SimpleNamespace");
+}
+
+python_controller::~python_controller() {
+    const py::gil_scoped_acquire gil;  // references are dropped under the lock
+    predict_ = py::object();
+    namespace_ = py::object();
+}
+
+swarm::action python_controller::predict(const swarm::drone_observation& o) {
+    const py::gil_scoped_acquire gil;
+    py::object result;
+    try {
+        py::object field = py::none();
+        if (!o.field.empty()) {
+            const auto side = static_cast<py::ssize_t>(std::lround(std::sqrt(static_cast<double>(o.field.size()))));
+            field = py::array_t<float>({side, side}, o.field.data());  // a copy: the drone reuses its buffer
+        }
+        result = predict_(namespace_(py::arg("position") = py::make_tuple(o.position.x, o.position.y),
+                                     py::arg("pooled") = py::array_t<double>(o.pooled.size(), o.pooled.data()),
+                                     py::arg("field") = field));
+    } catch (py::error_already_set& e) {
+        throw std::runtime_error(fmt::format("{}.predict raised:\n{}", name_, format_exception(e)));
+    }
+    if (py::isinstance<py::str>(result)) {
+        const auto name = result.cast<std::string>();
+        if (const auto a = swarm::parse_action(name)) {
+            return *a;
+        }
+        throw std::runtime_error(fmt::format("{}.predict returned \"{}\", which is no action: expected one of {}",
+                                             name_, name, fmt::join(swarm::action_names, ", ")));
+    }
+    if (!py::isinstance<py::bool_>(result) && PyIndex_Check(result.ptr()) != 0) {  // int, numpy integers
+        const auto index = py::reinterpret_steal<py::int_>(PyNumber_Index(result.ptr())).cast<long long>();
+        if (index >= 0 && index < static_cast<long long>(swarm::action_count)) {
+            return static_cast<swarm::action>(index);
+        }
+        throw std::runtime_error(
+            fmt::format("{}.predict returned {}: an action index is 0 to {}", name_, index, swarm::action_count - 1));
+    }
+    throw std::runtime_error(fmt::format("{}.predict returned {}: expected an action name or index",
+                                         name_, py::repr(result).cast<std::string>()));
+}
+
+}  // namespace maf::python

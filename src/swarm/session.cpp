@@ -1,0 +1,106 @@
+#include "swarm/session.hpp"
+
+#include <map>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "maf/config.hpp"
+#include "maf/swarm/drone.hpp"
+
+namespace maf::swarm {
+
+using nlohmann::json;
+
+json prepare_experiment(json doc, const session_settings& s) {
+    if (!doc.is_object()) {
+        throw config_error("experiment", "an experiment file holds a JSON object");
+    }
+    doc["communicators"] = json::array({{{"class_name", "MemoryCommunicator"}}});
+    json& run = doc["run"];
+    if (!run.is_object()) {
+        run = json::object();
+    }
+    run["clock"] = "virtual";
+    run["duration"] = s.duration_s;
+    run["seed"] = s.seed;
+    run["threads"] = s.threads;
+    run.erase("out");
+    if (!s.records) {
+        doc.erase("log_handlers");
+    }
+    std::mt19937_64 rng(s.seed);
+    std::uniform_real_distribution<double> offset(-s.jitter_m, s.jitter_m);
+    for (const char* group : {"agents", "environments", "log_handlers"}) {
+        if (!doc.contains(group)) {
+            continue;
+        }
+        for (auto& entry : doc[group]) {
+            entry["worker"] = "Thread";
+            entry.erase("communicator");
+        }
+    }
+    if (!doc.contains("agents")) {
+        throw config_error("agents", "the experiment has no agents to fly");
+    }
+    for (auto& agent : doc["agents"]) {
+        json& params = agent["params"];
+        json& config = params["config"];
+        if (s.jitter_m > 0 && config.contains("initial_position") && config["initial_position"].contains("x")) {
+            config["initial_position"]["x"] = config["initial_position"]["x"].get<double>() + offset(rng);
+            config["initial_position"]["y"] = config["initial_position"]["y"].get<double>() + offset(rng);
+        }
+        if (!s.controller || !params.contains("controller")) {
+            continue;
+        }
+        if (s.needs_field) {
+            config["record_field"] = true;
+        } else if (!s.records) {
+            config["record_field"] = false;  // pooled values are all the controller needs
+        }
+        if (!s.records) {
+            config["publish_field"] = false;
+        }
+        params["controller"] = *s.controller;
+    }
+    return doc;
+}
+
+std::optional<step_rewards> reward_tracker::update(communicator& comm, const std::vector<std::string>& ids) {
+    std::map<std::string, vec2, std::less<>> now;
+    for (const auto& e : comm.read_all<drone_state>(drones_channel)) {
+        now[e.id] = {e.state->x, e.state->y};
+    }
+    std::vector<vec2> positions;
+    positions.reserve(ids.size());
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+        const auto it = now.find(ids[i]);
+        positions.push_back(it != now.end() ? it->second : (i < last_.size() ? last_[i] : vec2{}));
+    }
+    return update(std::move(positions), comm);
+}
+
+std::optional<step_rewards> reward_tracker::update(std::vector<vec2> positions, communicator& comm) {
+    points_.clear();
+    const auto worlds = comm.read_all<world_state>(world_channel);
+    if (!worlds.empty()) {
+        arena_ = worlds.front().state->space_limit;
+    }
+    for (const auto& w : worlds) {
+        points_.insert(points_.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
+    }
+    std::optional<step_rewards> out;
+    if (started_ && last_.size() == positions.size()) {
+        std::vector<drone_step> steps;
+        steps.reserve(positions.size());
+        for (std::size_t i = 0; i < positions.size(); ++i) {
+            steps.push_back({last_[i], positions[i]});
+        }
+        out = reward_step(steps, points_, arena_, weights_);
+    }
+    last_ = std::move(positions);
+    started_ = true;
+    return out;
+}
+
+}  // namespace maf::swarm
