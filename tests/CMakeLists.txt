@@ -59,7 +59,8 @@ maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtin
 maf_test(viewer_tests unit viewer/encoding_test.cpp LIBS maf::viewer maf::swarm)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
-maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp)
+maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp
+         integration/python_controller_test.cpp)
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp
          LIBS PkgConfig::httplib)
@@ -68,12 +69,26 @@ maf_test(learning_integration_tests integration learning/training_test.cpp LIBS 
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
 maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
 
+# The Python package, tested in Python (pytest, Debian's python3 with numpy and pandas): one test per file.
+# Not in sanitizer builds, which do not build the extension.
+if(TARGET _maf)
+  file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(file IN LISTS python_tests)
+    get_filename_component(name ${file} NAME_WE)
+    add_test(NAME python.${name} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${file}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.${name} PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MAF_SOURCE_DIR=${PROJECT_SOURCE_DIR};MAF_EXECUTABLE=$<TARGET_FILE:maf>")
+  endforeach()
+endif()
+
 # One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
 find_program(MAF_CLANG_FORMAT clang-format)
 if(MAF_CLANG_FORMAT)
   file(GLOB_RECURSE maf_formatted_sources CONFIGURE_DEPENDS
        ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/src/*.[ch]pp ${PROJECT_SOURCE_DIR}/apps/*.[ch]pp
-       ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp ${PROJECT_SOURCE_DIR}/bench/*.[ch]pp ${PROJECT_SOURCE_DIR}/examples/*.[ch]pp)
+       ${PROJECT_SOURCE_DIR}/tests/*.[ch]pp ${PROJECT_SOURCE_DIR}/bench/*.[ch]pp ${PROJECT_SOURCE_DIR}/examples/*.[ch]pp
+       ${PROJECT_SOURCE_DIR}/python/*.[ch]pp)
   list(FILTER maf_formatted_sources EXCLUDE REGEX "/node_modules/")
   add_test(NAME style.clang_format COMMAND ${MAF_CLANG_FORMAT} --dry-run --Werror ${maf_formatted_sources})
   set_tests_properties(style.clang_format PROPERTIES LABELS unit)

@@ -70,7 +70,7 @@ def validate(config: Config) -> None:
 
 def run(config: Config, clock: Optional[str] = None, duration: Optional[float] = None, seed: Optional[int] = None,
         out: Union[str, os.PathLike, None] = None, threads: Optional[int] = None,
-        log_level: str = "warning") -> pathlib.Path:
+        log_level: str = "warn") -> pathlib.Path:
     """Runs an experiment as `maf run` does and returns its run directory.
 
     `clock` ("realtime" or "virtual"), `duration` (seconds), `seed`, `out` (the exact run directory) and
@@ -86,7 +86,7 @@ def run(config: Config, clock: Optional[str] = None, duration: Optional[float] =
         raise RunError(str(e)) from None
     if interrupted:
         raise KeyboardInterrupt(f"the run was stopped; its records are in {directory}")
-    return pathlib.Path(directory)
+    return pathlib.Path(directory).resolve()
 
 
 from . import spaces  # noqa: E402

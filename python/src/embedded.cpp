@@ -1,5 +1,7 @@
 // maf_python: PythonController for the maf command, in an interpreter embedded in the process.
 
+#include <dlfcn.h>
+
 #include <mutex>
 
 #include <pybind11/embed.h>
@@ -15,6 +17,12 @@ namespace {
 void start_interpreter() {
     static std::once_flag started;  // the interpreter is one per process by nature
     std::call_once(started, [] {
+        // This library was opened with RTLD_LOCAL, and so was libpython with it; extension modules (numpy's)
+        // look Python's symbols up globally, so libpython is made global first.
+        Dl_info python{};
+        if (dladdr(reinterpret_cast<void*>(&Py_IsInitialized), &python) != 0 && python.dli_fname != nullptr) {
+            static_cast<void>(dlopen(python.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL));
+        }
         if (Py_IsInitialized() == 0) {
             pybind11::initialize_interpreter(false);
             static_cast<void>(PyEval_SaveThread());

@@ -3,6 +3,7 @@
 #include <stdlib.h>  // mkdtemp
 
 #include <algorithm>
+#include <fstream>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -35,16 +36,11 @@ void action_board::observe(std::size_t slot, const swarm::drone_observation& o) 
         return;
     }
     if (o.field.size() != size_) {
-        throw std::runtime_error(fmt::format(
-            "{}: a field observation needs the drone's {}x{} field, and the drone gave {} values", ids_[slot],
-            field_side, field_side, o.field.size()));
+        throw std::runtime_error(
+            fmt::format("{}: a field observation needs the drone's {}x{} field, and the drone gave {} values",
+                        ids_[slot], field_side, field_side, o.field.size()));
     }
     std::copy(o.field.begin(), o.field.end(), out);
-}
-
-swarm::action action_board::take(std::size_t slot) noexcept {
-    decisions_.fetch_add(1, std::memory_order_relaxed);
-    return actions_[slot];
 }
 
 void action_board::set_actions(std::span<const swarm::action> actions) {
@@ -77,11 +73,10 @@ void env_controller::init(context& ctx) {
 }
 
 swarm::action env_controller::predict(const swarm::drone_observation& /*o*/) {
-    return board_->take(slot_);
+    return board_->action(slot_);
 }
 
-env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, const env_options& options,
-                   registry& reg)
+env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, const env_options& options, registry& reg)
     : doc_(doc), source_(std::move(source)), options_(options), reg_(reg), rewards_(options.reward) {
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-env-XXXXXX").string();
     if (mkdtemp(pattern.data()) == nullptr) {
@@ -134,6 +129,9 @@ std::unique_ptr<std::vector<float>> env_core::reset(std::optional<std::uint64_t>
     };
     lo.paced = options_.paced;
     run_ = std::make_unique<lockstep_run>(ex, reg_, lo);
+    if (options_.out) {  // a run directory like maf run's, that maf.load_run and maf plot read
+        std::ofstream(lo.run_dir / "config.json") << ex.document.dump(2) << '\n';
+    }
     board_ = std::move(board);
     if (board_->ids() != agents_) {
         throw std::runtime_error("the drones that joined the environment are not the experiment's agents");
@@ -173,9 +171,10 @@ step_result env_core::step(std::span<const swarm::action> actions) {
 }
 
 bool env_core::advance() {
+    // The drones step at every multiple of their period; other ticks are those of components with other
+    // delays (an environment's), after which the drones' is next.
     bool stepped = false;
-    while ((stepped = run_->step()) && board_->decisions() == 0) {
-        // a tick of components other than the drones (an environment with a longer delay): the next one
+    while ((stepped = run_->step()) && run_->now() % period_ != std::chrono::nanoseconds::zero()) {
     }
     return stepped;
 }

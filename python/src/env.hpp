@@ -2,7 +2,6 @@
 // The C++ side of maf.ParallelEnv: an experiment stepped in lock step whose drones take their actions from
 // the caller, one tick per step, with observations, rewards and terminations as arrays.
 
-#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -36,15 +35,13 @@ public:
     [[nodiscard]] std::size_t observation_size() const noexcept { return size_; }
     /// Called by drone `slot` after it moved (from any thread; slots are the drones' own).
     void observe(std::size_t slot, const swarm::drone_observation& o);
-    [[nodiscard]] swarm::action take(std::size_t slot) noexcept;
+    [[nodiscard]] swarm::action action(std::size_t slot) const noexcept { return actions_[slot]; }
 
     [[nodiscard]] const std::vector<std::string>& ids() const noexcept { return ids_; }
     /// Where each drone was when it last observed.
     [[nodiscard]] const std::vector<swarm::vec2>& positions() const noexcept { return positions_; }
     /// The actions of the next tick, one per slot.
     void set_actions(std::span<const swarm::action> actions);
-    /// Decisions taken since the last call.
-    [[nodiscard]] std::size_t decisions() noexcept { return decisions_.exchange(0); }
     /// The observations of the last tick (slots x observation_size), handed over; the board goes on in a
     /// copy, so that a drone that does not observe again keeps its last observation.
     [[nodiscard]] std::unique_ptr<std::vector<float>> observations();
@@ -56,7 +53,6 @@ private:
     std::vector<swarm::action> actions_;
     std::vector<swarm::vec2> positions_;
     std::unique_ptr<std::vector<float>> buffer_ = std::make_unique<std::vector<float>>();
-    std::atomic<std::size_t> decisions_{0};
 };
 
 /// The controller a ParallelEnv gives every drone: config `observation` ("pooled" or "field").

@@ -2,6 +2,7 @@
 // the command's internals, and runs Python controllers in the interpreter that imported it.
 
 #include <csignal>
+#include <fstream>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -88,8 +89,11 @@ std::pair<std::string, bool> run(registry& reg, const std::string& document, con
         throw config_error("", "the run did not start: see the messages above");
     }
     if (status != exit_ok) {
-        throw std::runtime_error(
-            fmt::format("the run failed (exit {}): see the messages above and {}", status, (dir / "maf.log").string()));
+        std::string reason = "see the messages above";
+        if (std::ifstream summary(dir / "summary.json"); summary) {
+            reason = json::parse(summary, nullptr, false).value("reason", reason);
+        }
+        throw std::runtime_error(fmt::format("the run failed: {}; its log is {}", reason, (dir / "maf.log").string()));
     }
     return {dir.string(), interrupted.load() == SIGINT};
 }
@@ -111,13 +115,20 @@ class env_binding {
 public:
     env_binding(registry& reg, const std::string& document, const std::filesystem::path& source,
                 const env_options& options)
-        : core_(json::parse(document), source, options, reg), kind_(options.observation) {}
+        : core_(std::make_unique<env_core>(json::parse(document), source, options, reg)), kind_(options.observation) {}
+    env_binding(const env_binding&) = delete;
+    env_binding& operator=(const env_binding&) = delete;
+    /// Python drops the object holding the GIL, and the run's threads may need it to end.
+    ~env_binding() {
+        const py::gil_scoped_release unlocked;
+        core_.reset();
+    }
 
     py::array_t<float> reset(std::optional<std::uint64_t> seed) {
         std::unique_ptr<std::vector<float>> obs;
         {
             const py::gil_scoped_release unlocked;
-            obs = core_.reset(seed);
+            obs = core_->reset(seed);
         }
         return observations(std::move(obs));
     }
@@ -130,15 +141,15 @@ public:
         const auto* in = actions.data();
         for (std::size_t i = 0; i < a.size(); ++i) {
             if (in[i] < 0 || in[i] >= static_cast<std::int64_t>(swarm::action_count)) {
-                throw std::invalid_argument(fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i],
-                                                        swarm::action_count - 1));
+                throw std::invalid_argument(
+                    fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i], swarm::action_count - 1));
             }
             a[i] = static_cast<swarm::action>(in[i]);
         }
         step_result r;
         {
             const py::gil_scoped_release unlocked;
-            r = core_.step(a);
+            r = core_->step(a);
         }
         std::vector<bool> outside(r.outside.begin(), r.outside.end());
         py::array_t<bool> terminated(static_cast<py::ssize_t>(outside.size()));
@@ -148,7 +159,7 @@ public:
     }
 
     [[nodiscard]] py::array_t<double> positions() const {
-        const auto& p = core_.positions();
+        const auto& p = core_->positions();
         py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
         auto v = out.mutable_unchecked<2>();
         for (std::size_t i = 0; i < p.size(); ++i) {
@@ -159,7 +170,7 @@ public:
     }
 
     [[nodiscard]] py::array_t<double> points() const {
-        const auto& p = core_.points();
+        const auto& p = core_->points();
         py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
         auto v = out.mutable_unchecked<2>();
         for (std::size_t i = 0; i < p.size(); ++i) {
@@ -169,11 +180,11 @@ public:
         return out;
     }
 
-    env_core& core() { return core_; }
+    env_core& core() { return *core_; }
 
 private:
     py::array_t<float> observations(std::unique_ptr<std::vector<float>> obs) const {
-        const auto n = static_cast<py::ssize_t>(core_.agents().size());
+        const auto n = static_cast<py::ssize_t>(core_->agents().size());
         if (kind_ == observation_kind::pooled) {
             return to_numpy(std::move(obs), {n, static_cast<py::ssize_t>(swarm::action_count)});
         }
@@ -181,7 +192,7 @@ private:
         return to_numpy(std::move(obs), {n, side, side});
     }
 
-    env_core core_;
+    std::unique_ptr<env_core> core_;
     observation_kind kind_;
 };
 

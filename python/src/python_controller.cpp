@@ -1,5 +1,6 @@
 #include "python_controller.hpp"
 
+#include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -11,8 +12,10 @@ namespace py = pybind11;
 namespace maf::python {
 
 std::string format_exception(py::error_already_set& e) {
+    const auto or_none = [](const py::handle& h) { return h ? py::reinterpret_borrow<py::object>(h) : py::none(); };
     try {
-        const py::list lines = py::module_::import("traceback").attr("format_exception")(e.type(), e.value(), e.trace());
+        const py::list lines = py::module_::import("traceback")
+                                   .attr("format_exception")(or_none(e.type()), or_none(e.value()), or_none(e.trace()));
         std::string text;
         for (const auto& line : lines) {
             text += line.cast<std::string>();
@@ -21,7 +24,7 @@ std::string format_exception(py::error_already_set& e) {
             text.pop_back();
         }
         return text;
-    } catch (const py::error_already_set&) {
+    } catch (const std::exception&) {
         return e.what();  // the traceback module itself failed: pybind11's own summary
     }
 }
@@ -39,6 +42,25 @@ void add_to_path(const std::filesystem::path& folder) {
     }
     path.insert(0, dir);
 }
+
+/// A Python thread state kept for the life of each thread of maf's that decides (the pools' threads),
+/// instead of one made and destroyed by every decision: 5.5 against 21 us a decision on two threads. It is
+/// released when the thread ends, which takes the GIL: a thread that joins deciding threads must not hold
+/// it. Threads that Python knows already (the main thread) keep theirs, which Python ends itself.
+class thread_state {
+public:
+    thread_state() : state_(PyGILState_Ensure()), saved_(PyEval_SaveThread()) {}
+    thread_state(const thread_state&) = delete;
+    thread_state& operator=(const thread_state&) = delete;
+    ~thread_state() {
+        PyEval_RestoreThread(saved_);
+        PyGILState_Release(state_);
+    }
+
+private:
+    PyGILState_STATE state_;
+    PyThreadState* saved_;
+};
 
 py::object to_python(const json& value) {
     return py::module_::import("json").attr("loads")(value.dump());
@@ -92,6 +114,10 @@ python_controller::~python_controller() {
 }
 
 swarm::action python_controller::predict(const swarm::drone_observation& o) {
+    thread_local std::optional<thread_state> kept;
+    if (!kept && PyGILState_GetThisThreadState() == nullptr) {
+        kept.emplace();
+    }
     const py::gil_scoped_acquire gil;
     py::object result;
     try {
@@ -122,8 +148,8 @@ swarm::action python_controller::predict(const swarm::drone_observation& o) {
         throw std::runtime_error(
             fmt::format("{}.predict returned {}: an action index is 0 to {}", name_, index, swarm::action_count - 1));
     }
-    throw std::runtime_error(fmt::format("{}.predict returned {}: expected an action name or index",
-                                         name_, py::repr(result).cast<std::string>()));
+    throw std::runtime_error(fmt::format("{}.predict returned {}: expected an action name or index", name_,
+                                         py::repr(result).cast<std::string>()));
 }
 
 }  // namespace maf::python

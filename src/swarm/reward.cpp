@@ -26,21 +26,28 @@ reward_weights read_reward_weights(config_reader& config) {
 
 namespace {
 
-/// The nearest point of `points` to `at`, through `grid`; searched in growing squares.
+/// Squared distances: std::hypot's care for overflow cost an eighth of a 10,000-drone step.
+double squared_distance(vec2 a, vec2 b) noexcept {
+    const double dx = a.x - b.x;
+    const double dy = a.y - b.y;
+    return dx * dx + dy * dy;
+}
+
+/// The distance from `at` to the nearest point of `points`, through `grid`; searched in growing squares.
 double nearest_distance(const spatial_grid& grid, std::span<const vec2> points, vec2 at) {
-    double best = std::numeric_limits<double>::infinity();
-    for (int doubling = 0; doubling < 21; ++doubling) {  // squares of 0.5 m to 500 km
+    double best = std::numeric_limits<double>::infinity();  // squared
+    for (int doubling = 0; doubling < 21; ++doubling) {     // squares of 0.5 m to 500 km
         const double r = 0.5 * static_cast<double>(1 << doubling);
         grid.query({at.x - r, at.y - r}, {at.x + r, at.y + r},
-                   [&](std::size_t, const vec2& p) { best = std::min(best, std::hypot(p.x - at.x, p.y - at.y)); });
-        if (best <= r) {  // nothing outside the square can be nearer
-            return best;
+                   [&](std::size_t, const vec2& p) { best = std::min(best, squared_distance(p, at)); });
+        if (best <= r * r) {  // nothing outside the square can be nearer
+            return std::sqrt(best);
         }
     }
     for (const auto& p : points) {  // points farther than any square: rare, exact anyway
-        best = std::min(best, std::hypot(p.x - at.x, p.y - at.y));
+        best = std::min(best, squared_distance(p, at));
     }
-    return best;
+    return std::sqrt(best);
 }
 
 }  // namespace
@@ -70,7 +77,7 @@ step_rewards reward_step(std::span<const drone_step> drones, std::span<const vec
         const double m = w.min_distance;
         drone_grid.query({d.after.x - m, d.after.y - m}, {d.after.x + m, d.after.y + m},
                          [&](std::size_t j, const vec2& p) {
-                             crowded = crowded || (j != i && std::hypot(p.x - d.after.x, p.y - d.after.y) < m);
+                             crowded = crowded || (j != i && squared_distance(p, d.after) < m * m);
                          });
         if (crowded) {
             r -= w.crowding;
