@@ -62,7 +62,7 @@ struct component_spec {
     std::size_t communicator = 0;  ///< index into experiment::communicators
     std::string id;
     std::chrono::nanoseconds period{};
-    copy_info copy;  ///< which copy of its entry (an entry with `count` makes several)
+    copy_info copy;                ///< which copy of its entry (an entry with `count` makes several)
     std::filesystem::path folder;  ///< the experiment's folder (run_settings::folder)
 
     /// `agents[0] (HelloWorldAgent "A")`.
