@@ -126,9 +126,10 @@ swarm::action python_controller::predict(const swarm::drone_observation& o) {
             const auto side = static_cast<py::ssize_t>(std::lround(std::sqrt(static_cast<double>(o.field.size()))));
             field = py::array_t<float>({side, side}, o.field.data());  // a copy: the drone reuses its buffer
         }
-        result = predict_(namespace_(py::arg("position") = py::make_tuple(o.position.x, o.position.y),
-                                     py::arg("pooled") = py::array_t<double>(o.pooled.size(), o.pooled.data()),
-                                     py::arg("field") = field));
+        result = predict_(
+            namespace_(py::arg("position") = py::make_tuple(o.position.x, o.position.y),
+                       py::arg("pooled") = py::array_t<double>(py::ssize_t{swarm::action_count}, o.pooled.data()),
+                       py::arg("field") = field));
     } catch (py::error_already_set& e) {
         throw std::runtime_error(fmt::format("{}.predict raised:\n{}", name_, format_exception(e)));
     }
