@@ -46,8 +46,6 @@ public:
     [[nodiscard]] bool step();
     /// The time of the last tick.
     [[nodiscard]] std::chrono::nanoseconds now() const noexcept { return clock_->now(); }
-    /// The time of the next tick (at or past the duration: there is none).
-    [[nodiscard]] std::chrono::nanoseconds next() const { return clock_->next(); }
     /// Paced runs: ticks that began later than their time on the wall clock (the caller was slow, or the
     /// steps were).
     [[nodiscard]] std::size_t late_ticks() const noexcept { return late_; }
