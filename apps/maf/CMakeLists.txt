@@ -1,4 +1,4 @@
-add_executable(maf main.cpp bench_command.cpp crazyflie_command.cpp field_command.cpp learn_command.cpp metrics_command.cpp run_command.cpp
+add_executable(maf main.cpp bench_command.cpp crazyflie_command.cpp field_command.cpp learn_command.cpp metrics_command.cpp run_command.cpp sweep_command.cpp
                    plot_command.cpp signals.cpp view_command.cpp)
 target_link_libraries(maf PRIVATE maf_builtins maf::runtime maf::swarm maf::record maf::viewer maf::crazyflie
                                   CLI11::CLI11 maf_warnings maf_sanitizers)

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,11 @@ int field_command(const std::filesystem::path& scenario, bool reference, const s
 
 /// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
 int metrics_command(const std::filesystem::path& run_dir, double threshold);
+/// `maf compare RUN_A RUN_B`: the gap between two runs, as a table or JSON, and an overlay plot.
+int compare_command(const std::filesystem::path& a, const std::filesystem::path& b, double max_offset_s,
+                    const std::vector<std::string>& pairs, const std::filesystem::path& plot, bool as_json);
+/// `maf sweep SWEEP.json`: the runs of a sweep in parallel processes, then sweep.csv and sweep.png.
+int sweep_command(const std::filesystem::path& file, std::optional<std::filesystem::path> out, unsigned jobs);
 
 /// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
 int bench_perception(int repetitions);

@@ -164,6 +164,47 @@ void add_metrics_command(CLI::App& app, int& status) {
     metrics->callback([o, &status] { status = metrics_command(o->run_dir, o->threshold); });
 }
 
+/// `maf compare RUN_A RUN_B` and `maf sweep SWEEP.json`.
+void add_research_commands(CLI::App& app, int& status) {
+    struct options {
+        std::filesystem::path a;
+        std::filesystem::path b;
+        double max_offset_s = 5;
+        std::filesystem::path plot;
+        std::vector<std::string> pairs;
+        bool json = false;
+        std::filesystem::path sweep;
+        std::filesystem::path out;
+        unsigned jobs = 0;
+    };
+    auto o = std::make_shared<options>();
+    auto* compare = app.add_subcommand(
+        "compare", "the gap between two runs of one experiment: time offset, per-agent errors, swarm figures");
+    compare->add_option("run_a", o->a, "a run directory")->required()->check(CLI::ExistingDirectory);
+    compare->add_option("run_b", o->b, "a run directory, or a crazyflie_sim.csv of virtual Crazyflies' true states")
+        ->required()
+        ->check(CLI::ExistingPath);
+    compare->add_option("--max-offset", o->max_offset_s, "largest time offset to look for (s)")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    compare->add_option("--plot", o->plot, "write an overlay of both runs' trajectories to this PNG");
+    compare->add_option("--pair", o->pairs, "match agent ID_A of A with ID_B of B (ids differ between drone kinds)")
+        ->type_name("ID_A=ID_B");
+    compare->add_flag("--json", o->json, "print JSON instead of tables");
+    compare->callback(
+        [o, &status] { status = compare_command(o->a, o->b, o->max_offset_s, o->pairs, o->plot, o->json); });
+
+    auto* sweep = app.add_subcommand(
+        "sweep", "runs an experiment over a grid of parameters and seeds in parallel; sweep.csv and sweep.png");
+    sweep->add_option("sweep_file", o->sweep, "a sweep file (docs/sweeps.md)")->required()->check(CLI::ExistingFile);
+    sweep->add_option("--out", o->out, "the sweep's directory (default runs/sweeps/<name>); run again to resume");
+    sweep->add_option("--jobs", o->jobs, "runs at a time (default: one per core)");
+    sweep->footer("An interrupted sweep resumes where it stopped when run again with the same --out.");
+    sweep->callback([o, &status] {
+        status = sweep_command(o->sweep, o->out.empty() ? std::nullopt : std::optional(o->out), o->jobs);
+    });
+}
+
 /// `maf bench perception`, `swarm`, `dqn` and `python`.
 void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
@@ -337,6 +378,7 @@ int main(int argc, char** argv) {
         maf::cli::add_run_commands(app, reg, status);
         maf::cli::add_field_command(app, status);
         maf::cli::add_metrics_command(app, status);
+        maf::cli::add_research_commands(app, status);
         maf::cli::add_bench_commands(app, reg, *libraries.learning, status);
         maf::cli::add_learning_commands(app, reg, *libraries.learning, status);
         maf::cli::add_view_command(app, status);

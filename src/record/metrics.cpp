@@ -3,16 +3,58 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "maf/swarm/geometry.hpp"
+#include "maf/swarm/spatial_grid.hpp"
 #include "record/recording.hpp"
 
 namespace maf::record {
 
 using nlohmann::json;
+
+pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold) {
+    pair_figures f;
+    for (std::size_t i = 0; i < positions.size(); ++i) {
+        for (std::size_t j = i + 1; j < positions.size(); ++j) {
+            const double d = std::hypot(positions[i].x - positions[j].x, positions[i].y - positions[j].y);
+            f.encounters += d < threshold ? 1 : 0;
+            if (d < f.min_distance) {
+                f = {d, i, j, f.encounters};
+            }
+        }
+    }
+    return f;
+}
+
+pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold) {
+    pair_figures f;
+    const std::vector<swarm::vec2> points(positions.begin(), positions.end());
+    const swarm::spatial_grid grid(points, std::max(threshold, 0.05));
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        const auto& p = points[i];
+        grid.query({p.x - threshold, p.y - threshold}, {p.x + threshold, p.y + threshold},
+                   [&](std::size_t j, const swarm::vec2& q) {
+                       f.encounters += j > i && std::hypot(p.x - q.x, p.y - q.y) < threshold ? 1 : 0;
+                   });
+        const auto k = grid.nearest(p, static_cast<std::int64_t>(i));
+        if (k < 0) {
+            continue;
+        }
+        const auto j = static_cast<std::size_t>(k);
+        const double d = std::hypot(p.x - points[j].x, p.y - points[j].y);
+        const std::pair<std::size_t, std::size_t> pair{std::min(i, j), std::max(i, j)};
+        if (d < f.min_distance || (d == f.min_distance && pair < std::pair(f.first, f.second))) {
+            f.min_distance = d;
+            f.first = pair.first;
+            f.second = pair.second;
+        }
+    }
+    return f;
+}
 
 json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m) {
     const recording rec = read_recording(run_dir);
@@ -31,16 +73,24 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
     std::size_t encounters = 0;
     std::size_t outside_total = 0;
     std::size_t poi_index = 0;
+    std::optional<std::size_t> indexed;  // the points of interest the grid holds
+    std::optional<swarm::spatial_grid> poi_grid;
+    std::vector<swarm::vec2> positions;
     for (const auto& [t, samples] : rec.frames) {
         while (poi_index + 1 < rec.points.size() && rec.points[poi_index + 1].first <= t) {
             ++poi_index;
         }
         const std::vector<swarm::vec2>* poi =
             poi_index < rec.points.size() && rec.points[poi_index].first <= t ? &rec.points[poi_index].second : nullptr;
-        for (std::size_t i = 0; i < samples.size(); ++i) {
-            const auto& s = samples[i].position;
-            const std::string& id = rec.ids[samples[i].agent];
-            auto& a = agents[id];
+        if (poi != nullptr && indexed != poi_index) {
+            poi_grid.emplace(*poi, 0.5);
+            indexed = poi_index;
+        }
+        positions.clear();
+        for (const auto& sample : samples) {
+            const auto& s = sample.position;
+            positions.push_back(s);
+            auto& a = agents[rec.ids[sample.agent]];
             if (a.last) {
                 a.path += std::hypot(s.x - a.last->x, s.y - a.last->y);
             }
@@ -50,23 +100,17 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
                 ++outside_total;
             }
             if (poi != nullptr && !poi->empty()) {
-                double nearest = std::numeric_limits<double>::infinity();
-                for (const auto& p : *poi) {
-                    nearest = std::min(nearest, std::hypot(s.x - p.x, s.y - p.y));
-                }
-                a.poi_distance_sum += nearest;
+                const auto& p = (*poi)[static_cast<std::size_t>(poi_grid->nearest(s))];
+                a.poi_distance_sum += std::hypot(s.x - p.x, s.y - p.y);
                 ++a.poi_samples;
             }
-            for (std::size_t j = i + 1; j < samples.size(); ++j) {
-                const auto& o = samples[j].position;
-                const double d = std::hypot(s.x - o.x, s.y - o.y);
-                encounters += d < close_threshold_m ? 1 : 0;
-                if (d < min_distance) {
-                    min_distance = d;
-                    min_time = t;
-                    min_pair = {id, rec.ids[samples[j].agent]};
-                }
-            }
+        }
+        const pair_figures pairs = pair_figures_of(positions, close_threshold_m);
+        encounters += pairs.encounters;
+        if (pairs.min_distance < min_distance) {
+            min_distance = pairs.min_distance;
+            min_time = t;
+            min_pair = {rec.ids[samples[pairs.first].agent], rec.ids[samples[pairs.second].agent]};
         }
     }
     json per_agent = json::object();

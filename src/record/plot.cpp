@@ -271,12 +271,13 @@ void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, dou
     double x_hi = -inf;
     double y_lo = inf;
     double y_hi = -inf;
+    const bool ranges = s.low.size() == s.x.size() && s.high.size() == s.x.size() && !s.x.empty();
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
         if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
             x_lo = std::min(x_lo, s.x[i]);
             x_hi = std::max(x_hi, s.x[i]);
-            y_lo = std::min(y_lo, s.y[i]);
-            y_hi = std::max(y_hi, s.y[i]);
+            y_lo = std::min({y_lo, s.y[i], ranges ? s.low[i] : s.y[i]});
+            y_hi = std::max({y_hi, s.y[i], ranges ? s.high[i] : s.y[i]});
         }
     }
     cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
@@ -290,7 +291,8 @@ void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, dou
         return;
     }
     if (x_hi - x_lo < 1e-12) {
-        x_hi = x_lo + 1;
+        x_lo -= 0.5;
+        x_hi += 0.5;
     }
     if (y_hi - y_lo < 1e-12) {
         y_lo -= 0.5;
@@ -331,6 +333,21 @@ void draw_panel(cairo_t* c, const series& s, double x0, double y0, double w, dou
         }
     }
     cairo_stroke(c);
+    for (std::size_t i = 0; ranges && i < s.x.size(); ++i) {
+        if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) {
+            continue;
+        }
+        cairo_set_line_width(c, 1.5);
+        cairo_move_to(c, px(s.x[i]), py(s.low[i]));
+        cairo_line_to(c, px(s.x[i]), py(s.high[i]));
+        for (const double end : {s.low[i], s.high[i]}) {
+            cairo_move_to(c, px(s.x[i]) - 5, py(end));
+            cairo_line_to(c, px(s.x[i]) + 5, py(end));
+        }
+        cairo_stroke(c);
+        cairo_arc(c, px(s.x[i]), py(s.y[i]), 4, 0, 2 * M_PI);
+        cairo_fill(c);
+    }
 }
 
 }  // namespace
@@ -352,17 +369,18 @@ void write_line_charts(const std::filesystem::path& file, const std::string& tit
     check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
 }
 
+void write_trajectories(const recording& r, const std::filesystem::path& file) {
+    const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
+    const context_ptr c(cairo_create(surface.get()), cairo_destroy);
+    draw_trajectories(c.get(), r);
+    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+}
+
 json plot_run(const recording& r, const std::filesystem::path& out) {
     std::filesystem::create_directories(out);
     json files = json::array();
-    {
-        const auto png = out / "trajectories.png";
-        const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
-        const context_ptr c(cairo_create(surface.get()), cairo_destroy);
-        draw_trajectories(c.get(), r);
-        check(cairo_surface_write_to_png(surface.get(), png.c_str()), png);
-        files.push_back(png.string());
-    }
+    write_trajectories(r, out / "trajectories.png");
+    files.push_back((out / "trajectories.png").string());
     {
         const auto svg = out / "trajectories.svg";
         const surface_ptr surface(cairo_svg_surface_create(svg.c_str(), width, height), cairo_surface_destroy);

@@ -193,13 +193,12 @@ communicator_spec read_entry_communicator(config_reader& params, const communica
     return {"MemoryCommunicator", json::object(), "communicators"};
 }
 
-void load_plugins(config_reader& top, const std::filesystem::path& source, registry& reg, experiment& ex) {
+void load_plugins(config_reader& top, registry& reg, experiment& ex) {
     const json* plugins = top.raw("plugins");
     if (plugins == nullptr) {
         return;
     }
-    const auto base =
-        source.has_parent_path() ? std::filesystem::absolute(source).parent_path() : std::filesystem::current_path();
+    const std::filesystem::path& base = ex.run.folder;  // the experiment file's folder unless run.folder says
     top.check(plugins->is_array(), "plugins", "expected an array of library paths, found " + describe(*plugins));
     for (std::size_t i = 0; i < plugins->size(); ++i) {
         const json& p = (*plugins)[i];
@@ -415,7 +414,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     ex.run = read_run(top, source);
     ex.document["run"]["name"] = ex.run.name;  // children read the resolved config from another file name
     ex.document["run"]["folder"] = ex.run.folder.string();
-    load_plugins(top, source, reg, ex);
+    load_plugins(top, reg, ex);
     const communicator_defaults defaults = read_communicators(top);
 
     std::set<std::string> agent_ids;

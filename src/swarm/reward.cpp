@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "swarm/spatial_grid.hpp"
+#include "maf/swarm/spatial_grid.hpp"
 
 namespace maf::swarm {
 
@@ -26,28 +26,18 @@ reward_weights read_reward_weights(config_reader& config) {
 
 namespace {
 
-/// Squared distances: std::hypot's care for overflow cost an eighth of a 10,000-drone step.
 double squared_distance(vec2 a, vec2 b) noexcept {
     const double dx = a.x - b.x;
     const double dy = a.y - b.y;
     return dx * dx + dy * dy;
 }
 
-/// The distance from `at` to the nearest point of `points`, through `grid`; searched in growing squares.
+/// The distance from `at` to the nearest point of `points` (indexed by `grid`). Squared distances: std::hypot's
+/// care for overflow cost an eighth of a 10,000-drone step.
 double nearest_distance(const spatial_grid& grid, std::span<const vec2> points, vec2 at) {
-    double best = std::numeric_limits<double>::infinity();  // squared
-    for (int doubling = 0; doubling < 21; ++doubling) {     // squares of 0.5 m to 500 km
-        const double r = 0.5 * static_cast<double>(1 << doubling);
-        grid.query({at.x - r, at.y - r}, {at.x + r, at.y + r},
-                   [&](std::size_t, const vec2& p) { best = std::min(best, squared_distance(p, at)); });
-        if (best <= r * r) {  // nothing outside the square can be nearer
-            return std::sqrt(best);
-        }
-    }
-    for (const auto& p : points) {  // points farther than any square: rare, exact anyway
-        best = std::min(best, squared_distance(p, at));
-    }
-    return std::sqrt(best);
+    const auto k = grid.nearest(at);
+    return k < 0 ? std::numeric_limits<double>::infinity()
+                 : std::sqrt(squared_distance(points[static_cast<std::size_t>(k)], at));
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "swarm/spatial_grid.hpp"
+#include "maf/swarm/spatial_grid.hpp"
 
 #include <gtest/gtest.h>
 

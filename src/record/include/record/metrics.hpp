@@ -1,11 +1,29 @@
 #pragma once
 // Figures of a recorded swarm run (`maf metrics RUN_DIR`): distances, encounters, limits, paths.
 
+#include <cstddef>
 #include <filesystem>
+#include <limits>
+#include <span>
 
 #include <nlohmann/json.hpp>
 
+#include "maf/swarm/geometry.hpp"
+
 namespace maf::record {
+
+/// The closest pair of agents at one time, and the pairs closer than a threshold.
+struct pair_figures {
+    double min_distance = std::numeric_limits<double>::infinity();  ///< infinite with fewer than two agents
+    std::size_t first = 0;  ///< the closest pair (first < second; ties: the lowest indices)
+    std::size_t second = 0;
+    std::size_t encounters = 0;  ///< pairs closer than the threshold
+};
+
+/// Through a spatial grid: O(N) for a swarm of even density. Equal to `pair_figures_exhaustive`.
+[[nodiscard]] pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold);
+/// Every pair: the readable reference of the fast path.
+[[nodiscard]] pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold);
 
 /// Reads positions.csv, points_of_interest.csv and config.json of `run_dir` and returns per-run and
 /// per-agent figures. `close_threshold_m` sets what counts as a close encounter.

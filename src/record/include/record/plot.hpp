@@ -16,11 +16,17 @@ namespace maf::record {
 /// "colour": "#rrggbb"}]}.
 [[nodiscard]] nlohmann::json plot_run(const recording& r, const std::filesystem::path& out);
 
-/// One line of a chart: its name (the legend) and its points.
+/// Writes the trajectories of `r` (as in trajectories.png) to `file`.
+void write_trajectories(const recording& r, const std::filesystem::path& file);
+
+/// One line of a chart: its name (the legend) and its points, with a range around each when `low` and
+/// `high` are given (a sweep's spread over seeds).
 struct series {
     std::string name;
     std::vector<double> x;
     std::vector<double> y;
+    std::vector<double> low{};   ///< empty, or one per point
+    std::vector<double> high{};  ///< empty, or one per point
 };
 
 /// Writes `file` (PNG): `lines` against a common x axis, one panel per line (learning curves: reward,

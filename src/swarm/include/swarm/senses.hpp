@@ -11,8 +11,8 @@
 #include "maf/component.hpp"
 #include "maf/swarm/controller.hpp"
 #include "maf/swarm/drone.hpp"
+#include "maf/swarm/spatial_grid.hpp"
 #include "swarm/field.hpp"
-#include "swarm/spatial_grid.hpp"
 
 namespace maf::swarm {
 

@@ -1,6 +1,7 @@
 #pragma once
 // A uniform grid over points in the plane, so that finding the points near one agent costs O(nearby),
-// not O(swarm): the neighbour lookup of large swarms.
+// not O(swarm): the neighbour lookup of large swarms, the reward's nearest point of interest, and the
+// metrics of recorded runs.
 
 #include <algorithm>
 #include <cmath>
@@ -59,6 +60,35 @@ public:
             const std::size_t base = static_cast<std::size_t>(c) * rows_;
             for (auto k = start_[base + r_lo]; k < start_[base + r_hi + 1]; ++k) {
                 visit(order_[k], sorted_[k]);
+            }
+        }
+    }
+
+    /// The index of the indexed point nearest to `at` whose index is not `skip` (ties: the lower index), or
+    /// -1 when there is none; searched in squares that double from one cell, so it costs O(nearby) in a
+    /// swarm of even density. Compares squared distances.
+    [[nodiscard]] std::int64_t nearest(swarm::vec2 at, std::int64_t skip = -1) const {
+        std::int64_t best = -1;
+        double best_d2 = 0;
+        const auto consider = [&](std::size_t i, const swarm::vec2& p) {
+            const auto k = static_cast<std::int64_t>(i);
+            const double dx = p.x - at.x;
+            const double dy = p.y - at.y;
+            const double d2 = dx * dx + dy * dy;
+            if (k != skip && (best < 0 || d2 < best_d2 || (d2 == best_d2 && k < best))) {
+                best = k;
+                best_d2 = d2;
+            }
+        };
+        if (order_.empty()) {
+            return -1;
+        }
+        const double span = std::max({hi_.x - lo_.x, hi_.y - lo_.y, std::abs(at.x - lo_.x), std::abs(at.y - lo_.y),
+                                      std::abs(at.x - hi_.x), std::abs(at.y - hi_.y)});
+        for (double r = cell_;; r *= 2) {
+            query({at.x - r, at.y - r}, {at.x + r, at.y + r}, consider);
+            if ((best >= 0 && best_d2 <= r * r) || r > span) {  // nothing outside the square can be nearer
+                return best;
             }
         }
     }
