@@ -54,13 +54,14 @@ maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm
 maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
 # The batch of DQN drones is private to the library; its test reads the header where it lives.
 target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/learning)
-maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp LIBS maf::record)
+maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/sweep_test.cpp
+         record/compare_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
 maf_test(viewer_tests unit viewer/encoding_test.cpp LIBS maf::viewer maf::swarm)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
 maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp
-         integration/python_controller_test.cpp)
+         integration/python_controller_test.cpp integration/sweep_test.cpp)
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp
          LIBS PkgConfig::httplib)

@@ -265,16 +265,24 @@ json compare_runs(const std::filesystem::path& a, const std::filesystem::path& b
     const std::optional<recording> rb = b_is_sim ? std::nullopt : std::optional<recording>(read_recording(b));
     const tracks ta = tracks_of(ra);
     tracks tb = b_is_sim ? read_sim_tracks(b) : tracks_of(*rb);
-    for (const auto& [id_a, id_b] : pairs) {  // B's agent under A's id
-        auto node = tb.extract(id_b);
-        if (node.empty()) {
-            throw std::runtime_error(fmt::format("--pair {}={}: B has no agent \"{}\"", id_a, id_b, id_b));
+    if (!pairs.empty()) {  // B's agents under the ids of A they are paired with
+        std::map<std::string, std::string, std::less<>> a_of;
+        for (const auto& [id_a, id_b] : pairs) {
+            if (!ta.contains(id_a) || !tb.contains(id_b)) {
+                throw std::runtime_error(fmt::format("--pair {}={}: {} has no agent \"{}\"", id_a, id_b,
+                                                     ta.contains(id_a) ? "B" : "A", ta.contains(id_a) ? id_b : id_a));
+            }
+            a_of[id_b] = id_a;
         }
-        if (!ta.contains(id_a)) {
-            throw std::runtime_error(fmt::format("--pair {}={}: A has no agent \"{}\"", id_a, id_b, id_a));
+        tracks renamed;
+        for (auto& [id, t] : tb) {
+            if (const auto it = a_of.find(id); it != a_of.end()) {
+                renamed[it->second] = std::move(t);
+            } else if (!pairs.contains(id)) {  // an id of A now given to another agent of B is left out
+                renamed.emplace(id, std::move(t));
+            }
         }
-        node.key() = id_a;
-        tb.insert(std::move(node));
+        tb = std::move(renamed);
     }
     const double offset = estimate_offset(ta, tb, max_offset_s);
     json out{{"a", a.string()}, {"b", b.string()}, {"offset_s", offset}};

@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+#include <vector>
+
 #include "run_files.hpp"
 
 namespace maf::record {
@@ -40,3 +43,31 @@ TEST(metrics, without_walls_report_no_limit_figure) {
 
 }  // namespace
 }  // namespace maf::record
+
+namespace maf::test {
+namespace {
+
+TEST(metrics, the_grid_gives_the_exhaustive_pairs_and_encounters) {
+    std::mt19937_64 rng(7);
+    for (const std::size_t n : {0U, 1U, 2U, 3U, 17U, 200U, 1500U}) {
+        for (const double spread : {0.5, 5.0, 60.0}) {  // crowded to sparse (most nearest neighbours far)
+            std::uniform_real_distribution<double> u(-spread, spread);
+            std::vector<swarm::vec2> p(n);
+            for (auto& q : p) {
+                q = {u(rng), u(rng)};
+            }
+            if (n > 3) {
+                p[n - 1] = p[1];  // a tie at distance 0
+            }
+            const auto fast = record::pair_figures_of(p, 0.3);
+            const auto slow = record::pair_figures_exhaustive(p, 0.3);
+            EXPECT_EQ(fast.encounters, slow.encounters) << n << " " << spread;
+            EXPECT_EQ(fast.min_distance, slow.min_distance) << n << " " << spread;
+            EXPECT_EQ(fast.first, slow.first) << n << " " << spread;
+            EXPECT_EQ(fast.second, slow.second) << n << " " << spread;
+        }
+    }
+}
+
+}  // namespace
+}  // namespace maf::test

@@ -87,6 +87,32 @@ TEST(crazyflies, five_take_off_fly_apart_and_land_on_sigint) {
     const json m = json::parse(metrics.out);
     EXPECT_GT(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m.dump(2);
     EXPECT_GT(m["steps"].get<int>(), 50);
+
+    // The sim-to-real gap as numbers (maf compare): the same experiment with VirtualDrone2D, and the
+    // virtual Crazyflies' true states against what the drones reported.
+    const auto sim = run_maf({"run", (source_dir() / "experiments" / "circle_around_center.json").string(), "--clock",
+                              "virtual", "--duration", "16", "--out", (dir.path() / "sim").string()});
+    ASSERT_EQ(sim.exit_code, 0) << sim.err;
+    const json flown = json::parse(read_file(dir.path() / "run" / "config.json"));
+    std::vector<std::string> args{"compare", (dir.path() / "sim").string(), (dir.path() / "run").string(), "--json"};
+    for (std::size_t i = 0; i < flown["agents"].size(); ++i) {
+        args.push_back("--pair");
+        args.push_back(std::string(1, "ABCDX"[i]) + "=" +
+                       flown["agents"][i]["params"]["config"]["agent_id"].get<std::string>());
+    }
+    const auto gap = run_maf(args);
+    ASSERT_EQ(gap.exit_code, 0) << gap.err;
+    const json g = json::parse(gap.out);
+    EXPECT_GT(g["offset_s"].get<double>(), 0) << "the Crazyflies circle later: they take off first";
+    EXPECT_LT(g["mean"]["rmse_m"].get<double>(), 0.15) << g.dump(2);
+    EXPECT_LT(g["mean"]["frechet_m"].get<double>(), 0.3) << g.dump(2);
+    EXPECT_LT(std::abs(g["swarm"]["min_pair_distance_m"]["difference"].get<double>()), 0.1) << g.dump(2);
+    const auto truth = run_maf(
+        {"compare", (dir.path() / "run").string(), (dir.path() / "run" / "crazyflie_sim.csv").string(), "--json"});
+    ASSERT_EQ(truth.exit_code, 0) << truth.err;
+    const json t = json::parse(truth.out);
+    EXPECT_EQ(t["agents"].size(), 5U);
+    EXPECT_LT(t["mean"]["rmse_m"].get<double>(), 0.05) << "reported positions follow the true ones: " << t.dump(2);
 }
 
 TEST(crazyflies, a_dqn_driven_swarm_flies_and_lands_on_sigint) {

@@ -1,0 +1,137 @@
+// maf sweep and maf compare as a user runs them: real maf processes, the files they leave.
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <fstream>
+#include <set>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+/// A sweep of swarm_20 (2 parameters x 2 values x 3 seeds), in `dir`.
+std::filesystem::path write_sweep(const temp_dir& dir, const std::string& clock, double duration,
+                                  const json& speeds = json::array({0.25, 0.35})) {
+    json experiment = json::parse(read_file(source_dir() / "experiments" / "swarm_20.json"));
+    experiment["agents"][0]["count"] = 6;
+    dir.write_json("swarm.json", experiment);
+    return dir.write_json(
+        "sweep.json",
+        {{"experiment", "swarm.json"},
+         {"parameters",
+          {{"agents[0].params.config.max_vel", speeds}, {"agents[0].params.config.neighbour_amplitude", {-0.5, -3.0}}}},
+         {"seeds", {1, 2, 3}},
+         {"clock", clock},
+         {"duration", duration}});
+}
+
+const std::string header =
+    "run,agents[0].params.config.max_vel,agents[0].params.config.neighbour_amplitude,seed,status,wall_s,"
+    "min_pair_distance_m,close_encounters,steps_outside_limits,mean_distance_to_poi_m,mean_path_length_m";
+
+TEST(sweep, a_grid_runs_every_combination_and_seed_and_tabulates_them) {
+    const temp_dir dir;
+    const auto out = dir.path() / "out";
+    const auto r = run_maf({"sweep", write_sweep(dir, "virtual", 5).string(), "--out", out.string(), "--jobs", "2"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto rows = csv_rows(out / "sweep.csv", header);
+    ASSERT_EQ(rows.size(), 12U);
+    std::set<std::string> seen;
+    for (const auto& row : rows) {
+        EXPECT_EQ(row[4], "ok") << row[0];
+        EXPECT_FALSE(row[6].empty()) << "min pair distance of " << row[0];
+        seen.insert(row[1] + "/" + row[2] + "/" + row[3]);
+    }
+    EXPECT_EQ(seen.size(), 12U) << "every combination with every seed";
+    EXPECT_TRUE(std::filesystem::exists(out / "sweep.png"));
+    // each run is a run directory of its own, with the parameters applied
+    const json config = json::parse(read_file(out / "runs" / "c3-s2" / "config.json"));
+    EXPECT_EQ(config["agents"][0]["params"]["config"]["max_vel"], 0.35);
+    EXPECT_EQ(config["agents"][0]["params"]["config"]["neighbour_amplitude"], -3.0);
+    EXPECT_EQ(config["run"]["seed"], 2);
+    // the same seed gives the same figures: runs 0 and 12 of a rerun into another folder agree
+    const auto again =
+        run_maf({"sweep", (dir.path() / "sweep.json").string(), "--out", (dir.path() / "again").string()});
+    ASSERT_EQ(again.exit_code, 0) << again.err;
+    const auto rerun = csv_rows(dir.path() / "again" / "sweep.csv", header);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        EXPECT_EQ(std::vector<std::string>(rows[i].begin() + 6, rows[i].end()),
+                  std::vector<std::string>(rerun[i].begin() + 6, rerun[i].end()));
+    }
+}
+
+TEST(sweep, an_interrupted_sweep_resumes_and_skips_finished_runs) {
+    const temp_dir dir;
+    const auto out = dir.path() / "out";
+    const auto file = write_sweep(dir, "realtime", 1);  // 12 runs of a second, 2 at a time
+    child_process first({maf_binary().string(), "sweep", file.string(), "--out", out.string(), "--jobs", "2"});
+    ASSERT_TRUE(eventually([&] { return std::filesystem::exists(out / "runs" / "c0-s2" / "sweep_result.json"); },
+                           std::chrono::seconds(30)));
+    first.signal(SIGINT);
+    const int status = first.wait(std::chrono::seconds(30));
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1) << first.err();
+    EXPECT_NE(first.err().find("the same command resumes it"), std::string::npos) << first.err();
+    std::size_t finished = 0;
+    for (const auto& e : std::filesystem::directory_iterator(out / "runs")) {
+        finished += std::filesystem::exists(e.path() / "sweep_result.json") ? 1 : 0;
+    }
+    ASSERT_GE(finished, 2U);
+    ASSERT_LT(finished, 12U) << "interrupted before the end";
+    const auto kept = std::filesystem::last_write_time(out / "runs" / "c0-s1" / "sweep_result.json");
+    const auto second = run_maf({"sweep", file.string(), "--out", out.string(), "--jobs", "2"});
+    ASSERT_EQ(second.exit_code, 0) << second.err;
+    EXPECT_NE(second.err.find(std::to_string(12 - finished) + " to do, " + std::to_string(finished) + " already done"),
+              std::string::npos)
+        << second.err;
+    EXPECT_EQ(std::filesystem::last_write_time(out / "runs" / "c0-s1" / "sweep_result.json"), kept)
+        << "a finished run is not run again";
+    EXPECT_EQ(csv_rows(out / "sweep.csv", header).size(), 12U);
+}
+
+TEST(sweep, a_failing_combination_is_reported_and_the_others_run) {
+    const temp_dir dir;
+    const auto out = dir.path() / "out";
+    const auto file = write_sweep(dir, "virtual", 2, json::array({0.35, -1.0}));  // max_vel -1: a config error
+    const auto r = run_maf({"sweep", file.string(), "--out", out.string()});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("agents[0].params.config.max_vel=-1.0"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("must be >= 0"), std::string::npos) << r.err;
+    std::size_t ok = 0;
+    std::size_t failed = 0;
+    for (const auto& row : csv_rows(out / "sweep.csv", header)) {
+        (row[4] == "ok" ? ok : failed) += 1;
+        EXPECT_EQ(row[4] == "ok", row[1] == "0.35") << row[0];
+    }
+    EXPECT_EQ(ok, 6U);
+    EXPECT_EQ(failed, 6U);
+    const auto other = run_maf({"sweep", (dir.path() / "swarm.json").string(), "--out", out.string()});
+    EXPECT_EQ(other.exit_code, 2) << "a sweep file is needed: " << other.err;
+}
+
+TEST(compare, the_command_compares_a_run_with_itself_and_with_another_seed) {
+    const temp_dir dir;
+    for (const auto* seed : {"1", "2"}) {
+        const auto r = run_maf({"run", (source_dir() / "experiments" / "swarm_20.json").string(), "--duration", "5",
+                                "--seed", seed, "--out", (dir.path() / seed).string()});
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    const auto same = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / "1").string(), "--json"});
+    ASSERT_EQ(same.exit_code, 0) << same.err;
+    const json s = json::parse(same.out);
+    EXPECT_EQ(s["offset_s"], 0.0);
+    EXPECT_EQ(s["mean"]["rmse_m"], 0.0);
+    const auto other = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / "2").string(), "--max-offset",
+                                "0", "--plot", (dir.path() / "overlay.png").string()});
+    ASSERT_EQ(other.exit_code, 0) << other.err;
+    EXPECT_NE(other.out.find("rmse_m"), std::string::npos) << other.out;
+    EXPECT_NE(other.out.find("min_pair_distance_m"), std::string::npos) << other.out;
+    EXPECT_TRUE(std::filesystem::exists(dir.path() / "overlay.png"));
+    const auto bad = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / "2").string(), "--pair", "d0"});
+    EXPECT_EQ(bad.exit_code, 2) << bad.err;
+}
+
+}  // namespace
+}  // namespace maf::test
