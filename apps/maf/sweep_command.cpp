@@ -82,6 +82,7 @@ pid_t spawn(const std::vector<std::string>& args, const std::filesystem::path& l
     posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (const auto& a : args) {
         argv.push_back(const_cast<char*>(a.c_str()));  // NOLINT(cppcoreguidelines-pro-type-const-cast): C API
     }
@@ -227,6 +228,7 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
         fmt::print(stderr, "\n");
     }
     std::vector<sweep_result> rows;
+    rows.reserve(results.size());
     for (auto& [i, r] : results) {
         rows.push_back(std::move(r));
     }

@@ -36,8 +36,7 @@ std::vector<json> read_values(const json& v, const std::string& path) {
         }
         return {v.begin(), v.end()};
     }
-    json copy = v;
-    config_reader r(copy, path);
+    config_reader r(v, path);
     const double from = r.required<double>("from");
     const double to = r.required<double>("to");
     const double step = r.required<double>("step");
