@@ -314,32 +314,14 @@ json compare_runs(const std::filesystem::path& a, const std::filesystem::path& b
     }
     out["mean"] = mean;
     if (rb) {
-        const auto figures = [](const json& m) {
-            double path = 0;
-            double poi = 0;
-            std::size_t poi_n = 0;
-            for (const auto& [id, f] : m["per_agent"].items()) {
-                path += f.value("path_length_m", 0.0);
-                if (f["mean_distance_to_nearest_poi_m"].is_number()) {
-                    poi += f["mean_distance_to_nearest_poi_m"].get<double>();
-                    ++poi_n;
-                }
-            }
-            const auto agents = static_cast<double>(std::max<std::size_t>(m["per_agent"].size(), 1));
-            return json{{"min_pair_distance_m",
-                         m["min_pairwise_distance"].is_object() ? m["min_pairwise_distance"]["distance_m"] : json()},
-                        {"mean_distance_to_poi_m", poi_n > 0 ? json(poi / static_cast<double>(poi_n)) : json()},
-                        {"mean_path_length_m", path / agents}};
-        };
-        const json fa = figures(run_metrics(a));
-        const json fb = figures(run_metrics(b));
+        const auto fa = summary_figures(run_metrics(a));
+        const auto fb = summary_figures(run_metrics(b));
         json swarm = json::object();
-        for (const auto& [key, v] : fa.items()) {
-            const json& w = fb[key];
-            swarm[key] = {
-                {"a", v},
-                {"b", w},
-                {"difference", v.is_number() && w.is_number() ? json(w.get<double>() - v.get<double>()) : json()}};
+        const auto value = [](double v) { return std::isfinite(v) ? json(v) : json(); };
+        for (std::size_t k = 0; k < fa.size(); ++k) {
+            swarm[fa[k].first] = {{"a", value(fa[k].second)},
+                                  {"b", value(fb[k].second)},
+                                  {"difference", value(fb[k].second - fa[k].second)}};
         }
         out["swarm"] = swarm;
     }

@@ -136,4 +136,31 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
     return out;
 }
 
+std::vector<std::pair<std::string, double>> summary_figures(const json& m) {
+    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+    const auto number = [&](const char* pointer) {
+        const json::json_pointer p(pointer);
+        return m.contains(p) && m.at(p).is_number() ? m.at(p).get<double>() : nan;
+    };
+    double path = 0;
+    double poi = 0;
+    std::size_t poi_agents = 0;
+    std::size_t agents = 0;
+    if (m.contains("per_agent") && m["per_agent"].is_object()) {
+        for (const auto& [id, a] : m["per_agent"].items()) {
+            ++agents;
+            path += a.value("path_length_m", 0.0);
+            if (a.contains("mean_distance_to_nearest_poi_m") && a["mean_distance_to_nearest_poi_m"].is_number()) {
+                poi += a["mean_distance_to_nearest_poi_m"].get<double>();
+                ++poi_agents;
+            }
+        }
+    }
+    return {{"min_pair_distance_m", number("/min_pairwise_distance/distance_m")},
+            {"close_encounters", number("/close_encounters/count")},
+            {"steps_outside_limits", number("/steps_outside_limits")},
+            {"mean_distance_to_poi_m", poi_agents > 0 ? poi / static_cast<double>(poi_agents) : nan},
+            {"mean_path_length_m", agents > 0 ? path / static_cast<double>(agents) : nan}};
+}
+
 }  // namespace maf::record

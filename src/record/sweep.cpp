@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "maf/config.hpp"
+#include "record/metrics.hpp"
 #include "record/plot.hpp"
 
 namespace maf::record {
@@ -240,33 +241,6 @@ json sweep_experiment(const sweep_spec& s, std::size_t k) {
     return doc;
 }
 
-std::vector<std::pair<std::string, double>> sweep_figures(const json& m) {
-    constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-    const auto number = [&](const char* pointer) {
-        const json::json_pointer p(pointer);
-        return m.contains(p) && m.at(p).is_number() ? m.at(p).get<double>() : nan;
-    };
-    double path = 0;
-    double poi = 0;
-    std::size_t poi_agents = 0;
-    std::size_t agents = 0;
-    if (m.contains("per_agent") && m["per_agent"].is_object()) {
-        for (const auto& [id, a] : m["per_agent"].items()) {
-            ++agents;
-            path += a.value("path_length_m", 0.0);
-            if (a.contains("mean_distance_to_nearest_poi_m") && a["mean_distance_to_nearest_poi_m"].is_number()) {
-                poi += a["mean_distance_to_nearest_poi_m"].get<double>();
-                ++poi_agents;
-            }
-        }
-    }
-    return {{"min_pair_distance_m", number("/min_pairwise_distance/distance_m")},
-            {"close_encounters", number("/close_encounters/count")},
-            {"steps_outside_limits", number("/steps_outside_limits")},
-            {"mean_distance_to_poi_m", poi_agents > 0 ? poi / static_cast<double>(poi_agents) : nan},
-            {"mean_path_length_m", agents > 0 ? path / static_cast<double>(agents) : nan}};
-}
-
 void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, const std::vector<sweep_result>& results) {
     std::ofstream out(file);
     out << "run";
@@ -274,7 +248,7 @@ void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, con
         out << ',' << p.path;
     }
     out << ",seed,status,wall_s";
-    for (const auto& [name, unused] : sweep_figures(json::object())) {
+    for (const auto& [name, unused] : summary_figures(json::object())) {
         out << ',' << name;
     }
     out << '\n';
@@ -284,7 +258,7 @@ void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, con
             out << ',' << (v.is_string() ? v.get<std::string>() : v.dump());
         }
         out << fmt::format(",{},{},{:.3f}", r.run.seed, r.ok ? "ok" : "failed", r.wall_s);
-        for (const auto& [name, v] : sweep_figures(r.ok ? r.metrics : json::object())) {
+        for (const auto& [name, v] : summary_figures(r.ok ? r.metrics : json::object())) {
             out << ',' << (std::isfinite(v) ? fmt::format("{:.6g}", v) : "");
         }
         out << '\n';
@@ -297,7 +271,7 @@ void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, con
 void write_sweep_plot(const std::filesystem::path& file, const sweep_spec& s,
                       const std::vector<sweep_result>& results) {
     std::vector<series> panels;
-    const auto names = sweep_figures(json::object());
+    const auto names = summary_figures(json::object());
     for (std::size_t f = 0; f < names.size(); ++f) {
         for (std::size_t p = 0; p < s.parameters.size(); ++p) {
             // x: the parameter's value (its position among the values when it is not a number)
@@ -311,7 +285,7 @@ void write_sweep_plot(const std::filesystem::path& file, const sweep_spec& s,
                 const double x = v.is_number()
                                      ? v.get<double>()
                                      : static_cast<double>(std::find(values.begin(), values.end(), v) - values.begin());
-                const double y = sweep_figures(r.metrics)[f].second;
+                const double y = summary_figures(r.metrics)[f].second;
                 if (std::isfinite(y)) {
                     by_value[x].push_back(y);
                 }

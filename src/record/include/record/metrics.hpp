@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <limits>
 #include <span>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -28,5 +31,11 @@ struct pair_figures {
 /// Reads positions.csv, points_of_interest.csv and config.json of `run_dir` and returns per-run and
 /// per-agent figures. `close_threshold_m` sets what counts as a close encounter.
 [[nodiscard]] nlohmann::json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m = 0.3);
+
+/// The swarm's figures of run_metrics' JSON, by name (sweep.csv's columns, maf compare's swarm table):
+/// min_pair_distance_m, close_encounters, steps_outside_limits, mean_distance_to_poi_m (the mean over agents
+/// of each one's mean distance to its nearest point of interest), mean_path_length_m; NaN where a figure is
+/// missing (no points of interest, no walls, an empty JSON).
+[[nodiscard]] std::vector<std::pair<std::string, double>> summary_figures(const nlohmann::json& metrics);
 
 }  // namespace maf::record

@@ -63,10 +63,7 @@ struct sweep_result {
     nlohmann::json metrics;
 };
 
-/// The figures of a run that sweep.csv and sweep.png show, by column name, from run_metrics' JSON.
-[[nodiscard]] std::vector<std::pair<std::string, double>> sweep_figures(const nlohmann::json& metrics);
-
-/// sweep.csv: a row per run (run, the parameters, seed, status, wall_s, the figures).
+/// sweep.csv: a row per run (run, the parameters, seed, status, wall_s, the summary figures of maf metrics).
 void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, const std::vector<sweep_result>& results);
 /// sweep.png: each figure against each varied parameter, the mean over seeds (and the other parameters)
 /// with its range.
