@@ -105,6 +105,17 @@ py::array_t<T> to_numpy(std::unique_ptr<std::vector<T>> data, std::vector<py::ss
     return py::array_t<T>(shape, raw->data(), owner);
 }
 
+/// Points as an (n, 2) array of x, y.
+py::array_t<double> xy(const std::vector<swarm::vec2>& p) {
+    py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+    auto v = out.mutable_unchecked<2>();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        v(static_cast<py::ssize_t>(i), 0) = p[i].x;
+        v(static_cast<py::ssize_t>(i), 1) = p[i].y;
+    }
+    return out;
+}
+
 template <class T>
 py::array_t<T> to_numpy(std::vector<T> data) {
     const auto n = static_cast<py::ssize_t>(data.size());
@@ -158,27 +169,8 @@ public:
                               r.truncated);
     }
 
-    [[nodiscard]] py::array_t<double> positions() const {
-        const auto& p = core_->positions();
-        py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
-        auto v = out.mutable_unchecked<2>();
-        for (std::size_t i = 0; i < p.size(); ++i) {
-            v(static_cast<py::ssize_t>(i), 0) = p[i].x;
-            v(static_cast<py::ssize_t>(i), 1) = p[i].y;
-        }
-        return out;
-    }
-
-    [[nodiscard]] py::array_t<double> points() const {
-        const auto& p = core_->points();
-        py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
-        auto v = out.mutable_unchecked<2>();
-        for (std::size_t i = 0; i < p.size(); ++i) {
-            v(static_cast<py::ssize_t>(i), 0) = p[i].x;
-            v(static_cast<py::ssize_t>(i), 1) = p[i].y;
-        }
-        return out;
-    }
+    [[nodiscard]] py::array_t<double> positions() const { return xy(core_->positions()); }
+    [[nodiscard]] py::array_t<double> points() const { return xy(core_->points()); }
 
     env_core& core() { return *core_; }
 
