@@ -25,8 +25,9 @@ target_link_libraries(maf_test_components PRIVATE maf::sdk maf_warnings maf_sani
 # maf_test(NAME LABELS SOURCES... [LIBS libs...]): a GoogleTest program whose tests carry LABELS (a ;-list).
 # The label `sanitizer` marks the concurrency tests (scheduler, communicators, Process workers and failures,
 # viewer, Crazyflie scenarios) that CI also runs under ThreadSanitizer (the tsan preset).
+# SERIAL: its tests run alone (they judge real-time runs by counts that need an idle machine).
 function(maf_test name labels)
-  cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(arg "SERIAL" "" "LIBS" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   # One translation unit per program (MAF_UNITY_BUILD): its files instantiate the same GoogleTest and JSON
   # templates.
@@ -37,8 +38,12 @@ function(maf_test name labels)
   add_dependencies(${name} maf_not_a_plugin maf_test_components)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_tests PROPERTIES TIMEOUT 300)
   # The labels are set when ctest reads the discovered tests: gtest_discover_tests cannot pass a list.
+  set(serial "")
+  if(arg_SERIAL)
+    set(serial " RUN_SERIAL TRUE")
+  endif()
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake
-       "foreach(t IN LISTS ${name}_tests)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${labels}\")\nendforeach()\n")
+       "foreach(t IN LISTS ${name}_tests)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${labels}\"${serial})\nendforeach()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
 endfunction()
 
@@ -68,6 +73,7 @@ maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp 
 maf_test(learning_integration_tests integration learning/training_test.cpp LIBS maf::learning)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
+maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)
 maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
 
 # The Python package, tested in Python (pytest, Debian's python3 with numpy and pandas): one test per file.

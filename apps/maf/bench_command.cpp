@@ -69,8 +69,10 @@ int bench_perception(int repetitions) {
 
 namespace {
 
-/// The swarm of `maf bench swarm`: 2 agents and 1 point of interest per square metre, virtual clock.
-json swarm_config(unsigned agents, unsigned ticks, bool decision_only, unsigned threads, const json& controller) {
+/// The swarm of `maf bench swarm`: 2 agents and 1 point of interest per square metre, every component at
+/// the default 100 ms period, for `duration_s` of virtual or real time.
+json swarm_config(unsigned agents, double duration_s, bool decision_only, unsigned threads, const json& controller,
+                  bool realtime = false) {
     const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
     const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
     std::mt19937_64 rng(1);
@@ -82,7 +84,11 @@ json swarm_config(unsigned agents, unsigned ticks, bool decision_only, unsigned 
     json uniform = area;
     uniform["seed"] = 2;
     return {
-        {"run", {{"name", "bench_swarm"}, {"clock", "virtual"}, {"duration", ticks * 0.1}, {"threads", threads}}},
+        {"run",
+         {{"name", "bench_swarm"},
+          {"clock", realtime ? "realtime" : "virtual"},
+          {"duration", duration_s},
+          {"threads", threads}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
                                        {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
         {"agents", json::array({{{"class_name", "VirtualDrone2D"},
@@ -104,7 +110,8 @@ std::filesystem::path temp_dir() {
     return pattern;
 }
 
-/// Runs `config` in `dir`/run and returns its figures.
+/// Runs `config` in `dir`/run and returns its figures. Under the real-time clock, ticks are the periods
+/// that were due; the share skipped says how many of the components' periods were dropped.
 json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
     run_overrides o;
     o.out = dir / "run";
@@ -120,24 +127,49 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
         throw std::runtime_error("the benchmark run failed: " + summary.value("reason", std::string("?")));
     }
     const double wall = summary["wall_s"].get<double>();
-    return {{"agents", agents},
-            {"ticks", ticks},
-            {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
-            {"wall_s", wall},
-            {"setup_s", total_s - wall},
-            {"ticks_per_s", ticks / wall},
-            {"agent_steps_per_s", static_cast<double>(agents) * ticks / wall}};
+    json out{{"agents", agents},
+             {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
+             {"wall_s", wall},
+             {"setup_s", total_s - wall}};
+    if (ex.run.clock == clock_kind::virtual_time) {
+        out["ticks"] = ticks;
+        out["ticks_per_s"] = ticks / wall;
+        out["agent_steps_per_s"] = static_cast<double>(agents) * ticks / wall;
+        return out;
+    }
+    std::uint64_t steps = 0;
+    std::uint64_t skipped = 0;
+    std::uint64_t overruns = 0;
+    for (const auto& c : summary["components"]) {
+        steps += c["steps"].get<std::uint64_t>();
+        skipped += c["skipped"].get<std::uint64_t>();
+        overruns += c["overruns"].get<std::uint64_t>();
+    }
+    out["clock"] = "realtime";
+    out["steps"] = steps;
+    out["periods_due"] = steps + skipped;
+    out["skipped_share"] =
+        steps + skipped == 0 ? 0.0 : static_cast<double>(skipped) / static_cast<double>(steps + skipped);
+    out["overruns"] = overruns;
+    out["steps_per_s"] = static_cast<double>(steps) / wall;
+    // Paced steps/s grow with the swarm by design; the CPU time per step is the cost to compare.
+    out["cpu_s"] = summary["cpu_s"];
+    out["cpu_us_per_step"] = steps == 0 ? 0.0 : summary["cpu_s"].get<double>() * 1e6 / static_cast<double>(steps);
+    return out;
 }
 
 }  // namespace
 
-int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads) {
+int bench_swarm(registry& reg, const swarm_bench& b) {
     const auto dir = temp_dir();
-    json out =
-        timed_run(reg, swarm_config(agents, ticks, decision_only, threads, {{"class_name", "HillClimbingController"}}),
-                  dir, agents, ticks);
+    const bool realtime = b.clock == "realtime";
+    const double duration_s = realtime ? b.seconds : b.ticks * 0.1;
+    json out = timed_run(reg,
+                         swarm_config(b.agents, duration_s, b.decision_only, b.threads,
+                                      {{"class_name", "HillClimbingController"}}, realtime),
+                         dir, b.agents, b.ticks);
     std::filesystem::remove_all(dir);
-    out["decision_only"] = decision_only;
+    out["decision_only"] = b.decision_only;
     std::cout << out.dump(2) << '\n';
     return 0;
 }
@@ -157,7 +189,7 @@ int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
         const json controller{
             {"class_name", "DQNController"},
             {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
-        json r = timed_run(reg, swarm_config(agents, 50, !field, threads, controller), dir, agents, 50);
+        json r = timed_run(reg, swarm_config(agents, 5.0, !field, threads, controller), dir, agents, 50);
         r["input"] = field ? "field" : "pooled";
         swarms.push_back(r);
     }

@@ -48,7 +48,16 @@ int bench_perception(int repetitions);
 
 /// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.
-int bench_swarm(registry& reg, unsigned agents, unsigned ticks, bool decision_only, unsigned threads);
+/// What `maf bench swarm` runs.
+struct swarm_bench {
+    unsigned agents = 1000;
+    unsigned ticks = 50;  ///< under the virtual clock
+    double seconds = 10;  ///< under the real-time clock
+    std::string clock = "virtual";
+    bool decision_only = false;
+    unsigned threads = 0;
+};
+int bench_swarm(registry& reg, const swarm_bench& b);
 
 /// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
 int bench_dqn(registry& reg, learning_library& learning, unsigned threads);

@@ -209,9 +209,6 @@ void add_research_commands(CLI::App& app, int& status) {
 void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         int repetitions = 15;
-        unsigned agents = 1000;
-        unsigned ticks = 50;
-        bool decision_only = false;
         unsigned threads = 0;
     };
     auto o = std::make_shared<options>();
@@ -223,13 +220,24 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         ->check(CLI::Range(1, 1000));
     perception->callback([o, &status] { status = bench_perception(o->repetitions); });
 
-    auto* swarm = bench->add_subcommand("swarm", "time a swarm of hill climbers under the virtual clock, as JSON");
-    swarm->add_option("--agents", o->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
-    swarm->add_option("--ticks", o->ticks, "ticks of 100 ms to run")->capture_default_str()->check(CLI::PositiveNumber);
-    swarm->add_flag("--decision-only", o->decision_only, "decide from pooled values without building fields");
-    swarm->add_option("--threads", o->threads, "threads (default: one per core)");
-    swarm->callback(
-        [o, &reg, &status] { status = bench_swarm(reg, o->agents, o->ticks, o->decision_only, o->threads); });
+    auto sb = std::make_shared<swarm_bench>();
+    auto* swarm = bench->add_subcommand(
+        "swarm",
+        "time a swarm of hill climbers at 10 Hz: ticks/s under the virtual clock, or the share of periods "
+        "skipped and steps/s in real time; as JSON");
+    swarm->add_option("--agents", sb->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_option("--clock", sb->clock, "virtual (as fast as possible) or realtime (paced by the wall clock)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"virtual", "realtime"}));
+    swarm->add_option("--ticks", sb->ticks, "ticks of 100 ms to run under the virtual clock")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    swarm->add_option("--seconds", sb->seconds, "seconds to run in real time")
+        ->capture_default_str()
+        ->check(CLI::Range(0.5, 3600.0));
+    swarm->add_flag("--decision-only", sb->decision_only, "decide from pooled values without building fields");
+    swarm->add_option("--threads", sb->threads, "threads (default: one per core)");
+    swarm->callback([sb, &reg, &status] { status = bench_swarm(reg, *sb); });
 
     auto* dqn = bench->add_subcommand(
         "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");

@@ -137,6 +137,18 @@ public:
         do_publish_at(where, std::move(state), codec_of<T>());
     }
 
+    /// One state of a batch for `publish_all`: its place (from this communicator's `place_of`), the state
+    /// and its type.
+    struct staged_state {
+        const place* where;
+        std::shared_ptr<const void> state;
+        const codec* type;
+    };
+    /// Publishes every state of `batch` at once: MemoryCommunicator makes them visible together under one
+    /// lock, RedisCommunicator sends them in one round trip. The states they replace are left in `batch`, for
+    /// the caller to drop outside the communicator's locks. Used by the runtime for a cohort's publishes.
+    void publish_all(std::vector<staged_state>& batch) { do_publish_all(batch); }
+
     /// Every state of `channel`, ordered by id.
     template <class T>
     [[nodiscard]] std::vector<entry<T>> read_all(std::string_view channel) {
@@ -225,6 +237,24 @@ protected:
                                                   const erased_make& make) {
         static_cast<void>(derived);
         return make(views_of(do_read_all(channel, c)));
+    }
+    virtual void do_publish_all(std::vector<staged_state>& batch) {
+        for (auto& s : batch) {
+            do_publish_at(*s.where, std::move(s.state), *s.type);
+        }
+    }
+
+    /// For communicators that wrap another: its reads, by type-erased state.
+    static std::vector<erased_entry> read_all_of(communicator& inner, std::string_view channel, const codec& c) {
+        return inner.do_read_all(channel, c);
+    }
+    static std::shared_ptr<const void> read_of(communicator& inner, std::string_view channel, std::string_view id,
+                                               const codec& c) {
+        return inner.do_read(channel, id, c);
+    }
+    static std::shared_ptr<const void> derive_of(communicator& inner, std::string_view channel, const codec& c,
+                                                 std::type_index derived, const erased_make& make) {
+        return inner.do_derive(channel, c, derived, make);
     }
 };
 

@@ -104,6 +104,21 @@ void memory_communicator::publish_to(channel_store* ch, slot* target, std::share
     epoch_.fetch_add(1, std::memory_order_release);
 }
 
+void memory_communicator::do_publish_all(std::vector<staged_state>& batch) {
+    if (staged_) {
+        communicator::do_publish_all(batch);
+        return;
+    }
+    const std::unique_lock lock(mutex_);
+    for (auto& s : batch) {
+        const auto* handle = static_cast<const place_handle*>(s.where->slot);
+        std::swap(handle->target->state, s.state);  // the replaced state is dropped by the caller
+        handle->target->type = s.type;
+        ++handle->channel->version;
+    }
+    epoch_.fetch_add(1, std::memory_order_release);
+}
+
 void memory_communicator::commit() {
     if (!staged_) {
         return;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <iterator>
 #include <thread>
 
 #include <fmt/format.h>
@@ -213,6 +214,20 @@ void redis_communicator::do_publish(std::string_view channel, std::string_view i
         return;
     }
     static_cast<void>(run({command}));
+}
+
+void redis_communicator::do_publish_all(std::vector<staged_state>& batch) {
+    std::vector<argv> commands;
+    commands.reserve(batch.size());
+    for (const auto& s : batch) {
+        commands.push_back({"HSET", channel_key(s.where->channel), s.where->id, encode(s.state.get(), *s.type)});
+    }
+    const std::lock_guard lock(mutex_);
+    if (staged_) {
+        std::move(commands.begin(), commands.end(), std::back_inserter(pending_));
+        return;
+    }
+    static_cast<void>(run(commands));  // one round trip for all
 }
 
 void redis_communicator::commit() {

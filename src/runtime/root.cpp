@@ -1,13 +1,16 @@
 // The root process of a run: the run directory, the communicators, the Thread components on the clock,
 // the supervised Process workers, the stop and the summary.
 
+#include <ctime>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "runtime/cohort.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
 #include "supervisor.hpp"
@@ -23,6 +26,7 @@ struct local_component {
     std::unique_ptr<component> target;
     std::unique_ptr<context> ctx;
     task t;
+    cohort_publisher* cohort = nullptr;  ///< in real time: the cohort it steps and publishes with
 };
 
 class root_run {
@@ -53,6 +57,7 @@ public:
         start_components(children);
         init_components();
         const auto start = clock_type::now();
+        const double cpu_start = process_cpu_s();
         status_publisher status(ex_.run.name, "root", tasks_.size(), control_, all_comms(), *log_);
         if (!control_.stopping()) {
             run_clock(start, children, status);
@@ -64,7 +69,7 @@ public:
         stop_components();
         // Children stop on the communicator's signal; after the grace period the rest are killed.
         children.stop(std::chrono::duration<double>(ex_.run.grace_s));
-        write_summary(collect_stats(), start);
+        write_summary(collect_stats(), start, process_cpu_s() - cpu_start);
         if (control_.failed()) {
             log_->error("run failed: {}; records so far are in {}", control_.reason(), dir_.string());
             return exit_failure;
@@ -111,13 +116,44 @@ private:
                 children.start(spec);
                 continue;
             }
+            // In real time the Thread components of one period and communicator step as a cohort, and
+            // publish through it; the virtual clock's communicators stage publishes themselves.
+            communicator* comm = comms_[spec.communicator].get();
+            cohort_publisher* cohort = nullptr;
+            if (!virtual_clock_) {
+                auto& p = cohorts_[{spec.period, spec.communicator}];
+                if (!p) {
+                    p = std::make_unique<cohort_publisher>(*comm);
+                }
+                cohort = p.get();
+                comm = &cohort->add_member();
+            }
             auto ctx = std::make_unique<context>(
-                *comms_[spec.communicator], dir_, log_, identity_of(ex_, spec), services_,
+                *comm, dir_, log_, identity_of(ex_, spec), services_,
                 [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
             auto target = build_component(spec, reg_, values_, ex_.run.seed);
             task t{target.get(), ctx.get(), spec.period};
-            locals_.push_back({std::move(target), std::move(ctx), t});
+            locals_.push_back({std::move(target), std::move(ctx), t, cohort});
         }
+    }
+
+    /// The cohorts of the components whose init succeeded, with what they published in init made visible.
+    std::vector<cohort> realtime_cohorts() {
+        std::map<cohort_publisher*, cohort> by_publisher;
+        for (std::size_t i = 0; i < tasks_.size(); ++i) {  // they are the first locals: init stops at a failure
+            auto& l = locals_[i];
+            auto& c = by_publisher[l.cohort];
+            if (c.members.empty()) {
+                c.commit = [p = l.cohort] { p->commit(); };
+            }
+            c.members.push_back(&l.t);
+        }
+        std::vector<cohort> out;
+        for (auto& [publisher, c] : by_publisher) {
+            publisher->commit();
+            out.push_back(std::move(c));
+        }
+        return out;
     }
 
     /// In config order; the first failure stops the rest from starting.
@@ -149,7 +185,7 @@ private:
         }
         std::optional<realtime_scheduler> scheduler;
         if (!tasks_.empty()) {
-            scheduler.emplace(tasks_, pool_size(ex_.run), control_, start);
+            scheduler.emplace(realtime_cohorts(), pool_size(ex_.run), control_, start);
         }
         watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
             children.poll();
@@ -194,11 +230,19 @@ private:
         return stats;
     }
 
-    void write_summary(const std::vector<component_stats>& stats, clock_type::time_point start) const {
+    /// CPU time of every thread of this process so far: with `wall_s`, how loaded the machine was.
+    static double process_cpu_s() {
+        timespec t{};
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+        return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+    }
+
+    void write_summary(const std::vector<component_stats>& stats, clock_type::time_point start, double cpu_s) const {
         const json summary{{"experiment", ex_.run.name},
                            {"reason", control_.reason()},
                            {"failed", control_.failed()},
                            {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
+                           {"cpu_s", cpu_s},
                            {"components", stats}};
         std::ofstream(dir_ / "summary.json") << summary.dump(2) << '\n';
         log_stats(*log_, stats);
@@ -216,6 +260,7 @@ private:
     std::vector<communicator*> shared_;  // the communicators that cross processes
     shared_values values_;
     run_services services_;
+    std::map<std::pair<std::chrono::nanoseconds, std::size_t>, std::unique_ptr<cohort_publisher>> cohorts_;
     std::vector<local_component> locals_;
     std::vector<task*> tasks_;  // the locals whose init succeeded
 };

@@ -58,20 +58,65 @@ bool run_step(task& t, run_control& control, const tick& now) {
     return false;
 }
 
+/// A cohort with its deadline and the progress of its current deadline step.
+struct realtime_scheduler::unit {
+    cohort c;
+    nanoseconds period{};
+    nanoseconds next{};
+    std::size_t chunk = 1;  ///< members taken at a time
+    std::atomic<std::size_t> taken{0};
+    std::atomic<std::size_t> done{0};
+    std::atomic<bool> failed{false};
+};
+
 namespace {
 
-bool later(const task* a, const task* b) {
+template <class T>
+bool later(const T* a, const T* b) {
     return a->next > b->next;
+}
+
+std::vector<cohort> one_each(const std::vector<task*>& tasks) {
+    std::vector<cohort> out;
+    out.reserve(tasks.size());
+    for (task* t : tasks) {
+        out.push_back({{t}, {}});
+    }
+    return out;
 }
 
 }  // namespace
 
-realtime_scheduler::realtime_scheduler(std::vector<task*> tasks, unsigned threads, run_control& control,
+realtime_scheduler::realtime_scheduler(const std::vector<task*>& tasks, unsigned threads, run_control& control,
                                        std::chrono::steady_clock::time_point start)
-    : queue_(std::move(tasks)), control_(control), start_(start) {
-    std::make_heap(queue_.begin(), queue_.end(), later);
-    const auto n = std::max(1U, std::min<unsigned>(threads, static_cast<unsigned>(queue_.size())));
-    for (unsigned i = 0; i < n; ++i) {
+    : realtime_scheduler(one_each(tasks), threads, control, start) {}
+
+realtime_scheduler::realtime_scheduler(std::vector<cohort> cohorts, unsigned threads, run_control& control,
+                                       std::chrono::steady_clock::time_point start)
+    : control_(control), start_(start) {
+    std::size_t tasks = 0;
+    for (auto& c : cohorts) {
+        if (c.members.empty()) {
+            continue;
+        }
+        auto u = std::make_unique<unit>();
+        u->period = c.members.front()->period;
+        u->next = c.members.front()->next;
+        if (std::any_of(c.members.begin(), c.members.end(), [&](const task* t) { return t->period != u->period; })) {
+            throw std::invalid_argument("the members of a cohort must share one period");
+        }
+        tasks += c.members.size();
+        u->c = std::move(c);
+        queue_.push_back(u.get());
+        units_.push_back(std::move(u));
+    }
+    std::make_heap(queue_.begin(), queue_.end(), later<unit>);
+    const auto n = std::max(1UL, std::min<std::size_t>(threads, tasks));
+    for (auto& u : units_) {
+        // Small enough chunks that the threads end a step together, big enough to take few atomics.
+        u->chunk = std::clamp<std::size_t>(u->c.members.size() / (n * 16), 1, 64);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
         threads_.emplace_back([this] { work(); });
     }
 }
@@ -96,39 +141,91 @@ void realtime_scheduler::stop() {
 void realtime_scheduler::work() {
     std::unique_lock lock(mutex_);
     while (!stopping_ && !control_.stopping()) {
+        if (!active_.empty()) {
+            unit& u = *active_.front();
+            lock.unlock();
+            help(u);
+            lock.lock();
+            continue;
+        }
         if (queue_.empty()) {
             wake_.wait(lock);
             continue;
         }
-        task* t = queue_.front();
-        const auto due = start_ + t->next;
+        unit* u = queue_.front();
+        const auto due = start_ + u->next;
         if (std::chrono::steady_clock::now() < due) {
             // Wake at least every 50 ms so that a stop is seen even while no step is due.
             wake_.wait_until(lock, std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
             continue;
         }
-        std::pop_heap(queue_.begin(), queue_.end(), later);
+        std::pop_heap(queue_.begin(), queue_.end(), later<unit>);
         queue_.pop_back();
+        u->done = 0;
+        u->taken = 0;
+        if (u->c.members.size() > 1) {
+            active_.push_back(u);
+            wake_.notify_all();  // the idle threads help
+        }
         lock.unlock();
+        help(*u);
+        lock.lock();
+    }
+}
 
-        const auto began = std::chrono::steady_clock::now();
-        const bool ok = run_step(*t, control_, tick{t->next, t->steps});
-        const auto ended = std::chrono::steady_clock::now();
-        t->longest_step = std::max(t->longest_step, nanoseconds(ended - began));
-        ++t->steps;
-        const auto step = advance_deadline(t->next, t->period, nanoseconds(ended - start_));
+void realtime_scheduler::help(unit& u) {
+    const std::size_t n = u.c.members.size();
+    for (std::size_t i = u.taken.fetch_add(u.chunk); i < n; i = u.taken.fetch_add(u.chunk)) {
+        if (stopping_ || control_.stopping()) {
+            return;  // the step is abandoned: the run ends
+        }
+        const std::size_t end = std::min(i + u.chunk, n);
+        for (std::size_t j = i; j < end; ++j) {
+            task& t = *u.c.members[j];
+            const auto began = std::chrono::steady_clock::now();
+            if (!run_step(t, control_, tick{u.next, t.steps})) {
+                u.failed = true;
+            }
+            t.longest_step = std::max(t.longest_step, nanoseconds(std::chrono::steady_clock::now() - began));
+            ++t.steps;
+        }
+        if (u.done.fetch_add(end - i) + (end - i) == n) {
+            finish(u);
+            return;
+        }
+    }
+    // Nothing left to take: the others need not look at it (unless it already started its next step).
+    const std::lock_guard lock(mutex_);
+    if (u.taken >= n) {
+        std::erase(active_, &u);
+    }
+}
+
+void realtime_scheduler::finish(unit& u) {
+    if (u.c.commit) {
+        try {
+            u.c.commit();
+        } catch (const std::exception& e) {
+            control_.fail(u.c.members.front()->ctx->name(),
+                          fmt::format("publishing its cohort's states: {}", e.what()));
+            u.failed = true;
+        }
+    }
+    const auto step = advance_deadline(u.next, u.period, nanoseconds(std::chrono::steady_clock::now() - start_));
+    for (task* t : u.c.members) {
         t->overruns += step.skipped > 0 ? 1 : 0;
-        control_.count_step(step.skipped > 0);
         t->skipped += step.skipped;
         t->next = step.next;
-
-        lock.lock();
-        if (ok) {
-            queue_.push_back(t);
-            std::push_heap(queue_.begin(), queue_.end(), later);
-        }
-        wake_.notify_one();
     }
+    control_.count_steps(u.c.members.size(), step.skipped > 0);
+    u.next = step.next;
+    const std::lock_guard lock(mutex_);
+    std::erase(active_, &u);
+    if (!u.failed) {
+        queue_.push_back(&u);
+        std::push_heap(queue_.begin(), queue_.end(), later<unit>);
+    }
+    wake_.notify_one();
 }
 
 /// A fork-join pool for the tasks of one virtual tick.

@@ -36,6 +36,7 @@ protected:
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
     void* do_place(std::string_view channel, std::string_view id) override;
     void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override;
+    void do_publish_all(std::vector<staged_state>& batch) override;
     std::shared_ptr<const void> do_derive(std::string_view channel, const codec& c, std::type_index derived,
                                           const erased_make& make) override;
 

@@ -35,6 +35,7 @@ public:
     [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
 
 protected:
+    void do_publish_all(std::vector<staged_state>& batch) override;
     void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                     const codec& c) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;

@@ -50,10 +50,10 @@ public:
     [[nodiscard]] std::string reason() const;
 
     /// Run-wide counts of the real-time clock's steps, readable while the run goes (for its status).
-    void count_step(bool overrun) noexcept {
-        steps_.fetch_add(1, std::memory_order_relaxed);
+    void count_steps(std::uint64_t n, bool overrun) noexcept {
+        steps_.fetch_add(n, std::memory_order_relaxed);
         if (overrun) {
-            overruns_.fetch_add(1, std::memory_order_relaxed);
+            overruns_.fetch_add(n, std::memory_order_relaxed);
         }
     }
     [[nodiscard]] std::uint64_t steps() const noexcept { return steps_.load(std::memory_order_relaxed); }
@@ -71,11 +71,24 @@ private:
 /// Runs `t`'s step, turning an exception into a run failure. Returns false when it failed.
 bool run_step(task& t, run_control& control, const tick& now);
 
-/// Fixed-rate real-time scheduling of many tasks on a small pool of threads. Each task steps on one
-/// thread at a time; the pool runs from the constructor until `stop()`.
+/// Tasks that step together in real time, the way the virtual clock steps a tick: at each deadline every
+/// member steps, in parallel on the pool, then `commit` makes their publishes visible together, then the
+/// deadline advances by the period (an overrun skips the periods it missed). Every member has the same
+/// period. A cohort of one task is a task on its own.
+struct cohort {
+    std::vector<task*> members;
+    std::function<void()> commit;  ///< may be empty; an exception from it fails the run
+};
+
+/// Fixed-rate real-time scheduling of cohorts on a small pool of threads. A cohort's deadline steps are
+/// taken one at a time, and idle threads help step the members of the cohort being stepped; each member
+/// steps on one thread at a time. The pool runs from the constructor until `stop()`.
 class realtime_scheduler {
 public:
-    realtime_scheduler(std::vector<task*> tasks, unsigned threads, run_control& control,
+    realtime_scheduler(std::vector<cohort> cohorts, unsigned threads, run_control& control,
+                       std::chrono::steady_clock::time_point start);
+    /// Each task a cohort of its own.
+    realtime_scheduler(const std::vector<task*>& tasks, unsigned threads, run_control& control,
                        std::chrono::steady_clock::time_point start);
     realtime_scheduler(const realtime_scheduler&) = delete;
     realtime_scheduler& operator=(const realtime_scheduler&) = delete;
@@ -83,13 +96,19 @@ public:
     void stop();
 
 private:
+    struct unit;
     void work();
-    std::vector<task*> queue_;  // a heap ordered by `next`
+    /// Steps members of `u` until none is left to take; the thread that ends the last one finishes `u`.
+    void help(unit& u);
+    void finish(unit& u);
+    std::vector<std::unique_ptr<unit>> units_;
+    std::vector<unit*> queue_;   // a heap ordered by `next`, of the units not being stepped
+    std::vector<unit*> active_;  // units being stepped that have members left to take
     run_control& control_;
     std::chrono::steady_clock::time_point start_;
     std::mutex mutex_;
     std::condition_variable wake_;
-    bool stopping_ = false;
+    std::atomic<bool> stopping_{false};
     std::vector<std::thread> threads_;
 };
 
