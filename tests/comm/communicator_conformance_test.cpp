@@ -11,6 +11,7 @@
 
 #include "comm/memory_communicator.hpp"
 #include "comm/redis_communicator.hpp"
+#include "runtime/cohort.hpp"
 #include "support.hpp"
 
 namespace maf {
@@ -212,6 +213,56 @@ TEST_P(conformance, publishing_at_a_place_is_publishing_under_its_channel_and_id
     EXPECT_EQ(staged->read<position>("agents", "q"), nullptr);
     staged->commit();
     EXPECT_EQ(staged->read<position>("agents", "q")->y, 2);
+}
+
+TEST_P(conformance, a_batch_is_published_at_once_and_hands_back_what_it_replaced) {
+    for (const bool staged : {false, true}) {
+        auto c = backend_->make(staged);
+        const auto a = c->place_of("batch", "a");
+        const auto b = c->place_of("batch", "b");
+        const auto first = std::make_shared<const position>(position{1, 0, {}});
+        c->publish<position>(a, first);
+        c->commit();
+        std::vector<communicator::staged_state> batch{
+            {&a, std::make_shared<const position>(position{2, 0, {}}), &codec_of<position>()},
+            {&b, std::make_shared<const position>(position{3, 0, {}}), &codec_of<position>()}};
+        c->publish_all(batch);
+        c->commit();
+        const auto all = c->read_all<position>("batch");
+        ASSERT_EQ(all.size(), 2U) << "staged " << staged;
+        EXPECT_EQ(all[0].state->x, 2);
+        EXPECT_EQ(all[1].state->x, 3);
+        if (GetParam() == "memory" && !staged) {
+            EXPECT_EQ(batch[0].state, first) << "the replaced state is the caller's to drop";
+        }
+        c->clear();
+    }
+}
+
+TEST_P(conformance, a_cohort_makes_its_members_publishes_visible_together_at_its_commit) {
+    auto c = backend_->make(false);
+    cohort_publisher cohort(*c);
+    auto& first = cohort.add_member();
+    auto& second = cohort.add_member();
+    const auto here = first.place_of("agents", "a");
+    first.publish<position>(here, std::make_shared<const position>(position{1, 0, {}}));
+    second.publish("agents", "b", position{2, 0, {}});
+    EXPECT_TRUE(c->read_all<position>("agents").empty());
+    EXPECT_TRUE(second.read_all<position>("agents").empty()) << "members read what is committed";
+    cohort.commit();
+    const auto all = first.read_all<position>("agents");
+    ASSERT_EQ(all.size(), 2U);
+    EXPECT_EQ(all[0].state->x, 1);
+    EXPECT_EQ(all[1].state->x, 2);
+    second.publish("agents", "b", position{5, 0, {}});  // the same key again: one place, the latest state
+    first.publish<position>(here, std::make_shared<const position>(position{4, 0, {}}));
+    cohort.commit();
+    EXPECT_EQ(c->read<position>("agents", "a")->x, 4);
+    EXPECT_EQ(c->read<position>("agents", "b")->x, 5);
+    cohort.commit();  // nothing new: nothing changes
+    EXPECT_EQ(c->read_all<position>("agents").size(), 2U);
+    first.request_stop("test");
+    EXPECT_TRUE(c->stop_requested());
 }
 
 TEST_P(conformance, derived_values_follow_the_channel) {

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
 
+#include <deque>
 #include <set>
 #include <thread>
 
 #include "comm/memory_communicator.hpp"
+#include "support.hpp"
 
 namespace maf {
 namespace {
@@ -128,6 +130,87 @@ TEST(realtime_scheduler, many_components_share_a_small_pool) {
         all.insert(r->threads.begin(), r->threads.end());
     }
     EXPECT_LE(all.size(), 2U);
+}
+
+/// A cohort of `n` recorders at `period`, with a commit that checks every member stepped before it.
+struct cohort_harness {
+    cohort_harness(std::size_t n, nanoseconds period, std::chrono::milliseconds work = 0ms) {
+        for (std::size_t i = 0; i < n; ++i) {
+            recorders.push_back(std::make_unique<recorder>(work));
+            tasks.push_back(h.add(*recorders.back(), period));
+        }
+        for (auto& t : tasks) {
+            c.members.push_back(&t);
+        }
+        c.commit = [this] {
+            const std::size_t k = ++commits;
+            for (auto& r : recorders) {
+                const std::lock_guard lock(r->mutex);
+                complete = complete && r->ticks.size() == k;
+            }
+        };
+    }
+    harness h;
+    std::vector<std::unique_ptr<recorder>> recorders;
+    std::deque<task> tasks;
+    cohort c;
+    std::atomic<std::size_t> commits{0};
+    std::atomic<bool> complete{true};  ///< at every commit, every member had stepped once more
+};
+
+TEST(realtime_scheduler, a_cohort_steps_every_member_at_each_deadline_then_commits_once) {
+    cohort_harness ch(100, 10ms);
+    {
+        realtime_scheduler s({ch.c}, 2, ch.h.control, std::chrono::steady_clock::now());
+        ASSERT_TRUE(test::eventually([&] { return ch.commits >= 5; }));
+    }
+    EXPECT_TRUE(ch.complete);
+    for (std::size_t i = 0; i < ch.recorders.size(); ++i) {
+        const auto& ticks = ch.recorders[i]->ticks;
+        ASSERT_GE(ticks.size(), ch.commits.load() - 1) << i;  // a step under way at the stop is not committed
+        for (std::size_t k = 0; k < ticks.size(); ++k) {
+            EXPECT_EQ(ticks[k].now, ch.recorders[0]->ticks[k].now) << "member " << i << ", step " << k;
+            EXPECT_EQ(ticks[k].now % 10ms, 0ns);
+            EXPECT_EQ(ticks[k].index, k);
+        }
+        EXPECT_EQ(ch.tasks[i].steps, ticks.size());
+    }
+}
+
+TEST(realtime_scheduler, idle_threads_help_step_a_cohort) {
+    cohort_harness ch(2, 50ms, 20ms);  // each member's step takes 20 ms: the second thread takes the other
+    {
+        realtime_scheduler s({ch.c}, 2, ch.h.control, std::chrono::steady_clock::now());
+        ASSERT_TRUE(test::eventually([&] { return ch.commits >= 4; }));
+    }
+    std::set<std::thread::id> all;
+    for (auto& r : ch.recorders) {
+        all.insert(r->threads.begin(), r->threads.end());
+    }
+    EXPECT_EQ(all.size(), 2U);
+}
+
+TEST(realtime_scheduler, a_cohort_that_overruns_skips_the_periods_it_missed) {
+    cohort_harness ch(3, 10ms, 30ms);  // on one thread a step takes 90 ms: nine periods
+    {
+        realtime_scheduler s({ch.c}, 1, ch.h.control, std::chrono::steady_clock::now());
+        ASSERT_TRUE(test::eventually([&] { return ch.commits >= 2; }));
+    }
+    for (const auto& t : ch.tasks) {
+        ASSERT_GE(t.steps, 2U);
+        EXPECT_GE(t.overruns, ch.commits.load());
+        EXPECT_GE(t.skipped, 8 * ch.commits.load());
+        EXPECT_EQ(t.next % 10ms, 0ns);
+    }
+}
+
+TEST(realtime_scheduler, a_failing_commit_fails_the_run) {
+    cohort_harness ch(2, 10ms);
+    ch.c.commit = [] { throw communicator_error("server gone"); };
+    realtime_scheduler s({ch.c}, 2, ch.h.control, std::chrono::steady_clock::now());
+    ASSERT_TRUE(test::eventually([&] { return ch.h.control.stopping(); }));
+    EXPECT_TRUE(ch.h.control.failed());
+    EXPECT_EQ(ch.h.control.reason(), "recorder 0 failed: publishing its cohort's states: server gone");
 }
 
 TEST(realtime_scheduler, a_throwing_step_fails_the_run_with_the_component_name) {
