@@ -1,6 +1,7 @@
 // How smoothly the page follows a large live run: updates per second in a headless Chromium, with
 // 1,000 agents by default. A measurement, not a test. Usage:
-//   node viewer_bench.mjs --maf PATH [--agents N] [--seconds S]
+//   node viewer_bench.mjs --maf PATH [--agents N] [--seconds S] [--decision-only]
+// Reports the page's updates per second, how long drawing a frame takes, and how long a click holds the page.
 import { spawn } from "node:child_process";
 import fs from "node:fs";
 import net from "node:net";
@@ -10,14 +11,15 @@ import { chromium } from "playwright-core";
 
 const option = (name, fallback) => { const i = process.argv.indexOf(`--${name}`); return i > 0 ? process.argv[i + 1] : fallback; };
 const maf = option("maf"), agents = Number(option("agents", 1000)), seconds = Number(option("seconds", 10));
-if (!maf) { console.error("usage: node viewer_bench.mjs --maf PATH [--agents N] [--seconds S]"); process.exit(2); }
+const decisionOnly = process.argv.includes("--decision-only");
+if (!maf) { console.error("usage: node viewer_bench.mjs --maf PATH [--agents N] [--seconds S] [--decision-only]"); process.exit(2); }
 const work = fs.mkdtempSync(path.join(os.tmpdir(), "maf-viewer-bench-"));
 const side = Math.sqrt(agents / 2);
 const area = { x_min: -side / 2, x_max: side / 2, y_min: -side / 2, y_max: side / 2 };
 const config = {
-  run: { name: "viewer_bench", duration: seconds + 6 },
+  run: { name: "viewer_bench", duration: seconds + 60 },  // ended by SIGINT once measured
   environments: [{ class_name: "FieldModulationEnvironment", params: { config: { space_limit: area, modulations: { uniform: { count: Math.round(side * side), ...area, seed: 1 } } } } }],
-  agents: [{ class_name: "VirtualDrone2D", count: agents, params: { config: { agent_id: "d{i}", initial_position: { uniform: { ...area, seed: 2 } } }, controller: { class_name: "HillClimbingController" } } }],
+  agents: [{ class_name: "VirtualDrone2D", count: agents, params: { config: { agent_id: "d{i}", initial_position: { uniform: { ...area, seed: 2 } }, ...(decisionOnly ? { record_field: false, publish_field: false } : {}) }, controller: { class_name: "HillClimbingController" } } }],
 };
 fs.writeFileSync(path.join(work, "bench.json"), JSON.stringify(config));
 const port = await new Promise((r) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const p = s.address().port; s.close(() => r(p)); }); });
@@ -26,7 +28,9 @@ await new Promise((resolve) => run.stdout.on("data", (d) => { if (String(d).incl
 const browser = await chromium.launch({ executablePath: "/usr/bin/chromium", headless: true, args: ["--no-sandbox"] });
 const page = await browser.newPage({ viewport: { width: 1300, height: 800 } });
 await page.goto(`http://127.0.0.1:${port}/`);
-await page.waitForFunction((n) => window.mafViewer.ids.length === n, agents, { timeout: 30000 });
+const opened = Date.now();
+await page.waitForFunction((n) => window.mafViewer.ids.length === n && window.mafViewer.updates > 0, agents, { timeout: 60000 });
+const firstFrameS = (Date.now() - opened) / 1000;
 await new Promise((r) => setTimeout(r, 2000));  // past the first frames
 const samples = [];
 for (let s = 0; s < seconds; ++s) {
@@ -34,10 +38,27 @@ for (let s = 0; s < seconds; ++s) {
   await new Promise((r) => setTimeout(r, 1000));
   samples.push((await page.evaluate(() => window.mafViewer.updates)) - before);
 }
+const draws = await page.evaluate(() => [...window.mafViewer.drawMs]);
+// Responsiveness: from a click on the arena (select the nearest agent) to the next frame painted after it.
+const click = await page.evaluate(() => new Promise((resolve) => {
+  const start = performance.now(), a = document.getElementById("arena"), r = a.getBoundingClientRect();
+  a.dispatchEvent(new MouseEvent("click", { clientX: r.left + r.width / 2, clientY: r.top + r.height / 2 }));
+  requestAnimationFrame(() => requestAnimationFrame(() => resolve(performance.now() - start)));
+}));
 const bytes = (await (await fetch(`http://127.0.0.1:${port}/api/state`)).text()).length;
 await browser.close();
 run.kill("SIGINT");
 await new Promise((r) => run.on("exit", r));
+// The run's own side: the share of the components' periods it skipped, with the browser on the same machine.
+const summary = JSON.parse(fs.readFileSync(path.join(work, "run", "summary.json"), "utf8"));
+let steps = 0, skipped = 0;
+for (const c of summary.components) { steps += c.steps; skipped += c.skipped; }
 fs.rmSync(work, { recursive: true, force: true });
 const sorted = [...samples].sort((a, b) => a - b);
-console.log(JSON.stringify({ agents, seconds, updates_per_s: samples, median_updates_per_s: sorted[Math.floor(sorted.length / 2)], frame_bytes: bytes }, null, 2));
+const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
+console.log(JSON.stringify({
+  agents, seconds, decision_only: decisionOnly, first_frame_s: firstFrameS, updates_per_s: samples,
+  median_updates_per_s: sorted[Math.floor(sorted.length / 2)], median_draw_ms: median(draws),
+  longest_draw_ms: Math.max(...draws), click_ms: click, frame_bytes: bytes,
+  run_skipped_share: skipped / Math.max(1, steps + skipped), run_cpu_s: summary.cpu_s, run_wall_s: summary.wall_s,
+}, null, 2));
