@@ -173,6 +173,40 @@ try {
   replay.child.kill("SIGINT");
   assert.equal(await replay.child.exited, 0);
 
+  // A large swarm: the page takes 5,000 agents, draws them (as squares in one path), and a click on the
+  // arena selects the nearest one.
+  const side = 50, area = { x_min: -side / 2, x_max: side / 2, y_min: -side / 2, y_max: side / 2 };
+  const swarmFile = path.join(work, "swarm.json");
+  fs.writeFileSync(swarmFile, JSON.stringify({
+    run: { name: "browser_swarm", duration: 30 },
+    environments: [{ class_name: "FieldModulationEnvironment", params: { config: { space_limit: area, modulations: { uniform: { count: 2500, ...area, seed: 1 } } } } }],
+    agents: [{ class_name: "VirtualDrone2D", count: 5000, params: { config: { agent_id: "d{i}", initial_position: { uniform: { ...area, seed: 2 } }, record_field: false, publish_field: false }, controller: { class_name: "HillClimbingController" } } }],
+  }));
+  const swarmPort = await freePort();
+  const swarm = await startMaf(["run", swarmFile, "--out", path.join(work, "swarm"), "--viewer-port", String(swarmPort)], /viewer: (http:\S+)/);
+  const sp = await browser.newPage({ viewport: { width: 1300, height: 800 } });
+  sp.on("pageerror", (e) => { failed = true; console.error("swarm page error:", e.message); });
+  await sp.goto(swarm.url);
+  await waitFor(sp, "5,000 agents drawn", () => window.mafViewer.ids.length === 5000 && window.mafViewer.drawMs.length > 5, undefined, 30000);
+  const blue = await sp.evaluate(() => {
+    const c = document.getElementById("arena"), d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i] === 0x15 && d[i + 1] === 0x65 && d[i + 2] === 0xc0) ++n;
+    return n;
+  });
+  assert(blue > 5000, `the agents' dots are drawn: ${blue} pixels of their colour`);
+  const pick = await sp.evaluate(() => {
+    const v = view(), s = window.mafViewer, [sx, sy] = v.toScreen(...s.positions[1234]);
+    const c = document.getElementById("arena"), r = c.getBoundingClientRect();
+    return { id: s.ids[1234], at: [r.left + sx * r.width / c.width, r.top + sy * r.height / c.height] };
+  });
+  await sp.mouse.click(pick.at[0], pick.at[1]);
+  await waitFor(sp, "an agent of the swarm selected", () => window.mafViewer.selected !== null && window.mafViewer.selected !== "d0");
+  await sp.screenshot({ path: path.join(artefacts, "swarm.png") });
+  await sp.close();
+  swarm.child.kill("SIGINT");
+  assert.equal(await swarm.child.exited, 0);
+
   // maf plot: the figures' size, a drawing, one legend entry (in its colour) per agent.
   const plotDir = path.join(artefacts, "plot");
   const plot = await new Promise((resolve) => {
