@@ -204,6 +204,29 @@ TEST(realtime_scheduler, a_cohort_that_overruns_skips_the_periods_it_missed) {
     }
 }
 
+TEST(realtime_scheduler, a_cohort_and_components_of_other_periods_each_keep_their_own_deadlines) {
+    cohort_harness ch(20, 10ms);
+    recorder alone;
+    task t = ch.h.add(alone, 7ms);
+    {
+        realtime_scheduler s({ch.c, cohort{{&t}, {}}}, 2, ch.h.control, std::chrono::steady_clock::now());
+        ASSERT_TRUE(test::eventually([&] {
+            const std::lock_guard lock(alone.mutex);
+            return ch.commits >= 5 && alone.ticks.size() >= 5;
+        }));
+    }
+    EXPECT_TRUE(ch.complete);
+    for (std::size_t k = 0; k < alone.ticks.size(); ++k) {
+        EXPECT_EQ(alone.ticks[k].now % 7ms, 0ns) << k;
+        if (k > 0) {
+            EXPECT_GT(alone.ticks[k].now, alone.ticks[k - 1].now);
+        }
+    }
+    for (const auto& tk : ch.recorders[0]->ticks) {
+        EXPECT_EQ(tk.now % 10ms, 0ns);
+    }
+}
+
 TEST(realtime_scheduler, a_failing_commit_fails_the_run) {
     cohort_harness ch(2, 10ms);
     ch.c.commit = [] { throw communicator_error("server gone"); };
