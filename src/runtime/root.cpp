@@ -150,7 +150,12 @@ private:
         }
         std::vector<cohort> out;
         for (auto& [publisher, c] : by_publisher) {
-            publisher->commit();
+            try {
+                publisher->commit();
+            } catch (const communicator_error& e) {
+                control_.fail(c.members.front()->ctx->name(),
+                              fmt::format("publishing what init published: {}", e.what()));
+            }
             out.push_back(std::move(c));
         }
         return out;

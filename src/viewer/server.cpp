@@ -272,6 +272,12 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
     impl_->install();
     auto& http = impl_->http;
     const auto& o = impl_->options;
+    // httplib's default sets SO_REUSEPORT, with which a second run could listen on the same port and take
+    // half the pages and key commands of the first: SO_REUSEADDR only (a restart may still reuse the port).
+    http.set_socket_options([](socket_t sock) {
+        const int yes = 1;
+        setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+    });
     impl_->port = o.port == 0 ? http.bind_to_any_port(o.host) : (http.bind_to_port(o.host, o.port) ? o.port : -1);
     if (impl_->port < 0) {
         throw std::runtime_error(
@@ -280,6 +286,11 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
                         o.host, o.port));
     }
     impl_->thread = std::thread([this] { impl_->http.listen_after_bind(); });
+    // httplib's stop() does nothing before its listen loop runs, and the loop would then never end: a server
+    // stopped right after it was made hung in stop(). Return once the loop runs.
+    for (int i = 0; i < 2000 && !http.is_running(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
 }
 
 server::~server() {

@@ -70,6 +70,8 @@ try {
   const live = await startMaf(["run", experiment(16), "--out", runDir, "--viewer-port", String(port)], /viewer: (http:\S+)/);
   const page = await browser.newPage({ viewport: { width: 1300, height: 800 } });
   page.on("pageerror", (e) => { failed = true; console.error("page error:", e.message); });
+  const notFound = [];  // what the page itself asked for and did not get (a favicon, say)
+  page.on("response", (r) => { if (r.status() === 404) notFound.push(r.url()); });
   await page.goto(live.url);
 
   // Every agent shows up.
@@ -77,6 +79,21 @@ try {
   const ids = await page.evaluate(() => window.mafViewer.ids);
   assert.deepEqual([...ids].sort(), ["1", "2", "3", "4", "A", "B", "C", "D", "X"]);
   const snapshot = await page.evaluate(() => ({ t: window.mafViewer.t, ids: window.mafViewer.ids, positions: window.mafViewer.positions }));
+
+  // The tick rate is taken over the last seconds: statuses twice a second that see 4, 5 or 6 ticks of a 10 Hz
+  // run (the cohort's steps are counted together) still read 10 Hz, not 8 or 12.
+  const rate = await page.evaluate(() => {
+    const s = window.mafViewer, saved = { history: s.statusHistory, status: s.status };
+    s.statusHistory = [];
+    for (let k = 0; k <= 20; ++k) {
+      const wall = 1000 + 0.5 * k + (k % 2 ? 0.09 : 0.01), ticks = Math.floor(wall * 10 + 1e-9);
+      showStatus(true, wall, { wall_s: wall, steps: 3 * ticks, components: 3, overruns: 0 });
+    }
+    const r = s.tickRate;
+    s.statusHistory = saved.history; s.status = saved.status;
+    return r;
+  });
+  assert(Math.abs(rate - 10) < 0.25, `a 10 Hz run shows ${rate} Hz`);
 
   // A second browser watches the same run.
   const other = await browser.newPage();
@@ -126,6 +143,7 @@ try {
   await waitFor(page, "X stopped", (i) => window.mafViewer.codes[i] === "4", xIndex, 5000);
   const tStopped = await page.evaluate(() => window.mafViewer.t);
   await page.screenshot({ path: path.join(artefacts, "viewer.png") });
+  assert.deepEqual(notFound, [], "the page asked for nothing that is not there");
 
   // The run ends by itself; the page says so, then reconnects to the next run on the same port.
   assert.equal(await live.child.exited, 0, `the live run failed:\n${live.child.output}`);

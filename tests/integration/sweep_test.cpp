@@ -66,28 +66,36 @@ TEST(sweep, an_interrupted_sweep_resumes_and_skips_finished_runs) {
     const temp_dir dir;
     const auto out = dir.path() / "out";
     const auto file = write_sweep(dir, "realtime", 1);  // 12 runs of a second, 2 at a time
+    const auto finished_runs = [&] {
+        std::vector<std::filesystem::path> done;
+        if (std::filesystem::exists(out / "runs")) {
+            for (const auto& e : std::filesystem::directory_iterator(out / "runs")) {
+                if (std::filesystem::exists(e.path() / "sweep_result.json")) {
+                    done.push_back(e.path() / "sweep_result.json");
+                }
+            }
+        }
+        return done;
+    };
     child_process first({maf_binary().string(), "sweep", file.string(), "--out", out.string(), "--jobs", "2"});
-    ASSERT_TRUE(eventually([&] { return std::filesystem::exists(out / "runs" / "c0-s2" / "sweep_result.json"); },
-                           std::chrono::seconds(30)));
+    // Two runs done, whichever they are: the two at a time may end in either order.
+    ASSERT_TRUE(eventually([&] { return finished_runs().size() >= 2; }, std::chrono::seconds(30)));
     first.signal(SIGINT);
     const int status = first.wait(std::chrono::seconds(30));
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 1) << first.err();
     EXPECT_NE(first.err().find("the same command resumes it"), std::string::npos) << first.err();
-    std::size_t finished = 0;
-    for (const auto& e : std::filesystem::directory_iterator(out / "runs")) {
-        finished += std::filesystem::exists(e.path() / "sweep_result.json") ? 1 : 0;
-    }
+    const auto done = finished_runs();
+    const std::size_t finished = done.size();
     ASSERT_GE(finished, 2U);
     ASSERT_LT(finished, 12U) << "interrupted before the end";
-    const auto kept = std::filesystem::last_write_time(out / "runs" / "c0-s1" / "sweep_result.json");
+    const auto kept = std::filesystem::last_write_time(done.front());
     const auto second = run_maf({"sweep", file.string(), "--out", out.string(), "--jobs", "2"});
     ASSERT_EQ(second.exit_code, 0) << second.err;
     EXPECT_NE(second.err.find(std::to_string(12 - finished) + " to do, " + std::to_string(finished) + " already done"),
               std::string::npos)
         << second.err;
-    EXPECT_EQ(std::filesystem::last_write_time(out / "runs" / "c0-s1" / "sweep_result.json"), kept)
-        << "a finished run is not run again";
+    EXPECT_EQ(std::filesystem::last_write_time(done.front()), kept) << "a finished run is not run again";
     EXPECT_EQ(csv_rows(out / "sweep.csv", header).size(), 12U);
 }
 
