@@ -62,7 +62,7 @@ target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/lear
 maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/sweep_test.cpp
          record/compare_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
-maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm)
+maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm PkgConfig::httplib)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
 maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp

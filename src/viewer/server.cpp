@@ -187,15 +187,49 @@ struct server::impl {
         res.status = 204;
     }
 
+    /// Why a request is refused before routing, if it is. A web page the user opens elsewhere must not drive
+    /// the drones: a POST must be JSON (a cross-site form or a text/plain fetch is not) from the viewer's own
+    /// origin. On loopback, the Host header must name loopback too, so that a DNS name rebound to 127.0.0.1
+    /// does not make a foreign page same-origin. Bound to another address, the names that reach the machine
+    /// are unknown, and the Host is not checked.
+    [[nodiscard]] std::optional<refusal> refused_before_routing(const httplib::Request& req) const {
+        const std::string host = req.get_header_value("Host");
+        if (is_loopback(options.host)) {
+            const std::string p = std::to_string(port);
+            bool known = false;
+            for (const char* name : {"127.0.0.1", "localhost", "[::1]"}) {
+                known = known || host == std::string(name) + ":" + p || (port == 80 && host == name);
+            }
+            if (!known) {
+                return refusal{421, "this viewer answers requests for 127.0.0.1:" + p + " or localhost:" + p +
+                                        " only (Host header: \"" + host.substr(0, 64) + "\")"};
+            }
+        }
+        if (req.method == "POST") {
+            const std::string origin = req.get_header_value("Origin");
+            if (!origin.empty() && origin != "http://" + host) {
+                return refusal{403, "cross-origin request refused: only the viewer's own page may send keys"};
+            }
+            if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
+                return refusal{415, "expected Content-Type: application/json"};
+            }
+        }
+        return std::nullopt;
+    }
+
     void install() {
         http.new_task_queue = [n = options.max_streams + 8] { return new httplib::ThreadPool(n); };
         http.set_payload_max_length(max_body_bytes);
         http.set_read_timeout(5s);
         http.set_write_timeout(5s);
         http.set_keep_alive_max_count(100);
-        http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+        http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
             if (req.path.find("..") != std::string::npos || req.path.size() > 256) {
                 answer_error(res, 400, "bad path");
+                return httplib::Server::HandlerResponse::Handled;
+            }
+            if (const auto refused = refused_before_routing(req)) {
+                answer_error(res, refused->status, refused->message);
                 return httplib::Server::HandlerResponse::Handled;
             }
             return httplib::Server::HandlerResponse::Unhandled;
