@@ -1,5 +1,8 @@
 #include "runtime/experiment.hpp"
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -14,6 +17,30 @@ namespace {
 
 constexpr std::array<std::pair<std::string_view, kind>, 3> component_sections{
     {{"environments", kind::environment}, {"agents", kind::agent}, {"log_handlers", kind::log_handler}}};
+
+/// A run's own directory: new, or empty. Records mixed with foreign files (or written into `/`) help no one,
+/// and an empty --out must not fall back to runs/ silently.
+void check_out(config_reader& r, const std::filesystem::path& out) {
+    namespace fs = std::filesystem;
+    r.check(!out.empty(), "out", "must name a directory (leave it out to write under run.runs_root)");
+    std::error_code ec;
+    if (fs::exists(out, ec)) {
+        r.check(fs::is_directory(out, ec), "out", fmt::format("{} is a file, not a directory", out.string()));
+        r.check(!fs::exists(out / "config.json", ec), "out",
+                fmt::format("{} already holds a run; choose another directory or remove it", out.string()));
+        r.check(fs::is_empty(out, ec) && !ec, "out",
+                fmt::format("{} is not empty; choose a new or an empty directory, so that the run's records are "
+                            "not mixed with other files",
+                            out.string()));
+        return;
+    }
+    fs::path parent = fs::absolute(out).parent_path();
+    while (!fs::exists(parent, ec) && parent.has_relative_path()) {
+        parent = parent.parent_path();
+    }
+    r.check(fs::is_directory(parent, ec) && access(parent.c_str(), W_OK) == 0, "out",
+            fmt::format("cannot make {}: {} is not a directory this user may write in", out.string(), parent.string()));
+}
 
 std::string index_path(std::string_view section, std::size_t i) {
     return fmt::format("{}[{}]", section, i);
@@ -79,6 +106,9 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.name = r.optional<std::string>("name", source.stem().string());
     r.check(!s.name.empty() && s.name.find('/') == std::string::npos, "name", "must be a non-empty name without '/'");
     s.out = r.optional<std::string>("out", "");
+    if (r.raw("out") != nullptr) {
+        check_out(r, s.out);
+    }
     s.runs_root = r.optional<std::string>("runs_root", "runs");
     s.threads = r.optional<unsigned>("threads", 0);
     s.grace_s = r.positive("grace_s", 5.0);

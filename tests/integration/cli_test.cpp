@@ -37,6 +37,38 @@ TEST(cli, a_usage_error_exits_2) {
     EXPECT_EQ(run_maf({"run", "experiments/hello_world.json", "--clock", "sundial"}, source_dir()).exit_code, 2);
 }
 
+TEST(cli, out_must_be_a_new_or_empty_directory) {
+    const temp_dir dir;
+    const auto config = dir.write_json("hello.json", hello_config());
+    const auto run_into = [&](const std::string& out) {
+        return run_maf({"run", config.string(), "--clock", "virtual", "--duration", "0.5", "--out", out});
+    };
+    const auto refused = [&](const std::string& out, const std::string& why) {
+        const auto r = run_into(out);
+        EXPECT_EQ(r.exit_code, 2) << out << ": " << r.err;
+        EXPECT_NE(r.err.find("run.out"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
+    };
+    refused("", "must name a directory");
+    refused("/", "is not empty");
+    const auto foreign = dir.path() / "foreign";
+    std::filesystem::create_directories(foreign);
+    std::ofstream(foreign / "thesis.tex") << "mine\n";
+    refused(foreign.string(), "is not empty");
+    EXPECT_EQ(std::distance(std::filesystem::directory_iterator(foreign), {}), 1) << "nothing written into it";
+    refused((foreign / "thesis.tex").string(), "is a file");
+    refused((foreign / "thesis.tex" / "run").string(), "is not a directory this user may write in");
+
+    const auto empty = dir.path() / "empty";
+    std::filesystem::create_directories(empty);
+    const auto ok = run_into(empty.string());
+    EXPECT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_TRUE(std::filesystem::exists(empty / "summary.json"));
+    refused(empty.string(), "already holds a run");
+    const auto nested = run_into((dir.path() / "a" / "b" / "c").string());
+    EXPECT_EQ(nested.exit_code, 0) << nested.err;
+}
+
 TEST(cli, plugins_lists_builtins_and_plugin_classes_with_descriptions) {
     const auto r = run_maf({"plugins"});
     EXPECT_EQ(r.exit_code, 0);
