@@ -1,5 +1,5 @@
 #pragma once
-// Small helpers for CSV records that pandas and numpy read without options.
+// Small helpers for records: CSV that pandas and numpy read without options, and file names.
 
 #include <string>
 #include <string_view>
@@ -19,6 +19,20 @@ namespace maf {
         out += c;
     }
     out += '"';
+    return out;
+}
+
+/// The file name an agent's records get: its id with every character but letters, digits, '.', '-' and '_'
+/// replaced by '_' (a CFDrone2D's id is a URI such as udp://127.0.0.1:19850).
+[[nodiscard]] inline std::string file_stem(std::string_view agent_id) {
+    std::string out(agent_id);
+    for (char& c : out) {
+        const bool safe = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                          c == '-' || c == '_';
+        if (!safe) {
+            c = '_';
+        }
+    }
     return out;
 }
 

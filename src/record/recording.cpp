@@ -82,16 +82,6 @@ double number(const std::string& text, const std::filesystem::path& file) {
 
 }  // namespace
 
-std::string file_stem(std::string_view agent_id) {
-    std::string out(agent_id);
-    for (char& c : out) {
-        if (std::isalnum(static_cast<unsigned char>(c)) == 0 && c != '.' && c != '-' && c != '_') {
-            c = '_';
-        }
-    }
-    return out;
-}
-
 recording read_recording(const std::filesystem::path& dir) {
     recording r;
     r.dir = dir;

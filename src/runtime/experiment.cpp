@@ -6,10 +6,11 @@
 #include <fstream>
 #include <map>
 #include <optional>
-#include <set>
 #include <sstream>
 
 #include <fmt/format.h>
+
+#include "maf/csv.hpp"
 
 namespace maf {
 
@@ -310,9 +311,34 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
     return e;
 }
 
+/// Agent ids name records (rows of positions.csv, fields/<id>.npy) and communicator keys: 1 to 100 ASCII
+/// letters, digits and `_ - . : /` (a Crazyflie's id is its URI), not starting with '.', unique, and no two
+/// whose record files would have the same name (`a/b` and `a_b`). `stems` maps file names to the ids so far.
+void check_agent_id(const std::string& path, const std::string& id, std::map<std::string, std::string>& stems) {
+    constexpr std::size_t longest = 100;
+    const auto bad = std::find_if(id.begin(), id.end(), [](char c) {
+        const bool letter_or_digit = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
+        return !letter_or_digit && std::string_view("_-.:/").find(c) == std::string_view::npos;
+    });
+    if (id.empty() || id.size() > longest || bad != id.end() || id.front() == '.') {
+        const std::string shown = json(id.substr(0, 40)).dump() + (id.size() > 40 ? "..." : "");
+        throw config_error(path, fmt::format("agent id {} is not a valid id: use 1 to {} letters, digits and "
+                                             "_ - . : / (not starting with '.')",
+                                             shown, longest));
+    }
+    const auto [at, fresh] = stems.emplace(file_stem(id), id);
+    if (!fresh) {
+        throw config_error(path, at->second == id
+                                     ? fmt::format("agent id \"{}\" is used by another agent", id)
+                                     : fmt::format("agent ids \"{}\" and \"{}\" would share the record files "
+                                                   "fields/{}.*: rename one",
+                                                   at->second, id, at->first));
+    }
+}
+
 /// The `count` components of one entry, each built once (and discarded) to check its config.
-void add_copies(const entry_spec& e, const registry& reg, shared_values& shared, std::set<std::string>& agent_ids,
-                experiment& ex) {
+void add_copies(const entry_spec& e, const registry& reg, shared_values& shared,
+                std::map<std::string, std::string>& agent_ids, experiment& ex) {
     const json& pattern = e.spec.config.value("agent_id", json());
     for (std::size_t k = 0; k < e.count; ++k) {
         component_spec clone = e.spec;
@@ -324,9 +350,8 @@ void add_copies(const entry_spec& e, const registry& reg, shared_values& shared,
             clone.config["agent_id"] = copy_id(pattern.get<std::string>(), k);
         }
         clone.id = pattern.is_string() ? clone.config["agent_id"].get<std::string>() : clone.path;
-        if (clone.what == kind::agent && !agent_ids.insert(clone.id).second) {
-            throw config_error(clone.path + ".params.config.agent_id",
-                               fmt::format("agent id \"{}\" is used by another agent", clone.id));
+        if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
+            check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
         }
         static_cast<void>(build_component(clone, reg, shared, ex.run.seed));  // checks `delay` among the rest
         const double delay_ms = clone.config.value("delay", reg.find(clone.what, clone.class_name)->default_delay_ms);
@@ -447,7 +472,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     load_plugins(top, reg, ex);
     const communicator_defaults defaults = read_communicators(top);
 
-    std::set<std::string> agent_ids;
+    std::map<std::string, std::string> agent_ids;  // by the file name of their records
     shared_values shared;
     for (const auto& [section, what] : component_sections) {
         const json* list = top.raw(section);

@@ -192,6 +192,37 @@ TEST(load_experiment_errors, duplicate_agent_id_and_stray_controller) {
     EXPECT_EQ(error_of(env).path(), "environments[0].params.controller");
 }
 
+TEST(load_experiment_errors, agent_ids_are_checked_at_validate_time) {
+    const auto with_ids = [](const std::vector<std::string>& ids) {
+        json doc = hello();
+        const json agent = doc["agents"][0];
+        doc["agents"] = json::array();
+        for (const auto& id : ids) {
+            doc["agents"].push_back(agent);
+            doc["agents"].back()["params"]["config"]["agent_id"] = id;
+        }
+        return doc;
+    };
+    // What users and the reference name drones: letters, digits, dashes, and Crazyflie URIs.
+    registry reg;
+    const auto ok =
+        load(with_ids({"A", "drone-7", "cf_1.b", "radio://0/80/2M/E7E7E7E7E7", "udp://127.0.0.1:19850"}), reg);
+    EXPECT_EQ(ok.components.size(), 7U);
+    for (const std::string& bad :
+         std::vector<std::string>{"", ".", "..", ".hidden", "two words", "new\nline", "comma,separated", "quote\"",
+                                  std::string(101, 'a'), "caf\xc3\xa9"}) {
+        const auto e = error_of(with_ids({bad}));
+        EXPECT_EQ(e.path(), "agents[0].params.config.agent_id") << bad;
+        EXPECT_NE(std::string(e.what()).find("not a valid id"), std::string::npos) << bad << ": " << e.what();
+    }
+    registry again;
+    EXPECT_NO_THROW(static_cast<void>(load(with_ids({std::string(100, 'a')}), again))) << "100 characters are fine";
+    const auto shared = error_of(with_ids({"a/b", "a_b"}));
+    EXPECT_EQ(shared.path(), "agents[1].params.config.agent_id");
+    EXPECT_NE(std::string(shared.what()).find("would share the record files fields/a_b"), std::string::npos)
+        << shared.what();
+}
+
 json swarm(json position_rule, unsigned count = 6) {
     return {
         {"run", {{"seed", 3}}},

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <vector>
+#include "maf/csv.hpp"
 
 #include "maf/swarm/geometry.hpp"
 
@@ -42,9 +43,7 @@ struct recording {
     std::map<std::string, field_record> fields;
 };
 
-/// The file name an agent's records get: its id with every character but letters, digits, '.', '-' and '_'
-/// replaced by '_' (a CFDrone2D's id is a URI such as udp://127.0.0.1:19850).
-[[nodiscard]] std::string file_stem(std::string_view agent_id);
+using maf::file_stem;  // maf/csv.hpp: the loader checks that no two agents share one
 
 /// Reads `dir` (positions.csv is required; points_of_interest.csv, config.json and fields/ are read when
 /// there). Throws std::runtime_error naming the file and what is wrong with it.
