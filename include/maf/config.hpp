@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -98,6 +99,13 @@ private:
     template <class T>
     T convert(const json& value, std::string_view key) const {
         check_type(value, key, type_name<T>(), accepts<T>(value));
+        if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+            // 1e30 or 3e19 as a seed would otherwise wrap to one value, silently.
+            check_integer_range(value, key, static_cast<long double>(std::numeric_limits<T>::min()),
+                                static_cast<long double>(std::numeric_limits<T>::max()));
+        } else if constexpr (std::is_floating_point_v<T>) {
+            check_magnitude(value, key);
+        }
         return value.get<T>();
     }
 
@@ -149,6 +157,10 @@ private:
     }
 
     static bool is_whole(double d);
+    void check_integer_range(const json& value, std::string_view key, long double min, long double max) const;
+    /// No quantity maf reads (positions, delays in ms, degrees, gains) is beyond 1e12: a larger one is a typo or
+    /// an attack, and turned into nanoseconds or radians it overflows or becomes NaN.
+    void check_magnitude(const json& value, std::string_view key) const;
     void check_type(const json& value, std::string_view key, std::string_view expected, bool ok) const;
 
     std::shared_ptr<tree> tree_;

@@ -2,11 +2,11 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <optional>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -41,6 +41,39 @@ void check_out(config_reader& r, const std::filesystem::path& out) {
     }
     r.check(fs::is_directory(parent, ec) && access(parent.c_str(), W_OK) == 0, "out",
             fmt::format("cannot make {}: {} is not a directory this user may write in", out.string(), parent.string()));
+}
+
+constexpr double min_delay_ms = 0.01;
+constexpr double max_delay_ms = 86'400'000;
+constexpr double max_duration_s = 1e8;
+constexpr std::size_t max_config_bytes = std::size_t{64} << 20U;
+constexpr int max_nesting = 64;
+
+/// The deepest nesting of `text`'s arrays and objects is at most `max_nesting`: nlohmann's parser and the
+/// values it makes recurse, and 100,000 levels overflowed the stack. Returns the byte where it is exceeded,
+/// or npos. Brackets in strings do not count.
+std::size_t too_deep(const std::string& text) {
+    int depth = 0;
+    bool in_string = false;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (in_string) {
+            if (c == '\\') {
+                ++i;
+            } else if (c == '"') {
+                in_string = false;
+            }
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == '[' || c == '{') {
+            if (++depth > max_nesting) {
+                return i;
+            }
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+    return std::string::npos;
 }
 
 std::string index_path(std::string_view section, std::size_t i) {
@@ -100,7 +133,9 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
             fmt::format("expected \"realtime\" or \"virtual\", found \"{}\"", clock));
     s.clock = clock == "virtual" ? clock_kind::virtual_time : clock_kind::realtime;
     if (auto d = r.maybe<double>("duration")) {
-        r.check(*d > 0, "duration", fmt::format("must be greater than 0 seconds, found {}", *d));
+        r.check(*d > 0 && *d <= max_duration_s, "duration",
+                fmt::format("must be greater than 0 and at most {:g} seconds (about 3 years), found {}", max_duration_s,
+                            *d));
         s.duration_s = d;
     }
     s.seed = r.optional<std::uint64_t>("seed", 0);
@@ -392,19 +427,34 @@ json read_json_file(const std::filesystem::path& file) {
     if (!in) {
         throw config_error("", fmt::format("cannot read {}: {}", file.string(), std::strerror(errno)));
     }
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    const std::string text = buffer.str();
+    // Read at most one byte past the limit: /dev/zero or a huge file is refused, not read forever.
+    std::string text;
+    std::array<char, 1U << 16U> chunk{};
+    while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0) {
+        text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+        if (text.size() > max_config_bytes) {
+            throw config_error("", fmt::format("{} is larger than {} MiB: not an experiment file", file.string(),
+                                               max_config_bytes >> 20U));
+        }
+    }
+    const auto invalid = [&](std::size_t byte, const std::string& why) {
+        const auto [line, column] = line_and_column(text, byte);
+        return config_error(
+            "", fmt::format("{}: invalid JSON at line {}, column {}: {}", file.string(), line, column, why));
+    };
+    if (const auto deep = too_deep(text); deep != std::string::npos) {
+        throw invalid(deep, fmt::format("arrays and objects nested deeper than {} levels", max_nesting));
+    }
     try {
         return json::parse(text);
     } catch (const json::parse_error& e) {
-        const auto [line, column] = line_and_column(text, e.byte);
         std::string what = e.what();
         if (const auto colon = what.find(": "); colon != std::string::npos) {
             what = what.substr(colon + 2);  // drop nlohmann's "[json.exception...] parse error at ..." prefix
         }
-        throw config_error(
-            "", fmt::format("{}: invalid JSON at line {}, column {}: {}", file.string(), line, column, what));
+        throw invalid(e.byte, what);
+    } catch (const json::exception& e) {  // a number too large for a double (1e309), say
+        throw config_error("", fmt::format("{}: invalid JSON: {}", file.string(), e.what()));
     }
 }
 
@@ -449,7 +499,10 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
         cc.finish();
     }
     config_reader config(spec.config, at + ".params.config", spec.folder);
-    static_cast<void>(config.positive("delay", r.default_delay_ms));  // read by the runtime; known to every component
+    // Read by the runtime, known to every component: from 10 us (finer is not a period the clock can keep) to a day.
+    const double delay_ms = config.positive("delay", r.default_delay_ms);
+    config.check(delay_ms >= min_delay_ms && delay_ms <= max_delay_ms, "delay",
+                 fmt::format("must be from {} to {} ms (a day), found {}", min_delay_ms, max_delay_ms, delay_ms));
     component_args args(config, std::move(ctrl), controller_path, spec.controller_class, shared, spec.copy, run_seed);
     auto c = std::get<component_factory>(r.factory)(args);
     config.finish();

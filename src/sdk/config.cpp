@@ -126,6 +126,26 @@ bool config_reader::is_whole(double d) {
     return std::isfinite(d) && std::floor(d) == d;
 }
 
+void config_reader::check_integer_range(const json& value, std::string_view key, long double min,
+                                        long double max) const {
+    const long double v = value.is_number_unsigned()  ? static_cast<long double>(value.get<std::uint64_t>())
+                          : value.is_number_integer() ? static_cast<long double>(value.get<std::int64_t>())
+                                                      : static_cast<long double>(value.get<double>());
+    if (v < min || v > max) {
+        throw config_error(path_of(key), fmt::format("{} is out of range: expected an integer from {:.0Lf} to {:.0Lf}",
+                                                     describe(value), min, max));
+    }
+}
+
+void config_reader::check_magnitude(const json& value, std::string_view key) const {
+    constexpr double largest = 1e12;
+    const double v = value.get<double>();
+    if (!(std::abs(v) <= largest)) {
+        throw config_error(path_of(key), fmt::format("{} is out of range: no number maf reads is beyond ±{:g}",
+                                                     describe(value), largest));
+    }
+}
+
 void config_reader::check_type(const json& value, std::string_view key, std::string_view expected, bool ok) const {
     if (!ok) {
         throw config_error(path_of(key), fmt::format("expected {}, found {}", expected, describe(value)));

@@ -164,6 +164,26 @@ TEST(cli, invalid_json_reports_line_and_column_with_exit_2) {
     EXPECT_NE(r.err.find("expected ':'"), std::string::npos) << r.err;
 }
 
+TEST(cli, hostile_files_are_config_errors_not_crashes_or_hangs) {
+    temp_dir dir;
+    const auto expect_refused = [](const std::filesystem::path& file, const std::string& why) {
+        const auto r = run_maf({"validate", file.string()}, {}, std::chrono::seconds(30));
+        EXPECT_EQ(r.exit_code, 2) << file << ": " << r.err;
+        EXPECT_NE(r.err.find(why), std::string::npos) << r.err;
+    };
+    const auto deep = dir.path() / "deep.json";
+    std::ofstream(deep) << std::string(100000, '[') << std::string(100000, ']');  // crashed the parser
+    expect_refused(deep, "nested deeper than 64 levels");
+    expect_refused("/dev/zero", "larger than 64 MiB");  // was read forever
+    json config = hello_config();
+    config["run"]["seed"] = 12345;
+    const auto huge = dir.path() / "huge.json";
+    std::string text = config.dump();
+    text.replace(text.find("12345"), 5, "1e309");
+    std::ofstream(huge) << text;
+    expect_refused(huge, "number overflow");  // was a raw parser error, exit 1
+}
+
 TEST(cli, an_experiment_loads_a_plugin_and_runs_its_classes) {
     temp_dir dir;
     const json config = {

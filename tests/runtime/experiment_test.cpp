@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 #include <set>
 
 #include "builtins.hpp"
@@ -221,6 +222,33 @@ TEST(load_experiment_errors, agent_ids_are_checked_at_validate_time) {
     EXPECT_EQ(shared.path(), "agents[1].params.config.agent_id");
     EXPECT_NE(std::string(shared.what()).find("would share the record files fields/a_b"), std::string::npos)
         << shared.what();
+}
+
+TEST(load_experiment_errors, numbers_out_of_range_name_their_path) {
+    const auto refused = [](const std::function<void(json&)>& edit, const std::string& path, const std::string& why) {
+        json doc = hello();
+        edit(doc);
+        const auto e = error_of(doc);
+        EXPECT_EQ(e.path(), path) << doc.dump();
+        EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    };
+    const auto agent = [](json& d) -> json& { return d["agents"][0]["params"]["config"]; };
+    refused([&](json& d) { agent(d)["delay"] = 1e-9; }, "agents[0].params.config.delay", "must be from 0.01 to");
+    refused([&](json& d) { agent(d)["delay"] = 1e9; }, "agents[0].params.config.delay", "(a day)");
+    refused([&](json& d) { agent(d)["delay"] = 1e15; }, "agents[0].params.config.delay", "out of range");
+    refused([](json& d) { d["run"]["duration"] = 1e308; }, "run.duration", "out of range");
+    refused([](json& d) { d["run"]["duration"] = 1e9; }, "run.duration", "at most 1e+08 seconds");
+    // Seeds that wrapped to one value: each is refused rather than silently equal to the others.
+    for (const double seed : {1e30, 3e19, 18446744073709551616.0}) {
+        refused([&](json& d) { d["run"]["seed"] = seed; }, "run.seed", "expected an integer from 0 to");
+    }
+    refused([](json& d) { d["run"]["threads"] = 5e9; }, "run.threads", "out of range");
+    refused([](json& d) { d["run"]["seed"] = -1; }, "run.seed", "expected a non-negative integer");
+    registry reg;
+    json fine = hello();
+    fine["run"]["seed"] = 18446744073709551615ULL;
+    agent(fine)["delay"] = 0.5;
+    EXPECT_EQ(load(fine, reg).run.seed, 18446744073709551615ULL);
 }
 
 json swarm(json position_rule, unsigned count = 6) {
