@@ -362,6 +362,10 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
     sim->add_option("--latency-ms", o->latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
     sim->add_option("--without-deck", o->without_deck, "drones (0, 1, ...) without a Lighthouse deck");
     sim->callback([o, &status] {
+        if (o->port + static_cast<int>(o->count) - 1 > 65535) {  // the last drone's port would not exist
+            throw CLI::ValidationError("--port",
+                                       fmt::format("{} drones from port {} end past port 65535", o->count, o->port));
+        }
         install_signal_handlers();
         status = crazyflie_sim_command(*o);
     });

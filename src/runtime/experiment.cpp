@@ -48,6 +48,8 @@ constexpr double max_delay_ms = 86'400'000;
 constexpr double max_duration_s = 1e8;
 constexpr std::size_t max_config_bytes = std::size_t{64} << 20U;
 constexpr int max_nesting = 64;
+constexpr unsigned max_threads = 1024;
+constexpr unsigned max_components = 200'000;  // in all: a million drones took all 23 GB of the machine
 
 /// The deepest nesting of `text`'s arrays and objects is at most `max_nesting`: nlohmann's parser and the
 /// values it makes recurse, and 100,000 levels overflowed the stack. Returns the byte where it is exceeded,
@@ -147,6 +149,8 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     }
     s.runs_root = r.optional<std::string>("runs_root", "runs");
     s.threads = r.optional<unsigned>("threads", 0);
+    r.check(s.threads <= max_threads, "threads",
+            fmt::format("must be at most {} (0: one per core), found {}", max_threads, s.threads));
     s.grace_s = r.positive("grace_s", 5.0);
     s.folder = r.optional<std::string>(
         "folder", (source.empty() ? std::filesystem::current_path() : std::filesystem::absolute(source).parent_path())
@@ -336,7 +340,9 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
     }
     spec.communicator = communicator_index(read_entry_communicator(params, defaults), reg, ex);
     e.count = entry.optional<unsigned>("count", 1);
-    entry.check(e.count >= 1, "count", "must be at least 1");
+    entry.check(e.count >= 1 && e.count <= max_components, "count",
+                fmt::format("must be from 1 to {} (the largest swarm maf is measured with is 100,000), found {}",
+                            max_components, e.count));
     entry.finish();
     const json& id = spec.config.value("agent_id", json());
     if (id.is_string() && e.count > 1 && id.get<std::string>().find("{i}") == std::string::npos) {
@@ -535,6 +541,10 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
         top.check(list->is_array(), section, "expected an array of components, found " + describe(*list));
         for (std::size_t i = 0; i < list->size(); ++i) {
             const entry_spec e = read_entry((*list)[i], what, index_path(section, i), defaults, reg, ex);
+            if (ex.components.size() + e.count > max_components) {
+                throw config_error(index_path(section, i) + ".count",
+                                   fmt::format("the experiment would have more than {} components", max_components));
+            }
             add_copies(e, reg, shared, agent_ids, ex);
         }
     }

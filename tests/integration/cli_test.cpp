@@ -182,6 +182,19 @@ TEST(cli, hostile_files_are_config_errors_not_crashes_or_hangs) {
     text.replace(text.find("12345"), 5, "1e309");
     std::ofstream(huge) << text;
     expect_refused(huge, "number overflow");  // was a raw parser error, exit 1
+    config = hello_config();
+    config["agents"][0]["count"] = 1000000;  // took all the machine's memory, then the OOM killer took it
+    config["agents"][0]["params"]["config"]["agent_id"] = "a{i}";
+    expect_refused(dir.write_json("million.json", config), "must be from 1 to 200000");
+    config["agents"][0]["count"] = 1e8;  // validate alone took 9 GB
+    expect_refused(dir.write_json("hundred_million.json", config), "must be from 1 to 200000");
+    const auto threads = run_maf({"run", (source_dir() / "experiments" / "hello_world.json").string(), "--threads",
+                                  "100000", "--clock", "virtual", "--duration", "1"});
+    EXPECT_EQ(threads.exit_code, 2) << threads.err;  // started 32,000 threads
+    EXPECT_NE(threads.err.find("run.threads: must be at most 1024"), std::string::npos) << threads.err;
+    const auto ports = run_maf({"crazyflie-sim", "--port", "65535", "--count", "2"});
+    EXPECT_EQ(ports.exit_code, 2);  // announced port 65536 and bound a random one
+    EXPECT_NE(ports.err.find("end past port 65535"), std::string::npos) << ports.err;
 }
 
 TEST(cli, an_experiment_loads_a_plugin_and_runs_its_classes) {
