@@ -433,7 +433,7 @@ json read_json_file(const std::filesystem::path& file) {
     if (!in) {
         throw config_error("", fmt::format("cannot read {}: {}", file.string(), std::strerror(errno)));
     }
-    // Read at most one byte past the limit: /dev/zero or a huge file is refused, not read forever.
+    // In chunks, up to the limit: /dev/zero or a huge file is refused, not read forever.
     std::string text;
     std::array<char, 1U << 16U> chunk{};
     while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0) {
