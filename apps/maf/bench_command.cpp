@@ -110,8 +110,9 @@ std::filesystem::path temp_dir() {
     return pattern;
 }
 
-/// Runs `config` in `dir`/run and returns its figures. Under the real-time clock, ticks are the periods
-/// that were due; the share skipped says how many of the components' periods were dropped.
+/// Runs `config` in `dir`/run and returns its figures: under the virtual clock ticks/s for its `ticks`; in
+/// real time (where `ticks` is unused) the steps, the share of the components' periods skipped, and the CPU
+/// time per step.
 json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
     run_overrides o;
     o.out = dir / "run";

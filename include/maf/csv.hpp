@@ -22,14 +22,18 @@ namespace maf {
     return out;
 }
 
-/// The file name an agent's records get: its id with every character but letters, digits, '.', '-' and '_'
-/// replaced by '_' (a CFDrone2D's id is a URI such as udp://127.0.0.1:19850).
+/// The characters a record's file name keeps: ASCII letters, digits, '.', '-' and '_'.
+[[nodiscard]] constexpr bool is_file_name_char(char c) noexcept {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '-' ||
+           c == '_';
+}
+
+/// The file name an agent's records get: its id with every character `is_file_name_char` refuses replaced by
+/// '_' (a CFDrone2D's id is a URI such as udp://127.0.0.1:19850).
 [[nodiscard]] inline std::string file_stem(std::string_view agent_id) {
     std::string out(agent_id);
     for (char& c : out) {
-        const bool safe = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                          c == '-' || c == '_';
-        if (!safe) {
+        if (!is_file_name_char(c)) {
             c = '_';
         }
     }

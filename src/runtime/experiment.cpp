@@ -357,10 +357,8 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
 /// whose record files would have the same name (`a/b` and `a_b`). `stems` maps file names to the ids so far.
 void check_agent_id(const std::string& path, const std::string& id, std::map<std::string, std::string>& stems) {
     constexpr std::size_t longest = 100;
-    const auto bad = std::find_if(id.begin(), id.end(), [](char c) {
-        const bool letter_or_digit = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9');
-        return !letter_or_digit && std::string_view("_-.:/").find(c) == std::string_view::npos;
-    });
+    const auto bad =
+        std::find_if(id.begin(), id.end(), [](char c) { return !is_file_name_char(c) && c != ':' && c != '/'; });
     if (id.empty() || id.size() > longest || bad != id.end() || id.front() == '.') {
         const std::string shown = json(id.substr(0, 40)).dump() + (id.size() > 40 ? "..." : "");
         throw config_error(path, fmt::format("agent id {} is not a valid id: use 1 to {} letters, digits and "

@@ -7,8 +7,8 @@
 #include <optional>
 #include <string>
 #include <vector>
-#include "maf/csv.hpp"
 
+#include "maf/csv.hpp"
 #include "maf/swarm/geometry.hpp"
 
 namespace maf::record {
