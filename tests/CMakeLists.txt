@@ -48,7 +48,7 @@ function(maf_test name labels)
 endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
-maf_test(sdk_tests unit sdk/config_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(sdk_tests unit sdk/config_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/lockstep_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime)
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
@@ -65,7 +65,7 @@ maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtin
 maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm PkgConfig::httplib)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
-maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp
+maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp integration/records_test.cpp
          integration/python_controller_test.cpp integration/sweep_test.cpp)
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp

@@ -37,6 +37,8 @@ int field_command(const std::filesystem::path& scenario, bool reference, const s
 
 /// `maf metrics RUN_DIR [--threshold M]`: figures of a recorded run as JSON on stdout.
 int metrics_command(const std::filesystem::path& run_dir, double threshold);
+/// Says on stderr when the run in `run_dir` failed or did not finish, so its records may end early; the reason.
+std::optional<std::string> warn_if_unfinished(const std::filesystem::path& run_dir);
 /// `maf compare RUN_A RUN_B`: the gap between two runs, as a table or JSON, and an overlay plot.
 int compare_command(const std::filesystem::path& a, const std::filesystem::path& b, double max_offset_s,
                     const std::vector<std::string>& pairs, const std::filesystem::path& plot, bool as_json);

@@ -8,11 +8,26 @@
 #include "commands.hpp"
 #include "record/compare.hpp"
 #include "record/metrics.hpp"
+#include "record/recording.hpp"
 
 namespace maf::cli {
 
+std::optional<std::string> warn_if_unfinished(const std::filesystem::path& run_dir) {
+    auto reason = record::unfinished_run(run_dir);
+    if (reason) {
+        fmt::print(stderr, "maf: warning: the run in {} is incomplete ({}): its records may end early\n",
+                   run_dir.string(), *reason);
+    }
+    return reason;
+}
+
 int metrics_command(const std::filesystem::path& run_dir, double threshold) {
-    std::cout << record::run_metrics(run_dir, threshold).dump(2) << '\n';
+    const auto unfinished = warn_if_unfinished(run_dir);
+    auto metrics = record::run_metrics(run_dir, threshold);
+    if (unfinished) {
+        metrics["incomplete"] = *unfinished;
+    }
+    std::cout << metrics.dump(2) << '\n';
     return 0;
 }
 

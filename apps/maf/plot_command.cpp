@@ -8,6 +8,7 @@
 namespace maf::cli {
 
 int plot_command(const std::filesystem::path& run_dir, const std::filesystem::path& out) {
+    static_cast<void>(warn_if_unfinished(run_dir));
     const auto figures = record::plot_run(record::read_recording(run_dir), out.empty() ? run_dir : out);
     std::cout << figures.dump(2) << '\n';
     return 0;

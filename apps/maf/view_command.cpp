@@ -59,6 +59,7 @@ std::string replay_json(const record::recording& r) {
 }  // namespace
 
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
+    static_cast<void>(warn_if_unfinished(run_dir));
     const record::recording rec = record::read_recording(run_dir);
     std::string replay = replay_json(rec);
     viewer::routes r;

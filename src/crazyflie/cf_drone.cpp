@@ -274,22 +274,45 @@ void cf_drone::shutdown(context& ctx) {
 
 // ---- VirtualCrazyflies ------------------------------------------------------------------------------------
 
-sim_recorder::sim_recorder(const std::filesystem::path& file) : out_(file), flushed_(std::chrono::steady_clock::now()) {
-    if (!out_) {
-        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
+sim_recorder::sim_recorder(const std::filesystem::path& file)
+    : out_(file), rows_("time_s,uri,x,y,z,yaw,flying,locked\n"), written_(std::chrono::steady_clock::now()) {}
+
+sim_recorder::~sim_recorder() {
+    const std::lock_guard lock(mutex_);
+    write();
+    if (error_) {
+        fmt::print(stderr, "maf: {}\n", *error_);  // nobody is left to stop: say it
     }
-    out_ << "time_s,uri,x,y,z,yaw,flying,locked\n";
 }
 
 void sim_recorder::operator()(const std::string& uri, double t, const true_state& s) {
     const std::lock_guard lock(mutex_);
-    out_ << fmt::format("{:.3f},{},{:.4f},{:.4f},{:.4f},{:.2f},{},{}\n", t, uri, s.x, s.y, s.z, s.yaw_deg,
-                        s.flying ? 1 : 0, s.locked ? 1 : 0);
-    const auto now = std::chrono::steady_clock::now();
-    if (now - flushed_ >= 1s) {  // a killed run loses at most the last second
-        out_.flush();
-        flushed_ = now;
+    if (error_) {
+        return;
     }
+    rows_ += fmt::format("{:.3f},{},{:.4f},{:.4f},{:.4f},{:.2f},{},{}\n", t, uri, s.x, s.y, s.z, s.yaw_deg,
+                         s.flying ? 1 : 0, s.locked ? 1 : 0);
+    if (const auto now = std::chrono::steady_clock::now(); now - written_ >= 1s) {  // a killed run loses 1 s
+        write();
+        written_ = now;
+    }
+}
+
+std::optional<std::string> sim_recorder::error() const {
+    const std::lock_guard lock(mutex_);
+    return error_;
+}
+
+void sim_recorder::write() {
+    if (error_) {
+        return;
+    }
+    try {
+        out_.append(rows_);
+    } catch (const record_error& e) {
+        error_ = e.what();
+    }
+    rows_.clear();
 }
 
 virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config.optional<int>("port", 19850)) {
@@ -337,13 +360,16 @@ std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
 }
 
 void virtual_crazyflies::init(context& ctx) {
-    drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(),
-                                       std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv"));
+    recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
+    drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(), recorder_);
     ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
                    port_ + static_cast<int>(starts_.size()) - 1);
 }
 
 void virtual_crazyflies::step(context& ctx, const tick& t) {
+    if (auto error = recorder_->error()) {
+        throw record_error(std::move(*error));
+    }
     for (auto& d : drops_) {
         if (!d.done && t.seconds() >= d.at_s && d.drone < drones_.size()) {
             drones_[d.drone]->drop_link();

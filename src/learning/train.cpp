@@ -4,7 +4,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <random>
 
 #include <fmt/chrono.h>
@@ -12,6 +11,7 @@
 
 #include "learning/dqn_controller.hpp"
 #include "maf/config.hpp"
+#include "maf/record_file.hpp"
 #include "network.hpp"
 #include "q_batch.hpp"
 #include "record/metrics.hpp"
@@ -39,16 +39,11 @@ std::string hms(double s) {
 /// A CSV file written row by row and flushed, so that a stopped training keeps what it did.
 class csv_log {
 public:
-    csv_log(const std::filesystem::path& file, const std::string& header) : out_(file) {
-        if (!out_) {
-            throw std::runtime_error(fmt::format("cannot write {}", file.string()));
-        }
-        out_ << header << '\n' << std::flush;
-    }
-    void row(const std::string& line) { out_ << line << '\n' << std::flush; }
+    csv_log(const std::filesystem::path& file, const std::string& header) : out_(file) { row(header); }
+    void row(const std::string& line) { out_.append(line + '\n'); }
 
 private:
-    std::ofstream out_;
+    record_file out_;
 };
 
 /// Uniform experience replay of fixed capacity.
@@ -733,7 +728,7 @@ json train(const std::filesystem::path& training_file, const train_options& opti
     summary["input"] = c.input.describe();
     summary["seed"] = c.seed;
     summary["threads"] = o.threads;
-    std::ofstream(o.out / "summary.json") << summary.dump(2) << '\n';
+    write_record(o.out / "summary.json", summary.dump(2) + '\n');
     return summary;
 }
 
@@ -770,7 +765,7 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
         }
         const experiment ex = load_experiment(prepared, experiment_file, {}, reg);
         std::filesystem::create_directories(dir);
-        std::ofstream(dir / "config.json") << ex.document.dump(2) << '\n';
+        write_record(dir / "config.json", ex.document.dump(2) + '\n');
         lockstep_run run(ex, reg, {dir, nullptr, nullptr, {}});
         std::vector<std::string> ids;
         for (const auto& c : ex.components) {

@@ -13,12 +13,9 @@ namespace maf::record {
 
 namespace {
 
-std::ofstream open_csv(const std::filesystem::path& file, std::string_view header) {
-    std::ofstream out(file);
-    if (!out) {
-        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
-    }
-    out << header << '\n';
+record_file open_csv(const std::filesystem::path& file, std::string_view header) {
+    record_file out(file);
+    out.append(fmt::format("{}\n", header));
     return out;
 }
 
@@ -29,8 +26,8 @@ position_logger::position_logger(component_args& args) {
 }
 
 void position_logger::init(context& ctx) {
-    positions_ = open_csv(ctx.run_dir() / "positions.csv", "time_s,agent_id,x,y,z,action");
-    points_ = open_csv(ctx.run_dir() / "points_of_interest.csv", "time_s,index,x,y");
+    positions_.emplace(open_csv(ctx.run_dir() / "positions.csv", "time_s,agent_id,x,y,z,action"));
+    points_.emplace(open_csv(ctx.run_dir() / "points_of_interest.csv", "time_s,index,x,y"));
 }
 
 void position_logger::step(context& ctx, const tick& t) {
@@ -40,7 +37,7 @@ void position_logger::step(context& ctx, const tick& t) {
         rows +=
             fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f},{}\n", t.seconds(), csv_field(e.id), s.x, s.y, s.z, s.action);
     }
-    positions_ << rows << std::flush;
+    positions_->append(rows);
     rows.clear();
     std::size_t index = 0;
     for (const auto& w : ctx.comm().read_all<swarm::world_state>(swarm::world_channel)) {
@@ -48,7 +45,7 @@ void position_logger::step(context& ctx, const tick& t) {
             rows += fmt::format("{:.3f},{},{:.6f},{:.6f}\n", t.seconds(), index++, p.x, p.y);
         }
     }
-    points_ << rows << std::flush;
+    points_->append(rows);
 }
 
 field_state_logger::field_state_logger(component_args& args)
@@ -59,7 +56,7 @@ field_state_logger::field_state_logger(component_args& args)
 void field_state_logger::init(context& ctx) {
     const auto dir = ctx.run_dir() / "fields";
     std::filesystem::create_directories(dir);
-    index_ = open_csv(dir / (file_stem(agent_id_) + ".csv"), "frame,time_s,action");
+    index_.emplace(open_csv(dir / (file_stem(agent_id_) + ".csv"), "frame,time_s,action"));
 }
 
 void field_state_logger::step(context& ctx, const tick& t) {
@@ -72,9 +69,14 @@ void field_state_logger::step(context& ctx, const tick& t) {
         frames_ = std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (file_stem(agent_id_) + ".npy"),
                                                std::vector<std::size_t>{n, n});
     }
-    index_ << fmt::format("{},{:.3f},{}\n", frames_->frames(), t.seconds(), s->action);
+    const auto frame = frames_->frames();
     frames_->append(s->field);
-    index_.flush();
+    try {
+        index_->append(fmt::format("{},{:.3f},{}\n", frame, t.seconds(), s->action));
+    } catch (const record_error&) {
+        frames_->truncate(frame);  // the .npy and its index keep the same frames
+        throw;
+    }
 }
 
 void field_state_logger::shutdown(context& ctx) {

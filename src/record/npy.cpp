@@ -12,19 +12,15 @@ constexpr std::size_t header_size = 128;  // room for any frame count; a multipl
 }
 
 npy_writer::npy_writer(const std::filesystem::path& file, std::vector<std::size_t> frame_shape)
-    : shape_(std::move(frame_shape)), frame_size_(1) {
+    : out_(file), shape_(std::move(frame_shape)), frame_size_(1) {
     static_assert(std::endian::native == std::endian::little, "the header says little-endian floats");
     for (const auto d : shape_) {
         frame_size_ *= d;
     }
-    out_.open(file, std::ios::binary | std::ios::in | std::ios::out | std::ios::trunc);
-    if (!out_) {
-        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
-    }
-    write_header();
+    out_.append(header());
 }
 
-void npy_writer::write_header() {
+std::string npy_writer::header() const {
     std::string shape = fmt::format("{}", frames_);
     for (const auto d : shape_) {
         shape += fmt::format(", {}", d);
@@ -40,19 +36,22 @@ void npy_writer::write_header() {
     header.push_back(static_cast<char>(len & 0xFFU));
     header.push_back(static_cast<char>(len >> 8U));
     header += dict;
-    out_.seekp(0);
-    out_.write(header.data(), static_cast<std::streamsize>(header.size()));
+    return header;
 }
 
 void npy_writer::append(std::span<const float> frame) {
     if (frame.size() != frame_size_) {
         throw std::invalid_argument(fmt::format("a frame has {} values, expected {}", frame.size(), frame_size_));
     }
-    out_.seekp(static_cast<std::streamoff>(header_size + frames_ * frame_size_ * sizeof(float)));
-    out_.write(reinterpret_cast<const char*>(frame.data()), static_cast<std::streamsize>(frame.size_bytes()));
+    out_.append({reinterpret_cast<const char*>(frame.data()), frame.size_bytes()});
     ++frames_;
-    write_header();  // after the data: a reader never sees a count of frames that are not there
-    out_.flush();
+    out_.overwrite(0, header());  // after the data: a reader never sees a count of frames that are not there
+}
+
+void npy_writer::truncate(std::uint64_t frames) {
+    frames_ = frames;
+    out_.overwrite(0, header());
+    out_.truncate(header_size + frames * frame_size_ * sizeof(float));
 }
 
 }  // namespace maf

@@ -151,6 +151,24 @@ recording read_recording(const std::filesystem::path& dir) {
     return r;
 }
 
+std::optional<std::string> unfinished_run(const std::filesystem::path& dir) {
+    std::ifstream in(dir / "summary.json");
+    if (!in) {
+        return "it has no summary.json: it may not have finished";
+    }
+    const json summary = json::parse(in, nullptr, false);
+    if (!summary.is_object()) {
+        return "its summary.json is not JSON";
+    }
+    if (!summary.value("finished", true)) {  // older summaries have no "finished": they were written at the end
+        return summary.value("reason", std::string("it has not finished"));
+    }
+    if (summary.value("failed", false)) {
+        return fmt::format("it failed: {}", summary.value("reason", std::string("no reason given")));
+    }
+    return std::nullopt;
+}
+
 std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
     std::ifstream in(file, std::ios::binary);
     char preamble[10];

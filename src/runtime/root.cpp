@@ -2,7 +2,6 @@
 // the supervised Process workers, the stop and the summary.
 
 #include <ctime>
-#include <fstream>
 #include <map>
 #include <random>
 
@@ -10,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "maf/record_file.hpp"
 #include "runtime/cohort.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
@@ -36,8 +36,10 @@ public:
           reg_(reg),
           options_(options),
           dir_(make_run_dir(ex.run)),
-          virtual_clock_(ex.run.clock == clock_kind::virtual_time) {
+          virtual_clock_(ex.run.clock == clock_kind::virtual_time),
+          summary_(dir_ / "summary.json") {
         write_config();
+        reserve_summary();
         log_ = make_logger("maf", dir_ / "maf.log", options.log_level);
         std::random_device entropy;
         run_id_ = fmt::format("{}-{:08x}{:08x}", ex.run.name, entropy(), entropy());
@@ -69,7 +71,9 @@ public:
         stop_components();
         // Children stop on the communicator's signal; after the grace period the rest are killed.
         children.stop(std::chrono::duration<double>(ex_.run.grace_s));
-        write_summary(collect_stats(), start, process_cpu_s() - cpu_start);
+        if (!write_summary(collect_stats(), start, process_cpu_s() - cpu_start)) {
+            return exit_failure;
+        }
         if (control_.failed()) {
             log_->error("run failed: {}; records so far are in {}", control_.reason(), dir_.string());
             return exit_failure;
@@ -83,7 +87,18 @@ private:
     void write_config() const {
         json resolved = ex_.document;
         resolved["run"].erase("out");
-        std::ofstream(dir_ / "config.json") << resolved.dump(2) << '\n';
+        write_record(dir_ / "config.json", resolved.dump(2) + '\n');
+    }
+
+    /// Until the run ends, summary.json says it has not finished (a killed run keeps saying so), and the disk
+    /// space the final summary needs is set aside, so that a disk the records fill can still take it.
+    void reserve_summary() {
+        const json unfinished{{"experiment", ex_.run.name},
+                              {"finished", false},
+                              {"reason", "the run has not finished: it is running, or it was killed"}};
+        summary_.append(unfinished.dump(2) + '\n');
+        constexpr std::uint64_t per_component = 256;  // a component's statistics take about 150 bytes
+        summary_.reserve(4096 + per_component * ex_.components.size());
     }
 
     bool open_communicators() {
@@ -242,15 +257,24 @@ private:
         return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
     }
 
-    void write_summary(const std::vector<component_stats>& stats, clock_type::time_point start, double cpu_s) const {
+    /// False when the summary could not be written (said in the log).
+    [[nodiscard]] bool write_summary(const std::vector<component_stats>& stats, clock_type::time_point start,
+                                     double cpu_s) {
         const json summary{{"experiment", ex_.run.name},
+                           {"finished", true},
                            {"reason", control_.reason()},
                            {"failed", control_.failed()},
                            {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
                            {"cpu_s", cpu_s},
                            {"components", stats}};
-        std::ofstream(dir_ / "summary.json") << summary.dump(2) << '\n';
         log_stats(*log_, stats);
+        try {
+            summary_.replace(summary.dump(2) + '\n');
+        } catch (const record_error& e) {
+            log_->error("{}; it still says the run has not finished", e.what());
+            return false;
+        }
+        return true;
     }
 
     const experiment& ex_;
@@ -258,6 +282,7 @@ private:
     const run_options& options_;
     std::filesystem::path dir_;
     bool virtual_clock_;
+    record_file summary_;
     std::shared_ptr<spdlog::logger> log_;
     std::string run_id_;
     run_control control_;

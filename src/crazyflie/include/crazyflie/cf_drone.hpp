@@ -5,9 +5,9 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
-#include <fstream>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -16,6 +16,7 @@
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "maf/component.hpp"
+#include "maf/record_file.hpp"
 #include "maf/registry.hpp"
 #include "maf/swarm/controller.hpp"
 #include "swarm/senses.hpp"
@@ -84,16 +85,24 @@ private:
     std::shared_ptr<radio_pool> radios_;
 };
 
-/// The CSV recorder of virtual Crazyflies (`time_s,uri,x,y,z,yaw,flying,locked`), flushed every second.
+/// The CSV recorder of virtual Crazyflies (`time_s,uri,x,y,z,yaw,flying,locked`), written every second.
+/// A write that fails ends the recording; `error` says why, for the component to stop the run.
 class sim_recorder {
 public:
     explicit sim_recorder(const std::filesystem::path& file);
+    sim_recorder(const sim_recorder&) = delete;
+    sim_recorder& operator=(const sim_recorder&) = delete;
+    ~sim_recorder();
     void operator()(const std::string& uri, double t, const true_state& s);
+    [[nodiscard]] std::optional<std::string> error() const;
 
 private:
-    std::mutex mutex_;
-    std::ofstream out_;
-    std::chrono::steady_clock::time_point flushed_;
+    void write();  // under mutex_
+    mutable std::mutex mutex_;
+    record_file out_;
+    std::string rows_;
+    std::optional<std::string> error_;
+    std::chrono::steady_clock::time_point written_;
 };
 
 /// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, all recorded by
@@ -124,6 +133,7 @@ private:
     faults faults_;
     std::vector<std::size_t> without_deck_;
     std::vector<drop> drops_;
+    std::shared_ptr<sim_recorder> recorder_;
     std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
 };
 

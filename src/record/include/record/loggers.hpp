@@ -1,11 +1,12 @@
 #pragma once
 // Log handlers of the swarm experiments: positions and one agent's fields, for pandas and numpy.
 
-#include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "maf/component.hpp"
+#include "maf/record_file.hpp"
 #include "maf/registry.hpp"
 #include "record/npy.hpp"
 
@@ -21,8 +22,8 @@ public:
     void step(context& ctx, const tick& t) override;
 
 private:
-    std::ofstream positions_;
-    std::ofstream points_;
+    std::optional<record_file> positions_;
+    std::optional<record_file> points_;
 };
 
 /// fields/<agent_id>.npy (frames x size x size, float32) and fields/<agent_id>.csv (frame,time_s,action)
@@ -38,7 +39,7 @@ public:
 private:
     std::string agent_id_;
     std::unique_ptr<npy_writer> frames_;
-    std::ofstream index_;
+    std::optional<record_file> index_;
 };
 
 void register_classes(registry& r);

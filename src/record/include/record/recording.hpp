@@ -49,6 +49,10 @@ using maf::file_stem;  // maf/csv.hpp: the loader checks that no two agents shar
 /// there). Throws std::runtime_error naming the file and what is wrong with it.
 [[nodiscard]] recording read_recording(const std::filesystem::path& dir);
 
+/// Why the records of `dir` may end early, from its summary.json: the run failed, or it has not finished (it
+/// runs, or was killed), or there is no summary; nullopt for a run that finished as planned.
+[[nodiscard]] std::optional<std::string> unfinished_run(const std::filesystem::path& dir);
+
 /// Frame `k` of a float32 .npy of shape (frames, n, n), as written by FieldStateLogger.
 [[nodiscard]] std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n);
 
