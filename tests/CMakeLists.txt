@@ -59,7 +59,7 @@ maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm
 maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
 # The batch of DQN drones is private to the library; its test reads the header where it lives.
 target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/learning)
-maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/sweep_test.cpp
+maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/plot_test.cpp record/sweep_test.cpp
          record/compare_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
 maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm PkgConfig::httplib)
@@ -71,6 +71,8 @@ maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp 
                                                integration/failure_test.cpp integration/viewer_test.cpp
          LIBS PkgConfig::httplib)
 maf_test(learning_integration_tests integration learning/training_test.cpp LIBS maf::learning)
+# The readers of records on a run too big to hold in memory (not under the sanitizers, which keep what is freed).
+maf_test(big_run_tests scale integration/big_run_test.cpp)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
 maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)

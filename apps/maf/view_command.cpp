@@ -14,46 +14,54 @@ namespace {
 using nlohmann::json;
 
 /// The whole recording in the viewer's encoding: every frame's positions aligned with `ids` (an agent
-/// missing from a frame keeps its last position).
+/// missing from a frame keeps its last position). The records are read a frame at a time: memory holds the
+/// replay and one frame.
 std::string replay_json(const record::recording& r) {
     std::vector<swarm::vec2> last(r.ids.size());
-    std::vector<std::string> last_action(r.ids.size(), "STOP");
+    std::vector<char> last_action(r.ids.size(), viewer::action_digit("STOP"));
     std::vector<bool> seen(r.ids.size(), false);
-    for (const auto& f : r.frames) {  // before its first sample an agent shows where it first appears
-        for (const auto& s : f.samples) {
+    record::for_each_frame(r, [&](const record::frame& f) {  // before its first sample an agent shows where
+        for (const auto& s : f.samples) {                    // it first appears
             if (!seen[s.agent]) {
                 seen[s.agent] = true;
                 last[s.agent] = s.position;
             }
         }
-    }
-    json frames = json::array();
-    for (const auto& f : r.frames) {
+    });
+    // Each frame is written out as it is read, so the memory of the replay is its text.
+    std::string frames = "[";
+    record::for_each_frame(r, [&](const record::frame& f) {
         for (const auto& s : f.samples) {
             last[s.agent] = s.position;
-            last_action[s.agent] = s.action;
+            last_action[s.agent] = viewer::action_digit(s.action);
         }
-        std::string codes;
-        for (const auto& a : last_action) {
-            codes += viewer::action_digit(a);
-        }
-        frames.push_back({{"t", f.t}, {"xy", viewer::millimetres(last)}, {"a", codes}});
+        frames += json{{"t", f.t},
+                       {"xy", viewer::millimetres(last)},
+                       {"a", std::string(last_action.begin(), last_action.end())}}
+                      .dump();
+        frames += ',';
+    });
+    if (frames.size() > 1) {
+        frames.pop_back();
     }
+    frames += ']';
     json points = json::array();
-    for (const auto& [t, p] : r.points) {
-        points.push_back({{"t", t}, {"xy", viewer::millimetres(p)}});
+    record::points_reader poi(r);
+    while (auto p = poi.next()) {
+        points.push_back({{"t", p->first}, {"xy", viewer::millimetres(p->second)}});
     }
     json fields = json::object();
     for (const auto& [agent, f] : r.fields) {
         fields[agent] = f.times;
     }
-    return json{{"experiment", r.experiment},
-                {"ids", r.ids},
-                {"limits", r.limits ? viewer::limits_json(*r.limits) : json(nullptr)},
-                {"frames", frames},
-                {"poi", points},
-                {"fields", fields}}
-        .dump();
+    std::string replay = json{
+        {"experiment", r.experiment},
+        {"ids", r.ids},
+        {"limits", r.limits ? viewer::limits_json(*r.limits) : json(nullptr)},
+        {"poi", points},
+        {"fields", fields}}.dump();
+    replay.pop_back();  // the closing brace: the frames go in last
+    return replay + ",\"frames\":" + frames + "}";
 }
 
 }  // namespace
@@ -87,7 +95,7 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
     if (!viewer::is_loopback(host)) {
         fmt::print(stderr, "maf view: listening on {}: anyone who can reach this machine can watch\n", host);
     }
-    fmt::print("replaying {} ({} frames of {} agents): open {}\n", run_dir.string(), rec.frames.size(), rec.ids.size(),
+    fmt::print("replaying {} ({} frames of {} agents): open {}\n", run_dir.string(), rec.frame_count, rec.ids.size(),
                s.url());
     std::fflush(stdout);
     wait_for_stop_signal();

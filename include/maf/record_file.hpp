@@ -33,7 +33,8 @@ public:
     void overwrite(std::uint64_t offset, std::string_view bytes);
     /// Keeps the first `size` bytes.
     void truncate(std::uint64_t size);
-    /// Makes sure `bytes` more can be written later whatever else fills the disk (fallocate, the file's size unchanged).
+    /// Makes sure `bytes` more can be written later whatever else fills the disk (fallocate, the file's size
+    /// unchanged).
     void reserve(std::uint64_t bytes);
     /// Makes `bytes` the whole file, or leaves the file as it was when there is no room for them.
     void replace(std::string_view bytes);

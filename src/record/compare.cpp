@@ -84,13 +84,13 @@ double median_interval(const tracks& a) {
 
 tracks tracks_of(const recording& r) {
     tracks out;
-    for (const auto& f : r.frames) {
+    for_each_frame(r, [&](const frame& f) {
         for (const auto& s : f.samples) {
             auto& tr = out[r.ids[s.agent]];
             tr.t.push_back(f.t);
             tr.p.push_back(s.position);
         }
-    }
+    });
     return out;
 }
 

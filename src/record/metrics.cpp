@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <limits>
-#include <map>
 #include <optional>
 #include <stdexcept>
 
@@ -66,31 +65,38 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
         std::size_t outside = 0;
         std::optional<swarm::vec2> last;
     };
-    std::map<std::string, agent_figures> agents;
+    std::vector<agent_figures> agents(rec.ids.size());  // by index into rec.ids
     double min_distance = std::numeric_limits<double>::infinity();
     double min_time = 0;
     std::pair<std::string, std::string> min_pair;
     std::size_t encounters = 0;
     std::size_t outside_total = 0;
-    std::size_t poi_index = 0;
-    std::optional<std::size_t> indexed;  // the points of interest the grid holds
+    std::size_t steps = 0;
+    std::optional<double> first_t;
+    double last_t = 0;
+    // The points of interest in force at a frame's time: the latest at or before it.
+    points_reader poi_file(rec);
+    auto upcoming = poi_file.next();
+    std::optional<std::vector<swarm::vec2>> poi;
     std::optional<swarm::spatial_grid> poi_grid;
     std::vector<swarm::vec2> positions;
-    for (const auto& [t, samples] : rec.frames) {
-        while (poi_index + 1 < rec.points.size() && rec.points[poi_index + 1].first <= t) {
-            ++poi_index;
-        }
-        const std::vector<swarm::vec2>* poi =
-            poi_index < rec.points.size() && rec.points[poi_index].first <= t ? &rec.points[poi_index].second : nullptr;
-        if (poi != nullptr && indexed != poi_index) {
+    for_each_frame(rec, [&](const frame& f) {
+        const auto& [t, samples] = f;
+        ++steps;
+        first_t = first_t.value_or(t);
+        last_t = t;
+        if (upcoming && upcoming->first <= t) {
+            while (upcoming && upcoming->first <= t) {
+                poi = std::move(upcoming->second);
+                upcoming = poi_file.next();
+            }
             poi_grid.emplace(*poi, 0.5);
-            indexed = poi_index;
         }
         positions.clear();
         for (const auto& sample : samples) {
             const auto& s = sample.position;
             positions.push_back(s);
-            auto& a = agents[rec.ids[sample.agent]];
+            auto& a = agents[sample.agent];
             if (a.last) {
                 a.path += std::hypot(s.x - a.last->x, s.y - a.last->y);
             }
@@ -99,7 +105,7 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
                 ++a.outside;
                 ++outside_total;
             }
-            if (poi != nullptr && !poi->empty()) {
+            if (poi && !poi->empty()) {
                 const auto& p = (*poi)[static_cast<std::size_t>(poi_grid->nearest(s))];
                 a.poi_distance_sum += std::hypot(s.x - p.x, s.y - p.y);
                 ++a.poi_samples;
@@ -112,18 +118,20 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
             min_time = t;
             min_pair = {rec.ids[samples[pairs.first].agent], rec.ids[samples[pairs.second].agent]};
         }
-    }
+    });
     json per_agent = json::object();
-    for (const auto& [id, a] : agents) {
-        per_agent[id] = {{"path_length_m", a.path},
-                         {"mean_distance_to_nearest_poi_m",
-                          a.poi_samples > 0 ? json(a.poi_distance_sum / static_cast<double>(a.poi_samples)) : json()},
-                         {"steps_outside_limits", a.outside}};
+    for (std::size_t i = 0; i < agents.size(); ++i) {
+        const auto& a = agents[i];
+        per_agent[rec.ids[i]] = {
+            {"path_length_m", a.path},
+            {"mean_distance_to_nearest_poi_m",
+             a.poi_samples > 0 ? json(a.poi_distance_sum / static_cast<double>(a.poi_samples)) : json()},
+            {"steps_outside_limits", a.outside}};
     }
     json out{{"run", run_dir.string()},
              {"agents", agents.size()},
-             {"steps", rec.frames.size()},
-             {"duration_s", rec.frames.empty() ? 0.0 : rec.frames.back().t - rec.frames.front().t},
+             {"steps", steps},
+             {"duration_s", first_t ? last_t - *first_t : 0.0},
              {"close_encounters", {{"threshold_m", close_threshold_m}, {"count", encounters}}},
              {"steps_outside_limits", limits ? json(outside_total) : json()},
              {"per_agent", per_agent}};

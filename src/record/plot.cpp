@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -45,9 +46,30 @@ void text(cairo_t* c, double x, double y, const std::string& s, double align_x, 
     cairo_show_text(c, s.c_str());
 }
 
-void draw_trajectories(cairo_t* c, const recording& r) {
-    cairo_set_source_rgb(c, 1, 1, 1);
-    cairo_paint(c);
+/// What the figure of trajectories shows, gathered in two passes over the records (the extent, then the
+/// paths). What is drawn is kept, not what is read: a point of interest per pixel it covers, and of each path
+/// the points a pixel or more apart on the page, so memory follows the picture, not the run.
+struct trajectory_figure {
+    swarm::limits b;  ///< the extent in metres
+    double scale = 1;
+    double ox = 0;
+    double oy = 0;
+    [[nodiscard]] double sx(double x) const { return ox + (x - b.x_min) * scale; }
+    [[nodiscard]] double sy(double y) const { return oy - (y - b.y_min) * scale; }
+    [[nodiscard]] std::pair<long, long> pixel(const swarm::vec2& p) const {
+        return {std::lround(sx(p.x)), std::lround(sy(p.y))};
+    }
+    std::set<std::pair<long, long>> poi;          ///< page pixels
+    std::vector<std::vector<swarm::vec2>> paths;  ///< by agent, in metres
+};
+
+constexpr double left = 90;
+constexpr double top = 60;
+constexpr double right = 240;  // the legend
+constexpr double bottom = 80;
+
+trajectory_figure gather_trajectories(const recording& r) {
+    trajectory_figure fig;
     // The extent: the walls when known, else what was visited, with a margin.
     constexpr double inf = std::numeric_limits<double>::infinity();
     swarm::limits b{inf, -inf, inf, -inf};
@@ -58,28 +80,50 @@ void draw_trajectories(cairo_t* c, const recording& r) {
         grow({r.limits->x_min, r.limits->y_min});
         grow({r.limits->x_max, r.limits->y_max});
     }
-    for (const auto& f : r.frames) {
+    for_each_frame(r, [&](const frame& f) {
         for (const auto& s : f.samples) {
             grow(s.position);
         }
-    }
-    if (!std::isfinite(b.x_min)) {
-        b = {-1, 1, -1, 1};
+    });
+    if (!std::isfinite(b.x_max - b.x_min) || !std::isfinite(b.y_max - b.y_min)) {
+        b = {-1, 1, -1, 1};  // nothing visited, or an extent beyond doubles: the readers refuse what is not finite
     }
     const double pad = 0.05 * std::max(b.x_max - b.x_min, b.y_max - b.y_min) + 1e-3;
-    b = {b.x_min - pad, b.x_max + pad, b.y_min - pad, b.y_max + pad};
-
-    const double left = 90;
-    const double top = 60;
-    const double right = 240;  // the legend
-    const double bottom = 80;
+    fig.b = {b.x_min - pad, b.x_max + pad, b.y_min - pad, b.y_max + pad};
+    b = fig.b;
     const double w = width - left - right;
     const double h = height - top - bottom;
-    const double scale = std::min(w / (b.x_max - b.x_min), h / (b.y_max - b.y_min));  // equal aspect
-    const double ox = left + (w - scale * (b.x_max - b.x_min)) / 2;
-    const double oy = top + (h + scale * (b.y_max - b.y_min)) / 2;
-    const auto sx = [&](double x) { return ox + (x - b.x_min) * scale; };
-    const auto sy = [&](double y) { return oy - (y - b.y_min) * scale; };
+    fig.scale = std::min(w / (b.x_max - b.x_min), h / (b.y_max - b.y_min));  // equal aspect
+    fig.ox = left + (w - fig.scale * (b.x_max - b.x_min)) / 2;
+    fig.oy = top + (h + fig.scale * (b.y_max - b.y_min)) / 2;
+
+    points_reader poi(r);
+    while (auto points = poi.next()) {
+        for (const auto& p : points->second) {
+            fig.poi.insert(fig.pixel(p));
+        }
+    }
+    fig.paths.resize(r.ids.size());
+    for_each_frame(r, [&](const frame& f) {
+        for (const auto& s : f.samples) {
+            auto& path = fig.paths[s.agent];
+            if (path.size() < 2 || fig.pixel(path.back()) != fig.pixel(s.position)) {
+                path.push_back(s.position);
+            } else {
+                path.back() = s.position;  // the end stays where the agent ended
+            }
+        }
+    });
+    return fig;
+}
+
+void draw_trajectories(cairo_t* c, const recording& r, const trajectory_figure& fig) {
+    cairo_set_source_rgb(c, 1, 1, 1);
+    cairo_paint(c);
+    const auto& b = fig.b;
+    const double scale = fig.scale;
+    const auto sx = [&](double x) { return fig.sx(x); };
+    const auto sy = [&](double y) { return fig.sy(y); };
 
     cairo_select_font_face(c, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
     cairo_set_font_size(c, 15);
@@ -124,20 +168,13 @@ void draw_trajectories(cairo_t* c, const recording& r) {
         cairo_stroke(c);
     }
     cairo_set_source_rgba(c, 1.0, 0.6, 0.0, 0.12);  // points of interest, faint, wherever they were
-    for (const auto& [t, points] : r.points) {
-        for (const auto& p : points) {
-            cairo_new_path(c);
-            cairo_arc(c, sx(p.x), sy(p.y), 3, 0, 2 * M_PI);
-            cairo_fill(c);
-        }
+    for (const auto& [x, y] : fig.poi) {
+        cairo_new_path(c);
+        cairo_arc(c, static_cast<double>(x), static_cast<double>(y), 3, 0, 2 * M_PI);
+        cairo_fill(c);
     }
 
-    std::vector<std::vector<swarm::vec2>> paths(r.ids.size());
-    for (const auto& f : r.frames) {
-        for (const auto& s : f.samples) {
-            paths[s.agent].push_back(s.position);
-        }
-    }
+    const auto& paths = fig.paths;
     const double line = r.ids.size() > 50 ? 1.0 : 2.2;
     for (std::size_t i = 0; i < paths.size(); ++i) {
         if (paths[i].empty()) {
@@ -369,42 +406,52 @@ void write_line_charts(const std::filesystem::path& file, const std::string& tit
     check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
 }
 
-void write_trajectories(const recording& r, const std::filesystem::path& file) {
+void write_trajectories_png(const recording& r, const trajectory_figure& fig, const std::filesystem::path& file) {
     const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
     const context_ptr c(cairo_create(surface.get()), cairo_destroy);
-    draw_trajectories(c.get(), r);
+    draw_trajectories(c.get(), r, fig);
     check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+}
+
+void write_trajectories(const recording& r, const std::filesystem::path& file) {
+    write_trajectories_png(r, gather_trajectories(r), file);
 }
 
 json plot_run(const recording& r, const std::filesystem::path& out) {
     std::filesystem::create_directories(out);
     json files = json::array();
-    write_trajectories(r, out / "trajectories.png");
+    const trajectory_figure fig = gather_trajectories(r);
+    write_trajectories_png(r, fig, out / "trajectories.png");
     files.push_back((out / "trajectories.png").string());
     {
         const auto svg = out / "trajectories.svg";
         const surface_ptr surface(cairo_svg_surface_create(svg.c_str(), width, height), cairo_surface_destroy);
         {
             const context_ptr c(cairo_create(surface.get()), cairo_destroy);
-            draw_trajectories(c.get(), r);
+            draw_trajectories(c.get(), r, fig);
         }
         cairo_surface_finish(surface.get());
         check(cairo_surface_status(surface.get()), svg);
         files.push_back(svg.string());
     }
+    json skipped = json::array();
     for (const auto& [agent, f] : r.fields) {
         if (f.times.empty()) {
             continue;
         }
-        const auto sheet = out / fmt::format("fields_{}.png", agent);
-        write_field_sheet(f, agent, sheet);
-        files.push_back(sheet.string());
+        const auto sheet = out / fmt::format("fields_{}.png", file_stem(agent));
+        try {
+            write_field_sheet(f, agent, sheet);
+            files.push_back(sheet.string());
+        } catch (const std::runtime_error& e) {  // one bad .npy costs its own figure only
+            skipped.push_back({{"file", f.npy.string()}, {"reason", e.what()}});
+        }
     }
     json legend = json::array();
     for (std::size_t i = 0; i < r.ids.size() && i < legend_rows; ++i) {
         legend.push_back({{"agent", r.ids[i]}, {"colour", hex(agent_colour(i))}});
     }
-    return {{"files", files}, {"width", width}, {"height", height}, {"legend", legend}};
+    return {{"files", files}, {"width", width}, {"height", height}, {"legend", legend}, {"skipped", skipped}};
 }
 
 }  // namespace maf::record

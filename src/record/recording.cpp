@@ -2,85 +2,142 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
+#include <cmath>
 #include <fstream>
 #include <regex>
-#include <set>
 #include <stdexcept>
+#include <unordered_map>
+#include <unordered_set>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 namespace maf::record {
 
-namespace {
-
 using nlohmann::json;
 
-/// The fields of one CSV line (RFC 4180 quoting).
-std::vector<std::string> split_csv(const std::string& line) {
-    std::vector<std::string> out(1);
-    bool quoted = false;
-    for (std::size_t i = 0; i < line.size(); ++i) {
-        const char c = line[i];
-        if (quoted) {
-            if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-                out.back() += '"';
+// Not in an anonymous namespace: points_reader::impl holds one.
+namespace detail {
+
+/// A CSV file read a row at a time (RFC 4180 quoting), its header checked.
+class csv_file {
+public:
+    csv_file(const std::filesystem::path& file, std::string_view header) : file_(file), in_(file) {
+        if (!in_) {
+            throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
+        }
+        std::getline(in_, line_);
+        if (line_ != header) {
+            throw std::runtime_error(
+                fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_), header));
+        }
+        columns_ = static_cast<std::size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+    }
+
+    /// The next row's fields, views valid until the next call; false at the end. A last line with too few
+    /// fields (a killed run's) ends the file; such a line inside it is an error.
+    bool next(std::vector<std::string_view>& fields) {
+        while (std::getline(in_, line_)) {
+            ++number_;
+            if (line_.empty()) {
+                continue;
+            }
+            split(fields);
+            if (fields.size() == columns_) {
+                return true;
+            }
+            if (in_.peek() == std::ifstream::traits_type::eof()) {
+                return false;
+            }
+            fail(fmt::format("{} fields, expected {}", fields.size(), columns_));
+        }
+        return false;
+    }
+
+    /// The field as a finite number, else an error naming the line and the column.
+    [[nodiscard]] double number(std::string_view text, std::string_view column) const {
+        double v = 0;
+        const auto* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+        if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
+            fail(fmt::format("{} \"{}\" is not a finite number", column, printable(text)));
+        }
+        return v;
+    }
+
+    [[noreturn]] void fail(std::string_view what) const {
+        throw std::runtime_error(fmt::format("{} line {}: {}", file_.string(), number_, what));
+    }
+
+private:
+    void split(std::vector<std::string_view>& fields) {
+        fields.clear();
+        if (line_.find('"') == std::string::npos) {  // the common case: no quoting, views into the line
+            std::string_view rest(line_);
+            for (auto comma = rest.find(','); comma != std::string_view::npos; comma = rest.find(',')) {
+                fields.push_back(rest.substr(0, comma));
+                rest.remove_prefix(comma + 1);
+            }
+            fields.push_back(rest);
+            return;
+        }
+        quoted_.assign(1, std::string());
+        bool quoted = false;
+        for (std::size_t i = 0; i < line_.size(); ++i) {
+            const char c = line_[i];
+            if (quoted && c == '"' && i + 1 < line_.size() && line_[i + 1] == '"') {
+                quoted_.back() += '"';
                 ++i;
             } else if (c == '"') {
-                quoted = false;
+                quoted = !quoted;
+            } else if (c == ',' && !quoted) {
+                quoted_.emplace_back();
             } else {
-                out.back() += c;
+                quoted_.back() += c;
             }
-        } else if (c == '"') {
-            quoted = true;
-        } else if (c == ',') {
-            out.emplace_back();
-        } else {
-            out.back() += c;
         }
+        fields.assign(quoted_.begin(), quoted_.end());
     }
-    return out;
-}
 
-/// Rows of a CSV file with the expected header, each with as many fields as the header.
-std::vector<std::vector<std::string>> read_csv(const std::filesystem::path& file, const std::string& header) {
-    std::ifstream in(file);
-    if (!in) {
-        throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
-    }
-    std::string line;
-    std::getline(in, line);
-    if (line != header) {
-        throw std::runtime_error(fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), line, header));
-    }
-    const std::size_t columns = split_csv(header).size();
-    std::vector<std::vector<std::string>> rows;
-    for (std::size_t number = 2; std::getline(in, line); ++number) {
-        if (line.empty()) {
-            continue;
-        }
-        auto row = split_csv(line);
-        if (row.size() != columns) {
-            if (in.peek() == std::ifstream::traits_type::eof()) {
-                break;  // the last line of a killed run may be cut short
-            }
-            throw std::runtime_error(
-                fmt::format("{} line {}: {} fields, expected {}", file.string(), number, row.size(), columns));
-        }
-        rows.push_back(std::move(row));
-    }
-    return rows;
-}
+    std::filesystem::path file_;
+    std::ifstream in_;
+    std::string line_;
+    std::vector<std::string> quoted_;
+    std::size_t columns_ = 0;
+    std::size_t number_ = 1;
+};
 
-double number(const std::string& text, const std::filesystem::path& file) {
-    try {
-        return std::stod(text);
-    } catch (const std::exception&) {
-        throw std::runtime_error(fmt::format("{}: \"{}\" is not a number", file.string(), text));
-    }
+}  // namespace detail
+
+namespace {
+
+using detail::csv_file;
+
+constexpr std::string_view positions_header = "time_s,agent_id,x,y,z,action";
+
+/// The row of positions.csv: its time and position, checked.
+struct position_row {
+    double t;
+    swarm::vec2 p;
+};
+
+position_row read_position(const csv_file& in, const std::vector<std::string_view>& row) {
+    static_cast<void>(in.number(row[4], "z"));
+    return {in.number(row[0], "time_s"), {in.number(row[2], "x"), in.number(row[3], "y")}};
 }
 
 }  // namespace
+
+std::string printable(std::string_view text) {
+    constexpr std::size_t most = 40;
+    std::string out;
+    for (const char c : text.substr(0, most)) {
+        const auto u = static_cast<unsigned char>(c);
+        out += u >= 0x20 && u < 0x7f ? std::string(1, c) : fmt::format("\\x{:02x}", u);
+    }
+    return text.size() > most ? out + "..." : out;
+}
 
 recording read_recording(const std::filesystem::path& dir) {
     recording r;
@@ -102,33 +159,25 @@ recording read_recording(const std::filesystem::path& dir) {
         }
     }
 
-    const auto positions = dir / "positions.csv";
-    const auto rows = read_csv(positions, "time_s,agent_id,x,y,z,action");
-    std::set<std::string> ids;
-    for (const auto& row : rows) {
-        ids.insert(row[1]);
+    // One pass that checks every row and keeps the ids only.
+    csv_file positions(dir / "positions.csv", positions_header);
+    std::vector<std::string_view> row;
+    std::unordered_set<std::string> ids;
+    std::optional<double> last;
+    std::string id;
+    while (positions.next(row)) {
+        const double t = read_position(positions, row).t;
+        if (last != t) {
+            ++r.frame_count;
+            last = t;
+        }
+        id.assign(row[1]);
+        if (!ids.contains(id)) {
+            ids.insert(id);
+        }
     }
     r.ids.assign(ids.begin(), ids.end());
-    std::map<double, frame> by_time;
-    for (const auto& row : rows) {
-        const double t = number(row[0], positions);
-        auto& f = by_time.try_emplace(t, frame{t, {}}).first->second;
-        const auto agent =
-            static_cast<std::size_t>(std::lower_bound(r.ids.begin(), r.ids.end(), row[1]) - r.ids.begin());
-        f.samples.push_back({agent, {number(row[2], positions), number(row[3], positions)}, row[5]});
-    }
-    for (auto& [t, f] : by_time) {
-        r.frames.push_back(std::move(f));
-    }
-
-    const auto poi = dir / "points_of_interest.csv";
-    if (std::filesystem::exists(poi)) {
-        std::map<double, std::vector<swarm::vec2>> points;
-        for (const auto& row : read_csv(poi, "time_s,index,x,y")) {
-            points[number(row[0], poi)].push_back({number(row[2], poi), number(row[3], poi)});
-        }
-        r.points.assign(points.begin(), points.end());
-    }
+    std::sort(r.ids.begin(), r.ids.end());
 
     const auto fields = dir / "fields";
     if (std::filesystem::is_directory(fields)) {
@@ -138,17 +187,95 @@ recording read_recording(const std::filesystem::path& dir) {
             }
             field_record fr;
             fr.npy = std::filesystem::path(entry.path()).replace_extension(".npy");
-            for (const auto& row : read_csv(entry.path(), "frame,time_s,action")) {
-                fr.times.push_back(number(row[1], entry.path()));
-                fr.actions.push_back(row[2]);
+            csv_file index(entry.path(), "frame,time_s,action");
+            while (index.next(row)) {
+                fr.times.push_back(index.number(row[1], "time_s"));
+                fr.actions.emplace_back(row[2]);
             }
             const std::string stem = entry.path().stem().string();
-            const auto id =
+            const auto found =
                 std::find_if(r.ids.begin(), r.ids.end(), [&](const auto& i) { return file_stem(i) == stem; });
-            r.fields.emplace(id == r.ids.end() ? stem : *id, std::move(fr));
+            r.fields.emplace(found == r.ids.end() ? stem : *found, std::move(fr));
         }
     }
     return r;
+}
+
+void for_each_frame(const recording& r, const std::function<void(const frame&)>& visit) {
+    if (!r.frames.empty()) {
+        std::for_each(r.frames.begin(), r.frames.end(), visit);
+        return;
+    }
+    std::unordered_map<std::string_view, std::size_t> index;
+    for (std::size_t i = 0; i < r.ids.size(); ++i) {
+        index.emplace(r.ids[i], i);
+    }
+    csv_file positions(r.dir / "positions.csv", positions_header);
+    std::vector<std::string_view> row;
+    frame f{0, {}};
+    std::size_t frames = 0;
+    while (positions.next(row)) {
+        const auto [t, p] = read_position(positions, row);
+        if (!f.samples.empty() && t != f.t) {
+            visit(f);
+            f.samples.clear();
+        }
+        if (f.samples.empty() && ++frames > r.frame_count) {
+            return;  // the run still writes: what was indexed is what is read
+        }
+        f.t = t;
+        const auto agent = index.find(row[1]);
+        if (agent == index.end()) {
+            positions.fail(fmt::format("agent \"{}\" is new since the file was indexed", printable(row[1])));
+        }
+        f.samples.push_back({agent->second, p, std::string(row[5])});
+    }
+    if (!f.samples.empty()) {
+        visit(f);
+    }
+}
+
+class points_reader::impl {
+public:
+    explicit impl(const std::filesystem::path& file) : in_(file, "time_s,index,x,y") {}
+
+    std::optional<std::pair<double, std::vector<swarm::vec2>>> next() {
+        std::optional<std::pair<double, std::vector<swarm::vec2>>> out;
+        if (pending_) {
+            out.emplace(pending_->first, std::vector{pending_->second});
+            pending_.reset();
+        }
+        std::vector<std::string_view> row;
+        while (in_.next(row)) {
+            const double t = in_.number(row[0], "time_s");
+            const swarm::vec2 p{in_.number(row[2], "x"), in_.number(row[3], "y")};
+            if (out && t != out->first) {
+                pending_.emplace(t, p);
+                break;
+            }
+            if (!out) {
+                out.emplace(t, std::vector<swarm::vec2>{});
+            }
+            out->second.push_back(p);
+        }
+        return out;
+    }
+
+private:
+    detail::csv_file in_;
+    std::optional<std::pair<double, swarm::vec2>> pending_;
+};
+
+points_reader::points_reader(const recording& r) {
+    if (const auto file = r.dir / "points_of_interest.csv"; std::filesystem::exists(file)) {
+        impl_ = std::make_unique<impl>(file);
+    }
+}
+
+points_reader::~points_reader() = default;
+
+std::optional<std::pair<double, std::vector<swarm::vec2>>> points_reader::next() {
+    return impl_ ? impl_->next() : std::nullopt;
 }
 
 std::optional<std::string> unfinished_run(const std::filesystem::path& dir) {
@@ -178,20 +305,30 @@ std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t
     const auto header_len = static_cast<std::size_t>(static_cast<unsigned char>(preamble[8])) |
                             static_cast<std::size_t>(static_cast<unsigned char>(preamble[9])) << 8U;
     std::string header(header_len, '\0');
-    in.read(header.data(), static_cast<std::streamsize>(header_len));
+    if (!in.read(header.data(), static_cast<std::streamsize>(header_len))) {
+        throw std::runtime_error(fmt::format("{}: the header is cut short", file.string()));
+    }
     std::smatch m;
-    static const std::regex shape(R"('shape': \((\d+), (\d+), (\d+)\))");
+    static const std::regex shape(R"('shape': \((\d{1,12}), (\d{1,5}), (\d{1,5})\))");
     if (header.find("'<f4'") == std::string::npos || !std::regex_search(header, m, shape) || m[2] != m[3]) {
-        throw std::runtime_error(fmt::format("{}: expected float32 frames of n x n, found {}", file.string(), header));
+        throw std::runtime_error(
+            fmt::format("{}: expected float32 frames of n x n, found \"{}\"", file.string(), printable(header)));
     }
     const std::size_t frames = std::stoull(m[1]);
     n = std::stoi(m[2]);
+    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+    // The header is checked against the file's size before anything is allocated from it.
+    const auto size = std::filesystem::file_size(file);
+    const std::size_t data = 10 + header_len;
+    if (n == 0 || (size - data) / sizeof(float) / count < frames) {
+        throw std::runtime_error(fmt::format("{}: the header says {} frames of {} x {}, the file holds {} bytes",
+                                             file.string(), frames, n, n, size));
+    }
     if (k >= frames) {
         throw std::out_of_range(fmt::format("{} has {} frames, asked for frame {}", file.string(), frames, k));
     }
-    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
     std::vector<float> out(count);
-    in.seekg(static_cast<std::streamoff>(10 + header_len + k * count * sizeof(float)));
+    in.seekg(static_cast<std::streamoff>(data + k * count * sizeof(float)));
     if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(count * sizeof(float)))) {
         throw std::runtime_error(fmt::format("{}: frame {} is cut short", file.string(), k));
     }

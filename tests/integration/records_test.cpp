@@ -45,16 +45,16 @@ std::string python(const std::string& script, const std::filesystem::path& arg) 
     return p.out();
 }
 
-TEST(records, a_full_disk_stops_the_run_naming_the_file_and_keeps_whole_records) {
+TEST(records_on_failure, a_full_disk_stops_the_run_naming_the_file_and_keeps_whole_records) {
     const small_disk disk("2m");
     if (!disk.mounted()) {
         GTEST_SKIP() << "cannot mount a tmpfs here (needs root): " << std::strerror(errno);
     }
     // Five agents' 84x84 fields at 10 Hz write 1.4 MB a second: 2 MB is full within two seconds of 150.
     const auto run = disk.path() / "run";
-    const auto r = run_maf({"run", "experiments/circle_around_center_fields.json", "--out", run.string(),
-                            "--log-level", "warn"},
-                           source_dir());
+    const auto r =
+        run_maf({"run", "experiments/circle_around_center_fields.json", "--out", run.string(), "--log-level", "warn"},
+                source_dir());
     EXPECT_EQ(r.exit_code, 1) << r.err;
     EXPECT_NE(r.err.find("No space left on device"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(run.string() + "/"), std::string::npos) << "the error names the file: " << r.err;
@@ -88,7 +88,7 @@ print(len(p["time_s"].unique()))
     EXPECT_NE(json::parse(m.out)["incomplete"].get<std::string>().find("No space left"), std::string::npos);
 }
 
-TEST(records, a_killed_run_says_it_did_not_finish_and_its_records_read_back) {
+TEST(records_on_failure, a_killed_run_says_it_did_not_finish_and_its_records_read_back) {
     const temp_dir dir;
     const auto run = dir.path() / "run";
     child_process p({maf_binary().string(), "run", "experiments/circle_around_center.json", "--clock", "realtime",

@@ -4,10 +4,17 @@
 
 #include <gtest/gtest.h>
 
+#include "record/npy.hpp"
 #include "run_files.hpp"
 
 namespace maf::record {
 namespace {
+
+std::vector<frame> all_frames(const recording& r) {
+    std::vector<frame> out;
+    for_each_frame(r, [&](const frame& f) { out.push_back(f); });
+    return out;
+}
 
 TEST(recording, reads_positions_points_limits_and_the_experiment_name) {
     const test::temp_dir dir;
@@ -15,16 +22,23 @@ TEST(recording, reads_positions_points_limits_and_the_experiment_name) {
     const recording r = read_recording(dir.path());
     EXPECT_EQ(r.experiment, "small");
     ASSERT_EQ(r.ids, (std::vector<std::string>{"A", "B"}));
-    ASSERT_EQ(r.frames.size(), 3U);
-    EXPECT_DOUBLE_EQ(r.frames[1].t, 0.1);
-    ASSERT_EQ(r.frames[1].samples.size(), 2U);
-    const auto& a = r.frames[1].samples[0];
+    EXPECT_EQ(r.frame_count, 3U);
+    const auto frames = all_frames(r);
+    ASSERT_EQ(frames.size(), 3U);
+    EXPECT_DOUBLE_EQ(frames[1].t, 0.1);
+    ASSERT_EQ(frames[1].samples.size(), 2U);
+    const auto& a = frames[1].samples[0];
     EXPECT_EQ(r.ids[a.agent], "A");
     EXPECT_DOUBLE_EQ(a.position.x, 0.3);
     EXPECT_DOUBLE_EQ(a.position.y, 0.4);
     EXPECT_EQ(a.action, "FRONT_LEFT");
-    ASSERT_EQ(r.points.size(), 3U);
-    EXPECT_DOUBLE_EQ(r.points[2].second.at(0).x, 1);
+    points_reader poi(r);
+    std::vector<std::pair<double, std::vector<swarm::vec2>>> points;
+    while (auto p = poi.next()) {
+        points.push_back(std::move(*p));
+    }
+    ASSERT_EQ(points.size(), 3U);
+    EXPECT_DOUBLE_EQ(points[2].second.at(0).x, 1);
     ASSERT_TRUE(r.limits.has_value());
     EXPECT_DOUBLE_EQ(r.limits->x_max, 1.5);
     EXPECT_TRUE(r.fields.empty());
@@ -34,7 +48,7 @@ TEST(recording, keeps_a_last_line_cut_short_out_but_refuses_a_bad_line_inside) {
     const test::temp_dir dir;
     test::write_small_run(dir.path());
     std::ofstream(dir.path() / "positions.csv", std::ios::app) << "0.300,A,0.3";  // a killed run's last line
-    EXPECT_EQ(read_recording(dir.path()).frames.size(), 3U);
+    EXPECT_EQ(all_frames(read_recording(dir.path())).size(), 3U);
 
     std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\n0.0,A,0\n0.1,A,0,0,0,STOP\n";
     try {
@@ -60,6 +74,51 @@ TEST(recording, names_the_file_that_is_missing_or_not_a_record) {
     } catch (const std::runtime_error& e) {
         EXPECT_NE(std::string(e.what()).find("expected \"time_s,agent_id,x,y,z,action\""), std::string::npos)
             << e.what();
+    }
+}
+
+TEST(recording, refuses_numbers_that_are_not_finite_and_shows_garbage_escaped) {
+    const test::temp_dir dir;
+    for (const std::string bad : {"inf", "nan", "1e999", "0x1p3", "\x1b[31mred"}) {
+        std::ofstream(dir.path() / "positions.csv")
+            << "time_s,agent_id,x,y,z,action\n0.0,A,0,0,0,STOP\n0.1,A," << bad << ",0,0,STOP\n0.2,A,0,0,0,STOP\n";
+        try {
+            static_cast<void>(read_recording(dir.path()));
+            FAIL() << bad << " was read as a coordinate";
+        } catch (const std::runtime_error& e) {
+            const std::string what = e.what();
+            EXPECT_NE(what.find("positions.csv line 3: x"), std::string::npos) << what;
+            EXPECT_EQ(what.find('\x1b'), std::string::npos) << "a control character reached the terminal";
+        }
+    }
+    std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\nnan,A,0,0,0,STOP\n";
+    EXPECT_THROW(static_cast<void>(read_recording(dir.path())), std::runtime_error) << "a NaN time";
+    EXPECT_EQ(printable(std::string(100, 'a')), std::string(40, 'a') + "...");
+    EXPECT_EQ(printable("a\nb\xff"), "a\\x0ab\\xff");
+}
+
+TEST(recording, a_npy_whose_header_lies_is_refused_before_anything_is_allocated) {
+    const test::temp_dir dir;
+    const auto file = dir.path() / "A.npy";
+    {
+        npy_writer w(file, {84, 84});
+        w.append(std::vector<float>(84 * 84, 1.0F));
+    }
+    int n = 0;
+    EXPECT_EQ(read_npy_frame(file, 0, n).size(), 84U * 84U);
+    std::string bytes = test::read_file(file);
+    const auto shape = bytes.find("(1, 84, 84)");
+    ASSERT_NE(shape, std::string::npos);
+    for (const std::string lie : {"(999999999999, 84, 84)", "(1, 99999, 99999)", "(1, 0, 0)"}) {
+        std::string lying = bytes;
+        lying.replace(shape, 11, lie);
+        std::ofstream(file, std::ios::binary) << lying;
+        try {
+            static_cast<void>(read_npy_frame(file, 0, n));
+            FAIL() << lie << " was read";
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find("A.npy"), std::string::npos) << e.what();
+        }
     }
 }
 

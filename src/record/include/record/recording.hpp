@@ -1,11 +1,14 @@
 #pragma once
 // A recorded run read back: what PositionLogger and FieldStateLogger wrote, for `maf metrics`,
-// `maf plot` and `maf view`.
+// `maf plot`, `maf view` and `maf compare`, streamed so that memory does not grow with the run.
 
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "maf/csv.hpp"
@@ -33,21 +36,49 @@ struct field_record {
     std::vector<std::string> actions;
 };
 
+/// What a run's records hold, without the records: the frames and points of interest stay on disk and are
+/// read one at a time (`for_each_frame`, `points_reader`), so a run of any size is read in the memory of
+/// one frame.
 struct recording {
     std::filesystem::path dir;
     std::string experiment;
-    std::vector<std::string> ids;                                     ///< sorted
-    std::vector<frame> frames;                                        ///< in time order
-    std::vector<std::pair<double, std::vector<swarm::vec2>>> points;  ///< points of interest, in time order
-    std::optional<swarm::limits> limits;                              ///< the environment's space_limit
+    std::vector<std::string> ids;         ///< sorted
+    std::size_t frame_count = 0;          ///< logger steps in positions.csv
+    std::optional<swarm::limits> limits;  ///< the environment's space_limit
     std::map<std::string, field_record> fields;
+    /// Empty for a recording read from disk. Code that builds a recording (maf compare's overlay) puts its
+    /// frames here, and for_each_frame then gives these.
+    std::vector<frame> frames;
 };
 
 using maf::file_stem;  // maf/csv.hpp: the loader checks that no two agents share one
 
-/// Reads `dir` (positions.csv is required; points_of_interest.csv, config.json and fields/ are read when
-/// there). Throws std::runtime_error naming the file and what is wrong with it.
+/// Reads `dir`'s index: the ids and frames of positions.csv (required, checked throughout: times and
+/// coordinates must be finite numbers), config.json and fields/ when there. Throws std::runtime_error naming
+/// the file, the line and what is wrong with it.
 [[nodiscard]] recording read_recording(const std::filesystem::path& dir);
+
+/// Calls `visit` with each frame of `r` in the order of positions.csv (rows of one time make one frame).
+void for_each_frame(const recording& r, const std::function<void(const frame&)>& visit);
+
+/// The points of interest of points_of_interest.csv, one time at a time; none when the file is missing.
+class points_reader {
+public:
+    explicit points_reader(const recording& r);
+    points_reader(const points_reader&) = delete;
+    points_reader& operator=(const points_reader&) = delete;
+    ~points_reader();
+    /// The next time's points, or nullopt at the end.
+    [[nodiscard]] std::optional<std::pair<double, std::vector<swarm::vec2>>> next();
+
+private:
+    class impl;
+    std::unique_ptr<impl> impl_;
+};
+
+/// `text` from a file as it can be shown in a message: at most 40 characters, control and non-ASCII bytes
+/// as \xNN.
+[[nodiscard]] std::string printable(std::string_view text);
 
 /// Why the records of `dir` may end early, from its summary.json: the run failed, or it has not finished (it
 /// runs, or was killed), or there is no summary; nullopt for a run that finished as planned.
