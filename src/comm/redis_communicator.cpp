@@ -43,10 +43,13 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
       password_env_(config.optional<std::string>("password_env", "")),
       reconnect_timeout_(static_cast<long>(config.positive("reconnect_timeout_s", 10.0) * 1000)),
       command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
+      key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
       staged_(options.staged),
       log_(options.log) {
     config.check(port_ > 0 && port_ < 65536, "port", fmt::format("must be a TCP port (1-65535), found {}", port_));
     config.check(db_ >= 0, "db", fmt::format("must be >= 0, found {}", db_));
+    config.check(key_ttl_ >= std::chrono::seconds(1), "key_ttl_s",
+                 "must be at least 1 s: the keys must outlive a step");
     const auto ns = config.optional<std::string>("namespace", "maf");
     config.check(!ns.empty() && ns.find_first_of(" *?[]") == std::string::npos, "namespace",
                  "must be a non-empty name without spaces or glob characters");
@@ -139,29 +142,37 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
             failure = connect_once();
         }
         if (context_ != nullptr) {
-            for (const auto& args : commands) {
-                append(context_, args);
+            const auto refresh = expiries(commands);
+            for (const auto* list : {&commands, &refresh}) {
+                for (const auto& args : *list) {
+                    append(context_, args);
+                }
             }
             std::vector<reply_ptr> replies;
-            for (std::size_t i = 0; i < commands.size(); ++i) {
+            for (std::size_t i = 0; i < commands.size() + refresh.size(); ++i) {
                 void* raw = nullptr;
                 if (redisGetReply(context_, &raw) != REDIS_OK) {
                     break;
                 }
                 replies.emplace_back(static_cast<redisReply*>(raw));
             }
-            if (replies.size() == commands.size()) {
-                for (const auto& r : replies) {
+            if (replies.size() == commands.size() + refresh.size()) {
+                for (std::size_t i = 0; i < replies.size(); ++i) {
+                    const auto& r = replies[i];
                     if (r->type == REDIS_REPLY_ERROR) {
-                        throw communicator_error(fmt::format("Redis at {}:{} refused a command: {}", host_, port_,
+                        const auto& args = i < commands.size() ? commands[i] : refresh[i - commands.size()];
+                        throw communicator_error(fmt::format("Redis at {}:{} refused {} {}: {}", host_, port_,
+                                                             args.front(), args.size() > 1 ? args[1] : "",
                                                              std::string_view(r->str, r->len)));
                     }
                 }
                 if (attempt > 0 && log_) {
                     log_->info("reconnected to Redis at {}:{}", host_, port_);
                 }
+                replies.resize(commands.size());
                 return replies;
             }
+            refreshed_.clear();  // the server may have lost what was sent
             failure = context_->errstr;
             disconnect();
         }
@@ -181,6 +192,23 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
     }
 }
 
+std::vector<redis_communicator::argv> redis_communicator::expiries(const std::vector<argv>& commands) {
+    std::vector<argv> out;
+    const auto now = std::chrono::steady_clock::now();
+    for (const auto& args : commands) {
+        // Every command of this class but SCAN and DEL names one key of the run second.
+        if (args.size() < 2 || args.front() == "SCAN" || args.front() == "DEL" || args.front() == "PEXPIRE") {
+            continue;
+        }
+        auto [it, fresh] = refreshed_.try_emplace(args[1], now);
+        if (fresh || now - it->second >= key_ttl_ / 3) {
+            it->second = now;
+            out.push_back({"PEXPIRE", args[1], std::to_string(key_ttl_.count())});
+        }
+    }
+    return out;
+}
+
 std::string redis_communicator::channel_key(std::string_view channel) const {
     return fmt::format("{}:state:{}", prefix_, channel);
 }
@@ -189,20 +217,35 @@ std::string redis_communicator::encode(const void* state, const codec& c) const 
     return json{{"type", c.type_name}, {"state", c.encode(state)}}.dump();
 }
 
-std::shared_ptr<const void> redis_communicator::decode(std::string_view channel, std::string_view id,
-                                                       std::string_view text, const codec& c) const {
-    try {
-        const json envelope = json::parse(text);
-        const auto& type = envelope.at("type").get_ref<const std::string&>();
-        if (type != c.type_name) {
+std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view channel, std::string_view id,
+                                                               std::string_view text, const codec& c) {
+    const json envelope = json::parse(text, nullptr, false);
+    std::string reason;
+    if (envelope.is_discarded()) {
+        reason = fmt::format("its {} bytes are not JSON", text.size());
+    } else if (!envelope.is_object() || !envelope.contains("state") || !envelope.contains("type") ||
+               !envelope["type"].is_string()) {
+        reason = "it is not maf's {\"type\", \"state\"} envelope";
+    } else {
+        const auto& type = envelope["type"].get_ref<const std::string&>();
+        if (type != c.type_name) {  // a mistake in the experiment, an error in every communicator
             throw communicator_error(
                 fmt::format("state \"{}\" on channel \"{}\" is a {}, read as a {}", id, channel, type, c.type_name));
         }
-        return c.decode(envelope.at("state"));
-    } catch (const json::exception& e) {
-        throw communicator_error(fmt::format("state \"{}\" on channel \"{}\" at {}:{} is not a valid {}: {}", id,
-                                             channel, host_, port_, c.type_name, e.what()));
+        try {
+            return c.decode(envelope["state"]);
+        } catch (const std::exception& e) {
+            reason = fmt::format("it is not a valid {}: {}", c.type_name, e.what());
+        }
     }
+    const std::lock_guard lock(skipped_mutex_);
+    if (skipped_.insert(fmt::format("{}\n{}", channel, id)).second && log_) {
+        log_->warn(
+            "skipping the state of \"{}\" in {} at {}:{}: {}. maf never writes such a value: another program "
+            "wrote it. Later bad values of this id are skipped without a word",
+            id, channel_key(channel), host_, port_, reason);
+    }
+    return nullptr;
 }
 
 void redis_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
@@ -253,8 +296,9 @@ std::vector<erased_entry> redis_communicator::do_read_all(std::string_view chann
         const redisReply* field = reply->element[i];
         const redisReply* value = reply->element[i + 1];
         std::string id(field->str, field->len);
-        auto state = decode(channel, id, std::string_view(value->str, value->len), c);
-        out.push_back({std::move(id), std::move(state)});
+        if (auto state = decode_or_skip(channel, id, std::string_view(value->str, value->len), c)) {
+            out.push_back({std::move(id), std::move(state)});
+        }
     }
     std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
     return out;
@@ -269,7 +313,7 @@ std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel
     if (reply->type != REDIS_REPLY_STRING) {
         return nullptr;
     }
-    return decode(channel, id, std::string_view(reply->str, reply->len), c);
+    return decode_or_skip(channel, id, std::string_view(reply->str, reply->len), c);
 }
 
 void redis_communicator::request_stop(std::string_view reason) {

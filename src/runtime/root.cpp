@@ -4,6 +4,7 @@
 #include <ctime>
 #include <map>
 #include <random>
+#include <set>
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
@@ -260,13 +261,31 @@ private:
     /// False when the summary could not be written (said in the log).
     [[nodiscard]] bool write_summary(const std::vector<component_stats>& stats, clock_type::time_point start,
                                      double cpu_s) {
-        const json summary{{"experiment", ex_.run.name},
-                           {"finished", true},
-                           {"reason", control_.reason()},
-                           {"failed", control_.failed()},
-                           {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
-                           {"cpu_s", cpu_s},
-                           {"components", stats}};
+        json summary{{"experiment", ex_.run.name},
+                     {"finished", true},
+                     {"reason", control_.reason()},
+                     {"failed", control_.failed()},
+                     {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
+                     {"cpu_s", cpu_s},
+                     {"components", stats}};
+        // A component whose statistics never came (its process died, the communicator was lost) is listed too.
+        std::set<std::string> reported;
+        for (const auto& st : stats) {
+            reported.insert(st.component);
+        }
+        json unreported = json::array();
+        for (const auto& spec : ex_.components) {
+            if (!reported.contains(spec.name())) {
+                unreported.push_back(spec.name());
+            }
+        }
+        summary["unreported"] = unreported;
+        if (!unreported.empty()) {
+            log_->warn(
+                "{} components reported no statistics (listed in summary.json under \"unreported\"), the "
+                "first: {}",
+                unreported.size(), unreported.front().get<std::string>());
+        }
         log_stats(*log_, stats);
         try {
             summary_.replace(summary.dump(2) + '\n');

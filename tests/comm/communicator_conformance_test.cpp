@@ -4,9 +4,11 @@
 #include <hiredis/hiredis.h>
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
 
 #include <atomic>
 #include <cstdlib>
+#include <sstream>
 #include <thread>
 
 #include "comm/memory_communicator.hpp"
@@ -338,9 +340,10 @@ redisContext* raw_connection(int port) {
     return redisConnect("127.0.0.1", port);
 }
 
-std::unique_ptr<redis_communicator> make_redis(json config, std::string run_id = "r") {
+std::unique_ptr<redis_communicator> make_redis(json config, std::string run_id = "r",
+                                               std::shared_ptr<spdlog::logger> log = nullptr) {
     config_reader r(config, "communicators[0].params.config");
-    auto c = std::make_unique<redis_communicator>(r, communicator_options{false, std::move(run_id), nullptr});
+    auto c = std::make_unique<redis_communicator>(r, communicator_options{false, std::move(run_id), std::move(log)});
     r.finish();
     return c;
 }
@@ -446,6 +449,86 @@ TEST(redis_communicator, reconnects_when_the_server_comes_back) {
     c->publish("agents", "a", label{"after"});  // waits for the new server
     restart.join();
     EXPECT_EQ(c->read<label>("agents", "a")->text, "after");
+}
+
+/// The reply of one command on a raw connection, as text (integers in decimal, nil as "nil").
+std::string raw_command(int port, const std::vector<std::string>& args) {
+    redisContext* raw = raw_connection(port);
+    std::vector<const char*> ptrs;
+    std::vector<std::size_t> lens;
+    for (const auto& a : args) {
+        ptrs.push_back(a.data());
+        lens.push_back(a.size());
+    }
+    auto* reply =
+        static_cast<redisReply*>(redisCommandArgv(raw, static_cast<int>(args.size()), ptrs.data(), lens.data()));
+    std::string out = reply->type == REDIS_REPLY_INTEGER ? std::to_string(reply->integer)
+                      : reply->type == REDIS_REPLY_NIL   ? "nil"
+                                                         : std::string(reply->str, reply->len);
+    freeReplyObject(reply);
+    redisFree(raw);
+    return out;
+}
+
+TEST(redis_communicator, a_foreign_value_is_skipped_with_one_warning_naming_its_key_and_id) {
+    auto& server = shared_redis();
+    std::ostringstream log_text;
+    auto log = std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+    auto c = make_redis({{"port", server.port()}}, "foreign", log);
+    c->open();
+    c->publish("agents", "a", position{1, 2, {}});
+    c->publish("agents", "b", position{3, 4, {}});
+    const std::string key = "maf:foreign:state:agents";
+    for (const auto* bad : {"\x01garbage", R"({"no": "envelope"})", R"({"type": "test.Position", "state": 7})"}) {
+        raw_command(server.port(), {"HSET", key, "b", bad});
+        const auto all = c->read_all<position>("agents");
+        ASSERT_EQ(all.size(), 1U) << bad;
+        EXPECT_EQ(all.front().id, "a");
+        EXPECT_EQ(c->read<position>("agents", "b"), nullptr) << bad;
+    }
+    const std::string text = log_text.str();
+    EXPECT_NE(text.find("skipping the state of \"b\" in " + key), std::string::npos) << text;
+    EXPECT_EQ(text.find("skipping", text.find("skipping") + 1), std::string::npos) << "one warning per id: " << text;
+    c->clear();
+}
+
+TEST(redis_communicator, a_refused_command_names_its_key) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}}, "wrongtype");
+    c->open();
+    raw_command(server.port(), {"SET", "maf:wrongtype:state:agents", "a string, not a hash"});
+    try {
+        static_cast<void>(c->read_all<position>("agents"));
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("HGETALL maf:wrongtype:state:agents"), std::string::npos) << what;
+        EXPECT_NE(what.find("WRONGTYPE"), std::string::npos) << what;
+    }
+    c->clear();
+}
+
+TEST(redis_communicator, the_run_keys_expire_unless_the_run_touches_them) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}, {"key_ttl_s", 1}}, "ttl");
+    c->open();
+    c->publish("agents", "a", label{"x"});
+    c->request_stop("done");
+    for (const auto* key : {"maf:ttl:state:agents", "maf:ttl:stop"}) {
+        const int ttl = std::stoi(raw_command(server.port(), {"PTTL", key}));
+        EXPECT_GT(ttl, 0) << key;
+        EXPECT_LE(ttl, 1000) << key;
+    }
+    // Touched within each third of the TTL, the key lives on; left alone (the run killed), it goes.
+    for (int i = 0; i < 6; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(400));
+        EXPECT_EQ(c->read<label>("agents", "a")->text, "x") << i;
+    }
+    EXPECT_TRUE(test::eventually(
+        [&] {
+            return raw_command(server.port(), {"EXISTS", "maf:ttl:state:agents"}) == "0";
+        },
+        std::chrono::seconds(3)));
 }
 
 TEST(redis_communicator, gives_up_after_the_reconnect_timeout) {

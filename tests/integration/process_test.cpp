@@ -2,6 +2,7 @@
 // a child killed, Redis killed mid-run.
 
 #include <gtest/gtest.h>
+#include <hiredis/hiredis.h>
 
 #include <signal.h>
 #include <regex>
@@ -161,6 +162,45 @@ TEST(process_workers, redis_killed_mid_run_stops_with_a_clear_message_and_intact
     const auto after = read_file(csv);
     EXPECT_EQ(after.substr(0, before.size()), before) << "records written before the loss are intact";
     EXPECT_EQ(after.back(), '\n') << "no half-written line";
+    const auto summary = json::parse(read_file(dir.path() / "r" / "summary.json"));
+    EXPECT_EQ(summary["unreported"].size(), 3U) << "the components whose statistics were lost are named: " << summary;
+}
+
+TEST(process_workers, a_foreign_value_in_the_run_keys_is_skipped_and_named_in_the_log) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = reference_on(dir, server.port());
+    child_process p(
+        {maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string(), "--duration", "4"});
+    ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 2; }));
+    redisContext* raw = redisConnect("127.0.0.1", server.port());
+    auto* keys = static_cast<redisReply*>(redisCommand(raw, "KEYS maf:*:state:*"));
+    ASSERT_GT(keys->elements, 0U);
+    for (std::size_t i = 0; i < keys->elements; ++i) {
+        freeReplyObject(redisCommand(raw, "HSET %s intruder %s", keys->element[i]->str, "not json"));
+    }
+    freeReplyObject(keys);
+    redisFree(raw);
+    const int status = p.wait(30s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "a foreign value does not end the run: " << p.err();
+    EXPECT_NE(read_file(dir.path() / "r" / "maf.log").find("skipping the state of \"intruder\" in maf:"),
+              std::string::npos)
+        << read_file(dir.path() / "r" / "maf.log");
+}
+
+TEST(process_workers, a_root_killed_with_sigkill_leaves_keys_that_expire) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = reference_on(dir, server.port(), {{"key_ttl_s", 1}});
+    child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
+    const auto children = worker_processes(p.pid(), 3);
+    ASSERT_EQ(children.size(), 3U) << p.err();
+    ASSERT_TRUE(eventually([&] { return line_count(dir.path() / "r" / "hello_world.csv") >= 3; }));
+    EXPECT_GT(server.key_count(), 0);
+    p.signal(SIGKILL);
+    p.wait();
+    EXPECT_TRUE(eventually([&] { return server.key_count() == 0; }, 5s)) << server.key_count() << " keys left";
 }
 
 TEST(process_workers, redis_unreachable_at_start_names_host_port_and_the_fix) {

@@ -5,6 +5,8 @@
 #include <functional>
 #include <mutex>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "maf/communicator.hpp"
@@ -17,7 +19,10 @@ namespace maf {
 
 /// Config: host ("localhost"), port (6400), db (0), password_env (name of the environment variable
 /// holding the password; the password itself is never in a config or record), namespace ("maf"),
-/// reconnect_timeout_s (10), command_timeout_ms (2000). Keys and encoding: docs/state-encoding.md.
+/// reconnect_timeout_s (10), command_timeout_ms (2000), key_ttl_s (60: the run's keys expire this long after
+/// the last process of the run touched them, so a killed run leaves nothing behind for long). A value that is
+/// not a valid state (a foreign HSET) is skipped with a warning naming its key and id, once per id.
+/// Keys and encoding: docs/state-encoding.md.
 class redis_communicator final : public communicator {
 public:
     redis_communicator(config_reader& config, const communicator_options& options);
@@ -51,12 +56,16 @@ private:
     /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
     /// connection fails, up to reconnect_timeout_s; then throws communicator_error.
     std::vector<reply_ptr> run(const std::vector<argv>& commands);
+    /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
+    [[nodiscard]] std::vector<argv> expiries(const std::vector<argv>& commands);
+    /// The state in `text`, or nullptr (and a warning, once per id) when it is not a valid one; a state of
+    /// another type is an error, as in every communicator.
+    [[nodiscard]] std::shared_ptr<const void> decode_or_skip(std::string_view channel, std::string_view id,
+                                                             std::string_view text, const codec& c);
     std::string connect_once();  // empty on success, else the reason
     void disconnect();
     [[nodiscard]] std::string channel_key(std::string_view channel) const;
     [[nodiscard]] std::string encode(const void* state, const codec& c) const;
-    [[nodiscard]] std::shared_ptr<const void> decode(std::string_view channel, std::string_view id,
-                                                     std::string_view text, const codec& c) const;
 
     std::string host_;
     int port_;
@@ -65,6 +74,7 @@ private:
     std::string prefix_;
     std::chrono::milliseconds reconnect_timeout_;
     std::chrono::milliseconds command_timeout_;
+    std::chrono::milliseconds key_ttl_;
     bool staged_;
     std::shared_ptr<spdlog::logger> log_;
 
@@ -72,6 +82,9 @@ private:
     redisContext* context_ = nullptr;
     std::vector<argv> pending_;
     std::string lost_;  ///< why the server was given up on; empty while it is usable
+    std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
+    std::mutex skipped_mutex_;
+    std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about
 };
 
 }  // namespace maf
