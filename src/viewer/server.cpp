@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -37,6 +38,59 @@ bool send_event(httplib::DataSink& sink, std::string_view event, const std::stri
     return sink.write(text.data(), text.size());
 }
 
+/// httplib's task queue, a thread per connection: its own pool of fixed size has one thread per open
+/// connection too, so that 48 idle connections (a browser's spares, a port scan, a hostile client) left no
+/// thread for the page. Past `most` connections the rest wait their turn, as in httplib's pool.
+class connection_threads final : public httplib::TaskQueue {
+public:
+    explicit connection_threads(std::size_t most) : most_(most) {}
+    connection_threads(const connection_threads&) = delete;
+    connection_threads& operator=(const connection_threads&) = delete;
+    ~connection_threads() override { shutdown(); }
+
+    void enqueue(std::function<void()> fn) override {
+        const std::lock_guard lock(mutex_);
+        if (running_ >= most_) {
+            waiting_.push_back(std::move(fn));
+            return;
+        }
+        start(std::move(fn));
+    }
+
+    /// Returns once every connection's thread has ended.
+    void shutdown() override {
+        std::unique_lock lock(mutex_);
+        done_.wait(lock, [&] { return running_ == 0; });
+    }
+
+private:
+    void start(std::function<void()> fn) {  // under mutex_
+        ++running_;
+        std::thread([this, fn = std::move(fn)]() mutable {
+            for (;;) {
+                fn();
+                const std::lock_guard lock(mutex_);
+                if (waiting_.empty()) {
+                    --running_;
+                    done_.notify_all();  // under the lock: after it, this thread touches nothing of *this
+                    return;
+                }
+                fn = std::move(waiting_.front());
+                waiting_.pop_front();
+            }
+        }).detach();
+    }
+
+    std::size_t most_;
+    std::mutex mutex_;
+    std::condition_variable done_;
+    std::size_t running_ = 0;
+    std::deque<std::function<void()>> waiting_;
+};
+
+/// Connections served at once: idle ones, streams and pages together.
+constexpr std::size_t max_connections = 1024;
+
 }  // namespace
 
 struct server::impl {
@@ -45,6 +99,7 @@ struct server::impl {
     httplib::Server http;
     std::thread thread;
     int port = 0;
+    socket_t listening = INVALID_SOCKET;
 
     mutable std::mutex mutex;
     std::condition_variable changed;
@@ -218,7 +273,7 @@ struct server::impl {
     }
 
     void install() {
-        http.new_task_queue = [n = options.max_streams + 8] { return new httplib::ThreadPool(n); };
+        http.new_task_queue = [] { return new connection_threads(max_connections); };
         http.set_payload_max_length(max_body_bytes);
         http.set_read_timeout(5s);
         http.set_write_timeout(5s);
@@ -308,9 +363,10 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
     const auto& o = impl_->options;
     // httplib's default sets SO_REUSEPORT, with which a second run could listen on the same port and take
     // half the pages and key commands of the first: SO_REUSEADDR only (a restart may still reuse the port).
-    http.set_socket_options([](socket_t sock) {
+    http.set_socket_options([this](socket_t sock) {
         const int yes = 1;
         setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+        impl_->listening = sock;
     });
     impl_->port = o.port == 0 ? http.bind_to_any_port(o.host) : (http.bind_to_port(o.host, o.port) ? o.port : -1);
     if (impl_->port < 0) {
@@ -319,6 +375,10 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
                         "in the viewer's config or with --viewer-port",
                         o.host, o.port));
     }
+    // httplib listens with a backlog of 5: a burst of connections (a browser opening its spares, many
+    // viewers) overflowed it, and each connection dropped waited a second for its SYN to be resent. Listening
+    // again on the bound socket sets a longer backlog.
+    static_cast<void>(::listen(impl_->listening, SOMAXCONN));
     impl_->thread = std::thread([this] { impl_->http.listen_after_bind(); });
     // httplib's stop() does nothing before its listen loop runs, and the loop would then never end: a server
     // stopped right after it was made hung in stop(). Return once the loop runs.

@@ -5,9 +5,18 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <chrono>
+#include <iostream>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace maf::viewer {
 namespace {
@@ -82,6 +91,55 @@ TEST(viewer_server, on_loopback_only_loopback_names_are_served) {
                    "application/json"),
               421);
     EXPECT_EQ(k.keys, 0);
+}
+
+/// A TCP connection to 127.0.0.1:port that sends `request` (nothing: an idle connection) and reads nothing.
+class raw_connection {
+public:
+    raw_connection(int port, const std::string& request) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<std::uint16_t>(port));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        connected_ = ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0 &&
+                     ::send(fd_, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size());
+    }
+    raw_connection(const raw_connection&) = delete;
+    raw_connection& operator=(const raw_connection&) = delete;
+    ~raw_connection() { ::close(fd_); }
+    [[nodiscard]] bool connected() const noexcept { return connected_; }
+
+private:
+    int fd_;
+    bool connected_ = false;
+};
+
+TEST(viewer_server, idle_connections_and_open_streams_leave_the_page_and_the_api_served) {
+    key_server k;
+    const int port = k.s.port();
+    std::vector<std::unique_ptr<raw_connection>> held;
+    const std::string stream = "GET /api/stream HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) + "\r\n\r\n";
+    for (int i = 0; i < 200 + 32; ++i) {
+        held.push_back(std::make_unique<raw_connection>(port, i < 200 ? "" : stream));
+        ASSERT_TRUE(held.back()->connected()) << i;
+    }
+    // httplib's pool of 40 threads, one per connection, left the page waiting for the idle ones to time out
+    // (5 s); a second is a generous bound for a page served at once (the benchmark measures how fast).
+    httplib::Client c("127.0.0.1", port);
+    c.set_connection_timeout(1);
+    c.set_read_timeout(1);
+    for (const auto* path : {"/", "/api/info"}) {
+        const auto start = std::chrono::steady_clock::now();
+        const auto res = c.Get(path);
+        ASSERT_TRUE(res) << path << ": " << httplib::to_string(res.error());
+        EXPECT_EQ(res->status, 200) << path;
+        std::cout << path << " served in "
+                  << std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count()
+                  << " ms beside 200 idle connections and 32 streams\n";
+    }
+    const auto more = c.Get("/api/stream");
+    ASSERT_TRUE(more);
+    EXPECT_EQ(more->status, 503) << "the 33rd stream is refused, not left waiting";
 }
 
 }  // namespace
