@@ -23,6 +23,11 @@ int crazyflie_sim_command(const crazyflie_sim_options& o) {
     fmt::print("true states in {}; Ctrl-C stops\n", (o.out / "crazyflie_sim.csv").string());
     std::fflush(stdout);
     wait_for_stop_signal();
+    for (const auto& d : drones) {
+        if (d->refused() > 0) {
+            fmt::print("{}: refused {} datagrams from senders other than its client\n", d->uri(), d->refused());
+        }
+    }
     return 0;
 }
 

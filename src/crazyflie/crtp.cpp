@@ -218,6 +218,7 @@ packet encode(const log_request& r) {
         case log_command::reset:
             break;
         case log_command::create_v2:
+        case log_command::append_v2:
             w.u8(r.block);
             for (const auto& e : r.entries) {
                 w.u8(static_cast<std::uint8_t>(e.type << 4U | e.type)).u16(e.id);
@@ -225,6 +226,9 @@ packet encode(const log_request& r) {
             break;
         case log_command::start_v2:
             w.u8(r.block).u16(r.period_ms);
+            break;
+        case log_command::start:
+            w.u8(r.block).u8(static_cast<std::uint8_t>(std::min(r.period_ms / 10, 255)));
             break;
         default:
             w.u8(r.block);
@@ -240,7 +244,8 @@ log_request decode_log_request(const packet& p) {
     switch (out.command) {
         case log_command::reset:
             break;
-        case log_command::create_v2: {
+        case log_command::create_v2:
+        case log_command::append_v2: {
             out.block = r.u8();
             std::size_t bytes = 0;
             while (r.left() > 0) {
@@ -260,6 +265,10 @@ log_request decode_log_request(const packet& p) {
         case log_command::start_v2:
             out.block = r.u8();
             out.period_ms = r.u16();
+            break;
+        case log_command::start:
+            out.block = r.u8();
+            out.period_ms = static_cast<std::uint16_t>(r.u8() * 10);
             break;
         case log_command::stop:
         case log_command::remove:

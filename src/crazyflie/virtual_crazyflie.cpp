@@ -5,6 +5,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <cmath>
@@ -33,9 +34,19 @@ constexpr std::uint8_t protocol_version = 12;
 constexpr double tau_s = 0.15;       // the first-order response of velocity and height
 constexpr double level_out_s = 0.5;  // the firmware's setpoint watchdog
 constexpr double lock_s = 2.0;
+constexpr double peer_quiet_s = lock_s;  // by then a Crazyflie left alone has locked: the link is free
 constexpr std::uint8_t enoent = 2;
 constexpr std::uint8_t eexist = 17;
 constexpr std::uint8_t enomem = 12;
+constexpr std::uint8_t e2big = 7;
+
+std::size_t block_bytes(const std::vector<log_entry>& entries) {
+    std::size_t bytes = 0;
+    for (const auto& e : entries) {
+        bytes += log_type_size(e.type);
+    }
+    return bytes;
+}
 
 template <std::size_t N>
 std::uint32_t crc_of(const toc_entry (&toc)[N]) {
@@ -113,6 +124,19 @@ std::vector<packet> crazyflie_model::handle_log_settings(const packet& p) {
                 }
             }
             break;
+        case log_command::append_v2:
+            if (auto b = blocks_.find(r.block); b == blocks_.end()) {
+                error = enoent;
+            } else if (std::any_of(r.entries.begin(), r.entries.end(),
+                                   [](const log_entry& e) { return e.id >= std::size(log_toc); })) {
+                error = enoent;
+            } else if (block_bytes(b->second.entries) + block_bytes(r.entries) > 26) {
+                error = e2big;
+            } else {
+                b->second.entries.insert(b->second.entries.end(), r.entries.begin(), r.entries.end());
+            }
+            break;
+        case log_command::start:  // cflib's, in 10 ms units
         case log_command::start_v2:
             if (auto b = blocks_.find(r.block); b != blocks_.end() && r.period_ms > 0) {
                 b->second.period_s = r.period_ms / 1000.0;
@@ -333,6 +357,7 @@ void virtual_crazyflie::run() {
     std::uniform_real_distribution<double> chance(0, 1);
     sockaddr_in peer{};
     socklen_t peer_len = 0;
+    double heard_s = 0;                            // when the peer last sent
     std::deque<std::pair<double, packet>> outbox;  // with their delivery times (latency)
     double next_record = 0;
     const std::string uri_text = uri();
@@ -352,11 +377,23 @@ void virtual_crazyflie::run() {
             if (n < 0) {
                 break;
             }
-            if (dropped_ || chance(rng_) < faults_.loss || n == 0) {
+            if (dropped_ || n == 0) {
+                continue;
+            }
+            // One radio, one client: the peer keeps the link until it has been quiet for a while; another
+            // sender (a second client, stray datagrams) is refused meanwhile, as it would take the link.
+            const bool other =
+                peer_len != 0 && (from.sin_addr.s_addr != peer.sin_addr.s_addr || from.sin_port != peer.sin_port);
+            if (other && t - heard_s < peer_quiet_s) {
+                ++refused_;
+                continue;
+            }
+            if (chance(rng_) < faults_.loss) {
                 continue;
             }
             peer = from;
             peer_len = from_len;
+            heard_s = t;
             packet p;
             try {
                 p = packet::parse({buffer, static_cast<std::size_t>(n)});

@@ -153,5 +153,51 @@ TEST(crazyflie_model, ignores_garbage_and_answers_the_connect_table) {
     EXPECT_TRUE(m.handle(param_write_request(0, std::vector<std::uint8_t>{1}), 0).empty()) << "read-only: no reply";
 }
 
+TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
+    crazyflie_model m({0.25, 0, 0, 0}, true);
+    const auto reply = [&](const log_request& r) { return decode_log_reply(m.handle(encode(r), 0).at(0)); };
+    EXPECT_EQ(reply({log_command::create_v2, 1, {{7, 0}}, 0}).error, 0);
+    EXPECT_EQ(reply({log_command::append_v2, 1, {{7, 1}, {7, 2}, {7, 3}}, 0}).error, 0);
+    EXPECT_EQ(reply({log_command::append_v2, 2, {{7, 1}}, 0}).error, 2) << "no block 2";
+    EXPECT_EQ(reply({log_command::append_v2, 1, {{7, 0}, {7, 0}, {7, 0}}, 0}).error, 7) << "past 26 bytes";
+    // cflib starts with command 0x03, the period in 10 ms units: 0x05 is 50 ms.
+    const packet start{ports::log, 1, {log_command::start, 1, 0x05}};
+    EXPECT_EQ(decode_log_request(start).period_ms, 50);
+    EXPECT_EQ(decode_log_reply(m.handle(start, 0).at(0)).error, 0);
+    std::vector<log_data> data;
+    for (double t = 0; t < 1.0; t += 0.01) {
+        for (const auto& p : m.advance(t)) {
+            data.push_back(decode_log_data(p));
+        }
+    }
+    EXPECT_NEAR(static_cast<double>(data.size()), 20, 1) << "one packet per 50 ms";
+    ASSERT_FALSE(data.empty());
+    EXPECT_EQ(data.front().values.size(), 16U) << "the four appended floats";
+}
+
+TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refused) {
+    const int port = test::free_port();
+    virtual_crazyflie drone(port, {0, 0, 0, 0}, {}, 1);
+    radio_pool radios;
+    auto c = std::make_unique<client>(open_link(drone.uri(), radios), client_options{250ms, 8, {}});
+    c->connect();
+    std::atomic<int> frames{0};
+    c->start_log({"stateEstimate.x"}, 20, [&](std::uint32_t, const std::vector<double>&) { ++frames; });
+    // A stray sender: its pings neither reach the drone nor take the link away from the client.
+    auto stray = open_link(drone.uri(), radios);
+    const auto ping = [&](std::chrono::milliseconds wait) {
+        stray->send(packet{ports::link, 0, {1, 2, 3}});
+        return stray->receive(wait).has_value();
+    };
+    for (int i = 0; i < 20; ++i) {
+        EXPECT_FALSE(ping(20ms)) << i;
+    }
+    EXPECT_GE(drone.refused(), 20U);
+    const int before = frames;
+    EXPECT_TRUE(test::eventually([&] { return frames > before + 5; }, 2s)) << "the client still gets its logs";
+    c.reset();  // the client goes quiet; 2 s later the link is free for the next one
+    EXPECT_TRUE(test::eventually([&] { return ping(50ms); }, 5s));
+}
+
 }  // namespace
 }  // namespace maf::crazyflie

@@ -116,9 +116,11 @@ struct toc_item {
 // ---- Log settings (port 5 channel 1) and data (channel 2) -----------------------------------------
 namespace log_command {
 inline constexpr std::uint8_t remove = 0x02;
+inline constexpr std::uint8_t start = 0x03;  ///< period in 10 ms units, one byte: what cflib sends
 inline constexpr std::uint8_t stop = 0x04;
 inline constexpr std::uint8_t reset = 0x05;
 inline constexpr std::uint8_t create_v2 = 0x06;
+inline constexpr std::uint8_t append_v2 = 0x07;  ///< more entries for a block create_v2 made
 inline constexpr std::uint8_t start_v2 = 0x08;
 }  // namespace log_command
 
@@ -129,8 +131,8 @@ struct log_entry {
     std::uint8_t type;  ///< 1..8
     std::uint16_t id;
 };
-/// A log settings request: create_v2 (block and entries), start_v2 (block and period_ms), stop, remove,
-/// reset (no block).
+/// A log settings request: create_v2 and append_v2 (block and entries), start_v2 and start (block and
+/// period_ms, a multiple of 10 ms up to 2550 for start), stop, remove, reset (no block).
 struct log_request {
     std::uint8_t command = 0;
     std::uint8_t block = 0;

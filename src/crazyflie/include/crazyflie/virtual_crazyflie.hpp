@@ -66,7 +66,8 @@ struct faults {
     bool lighthouse_deck = true;
 };
 
-/// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed.
+/// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed. The first
+/// sender is its peer until quiet for 2 s; datagrams from others meanwhile are refused and counted.
 class virtual_crazyflie {
 public:
     using recorder = std::function<void(const std::string& uri, double t, const true_state&)>;
@@ -81,6 +82,9 @@ public:
     /// From now on nothing goes in or out, as when a radio link drops.
     void drop_link();
     [[nodiscard]] int kalman_resets_for_test() const;
+    /// Datagrams refused because they came from another sender than the peer, which keeps the link until it
+    /// has been quiet for 2 s.
+    [[nodiscard]] std::uint64_t refused() const noexcept { return refused_; }
 
 private:
     void run();
@@ -92,6 +96,7 @@ private:
     mutable std::mutex mutex_;
     crazyflie_model model_;
     std::atomic<bool> dropped_{false};
+    std::atomic<std::uint64_t> refused_{0};
     std::atomic<bool> quit_{false};
     std::thread thread_;
 };
