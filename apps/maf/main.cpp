@@ -77,8 +77,8 @@ void add_validate(CLI::App& app, registry& reg, int& status, const std::shared_p
     validate->add_option("config", o->config_file, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
     validate->callback([o, &reg, &status] {
         const auto ex = load(o->config_file, {}, reg);
-        fmt::print("{}: valid ({} components, {} communicators)\n", o->config_file, ex.components.size(),
-                   ex.communicators.size());
+        fmt::print("{}: valid ({} components, {} communicators; a run needs about {} of memory)\n", o->config_file,
+                   ex.components.size(), ex.communicators.size(), format_bytes(ex.memory.bytes));
         status = 0;
     });
 }

@@ -37,7 +37,9 @@ experiment load(const std::string& file, const run_overrides& overrides, registr
     if (viewer.wanted) {
         add_viewer(config, viewer);
     }
-    return load_experiment(config, file, overrides, reg);
+    auto ex = load_experiment(std::move(config), file, overrides, reg);
+    check_memory(ex);
+    return ex;
 }
 
 int print_plugins(const registry& reg) {

@@ -163,6 +163,10 @@ public:
     virtual void step(context& ctx, const tick& t) = 0;
     /// Once, after the last step, also when the run stops early; flush records here.
     virtual void shutdown(context& ctx) { static_cast<void>(ctx); }
+    /// Roughly what the component will hold while it runs (buffers, fields, tables it makes in init), in
+    /// bytes. `maf validate` and `maf run` add these up and refuse a run that does not fit in the memory the
+    /// machine has available; a component that holds little keeps the default, 0.
+    [[nodiscard]] virtual std::size_t memory_bytes() const { return 0; }
 };
 
 /// An actor with an id and a state; it asks its controller what to do.

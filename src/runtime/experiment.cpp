@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <filesystem>
 #include <fstream>
@@ -375,15 +376,25 @@ void check_agent_id(const std::string& path, const std::string& id, std::map<std
     }
 }
 
+// The memory estimate's constants, measured on the bench's swarms (docs/configuration.md, "Memory").
+constexpr std::uint64_t per_component_bytes = 8 << 10;  // a component's context, task and small state
+constexpr std::uint64_t process_bytes = 64 << 20;       // maf and its libraries
+constexpr std::uint64_t config_bytes_per_byte = 25;     // a parsed config and its components' copies of it
+
 /// The `count` components of one entry, each built once (and discarded) to check its config.
-void add_copies(const entry_spec& e, const registry& reg, shared_values& shared,
-                std::map<std::string, std::string>& agent_ids, experiment& ex) {
-    const json& pattern = e.spec.config.value("agent_id", json());
+/// Per class: how many components, and the bytes they need together.
+using class_memory = std::map<std::string, std::pair<std::size_t, std::uint64_t>>;
+
+void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::map<std::string, std::string>& agent_ids,
+                experiment& ex, class_memory& memory) {
+    const json pattern = e.spec.config.value("agent_id", json());
+    const std::string entry = e.spec.path;
     for (std::size_t k = 0; k < e.count; ++k) {
-        component_spec clone = e.spec;
-        clone.copy = {k, e.count, e.spec.path};
+        // The last copy takes the entry's config: a config of millions of points is not held twice.
+        component_spec clone = k + 1 == e.count ? std::move(e.spec) : e.spec;
+        clone.copy = {k, e.count, entry};
         if (e.count > 1) {
-            clone.path = fmt::format("{}#{}", e.spec.path, k);
+            clone.path = fmt::format("{}#{}", entry, k);
         }
         if (pattern.is_string()) {
             clone.config["agent_id"] = copy_id(pattern.get<std::string>(), k);
@@ -392,11 +403,38 @@ void add_copies(const entry_spec& e, const registry& reg, shared_values& shared,
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
         }
-        static_cast<void>(build_component(clone, reg, shared, ex.run.seed));  // checks `delay` among the rest
+        const auto built = build_component(clone, reg, shared, ex.run.seed);  // checks `delay` among the rest
+        auto& [count, bytes] = memory[clone.class_name];
+        ++count;
+        bytes += per_component_bytes + built->memory_bytes();
         const double delay_ms = clone.config.value("delay", reg.find(clone.what, clone.class_name)->default_delay_ms);
         clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
         ex.components.push_back(std::move(clone));
     }
+}
+
+/// The run's memory: the processes, the config each holds, and the components (docs/configuration.md).
+memory_estimate estimate_memory(const experiment& ex, const class_memory& memory) {
+    std::error_code ignored;
+    const auto file = std::filesystem::file_size(ex.source, ignored);
+    const std::uint64_t config = file == static_cast<std::uintmax_t>(-1) ? 0 : file * config_bytes_per_byte;
+    const auto processes =
+        static_cast<std::uint64_t>(1 + std::count_if(ex.components.begin(), ex.components.end(),
+                                                     [](const auto& c) { return c.worker == worker_kind::process; }));
+    memory_estimate out{processes * (process_bytes + config), ""};
+    std::uint64_t largest = 0;
+    for (const auto& [name, figures] : memory) {
+        const auto& [count, bytes] = figures;
+        out.bytes += bytes;
+        if (bytes > largest) {
+            largest = bytes;
+            out.largest = fmt::format("{} {} at {} each", count, name, format_bytes(bytes / count));
+        }
+    }
+    if (processes * config > largest) {
+        out.largest = fmt::format("the config, {} in each of {} processes", format_bytes(config), processes);
+    }
+    return out;
 }
 
 /// The checks that span components: workers against the clock and the communicators.
@@ -531,6 +569,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
 
     std::map<std::string, std::string> agent_ids;  // by the file name of their records
     shared_values shared;
+    class_memory memory;
     for (const auto& [section, what] : component_sections) {
         const json* list = top.raw(section);
         if (list == nullptr) {
@@ -538,12 +577,12 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
         }
         top.check(list->is_array(), section, "expected an array of components, found " + describe(*list));
         for (std::size_t i = 0; i < list->size(); ++i) {
-            const entry_spec e = read_entry((*list)[i], what, index_path(section, i), defaults, reg, ex);
+            entry_spec e = read_entry((*list)[i], what, index_path(section, i), defaults, reg, ex);
             if (ex.components.size() + e.count > max_components) {
                 throw config_error(index_path(section, i) + ".count",
                                    fmt::format("the experiment would have more than {} components", max_components));
             }
-            add_copies(e, reg, shared, agent_ids, ex);
+            add_copies(std::move(e), reg, shared, agent_ids, ex, memory);
         }
     }
     top.finish();
@@ -551,7 +590,35 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     if (ex.components.empty()) {
         throw config_error("", "the experiment has no components: add agents, environments or log_handlers");
     }
+    ex.memory = estimate_memory(ex, memory);
     return ex;
+}
+
+std::string format_bytes(std::uint64_t bytes) {
+    const auto b = static_cast<double>(bytes);
+    if (b >= 0x1p30) {
+        return fmt::format("{:.1f} GiB", b / 0x1p30);
+    }
+    return b >= 0x1p20 ? fmt::format("{:.0f} MiB", b / 0x1p20) : fmt::format("{:.0f} KiB", b / 0x1p10);
+}
+
+void check_memory(const experiment& ex) {
+    std::ifstream in("/proc/meminfo");
+    std::string key;
+    std::uint64_t kib = 0;
+    std::string unit;
+    while (in >> key >> kib >> unit && key != "MemAvailable:") {
+    }
+    if (key != "MemAvailable:") {
+        return;
+    }
+    const std::uint64_t available = kib * 1024;
+    if (ex.memory.bytes > available) {
+        throw config_error("", fmt::format("a run of this experiment needs about {} of memory, and this machine has {} "
+                                           "available; the largest share: {}. Run fewer or smaller components, or "
+                                           "spread them over machines",
+                                           format_bytes(ex.memory.bytes), format_bytes(available), ex.memory.largest));
+    }
 }
 
 }  // namespace maf

@@ -53,18 +53,16 @@ std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view
 drone_senses::drone_senses(component_args& args, const drone_controller& controller)
     : record_field_(args.config.optional<bool>("record_field", true)),
       publish_field_(args.config.optional<bool>("publish_field", true)),
-      perception_(drone_perception(args, &controller)) {
-    if (record_field_) {
-        const auto n = static_cast<std::size_t>(perception_.parameters().size);
-        field_.assign(n * n, 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
-    }
-}
+      perception_(drone_perception(args, &controller)) {}
 
 void drone_senses::init(context& ctx, const std::string& id) {
     // What every step needs is made before the first tick: for 100,000 drones, making it in the first
     // ticks made them several times longer than the others.
     id_ = id;
     place_ = ctx.comm().place_of(drones_channel, id_);
+    if (record_field_) {                      // not at construction: `maf validate` builds every component once
+        field_.assign(field_values(), 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
+    }
     published_.reserve(3);  // the committed state, the staged one, the one being written
     neighbours_.reserve(16);
     points_.reserve(16);

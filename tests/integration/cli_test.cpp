@@ -188,6 +188,16 @@ TEST(cli, hostile_files_are_config_errors_not_crashes_or_hangs) {
     expect_refused(dir.write_json("million.json", config), "must be from 1 to 200000");
     config["agents"][0]["count"] = 1e8;  // validate alone took 9 GB
     expect_refused(dir.write_json("hundred_million.json", config), "must be from 1 to 200000");
+    // 10,000 drones with fields of 4001 x 4001 need 640 GB: refused by the estimate, before anything is built.
+    json swarm = json::parse(read_file(source_dir() / "experiments" / "swarm_10k.json"));
+    const auto ok = run_maf({"validate", dir.write_json("swarm.json", swarm).string()});
+    EXPECT_EQ(ok.exit_code, 0) << ok.err;
+    EXPECT_NE(ok.out.find("a run needs about"), std::string::npos) << ok.out;
+    swarm["agents"][0]["params"]["config"]["field_size"] = 4001;
+    expect_refused(dir.write_json("fields.json", swarm), "the largest share: 10000 VirtualDrone2D at 61 MiB each");
+    const auto run = run_maf({"run", (dir.path() / "fields.json").string(), "--out", (dir.path() / "r").string()});
+    EXPECT_EQ(run.exit_code, 2) << run.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "r")) << "nothing was started";
     const auto threads = run_maf({"run", (source_dir() / "experiments" / "hello_world.json").string(), "--threads",
                                   "100000", "--clock", "virtual", "--duration", "1"});
     EXPECT_EQ(threads.exit_code, 2) << threads.err;  // started 32,000 threads

@@ -50,6 +50,7 @@ public:
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     void shutdown(context& ctx) override;
+    [[nodiscard]] std::size_t memory_bytes() const override { return senses_.memory_bytes(); }
 
 private:
     enum class phase { grounded, taking_off, flying, landing, landed };

@@ -69,6 +69,14 @@ struct component_spec {
     [[nodiscard]] std::string name() const;
 };
 
+/// What a run of an experiment will hold in memory, estimated when it is loaded (docs/configuration.md,
+/// "Memory"): the components' own estimates (component::memory_bytes) and a base for each, the config held by
+/// every process, and the processes themselves.
+struct memory_estimate {
+    std::uint64_t bytes = 0;
+    std::string largest;  ///< the class that needs the most, e.g. "20000 VirtualDrone2D at 4.0 MiB each"
+};
+
 struct experiment {
     std::filesystem::path source;
     json document;  ///< the resolved config: overrides applied, plugin paths absolute
@@ -76,7 +84,14 @@ struct experiment {
     std::vector<std::filesystem::path> plugins;
     std::vector<communicator_spec> communicators;
     std::vector<component_spec> components;
+    memory_estimate memory;
 };
+
+/// Throws config_error when `ex.memory` exceeds what this machine has available (MemAvailable of
+/// /proc/meminfo; no check where it cannot be read), saying what needs the memory.
+void check_memory(const experiment& ex);
+/// "1.5 GiB", "340 MiB", "12 KiB".
+[[nodiscard]] std::string format_bytes(std::uint64_t bytes);
 
 /// Reads a JSON file; a syntax error becomes a config_error with line and column.
 [[nodiscard]] json read_json_file(const std::filesystem::path& file);

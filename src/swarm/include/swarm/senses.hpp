@@ -47,8 +47,17 @@ public:
     [[nodiscard]] drone_observation observation(vec2 position) const { return {position, field_, pooled_}; }
     /// Publishes `state` (with the field when `publish_field`).
     void publish(context& ctx, const drone_state& state);
+    /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
+    /// fields a drone with publish_field, 1.1 without).
+    [[nodiscard]] std::size_t memory_bytes() const noexcept {
+        return record_field_ ? field_values() * sizeof(float) * (publish_field_ ? 3 : 1) : 0;
+    }
 
 private:
+    [[nodiscard]] std::size_t field_values() const noexcept {
+        const auto n = static_cast<std::size_t>(perception_.parameters().size);
+        return n * n;
+    }
     std::string id_;
     bool record_field_;  ///< materialise the field (else decide from pooled values only)
     bool publish_field_;
