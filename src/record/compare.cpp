@@ -2,10 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <optional>
-#include <sstream>
 
 #include <fmt/format.h>
 
@@ -95,30 +93,13 @@ tracks tracks_of(const recording& r) {
 }
 
 tracks read_sim_tracks(const std::filesystem::path& file) {
-    std::ifstream in(file);
-    std::string line;
-    if (!in || !std::getline(in, line) || line.rfind("time_s,uri,x,y", 0) != 0) {
-        throw std::runtime_error(
-            fmt::format("{} is not a virtual Crazyflie record (time_s,uri,x,y,...)", file.string()));
-    }
+    csv_reader in(file, "time_s,uri,x,y,z,yaw,flying,locked");
     tracks out;
-    while (std::getline(in, line)) {
-        std::stringstream fields(line);
-        std::string t;
-        std::string uri;
-        std::string x;
-        std::string y;
-        if (!std::getline(fields, t, ',') || !std::getline(fields, uri, ',') || !std::getline(fields, x, ',') ||
-            !std::getline(fields, y, ',')) {
-            continue;  // a last line cut short
-        }
-        try {
-            auto& tr = out[uri];
-            tr.t.push_back(std::stod(t));
-            tr.p.push_back({std::stod(x), std::stod(y)});
-        } catch (const std::exception&) {
-            throw std::runtime_error(fmt::format("{}: a row that is not numbers: {}", file.string(), line));
-        }
+    std::vector<std::string_view> row;
+    while (in.next(row)) {
+        auto& tr = out[std::string(row[1])];
+        tr.t.push_back(in.time(row[0]));
+        tr.p.push_back({in.number(row[2], "x"), in.number(row[3], "y")});
     }
     return out;
 }

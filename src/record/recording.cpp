@@ -17,102 +17,88 @@ namespace maf::record {
 
 using nlohmann::json;
 
-// Not in an anonymous namespace: points_reader::impl holds one.
-namespace detail {
-
-/// A CSV file read a row at a time (RFC 4180 quoting), its header checked.
-class csv_file {
-public:
-    csv_file(const std::filesystem::path& file, std::string_view header) : file_(file), in_(file) {
-        if (!in_) {
-            throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
-        }
-        std::getline(in_, line_);
-        if (line_ != header) {
-            throw std::runtime_error(
-                fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_), header));
-        }
-        columns_ = static_cast<std::size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+csv_reader::csv_reader(const std::filesystem::path& file, std::string_view header) : file_(file), in_(file) {
+    if (!in_) {
+        throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
     }
-
-    /// The next row's fields, views valid until the next call; false at the end. A last line with too few
-    /// fields (a killed run's) ends the file; such a line inside it is an error.
-    bool next(std::vector<std::string_view>& fields) {
-        while (std::getline(in_, line_)) {
-            ++number_;
-            if (line_.empty()) {
-                continue;
-            }
-            split(fields);
-            if (fields.size() == columns_) {
-                return true;
-            }
-            if (in_.peek() == std::ifstream::traits_type::eof()) {
-                return false;
-            }
-            fail(fmt::format("{} fields, expected {}", fields.size(), columns_));
-        }
-        return false;
+    std::getline(in_, line_);
+    if (line_ != header) {
+        throw std::runtime_error(
+            fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_), header));
     }
+    columns_ = static_cast<std::size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+}
 
-    /// The field as a finite number, else an error naming the line and the column.
-    [[nodiscard]] double number(std::string_view text, std::string_view column) const {
-        double v = 0;
-        const auto* end = text.data() + text.size();
-        const auto [ptr, ec] = std::from_chars(text.data(), end, v);
-        if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
-            fail(fmt::format("{} \"{}\" is not a finite number", column, printable(text)));
+bool csv_reader::next(std::vector<std::string_view>& fields) {
+    while (std::getline(in_, line_)) {
+        ++number_;
+        if (line_.empty()) {
+            continue;
         }
-        return v;
-    }
-
-    [[noreturn]] void fail(std::string_view what) const {
-        throw std::runtime_error(fmt::format("{} line {}: {}", file_.string(), number_, what));
-    }
-
-private:
-    void split(std::vector<std::string_view>& fields) {
-        fields.clear();
-        if (line_.find('"') == std::string::npos) {  // the common case: no quoting, views into the line
-            std::string_view rest(line_);
-            for (auto comma = rest.find(','); comma != std::string_view::npos; comma = rest.find(',')) {
-                fields.push_back(rest.substr(0, comma));
-                rest.remove_prefix(comma + 1);
-            }
-            fields.push_back(rest);
-            return;
+        split(fields);
+        if (fields.size() == columns_) {
+            return true;
         }
-        quoted_.assign(1, std::string());
-        bool quoted = false;
-        for (std::size_t i = 0; i < line_.size(); ++i) {
-            const char c = line_[i];
-            if (quoted && c == '"' && i + 1 < line_.size() && line_[i + 1] == '"') {
-                quoted_.back() += '"';
-                ++i;
-            } else if (c == '"') {
-                quoted = !quoted;
-            } else if (c == ',' && !quoted) {
-                quoted_.emplace_back();
-            } else {
-                quoted_.back() += c;
-            }
+        if (in_.peek() == std::ifstream::traits_type::eof()) {
+            return false;  // a killed run's last line
         }
-        fields.assign(quoted_.begin(), quoted_.end());
+        fail(fmt::format("{} fields, expected {}", fields.size(), columns_));
     }
+    return false;
+}
 
-    std::filesystem::path file_;
-    std::ifstream in_;
-    std::string line_;
-    std::vector<std::string> quoted_;
-    std::size_t columns_ = 0;
-    std::size_t number_ = 1;
-};
+double csv_reader::number(std::string_view text, std::string_view column) const {
+    double v = 0;
+    const auto* end = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+    if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
+        fail(fmt::format("{} \"{}\" is not a finite number", column, printable(text)));
+    }
+    return v;
+}
 
-}  // namespace detail
+double csv_reader::time(std::string_view text) const {
+    const double t = number(text, "time_s");
+    if (t < 0 || t > 1e9) {
+        fail(fmt::format("time_s {} is not a time of a run (0 to 1e9 s)", t));
+    }
+    return t;
+}
+
+void csv_reader::fail(std::string_view what) const {
+    throw std::runtime_error(fmt::format("{} line {}: {}", file_.string(), number_, what));
+}
+
+void csv_reader::split(std::vector<std::string_view>& fields) {
+    fields.clear();
+    if (line_.find('"') == std::string::npos) {  // the common case: no quoting, views into the line
+        std::string_view rest(line_);
+        for (auto comma = rest.find(','); comma != std::string_view::npos; comma = rest.find(',')) {
+            fields.push_back(rest.substr(0, comma));
+            rest.remove_prefix(comma + 1);
+        }
+        fields.push_back(rest);
+        return;
+    }
+    quoted_.assign(1, std::string());
+    bool quoted = false;
+    for (std::size_t i = 0; i < line_.size(); ++i) {
+        const char c = line_[i];
+        if (quoted && c == '"' && i + 1 < line_.size() && line_[i + 1] == '"') {
+            quoted_.back() += '"';
+            ++i;
+        } else if (c == '"') {
+            quoted = !quoted;
+        } else if (c == ',' && !quoted) {
+            quoted_.emplace_back();
+        } else {
+            quoted_.back() += c;
+        }
+    }
+    fields.assign(quoted_.begin(), quoted_.end());
+}
 
 namespace {
-
-using detail::csv_file;
 
 constexpr std::string_view positions_header = "time_s,agent_id,x,y,z,action";
 
@@ -122,9 +108,9 @@ struct position_row {
     swarm::vec2 p;
 };
 
-position_row read_position(const csv_file& in, const std::vector<std::string_view>& row) {
+position_row read_position(const csv_reader& in, const std::vector<std::string_view>& row) {
     static_cast<void>(in.number(row[4], "z"));
-    return {in.number(row[0], "time_s"), {in.number(row[2], "x"), in.number(row[3], "y")}};
+    return {in.time(row[0]), {in.number(row[2], "x"), in.number(row[3], "y")}};
 }
 
 }  // namespace
@@ -160,7 +146,7 @@ recording read_recording(const std::filesystem::path& dir) {
     }
 
     // One pass that checks every row and keeps the ids only.
-    csv_file positions(dir / "positions.csv", positions_header);
+    csv_reader positions(dir / "positions.csv", positions_header);
     std::vector<std::string_view> row;
     std::unordered_set<std::string> ids;
     std::optional<double> last;
@@ -187,9 +173,9 @@ recording read_recording(const std::filesystem::path& dir) {
             }
             field_record fr;
             fr.npy = std::filesystem::path(entry.path()).replace_extension(".npy");
-            csv_file index(entry.path(), "frame,time_s,action");
+            csv_reader index(entry.path(), "frame,time_s,action");
             while (index.next(row)) {
-                fr.times.push_back(index.number(row[1], "time_s"));
+                fr.times.push_back(index.time(row[1]));
                 fr.actions.emplace_back(row[2]);
             }
             const std::string stem = entry.path().stem().string();
@@ -210,7 +196,7 @@ void for_each_frame(const recording& r, const std::function<void(const frame&)>&
     for (std::size_t i = 0; i < r.ids.size(); ++i) {
         index.emplace(r.ids[i], i);
     }
-    csv_file positions(r.dir / "positions.csv", positions_header);
+    csv_reader positions(r.dir / "positions.csv", positions_header);
     std::vector<std::string_view> row;
     frame f{0, {}};
     std::size_t frames = 0;
@@ -247,7 +233,7 @@ public:
         }
         std::vector<std::string_view> row;
         while (in_.next(row)) {
-            const double t = in_.number(row[0], "time_s");
+            const double t = in_.time(row[0]);
             const swarm::vec2 p{in_.number(row[2], "x"), in_.number(row[3], "y")};
             if (out && t != out->first) {
                 pending_.emplace(t, p);
@@ -262,7 +248,7 @@ public:
     }
 
 private:
-    detail::csv_file in_;
+    csv_reader in_;
     std::optional<std::pair<double, swarm::vec2>> pending_;
 };
 

@@ -91,8 +91,10 @@ TEST(recording, refuses_numbers_that_are_not_finite_and_shows_garbage_escaped) {
             EXPECT_EQ(what.find('\x1b'), std::string::npos) << "a control character reached the terminal";
         }
     }
-    std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\nnan,A,0,0,0,STOP\n";
-    EXPECT_THROW(static_cast<void>(read_recording(dir.path())), std::runtime_error) << "a NaN time";
+    for (const auto* time : {"nan", "1e300", "-1"}) {
+        std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\n" << time << ",A,0,0,0,STOP\n";
+        EXPECT_THROW(static_cast<void>(read_recording(dir.path())), std::runtime_error) << time;
+    }
     EXPECT_EQ(printable(std::string(100, 'a')), std::string(40, 'a') + "...");
     EXPECT_EQ(printable("a\nb\xff"), "a\\x0ab\\xff");
 }

@@ -3,6 +3,7 @@
 // `maf plot`, `maf view` and `maf compare`, streamed so that memory does not grow with the run.
 
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <memory>
@@ -74,6 +75,30 @@ public:
 private:
     class impl;
     std::unique_ptr<impl> impl_;
+};
+
+/// A CSV record read a row at a time (RFC 4180 quoting), its header checked; errors name the file and line.
+class csv_reader {
+public:
+    /// Opens `file`, whose first line must be `header`.
+    csv_reader(const std::filesystem::path& file, std::string_view header);
+    /// The next row's fields, views valid until the next call; false at the end. A last line with another
+    /// number of fields than the header (a killed run's) ends the file; such a line inside it is an error.
+    bool next(std::vector<std::string_view>& fields);
+    /// The field as a finite number, else an error naming the line and the column.
+    [[nodiscard]] double number(std::string_view text, std::string_view column) const;
+    /// A time in seconds: a finite number from 0 to 1e9 (a run lasts at most 1e8 s).
+    [[nodiscard]] double time(std::string_view text) const;
+    [[noreturn]] void fail(std::string_view what) const;
+
+private:
+    void split(std::vector<std::string_view>& fields);
+    std::filesystem::path file_;
+    std::ifstream in_;
+    std::string line_;
+    std::vector<std::string> quoted_;
+    std::size_t columns_ = 0;
+    std::size_t number_ = 1;
 };
 
 /// `text` from a file as it can be shown in a message: at most 40 characters, control and non-ASCII bytes
