@@ -367,8 +367,8 @@ void virtual_crazyflies::init(context& ctx) {
 }
 
 void virtual_crazyflies::step(context& ctx, const tick& t) {
-    if (auto error = recorder_->error()) {
-        throw record_error(std::move(*error));
+    if (const auto error = recorder_->error()) {
+        throw record_error(*error);
     }
     for (auto& d : drops_) {
         if (!d.done && t.seconds() >= d.at_s && d.drone < drones_.size()) {

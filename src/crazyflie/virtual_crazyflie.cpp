@@ -125,11 +125,10 @@ std::vector<packet> crazyflie_model::handle_log_settings(const packet& p) {
             }
             break;
         case log_command::append_v2:
-            if (auto b = blocks_.find(r.block); b == blocks_.end()) {
-                error = enoent;
-            } else if (std::any_of(r.entries.begin(), r.entries.end(),
-                                   [](const log_entry& e) { return e.id >= std::size(log_toc); })) {
-                error = enoent;
+            if (auto b = blocks_.find(r.block);
+                b == blocks_.end() || std::any_of(r.entries.begin(), r.entries.end(),
+                                                  [](const log_entry& e) { return e.id >= std::size(log_toc); })) {
+                error = enoent;  // no such block, or no such variable
             } else if (block_bytes(b->second.entries) + block_bytes(r.entries) > 26) {
                 error = e2big;
             } else {

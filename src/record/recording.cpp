@@ -104,7 +104,7 @@ constexpr std::string_view positions_header = "time_s,agent_id,x,y,z,action";
 
 /// The row of positions.csv: its time and position, checked.
 struct position_row {
-    double t;
+    double t = 0;
     swarm::vec2 p;
 };
 
