@@ -361,6 +361,10 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
     sim->add_option("--loss", o->loss, "probability that a datagram is lost, either way")->check(CLI::Range(0.0, 0.99));
     sim->add_option("--latency-ms", o->latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
     sim->add_option("--without-deck", o->without_deck, "drones (0, 1, ...) without a Lighthouse deck");
+    sim->add_option("--protocol", o->protocol,
+                    "the firmware's CRTP protocol version: 12 today, 8 or less before 2025.02 (hover as type 5)")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 255U));
     sim->callback([o, &status] {
         if (o->port + static_cast<int>(o->count) - 1 > 65535) {  // the last drone's port would not exist
             throw CLI::ValidationError("--port",

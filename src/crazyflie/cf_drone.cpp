@@ -140,7 +140,7 @@ void cf_drone::pilot() {
             next += pilot_period;
             std::this_thread::sleep_until(next);
             const double dt = std::chrono::duration<double>(pilot_period).count();
-            setpoint sp{setpoint_type::hover};
+            setpoint sp;
             {
                 std::unique_lock lock(mutex_);
                 if (phase_ == phase::grounded) {
@@ -194,11 +194,12 @@ void cf_drone::pilot() {
                 const double yaw = yaw_deg_ * std::numbers::pi / 180;
                 const double vx = phase_ == phase::flying ? command_vx_ : 0;
                 const double vy = phase_ == phase::flying ? command_vy_ : 0;
-                sp.a = static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy);
-                sp.b = static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy);
                 const double to_180 = std::remainder(180.0 - yaw_deg_, 360.0);  // the reference's yaw hold
-                sp.c = static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit));
-                sp.d = static_cast<float>(z_target);
+                sp = hover_setpoint(client_->protocol_version(),
+                                    static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy),
+                                    static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy),
+                                    static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit)),
+                                    static_cast<float>(z_target));
             }
             client_->send(encode(sp));
         }
@@ -334,6 +335,9 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
     faults_.loss = c.optional<double>("loss", 0);
     c.check(faults_.loss >= 0 && faults_.loss < 1, "loss", "expected a probability in [0, 1)");
     faults_.latency_ms = c.optional<double>("latency_ms", 0);
+    const auto protocol = c.optional<unsigned>("protocol", current_protocol);
+    c.check(protocol >= 1 && protocol <= 255, "protocol", "expected a CRTP protocol version, 1 to 255");
+    faults_.protocol = static_cast<std::uint8_t>(protocol);
     without_deck_ = c.optional<std::vector<std::size_t>>("without_deck", {});
     if (const json* drops = c.raw("drop_link")) {
         c.check(drops->is_array(), "drop_link", "expected [{\"drone\": index, \"at_s\": seconds}]");

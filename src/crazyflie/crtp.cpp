@@ -389,16 +389,22 @@ setpoint decode_setpoint(const packet& p) {
     reader r(p.payload, "setpoint");
     setpoint s;
     s.type = r.u8();
-    if (s.type == setpoint_type::velocity_world || s.type == setpoint_type::hover) {
+    if (s.type == setpoint_type::velocity_world || s.type == setpoint_type::hover ||
+        s.type == setpoint_type::hover_legacy) {
         s.a = r.f32();
         s.b = r.f32();
         s.c = r.f32();
         s.d = r.f32();
     } else if (s.type != setpoint_type::stop) {
-        throw crtp_error(fmt::format("setpoint: type {} is not stop (0), velocity (8) or hover (10)", s.type));
+        throw crtp_error(fmt::format("setpoint: type {} is not stop (0), hover (5 or 10) or velocity (8)", s.type));
     }
     r.finish();
     return s;
+}
+
+setpoint hover_setpoint(std::uint8_t protocol, float vx, float vy, float yaw_rate, float z) {
+    return protocol < first_protocol_with_hover ? setpoint{setpoint_type::hover_legacy, vx, vy, -yaw_rate, z}
+                                                : setpoint{setpoint_type::hover, vx, vy, yaw_rate, z};
 }
 
 packet notify_setpoint_stop(std::uint32_t remain_valid_ms) {
@@ -448,7 +454,7 @@ packet protocol_version_request() {
     return writer().u8(0).to(ports::platform, 1);
 }
 packet protocol_version_reply(std::uint8_t version) {
-    return writer().u8(0).u8(version).to(ports::platform, 1);
+    return writer().u8(0).u32(version).to(ports::platform, 1);
 }
 
 std::uint8_t decode_protocol_version(const packet& p) {
@@ -458,8 +464,10 @@ std::uint8_t decode_protocol_version(const packet& p) {
         throw crtp_error("protocol version: expected command 0");
     }
     const auto v = r.u8();
-    r.finish();
-    return v;
+    if (r.left() > 3) {
+        throw crtp_error(fmt::format("protocol version: {} bytes, expected 2 to 5", p.payload.size()));
+    }
+    return v;  // the firmware's int: the rest of its bytes are 0 for any version there is
 }
 
 packet memory_count_request() {

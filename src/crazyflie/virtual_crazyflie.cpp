@@ -30,7 +30,6 @@ constexpr toc_entry log_toc[] = {
     {7, "stateEstimate", "x"}, {7, "stateEstimate", "y"}, {7, "stateEstimate", "z"}, {7, "stateEstimate", "yaw"}};
 constexpr toc_entry param_toc[] = {{0x08 | param_read_only, "deck", "bcLighthouse4"},
                                    {0x08, "kalman", "resetEstimation"}};
-constexpr std::uint8_t protocol_version = 12;
 constexpr double tau_s = 0.15;       // the first-order response of velocity and height
 constexpr double level_out_s = 0.5;  // the firmware's setpoint watchdog
 constexpr double lock_s = 2.0;
@@ -79,6 +78,21 @@ std::vector<packet> toc_reply(std::uint8_t port, const toc_entry (&toc)[N], cons
     return {};
 }
 
+/// The setpoint types the firmware of `protocol` decodes (of those the model flies): types 8 and 10 came
+/// with protocol 9; the legacy hover, 5, stays.
+bool knows_setpoint_type(std::uint8_t type, std::uint8_t protocol) {
+    switch (type) {
+        case setpoint_type::stop:
+        case setpoint_type::hover_legacy:
+            return true;
+        case setpoint_type::velocity_world:
+        case setpoint_type::hover:
+            return protocol >= first_protocol_with_hover;
+        default:
+            return false;
+    }
+}
+
 /// A finite value within +-limit.
 bool sane(float v, float limit) {
     return std::isfinite(v) && std::abs(v) <= limit;
@@ -86,7 +100,8 @@ bool sane(float v, float limit) {
 
 }  // namespace
 
-crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck) : state_(start), deck_(lighthouse_deck) {}
+crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::uint8_t protocol)
+    : state_(start), deck_(lighthouse_deck), protocol_(protocol) {}
 
 double crazyflie_model::log_value(std::uint16_t id) const {
     switch (id) {
@@ -199,7 +214,7 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                 return p.channel == 0 ? std::vector<packet>{p} : std::vector<packet>{};  // ping: echo
             case ports::platform:
                 if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 0) {
-                    return {protocol_version_reply(protocol_version)};
+                    return {protocol_version_reply(protocol_)};
                 }
                 return {};
             case ports::memory:
@@ -215,7 +230,10 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
             case ports::param:
                 return handle_param(p);
             case ports::setpoint:
-                if (p.channel == 0) {
+                if (p.channel == 0 && !p.payload.empty() && !knows_setpoint_type(p.payload[0], protocol_)) {
+                    setpoint_ = {};  // crtp_commander_generic.c: an unknown type is a zero setpoint
+                    setpoint_s_ = now_s;
+                } else if (p.channel == 0) {
                     const auto sp = decode_setpoint(p);
                     if (!sane(sp.a, 10) || !sane(sp.b, 10) || !sane(sp.c, 1000) || !sane(sp.d, 10)) {
                         return {};  // NaN, infinity or beyond what a Crazyflie flies: dropped (found by fuzzing)
@@ -261,11 +279,11 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s) {
         motors = true;
         if (age <= level_out_s) {
-            if (setpoint_.type == setpoint_type::hover) {
+            if (setpoint_.type == setpoint_type::hover || setpoint_.type == setpoint_type::hover_legacy) {
                 const double yaw = s.yaw_deg * std::numbers::pi / 180;  // body frame to world
                 target_vx = setpoint_.a * std::cos(yaw) - setpoint_.b * std::sin(yaw);
                 target_vy = setpoint_.a * std::sin(yaw) + setpoint_.b * std::cos(yaw);
-                yaw_rate = setpoint_.c;
+                yaw_rate = setpoint_.type == setpoint_type::hover ? setpoint_.c : -setpoint_.c;
                 target_z_ = setpoint_.d;
             } else {
                 target_vx = setpoint_.a;
@@ -309,7 +327,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
 // ---- The UDP server ------------------------------------------------------------------------------------
 
 virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::uint64_t seed, recorder record)
-    : port_(port), faults_(f), record_(std::move(record)), rng_(seed), model_(start, f.lighthouse_deck) {
+    : port_(port), faults_(f), record_(std::move(record)), rng_(seed), model_(start, f.lighthouse_deck, f.protocol) {
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     sockaddr_in address{};
     address.sin_family = AF_INET;

@@ -153,6 +153,28 @@ TEST(crazyflie_model, ignores_garbage_and_answers_the_connect_table) {
     EXPECT_TRUE(m.handle(param_write_request(0, std::vector<std::uint8_t>{1}), 0).empty()) << "read-only: no reply";
 }
 
+TEST(crazyflie_model, old_firmware_reads_type_10_as_motors_off_and_flies_type_5) {
+    const auto fly = [](std::uint8_t protocol, const setpoint& sp) {
+        crazyflie_model m({0, 0, 0, 0}, true, protocol);
+        for (double t = 0; t < 2; t += 0.02) {
+            static_cast<void>(m.handle(encode(sp), t));
+            static_cast<void>(m.advance(t));
+        }
+        return m.state();
+    };
+    EXPECT_EQ(decode_protocol_version(crazyflie_model({}, true, 8).handle(protocol_version_request(), 0).at(0)), 8);
+    // A climb to 0.5 m turning counter-clockwise at 20 deg/s, as each firmware is to be told.
+    const auto today = fly(12, hover_setpoint(12, 0, 0, 20, 0.5F));
+    EXPECT_NEAR(today.z, 0.5, 0.02);
+    EXPECT_GT(today.yaw_deg, 30) << "counter-clockwise";
+    const auto old = fly(8, hover_setpoint(8, 0, 0, 20, 0.5F));
+    EXPECT_NEAR(old.z, 0.5, 0.02);
+    EXPECT_NEAR(old.yaw_deg, today.yaw_deg, 1) << "type 5 with the yaw rate negated turns the same way";
+    const auto wrong = fly(8, setpoint{setpoint_type::hover, 0, 0, 20, 0.5F});
+    EXPECT_FALSE(wrong.flying) << "protocol 8 firmware reads type 10 as a zero setpoint";
+    EXPECT_EQ(wrong.z, 0);
+}
+
 TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
     crazyflie_model m({0.25, 0, 0, 0}, true);
     const auto reply = [&](const log_request& r) { return decode_log_reply(m.handle(encode(r), 0).at(0)); };

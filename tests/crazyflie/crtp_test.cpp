@@ -146,6 +146,14 @@ TEST(crtp, setpoints_and_high_level_commands) {
     EXPECT_NE(error_of([&] { (void)decode_setpoint(parsed(short_hover)); }).find("expected at least"),
               std::string::npos);
     EXPECT_NE(error_of([] { (void)decode_setpoint(parsed({0x7C, 0x03})); }).find("type 3"), std::string::npos);
+    // Firmware before 2025.02 (protocol 8) has no type 10: hover goes as type 5, its yaw rate negated.
+    const auto legacy = hover_setpoint(8, 1.0F, -0.5F, 5.0F, 0.55F);
+    EXPECT_EQ(legacy.type, setpoint_type::hover_legacy);
+    EXPECT_FLOAT_EQ(legacy.c, -5.0F);
+    EXPECT_EQ(encode(legacy).bytes()[1], 0x05);
+    EXPECT_EQ(decode_setpoint(parsed(encode(legacy).bytes())).type, setpoint_type::hover_legacy);
+    EXPECT_EQ(hover_setpoint(9, 1.0F, -0.5F, 5.0F, 0.55F).type, setpoint_type::hover);
+    EXPECT_FLOAT_EQ(hover_setpoint(12, 1.0F, -0.5F, 5.0F, 0.55F).c, 5.0F);
     const high_level takeoff{high_level_command::takeoff_2, 0, 0.5F, 0, true, 2.0F};
     const bytes t{0x8C, 7, 0, 0, 0, 0, 0x3F, 0, 0, 0, 0, 1, 0, 0, 0, 0x40};
     EXPECT_EQ(encode(takeoff).bytes(), t);
@@ -161,6 +169,10 @@ TEST(crtp, connecting) {
     EXPECT_EQ(name.payload[29], 0);
     EXPECT_EQ(protocol_version_request().bytes(), (bytes{0xDD, 0x00}));
     EXPECT_EQ(decode_protocol_version(parsed({0xDD, 0x00, 12})), 12);
+    // The firmware writes an int after the command (platformservice.c): five bytes, which connect refused.
+    EXPECT_EQ(protocol_version_reply(12).bytes(), (bytes{0xDD, 0x00, 12, 0, 0, 0}));
+    EXPECT_EQ(decode_protocol_version(parsed({0xDD, 0x00, 8, 0, 0, 0})), 8);
+    EXPECT_THROW(static_cast<void>(decode_protocol_version(parsed({0xDD, 0x00, 8, 0, 0, 0, 0}))), crtp_error);
     EXPECT_EQ(memory_count_request().bytes(), (bytes{0x4C, 0x01}));
 }
 

@@ -147,6 +147,15 @@ TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
+TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
+    // Protocol 8 firmware reads the hover setpoint type 10 as a zero setpoint: with it nothing took off.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) { c["environments"][1]["params"]["config"]["protocol"] = 8; });
+    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
 TEST(crazyflies, a_drone_without_its_lighthouse_deck_never_takes_off_and_the_run_says_why) {
     temp_dir dir;
     std::string err;

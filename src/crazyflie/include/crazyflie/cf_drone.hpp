@@ -112,8 +112,9 @@ private:
     int port, const std::vector<swarm::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
     std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder);
 
-/// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], and faults: `loss`,
-/// `latency_ms`, `without_deck` [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
+/// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], `protocol` 12 (the
+/// firmware's CRTP version, 8 for firmware before 2025.02), and faults: `loss`, `latency_ms`, `without_deck`
+/// [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
 /// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv. They
 /// live until the environment is destroyed, after every agent's shutdown, so the agents can land them.
 class virtual_crazyflies final : public environment {

@@ -178,9 +178,12 @@ struct param_value {
 // ---- Commander (port 7 generic setpoints, port 8 high-level) ---------------------------------------
 namespace setpoint_type {
 inline constexpr std::uint8_t stop = 0;
+inline constexpr std::uint8_t hover_legacy = 5;  ///< hover for protocol <= 8, its yaw rate negated
 inline constexpr std::uint8_t velocity_world = 8;
-inline constexpr std::uint8_t hover = 10;
+inline constexpr std::uint8_t hover = 10;  ///< protocol >= 9 (firmware 2025.02 and later)
 }  // namespace setpoint_type
+/// The first protocol version with setpoint types 8 and 10.
+inline constexpr std::uint8_t first_protocol_with_hover = 9;
 
 struct setpoint {
     std::uint8_t type = setpoint_type::stop;
@@ -188,6 +191,10 @@ struct setpoint {
 };
 [[nodiscard]] packet encode(const setpoint& s);
 [[nodiscard]] setpoint decode_setpoint(const packet& p);
+/// A hover setpoint (body-frame vx, vy in m/s, yaw rate in deg/s counter-clockwise, absolute z) as the
+/// firmware of `protocol` reads it: type 10, or for protocol 8 and older type 5 with the yaw rate negated,
+/// as cflib sends it. That firmware reads type 10 as a zero setpoint: motors off.
+[[nodiscard]] setpoint hover_setpoint(std::uint8_t protocol, float vx, float vy, float yaw_rate, float z);
 [[nodiscard]] packet notify_setpoint_stop(std::uint32_t remain_valid_ms);
 
 namespace high_level_command {
@@ -210,7 +217,9 @@ struct high_level {
 [[nodiscard]] packet name_request();                       ///< port 15 channel 1 `00`
 [[nodiscard]] packet name_reply(const std::string& name);  ///< zero-padded to 30 bytes
 [[nodiscard]] packet protocol_version_request();           ///< port 13 channel 1 `00`
+/// As the firmware answers: `00`, then the version as a 4-byte little-endian int.
 [[nodiscard]] packet protocol_version_reply(std::uint8_t version);
+/// Takes 2 to 5 bytes (`00` and the version in the next byte, as cflib reads it).
 [[nodiscard]] std::uint8_t decode_protocol_version(const packet& p);
 [[nodiscard]] packet memory_count_request();  ///< port 4 channel 0 `01`
 

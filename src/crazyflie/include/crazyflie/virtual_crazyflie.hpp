@@ -25,11 +25,16 @@ struct true_state {
     bool locked = false;  ///< the setpoint watchdog cut the motors until reboot
 };
 
+/// The CRTP protocol version of today's firmware (2025.02 and later); 8 and older differ (spec section 8).
+inline constexpr std::uint8_t current_protocol = 12;
+
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
-/// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s.
+/// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s. `protocol`
+/// is the firmware's version: before 9 there are no types 8 and 10, and a setpoint of a type the firmware
+/// lacks is a zero setpoint (motors off), as in the firmware; hover comes as type 5 with the yaw rate negated.
 class crazyflie_model {
 public:
-    explicit crazyflie_model(true_state start, bool lighthouse_deck = true);
+    explicit crazyflie_model(true_state start, bool lighthouse_deck = true, std::uint8_t protocol = current_protocol);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
     [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
     /// Advances the flight model to `now_s` and returns the log packets due by then.
@@ -49,6 +54,7 @@ private:
 
     true_state state_;
     bool deck_;
+    std::uint8_t protocol_;
     double now_s_ = 0;
     std::map<std::uint8_t, block> blocks_;
     setpoint setpoint_{};
@@ -64,6 +70,7 @@ struct faults {
     double loss = 0;        ///< probability that a datagram (either way) is lost
     double latency_ms = 0;  ///< delay of every reply and log packet
     bool lighthouse_deck = true;
+    std::uint8_t protocol = current_protocol;  ///< the firmware's protocol version, to rehearse older firmware
 };
 
 /// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed. The first
