@@ -27,17 +27,6 @@ constexpr std::string_view permissions_hint =
     "SUBSYSTEM==\"usb\", ATTRS{idVendor}==\"1915\", ATTRS{idProduct}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\" "
     "in /etc/udev/rules.d/99-crazyradio.rules, your user in plugdev, and the dongle plugged in again";
 
-enum request : std::uint8_t {
-    set_channel = 0x01,
-    set_address = 0x02,
-    set_data_rate = 0x03,
-    set_power = 0x04,
-    set_ard = 0x05,
-    set_arc = 0x06,
-    ack_enable = 0x10,
-    set_cont_carrier = 0x20,
-};
-
 }  // namespace
 
 radio_address parse_radio_uri(const std::string& uri) {
@@ -90,26 +79,12 @@ bool safelink::accept(std::span<const std::uint8_t> payload) noexcept {
     return true;
 }
 
-// Named, not anonymous: radio_pool::impl (a member of an exported class) holds its dongles.
-namespace dongles {
+namespace {
 
-/// One Crazyradio dongle and its thread; every radio link on it is a `peer`.
-class dongle {
+/// A Crazyradio found by libusb.
+class libusb_crazyradio final : public crazyradio_usb {
 public:
-    struct peer {
-        radio_address address;
-        std::mutex mutex;
-        std::condition_variable arrived;
-        std::deque<packet> inbox;
-        std::deque<packet> outbox;
-        std::string error;  ///< set once the link is lost
-        safelink bits;
-        bool safe = false;
-        int failures = 0;
-        std::optional<std::vector<std::uint8_t>> in_flight;  // resent until acked
-    };
-
-    explicit dongle(unsigned index) {
+    explicit libusb_crazyradio(unsigned index) {
         if (const int r = libusb_init(&usb_); r != 0) {
             throw link_error(fmt::format("cannot start libusb ({}); {}", libusb_error_name(r), permissions_hint));
         }
@@ -138,30 +113,91 @@ public:
             throw link_error(
                 fmt::format("Crazyradio number {} is busy (another program holds it?); {}", index, permissions_hint));
         }
-        if (firmware_ < 0x0003) {
-            libusb_close(handle_);
-            libusb_exit(usb_);
+    }
+    ~libusb_crazyradio() override {
+        libusb_release_interface(handle_, 0);
+        libusb_close(handle_);
+        libusb_exit(usb_);
+    }
+    libusb_crazyradio(const libusb_crazyradio&) = delete;
+    libusb_crazyradio& operator=(const libusb_crazyradio&) = delete;
+
+    [[nodiscard]] std::uint16_t firmware() const override { return firmware_; }
+
+    void control(std::uint8_t r, std::uint16_t value, std::span<const std::uint8_t> data) override {
+        const int done = libusb_control_transfer(handle_, 0x40, r, value, 0, const_cast<std::uint8_t*>(data.data()),
+                                                 static_cast<std::uint16_t>(data.size()), 1000);
+        if (done < 0) {
             throw link_error(
-                fmt::format("Crazyradio number {} has firmware {:#06x}; 0.3 or later is needed", index, firmware_));
+                fmt::format("Crazyradio: configuration request {:#04x} failed ({})", r, libusb_error_name(done)));
+        }
+    }
+
+    [[nodiscard]] std::vector<std::uint8_t> transfer(std::span<const std::uint8_t> bytes) override {
+        int moved = 0;
+        if (libusb_bulk_transfer(handle_, 0x01, const_cast<std::uint8_t*>(bytes.data()), static_cast<int>(bytes.size()),
+                                 &moved, 100) != 0) {
+            return {};
+        }
+        std::vector<std::uint8_t> reply(64);
+        if (libusb_bulk_transfer(handle_, 0x81, reply.data(), static_cast<int>(reply.size()), &moved, 100) != 0) {
+            return {};
+        }
+        reply.resize(static_cast<std::size_t>(moved));
+        return reply;
+    }
+
+private:
+    libusb_context* usb_ = nullptr;
+    libusb_device_handle* handle_ = nullptr;
+    std::uint16_t firmware_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<crazyradio_usb> open_crazyradio(unsigned index) {
+    return std::make_unique<libusb_crazyradio>(index);
+}
+
+// Named, not anonymous: radio_pool::impl (a member of an exported class) holds its dongles.
+namespace dongles {
+
+/// One Crazyradio dongle and its thread; every radio link on it is a `peer`.
+class dongle {
+public:
+    struct peer {
+        radio_address address;
+        std::mutex mutex;
+        std::condition_variable arrived;
+        std::deque<packet> inbox;
+        std::deque<packet> outbox;
+        std::string error;  ///< set once the link is lost
+        safelink bits;
+        bool safe = false;
+        int failures = 0;
+        std::optional<std::vector<std::uint8_t>> in_flight;  // resent until acked
+    };
+
+    dongle(unsigned index, std::shared_ptr<crazyradio_usb> usb) : usb_(std::move(usb)) {
+        if (usb_->firmware() < 0x0003) {
+            throw link_error(fmt::format("Crazyradio number {} has firmware {:#06x}; 0.3 or later is needed", index,
+                                         usb_->firmware()));
         }
         // The init order of docs/crazyflie-protocol.md (section 3): 2M, channel 2, carrier off, default address, 0 dBm,
         // ARC 3, ARD, acks on.
-        control(set_data_rate, 2);
-        control(set_channel, 2);
-        control(set_cont_carrier, 0);
+        control(radio_request::set_data_rate, 2);
+        control(radio_request::set_channel, 2);
+        control(radio_request::set_cont_carrier, 0);
         configure_address({0xE7, 0xE7, 0xE7, 0xE7, 0xE7});
-        control(set_power, 3);
-        control(set_arc, 3);
-        control(set_ard, 0xA0);
-        control(ack_enable, 1);
+        control(radio_request::set_power, 3);
+        control(radio_request::set_arc, 3);
+        control(radio_request::set_ard, 0xA0);
+        control(radio_request::ack_enable, 1);
         thread_ = std::thread([this] { run(); });
     }
     ~dongle() {
         quit_ = true;
         thread_.join();
-        libusb_release_interface(handle_, 0);
-        libusb_close(handle_);
-        libusb_exit(usb_);
     }
     dongle(const dongle&) = delete;
     dongle& operator=(const dongle&) = delete;
@@ -180,24 +216,19 @@ public:
 
 private:
     void control(std::uint8_t r, std::uint16_t value, std::span<const std::uint8_t> data = {}) {
-        const int done = libusb_control_transfer(handle_, 0x40, r, value, 0, const_cast<std::uint8_t*>(data.data()),
-                                                 static_cast<std::uint16_t>(data.size()), 1000);
-        if (done < 0) {
-            throw link_error(
-                fmt::format("Crazyradio: configuration request {:#04x} failed ({})", r, libusb_error_name(done)));
-        }
+        usb_->control(r, value, data);
     }
     void configure_address(const std::array<std::uint8_t, 5>& a) {
-        control(set_address, 0, a);
+        control(radio_request::set_address, 0, a);
         address_ = a;
     }
     void tune(const radio_address& a) {
         if (a.channel != channel_) {
-            control(set_channel, static_cast<std::uint16_t>(a.channel));
+            control(radio_request::set_channel, static_cast<std::uint16_t>(a.channel));
             channel_ = a.channel;
         }
         if (a.rate != rate_) {
-            control(set_data_rate, static_cast<std::uint16_t>(a.rate));
+            control(radio_request::set_data_rate, static_cast<std::uint16_t>(a.rate));
             rate_ = a.rate;
         }
         if (a.address != address_) {
@@ -205,30 +236,21 @@ private:
         }
     }
     /// One exchange: the bytes out, the dongle's reply back.
-    radio_ack exchange(std::span<const std::uint8_t> bytes) {
-        int moved = 0;
-        if (libusb_bulk_transfer(handle_, 0x01, const_cast<std::uint8_t*>(bytes.data()), static_cast<int>(bytes.size()),
-                                 &moved, 100) != 0) {
-            return {};
-        }
-        std::uint8_t reply[64];
-        if (libusb_bulk_transfer(handle_, 0x81, reply, sizeof reply, &moved, 100) != 0) {
-            return {};
-        }
-        return parse_radio_ack({reply, static_cast<std::size_t>(moved)});
-    }
+    radio_ack exchange(std::span<const std::uint8_t> bytes) { return parse_radio_ack(usb_->transfer(bytes)); }
     void serve(peer& p) {
         std::unique_lock lock(p.mutex);
         if (!p.error.empty()) {
             return;
         }
         if (!p.in_flight) {
+            // With nothing to send, a poll (the null packet): the Crazyflie answers in its ack. Under safelink
+            // every packet is stamped, polls too: the Crazyflie's radio advances its bits per packet, and with
+            // fixed bits it resends its last ack payload (esb.c).
+            const packet next = p.outbox.empty() ? packet{ports::link, 3, {}} : std::move(p.outbox.front());
             if (!p.outbox.empty()) {
-                p.in_flight = p.safe ? p.bits.stamp(p.outbox.front()) : p.outbox.front().bytes();
                 p.outbox.pop_front();
-            } else {
-                p.in_flight = std::vector<std::uint8_t>{0xFF};  // a poll: the Crazyflie answers in its ack
             }
+            p.in_flight = p.safe ? p.bits.stamp(next) : next.bytes();
         }
         const auto bytes = *p.in_flight;
         lock.unlock();
@@ -243,7 +265,7 @@ private:
             return;  // the same bytes go again next time
         }
         p.failures = 0;
-        if (bytes.size() > 1 && p.safe) {
+        if (p.safe) {
             p.bits.acked();
         }
         p.in_flight.reset();
@@ -283,9 +305,7 @@ private:
         }
     }
 
-    libusb_context* usb_ = nullptr;
-    libusb_device_handle* handle_ = nullptr;
-    std::uint16_t firmware_ = 0;
+    std::shared_ptr<crazyradio_usb> usb_;
     unsigned channel_ = 2;
     unsigned rate_ = 2;
     std::array<std::uint8_t, 5> address_{};
@@ -356,10 +376,17 @@ private:
 struct radio_pool::impl {
     std::mutex mutex;
     std::map<unsigned, std::weak_ptr<dongles::dongle>> open;
+    std::map<unsigned, std::shared_ptr<crazyradio_usb>> provided;
 };
 
 radio_pool::radio_pool() : impl_(std::make_unique<impl>()) {}
 radio_pool::~radio_pool() = default;
+
+void radio_pool::provide(unsigned index, std::shared_ptr<crazyradio_usb> usb) {
+    const std::lock_guard lock(impl_->mutex);
+    impl_->provided[index] = std::move(usb);
+    impl_->open.erase(index);
+}
 
 std::unique_ptr<link> radio_pool::open(const std::string& uri) {
     const radio_address a = parse_radio_uri(uri);
@@ -368,7 +395,9 @@ std::unique_ptr<link> radio_pool::open(const std::string& uri) {
         const std::lock_guard lock(impl_->mutex);
         d = impl_->open[a.dongle].lock();
         if (!d) {
-            d = std::make_shared<dongles::dongle>(a.dongle);
+            const auto provided = impl_->provided.find(a.dongle);
+            d = std::make_shared<dongles::dongle>(
+                a.dongle, provided != impl_->provided.end() ? provided->second : open_crazyradio(a.dongle));
             impl_->open[a.dongle] = d;
         }
     } catch (const link_error& e) {

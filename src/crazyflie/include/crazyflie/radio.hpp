@@ -49,6 +49,39 @@ private:
     bool down_ = false;
 };
 
+/// The Crazyradio's vendor requests (docs/crazyflie-protocol.md, section 3).
+namespace radio_request {
+inline constexpr std::uint8_t set_channel = 0x01;
+inline constexpr std::uint8_t set_address = 0x02;
+inline constexpr std::uint8_t set_data_rate = 0x03;
+inline constexpr std::uint8_t set_power = 0x04;
+inline constexpr std::uint8_t set_ard = 0x05;
+inline constexpr std::uint8_t set_arc = 0x06;
+inline constexpr std::uint8_t ack_enable = 0x10;
+inline constexpr std::uint8_t set_cont_carrier = 0x20;
+}  // namespace radio_request
+
+/// The USB side of a Crazyradio, all the radio link needs of it (spec section 3): the real dongle through
+/// libusb, or a model of one for tests (crazyflie/virtual_radio.hpp).
+class crazyradio_usb {
+public:
+    crazyradio_usb() = default;
+    crazyradio_usb(const crazyradio_usb&) = delete;
+    crazyradio_usb& operator=(const crazyradio_usb&) = delete;
+    virtual ~crazyradio_usb() = default;
+    /// The dongle's firmware version (bcdDevice, 0x0003 for 0.3).
+    [[nodiscard]] virtual std::uint16_t firmware() const = 0;
+    /// A vendor request to the device (bmRequestType 0x40); throws link_error when it fails.
+    virtual void control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) = 0;
+    /// `bytes` to bulk OUT 0x01, then the reply from bulk IN 0x81 (status byte, ack payload); empty when a
+    /// transfer fails or times out.
+    [[nodiscard]] virtual std::vector<std::uint8_t> transfer(std::span<const std::uint8_t> bytes) = 0;
+};
+
+/// Opens Crazyradio number `index` through libusb (configured, interface claimed); throws link_error with
+/// the USB permissions to check when none answers.
+[[nodiscard]] std::unique_ptr<crazyradio_usb> open_crazyradio(unsigned index);
+
 /// The Crazyradios of a run: links to Crazyflies on one dongle share it and its thread. Owned by the run
 /// (a run service, context::services), not by the process.
 class radio_pool {
@@ -58,6 +91,8 @@ public:
     /// A link to the Crazyflie at `uri` through its dongle, opened on first use; throws link_error (with the
     /// USB permissions to check) when no Crazyradio answers.
     [[nodiscard]] std::unique_ptr<link> open(const std::string& uri);
+    /// From now on dongle `index` is `usb` (a virtual Crazyradio), not a device found by libusb.
+    void provide(unsigned index, std::shared_ptr<crazyradio_usb> usb);
 
 private:
     struct impl;
