@@ -1,9 +1,12 @@
 #include "crazyflie/cf_drone.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 namespace maf::crazyflie {
 
@@ -343,9 +346,20 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
         c.check(drops->is_array(), "drop_link", "expected [{\"drone\": index, \"at_s\": seconds}]");
         for (std::size_t i = 0; i < drops->size(); ++i) {
             config_reader d((*drops)[i], c.path_of("drop_link") + fmt::format("[{}]", i));
-            drops_.push_back({d.required<std::size_t>("drone"), d.required<double>("at_s")});
+            drops_.push_back({d.required<std::size_t>("drone"), d.required<double>("at_s"),
+                              d.optional<double>("for_s", std::numeric_limits<double>::infinity())});
             d.finish();
         }
+    }
+    if (const auto radio = c.optional<std::string>("radio", ""); !radio.empty()) {
+        try {
+            radio_ = parse_radio_uri(radio);
+        } catch (const link_error& e) {
+            throw config_error(c.path_of("radio"), e.what());
+        }
+        c.check(radio_->address[4] + count <= 256, "radio",
+                "the drones' addresses (the first + 0, 1, ...) must end "
+                "within one byte");
     }
 }
 
@@ -365,16 +379,43 @@ std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
 
 void virtual_crazyflies::init(context& ctx) {
     recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
-    drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(), recorder_);
-    ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
-                   port_ + static_cast<int>(starts_.size()) - 1);
+    if (!radio_) {
+        drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(), recorder_);
+        ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
+                       port_ + static_cast<int>(starts_.size()) - 1);
+        return;
+    }
+    // On the radio: a virtual Crazyradio in the run's radio pool, through which CFDrone2D's radio:// links go.
+    std::vector<std::shared_ptr<radio_crazyflie>> drones;
+    for (std::size_t i = 0; i < starts_.size(); ++i) {
+        radio_address a = *radio_;
+        a.address[4] = static_cast<std::uint8_t>(a.address[4] + i);
+        faults firmware = faults_;
+        firmware.lighthouse_deck = std::find(without_deck_.begin(), without_deck_.end(), i) == without_deck_.end();
+        radio_faults air{faults_.loss};
+        for (const auto& d : drops_) {
+            if (d.drone == i) {
+                air.dropout_from_s = d.at_s;
+                air.dropout_to_s = d.at_s + d.for_s;
+            }
+        }
+        drones.push_back(std::make_shared<radio_crazyflie>(
+            a, true_state{starts_[i].x, starts_[i].y, 0, 0}, firmware, air, ctx.seed() + i,
+            [recorder = recorder_](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
+    }
+    radio_drones_ = drones;
+    ctx.services()
+        .get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); })
+        ->provide(radio_->dongle, std::make_shared<virtual_crazyradio>(std::move(drones)));
+    ctx.log().info("virtual Crazyflies on a virtual Crazyradio {}, channel {}, {} addresses from {:02X}",
+                   radio_->dongle, radio_->channel, starts_.size(), fmt::join(radio_->address, ""));
 }
 
 void virtual_crazyflies::step(context& ctx, const tick& t) {
     if (const auto error = recorder_->error()) {
         throw record_error(*error);
     }
-    for (auto& d : drops_) {
+    for (auto& d : drops_) {  // on the radio the drones drop their links themselves, for `for_s`
         if (!d.done && t.seconds() >= d.at_s && d.drone < drones_.size()) {
             drones_[d.drone]->drop_link();
             d.done = true;

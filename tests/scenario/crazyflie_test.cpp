@@ -8,6 +8,8 @@
 
 #include <map>
 
+#include <fmt/format.h>
+
 #include "support.hpp"
 
 namespace maf::test {
@@ -145,6 +147,30 @@ TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
     });
     ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
+/// The experiment with its drones on a virtual Crazyradio: radio://0/80/2M/E7E7E7E7E7 and the next four.
+std::filesystem::path radio_experiment(const temp_dir& dir, const std::function<void(json&)>& edit = {}) {
+    return experiment(dir, [&](json& c) {
+        c["environments"][1]["params"]["config"]["radio"] = "radio://0/80/2M/E7E7E7E7E7";
+        for (std::size_t i = 0; i < c["agents"].size(); ++i) {
+            c["agents"][i]["params"]["config"]["agent_id"] = fmt::format("radio://0/80/2M/E7E7E7E7{:02X}", 0xE7 + i);
+        }
+        c["log_handlers"][1]["params"]["config"]["agent_id"] = c["agents"][4]["params"]["config"]["agent_id"];
+        if (edit) {
+            edit(c);
+        }
+    });
+}
+
+TEST(crazyflies, five_fly_circle_around_center_over_the_radio_and_land) {
+    // Through the radio link's own code: the dongle's requests, safelink, acks and retries, one dongle for all.
+    temp_dir dir;
+    std::string err;
+    ASSERT_EQ(fly(dir, radio_experiment(dir), 10s, &err), 0) << err;
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    expect_all_flew_and_landed(drones, 5);
+    EXPECT_TRUE(drones.contains("radio://0/80/2M/E7E7E7E7E7"));
 }
 
 TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {

@@ -15,6 +15,7 @@
 #include "crazyflie/client.hpp"
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
+#include "crazyflie/virtual_radio.hpp"
 #include "maf/component.hpp"
 #include "maf/record_file.hpp"
 #include "maf/registry.hpp"
@@ -114,9 +115,12 @@ private:
 
 /// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], `protocol` 12 (the
 /// firmware's CRTP version, 8 for firmware before 2025.02), and faults: `loss`, `latency_ms`, `without_deck`
-/// [indices], `drop_link` [{"drone", "at_s"}]): virtual Crazyflies on
-/// udp://127.0.0.1:port, port+1, ... for the run, recording their true states in crazyflie_sim.csv. They
-/// live until the environment is destroyed, after every agent's shutdown, so the agents can land them.
+/// [indices], `drop_link` [{"drone", "at_s", "for_s"}]) and `radio`: virtual Crazyflies on
+/// udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI such as radio://0/80/2M/E7E7E7E7E7)
+/// on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached through the radio link
+/// itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped over UDP and lasts
+/// `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown, so the
+/// agents can land them.
 class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
@@ -128,6 +132,7 @@ private:
     struct drop {
         std::size_t drone = 0;
         double at_s = 0;
+        double for_s = 0;  ///< on the radio: how long (a link over UDP stays dropped)
         bool done = false;
     };
     int port_;
@@ -135,8 +140,10 @@ private:
     faults faults_;
     std::vector<std::size_t> without_deck_;
     std::vector<drop> drops_;
+    std::optional<radio_address> radio_;  ///< on the radio from this address on; else on UDP
     std::shared_ptr<sim_recorder> recorder_;
     std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
+    std::vector<std::shared_ptr<radio_crazyflie>> radio_drones_;
 };
 
 void register_classes(registry& r);
