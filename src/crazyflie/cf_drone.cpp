@@ -19,6 +19,7 @@ constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's 
 constexpr double landed_height = 0.05;  // below this a landing cuts the motors
 constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
 constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
+constexpr auto gap_noted = 200ms;       // a silence the log mentions (logs come every 50 ms or so)
 
 std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
     return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
@@ -136,6 +137,8 @@ void cf_drone::pilot() {
     try {
         double z_target = 0;
         auto next = std::chrono::steady_clock::now();
+        bool in_gap = false;  // a silence the log mentioned, since the last packet before it
+        std::chrono::steady_clock::time_point gap_from{};
         // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
         const auto take_off_at = next + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                             std::chrono::duration<double>(kalman_settle_s_));
@@ -155,8 +158,24 @@ void cf_drone::pilot() {
                     }
                     phase_ = phase::taking_off;
                 }
-                if (phase_ != phase::landing &&
-                    std::chrono::steady_clock::now() - client_->last_heard() > link_patience) {
+                const auto silent = std::chrono::steady_clock::now() - client_->last_heard();
+                if (!in_gap && silent > gap_noted) {
+                    in_gap = true;
+                    gap_from = client_->last_heard();
+                    if (log_) {
+                        log_->warn("drone {}: no packet for {} ms (a radio dropout?); still commanding it", uri_,
+                                   std::chrono::duration_cast<std::chrono::milliseconds>(silent).count());
+                    }
+                } else if (in_gap && silent < pilot_period) {
+                    if (log_) {
+                        log_->info(
+                            "drone {}: packets again after {} ms of silence", uri_,
+                            std::chrono::duration_cast<std::chrono::milliseconds>(client_->last_heard() - gap_from)
+                                .count());
+                    }
+                    in_gap = false;
+                }
+                if (phase_ != phase::landing && silent > link_patience) {
                     if (log_) {
                         log_->warn("drone {}: no packet for {} ms: the link degraded, landing", uri_,
                                    link_patience.count());

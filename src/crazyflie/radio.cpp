@@ -21,7 +21,9 @@ using namespace std::chrono_literals;
 
 constexpr std::uint16_t vendor_id = 0x1915;
 constexpr std::uint16_t product_id = 0x7777;
-constexpr int lost_after = 100;  // consecutive exchanges without an ack
+// No ack for this long and the link is lost. A brief dropout must not end it: 100 exchanges without an ack
+// (0.3 s) did, and the pilot stopped without landing. By 5 s the firmware has cut the motors (at 2 s).
+constexpr auto lost_after = 5s;
 constexpr std::string_view permissions_hint =
     "check that lsusb lists 1915:7777 (a Crazyradio PA or 2.0) and that you may use it: a udev rule such as "
     "SUBSYSTEM==\"usb\", ATTRS{idVendor}==\"1915\", ATTRS{idProduct}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\" "
@@ -174,8 +176,8 @@ public:
         std::string error;  ///< set once the link is lost
         safelink bits;
         bool safe = false;
-        int failures = 0;
-        std::optional<std::vector<std::uint8_t>> in_flight;  // resent until acked
+        std::chrono::steady_clock::time_point acked = std::chrono::steady_clock::now();  // the last ack
+        std::optional<std::vector<std::uint8_t>> in_flight;                              // resent until acked
     };
 
     dongle(unsigned index, std::shared_ptr<crazyradio_usb> usb) : usb_(std::move(usb)) {
@@ -257,14 +259,14 @@ private:
         const radio_ack a = exchange(bytes);
         lock.lock();
         if (!a.ack) {
-            if (++p.failures >= lost_after) {
-                p.error = fmt::format("the Crazyflie stopped answering ({} exchanges without an ack): the link is lost",
-                                      lost_after);
+            if (std::chrono::steady_clock::now() - p.acked >= lost_after) {
+                p.error = fmt::format("the Crazyflie stopped answering (no ack for {} s): the link is lost",
+                                      std::chrono::duration<double>(lost_after).count());
                 p.arrived.notify_all();
             }
             return;  // the same bytes go again next time
         }
-        p.failures = 0;
+        p.acked = std::chrono::steady_clock::now();
         if (p.safe) {
             p.bits.acked();
         }
@@ -326,6 +328,11 @@ public:
     void send(const packet& p) override {
         const std::lock_guard lock(peer_->mutex);
         check();
+        if (p.is(ports::setpoint, 0)) {
+            // A setpoint replaces those still waiting (a dropout queues them): the drone gets the latest
+            // command when the link returns, never a backlog of stale ones.
+            std::erase_if(peer_->outbox, [](const packet& q) { return q.is(ports::setpoint, 0); });
+        }
         peer_->outbox.push_back(p);
     }
     std::optional<packet> receive(std::chrono::milliseconds timeout) override {

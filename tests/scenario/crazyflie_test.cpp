@@ -173,6 +173,22 @@ TEST(crazyflies, five_fly_circle_around_center_over_the_radio_and_land) {
     EXPECT_TRUE(drones.contains("radio://0/80/2M/E7E7E7E7E7"));
 }
 
+TEST(crazyflies, a_radio_dropout_of_0_8_s_mid_flight_still_ends_landed_and_the_log_says_so) {
+    // 100 exchanges without an ack (0.3 s alone on a dongle, 0.5 s among five) ended the link for good: the pilot
+    // stopped without landing and the firmware dropped the drone at 2 s.
+    temp_dir dir;
+    std::string err;
+    const auto file = radio_experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["drop_link"] =
+            json::array({{{"drone", 0}, {"at_s", 5}, {"for_s", 0.8}}});
+    });
+    ASSERT_EQ(fly(dir, file, 10s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+    const auto log = read_file(dir.path() / "run" / "maf.log");
+    EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E7: no packet for"), std::string::npos) << log;
+    EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E7: packets again after"), std::string::npos) << log;
+}
+
 TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     // Protocol 8 firmware reads the hover setpoint type 10 as a zero setpoint: with it nothing took off.
     temp_dir dir;
