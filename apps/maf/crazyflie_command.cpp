@@ -14,8 +14,10 @@ int crazyflie_sim_command(const crazyflie_sim_options& o) {
         starts.push_back({0.5 * static_cast<double>(i), 0});  // a row along +x, half a metre apart
     }
     const auto drones = crazyflie::start_virtual_crazyflies(
-        o.port, starts, {o.loss, o.latency_ms, true, static_cast<std::uint8_t>(o.protocol)}, o.without_deck, 0,
-        std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv"));
+        o.port, starts,
+        crazyflie::drone_faults({o.loss, o.latency_ms, true, static_cast<std::uint8_t>(o.protocol)}, starts.size(),
+                                o.without_deck, {}),
+        0, std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv"));
     for (std::size_t i = 0; i < drones.size(); ++i) {
         const bool deck = std::find(o.without_deck.begin(), o.without_deck.end(), i) == o.without_deck.end();
         fmt::print("virtual Crazyflie at {} (protocol {}){}\n", drones[i]->uri(), o.protocol,

@@ -20,6 +20,11 @@ constexpr double landed_height = 0.05;  // below this a landing cuts the motors
 constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
 constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
 constexpr auto gap_noted = 200ms;       // a silence the log mentions (logs come every 50 ms or so)
+// The estimate has settled when, over the last 10 samples of kalman.varPX/Y/Z, each moved less than 0.001
+// (cflib's examples log them every 500 ms; every 100 ms settles a fleet sooner).
+constexpr std::uint16_t variance_period_ms = 100;
+constexpr std::size_t variance_samples = 10;
+constexpr double settled_spread = 0.001;
 
 std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
     return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
@@ -37,7 +42,9 @@ cf_drone::cf_drone(component_args& args)
           "log_variables", {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"})),
       log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
-      kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 2.0)),
+      kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 0.0)),
+      estimate_timeout_s_(args.config.positive("estimate_timeout_s", 10.0)),
+      start_tolerance_m_(args.config.positive("start_tolerance_m", 0.5)),
       senses_(args, *controller_) {
     args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
                       fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
@@ -50,6 +57,11 @@ cf_drone::cf_drone(component_args& args)
     yaw_at_ = index_of(log_variables_, "stateEstimate.yaw");
     args.config.check(x_at_ < log_variables_.size() && y_at_ < log_variables_.size(), "log_variables",
                       "must include stateEstimate.x and stateEstimate.y (the position the controller needs)");
+    if (const json* start = args.config.raw("initial_position")) {
+        config_reader p(*start, args.config.path_of("initial_position"));
+        initial_position_ = swarm::vec2{p.required<double>("x"), p.required<double>("y")};
+        p.finish();
+    }
     has_z_ = z_at_ < log_variables_.size();
     has_yaw_ = yaw_at_ < log_variables_.size();
     std::size_t bytes = 0;
@@ -113,6 +125,20 @@ void cf_drone::init(context& ctx) {
     client_->write_param("kalman.resetEstimation", 1);
     std::this_thread::sleep_for(100ms);
     client_->write_param("kalman.resetEstimation", 0);
+    // The estimate has settled when the position variances have stopped moving (cflib's examples): the
+    // pilot waits for that before it takes off.
+    const std::vector<std::string> variances{"kalman.varPX", "kalman.varPY", "kalman.varPZ"};
+    variances_logged_ =
+        std::all_of(variances.begin(), variances.end(), [&](const auto& v) { return client_->has_log(v); });
+    if (variances_logged_) {
+        client_->start_log(variances, variance_period_ms, [this](std::uint32_t, const std::vector<double>& v) {
+            const std::lock_guard lock(mutex_);
+            variances_.push_back({v[0], v[1], v[2]});
+            if (variances_.size() > variance_samples) {
+                variances_.pop_front();
+            }
+        });
+    }
     client_->start_log(log_variables_, log_interval_ms_, [this](std::uint32_t, const std::vector<double>& v) {
         const std::lock_guard lock(mutex_);
         x_ = v[x_at_];
@@ -128,9 +154,23 @@ void cf_drone::init(context& ctx) {
             throw link_error(fmt::format("drone {}: no position logged within 3 s of starting the log", uri_));
         }
     }
-    ctx.log().info("drone {}: Kalman estimate reset; taking off to {} m in {} s", uri_, default_height_,
-                   kalman_settle_s_);
+    ctx.log().info("drone {}: Kalman estimate reset; taking off to {} m once it has settled{}", uri_, default_height_,
+                   variances_logged_ ? "" : " (no kalman.varP* to log: after a fixed 2 s)");
     pilot_ = std::thread([this] { pilot(); });
+}
+
+bool cf_drone::estimate_settled() const {
+    if (variances_.size() < variance_samples) {
+        return false;
+    }
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+        const auto [lo, hi] = std::minmax_element(variances_.begin(), variances_.end(),
+                                                  [&](const auto& a, const auto& b) { return a[axis] < b[axis]; });
+        if ((*hi)[axis] - (*lo)[axis] >= settled_spread) {
+            return false;
+        }
+    }
+    return true;
 }
 
 void cf_drone::pilot() {
@@ -140,8 +180,12 @@ void cf_drone::pilot() {
         bool in_gap = false;  // a silence the log mentioned, since the last packet before it
         std::chrono::steady_clock::time_point gap_from{};
         // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
-        const auto take_off_at = next + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                            std::chrono::duration<double>(kalman_settle_s_));
+        const auto after = [&](double s) {
+            return next +
+                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+        };
+        const auto take_off_at = after(variances_logged_ ? kalman_settle_s_ : std::max(kalman_settle_s_, 2.0));
+        const auto give_up_at = after(estimate_timeout_s_);
         for (;;) {
             next += pilot_period;
             std::this_thread::sleep_until(next);
@@ -153,8 +197,25 @@ void cf_drone::pilot() {
                     if (stay_down_) {
                         return;  // asked to land before it took off: it never flies
                     }
-                    if (std::chrono::steady_clock::now() < take_off_at) {
+                    const auto now = std::chrono::steady_clock::now();
+                    if (now < take_off_at || (variances_logged_ && !estimate_settled())) {
+                        if (now > give_up_at) {
+                            throw std::runtime_error(fmt::format(
+                                "drone {}: the position estimate did not settle within {} s (kalman.varPX/Y/Z moved by "
+                                "{} or more over the last {} samples): check the positioning system (the Lighthouse "
+                                "base stations and deck); not taking off",
+                                uri_, estimate_timeout_s_, settled_spread, variance_samples));
+                        }
                         continue;
+                    }
+                    if (initial_position_ &&
+                        std::hypot(x_ - initial_position_->x, y_ - initial_position_->y) > start_tolerance_m_) {
+                        throw std::runtime_error(fmt::format(
+                            "drone {}: it estimates it is at ({:.2f}, {:.2f}), {:.2f} m from its initial_position "
+                            "({:.2f}, {:.2f}); more than start_tolerance_m {} m: not taking off (is it the drone you "
+                            "meant, placed where the experiment says?)",
+                            uri_, x_, y_, std::hypot(x_ - initial_position_->x, y_ - initial_position_->y),
+                            initial_position_->x, initial_position_->y, start_tolerance_m_));
                     }
                     phase_ = phase::taking_off;
                 }
@@ -361,6 +422,7 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
     c.check(protocol >= 1 && protocol <= 255, "protocol", "expected a CRTP protocol version, 1 to 255");
     faults_.protocol = static_cast<std::uint8_t>(protocol);
     without_deck_ = c.optional<std::vector<std::size_t>>("without_deck", {});
+    unsettled_ = c.optional<std::vector<std::size_t>>("unsettled", {});
     if (const json* drops = c.raw("drop_link")) {
         c.check(drops->is_array(), "drop_link", "expected [{\"drone\": index, \"at_s\": seconds}]");
         for (std::size_t i = 0; i < drops->size(); ++i) {
@@ -383,23 +445,32 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
 }
 
 std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
-    int port, const std::vector<swarm::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
-    std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder) {
+    int port, const std::vector<swarm::vec2>& starts, const std::vector<faults>& per_drone, std::uint64_t seed,
+    const std::shared_ptr<sim_recorder>& recorder) {
     std::vector<std::unique_ptr<virtual_crazyflie>> drones;
     for (std::size_t i = 0; i < starts.size(); ++i) {
-        faults mine = f;
-        mine.lighthouse_deck = std::find(without_deck.begin(), without_deck.end(), i) == without_deck.end();
         drones.push_back(std::make_unique<virtual_crazyflie>(
-            port + static_cast<int>(i), true_state{starts[i].x, starts[i].y, 0, 0}, mine, seed + i,
+            port + static_cast<int>(i), true_state{starts[i].x, starts[i].y, 0, 0}, per_drone.at(i), seed + i,
             [recorder](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
     }
     return drones;
 }
 
+std::vector<faults> drone_faults(const faults& all, std::size_t count, const std::vector<std::size_t>& without_deck,
+                                 const std::vector<std::size_t>& unsettled) {
+    std::vector<faults> out(count, all);
+    for (std::size_t i = 0; i < count; ++i) {
+        out[i].lighthouse_deck = std::find(without_deck.begin(), without_deck.end(), i) == without_deck.end();
+        out[i].estimate_settles = std::find(unsettled.begin(), unsettled.end(), i) == unsettled.end();
+    }
+    return out;
+}
+
 void virtual_crazyflies::init(context& ctx) {
     recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
+    const auto per_drone = drone_faults(faults_, starts_.size(), without_deck_, unsettled_);
     if (!radio_) {
-        drones_ = start_virtual_crazyflies(port_, starts_, faults_, without_deck_, ctx.seed(), recorder_);
+        drones_ = start_virtual_crazyflies(port_, starts_, per_drone, ctx.seed(), recorder_);
         ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
                        port_ + static_cast<int>(starts_.size()) - 1);
         return;
@@ -409,8 +480,6 @@ void virtual_crazyflies::init(context& ctx) {
     for (std::size_t i = 0; i < starts_.size(); ++i) {
         radio_address a = *radio_;
         a.address[4] = static_cast<std::uint8_t>(a.address[4] + i);
-        faults firmware = faults_;
-        firmware.lighthouse_deck = std::find(without_deck_.begin(), without_deck_.end(), i) == without_deck_.end();
         radio_faults air{faults_.loss};
         for (const auto& d : drops_) {
             if (d.drone == i) {
@@ -419,7 +488,7 @@ void virtual_crazyflies::init(context& ctx) {
             }
         }
         drones.push_back(std::make_shared<radio_crazyflie>(
-            a, true_state{starts_[i].x, starts_[i].y, 0, 0}, firmware, air, ctx.seed() + i,
+            a, true_state{starts_[i].x, starts_[i].y, 0, 0}, per_drone[i], air, ctx.seed() + i,
             [recorder = recorder_](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
     }
     radio_drones_ = drones;

@@ -278,6 +278,10 @@ void client::write_param(const std::string& name, double value) {
 
 void client::start_log(const std::vector<std::string>& variables, std::uint16_t period_ms, log_callback on_data) {
     log_request create{log_command::create_v2, 1, {}, 0};
+    {
+        const std::lock_guard lock(mutex_);
+        create.block = blocks_.empty() ? 1 : static_cast<std::uint8_t>(blocks_.rbegin()->first + 1);
+    }
     std::vector<std::uint8_t> types;
     for (const auto& v : variables) {
         const auto it = logs_.find(v);
@@ -300,8 +304,9 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
     if (created.error != 0 && created.error != 17) {  // EEXIST: a resend that was applied
         throw link_error(fmt::format("{}: creating the log block failed with error {}", uri(), created.error));
     }
-    const auto started = decode_log_reply(request(encode(log_request{log_command::start_v2, 1, {}, period_ms}),
-                                                  reply_to(log_command::start_v2), "starting the log block"));
+    const auto started =
+        decode_log_reply(request(encode(log_request{log_command::start_v2, create.block, {}, period_ms}),
+                                 reply_to(log_command::start_v2), "starting the log block"));
     if (started.error != 0) {
         throw link_error(fmt::format("{}: starting the log block failed with error {}", uri(), started.error));
     }

@@ -20,14 +20,17 @@ namespace maf::crazyflie {
 
 namespace {
 
-// The minimum TOC of docs/crazyflie-protocol.md: four log variables, two parameters.
+// The minimum TOC of docs/crazyflie-protocol.md (four log variables, two parameters) and the Kalman filter's
+// position variances, which clients wait on before take-off.
 struct toc_entry {
     std::uint8_t type;
     const char* group;
     const char* name;
 };
-constexpr toc_entry log_toc[] = {
-    {7, "stateEstimate", "x"}, {7, "stateEstimate", "y"}, {7, "stateEstimate", "z"}, {7, "stateEstimate", "yaw"}};
+constexpr toc_entry log_toc[] = {{7, "stateEstimate", "x"},   {7, "stateEstimate", "y"}, {7, "stateEstimate", "z"},
+                                 {7, "stateEstimate", "yaw"}, {7, "kalman", "varPX"},    {7, "kalman", "varPY"},
+                                 {7, "kalman", "varPZ"}};
+constexpr double settle_tau_s = 0.1;  // the position variances fall by e this fast after a reset
 constexpr toc_entry param_toc[] = {{0x08 | param_read_only, "deck", "bcLighthouse4"},
                                    {0x08, "kalman", "resetEstimation"}};
 constexpr double tau_s = 0.15;       // the first-order response of velocity and height
@@ -100,8 +103,8 @@ bool sane(float v, float limit) {
 
 }  // namespace
 
-crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::uint8_t protocol)
-    : state_(start), deck_(lighthouse_deck), protocol_(protocol) {}
+crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::uint8_t protocol, bool settles)
+    : state_(start), deck_(lighthouse_deck), protocol_(protocol), settles_(settles) {}
 
 double crazyflie_model::log_value(std::uint16_t id) const {
     switch (id) {
@@ -111,8 +114,12 @@ double crazyflie_model::log_value(std::uint16_t id) const {
             return state_.y;
         case 2:
             return state_.z;
-        default:
+        case 3:
             return state_.yaw_deg;
+        default: {  // kalman.varPX/Y/Z: high after a reset, then settling; or never, without a position fix
+            const double since = now_s_ - reset_s_;
+            return settles_ ? 1e-5 + 0.1 * std::exp(-since / settle_tau_s) : 0.01 * (1.5 + std::sin(7 * now_s_ + id));
+        }
     }
 }
 
@@ -194,6 +201,7 @@ std::vector<packet> crazyflie_model::handle_param(const packet& p) {
         }
         if (kalman_reset_param_ == 0 && w.value[0] == 1) {
             ++kalman_resets_;
+            reset_s_ = now_s_;
         }
         kalman_reset_param_ = w.value[0];
         return {param_write_request(w.id, w.value)};
@@ -327,7 +335,11 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
 // ---- The UDP server ------------------------------------------------------------------------------------
 
 virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::uint64_t seed, recorder record)
-    : port_(port), faults_(f), record_(std::move(record)), rng_(seed), model_(start, f.lighthouse_deck, f.protocol) {
+    : port_(port),
+      faults_(f),
+      record_(std::move(record)),
+      rng_(seed),
+      model_(start, f.lighthouse_deck, f.protocol, f.estimate_settles) {
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     sockaddr_in address{};
     address.sin_family = AF_INET;

@@ -198,22 +198,55 @@ TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
+/// That the drone at `agent` of `file`'s run never flew, and that no drone was left flying.
+void expect_grounded(const std::filesystem::path& file, const std::filesystem::path& run, std::size_t agent,
+                     const std::string& err) {
+    const auto drones = sim_rows(run / "crazyflie_sim.csv");
+    const std::string uri = json::parse(read_file(file))["agents"][agent]["params"]["config"]["agent_id"];
+    EXPECT_NE(err.find(uri), std::string::npos) << "names the drone: " << err;
+    ASSERT_TRUE(drones.contains(uri));
+    for (const auto& r : drones.at(uri)) {
+        ASSERT_FALSE(r.flying) << "took off at " << r.t;
+    }
+    for (const auto& [other, rows] : drones) {
+        EXPECT_FALSE(rows.back().flying) << other << " left flying";
+    }
+}
+
+TEST(crazyflies, a_drone_whose_estimate_never_settles_never_takes_off_and_the_run_says_why) {
+    // A fixed 2 s wait after the Kalman reset took off on whatever the estimate was.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["unsettled"] = {1};
+        c["agents"][1]["params"]["config"]["estimate_timeout_s"] = 3;
+    });
+    EXPECT_EQ(fly(dir, file, 8s, &err), 1);
+    EXPECT_NE(err.find("the position estimate did not settle within 3 s"), std::string::npos) << err;
+    expect_grounded(file, dir.path() / "run", 1, err);
+}
+
+TEST(crazyflies, a_drone_far_from_its_initial_position_is_refused) {
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        const json start = c["environments"][1]["params"]["config"]["initial_positions"][3];
+        c["agents"][3]["params"]["config"]["initial_position"] = {{"x", start["x"].get<double>() + 1},
+                                                                  {"y", start["y"]}};
+        c["agents"][0]["params"]["config"]["initial_position"] = start;  // where it is: flies
+    });
+    EXPECT_EQ(fly(dir, file, 8s, &err), 1);
+    EXPECT_NE(err.find("m from its initial_position"), std::string::npos) << err;
+    expect_grounded(file, dir.path() / "run", 3, err);
+}
+
 TEST(crazyflies, a_drone_without_its_lighthouse_deck_never_takes_off_and_the_run_says_why) {
     temp_dir dir;
     std::string err;
     const auto file = experiment(dir, [](json& c) { c["environments"][1]["params"]["config"]["without_deck"] = {2}; });
     EXPECT_EQ(fly(dir, file, 8s, &err), 1);
     EXPECT_NE(err.find("deck.bcLighthouse4 is not 1"), std::string::npos) << err;
-    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
-    const std::string third = json::parse(read_file(file))["agents"][2]["params"]["config"]["agent_id"];
-    EXPECT_NE(err.find(third), std::string::npos) << "names the drone: " << err;
-    ASSERT_TRUE(drones.contains(third));
-    for (const auto& r : drones.at(third)) {
-        ASSERT_FALSE(r.flying) << "took off at " << r.t;
-    }
-    for (const auto& [uri, rows] : drones) {
-        EXPECT_FALSE(rows.back().flying) << uri << " left flying";
-    }
+    expect_grounded(file, dir.path() / "run", 2, err);
 }
 
 TEST(crazyflies, a_controller_that_dies_mid_flight_still_lands_its_drone) {

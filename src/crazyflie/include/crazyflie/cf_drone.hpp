@@ -2,8 +2,10 @@
 // CFDrone2D: a real (or virtual) Crazyflie flown by a field-modulation controller, interchangeable with
 // VirtualDrone2D; and VirtualCrazyflies, an environment that runs virtual Crazyflies for an experiment.
 
+#include <array>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <exception>
 #include <memory>
 #include <mutex>
@@ -57,6 +59,8 @@ private:
     enum class phase { grounded, taking_off, flying, landing, landed };
     void pilot();
     void land();
+    /// Under mutex_: the last kalman.varPX/Y/Z samples have stopped moving.
+    [[nodiscard]] bool estimate_settled() const;
 
     std::unique_ptr<swarm::drone_controller> controller_;
     std::string uri_;
@@ -67,6 +71,9 @@ private:
     std::uint16_t log_interval_ms_;
     std::string required_deck_;
     double kalman_settle_s_;
+    double estimate_timeout_s_;
+    std::optional<swarm::vec2> initial_position_;
+    double start_tolerance_m_;
     swarm::drone_senses senses_;
     std::unique_ptr<client> client_;
     std::size_t x_at_ = 0, y_at_ = 0, z_at_ = 0, yaw_at_ = 0;  // indices in log_variables_
@@ -75,6 +82,8 @@ private:
     std::mutex mutex_;
     std::condition_variable changed_;
     bool estimated_ = false;
+    bool variances_logged_ = false;
+    std::deque<std::array<double, 3>> variances_;  ///< the last kalman.varPX/Y/Z samples, newest last
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
     double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
     phase phase_ = phase::grounded;
@@ -107,19 +116,24 @@ private:
     std::chrono::steady_clock::time_point written_;
 };
 
-/// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, all recorded by
-/// `recorder`; those whose index is in `without_deck` lack the Lighthouse deck.
+/// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, drone i with the faults
+/// `per_drone[i]`, all recorded by `recorder`.
 [[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
-    int port, const std::vector<swarm::vec2>& starts, const faults& f, const std::vector<std::size_t>& without_deck,
-    std::uint64_t seed, const std::shared_ptr<sim_recorder>& recorder);
+    int port, const std::vector<swarm::vec2>& starts, const std::vector<faults>& per_drone, std::uint64_t seed,
+    const std::shared_ptr<sim_recorder>& recorder);
+/// `all` for each of `count` drones, but without the Lighthouse deck for those in `without_deck` and with an
+/// estimate that never settles for those in `unsettled`.
+[[nodiscard]] std::vector<faults> drone_faults(const faults& all, std::size_t count,
+                                               const std::vector<std::size_t>& without_deck,
+                                               const std::vector<std::size_t>& unsettled);
 
 /// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], `protocol` 12 (the
 /// firmware's CRTP version, 8 for firmware before 2025.02), and faults: `loss`, `latency_ms`, `without_deck`
-/// [indices], `drop_link` [{"drone", "at_s", "for_s"}]) and `radio`: virtual Crazyflies on
-/// udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI such as radio://0/80/2M/E7E7E7E7E7)
-/// on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached through the radio link
-/// itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped over UDP and lasts
-/// `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown, so the
+/// [indices], `unsettled` [indices: no position fix], `drop_link` [{"drone", "at_s", "for_s"}]) and `radio`: virtual
+/// Crazyflies on udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI such as
+/// radio://0/80/2M/E7E7E7E7E7) on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached through
+/// the radio link itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped over UDP
+/// and lasts `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown, so the
 /// agents can land them.
 class virtual_crazyflies final : public environment {
 public:
@@ -139,6 +153,7 @@ private:
     std::vector<swarm::vec2> starts_;
     faults faults_;
     std::vector<std::size_t> without_deck_;
+    std::vector<std::size_t> unsettled_;
     std::vector<drop> drops_;
     std::optional<radio_address> radio_;  ///< on the radio from this address on; else on UDP
     std::shared_ptr<sim_recorder> recorder_;

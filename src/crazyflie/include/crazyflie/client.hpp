@@ -40,9 +40,11 @@ public:
     void connect();
     [[nodiscard]] std::uint8_t protocol_version() const noexcept { return version_; }
     [[nodiscard]] bool has_param(const std::string& name) const { return params_.contains(name); }
+    [[nodiscard]] bool has_log(const std::string& name) const { return logs_.contains(name); }
     [[nodiscard]] double read_param(const std::string& name);
     void write_param(const std::string& name, double value);
-    /// Creates and starts a log block of `variables` (group.name); `on_data` runs on the receive thread.
+    /// Creates and starts a log block of `variables` (group.name), the next block number; `on_data` runs on the
+    /// receive thread.
     void start_log(const std::vector<std::string>& variables, std::uint16_t period_ms, log_callback on_data);
     /// Sends without waiting for an answer (setpoints). Throws what the link's thread raised, if anything.
     void send(const packet& p);

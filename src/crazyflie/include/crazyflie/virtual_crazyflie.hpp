@@ -34,7 +34,10 @@ inline constexpr std::uint8_t current_protocol = 12;
 /// lacks is a zero setpoint (motors off), as in the firmware; hover comes as type 5 with the yaw rate negated.
 class crazyflie_model {
 public:
-    explicit crazyflie_model(true_state start, bool lighthouse_deck = true, std::uint8_t protocol = current_protocol);
+    /// `settles`: the position variances (log kalman.varPX/Y/Z) settle after a Kalman reset; false for a drone
+    /// without a position fix, whose variances keep changing.
+    explicit crazyflie_model(true_state start, bool lighthouse_deck = true, std::uint8_t protocol = current_protocol,
+                             bool settles = true);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
     [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
     /// Advances the flight model to `now_s` and returns the log packets due by then.
@@ -55,7 +58,9 @@ private:
     true_state state_;
     bool deck_;
     std::uint8_t protocol_;
+    bool settles_;
     double now_s_ = 0;
+    double reset_s_ = 0;  ///< the last Kalman reset
     std::map<std::uint8_t, block> blocks_;
     setpoint setpoint_{};
     double setpoint_s_ = -1;  ///< when the last low-level setpoint arrived; < 0: none yet
@@ -71,6 +76,7 @@ struct faults {
     double latency_ms = 0;  ///< delay of every reply and log packet
     bool lighthouse_deck = true;
     std::uint8_t protocol = current_protocol;  ///< the firmware's protocol version, to rehearse older firmware
+    bool estimate_settles = true;              ///< false: no position fix, the estimate never settles
 };
 
 /// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed. The first
