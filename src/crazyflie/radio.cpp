@@ -32,21 +32,28 @@ constexpr std::string_view permissions_hint =
 }  // namespace
 
 radio_address parse_radio_uri(const std::string& uri) {
-    static const std::regex form(R"(radio://(\d+)/(\d{1,3})/(250K|1M|2M)/([0-9A-Fa-f]{1,10}))");
+    // As cflib reads them: the channel, rate and address may be left out (2, 2M, E7E7E7E7E7).
+    static const std::regex form(R"(radio://(\d{1,3})(?:/(\d{1,3})(?:/(250K|1M|2M))?(?:/([0-9A-Fa-f]{1,10}))?)?)");
     std::smatch m;
     if (!std::regex_match(uri, m, form)) {
         throw link_error(
-            fmt::format("\"{}\" is not a radio URI: expected radio://N/CHANNEL/RATE/ADDRESS, e.g. "
-                        "radio://0/80/2M/E7E7E7E7E7 (rates 250K, 1M, 2M)",
+            fmt::format("\"{}\" is not a radio URI: expected radio://N[/CHANNEL[/RATE][/ADDRESS]], e.g. "
+                        "radio://0/80/2M/E7E7E7E7E7 (rates 250K, 1M, 2M; defaults 2, 2M, E7E7E7E7E7)",
                         uri));
     }
     radio_address a;
     a.dongle = static_cast<unsigned>(std::stoul(m[1]));
+    if (!m[2].matched) {
+        return a;
+    }
     a.channel = static_cast<unsigned>(std::stoul(m[2]));
     if (a.channel > 125) {
         throw link_error(fmt::format("{}: channel {} is beyond 125", uri, a.channel));
     }
     a.rate = m[3] == "250K" ? 0 : m[3] == "1M" ? 1 : 2;
+    if (!m[4].matched) {
+        return a;
+    }
     const std::string hex = std::string(10 - m[4].length(), '0') + m[4].str();  // left-padded to 10 digits
     for (std::size_t i = 0; i < 5; ++i) {
         a.address[i] = static_cast<std::uint8_t>(std::stoul(hex.substr(2 * i, 2), nullptr, 16));
@@ -114,6 +121,14 @@ public:
             libusb_exit(usb_);
             throw link_error(
                 fmt::format("Crazyradio number {} is busy (another program holds it?); {}", index, permissions_hint));
+        }
+        // cflib resets the dongle on Linux before use: a radio left mid-transfer by a killed program answers
+        // nothing otherwise. libusb keeps the configuration and the claim across the reset.
+        if (const int r = libusb_reset_device(handle_); r != 0) {
+            libusb_close(handle_);
+            libusb_exit(usb_);
+            throw link_error(fmt::format("Crazyradio number {} did not come back from a reset ({}); plug it in again",
+                                         index, libusb_error_name(r)));
         }
     }
     ~libusb_crazyradio() override {
@@ -185,16 +200,18 @@ public:
             throw link_error(fmt::format("Crazyradio number {} has firmware {:#06x}; 0.3 or later is needed", index,
                                          usb_->firmware()));
         }
-        // The init order of docs/crazyflie-protocol.md (section 3): 2M, channel 2, carrier off, default address, 0 dBm,
-        // ARC 3, ARD, acks on.
+        // The init order of docs/crazyflie-protocol.md (section 3): 2M, channel 2, then from firmware 0.4 on carrier
+        // off, default address, 0 dBm, ARC 3, ARD, acks on. Firmware 0.3 knows the first two only (cflib's init).
         control(radio_request::set_data_rate, 2);
         control(radio_request::set_channel, 2);
-        control(radio_request::set_cont_carrier, 0);
-        configure_address({0xE7, 0xE7, 0xE7, 0xE7, 0xE7});
-        control(radio_request::set_power, 3);
-        control(radio_request::set_arc, 3);
-        control(radio_request::set_ard, 0xA0);
-        control(radio_request::ack_enable, 1);
+        if (usb_->firmware() >= 0x0004) {
+            control(radio_request::set_cont_carrier, 0);
+            configure_address({0xE7, 0xE7, 0xE7, 0xE7, 0xE7});
+            control(radio_request::set_power, 3);
+            control(radio_request::set_arc, 3);
+            control(radio_request::set_ard, 0xA0);
+            control(radio_request::ack_enable, 1);
+        }
         thread_ = std::thread([this] { run(); });
     }
     ~dongle() {

@@ -185,8 +185,8 @@ void radio_crazyflie::run() {
 
 // ---- virtual_crazyradio -------------------------------------------------------------------------------
 
-virtual_crazyradio::virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones)
-    : drones_(std::move(drones)) {}
+virtual_crazyradio::virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones, std::uint16_t firmware)
+    : drones_(std::move(drones)), firmware_(firmware) {}
 
 void virtual_crazyradio::control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) {
     const std::lock_guard lock(mutex_);

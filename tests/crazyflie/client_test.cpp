@@ -124,6 +124,13 @@ TEST(crazyradio, uris_acks_and_safelink) {
     EXPECT_EQ(parse_radio_uri("radio://0/2/2M/A").address, (std::array<std::uint8_t, 5>{0, 0, 0, 0, 0x0A}))
         << "left-padded to 10 digits";
     EXPECT_THROW(static_cast<void>(parse_radio_uri("radio://0/80/3M/E7E7E7E7E7")), link_error);
+    // What cflib leaves to its defaults: channel 2, 2M, address E7E7E7E7E7 (the address was required).
+    const std::array<std::uint8_t, 5> e7{0xE7, 0xE7, 0xE7, 0xE7, 0xE7};
+    EXPECT_EQ(parse_radio_uri("radio://0/80/2M").address, e7);
+    EXPECT_EQ(parse_radio_uri("radio://0/80").rate, 2U);
+    EXPECT_EQ(parse_radio_uri("radio://0/80/1M").rate, 1U);
+    EXPECT_EQ(parse_radio_uri("radio://0").channel, 2U);
+    EXPECT_EQ(parse_radio_uri("radio://0/80/E7E7E7E7E8").address[4], 0xE8);
 
     const auto ack = parse_radio_ack(std::vector<std::uint8_t>{0x31, 0xF3});
     EXPECT_TRUE(ack.ack);

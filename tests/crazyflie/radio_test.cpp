@@ -107,6 +107,18 @@ TEST(virtual_crazyradio, a_client_connects_with_safelink_streams_logs_and_flies_
               << " s with the TOC cached\n";
 }
 
+TEST(virtual_crazyradio, a_firmware_0_3_dongle_gets_only_the_requests_it_knows_and_still_flies) {
+    radio_rig rig(1);
+    rig.dongle = std::make_shared<virtual_crazyradio>(rig.drones, 0x0003);
+    rig.radios.provide(0, rig.dongle);
+    const test::temp_dir cache;
+    static_cast<void>(connect_log_and_fly(rig, 0, cache.path()));
+    const auto r = rig.dongle->requests();
+    ASSERT_GE(r.size(), 2U);
+    EXPECT_EQ(bytes(r.begin(), r.begin() + 2), (bytes{radio_request::set_data_rate, radio_request::set_channel}));
+    EXPECT_EQ(std::count(r.begin(), r.end(), radio_request::set_arc), 0) << "cflib's init for 0.3";
+}
+
 TEST(virtual_crazyradio, twenty_percent_loss_each_way_is_absorbed_by_retries_and_safelink) {
     radio_rig rig(1, {0.2});
     const test::temp_dir cache;

@@ -93,14 +93,15 @@ private:
     std::thread thread_;
 };
 
-/// A Crazyradio (firmware 0.3 and later) as its USB requests see it: vendor requests tune it, a bulk
+/// A Crazyradio as its USB requests see it: vendor requests tune it, a bulk
 /// transfer sends one packet with up to ARC retries and answers with the status byte (bit 0 ack, bits 7-4
 /// the retransmissions) and the ack payload, or 0x00 when no ack came. Each transfer takes about a
 /// millisecond, as over USB. The requests it got are kept, in order, for tests.
 class virtual_crazyradio final : public crazyradio_usb {
 public:
-    explicit virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones);
-    [[nodiscard]] std::uint16_t firmware() const override { return 0x0003; }
+    /// `firmware`: bcdDevice, 0x0053 for the Crazyradio PA's 0.53.
+    explicit virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones, std::uint16_t firmware = 0x0053);
+    [[nodiscard]] std::uint16_t firmware() const override { return firmware_; }
     void control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) override;
     [[nodiscard]] std::vector<std::uint8_t> transfer(std::span<const std::uint8_t> bytes) override;
     /// The vendor requests so far (request numbers), in order.
@@ -108,6 +109,7 @@ public:
 
 private:
     std::vector<std::shared_ptr<radio_crazyflie>> drones_;
+    std::uint16_t firmware_;
     mutable std::mutex mutex_;
     radio_address tuned_;
     unsigned arc_ = 3;
