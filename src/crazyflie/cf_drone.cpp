@@ -122,6 +122,16 @@ void cf_drone::init(context& ctx) {
                 uri_, required_deck_));
         }
     }
+    if (client_->protocol_version() >= first_protocol_with_supervisor) {
+        // A Bolt or a 2.1 Brushless spins its motors only once armed; a brushed Crazyflie says yes anyway.
+        const auto armed = client_->arm(true);
+        if (!armed.success || !armed.armed) {
+            throw std::runtime_error(fmt::format(
+                "drone {}: the supervisor refused to arm the motors (a Bolt or 2.1 Brushless needs it): check the "
+                "battery, that the drone is level and not tumbled, and its console; not taking off",
+                uri_));
+        }
+    }
     client_->write_param("kalman.resetEstimation", 1);
     std::this_thread::sleep_for(100ms);
     client_->write_param("kalman.resetEstimation", 0);
@@ -270,6 +280,9 @@ void cf_drone::pilot() {
                             break;
                         }
                     } while (std::chrono::steady_clock::now() < give_up);
+                    if (client_->protocol_version() >= first_protocol_with_supervisor) {
+                        client_->send(arming_request(false));  // disarmed on the ground, no answer awaited
+                    }
                     changed_.notify_all();
                     return;
                 }
@@ -421,8 +434,9 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
     const auto protocol = c.optional<unsigned>("protocol", current_protocol);
     c.check(protocol >= 1 && protocol <= 255, "protocol", "expected a CRTP protocol version, 1 to 255");
     faults_.protocol = static_cast<std::uint8_t>(protocol);
-    without_deck_ = c.optional<std::vector<std::size_t>>("without_deck", {});
-    unsettled_ = c.optional<std::vector<std::size_t>>("unsettled", {});
+    lists_.without_deck = c.optional<std::vector<std::size_t>>("without_deck", {});
+    lists_.unsettled = c.optional<std::vector<std::size_t>>("unsettled", {});
+    lists_.needs_arming = c.optional<std::vector<std::size_t>>("needs_arming", {});
     if (const json* drops = c.raw("drop_link")) {
         c.check(drops->is_array(), "drop_link", "expected [{\"drone\": index, \"at_s\": seconds}]");
         for (std::size_t i = 0; i < drops->size(); ++i) {
@@ -456,19 +470,22 @@ std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
     return drones;
 }
 
-std::vector<faults> drone_faults(const faults& all, std::size_t count, const std::vector<std::size_t>& without_deck,
-                                 const std::vector<std::size_t>& unsettled) {
+std::vector<faults> drone_faults(const faults& all, std::size_t count, const drone_lists& lists) {
+    const auto in = [](const std::vector<std::size_t>& list, std::size_t i) {
+        return std::find(list.begin(), list.end(), i) != list.end();
+    };
     std::vector<faults> out(count, all);
     for (std::size_t i = 0; i < count; ++i) {
-        out[i].lighthouse_deck = std::find(without_deck.begin(), without_deck.end(), i) == without_deck.end();
-        out[i].estimate_settles = std::find(unsettled.begin(), unsettled.end(), i) == unsettled.end();
+        out[i].lighthouse_deck = !in(lists.without_deck, i);
+        out[i].estimate_settles = !in(lists.unsettled, i);
+        out[i].needs_arming = in(lists.needs_arming, i);
     }
     return out;
 }
 
 void virtual_crazyflies::init(context& ctx) {
     recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
-    const auto per_drone = drone_faults(faults_, starts_.size(), without_deck_, unsettled_);
+    const auto per_drone = drone_faults(faults_, starts_.size(), lists_);
     if (!radio_) {
         drones_ = start_virtual_crazyflies(port_, starts_, per_drone, ctx.seed(), recorder_);
         ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,

@@ -312,6 +312,12 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
     }
 }
 
+arming_reply client::arm(bool on) {
+    return *decode_arming_reply(request(
+        arming_request(on), [](const packet& r) { return decode_arming_reply(r).has_value(); },
+        on ? "arming" : "disarming"));
+}
+
 void client::send(const packet& p) {
     {
         const std::lock_guard lock(mutex_);

@@ -450,6 +450,17 @@ packet name_reply(const std::string& name) {
     return {ports::link, 1, bytes};
 }
 
+packet arming_request(bool arm) {
+    return writer().u8(1).u8(arm ? 1 : 0).to(ports::supervisor, 1);
+}
+
+std::optional<arming_reply> decode_arming_reply(const packet& p) {
+    if (!p.is(ports::supervisor, 1) || p.payload.size() < 3 || p.payload[0] != 0x81) {
+        return std::nullopt;
+    }
+    return arming_reply{p.payload[1] != 0, p.payload[2] != 0};
+}
+
 packet protocol_version_request() {
     return writer().u8(0).to(ports::platform, 1);
 }

@@ -103,8 +103,9 @@ bool sane(float v, float limit) {
 
 }  // namespace
 
-crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::uint8_t protocol, bool settles)
-    : state_(start), deck_(lighthouse_deck), protocol_(protocol), settles_(settles) {}
+crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::uint8_t protocol, bool settles,
+                                 bool needs_arming)
+    : state_(start), deck_(lighthouse_deck), protocol_(protocol), settles_(settles), needs_arming_(needs_arming) {}
 
 double crazyflie_model::log_value(std::uint16_t id) const {
     switch (id) {
@@ -264,8 +265,15 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                 }
                 return {writer().u8(h.command).u8(0).u8(0).u8(0).to(ports::high_level, 0)};
             }
+            case ports::supervisor:
+                if (protocol_ >= first_protocol_with_supervisor && p.channel == 1 && p.payload.size() == 2 &&
+                    p.payload[0] == 1) {
+                    armed_ = p.payload[1] != 0;
+                    return {writer().u8(0x81).u8(1).u8(armed_ ? 1 : 0).to(ports::supervisor, 1)};
+                }
+                return {};
             default:
-                return {};  // commander (RPYT), supervisor, console: accepted
+                return {};  // commander (RPYT), console: accepted
         }
     } catch (const crtp_error&) {
         return {};  // the firmware drops what it cannot decode
@@ -284,7 +292,8 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     double target_vy = 0;
     double yaw_rate = 0;
     bool motors = false;
-    if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s) {
+    if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s &&
+        (armed_ || !needs_arming_)) {
         motors = true;
         if (age <= level_out_s) {
             if (setpoint_.type == setpoint_type::hover || setpoint_.type == setpoint_type::hover_legacy) {
@@ -339,7 +348,7 @@ virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::
       faults_(f),
       record_(std::move(record)),
       rng_(seed),
-      model_(start, f.lighthouse_deck, f.protocol, f.estimate_settles) {
+      model_(start, f.lighthouse_deck, f.protocol, f.estimate_settles, f.needs_arming) {
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     sockaddr_in address{};
     address.sin_family = AF_INET;

@@ -93,7 +93,7 @@ radio_crazyflie::radio_crazyflie(const radio_address& address, true_state start,
       record_(std::move(record)),
       boot_(std::chrono::steady_clock::now()),
       rng_(seed),
-      model_(start, firmware.lighthouse_deck, firmware.protocol, firmware.estimate_settles) {
+      model_(start, firmware.lighthouse_deck, firmware.protocol, firmware.estimate_settles, firmware.needs_arming) {
     std::string hex;
     for (const auto b : address.address) {
         hex += fmt::format("{:02X}", b);

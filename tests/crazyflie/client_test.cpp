@@ -182,6 +182,26 @@ TEST(crazyflie_model, old_firmware_reads_type_10_as_motors_off_and_flies_type_5)
     EXPECT_EQ(wrong.z, 0);
 }
 
+TEST(crazyflie_model, a_bolt_spins_its_motors_only_once_armed_through_the_supervisor) {
+    const auto climb = [](crazyflie_model& m) {
+        for (double t = 0; t < 1.5; t += 0.02) {
+            static_cast<void>(m.handle(encode(hover_setpoint(12, 0, 0, 0, 0.5F)), t));
+            static_cast<void>(m.advance(t));
+        }
+        return m.state().z;
+    };
+    crazyflie_model bolt({}, true, 12, true, true);
+    EXPECT_EQ(climb(bolt), 0) << "not armed: the motors stay off";
+    const auto reply = decode_arming_reply(bolt.handle(arming_request(true), 2).at(0));
+    ASSERT_TRUE(reply.has_value());
+    EXPECT_TRUE(reply->success);
+    EXPECT_TRUE(reply->armed);
+    crazyflie_model armed({}, true, 12, true, true);
+    static_cast<void>(armed.handle(arming_request(true), 0));
+    EXPECT_NEAR(climb(armed), 0.5, 0.05);
+    EXPECT_TRUE(crazyflie_model({}, true, 8).handle(arming_request(true), 0).empty()) << "no supervisor before 12";
+}
+
 TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
     crazyflie_model m({0.25, 0, 0, 0}, true);
     const auto reply = [&](const log_request& r) { return decode_log_reply(m.handle(encode(r), 0).at(0)); };

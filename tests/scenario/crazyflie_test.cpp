@@ -189,6 +189,17 @@ TEST(crazyflies, a_radio_dropout_of_0_8_s_mid_flight_still_ends_landed_and_the_l
     EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E7: packets again after"), std::string::npos) << log;
 }
 
+TEST(crazyflies, bolts_are_armed_before_they_take_off) {
+    // A Bolt or 2.1 Brushless spins its motors only once armed: without arming none took off.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
+    });
+    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
 TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     // Protocol 8 firmware reads the hover setpoint type 10 as a zero setpoint: with it nothing took off.
     temp_dir dir;

@@ -121,20 +121,23 @@ private:
 [[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
     int port, const std::vector<swarm::vec2>& starts, const std::vector<faults>& per_drone, std::uint64_t seed,
     const std::shared_ptr<sim_recorder>& recorder);
-/// `all` for each of `count` drones, but without the Lighthouse deck for those in `without_deck` and with an
-/// estimate that never settles for those in `unsettled`.
-[[nodiscard]] std::vector<faults> drone_faults(const faults& all, std::size_t count,
-                                               const std::vector<std::size_t>& without_deck,
-                                               const std::vector<std::size_t>& unsettled);
+/// Which drones (by index) differ from the others.
+struct drone_lists {
+    std::vector<std::size_t> without_deck;  ///< no Lighthouse deck
+    std::vector<std::size_t> unsettled;     ///< an estimate that never settles
+    std::vector<std::size_t> needs_arming;  ///< a Bolt or 2.1 Brushless
+};
+/// `all` for each of `count` drones, changed for those `lists` names.
+[[nodiscard]] std::vector<faults> drone_faults(const faults& all, std::size_t count, const drone_lists& lists);
 
 /// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], `protocol` 12 (the
 /// firmware's CRTP version, 8 for firmware before 2025.02), and faults: `loss`, `latency_ms`, `without_deck`
-/// [indices], `unsettled` [indices: no position fix], `drop_link` [{"drone", "at_s", "for_s"}]) and `radio`: virtual
-/// Crazyflies on udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI such as
-/// radio://0/80/2M/E7E7E7E7E7) on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached through
-/// the radio link itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped over UDP
-/// and lasts `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown, so the
-/// agents can land them.
+/// [indices], `unsettled` [indices: no position fix], `needs_arming` [indices: Bolts], `drop_link` [{"drone", "at_s",
+/// "for_s"}]) and `radio`: virtual Crazyflies on udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI
+/// such as radio://0/80/2M/E7E7E7E7E7) on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached
+/// through the radio link itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped
+/// over UDP and lasts `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown,
+/// so the agents can land them.
 class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
@@ -152,8 +155,7 @@ private:
     int port_;
     std::vector<swarm::vec2> starts_;
     faults faults_;
-    std::vector<std::size_t> without_deck_;
-    std::vector<std::size_t> unsettled_;
+    drone_lists lists_;
     std::vector<drop> drops_;
     std::optional<radio_address> radio_;  ///< on the radio from this address on; else on UDP
     std::shared_ptr<sim_recorder> recorder_;

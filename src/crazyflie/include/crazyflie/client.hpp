@@ -41,6 +41,8 @@ public:
     [[nodiscard]] std::uint8_t protocol_version() const noexcept { return version_; }
     [[nodiscard]] bool has_param(const std::string& name) const { return params_.contains(name); }
     [[nodiscard]] bool has_log(const std::string& name) const { return logs_.contains(name); }
+    /// Asks the supervisor to arm (or disarm) the motors and returns its answer; link_error without one.
+    [[nodiscard]] arming_reply arm(bool on);
     [[nodiscard]] double read_param(const std::string& name);
     void write_param(const std::string& name, double value);
     /// Creates and starts a log block of `variables` (group.name), the next block number; `on_data` runs on the

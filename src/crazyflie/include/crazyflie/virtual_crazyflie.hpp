@@ -36,8 +36,9 @@ class crazyflie_model {
 public:
     /// `settles`: the position variances (log kalman.varPX/Y/Z) settle after a Kalman reset; false for a drone
     /// without a position fix, whose variances keep changing.
+    /// `needs_arming`: a Bolt or 2.1 Brushless, whose motors spin only once armed through the supervisor.
     explicit crazyflie_model(true_state start, bool lighthouse_deck = true, std::uint8_t protocol = current_protocol,
-                             bool settles = true);
+                             bool settles = true, bool needs_arming = false);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
     [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
     /// Advances the flight model to `now_s` and returns the log packets due by then.
@@ -59,6 +60,8 @@ private:
     bool deck_;
     std::uint8_t protocol_;
     bool settles_;
+    bool needs_arming_;
+    bool armed_ = false;
     double now_s_ = 0;
     double reset_s_ = 0;  ///< the last Kalman reset
     std::map<std::uint8_t, block> blocks_;
@@ -77,6 +80,7 @@ struct faults {
     bool lighthouse_deck = true;
     std::uint8_t protocol = current_protocol;  ///< the firmware's protocol version, to rehearse older firmware
     bool estimate_settles = true;              ///< false: no position fix, the estimate never settles
+    bool needs_arming = false;                 ///< a Bolt or 2.1 Brushless: the motors wait to be armed
 };
 
 /// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed. The first
