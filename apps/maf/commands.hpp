@@ -87,6 +87,8 @@ struct crazyflie_sim_options {
     double loss = 0;
     double latency_ms = 0;
     std::vector<std::size_t> without_deck;
+    std::vector<std::size_t> unsettled;
+    std::vector<std::size_t> needs_arming;
     unsigned protocol = 12;  ///< the firmware's CRTP protocol version
 };
 /// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.

@@ -16,7 +16,7 @@ int crazyflie_sim_command(const crazyflie_sim_options& o) {
     const auto drones = crazyflie::start_virtual_crazyflies(
         o.port, starts,
         crazyflie::drone_faults({o.loss, o.latency_ms, true, static_cast<std::uint8_t>(o.protocol)}, starts.size(),
-                                {o.without_deck, {}, {}}),
+                                {o.without_deck, o.unsettled, o.needs_arming}),
         0, std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv"));
     for (std::size_t i = 0; i < drones.size(); ++i) {
         const bool deck = std::find(o.without_deck.begin(), o.without_deck.end(), i) == o.without_deck.end();

@@ -361,6 +361,8 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
     sim->add_option("--loss", o->loss, "probability that a datagram is lost, either way")->check(CLI::Range(0.0, 0.99));
     sim->add_option("--latency-ms", o->latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
     sim->add_option("--without-deck", o->without_deck, "drones (0, 1, ...) without a Lighthouse deck");
+    sim->add_option("--unsettled", o->unsettled, "drones whose position estimate never settles (no position fix)");
+    sim->add_option("--needs-arming", o->needs_arming, "drones whose motors wait to be armed (Bolts, 2.1 Brushless)");
     sim->add_option("--protocol", o->protocol,
                     "the firmware's CRTP protocol version: 12 today, 8 or less before 2025.02 (hover as type 5)")
         ->capture_default_str()
