@@ -19,7 +19,7 @@ constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's 
 constexpr double landed_height = 0.05;  // below this a landing cuts the motors
 constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
 constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
-constexpr auto gap_noted = 200ms;       // a silence the log mentions (logs come every 50 ms or so)
+constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
 // The estimate has settled when, over the last 10 samples of kalman.varPX/Y/Z, each moved less than 0.001
 // (cflib's examples log them every 500 ms; every 100 ms settles a fleet sooner).
 constexpr std::uint16_t variance_period_ms = 100;

@@ -145,7 +145,8 @@ TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
         c["environments"][1]["params"]["config"]["loss"] = 0.2;
         c["environments"][1]["params"]["config"]["latency_ms"] = 50;
     });
-    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
+    // The drones connect one after the other, each in 1 to 4 s at this loss, then wait for a settled estimate.
+    ASSERT_EQ(fly(dir, file, 18s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
