@@ -218,14 +218,14 @@ void cf_drone::pilot() {
                         }
                         continue;
                     }
-                    if (initial_position_ &&
-                        std::hypot(x_ - initial_position_->x, y_ - initial_position_->y) > start_tolerance_m_) {
+                    if (const double off =
+                            initial_position_ ? std::hypot(x_ - initial_position_->x, y_ - initial_position_->y) : 0;
+                        off > start_tolerance_m_) {
                         throw std::runtime_error(fmt::format(
                             "drone {}: it estimates it is at ({:.2f}, {:.2f}), {:.2f} m from its initial_position "
                             "({:.2f}, {:.2f}); more than start_tolerance_m {} m: not taking off (is it the drone you "
                             "meant, placed where the experiment says?)",
-                            uri_, x_, y_, std::hypot(x_ - initial_position_->x, y_ - initial_position_->y),
-                            initial_position_->x, initial_position_->y, start_tolerance_m_));
+                            uri_, x_, y_, off, initial_position_->x, initial_position_->y, start_tolerance_m_));
                     }
                     phase_ = phase::taking_off;
                 }
@@ -395,6 +395,10 @@ void sim_recorder::operator()(const std::string& uri, double t, const true_state
     }
 }
 
+virtual_crazyflie::recorder recorder_of(const std::shared_ptr<sim_recorder>& r) {
+    return [r](const std::string& uri, double t, const true_state& s) { (*r)(uri, t, s); };
+}
+
 std::optional<std::string> sim_recorder::error() const {
     const std::lock_guard lock(mutex_);
     return error_;
@@ -463,9 +467,9 @@ std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
     const std::shared_ptr<sim_recorder>& recorder) {
     std::vector<std::unique_ptr<virtual_crazyflie>> drones;
     for (std::size_t i = 0; i < starts.size(); ++i) {
-        drones.push_back(std::make_unique<virtual_crazyflie>(
-            port + static_cast<int>(i), true_state{starts[i].x, starts[i].y, 0, 0}, per_drone.at(i), seed + i,
-            [recorder](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
+        drones.push_back(std::make_unique<virtual_crazyflie>(port + static_cast<int>(i),
+                                                             true_state{starts[i].x, starts[i].y, 0, 0},
+                                                             per_drone.at(i), seed + i, recorder_of(recorder)));
     }
     return drones;
 }
@@ -504,9 +508,8 @@ void virtual_crazyflies::init(context& ctx) {
                 air.dropout_to_s = d.at_s + d.for_s;
             }
         }
-        drones.push_back(std::make_shared<radio_crazyflie>(
-            a, true_state{starts_[i].x, starts_[i].y, 0, 0}, per_drone[i], air, ctx.seed() + i,
-            [recorder = recorder_](const std::string& uri, double t, const true_state& s) { (*recorder)(uri, t, s); }));
+        drones.push_back(std::make_shared<radio_crazyflie>(a, true_state{starts_[i].x, starts_[i].y, 0, 0},
+                                                           per_drone[i], air, ctx.seed() + i, recorder_of(recorder_)));
     }
     radio_drones_ = drones;
     ctx.services()

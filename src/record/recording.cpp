@@ -158,9 +158,7 @@ recording read_recording(const std::filesystem::path& dir) {
             last = t;
         }
         id.assign(row[1]);
-        if (!ids.contains(id)) {
-            ids.insert(id);
-        }
+        ids.insert(id);  // copies the id only when it is new
     }
     r.ids.assign(ids.begin(), ids.end());
     std::sort(r.ids.begin(), r.ids.end());

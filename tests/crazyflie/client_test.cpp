@@ -2,12 +2,12 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <thread>
 
 #include "crazyflie/client.hpp"
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
+#include "position_log.hpp"
 #include "support.hpp"
 
 namespace maf::crazyflie {
@@ -28,15 +28,9 @@ TEST(crazyflie_client, connects_reads_parameters_streams_logs_and_flies_the_virt
     c.write_param("kalman.resetEstimation", 0);
     EXPECT_THROW(c.write_param("deck.bcLighthouse4", 0), link_error) << "read-only";
     EXPECT_THROW(static_cast<void>(c.read_param("no.such")), link_error);
-    std::atomic<int> frames{0};
-    std::atomic<double> x{0};
-    c.start_log({"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"}, 20,
-                [&](std::uint32_t, const std::vector<double>& v) {
-                    x = v[0];
-                    ++frames;
-                });
-    EXPECT_TRUE(test::eventually([&] { return frames > 10; }, 3s));
-    EXPECT_NEAR(x.load(), 0.5, 1e-6);
+    const position_log log(c);
+    EXPECT_TRUE(test::eventually([&] { return log.frames() > 10; }, 3s));
+    EXPECT_NEAR(log.x(), 0.5, 1e-6);
     // Climb to 0.5 m, then move +x at 0.3 m/s for a second, with hover setpoints at 50 Hz.
     const auto fly = [&](float vx, std::chrono::milliseconds for_how_long) {
         const auto end = std::chrono::steady_clock::now() + for_how_long;
@@ -230,8 +224,7 @@ TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refu
     radio_pool radios;
     auto c = std::make_unique<client>(open_link(drone.uri(), radios), client_options{250ms, 8, {}});
     c->connect();
-    std::atomic<int> frames{0};
-    c->start_log({"stateEstimate.x"}, 20, [&](std::uint32_t, const std::vector<double>&) { ++frames; });
+    const position_log log(*c);
     // A stray sender: its pings neither reach the drone nor take the link away from the client.
     auto stray = open_link(drone.uri(), radios);
     const auto ping = [&](std::chrono::milliseconds wait) {
@@ -242,8 +235,8 @@ TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refu
         EXPECT_FALSE(ping(20ms)) << i;
     }
     EXPECT_GE(drone.refused(), 20U);
-    const int before = frames;
-    EXPECT_TRUE(test::eventually([&] { return frames > before + 5; }, 2s)) << "the client still gets its logs";
+    const int before = log.frames();
+    EXPECT_TRUE(test::eventually([&] { return log.frames() > before + 5; }, 2s)) << "the client still gets its logs";
     c.reset();  // the client goes quiet; 2 s later the link is free for the next one
     EXPECT_TRUE(test::eventually([&] { return ping(50ms); }, 5s));
 }

@@ -5,13 +5,13 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <iostream>
 #include <thread>
 
 #include <fmt/format.h>
 
 #include "crazyflie/client.hpp"
+#include "position_log.hpp"
 #include "support.hpp"
 
 namespace maf::crazyflie {
@@ -70,15 +70,9 @@ double connect_log_and_fly(radio_rig& rig, std::size_t i, const std::filesystem:
     const double connect_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_TRUE(rig.drones[i]->safelink());
     EXPECT_EQ(c.read_param("deck.bcLighthouse4"), 1);
-    std::atomic<int> frames{0};
-    std::atomic<double> x{0};
-    c.start_log({"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"}, 20,
-                [&](std::uint32_t, const std::vector<double>& v) {
-                    x = v[0];
-                    ++frames;
-                });
-    EXPECT_TRUE(test::eventually([&] { return frames > 20; }, 3s)) << frames << " log packets";
-    EXPECT_NEAR(x.load(), 0.5, 1e-6);
+    const position_log log(c);
+    EXPECT_TRUE(test::eventually([&] { return log.frames() > 20; }, 3s)) << log.frames() << " log packets";
+    EXPECT_NEAR(log.x(), 0.5, 1e-6);
     if (!fly) {
         return connect_s;
     }

@@ -116,6 +116,9 @@ private:
     std::chrono::steady_clock::time_point written_;
 };
 
+/// What a virtual Crazyflie calls to record its state, writing through `r` (shared by the drones of a run).
+[[nodiscard]] virtual_crazyflie::recorder recorder_of(const std::shared_ptr<sim_recorder>& r);
+
 /// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, drone i with the faults
 /// `per_drone[i]`, all recorded by `recorder`.
 [[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
