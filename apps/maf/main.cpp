@@ -105,19 +105,19 @@ void add_plugins(CLI::App& app, registry& reg, int& status, const std::shared_pt
 void add_worker(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
     struct worker_options {
         std::string run_dir;
-        std::string component;
+        std::string process;
         std::string run_id;
     };
     auto w = std::make_shared<worker_options>();
     auto* worker = app.add_subcommand("worker", "");  // hidden: started by `maf run` for Process workers
     worker->group("");
     worker->add_option("--run-dir", w->run_dir)->required();
-    worker->add_option("--component", w->component)->required();
+    worker->add_option("--process", w->process)->required();
     worker->add_option("--run-id", w->run_id)->required();
     worker->add_option("--log-level", o->run.log_level)->check(CLI::IsMember(log_levels));
     worker->callback([o, w, &reg, &status] {
         install_signal_handlers();
-        status = run_child(w->run_dir, w->component, w->run_id, reg, o->run);
+        status = run_child(w->run_dir, w->process, w->run_id, reg, o->run);
     });
 }
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -100,6 +101,24 @@ private:
     std::vector<std::shared_ptr<T>> buffers_;
 };
 
+/// Holds the processes of a virtual-clock run in lock step: each arrives at a generation (a phase of a tick)
+/// and waits until every party has arrived there. Made by `communicator::make_barrier`.
+class tick_barrier {
+public:
+    tick_barrier() = default;
+    tick_barrier(const tick_barrier&) = delete;
+    tick_barrier& operator=(const tick_barrier&) = delete;
+    virtual ~tick_barrier() = default;
+
+    /// Arrives at `generation` (0, 1, 2, ... in every party) and waits for the others, calling
+    /// `keep_waiting()` at least every 100 ms while they are missing. False when `keep_waiting()` said no
+    /// (the run is stopping); then the other parties are left waiting until they give up in turn.
+    [[nodiscard]] virtual bool arrive_and_wait(std::uint64_t generation, const std::function<bool()>& keep_waiting) = 0;
+
+    /// Every party waiting now or later gets false at once: the run ends without this process.
+    virtual void abandon() = 0;
+};
+
 /// The interface every communicator implements (MemoryCommunicator, RedisCommunicator, plugins').
 /// A channel ("agents", "environments", ...) maps ids to the latest state published under them.
 /// All members are safe to call from several threads at once.
@@ -188,6 +207,14 @@ public:
     /// so a step at time t sees exactly what was published before t.
     virtual void commit() {}
 
+    /// A barrier named `name` within this run for `parties` processes, or null when this communicator has
+    /// none (then Process workers cannot run under the virtual clock). Must not need `open()` to be made.
+    [[nodiscard]] virtual std::unique_ptr<tick_barrier> make_barrier(std::string_view name, std::size_t parties) {
+        static_cast<void>(name);
+        static_cast<void>(parties);
+        return nullptr;
+    }
+
     /// True when components in other OS processes can share this communicator.
     [[nodiscard]] virtual bool crosses_processes() const noexcept = 0;
 
@@ -244,7 +271,18 @@ protected:
         }
     }
 
-    /// For communicators that wrap another: its reads, by type-erased state.
+    /// For communicators that wrap another: its publishes and reads, by type-erased state.
+    static void publish_of(communicator& inner, std::string_view channel, std::string_view id,
+                           std::shared_ptr<const void> state, const codec& c) {
+        inner.do_publish(channel, id, std::move(state), c);
+    }
+    static void* place_in(communicator& inner, std::string_view channel, std::string_view id) {
+        return inner.do_place(channel, id);
+    }
+    static void publish_at_of(communicator& inner, const place& where, std::shared_ptr<const void> state,
+                              const codec& c) {
+        inner.do_publish_at(where, std::move(state), c);
+    }
     static std::vector<erased_entry> read_all_of(communicator& inner, std::string_view channel, const codec& c) {
         return inner.do_read_all(channel, c);
     }

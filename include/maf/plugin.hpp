@@ -13,7 +13,7 @@
 
 #include "maf/registry.hpp"
 
-#define MAF_PLUGIN_ABI_VERSION 5  // 5: components estimate their memory (memory_bytes)
+#define MAF_PLUGIN_ABI_VERSION 6  // 6: communicators may make tick barriers (make_barrier)
 
 #define MAF_PLUGIN(registry_name)                                                                         \
     static void maf_plugin_body(::maf::registry& registry_name); /* NOLINT(bugprone-macro-parentheses) */ \

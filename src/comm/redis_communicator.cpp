@@ -1,6 +1,7 @@
 #include "comm/redis_communicator.hpp"
 
 #include <hiredis/hiredis.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -44,8 +45,12 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
       reconnect_timeout_(static_cast<long>(config.positive("reconnect_timeout_s", 10.0) * 1000)),
       command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
       key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
+      msgpack_(config.optional<std::string>("encoding", "json") == "msgpack"),
       staged_(options.staged),
       log_(options.log) {
+    const auto encoding = config.optional<std::string>("encoding", "json");
+    config.check(encoding == "json" || encoding == "msgpack", "encoding",
+                 fmt::format("expected \"json\" or \"msgpack\", found \"{}\"", encoding));
     config.check(port_ > 0 && port_ < 65536, "port", fmt::format("must be a TCP port (1-65535), found {}", port_));
     config.check(db_ >= 0, "db", fmt::format("must be >= 0, found {}", db_));
     config.check(key_ttl_ >= std::chrono::seconds(1), "key_ttl_s",
@@ -55,6 +60,19 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
                  "must be a non-empty name without spaces or glob characters");
     prefix_ = options.run_id.empty() ? ns : ns + ":" + options.run_id;
 }
+
+redis_communicator::redis_communicator(const redis_communicator& other)
+    : host_(other.host_),
+      port_(other.port_),
+      db_(other.db_),
+      password_env_(other.password_env_),
+      prefix_(other.prefix_),
+      reconnect_timeout_(other.reconnect_timeout_),
+      command_timeout_(other.command_timeout_),
+      key_ttl_(other.key_ttl_),
+      msgpack_(other.msgpack_),
+      staged_(false),
+      log_(other.log_) {}
 
 redis_communicator::~redis_communicator() {
     disconnect();
@@ -130,7 +148,7 @@ void redis_communicator::open() {
     }
 }
 
-std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands) {
+std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands, bool refresh) {
     if (!lost_.empty()) {
         throw communicator_error(lost_);  // already waited once; every later call fails at once
     }
@@ -142,25 +160,25 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
             failure = connect_once();
         }
         if (context_ != nullptr) {
-            const auto refresh = expiries(commands);
-            for (const auto* list : {&commands, &refresh}) {
+            const auto expire = refresh ? expiries(commands) : std::vector<argv>{};
+            for (const auto* list : {&commands, &expire}) {
                 for (const auto& args : *list) {
                     append(context_, args);
                 }
             }
             std::vector<reply_ptr> replies;
-            for (std::size_t i = 0; i < commands.size() + refresh.size(); ++i) {
+            for (std::size_t i = 0; i < commands.size() + expire.size(); ++i) {
                 void* raw = nullptr;
                 if (redisGetReply(context_, &raw) != REDIS_OK) {
                     break;
                 }
                 replies.emplace_back(static_cast<redisReply*>(raw));
             }
-            if (replies.size() == commands.size() + refresh.size()) {
+            if (replies.size() == commands.size() + expire.size()) {
                 for (std::size_t i = 0; i < replies.size(); ++i) {
                     const auto& r = replies[i];
                     if (r->type == REDIS_REPLY_ERROR) {
-                        const auto& args = i < commands.size() ? commands[i] : refresh[i - commands.size()];
+                        const auto& args = i < commands.size() ? commands[i] : expire[i - commands.size()];
                         throw communicator_error(fmt::format("Redis at {}:{} refused {} {}: {}", host_, port_,
                                                              args.front(), args.size() > 1 ? args[1] : "",
                                                              std::string_view(r->str, r->len)));
@@ -214,15 +232,39 @@ std::string redis_communicator::channel_key(std::string_view channel) const {
 }
 
 std::string redis_communicator::encode(const void* state, const codec& c) const {
-    return json{{"type", c.type_name}, {"state", c.encode(state)}}.dump();
+    const json envelope{{"type", c.type_name}, {"state", c.encode(state)}};
+    if (!msgpack_) {
+        return envelope.dump();
+    }
+    std::string out;
+    json::to_msgpack(envelope, nlohmann::detail::output_adapter<char>(out));
+    return out;
+}
+
+std::vector<redis_communicator::argv> redis_communicator::merged(std::vector<argv> commands) {
+    std::vector<argv> out;
+    std::unordered_map<std::string, std::size_t> at;  // key: its HSET in `out`
+    for (auto& c : commands) {
+        const auto [it, fresh] = at.try_emplace(c[1], out.size());
+        if (fresh) {
+            out.push_back(std::move(c));
+        } else {
+            auto& into = out[it->second];
+            std::move(c.begin() + 2, c.end(), std::back_inserter(into));  // a field set twice keeps the last value
+        }
+    }
+    return out;
 }
 
 std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view channel, std::string_view id,
                                                                std::string_view text, const codec& c) {
-    const json envelope = json::parse(text, nullptr, false);
+    // JSON starts with '{' (or blanks); MessagePack's envelope, a map of two, with 0x82.
+    const bool packed = !text.empty() && static_cast<unsigned char>(text.front()) == 0x82;
+    const json envelope =
+        packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
     std::string reason;
     if (envelope.is_discarded()) {
-        reason = fmt::format("its {} bytes are not JSON", text.size());
+        reason = fmt::format("its {} bytes are not {}", text.size(), packed ? "MessagePack" : "JSON");
     } else if (!envelope.is_object() || !envelope.contains("state") || !envelope.contains("type") ||
                !envelope["type"].is_string()) {
         reason = "it is not maf's {\"type\", \"state\"} envelope";
@@ -270,7 +312,7 @@ void redis_communicator::do_publish_all(std::vector<staged_state>& batch) {
         std::move(commands.begin(), commands.end(), std::back_inserter(pending_));
         return;
     }
-    static_cast<void>(run(commands));  // one round trip for all
+    static_cast<void>(run(merged(std::move(commands))));  // one round trip, one HSET per channel
 }
 
 void redis_communicator::commit() {
@@ -278,8 +320,7 @@ void redis_communicator::commit() {
     if (pending_.empty()) {
         return;
     }
-    static_cast<void>(run(pending_));
-    pending_.clear();
+    static_cast<void>(run(merged(std::exchange(pending_, {}))));
 }
 
 std::vector<erased_entry> redis_communicator::do_read_all(std::string_view channel, const codec& c) {
@@ -346,6 +387,77 @@ void redis_communicator::clear() {
             static_cast<void>(run({del}));
         }
     } while (cursor != "0");
+}
+
+/// Parties add their name to the set of a generation (idempotent, so a command resent after a reconnect counts
+/// once); the one that completes it pushes a token for each waiter, who block on the list. A waiter whose token
+/// went missing finds the set complete when it looks again, every 100 ms.
+class redis_communicator::barrier final : public tick_barrier {
+public:
+    barrier(const redis_communicator& settings, std::string_view name, std::size_t parties)
+        : conn_(settings),
+          key_(fmt::format("{}:barrier:{}", settings.prefix_, name)),
+          parties_(parties),
+          party_(fmt::format("{}", getpid())) {}
+
+    bool arrive_and_wait(std::uint64_t generation, const std::function<bool()>& keep_waiting) override {
+        const std::string set = fmt::format("{}:{}", key_, generation);
+        const std::string go = set + ":go";
+        const std::string ttl = std::to_string(conn_.key_ttl_.count());
+        std::vector<argv> arrive{{"MULTI"}, {"SADD", set, party_}, {"SCARD", set}, {"EXEC"},
+                                 {"PEXPIRE", set, ttl}, {"EXISTS", abandoned()}};
+        if (generation >= 2) {  // everyone has passed generation - 2 to reach generation - 1
+            const std::string old = fmt::format("{}:{}", key_, generation - 2);
+            arrive.push_back({"DEL", old, old + ":go"});
+        }
+        const std::lock_guard lock(conn_.mutex_);
+        auto replies = conn_.run(arrive, false);
+        if (replies[5]->integer > 0) {
+            return false;
+        }
+        const redisReply* exec = replies[3].get();
+        if (exec->type == REDIS_REPLY_ARRAY && exec->elements == 2 &&
+            static_cast<std::size_t>(exec->element[1]->integer) >= parties_) {
+            if (parties_ > 1) {
+                argv push{"RPUSH", go};
+                push.insert(push.end(), parties_ - 1, "1");
+                static_cast<void>(conn_.run({push, {"PEXPIRE", go, ttl}}, false));
+            }
+            return true;
+        }
+        for (;;) {
+            // The token, or after 100 ms a look at the set and at whether the run was abandoned.
+            replies = conn_.run({{"BLPOP", go, "0.1"}}, false);
+            if (replies[0]->type == REDIS_REPLY_ARRAY) {
+                return true;
+            }
+            replies = conn_.run({{"SCARD", set}, {"EXISTS", abandoned()}}, false);
+            if (static_cast<std::size_t>(replies[0]->integer) >= parties_) {
+                return true;
+            }
+            if (replies[1]->integer > 0 || !keep_waiting()) {
+                return false;
+            }
+        }
+    }
+
+    void abandon() override {
+        const std::lock_guard lock(conn_.mutex_);
+        static_cast<void>(
+            conn_.run({{"SET", abandoned(), "1", "PX", std::to_string(conn_.key_ttl_.count())}}, false));
+    }
+
+private:
+    [[nodiscard]] std::string abandoned() const { return key_ + ":abandoned"; }
+
+    redis_communicator conn_;
+    std::string key_;
+    std::size_t parties_;
+    std::string party_;
+};
+
+std::unique_ptr<tick_barrier> redis_communicator::make_barrier(std::string_view name, std::size_t parties) {
+    return std::make_unique<barrier>(*this, name, parties);
 }
 
 }  // namespace maf

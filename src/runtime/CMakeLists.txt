@@ -2,7 +2,7 @@
 # their supervisor, and the communicators (src/comm). It knows no domain: it runs the classes of the
 # registry it is given.
 maf_library(runtime
-  SOURCES child.cpp cohort.cpp common.cpp experiment.cpp lockstep.cpp root.cpp scheduler.cpp status.cpp supervisor.cpp
+  SOURCES child.cpp cohort.cpp common.cpp experiment.cpp local.cpp lockstep.cpp root.cpp scheduler.cpp status.cpp supervisor.cpp
           ../comm/classes.cpp ../comm/memory_communicator.cpp ../comm/redis_communicator.cpp
   PUBLIC maf::sdk
   PRIVATE PkgConfig::hiredis)

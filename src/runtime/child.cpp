@@ -1,10 +1,11 @@
-// The child side of a Process worker: one component of a run, in its own process.
+// The child side of a Process worker: one process of a run, hosting one component or a shard of an entry.
 
 #include <unistd.h>
 
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "local.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
 
@@ -12,40 +13,56 @@ namespace maf {
 
 namespace {
 
-/// Steps the component in real time until the run stops or the root goes away, then shuts it down.
-void run_component(const experiment& ex, const component_spec& spec, component& target, context& ctx,
-                   communicator& comm, task& t, run_control& control, const run_options& options) {
+/// Steps the components until the run stops or the root goes away, then shuts them down.
+void run_components(const experiment& ex, const process_spec& spec, local_components& locals,
+                    const std::vector<communicator*>& comms, run_control& control, const run_options& options,
+                    spdlog::logger& log) {
     const auto start = std::chrono::steady_clock::now();
     const pid_t parent = getppid();
-    realtime_scheduler scheduler({&t}, 1, control, start);
-    status_publisher status(ex.run.name, spec.path, 1, control, {&comm}, ctx.log());
-    watch(control, options, start, std::nullopt, {&comm}, [&] {
-        if (getppid() != parent) {
-            control.request_stop("the root process is gone");
+    const auto orphaned = [&] {
+        if (getppid() == parent) {
+            return false;
         }
-        status.poll();
-    });
-    scheduler.stop();
-    try {
-        target.shutdown(ctx);
-    } catch (const std::exception& e) {
-        control.fail(spec.name(), fmt::format("shutdown: {}", e.what()));
+        control.request_stop("the root process is gone");
+        return true;
+    };
+    if (ex.run.clock == clock_kind::virtual_time) {
+        const auto barrier = comms.front()->make_barrier("tick", 1 + ex.processes.size());
+        run_virtual_clock(
+            ex, locals, comms, barrier.get(), control,
+            [&] {
+                poll_stop_requests(control, comms);
+                return stopped_by_signal(control, options) || orphaned();
+            },
+            [&] { return !stopped_by_signal(control, options) && !orphaned(); });
+    } else {
+        realtime_scheduler scheduler(locals.realtime_cohorts(), pool_size(ex.run), control, start);
+        status_publisher status(ex.run.name, spec.name, locals.tasks().size(), control, comms, log);
+        watch(control, options, start, std::nullopt, comms, [&] {
+            static_cast<void>(orphaned());
+            status.poll();
+        });
+        scheduler.stop();
     }
+    locals.shutdown();
 }
 
 }  // namespace
 
-int run_child(const std::filesystem::path& run_dir, const std::string& component_path, const std::string& run_id,
+int run_child(const std::filesystem::path& run_dir, const std::string& process_name, const std::string& run_id,
               registry& reg, const run_options& options) {
     const auto config_file = run_dir / "config.json";
     const experiment ex = load_experiment(read_json_file(config_file), config_file, {}, reg);
-    const auto spec = std::find_if(ex.components.begin(), ex.components.end(),
-                                   [&](const auto& s) { return s.path == component_path; });
-    if (spec == ex.components.end()) {
-        throw std::runtime_error(fmt::format("{} has no component {}", config_file.string(), component_path));
+    const auto spec = std::find_if(ex.processes.begin(), ex.processes.end(),
+                                   [&](const auto& p) { return p.name == process_name; });
+    if (spec == ex.processes.end()) {
+        throw std::runtime_error(fmt::format("{} has no worker process {}", config_file.string(), process_name));
     }
-    auto log = make_logger(spec->path, run_dir / "maf.log", options.log_level);
-    auto comm = build_communicator(ex.communicators[spec->communicator], reg, {false, run_id, log});
+    auto log = make_logger(spec->name, run_dir / "maf.log", options.log_level);
+    // Every component of a process shares one communicator (the entry's).
+    const std::size_t used = spec->components.front()->communicator;
+    auto comm = build_communicator(ex.communicators[used], reg,
+                                   {ex.run.clock == clock_kind::virtual_time, run_id, log});
     try {
         comm->open();
     } catch (const communicator_error& e) {
@@ -53,26 +70,34 @@ int run_child(const std::filesystem::path& run_dir, const std::string& component
         return exit_failure;
     }
     run_control control;
-    run_services services;
-    context ctx(*comm, run_dir, log, identity_of(ex, *spec), services, [&](std::string_view reason) {
+    local_components::settings s;
+    s.ex = &ex;
+    s.reg = &reg;
+    s.specs = spec->components;
+    s.comms.assign(ex.communicators.size(), nullptr);
+    s.comms[used] = comm.get();
+    s.virtual_clock = ex.run.clock == clock_kind::virtual_time;
+    s.dir = run_dir;
+    s.log = log;
+    s.control = &control;
+    s.request_stop = [&](std::string_view reason) {
         control.request_stop(std::string(reason));
         comm->request_stop(reason);
-    });
-    shared_values shared;
-    auto target = build_component(*spec, reg, shared, ex.run.seed);
-    task t{target.get(), &ctx, spec->period};
-    bool initialised = false;
-    try {
-        target->init(ctx);
-        initialised = true;
-    } catch (const std::exception& e) {
-        control.fail(spec->name(), fmt::format("init: {}", e.what()));
-    }
-    if (initialised) {
-        run_component(ex, *spec, *target, ctx, *comm, t, control, options);
+    };
+    local_components locals(s);
+    locals.init();
+    if (!control.stopping()) {
+        run_components(ex, *spec, locals, {comm.get()}, control, options, *log);
     }
     try {
-        comm->publish(stats_channel, spec->path, stats_of(t));
+        // In one round trip, and past the staging of the virtual clock.
+        cohort_publisher stats(*comm);
+        auto& out = stats.add_member();
+        for (const auto& st : locals.stats()) {
+            out.publish(stats_channel, st.component, st);
+        }
+        stats.commit();
+        comm->commit();
     } catch (const communicator_error& e) {
         log->warn("could not report statistics: {}", e.what());
     }

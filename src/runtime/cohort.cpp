@@ -1,8 +1,77 @@
 #include "runtime/cohort.hpp"
 
+#include <algorithm>
 #include <iterator>
 
 namespace maf {
+
+read_cache::channel_copy* read_cache::fresh_copy(std::string_view channel, const codec& c,
+                                                 std::unique_lock<std::mutex>& lock) {
+    channel_copy* copy = nullptr;
+    {
+        const std::lock_guard guard(mutex_);
+        auto at = channels_.find(channel);
+        if (at == channels_.end()) {
+            at = channels_.try_emplace(std::string(channel)).first;
+        }
+        copy = &at->second;
+    }
+    lock = std::unique_lock(copy->mutex);
+    const auto now = epoch_.load(std::memory_order_acquire);
+    if (copy->epoch == now) {
+        // Read as two types in one step is a mistake, which the inner communicator names.
+        return copy->type->type == c.type ? copy : nullptr;
+    }
+    copy->entries = read_all_of(inner_, channel, c);
+    copy->derived.clear();
+    copy->type = &c;
+    copy->epoch = now;
+    return copy;
+}
+
+std::vector<erased_entry> read_cache::do_read_all(std::string_view channel, const codec& c) {
+    std::unique_lock<std::mutex> lock;
+    if (auto* copy = fresh_copy(channel, c, lock)) {
+        return copy->entries;
+    }
+    return read_all_of(inner_, channel, c);
+}
+
+std::shared_ptr<const void> read_cache::do_read(std::string_view channel, std::string_view id, const codec& c) {
+    {
+        // One state of a channel already fetched this step comes from the copy; otherwise it is one small read.
+        std::unique_lock<std::mutex> lock;
+        channel_copy* copy = nullptr;
+        {
+            const std::lock_guard guard(mutex_);
+            const auto at = channels_.find(channel);
+            copy = at == channels_.end() ? nullptr : &at->second;
+        }
+        if (copy != nullptr) {
+            lock = std::unique_lock(copy->mutex);
+            if (copy->epoch == epoch_.load(std::memory_order_acquire) && copy->type->type == c.type) {
+                const auto it = std::lower_bound(copy->entries.begin(), copy->entries.end(), id,
+                                                 [](const erased_entry& e, std::string_view key) { return e.id < key; });
+                return it != copy->entries.end() && it->id == id ? it->state : nullptr;
+            }
+        }
+    }
+    return read_of(inner_, channel, id, c);
+}
+
+std::shared_ptr<const void> read_cache::do_derive(std::string_view channel, const codec& c, std::type_index derived,
+                                                  const erased_make& make) {
+    std::unique_lock<std::mutex> lock;
+    auto* copy = fresh_copy(channel, c, lock);
+    if (copy == nullptr) {
+        return derive_of(inner_, channel, c, derived, make);
+    }
+    auto& value = copy->derived[derived];
+    if (!value) {
+        value = make(views_of(copy->entries));
+    }
+    return value;
+}
 
 communicator::place& member_communicator::inner_place(std::string_view channel, std::string_view id) {
     // A member publishes under one or two keys: a scan beats a map.
@@ -49,6 +118,7 @@ void cohort_publisher::commit() {
         ~clear_on_exit() { batch.clear(); }  // drops the replaced states, outside the communicator's locks
     } const clear{batch_};
     inner_.publish_all(batch_);
+    begin();  // what the members read next includes what they just published
 }
 
 }  // namespace maf

@@ -298,7 +298,9 @@ std::size_t communicator_index(communicator_spec comm, const registry& reg, expe
     auto same = std::find_if(ex.communicators.begin(), ex.communicators.end(),
                              [&](const auto& c) { return c.class_name == comm.class_name && c.config == comm.config; });
     if (same == ex.communicators.end()) {
-        comm.crosses_processes = build_communicator(comm, reg, {})->crosses_processes();
+        const auto built = build_communicator(comm, reg, {});
+        comm.crosses_processes = built->crosses_processes();
+        comm.has_barrier = built->make_barrier("check", 1) != nullptr;
         ex.communicators.push_back(std::move(comm));
         same = std::prev(ex.communicators.end());
     }
@@ -309,6 +311,7 @@ std::size_t communicator_index(communicator_spec comm, const registry& reg, expe
 struct entry_spec {
     component_spec spec;
     unsigned count = 1;
+    unsigned processes = 0;  ///< shards of a Process entry; 0: a process per copy
 };
 
 entry_spec read_entry(const json& node, kind what, const std::string& path, const communicator_defaults& defaults,
@@ -344,6 +347,13 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
     entry.check(e.count >= 1 && e.count <= max_components, "count",
                 fmt::format("must be from 1 to {} (the largest swarm maf is measured with is 100,000), found {}",
                             max_components, e.count));
+    if (entry.raw("processes") != nullptr) {
+        e.processes = entry.optional<unsigned>("processes", 1);
+        entry.check(spec.worker == worker_kind::process, "processes",
+                    "spreads a Process entry over shards: set \"worker\": \"Process\" too");
+        entry.check(e.processes >= 1 && e.processes <= e.count, "processes",
+                    fmt::format("must be from 1 to the entry's count ({}), found {}", e.count, e.processes));
+    }
     entry.finish();
     const json& id = spec.config.value("agent_id", json());
     if (id.is_string() && e.count > 1 && id.get<std::string>().find("{i}") == std::string::npos) {
@@ -400,6 +410,12 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
             clone.config["agent_id"] = copy_id(pattern.get<std::string>(), k);
         }
         clone.id = pattern.is_string() ? clone.config["agent_id"].get<std::string>() : clone.path;
+        if (clone.worker == worker_kind::process) {
+            // Shards take consecutive copies, as evenly as they divide.
+            clone.process = e.processes == 0 ? clone.path
+                                             : fmt::format("{} shard {} of {}", entry, k * e.processes / e.count + 1,
+                                                           e.processes);
+        }
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
         }
@@ -418,9 +434,7 @@ memory_estimate estimate_memory(const experiment& ex, const class_memory& memory
     std::error_code ignored;
     const auto file = std::filesystem::file_size(ex.source, ignored);
     const std::uint64_t config = file == static_cast<std::uintmax_t>(-1) ? 0 : file * config_bytes_per_byte;
-    const auto processes =
-        static_cast<std::uint64_t>(1 + std::count_if(ex.components.begin(), ex.components.end(),
-                                                     [](const auto& c) { return c.worker == worker_kind::process; }));
+    const auto processes = static_cast<std::uint64_t>(1 + ex.processes.size());
     memory_estimate out{processes * (process_bytes + config), ""};
     std::uint64_t largest = 0;
     for (const auto& [name, figures] : memory) {
@@ -440,22 +454,55 @@ memory_estimate estimate_memory(const experiment& ex, const class_memory& memory
 /// The checks that span components: workers against the clock and the communicators.
 void check_workers(const experiment& ex) {
     for (const auto& spec : ex.components) {
-        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time) {
+        const auto& comm = ex.communicators[spec.communicator];
+        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time && !comm.has_barrier) {
             throw config_error(spec.path + ".worker",
-                               "the virtual clock runs every component in one process: use \"worker\": \"Thread\" "
-                               "(or the realtime clock)");
+                               fmt::format("under the virtual clock, Process workers step in lock step through their "
+                                           "communicator's tick barrier, and {} has none: use a RedisCommunicator, "
+                                           "\"worker\": \"Thread\", or the realtime clock",
+                                           comm.class_name));
         }
-        if (spec.worker == worker_kind::process && !ex.communicators[spec.communicator].crosses_processes) {
-            throw config_error(
-                spec.path + ".worker",
-                fmt::format("a Process worker needs a communicator that crosses processes, and {} does not: use "
-                            "\"worker\": \"Thread\", or a RedisCommunicator",
-                            ex.communicators[spec.communicator].class_name));
+        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time &&
+            spec.restart_on_failure) {
+            throw config_error(spec.path + ".restart",
+                               "a restarted process cannot rejoin a virtual-clock run where it left off: use "
+                               "\"restart\": \"never\" (or the realtime clock)");
+        }
+        if (spec.worker == worker_kind::process && !comm.crosses_processes) {
+            throw config_error(spec.path + ".worker",
+                               fmt::format("a Process worker needs a communicator that crosses processes, and {} "
+                                           "does not: use \"worker\": \"Thread\", or a RedisCommunicator",
+                                           comm.class_name));
         }
     }
 }
 
+/// The worker processes of `components`, in order of their first component.
+std::vector<process_spec> processes_of(const std::vector<component_spec>& components) {
+    std::vector<process_spec> out;
+    std::map<std::string, std::size_t, std::less<>> index;
+    for (const auto& c : components) {
+        if (c.process.empty()) {
+            continue;
+        }
+        const auto [at, fresh] = index.try_emplace(c.process, out.size());
+        if (fresh) {
+            out.push_back({c.process, {}, c.restart_on_failure, c.max_restarts});
+        }
+        out[at->second].components.push_back(&c);
+    }
+    return out;
+}
+
 }  // namespace
+
+std::string process_spec::describe() const {
+    if (components.size() == 1 && components.front()->path == name) {
+        return components.front()->name();
+    }
+    return fmt::format("{} ({} components: {} to {})", name, components.size(), components.front()->name(),
+                       components.back()->name());
+}
 
 std::string component_spec::name() const {
     if (what == kind::agent) {
@@ -587,6 +634,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
     }
     top.finish();
     check_workers(ex);
+    ex.processes = processes_of(ex.components);
     if (ex.components.empty()) {
         throw config_error("", "the experiment has no components: add agents, environments or log_handlers");
     }

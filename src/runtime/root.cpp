@@ -10,8 +10,8 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "local.hpp"
 #include "maf/record_file.hpp"
-#include "runtime/cohort.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
 #include "supervisor.hpp"
@@ -21,14 +21,6 @@ namespace maf {
 namespace {
 
 using clock_type = std::chrono::steady_clock;
-
-/// One Thread component of the root with what the scheduler counts of it.
-struct local_component {
-    std::unique_ptr<component> target;
-    std::unique_ptr<context> ctx;
-    task t;
-    cohort_publisher* cohort = nullptr;  ///< in real time: the cohort it steps and publishes with
-};
 
 class root_run {
 public:
@@ -57,22 +49,26 @@ public:
         supervisor children({options_.executable.string(), "worker", "--run-dir", dir_.string(), "--run-id", run_id_,
                              "--log-level", options_.log_level},
                             *log_, control_);
-        start_components(children);
-        init_components();
+        for (const auto& p : ex_.processes) {
+            children.start(p);
+        }
+        local_components locals(local_settings());
+        locals.init();
         const auto start = clock_type::now();
         const double cpu_start = process_cpu_s();
-        status_publisher status(ex_.run.name, "root", tasks_.size(), control_, all_comms(), *log_);
+        status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, all_comms(), *log_);
         if (!control_.stopping()) {
-            run_clock(start, children, status);
+            run_clock(locals, start, children, status);
         }
         log_->log(control_.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", control_.reason());
         if (!virtual_clock_) {
             status.publish(false);
         }
-        stop_components();
+        send_stop();
+        locals.shutdown();
         // Children stop on the communicator's signal; after the grace period the rest are killed.
         children.stop(std::chrono::duration<double>(ex_.run.grace_s));
-        if (!write_summary(collect_stats(), start, process_cpu_s() - cpu_start)) {
+        if (!write_summary(collect_stats(locals), start, process_cpu_s() - cpu_start)) {
             return exit_failure;
         }
         if (control_.failed()) {
@@ -126,87 +122,39 @@ private:
         return all;
     }
 
-    void start_components(supervisor& children) {
+    [[nodiscard]] local_components::settings local_settings() {
+        local_components::settings s;
+        s.ex = &ex_;
+        s.reg = &reg_;
         for (const auto& spec : ex_.components) {
-            if (spec.worker == worker_kind::process) {
-                children.start(spec);
-                continue;
+            if (spec.worker == worker_kind::thread) {
+                s.specs.push_back(&spec);
             }
-            // In real time the Thread components of one period and communicator step as a cohort, and
-            // publish through it; the virtual clock's communicators stage publishes themselves.
-            communicator* comm = comms_[spec.communicator].get();
-            cohort_publisher* cohort = nullptr;
-            if (!virtual_clock_) {
-                auto& p = cohorts_[{spec.period, spec.communicator}];
-                if (!p) {
-                    p = std::make_unique<cohort_publisher>(*comm);
-                }
-                cohort = p.get();
-                comm = &cohort->add_member();
-            }
-            auto ctx = std::make_unique<context>(
-                *comm, dir_, log_, identity_of(ex_, spec), services_,
-                [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
-            auto target = build_component(spec, reg_, values_, ex_.run.seed);
-            task t{target.get(), ctx.get(), spec.period};
-            locals_.push_back({std::move(target), std::move(ctx), t, cohort});
         }
+        s.comms = all_comms();
+        s.virtual_clock = virtual_clock_;
+        s.dir = dir_;
+        s.log = log_;
+        s.control = &control_;
+        // At once to the other processes too: under the virtual clock they stop after the same tick.
+        s.request_stop = [this](std::string_view reason) {
+            control_.request_stop(std::string(reason));
+            for (auto* c : shared_) {
+                c->request_stop(reason);
+            }
+        };
+        return s;
     }
 
-    /// The cohorts of the components whose init succeeded, with what they published in init made visible.
-    std::vector<cohort> realtime_cohorts() {
-        std::map<cohort_publisher*, cohort> by_publisher;
-        for (std::size_t i = 0; i < tasks_.size(); ++i) {  // they are the first locals: init stops at a failure
-            auto& l = locals_[i];
-            auto& c = by_publisher[l.cohort];
-            if (c.members.empty()) {
-                c.commit = [p = l.cohort] { p->commit(); };
-            }
-            c.members.push_back(&l.t);
-        }
-        std::vector<cohort> out;
-        for (auto& [publisher, c] : by_publisher) {
-            try {
-                publisher->commit();
-            } catch (const communicator_error& e) {
-                control_.fail(c.members.front()->ctx->name(),
-                              fmt::format("publishing what init published: {}", e.what()));
-            }
-            out.push_back(std::move(c));
-        }
-        return out;
-    }
-
-    /// In config order; the first failure stops the rest from starting.
-    void init_components() {
-        for (auto& l : locals_) {
-            try {
-                l.target->init(*l.ctx);
-                tasks_.push_back(&l.t);
-            } catch (const std::exception& e) {
-                control_.fail(l.ctx->name(), fmt::format("init: {}", e.what()));
-                break;
-            }
-        }
-    }
-
-    void run_clock(clock_type::time_point start, supervisor& children, status_publisher& status) {
+    void run_clock(local_components& locals, clock_type::time_point start, supervisor& children,
+                   status_publisher& status) {
         if (virtual_clock_) {
-            run_virtual(
-                tasks_, pool_size(ex_.run), control_,
-                std::chrono::duration_cast<std::chrono::nanoseconds>(
-                    std::chrono::duration<double>(*ex_.run.duration_s)),
-                [this] {
-                    for (auto& c : comms_) {
-                        c->commit();
-                    }
-                },
-                [this] { return stopped_by_signal(control_, options_); });
+            run_virtual_processes(locals, children);
             return;
         }
         std::optional<realtime_scheduler> scheduler;
-        if (!tasks_.empty()) {
-            scheduler.emplace(realtime_cohorts(), pool_size(ex_.run), control_, start);
+        if (!locals.tasks().empty()) {
+            scheduler.emplace(locals.realtime_cohorts(), pool_size(ex_.run), control_, start);
         }
         watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
             children.poll();
@@ -214,8 +162,38 @@ private:
         });
     }
 
-    /// Sends the stop to other processes, then shuts down this process's components.
-    void stop_components() {
+    /// The virtual clock, in lock step with the worker processes (if any) through the tick barrier of the
+    /// communicator they share.
+    void run_virtual_processes(local_components& locals, supervisor& children) {
+        std::unique_ptr<tick_barrier> barrier;
+        if (!ex_.processes.empty()) {
+            communicator& shared = *comms_[ex_.processes.front().components.front()->communicator];
+            barrier = shared.make_barrier("tick", 1 + ex_.processes.size());
+        }
+        const auto dead = [&] {
+            children.poll();
+            return stopped_by_signal(control_, options_) || control_.failed();
+        };
+        run_virtual_clock(
+            ex_, locals, all_comms(), barrier.get(), control_,
+            [&] {
+                if (barrier) {
+                    poll_stop_requests(control_, shared_);  // a component of a worker asked for it last tick
+                }
+                return dead();
+            },
+            [&] { return !dead(); });
+        if (barrier) {
+            try {
+                barrier->abandon();  // workers still waiting for this process stop waiting
+            } catch (const communicator_error& e) {
+                log_->warn("could not release the workers from the tick barrier: {}", e.what());
+            }
+        }
+    }
+
+    /// Sends the stop to other processes.
+    void send_stop() {
         for (auto* c : shared_) {
             try {
                 c->request_stop(control_.reason());
@@ -223,21 +201,11 @@ private:
                 log_->warn("could not send the stop signal: {}", e.what());
             }
         }
-        for (auto* t : tasks_) {
-            try {
-                t->target->shutdown(*t->ctx);
-            } catch (const std::exception& e) {
-                control_.fail(t->ctx->name(), fmt::format("shutdown: {}", e.what()));
-            }
-        }
     }
 
     /// This process's components, and what the workers reported through the communicators.
-    std::vector<component_stats> collect_stats() {
-        std::vector<component_stats> stats;
-        for (auto* t : tasks_) {
-            stats.push_back(stats_of(*t));
-        }
+    std::vector<component_stats> collect_stats(const local_components& locals) {
+        std::vector<component_stats> stats = locals.stats();
         for (auto* c : shared_) {
             try {
                 for (const auto& e : c->read_all<component_stats>(stats_channel)) {
@@ -307,11 +275,6 @@ private:
     run_control control_;
     std::vector<std::unique_ptr<communicator>> comms_;
     std::vector<communicator*> shared_;  // the communicators that cross processes
-    shared_values values_;
-    run_services services_;
-    std::map<std::pair<std::chrono::nanoseconds, std::size_t>, std::unique_ptr<cohort_publisher>> cohorts_;
-    std::vector<local_component> locals_;
-    std::vector<task*> tasks_;  // the locals whose init succeeded
 };
 
 }  // namespace

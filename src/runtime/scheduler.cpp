@@ -80,7 +80,7 @@ std::vector<cohort> one_each(const std::vector<task*>& tasks) {
     std::vector<cohort> out;
     out.reserve(tasks.size());
     for (task* t : tasks) {
-        out.push_back({{t}, {}});
+        out.push_back({{t}, {}, {}});
     }
     return out;
 }
@@ -163,6 +163,9 @@ void realtime_scheduler::work() {
         queue_.pop_back();
         u->done = 0;
         u->taken = 0;
+        if (u->c.begin) {
+            u->c.begin();
+        }
         if (u->c.members.size() > 1) {
             active_.push_back(u);
             wake_.notify_all();  // the idle threads help
@@ -343,7 +346,11 @@ bool virtual_clock::advance() {
             due_.push_back(t);
         }
     }
-    pool_->run(due_.size(), [&](std::size_t i) { run_step(*due_[i], control_, tick{now, due_[i]->steps}); });
+    pool_->run(due_.size(), [&](std::size_t i) {
+        if (due_[i]->target != nullptr) {
+            run_step(*due_[i], control_, tick{now, due_[i]->steps});
+        }
+    });
     commit_();
     for (task* t : due_) {
         ++t->steps;

@@ -65,7 +65,7 @@ supervisor::~supervisor() {
     stop(std::chrono::seconds(0));
 }
 
-void supervisor::start(const component_spec& spec) {
+void supervisor::start(const process_spec& spec) {
     children_.push_back({&spec});
     launch(children_.back());
 }
@@ -78,10 +78,10 @@ void supervisor::poll() {
         }
         const pid_t pid = std::exchange(c.pid, -1);
         if (!abnormal(status)) {
-            log_.warn("{} (process {}) exited before the run ended", c.spec->name(), pid);
+            log_.warn("{} (process {}) exited before the run ended", c.spec->describe(), pid);
         } else if (c.spec->restart_on_failure && c.restarts < c.spec->max_restarts) {
             ++c.restarts;
-            log_.warn("{} (process {}) {}; restarting it ({} of {})", c.spec->name(), pid, describe_exit(status),
+            log_.warn("{} (process {}) {}; restarting it ({} of {})", c.spec->describe(), pid, describe_exit(status),
                       c.restarts, c.spec->max_restarts);
             launch(c);
         } else {
@@ -102,7 +102,7 @@ void supervisor::stop(std::chrono::duration<double> grace) {
                 }
                 c.pid = -1;
             } else if (clock_type::now() >= give_up) {
-                log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->name(), c.pid, grace.count());
+                log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->describe(), c.pid, grace.count());
                 kill(-c.pid, SIGKILL);
                 waitpid(c.pid, &status, 0);
                 c.pid = -1;
@@ -115,13 +115,13 @@ void supervisor::stop(std::chrono::duration<double> grace) {
 
 void supervisor::launch(child& c) {
     auto args = worker_args_;
-    args.insert(args.end(), {"--component", c.spec->path});
+    args.insert(args.end(), {"--process", c.spec->name});
     c.pid = spawn(args);
-    log_.info("{} started as process {}", c.spec->name(), c.pid);
+    log_.info("{} started as process {}", c.spec->describe(), c.pid);
 }
 
 void supervisor::fail(const child& c, pid_t pid, int status) {
-    control_.fail(c.spec->name(), fmt::format("its process {} {}", pid, describe_exit(status)));
+    control_.fail(c.spec->describe(), fmt::format("its process {} {}", pid, describe_exit(status)));
 }
 
 }  // namespace maf

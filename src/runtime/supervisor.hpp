@@ -17,18 +17,18 @@ namespace maf {
 /// "was killed by signal 9 (Killed)", "exited with status 1": a wait status for messages.
 [[nodiscard]] std::string describe_exit(int status);
 
-/// Starts the Process workers of a run and watches them: a child that dies is restarted (when its entry
-/// asks for it) or fails the run, reported with its component name, pid and signal. Never leaves a child
-/// behind: the destructor kills what still runs.
+/// Starts the worker processes of a run and watches them: a child that dies is restarted (when its entry
+/// asks for it) or fails the run, reported with the components it hosts, its pid and signal. Never leaves a
+/// child behind: the destructor kills what still runs.
 class supervisor {
 public:
-    /// `worker_args`: the command line of a worker, to which `--component PATH` is added.
+    /// `worker_args`: the command line of a worker, to which `--process NAME` is added.
     supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control);
     supervisor(const supervisor&) = delete;
     supervisor& operator=(const supervisor&) = delete;
     ~supervisor();
 
-    void start(const component_spec& spec);
+    void start(const process_spec& spec);
     /// During the run: handles children that ended.
     void poll();
     /// After the stop signal: waits up to `grace` for every child to exit, then kills the rest.
@@ -36,7 +36,7 @@ public:
 
 private:
     struct child {
-        const component_spec* spec;
+        const process_spec* spec;
         pid_t pid = -1;
         unsigned restarts = 0;
     };

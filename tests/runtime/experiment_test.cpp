@@ -174,14 +174,45 @@ TEST(load_experiment_errors, process_worker_needs_a_communicator_across_processe
     EXPECT_NE(std::string(e.what()).find("RedisCommunicator"), std::string::npos);
 }
 
-TEST(load_experiment_errors, virtual_clock_needs_a_duration_and_threads) {
+TEST(load_experiment_errors, virtual_clock_needs_a_duration_and_process_workers_that_stay) {
     run_overrides o;
     o.clock = "virtual";
     EXPECT_EQ(error_of(hello(), o).path(), "run.duration");
     o.duration_s = 5;
     json doc = hello({{"class_name", "RedisCommunicator"}});
     doc["agents"][0]["worker"] = "Process";
-    EXPECT_EQ(error_of(doc, o).path(), "agents[0].worker");
+    doc["agents"][0]["restart"] = "on-failure";
+    EXPECT_EQ(error_of(doc, o).path(), "agents[0].restart");
+    doc["agents"][0].erase("restart");
+    registry reg;
+    EXPECT_NO_THROW(static_cast<void>(load(doc, reg, o))) << "Process workers step in lock step through Redis";
+}
+
+TEST(load_experiment_errors, processes_spread_a_process_entry_over_shards) {
+    json doc = hello({{"class_name", "RedisCommunicator"}});
+    auto& agent = doc["agents"][0];
+    agent["count"] = 10;
+    agent["params"]["config"]["agent_id"] = "a{i}";
+    agent["processes"] = 3;
+    EXPECT_EQ(error_of(doc).path(), "agents[0].processes") << "only a Process entry has shards";
+    agent["worker"] = "Process";
+    agent["processes"] = 11;
+    EXPECT_EQ(error_of(doc).path(), "agents[0].processes") << "no more shards than copies";
+    agent["processes"] = 3;
+    registry reg;
+    const auto ex = load(doc, reg);
+    ASSERT_EQ(ex.processes.size(), 3U);
+    std::vector<std::size_t> sizes;
+    for (const auto& p : ex.processes) {
+        sizes.push_back(p.components.size());
+    }
+    EXPECT_EQ(sizes, (std::vector<std::size_t>{4, 3, 3}));
+    EXPECT_EQ(ex.processes[1].name, "agents[0] shard 2 of 3");
+    EXPECT_EQ(ex.processes[1].components.front()->id, "a4");
+    EXPECT_NE(ex.processes[1].describe().find("3 components"), std::string::npos) << ex.processes[1].describe();
+    agent.erase("processes");
+    registry again;
+    EXPECT_EQ(load(doc, again).processes.size(), 10U) << "without shards, a process per copy";
 }
 
 TEST(load_experiment_errors, duplicate_agent_id_and_stray_controller) {

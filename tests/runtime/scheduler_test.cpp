@@ -209,7 +209,7 @@ TEST(realtime_scheduler, a_cohort_and_components_of_other_periods_each_keep_thei
     recorder alone;
     task t = ch.h.add(alone, 7ms);
     {
-        realtime_scheduler s({ch.c, cohort{{&t}, {}}}, 2, ch.h.control, std::chrono::steady_clock::now());
+        realtime_scheduler s({ch.c, cohort{{&t}, {}, {}}}, 2, ch.h.control, std::chrono::steady_clock::now());
         ASSERT_TRUE(test::eventually([&] {
             const std::lock_guard lock(alone.mutex);
             return ch.commits >= 5 && alone.ticks.size() >= 5;

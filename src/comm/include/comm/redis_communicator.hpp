@@ -20,9 +20,11 @@ namespace maf {
 /// Config: host ("localhost"), port (6400), db (0), password_env (name of the environment variable
 /// holding the password; the password itself is never in a config or record), namespace ("maf"),
 /// reconnect_timeout_s (10), command_timeout_ms (2000), key_ttl_s (60: the run's keys expire this long after
-/// the last process of the run touched them, so a killed run leaves nothing behind for long). A value that is
-/// not a valid state (a foreign HSET) is skipped with a warning naming its key and id, once per id.
-/// Keys and encoding: docs/state-encoding.md.
+/// the last process of the run touched them, so a killed run leaves nothing behind for long), encoding
+/// ("json", or "msgpack": the same envelope in MessagePack, smaller and faster to decode; either is read
+/// whatever the setting). A value that is not a valid state (a foreign HSET) is skipped with a warning naming
+/// its key and id, once per id. Its tick barrier holds the processes of a virtual-clock run in lock step.
+/// Keys and encodings: docs/state-encoding.md.
 class redis_communicator final : public communicator {
 public:
     redis_communicator(config_reader& config, const communicator_options& options);
@@ -35,6 +37,7 @@ public:
     [[nodiscard]] bool crosses_processes() const noexcept override { return true; }
     void clear() override;
     [[nodiscard]] std::string describe() const override;
+    [[nodiscard]] std::unique_ptr<tick_barrier> make_barrier(std::string_view name, std::size_t parties) override;
 
     /// The prefix of every key this communicator uses ("maf:<run id>").
     [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
@@ -47,6 +50,10 @@ protected:
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
 
 private:
+    class barrier;
+    /// A second connection with the settings of `other` (a barrier blocks on its own).
+    explicit redis_communicator(const redis_communicator& other);
+
     struct reply_deleter {
         void operator()(redisReply* r) const;
     };
@@ -54,8 +61,11 @@ private:
     using argv = std::vector<std::string>;
 
     /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
-    /// connection fails, up to reconnect_timeout_s; then throws communicator_error.
-    std::vector<reply_ptr> run(const std::vector<argv>& commands);
+    /// connection fails, up to reconnect_timeout_s; then throws communicator_error. With `refresh`, the keys it
+    /// names get their PEXPIRE (see `expiries`).
+    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true);
+    /// The HSETs of `commands` (in order) as one HSET per key, with every field and value of that key.
+    [[nodiscard]] static std::vector<argv> merged(std::vector<argv> commands);
     /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
     [[nodiscard]] std::vector<argv> expiries(const std::vector<argv>& commands);
     /// The state in `text`, or nullptr (and a warning, once per id) when it is not a valid one; a state of
@@ -75,6 +85,7 @@ private:
     std::chrono::milliseconds reconnect_timeout_;
     std::chrono::milliseconds command_timeout_;
     std::chrono::milliseconds key_ttl_;
+    bool msgpack_;
     bool staged_;
     std::shared_ptr<spdlog::logger> log_;
 

@@ -1,22 +1,77 @@
 #pragma once
-// How the members of a real-time cohort publish: each member's publishes wait until the cohort's step
-// ends, then all of them become visible together, in one batch.
+// How the components of one process share a communicator that crosses processes: the members of a real-time
+// cohort publish together when the cohort's step ends, in one batch, and the components of a process read
+// each channel once per step (once per period), not once each.
 
+#include <atomic>
 #include <deque>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "maf/communicator.hpp"
 
 namespace maf {
 
+/// Reads of a communicator that crosses processes, kept from one `invalidate()` to the next: the first read of
+/// a channel fetches and decodes it, and every later read and `derive` until the next `invalidate()` is served
+/// from that copy. So a process of 2,500 drones fetches the agents' channel once per step, not 2,500 times.
+/// Publishes go straight through.
+class read_cache final : public communicator {
+public:
+    explicit read_cache(communicator& inner) : inner_(inner) {}
+
+    /// The next read of each channel fetches it again.
+    void invalidate() noexcept { epoch_.fetch_add(1, std::memory_order_acq_rel); }
+
+    void request_stop(std::string_view reason) override { inner_.request_stop(reason); }
+    [[nodiscard]] bool stop_requested() override { return inner_.stop_requested(); }
+    void commit() override { inner_.commit(); }
+    [[nodiscard]] bool crosses_processes() const noexcept override { return inner_.crosses_processes(); }
+    [[nodiscard]] std::string describe() const override { return inner_.describe(); }
+
+protected:
+    void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
+                    const codec& c) override {
+        publish_of(inner_, channel, id, std::move(state), c);
+    }
+    void* do_place(std::string_view channel, std::string_view id) override { return place_in(inner_, channel, id); }
+    void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override {
+        publish_at_of(inner_, where, std::move(state), c);
+    }
+    std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;
+    std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
+    std::shared_ptr<const void> do_derive(std::string_view channel, const codec& c, std::type_index derived,
+                                          const erased_make& make) override;
+
+private:
+    struct channel_copy {
+        std::mutex mutex;  // held while it is fetched: the other readers wait for it rather than fetch too
+        std::optional<std::uint64_t> epoch;
+        const codec* type = nullptr;
+        std::vector<erased_entry> entries;  // ordered by id
+        std::unordered_map<std::type_index, std::shared_ptr<const void>> derived;
+    };
+    /// The copy of `channel`, fetched again when stale; null when it holds states of another type (then the
+    /// caller reads `inner_`, which reports the mistake). The caller holds `lock` on it.
+    channel_copy* fresh_copy(std::string_view channel, const codec& c, std::unique_lock<std::mutex>& lock);
+
+    communicator& inner_;
+    std::atomic<std::uint64_t> epoch_{0};
+    std::mutex mutex_;
+    std::map<std::string, channel_copy, std::less<>> channels_;  // nodes never move
+};
+
 /// The communicator one member of a cohort sees. Reads go straight to the run's communicator (`inner`);
 /// publishes wait in this member's own buffer (so the members do not contend on one lock) until the cohort
-/// commits. Publishes from the member's own threads, outside its steps, wait the same way.
+/// commits. Publishes from the member's own threads, outside its steps, wait the same way. Reads go to
+/// `reads`, the cohort's read_cache when the communicator crosses processes.
 class member_communicator final : public communicator {
 public:
-    explicit member_communicator(communicator& inner) : inner_(inner) {}
+    member_communicator(communicator& inner, communicator& reads) : inner_(inner), reads_(reads) {}
 
     void request_stop(std::string_view reason) override { inner_.request_stop(reason); }
     [[nodiscard]] bool stop_requested() override { return inner_.stop_requested(); }
@@ -32,41 +87,59 @@ protected:
     void* do_place(std::string_view channel, std::string_view id) override;
     void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override {
-        return read_all_of(inner_, channel, c);
+        return read_all_of(reads_, channel, c);
     }
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override {
-        return read_of(inner_, channel, id, c);
+        return read_of(reads_, channel, id, c);
     }
     std::shared_ptr<const void> do_derive(std::string_view channel, const codec& c, std::type_index derived,
                                           const erased_make& make) override {
-        return derive_of(inner_, channel, c, derived, make);
+        return derive_of(reads_, channel, c, derived, make);
     }
 
 private:
     place& inner_place(std::string_view channel, std::string_view id);  // the caller holds mutex_
 
     communicator& inner_;
+    communicator& reads_;
     std::mutex mutex_;
     std::deque<place> places_;  // places of `inner_`, which never move
     std::vector<staged_state> pending_;
 };
 
-/// The members of one cohort (one period, one communicator) and the commit that ends each of its steps.
+/// The members of one cohort (one period, one communicator), the reads they share, and the commit that ends
+/// each of its steps.
 class cohort_publisher {
 public:
-    explicit cohort_publisher(communicator& inner) : inner_(inner) {}
+    explicit cohort_publisher(communicator& inner) : inner_(inner) {
+        if (inner.crosses_processes()) {
+            reads_.emplace(inner);
+        }
+    }
     cohort_publisher(const cohort_publisher&) = delete;
     cohort_publisher& operator=(const cohort_publisher&) = delete;
     ~cohort_publisher() = default;
 
     /// A new member's communicator; it lives as long as this publisher.
-    [[nodiscard]] member_communicator& add_member() { return members_.emplace_back(inner_); }
+    [[nodiscard]] member_communicator& add_member() {
+        return members_.emplace_back(inner_, reads_ ? static_cast<communicator&>(*reads_) : inner_);
+    }
 
-    /// Publishes what every member published since the last commit, in one batch (one lock, one round trip).
+    /// Called as a step begins: its reads fetch what other processes published since the last step.
+    void begin() noexcept {
+        if (reads_) {
+            reads_->invalidate();
+        }
+    }
+
+    /// Publishes what every member published since the last commit, in one batch (one lock, one round trip);
+    /// the next reads fetch again. (A member's own thread reading between steps may so see states up to a
+    /// period old.)
     void commit();
 
 private:
     communicator& inner_;
+    std::optional<read_cache> reads_;
     std::deque<member_communicator> members_;
     std::vector<communicator::staged_state> batch_;
 };

@@ -47,6 +47,7 @@ struct communicator_spec {
     json config;
     std::string path;  ///< JSON path of its config, for errors
     bool crosses_processes = false;
+    bool has_barrier = false;  ///< it can make a tick barrier (communicator::make_barrier)
 };
 
 struct component_spec {
@@ -63,6 +64,9 @@ struct component_spec {
     std::string id;
     std::chrono::nanoseconds period{};
     copy_info copy;                ///< which copy of its entry (an entry with `count` makes several)
+    /// The worker process that hosts it: empty for a Thread worker; its path, or for an entry spread over
+    /// `processes` shards, "agents[0] shard 2 of 4".
+    std::string process;
     std::filesystem::path folder;  ///< the experiment's folder (run_settings::folder)
 
     /// `agents[0] (HelloWorldAgent "A")`.
@@ -77,6 +81,18 @@ struct memory_estimate {
     std::string largest;  ///< the class that needs the most, e.g. "20000 VirtualDrone2D at 4.0 MiB each"
 };
 
+/// One worker process of a run and the components it hosts, in config order.
+struct process_spec {
+    std::string name;  ///< component_spec::process
+    std::vector<const component_spec*> components;
+    bool restart_on_failure = false;
+    unsigned max_restarts = 3;
+
+    /// `agents[0]#3 (VirtualDrone2D "d3")`, or for a shard `agents[0] shard 2 of 4 (250 components:
+    /// agents[0]#250 (...) to agents[0]#499 (...))`.
+    [[nodiscard]] std::string describe() const;
+};
+
 struct experiment {
     std::filesystem::path source;
     json document;  ///< the resolved config: overrides applied, plugin paths absolute
@@ -85,6 +101,13 @@ struct experiment {
     std::vector<communicator_spec> communicators;
     std::vector<component_spec> components;
     memory_estimate memory;
+    std::vector<process_spec> processes;  ///< the worker processes, in config order (point into `components`)
+
+    experiment() = default;
+    experiment(const experiment&) = delete;  // `processes` points into `components`
+    experiment& operator=(const experiment&) = delete;
+    experiment(experiment&&) noexcept = default;
+    experiment& operator=(experiment&&) noexcept = default;
 };
 
 /// Throws config_error when `ex.memory` exceeds what this machine has available (MemAvailable of

@@ -27,9 +27,9 @@ struct run_options {
 /// The root of a run. Creates the run directory, starts everything, stops everything, returns the exit status.
 [[nodiscard]] int run_root(const experiment& ex, const registry& reg, const run_options& options);
 
-/// The child side of a Process worker: runs the component at `component_path` of the run in `run_dir`,
-/// with the classes of `reg` (the same the root had: the composition root fills both).
-[[nodiscard]] int run_child(const std::filesystem::path& run_dir, const std::string& component_path,
+/// The child side of a Process worker: runs the worker process `process_name` (process_spec::name) of the run
+/// in `run_dir`, with the classes of `reg` (the same the root had: the composition root fills both).
+[[nodiscard]] int run_child(const std::filesystem::path& run_dir, const std::string& process_name,
                             const std::string& run_id, registry& reg, const run_options& options);
 
 /// `runs/<name>/<timestamp>` (or `run.out` exactly), created; a second run in the same second gets a suffix.

@@ -78,6 +78,7 @@ bool run_step(task& t, run_control& control, const tick& now);
 struct cohort {
     std::vector<task*> members;
     std::function<void()> commit;  ///< may be empty; an exception from it fails the run
+    std::function<void()> begin;   ///< may be empty; called as each step begins, before any member steps
 };
 
 /// Fixed-rate real-time scheduling of cohorts on a small pool of threads. A cohort's deadline steps are
@@ -116,7 +117,7 @@ class batch_pool;
 
 /// Steps tasks in simulated time, one tick per `advance`: every task due at the next time t runs (in
 /// parallel on `threads`), then `commit` makes their publishes visible, then time moves to the next due
-/// step. Deterministic.
+/// step. Deterministic. A task without a `target` only marks when ticks are due.
 class virtual_clock {
 public:
     virtual_clock(std::vector<task*> tasks, unsigned threads, run_control& control, std::chrono::nanoseconds duration,
