@@ -71,6 +71,7 @@ maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.
          integration/python_controller_test.cpp integration/sweep_test.cpp)
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp
+                                               integration/shards_test.cpp
          LIBS PkgConfig::httplib PkgConfig::hiredis)
 maf_test(learning_integration_tests integration learning/training_test.cpp LIBS maf::learning)
 # The readers of records on a run too big to hold in memory (not under the sanitizers, which keep what is freed).

@@ -1,0 +1,190 @@
+// Shards on a real redis-server: an entry spread over worker processes, in real time and under the virtual
+// clock, where the records must be those of the same experiment run in one process.
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <map>
+
+#include <sstream>
+
+#include "support.hpp"
+
+namespace maf::test {
+namespace {
+
+using namespace std::chrono_literals;
+
+/// A swarm of `drones` hill climbers around points of interest (experiments/swarm_20.json, smaller), recorded
+/// by a PositionLogger and the fields of d1 and d5 by FieldStateLoggers, in the root. With a `port`, the drones run on Redis in
+/// `processes` shards; without, in the root on the MemoryCommunicator.
+json swarm(unsigned drones, std::optional<int> port, unsigned processes = 3) {
+    json agents = {{"class_name", "VirtualDrone2D"},
+                   {"count", drones},
+                   {"params",
+                    {{"config",
+                      {{"agent_id", "d{i}"},
+                       {"neighbour_amplitude", -1.5},
+                       {"field_size", 21},
+                       {"publish_field", true},
+                       {"initial_position", {{"uniform", {{"x_min", -2}, {"x_max", 2}, {"y_min", -2}, {"y_max", 2}}}}}}},
+                     {"controller", {{"class_name", "HillClimbingController"}}}}}};
+    json config = {
+        {"run", {{"name", "shards"}, {"seed", 7}}},
+        {"environments",
+         json::array({{{"class_name", "FieldModulationEnvironment"},
+                       {"params",
+                        {{"config",
+                          {{"space_limit", {{"x_min", -2.5}, {"x_max", 2.5}, {"y_min", -2.5}, {"y_max", 2.5}}},
+                           {"modulations",
+                            {{"uniform", {{"count", 6}, {"x_min", -2}, {"x_max", 2}, {"y_min", -2}, {"y_max", 2}}}}},
+                           {"rotation_center", {{"x", 0}, {"y", 0}}},
+                           {"theta", 1.0}}}}}}})},
+        {"log_handlers",
+         json::array({{{"class_name", "PositionLogger"}},
+                      {{"class_name", "FieldStateLogger"}, {"params", {{"config", {{"agent_id", "d1"}}}}}},
+                      {{"class_name", "FieldStateLogger"}, {"params", {{"config", {{"agent_id", "d5"}}}}}}})}};
+    if (port) {
+        config["communicators"] =
+            json::array({{{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", *port}}}}}}});
+        agents["worker"] = "Process";
+        agents["processes"] = processes;
+    }
+    config["agents"] = json::array({agents});
+    return config;
+}
+
+/// The rows of positions.csv (time_s,agent_id,x,y,z,action) per agent id.
+std::map<std::string, std::size_t> rows_per_agent(const std::filesystem::path& run) {
+    std::map<std::string, std::size_t> rows;
+    std::istringstream csv(read_file(run / "positions.csv"));
+    std::string line;
+    std::getline(csv, line);
+    while (std::getline(csv, line)) {
+        const auto comma = line.find(',');
+        ++rows[line.substr(comma + 1, line.find(',', comma + 1) - comma - 1)];
+    }
+    return rows;
+}
+
+TEST(shards, an_entry_over_three_processes_steps_every_drone_and_reports_each) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = dir.write_json("shards.json", swarm(12, server.port()));
+    const auto out = dir.path() / "r";
+    child_process p({maf_binary().string(), "run", config.string(), "--duration", "3", "--out", out.string()});
+    const auto workers = worker_processes(p.pid(), 3);
+    ASSERT_EQ(workers.size(), 3U) << "one process per shard, not per drone: " << p.err();
+    const int status = p.wait(30s);
+    ASSERT_TRUE(WIFEXITED(status));
+    ASSERT_EQ(WEXITSTATUS(status), 0) << p.err();
+    EXPECT_NE(p.err().find("agents[0] shard 2 of 3 (4 components: agents[0]#4 (VirtualDrone2D \"d4\") to agents[0]#7 "
+                           "(VirtualDrone2D \"d7\")) started as process"),
+              std::string::npos)
+        << p.err();
+    const auto rows = rows_per_agent(out);
+    ASSERT_EQ(rows.size(), 12U);
+    for (const auto& [id, n] : rows) {
+        EXPECT_GE(n, 15U) << id << " stepped at 10 Hz for 3 s";
+    }
+    const auto summary = json::parse(read_file(out / "summary.json"));
+    EXPECT_EQ(summary["components"].size(), 16U) << "each drone of each shard reported, with the environment and "
+                                                    "the loggers: "
+                                                 << summary;
+    EXPECT_TRUE(summary["unreported"].empty());
+    EXPECT_EQ(server.key_count(), 0);
+}
+
+TEST(shards, a_killed_shard_ends_the_run_naming_it_and_its_drones_and_the_records_hold_every_row_so_far) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = dir.write_json("shards.json", swarm(12, server.port()));
+    const auto out = dir.path() / "r";
+    child_process p({maf_binary().string(), "run", config.string(), "--out", out.string()});
+    const auto workers = worker_processes(p.pid(), 3);
+    ASSERT_EQ(workers.size(), 3U) << p.err();
+    ASSERT_TRUE(eventually([&] {
+        return std::filesystem::exists(out / "positions.csv") && rows_per_agent(out).size() == 12U;
+    })) << p.err();
+    pid_t second = -1;
+    for (const pid_t w : workers) {
+        if (read_file("/proc/" + std::to_string(w) + "/cmdline").find("shard 2 of 3") != std::string::npos) {
+            second = w;
+        }
+    }
+    ASSERT_GT(second, 0);
+    ::kill(second, SIGKILL);
+    const int status = p.wait(15s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    EXPECT_NE(p.err().find("agents[0] shard 2 of 3 (4 components: agents[0]#4 (VirtualDrone2D \"d4\") to "
+                           "agents[0]#7 (VirtualDrone2D \"d7\")) failed: its process " +
+                           std::to_string(second) + " was killed by signal 9"),
+              std::string::npos)
+        << p.err();
+    const auto text = read_file(out / "positions.csv");
+    EXPECT_EQ(text.back(), '\n');
+    EXPECT_EQ(rows_per_agent(out).size(), 12U);
+    const auto summary = json::parse(read_file(out / "summary.json"));
+    EXPECT_EQ(summary["unreported"].size(), 4U) << "the dead shard's drones: " << summary;
+}
+
+/// The bytes of every record of the run in `run` (positions, field frames and their index), by file.
+std::map<std::string, std::string> records_of(const std::filesystem::path& run) {
+    std::map<std::string, std::string> out;
+    out["positions.csv"] = read_file(run / "positions.csv");
+    for (const auto& f : std::filesystem::directory_iterator(run / "fields")) {
+        out["fields/" + f.path().filename().string()] = read_file(f.path());
+    }
+    return out;
+}
+
+TEST(shards, under_the_virtual_clock_shards_record_what_one_process_records_byte_for_byte) {
+    redis_server server;
+    temp_dir dir;
+    const auto run = [&](const std::string& name, const json& config) {
+        const auto out = dir.path() / name;
+        const auto r = run_maf({"run", dir.write_json(name + ".json", config).string(), "--clock", "virtual",
+                                "--duration", "4", "--out", out.string()});
+        EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
+        return records_of(out);
+    };
+    const auto one = run("one", swarm(9, std::nullopt));
+    ASSERT_EQ(one.size(), 1 + 2 * 2U) << "positions, and two drones' frames and their index";
+    EXPECT_GT(std::count(one.at("positions.csv").begin(), one.at("positions.csv").end(), '\n'), 9 * 35)
+        << "every drone recorded at every tick";
+    const auto shards = run("shards", swarm(9, server.port()));
+    for (const auto& [file, bytes] : one) {
+        ASSERT_TRUE(shards.contains(file)) << file;
+        EXPECT_TRUE(shards.at(file) == bytes) << file << " differs between one process and three shards";
+    }
+    EXPECT_EQ(shards, run("again", swarm(9, server.port()))) << "a rerun of the shards records the same";
+    json packed = swarm(9, server.port(), 2);
+    packed["communicators"][0]["params"]["config"]["encoding"] = "msgpack";
+    EXPECT_EQ(one, run("packed", packed)) << "two shards, states in MessagePack";
+    EXPECT_EQ(server.key_count(), 0);
+}
+
+TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang) {
+    redis_server server;
+    temp_dir dir;
+    const auto config = dir.write_json("shards.json", swarm(12, server.port()));
+    const auto out = dir.path() / "r";
+    child_process p({maf_binary().string(), "run", config.string(), "--clock", "virtual", "--duration", "100000",
+                     "--out", out.string()});
+    const auto workers = worker_processes(p.pid(), 3);
+    ASSERT_EQ(workers.size(), 3U) << p.err();
+    ASSERT_TRUE(eventually([&] { return std::filesystem::exists(out / "positions.csv"); })) << p.err();
+    ::kill(workers[0], SIGKILL);
+    const int status = p.wait(15s);
+    ASSERT_TRUE(WIFEXITED(status)) << "the root and the other shards stop waiting at the barrier";
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    EXPECT_NE(p.err().find("was killed by signal 9"), std::string::npos) << p.err();
+    for (const pid_t w : workers) {
+        EXPECT_TRUE(eventually([&] { return !process_exists(w); }, 5s)) << "worker " << w << " left behind";
+    }
+}
+
+}  // namespace
+}  // namespace maf::test
