@@ -8,6 +8,21 @@
 #include <thread>
 #include <vector>
 
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <hiredis/hiredis.h>
+#include <netinet/in.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <iterator>
+#include <optional>
+#include <sstream>
+
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
@@ -113,6 +128,14 @@ std::filesystem::path temp_dir() {
 /// Runs `config` in `dir`/run and returns its figures: under the virtual clock ticks/s for its `ticks`; in
 /// real time (where `ticks` is unused) the steps, the share of the components' periods skipped, and the CPU
 /// time per step.
+/// CPU seconds of this process's children that have ended (Process workers, once reaped).
+double children_cpu_s() {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+}
+
 json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
     run_overrides o;
     o.out = dir / "run";
@@ -120,7 +143,10 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
     const auto ex = load_experiment(config, "bench_swarm.json", o, reg);
     run_options options;
     options.log_level = "warn";
+    options.executable = std::filesystem::read_symlink("/proc/self/exe");
+    const double children_start = children_cpu_s();
     const int status = run_root(ex, reg, options);
+    const double workers_cpu = children_cpu_s() - children_start;
     const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
     const json summary = json::parse(std::ifstream(dir / "run" / "summary.json"));
     std::filesystem::remove_all(dir / "run");
@@ -153,9 +179,12 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
         steps + skipped == 0 ? 0.0 : static_cast<double>(skipped) / static_cast<double>(steps + skipped);
     out["overruns"] = overruns;
     out["steps_per_s"] = static_cast<double>(steps) / wall;
-    // Paced steps/s grow with the swarm by design; the CPU time per step is the cost to compare.
-    out["cpu_s"] = summary["cpu_s"];
-    out["cpu_us_per_step"] = steps == 0 ? 0.0 : summary["cpu_s"].get<double>() * 1e6 / static_cast<double>(steps);
+    // Paced steps/s grow with the swarm by design; the CPU time per step is the cost to compare. The run's
+    // CPU time: the root's, and its worker processes' after they ended.
+    const double cpu = summary["cpu_s"].get<double>() + workers_cpu;
+    out["cpu_s"] = cpu;
+    out["workers_cpu_s"] = workers_cpu;
+    out["cpu_us_per_step"] = steps == 0 ? 0.0 : cpu * 1e6 / static_cast<double>(steps);
     return out;
 }
 
@@ -171,6 +200,131 @@ int bench_swarm(registry& reg, const swarm_bench& b) {
                          dir, b.agents, b.ticks);
     std::filesystem::remove_all(dir);
     out["decision_only"] = b.decision_only;
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
+
+namespace {
+
+/// CPU seconds `pid` has used so far (utime + stime of /proc/PID/stat), or a negative number.
+double process_cpu_s(pid_t pid) {
+    std::ifstream in(fmt::format("/proc/{}/stat", pid));
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto close = text.rfind(')');  // the command name may hold spaces
+    if (close == std::string::npos) {
+        return -1;
+    }
+    std::istringstream fields(text.substr(close + 2));
+    std::string skip;
+    for (int i = 0; i < 11; ++i) {  // state ... cmajflt: fields 3 to 13
+        fields >> skip;
+    }
+    double utime = 0;
+    double stime = 0;
+    fields >> utime >> stime;
+    return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+/// A redis-server of the benchmark's own, on a free port of 127.0.0.1, stopped at the end.
+class bench_redis {
+public:
+    bench_redis() {
+        const int fd = socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in addr{};
+        addr.sin_family = AF_INET;
+        addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        socklen_t len = sizeof addr;
+        if (fd < 0 || bind(fd, reinterpret_cast<sockaddr*>(&addr), len) != 0 ||
+            getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+            throw std::runtime_error("cannot find a free port for the benchmark's redis-server");
+        }
+        port_ = ntohs(addr.sin_port);
+        close(fd);
+        const std::string port = std::to_string(port_);
+        pid_ = fork();
+        if (pid_ == 0) {
+            const int null = open("/dev/null", O_WRONLY);
+            dup2(null, STDOUT_FILENO);
+            dup2(null, STDERR_FILENO);
+            execlp("redis-server", "redis-server", "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "",
+                   "--appendonly", "no", "--loglevel", "warning", static_cast<char*>(nullptr));
+            _exit(127);
+        }
+        for (int i = 0; i < 100; ++i) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            int status = 0;
+            if (waitpid(pid_, &status, WNOHANG) == pid_) {
+                pid_ = -1;
+                throw std::runtime_error(
+                    "cannot start redis-server (Debian package redis-server), or pass --redis HOST:PORT of a "
+                    "running one");
+            }
+            if (redisContext* c = redisConnect("127.0.0.1", port_); c != nullptr) {
+                const bool up = c->err == 0;
+                redisFree(c);
+                if (up) {
+                    return;
+                }
+            }
+        }
+        throw std::runtime_error("redis-server did not answer within 5 s");
+    }
+    bench_redis(const bench_redis&) = delete;
+    bench_redis& operator=(const bench_redis&) = delete;
+    ~bench_redis() {
+        if (pid_ > 0) {
+            kill(pid_, SIGTERM);
+            waitpid(pid_, nullptr, 0);
+        }
+    }
+    [[nodiscard]] int port() const noexcept { return port_; }
+    [[nodiscard]] pid_t pid() const noexcept { return pid_; }
+
+private:
+    int port_ = 0;
+    pid_t pid_ = -1;
+};
+
+}  // namespace
+
+int bench_distributed(registry& reg, const distributed_bench& b) {
+    std::optional<bench_redis> own;
+    std::string host = "127.0.0.1";
+    int port = 0;
+    if (b.redis.empty()) {
+        own.emplace();
+        port = own->port();
+    } else {
+        const auto colon = b.redis.rfind(':');
+        if (colon == std::string::npos) {
+            throw std::runtime_error(fmt::format("--redis {}: expected HOST:PORT", b.redis));
+        }
+        host = b.redis.substr(0, colon);
+        port = std::stoi(b.redis.substr(colon + 1));
+    }
+    json config = swarm_config(b.agents, b.seconds, b.decision_only, b.threads,
+                               {{"class_name", "HillClimbingController"}}, true);
+    config["communicators"] = json::array(
+        {{{"class_name", "RedisCommunicator"},
+          {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}}});
+    auto& agents = config["agents"][0];
+    agents["worker"] = "Process";
+    if (!b.reference_layout) {
+        agents["processes"] = std::min(b.processes, b.agents);
+    }
+    const auto dir = temp_dir();
+    const double redis_start = own ? process_cpu_s(own->pid()) : -1;
+    json out = timed_run(reg, config, dir, b.agents, 0);
+    std::filesystem::remove_all(dir);
+    out["decision_only"] = b.decision_only;
+    out["layout"] = b.reference_layout ? "a process per drone" : "shards";
+    out["processes"] = b.reference_layout ? b.agents : std::min(b.processes, b.agents);
+    out["encoding"] = b.encoding;
+    out["held_10_hz"] = out["skipped_share"].get<double>() <= 0.01;
+    if (own) {
+        // The server's CPU share of one core over the run (the run's setup included, which is short).
+        out["redis_cpu_share"] = (process_cpu_s(own->pid()) - redis_start) / out["wall_s"].get<double>();
+    }
     std::cout << out.dump(2) << '\n';
     return 0;
 }

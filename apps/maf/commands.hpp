@@ -61,6 +61,20 @@ struct swarm_bench {
 };
 int bench_swarm(registry& reg, const swarm_bench& b);
 
+/// `maf bench distributed`: a real-time swarm on Redis spread over worker processes (shards, or the
+/// reference's one process per drone): the share of periods skipped, CPU per drone-step, Redis's CPU share.
+struct distributed_bench {
+    unsigned agents = 1000;
+    unsigned processes = 4;
+    double seconds = 10;
+    bool decision_only = false;
+    bool reference_layout = false;  ///< a process per drone, as the reference runs them
+    std::string redis;              ///< HOST:PORT of a server to use; empty: start one
+    std::string encoding = "json";
+    unsigned threads = 0;  ///< per process
+};
+int bench_distributed(registry& reg, const distributed_bench& b);
+
 /// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
 int bench_dqn(registry& reg, learning_library& learning, unsigned threads);
 /// `maf bench python`: the cost of a decision in Python, against the same decision in C++.

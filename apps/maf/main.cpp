@@ -205,7 +205,7 @@ void add_research_commands(CLI::App& app, int& status) {
     });
 }
 
-/// `maf bench perception`, `swarm`, `dqn` and `python`.
+/// `maf bench perception`, `swarm`, `distributed`, `dqn` and `python`.
 void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         int repetitions = 15;
@@ -238,6 +238,26 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
     swarm->add_flag("--decision-only", sb->decision_only, "decide from pooled values without building fields");
     swarm->add_option("--threads", sb->threads, "threads (default: one per core)");
     swarm->callback([sb, &reg, &status] { status = bench_swarm(reg, *sb); });
+
+    auto db = std::make_shared<distributed_bench>();
+    auto* distributed = bench->add_subcommand(
+        "distributed",
+        "time a real-time swarm of hill climbers at 10 Hz on Redis, spread over worker processes: the share of "
+        "periods skipped, CPU per drone-step and the Redis server's CPU share, as JSON");
+    distributed->add_option("--agents", db->agents, "number of drones")->capture_default_str()->check(CLI::PositiveNumber);
+    distributed->add_option("--processes", db->processes, "worker processes the drones are spread over (shards)")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 1024U));
+    distributed->add_flag("--reference-layout", db->reference_layout,
+                          "one process per drone, as the reference runs them (--processes is ignored)");
+    distributed->add_option("--seconds", db->seconds, "seconds to run")->capture_default_str()->check(CLI::Range(1.0, 3600.0));
+    distributed->add_flag("--decision-only", db->decision_only, "decide from pooled values without building fields");
+    distributed->add_option("--redis", db->redis, "HOST:PORT of a running redis-server (default: start one on 127.0.0.1)");
+    distributed->add_option("--encoding", db->encoding, "how states cross Redis")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"json", "msgpack"}));
+    distributed->add_option("--threads", db->threads, "threads per process (default: one per core)");
+    distributed->callback([db, &reg, &status] { status = bench_distributed(reg, *db); });
 
     auto* dqn = bench->add_subcommand(
         "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");

@@ -333,12 +333,28 @@ std::vector<erased_entry> redis_communicator::do_read_all(std::string_view chann
     if (reply->type != REDIS_REPLY_ARRAY) {
         return out;
     }
-    for (std::size_t i = 0; i + 1 < reply->elements; i += 2) {
-        const redisReply* field = reply->element[i];
-        const redisReply* value = reply->element[i + 1];
-        std::string id(field->str, field->len);
-        if (auto state = decode_or_skip(channel, id, std::string_view(value->str, value->len), c)) {
-            out.push_back({std::move(id), std::move(state)});
+    out.reserve(reply->elements / 2);
+    {
+        const std::lock_guard lock(decoded_mutex_);
+        auto& known = decoded_[channel_key(channel)];
+        const std::uint64_t read = ++known.reads;
+        for (std::size_t i = 0; i + 1 < reply->elements; i += 2) {
+            const redisReply* field = reply->element[i];
+            const std::string_view bytes(reply->element[i + 1]->str, reply->element[i + 1]->len);
+            std::string id(field->str, field->len);
+            auto at = known.states.find(id);
+            if (at == known.states.end() || at->second.type != c.type || at->second.bytes != bytes) {
+                auto state = decode_or_skip(channel, id, bytes, c);
+                at = known.states.insert_or_assign(id, decoded_state{std::string(bytes), std::move(state), c.type, 0})
+                         .first;
+            }
+            at->second.seen = read;
+            if (at->second.state) {
+                out.push_back({std::move(id), at->second.state});
+            }
+        }
+        if (known.states.size() > reply->elements / 2) {  // ids gone from the channel
+            std::erase_if(known.states, [&](const auto& s) { return s.second.seen != read; });
         }
     }
     std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
@@ -369,6 +385,10 @@ bool redis_communicator::stop_requested() {
 }
 
 void redis_communicator::clear() {
+    {
+        const std::lock_guard lock(decoded_mutex_);
+        decoded_.clear();
+    }
     const std::lock_guard lock(mutex_);
     std::string cursor = "0";
     do {

@@ -38,10 +38,13 @@ void run_components(const experiment& ex, const process_spec& spec, local_compon
     } else {
         realtime_scheduler scheduler(locals.realtime_cohorts(), pool_size(ex.run), control, start);
         status_publisher status(ex.run.name, spec.name, locals.tasks().size(), control, comms, log);
-        watch(control, options, start, std::nullopt, comms, [&] {
-            static_cast<void>(orphaned());
-            status.poll();
-        });
+        watch(
+            control, options, start, std::nullopt, comms,
+            [&] {
+                static_cast<void>(orphaned());
+                status.poll();
+            },
+            worker_watch);
         scheduler.stop();
     }
     locals.shutdown();

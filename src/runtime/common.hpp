@@ -32,22 +32,31 @@ namespace maf {
 /// True (and the run stopping) once SIGINT or SIGTERM arrived.
 bool stopped_by_signal(run_control& control, const run_options& options);
 
+/// How often `watch` looks: the root often (it ends the run on time and supervises), a worker process less
+/// (it only waits for the stop), so that hundreds of workers do not keep the machine busy waking up.
+struct watch_periods {
+    std::chrono::milliseconds local{10};   ///< signals, the duration, `extra()`
+    std::chrono::milliseconds shared{50};  ///< stop requests through the communicators (a round trip each)
+};
+inline constexpr watch_periods worker_watch{std::chrono::milliseconds(50), std::chrono::milliseconds(250)};
+
 /// Polls what can end a real-time run (a signal, the duration, a stop through a communicator that crosses
-/// processes, a lost communicator) every 10 ms, and calls `extra()` each time, until the run is stopping.
+/// processes, a lost communicator), and calls `extra()` each time, until the run is stopping.
 template <class Extra>
 void watch(run_control& control, const run_options& options, std::chrono::steady_clock::time_point start,
-           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra);
+           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra,
+           watch_periods periods = {});
 
 /// One poll of `shared`'s stop signals (part of `watch`).
 void poll_stop_requests(run_control& control, const std::vector<communicator*>& shared);
 
 template <class Extra>
 void watch(run_control& control, const run_options& options, std::chrono::steady_clock::time_point start,
-           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra) {
-    using namespace std::chrono_literals;
+           std::optional<double> duration_s, const std::vector<communicator*>& shared, Extra&& extra,
+           watch_periods periods) {
     auto next_comm_poll = std::chrono::steady_clock::now();
     while (!control.stopping()) {
-        std::this_thread::sleep_for(10ms);
+        std::this_thread::sleep_for(periods.local);
         if (stopped_by_signal(control, options)) {
             break;
         }
@@ -57,7 +66,7 @@ void watch(run_control& control, const run_options& options, std::chrono::steady
             break;
         }
         if (now >= next_comm_poll) {
-            next_comm_poll = now + 50ms;
+            next_comm_poll = now + periods.shared;
             poll_stop_requests(control, shared);
         }
         extra();

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <functional>
 #include <mutex>
+#include <typeindex>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -94,6 +95,20 @@ private:
     std::vector<argv> pending_;
     std::string lost_;  ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
+    /// The states last read of each channel with their bytes: a value read again unchanged (a drone that
+    /// hovers, an environment's points) is not decoded again.
+    struct decoded_state {
+        std::string bytes;
+        std::shared_ptr<const void> state;
+        std::type_index type;
+        std::uint64_t seen;
+    };
+    struct decoded_channel {
+        std::unordered_map<std::string, decoded_state> states;
+        std::uint64_t reads = 0;
+    };
+    std::mutex decoded_mutex_;
+    std::unordered_map<std::string, decoded_channel> decoded_;  ///< by channel key
     std::mutex skipped_mutex_;
     std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about
 };
