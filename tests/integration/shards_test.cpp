@@ -5,6 +5,7 @@
 
 #include <signal.h>
 
+#include <fstream>
 #include <map>
 
 #include <sstream>
@@ -183,6 +184,45 @@ TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang)
     EXPECT_NE(p.err().find("was killed by signal 9"), std::string::npos) << p.err();
     for (const pid_t w : workers) {
         EXPECT_TRUE(eventually([&] { return !process_exists(w); }, 5s)) << "worker " << w << " left behind";
+    }
+}
+
+/// docs/state-encoding.md's reader of a live run, for either encoding.
+constexpr std::string_view python_reader = R"(import json, sys, msgpack, redis
+r = redis.Redis(port=int(sys.argv[1]))
+def envelope(value):  # MessagePack's envelope is a map of two: its first byte is 0x82
+    return msgpack.unpackb(value) if value[:1] == b"\x82" else json.loads(value)
+for key in r.scan_iter("maf:*:state:drones"):
+    for agent_id, value in r.hgetall(key).items():
+        e = envelope(value)
+        print(agent_id.decode(), e["type"], e["state"]["x"], e["state"]["y"])
+)";
+
+TEST(shards, python_reads_the_states_of_a_live_run_in_either_encoding) {
+    redis_server server;
+    temp_dir dir;
+    const auto reader = dir.path() / "reader.py";
+    std::ofstream(reader) << python_reader;
+    for (const auto* encoding : {"json", "msgpack"}) {
+        json config = swarm(6, server.port(), 2);
+        config["communicators"][0]["params"]["config"]["encoding"] = encoding;
+        const auto out = dir.path() / encoding;
+        child_process run({maf_binary().string(), "run", dir.write_json(std::string(encoding) + ".json", config).string(),
+                           "--out", out.string()});
+        ASSERT_TRUE(eventually([&] {
+            return std::filesystem::exists(out / "positions.csv") && rows_per_agent(out).size() == 6U;
+        })) << run.err();
+        const auto r = run_command({"/usr/bin/python3", reader.string(), std::to_string(server.port())});
+        EXPECT_EQ(r.exit_code, 0) << encoding << ": " << r.err;
+        std::istringstream lines(r.out);
+        std::size_t states = 0;
+        for (std::string line; std::getline(lines, line);) {
+            EXPECT_NE(line.find(" DroneState "), std::string::npos) << encoding << ": " << line;
+            ++states;
+        }
+        EXPECT_EQ(states, 6U) << encoding << ": " << r.out;
+        run.signal(SIGINT);
+        EXPECT_EQ(run.wait(20s), 0) << run.err();
     }
 }
 

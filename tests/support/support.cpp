@@ -162,14 +162,19 @@ int child_process::wait(std::chrono::milliseconds timeout) {
     return -1;
 }
 
+result run_command(const std::vector<std::string>& command, const std::filesystem::path& cwd,
+                   std::chrono::milliseconds timeout) {
+    child_process p(command, cwd);
+    const int status = p.wait(timeout);
+    const int code = status >= 0 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return {code, p.out(), p.err()};
+}
+
 result run_maf(const std::vector<std::string>& args, const std::filesystem::path& cwd,
                std::chrono::milliseconds timeout) {
     std::vector<std::string> full{maf_binary().string()};
     full.insert(full.end(), args.begin(), args.end());
-    child_process p(full, cwd);
-    const int status = p.wait(timeout);
-    const int code = status >= 0 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return {code, p.out(), p.err()};
+    return run_command(full, cwd, timeout);
 }
 
 int free_port() {

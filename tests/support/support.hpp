@@ -77,6 +77,9 @@ struct result {
     std::string out;
     std::string err;
 };
+/// Runs `command` (a program and its arguments) to completion.
+[[nodiscard]] result run_command(const std::vector<std::string>& command, const std::filesystem::path& cwd = {},
+                                 std::chrono::milliseconds timeout = std::chrono::seconds(60));
 [[nodiscard]] result run_maf(const std::vector<std::string>& args, const std::filesystem::path& cwd = {},
                              std::chrono::milliseconds timeout = std::chrono::seconds(60));
 
