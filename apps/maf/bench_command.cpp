@@ -302,11 +302,11 @@ int bench_distributed(registry& reg, const distributed_bench& b) {
         host = b.redis.substr(0, colon);
         port = std::stoi(b.redis.substr(colon + 1));
     }
-    json config = swarm_config(b.agents, b.seconds, b.decision_only, b.threads,
-                               {{"class_name", "HillClimbingController"}}, true);
-    config["communicators"] = json::array(
-        {{{"class_name", "RedisCommunicator"},
-          {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}}});
+    json config =
+        swarm_config(b.agents, b.seconds, b.decision_only, b.threads, {{"class_name", "HillClimbingController"}}, true);
+    config["communicators"] =
+        json::array({{{"class_name", "RedisCommunicator"},
+                      {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}}});
     auto& agents = config["agents"][0];
     agents["worker"] = "Process";
     if (!b.reference_layout) {

@@ -244,15 +244,20 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         "distributed",
         "time a real-time swarm of hill climbers at 10 Hz on Redis, spread over worker processes: the share of "
         "periods skipped, CPU per drone-step and the Redis server's CPU share, as JSON");
-    distributed->add_option("--agents", db->agents, "number of drones")->capture_default_str()->check(CLI::PositiveNumber);
+    distributed->add_option("--agents", db->agents, "number of drones")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     distributed->add_option("--processes", db->processes, "worker processes the drones are spread over (shards)")
         ->capture_default_str()
         ->check(CLI::Range(1U, 1024U));
     distributed->add_flag("--reference-layout", db->reference_layout,
                           "one process per drone, as the reference runs them (--processes is ignored)");
-    distributed->add_option("--seconds", db->seconds, "seconds to run")->capture_default_str()->check(CLI::Range(1.0, 3600.0));
+    distributed->add_option("--seconds", db->seconds, "seconds to run")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 3600.0));
     distributed->add_flag("--decision-only", db->decision_only, "decide from pooled values without building fields");
-    distributed->add_option("--redis", db->redis, "HOST:PORT of a running redis-server (default: start one on 127.0.0.1)");
+    distributed->add_option("--redis", db->redis,
+                            "HOST:PORT of a running redis-server (default: start one on 127.0.0.1)");
     distributed->add_option("--encoding", db->encoding, "how states cross Redis")
         ->capture_default_str()
         ->check(CLI::IsMember({"json", "msgpack"}));

@@ -260,8 +260,7 @@ std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view 
                                                                std::string_view text, const codec& c) {
     // JSON starts with '{' (or blanks); MessagePack's envelope, a map of two, with 0x82.
     const bool packed = !text.empty() && static_cast<unsigned char>(text.front()) == 0x82;
-    const json envelope =
-        packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
+    const json envelope = packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
     std::string reason;
     if (envelope.is_discarded()) {
         reason = fmt::format("its {} bytes are not {}", text.size(), packed ? "MessagePack" : "JSON");
@@ -424,8 +423,8 @@ public:
         const std::string set = fmt::format("{}:{}", key_, generation);
         const std::string go = set + ":go";
         const std::string ttl = std::to_string(conn_.key_ttl_.count());
-        std::vector<argv> arrive{{"MULTI"}, {"SADD", set, party_}, {"SCARD", set}, {"EXEC"},
-                                 {"PEXPIRE", set, ttl}, {"EXISTS", abandoned()}};
+        std::vector<argv> arrive{{"MULTI"}, {"SADD", set, party_}, {"SCARD", set},
+                                 {"EXEC"},  {"PEXPIRE", set, ttl}, {"EXISTS", abandoned()}};
         if (generation >= 2) {  // everyone has passed generation - 2 to reach generation - 1
             const std::string old = fmt::format("{}:{}", key_, generation - 2);
             arrive.push_back({"DEL", old, old + ":go"});
@@ -463,8 +462,7 @@ public:
 
     void abandon() override {
         const std::lock_guard lock(conn_.mutex_);
-        static_cast<void>(
-            conn_.run({{"SET", abandoned(), "1", "PX", std::to_string(conn_.key_ttl_.count())}}, false));
+        static_cast<void>(conn_.run({{"SET", abandoned(), "1", "PX", std::to_string(conn_.key_ttl_.count())}}, false));
     }
 
 private:

@@ -56,16 +56,16 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
               registry& reg, const run_options& options) {
     const auto config_file = run_dir / "config.json";
     const experiment ex = load_experiment(read_json_file(config_file), config_file, {}, reg);
-    const auto spec = std::find_if(ex.processes.begin(), ex.processes.end(),
-                                   [&](const auto& p) { return p.name == process_name; });
+    const auto spec =
+        std::find_if(ex.processes.begin(), ex.processes.end(), [&](const auto& p) { return p.name == process_name; });
     if (spec == ex.processes.end()) {
         throw std::runtime_error(fmt::format("{} has no worker process {}", config_file.string(), process_name));
     }
     auto log = make_logger(spec->name, run_dir / "maf.log", options.log_level);
     // Every component of a process shares one communicator (the entry's).
     const std::size_t used = spec->components.front()->communicator;
-    auto comm = build_communicator(ex.communicators[used], reg,
-                                   {ex.run.clock == clock_kind::virtual_time, run_id, log});
+    auto comm =
+        build_communicator(ex.communicators[used], reg, {ex.run.clock == clock_kind::virtual_time, run_id, log});
     try {
         comm->open();
     } catch (const communicator_error& e) {

@@ -50,8 +50,9 @@ std::shared_ptr<const void> read_cache::do_read(std::string_view channel, std::s
         if (copy != nullptr) {
             lock = std::unique_lock(copy->mutex);
             if (copy->epoch == epoch_.load(std::memory_order_acquire) && copy->type->type == c.type) {
-                const auto it = std::lower_bound(copy->entries.begin(), copy->entries.end(), id,
-                                                 [](const erased_entry& e, std::string_view key) { return e.id < key; });
+                const auto it =
+                    std::lower_bound(copy->entries.begin(), copy->entries.end(), id,
+                                     [](const erased_entry& e, std::string_view key) { return e.id < key; });
                 return it != copy->entries.end() && it->id == id ? it->state : nullptr;
             }
         }

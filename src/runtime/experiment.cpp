@@ -412,9 +412,9 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
         clone.id = pattern.is_string() ? clone.config["agent_id"].get<std::string>() : clone.path;
         if (clone.worker == worker_kind::process) {
             // Shards take consecutive copies, as evenly as they divide.
-            clone.process = e.processes == 0 ? clone.path
-                                             : fmt::format("{} shard {} of {}", entry, k * e.processes / e.count + 1,
-                                                           e.processes);
+            clone.process = e.processes == 0
+                                ? clone.path
+                                : fmt::format("{} shard {} of {}", entry, k * e.processes / e.count + 1, e.processes);
         }
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);

@@ -102,7 +102,8 @@ void supervisor::stop(std::chrono::duration<double> grace) {
                 }
                 c.pid = -1;
             } else if (clock_type::now() >= give_up) {
-                log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->describe(), c.pid, grace.count());
+                log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->describe(), c.pid,
+                          grace.count());
                 kill(-c.pid, SIGKILL);
                 waitpid(c.pid, &status, 0);
                 c.pid = -1;

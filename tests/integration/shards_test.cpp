@@ -18,19 +18,20 @@ namespace {
 using namespace std::chrono_literals;
 
 /// A swarm of `drones` hill climbers around points of interest (experiments/swarm_20.json, smaller), recorded
-/// by a PositionLogger and the fields of d1 and d5 by FieldStateLoggers, in the root. With a `port`, the drones run on Redis in
-/// `processes` shards; without, in the root on the MemoryCommunicator.
+/// by a PositionLogger and the fields of d1 and d5 by FieldStateLoggers, in the root. With a `port`, the drones run on
+/// Redis in `processes` shards; without, in the root on the MemoryCommunicator.
 json swarm(unsigned drones, std::optional<int> port, unsigned processes = 3) {
-    json agents = {{"class_name", "VirtualDrone2D"},
-                   {"count", drones},
-                   {"params",
-                    {{"config",
-                      {{"agent_id", "d{i}"},
-                       {"neighbour_amplitude", -1.5},
-                       {"field_size", 21},
-                       {"publish_field", true},
-                       {"initial_position", {{"uniform", {{"x_min", -2}, {"x_max", 2}, {"y_min", -2}, {"y_max", 2}}}}}}},
-                     {"controller", {{"class_name", "HillClimbingController"}}}}}};
+    json agents = {
+        {"class_name", "VirtualDrone2D"},
+        {"count", drones},
+        {"params",
+         {{"config",
+           {{"agent_id", "d{i}"},
+            {"neighbour_amplitude", -1.5},
+            {"field_size", 21},
+            {"publish_field", true},
+            {"initial_position", {{"uniform", {{"x_min", -2}, {"x_max", 2}, {"y_min", -2}, {"y_max", 2}}}}}}},
+          {"controller", {{"class_name", "HillClimbingController"}}}}}};
     json config = {
         {"run", {{"name", "shards"}, {"seed", 7}}},
         {"environments",
@@ -207,8 +208,8 @@ TEST(shards, python_reads_the_states_of_a_live_run_in_either_encoding) {
         json config = swarm(6, server.port(), 2);
         config["communicators"][0]["params"]["config"]["encoding"] = encoding;
         const auto out = dir.path() / encoding;
-        child_process run({maf_binary().string(), "run", dir.write_json(std::string(encoding) + ".json", config).string(),
-                           "--out", out.string()});
+        child_process run({maf_binary().string(), "run",
+                           dir.write_json(std::string(encoding) + ".json", config).string(), "--out", out.string()});
         ASSERT_TRUE(eventually([&] {
             return std::filesystem::exists(out / "positions.csv") && rows_per_agent(out).size() == 6U;
         })) << run.err();

@@ -4,8 +4,8 @@
 #include <chrono>
 #include <functional>
 #include <mutex>
-#include <typeindex>
 #include <string>
+#include <typeindex>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>

@@ -63,7 +63,7 @@ struct component_spec {
     std::size_t communicator = 0;  ///< index into experiment::communicators
     std::string id;
     std::chrono::nanoseconds period{};
-    copy_info copy;                ///< which copy of its entry (an entry with `count` makes several)
+    copy_info copy;  ///< which copy of its entry (an entry with `count` makes several)
     /// The worker process that hosts it: empty for a Thread worker; its path, or for an entry spread over
     /// `processes` shards, "agents[0] shard 2 of 4".
     std::string process;
