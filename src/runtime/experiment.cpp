@@ -453,7 +453,19 @@ memory_estimate estimate_memory(const experiment& ex, const class_memory& memory
 
 /// The checks that span components: workers against the clock and the communicators.
 void check_workers(const experiment& ex) {
+    const component_spec* first_process = nullptr;
     for (const auto& spec : ex.components) {
+        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time) {
+            // One barrier holds every process in lock step, so they must all meet on one communicator.
+            if (first_process == nullptr) {
+                first_process = &spec;
+            } else if (spec.communicator != first_process->communicator) {
+                throw config_error(spec.path + ".params.communicator",
+                                   fmt::format("under the virtual clock every Process worker must use one "
+                                               "communicator (the tick barrier is on it), and {} uses another",
+                                               first_process->path));
+            }
+        }
         const auto& comm = ex.communicators[spec.communicator];
         if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time && !comm.has_barrier) {
             throw config_error(spec.path + ".worker",

@@ -186,6 +186,11 @@ TEST(load_experiment_errors, virtual_clock_needs_a_duration_and_process_workers_
     doc["agents"][0].erase("restart");
     registry reg;
     EXPECT_NO_THROW(static_cast<void>(load(doc, reg, o))) << "Process workers step in lock step through Redis";
+    doc["log_handlers"][0]["worker"] = "Process";
+    doc["log_handlers"][0]["params"]["communicator"] = {{"class_name", "RedisCommunicator"},
+                                                        {"params", {{"config", {{"port", 6401}}}}}};
+    EXPECT_EQ(error_of(doc, o).path(), "log_handlers[0].params.communicator")
+        << "one barrier: every worker on one communicator";
 }
 
 TEST(load_experiment_errors, processes_spread_a_process_entry_over_shards) {
