@@ -75,7 +75,9 @@ TEST(shards, an_entry_over_three_processes_steps_every_drone_and_reports_each) {
     temp_dir dir;
     const auto config = dir.write_json("shards.json", swarm(12, server.port()));
     const auto out = dir.path() / "r";
-    child_process p({maf_binary().string(), "run", config.string(), "--duration", "3", "--out", out.string()});
+    const double seconds = 3 * time_scale();
+    child_process p({maf_binary().string(), "run", config.string(), "--duration", std::to_string(seconds), "--out",
+                     out.string()});
     const auto workers = worker_processes(p.pid(), 3);
     ASSERT_EQ(workers.size(), 3U) << "one process per shard, not per drone: " << p.err();
     const int status = p.wait(30s);
@@ -88,7 +90,7 @@ TEST(shards, an_entry_over_three_processes_steps_every_drone_and_reports_each) {
     const auto rows = rows_per_agent(out);
     ASSERT_EQ(rows.size(), 12U);
     for (const auto& [id, n] : rows) {
-        EXPECT_GE(n, 15U) << id << " stepped at 10 Hz for 3 s";
+        EXPECT_GE(static_cast<double>(n), 5 * seconds) << id << " stepped at 10 Hz for " << seconds << " s";
     }
     const auto summary = json::parse(read_file(out / "summary.json"));
     EXPECT_EQ(summary["components"].size(), 16U) << "each drone of each shard reported, with the environment and "
