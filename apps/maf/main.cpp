@@ -2,6 +2,10 @@
 // (commands.hpp), with the built-in classes from the composition root; the exit statuses of the README
 // (0 done, 1 failed, 2 config or usage error). CLI11 is used in this file only.
 
+#include <unistd.h>
+
+#include <array>
+
 #include <fmt/format.h>
 #include <CLI/CLI.hpp>
 
@@ -130,6 +134,40 @@ void add_run_commands(CLI::App& app, registry& reg, int& status) {
     add_validate(app, reg, status, o);
     add_plugins(app, reg, status, o);
     add_worker(app, reg, status, o);
+}
+
+/// `maf host --redis HOST:PORT [--name NAME]`.
+void add_host(CLI::App& app, registry& reg, int& status) {
+    auto o = std::make_shared<host_options>();
+    auto redis = std::make_shared<std::string>();
+    o->executable = std::filesystem::read_symlink("/proc/self/exe");
+    o->signal = &received_signal();
+    std::array<char, 256> name{};
+    gethostname(name.data(), name.size() - 1);
+    o->name = name.data();
+    auto* host = app.add_subcommand(
+        "host", "join runs through a Redis server and run the worker processes they place on this machine");
+    host->add_option("--redis", *redis, "HOST:PORT of the run's redis-server, as this machine reaches it")->required();
+    host->add_option("--name", o->name, "how experiments name this host (in \"hosts\")")->capture_default_str();
+    host->add_option("--password-env", o->password_env, "environment variable holding the server's password");
+    host->add_option("--db", o->redis_db, "Redis database")->capture_default_str();
+    host->add_option("--namespace", o->ns, "the key namespace of the runs (the communicator's namespace)")
+        ->capture_default_str();
+    host->add_option("--dir", o->dir, "where the runs' directories and logs go on this machine")->capture_default_str();
+    host->add_option("--log-level", o->log_level, "on the terminal")
+        ->capture_default_str()
+        ->check(CLI::IsMember(log_levels));
+    host->footer("Ctrl-C ends the processes it runs (their runs fail, naming this host) and leaves.");
+    host->callback([o, redis, &reg, &status] {
+        const auto colon = redis->rfind(':');
+        if (colon == std::string::npos || colon + 1 == redis->size()) {
+            throw CLI::ValidationError("--redis", "expected HOST:PORT, found " + *redis);
+        }
+        o->redis_host = redis->substr(0, colon);
+        o->redis_port = std::stoi(redis->substr(colon + 1));
+        install_signal_handlers();
+        status = run_host(*o, reg);
+    });
 }
 
 void add_field_command(CLI::App& app, int& status) {
@@ -419,6 +457,7 @@ int main(int argc, char** argv) {
         const maf::optional_libraries libraries;
         maf::register_builtins(reg, libraries);
         maf::cli::add_run_commands(app, reg, status);
+        maf::cli::add_host(app, reg, status);
         maf::cli::add_field_command(app, status);
         maf::cli::add_metrics_command(app, status);
         maf::cli::add_research_commands(app, status);

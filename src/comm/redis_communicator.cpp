@@ -10,31 +10,12 @@
 
 #include <fmt/format.h>
 
+#include "comm/redis_connection.hpp"
+
 namespace maf {
 
-namespace {
-
-timeval to_timeval(std::chrono::milliseconds ms) {
-    timeval tv{};
-    tv.tv_sec = static_cast<decltype(tv.tv_sec)>(ms.count() / 1000);
-    tv.tv_usec = static_cast<decltype(tv.tv_usec)>((ms.count() % 1000) * 1000);
-    return tv;
-}
-
-void append(redisContext* context, const std::vector<std::string>& args) {
-    std::vector<const char*> ptrs;
-    std::vector<std::size_t> lens;
-    for (const auto& a : args) {
-        ptrs.push_back(a.data());
-        lens.push_back(a.size());
-    }
-    redisAppendCommandArgv(context, static_cast<int>(args.size()), ptrs.data(), lens.data());
-}
-
-}  // namespace
-
 void redis_communicator::reply_deleter::operator()(redisReply* r) const {
-    freeReplyObject(r);
+    redis_reply_deleter()(r);
 }
 
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
@@ -91,50 +72,9 @@ void redis_communicator::disconnect() {
 
 std::string redis_communicator::connect_once() {
     disconnect();
-    context_ = redisConnectWithTimeout(host_.c_str(), port_, to_timeval(command_timeout_));
-    if (context_ == nullptr) {
-        return "out of memory";
-    }
-    if (context_->err != 0) {
-        std::string reason = context_->errstr;
-        disconnect();
-        return reason;
-    }
-    redisSetTimeout(context_, to_timeval(command_timeout_));
-    auto command = [this](const argv& args) -> std::string {
-        append(context_, args);
-        void* raw = nullptr;
-        if (redisGetReply(context_, &raw) != REDIS_OK) {
-            return context_->errstr;
-        }
-        const reply_ptr r(static_cast<redisReply*>(raw));
-        if (r->type == REDIS_REPLY_ERROR) {
-            return std::string(r->str, r->len);
-        }
-        return {};
-    };
-    std::string failure;
-    if (!password_env_.empty()) {
-        const char* password = std::getenv(password_env_.c_str());
-        if (password == nullptr) {
-            failure = fmt::format("environment variable {} (password_env) is not set", password_env_);
-        } else {
-            failure = command({"AUTH", password});
-            if (!failure.empty()) {
-                failure = "authentication failed: " + failure;
-            }
-        }
-    }
-    if (failure.empty() && db_ != 0) {
-        failure = command({"SELECT", std::to_string(db_)});
-    }
-    if (failure.empty()) {
-        failure = command({"PING"});
-    }
-    if (!failure.empty()) {
-        disconnect();
-    }
-    return failure;
+    std::string why;
+    context_ = connect_redis({host_, port_, db_, password_env_, command_timeout_}, why);
+    return why;
 }
 
 void redis_communicator::open() {
@@ -163,7 +103,7 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
             const auto expire = refresh ? expiries(commands) : std::vector<argv>{};
             for (const auto* list : {&commands, &expire}) {
                 for (const auto& args : *list) {
-                    append(context_, args);
+                    redis_append(context_, args);
                 }
             }
             std::vector<reply_ptr> replies;

@@ -153,6 +153,7 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     r.check(s.threads <= max_threads, "threads",
             fmt::format("must be at most {} (0: one per core), found {}", max_threads, s.threads));
     s.grace_s = r.positive("grace_s", 5.0);
+    s.host_timeout_s = r.positive("host_timeout_s", 10.0);
     s.folder = r.optional<std::string>(
         "folder", (source.empty() ? std::filesystem::current_path() : std::filesystem::absolute(source).parent_path())
                       .lexically_normal()
@@ -311,7 +312,8 @@ std::size_t communicator_index(communicator_spec comm, const registry& reg, expe
 struct entry_spec {
     component_spec spec;
     unsigned count = 1;
-    unsigned processes = 0;  ///< shards of a Process entry; 0: a process per copy
+    unsigned processes = 0;          ///< shards of a Process entry; 0: a process per copy
+    std::vector<std::string> hosts;  ///< where its processes run, in turn; empty: this machine
 };
 
 entry_spec read_entry(const json& node, kind what, const std::string& path, const communicator_defaults& defaults,
@@ -353,6 +355,27 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
                     "spreads a Process entry over shards: set \"worker\": \"Process\" too");
         entry.check(e.processes >= 1 && e.processes <= e.count, "processes",
                     fmt::format("must be from 1 to the entry's count ({}), found {}", e.count, e.processes));
+    }
+    if (const json* hosts = entry.raw("hosts")) {
+        entry.check(spec.worker == worker_kind::process, "hosts",
+                    "places worker processes on hosts: set \"worker\": \"Process\" too");
+        if (hosts->is_string()) {
+            e.hosts.push_back(hosts->get<std::string>());
+        } else if (hosts->is_array()) {
+            for (const auto& h : *hosts) {
+                entry.check(h.is_string(), "hosts", "expected host names (strings)");
+                e.hosts.push_back(h.get<std::string>());
+            }
+        }
+        const bool any = e.hosts == std::vector<std::string>{"*"};
+        entry.check(any || (!e.hosts.empty() && std::none_of(e.hosts.begin(), e.hosts.end(),
+                                                             [](const auto& h) {
+                                                                 return h.empty() ||
+                                                                        h.find_first_of(" *?[]:") != std::string::npos;
+                                                             })),
+                    "hosts",
+                    "expected a host's name (`maf host --name`), a list of them, or \"*\" for every host that "
+                    "joined; names have no spaces, ':' or glob characters");
     }
     entry.finish();
     const json& id = spec.config.value("agent_id", json());
@@ -411,10 +434,13 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
         }
         clone.id = pattern.is_string() ? clone.config["agent_id"].get<std::string>() : clone.path;
         if (clone.worker == worker_kind::process) {
-            // Shards take consecutive copies, as evenly as they divide.
-            clone.process = e.processes == 0
-                                ? clone.path
-                                : fmt::format("{} shard {} of {}", entry, k * e.processes / e.count + 1, e.processes);
+            // Shards take consecutive copies, as evenly as they divide, and the hosts take the processes in turn.
+            const std::size_t process = e.processes == 0 ? k : k * e.processes / e.count;
+            clone.process =
+                e.processes == 0 ? clone.path : fmt::format("{} shard {} of {}", entry, process + 1, e.processes);
+            if (!e.hosts.empty()) {
+                clone.host = e.hosts[process % e.hosts.size()];
+            }
         }
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
@@ -480,6 +506,11 @@ void check_workers(const experiment& ex) {
                                "a restarted process cannot rejoin a virtual-clock run where it left off: use "
                                "\"restart\": \"never\" (or the realtime clock)");
         }
+        if (!spec.host.empty() && comm.class_name != "RedisCommunicator") {
+            throw config_error(
+                spec.path + ".hosts",
+                fmt::format("hosts meet through a RedisCommunicator, and this entry uses {}", comm.class_name));
+        }
         if (spec.worker == worker_kind::process && !comm.crosses_processes) {
             throw config_error(spec.path + ".worker",
                                fmt::format("a Process worker needs a communicator that crosses processes, and {} "
@@ -499,7 +530,7 @@ std::vector<process_spec> processes_of(const std::vector<component_spec>& compon
         }
         const auto [at, fresh] = index.try_emplace(c.process, out.size());
         if (fresh) {
-            out.push_back({c.process, {}, c.restart_on_failure, c.max_restarts});
+            out.push_back({c.process, {}, c.restart_on_failure, c.max_restarts, c.host});
         }
         out[at->second].components.push_back(&c);
     }

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "hosts.hpp"
 #include "local.hpp"
 #include "maf/record_file.hpp"
 #include "runtime/runtime.hpp"
@@ -50,7 +51,16 @@ public:
                              "--log-level", options_.log_level},
                             *log_, control_);
         for (const auto& p : ex_.processes) {
-            children.start(p);
+            if (p.host.empty()) {
+                children.start(p);
+            }
+        }
+        std::optional<remote_hosts> hosts;
+        try {
+            hosts.emplace(ex_, run_id_, dir_, *log_, control_);
+            hosts->start(options_.log_level);
+        } catch (const std::exception& e) {
+            control_.fail("the hosts", e.what());
         }
         local_components locals(local_settings());
         locals.init();
@@ -58,7 +68,7 @@ public:
         const double cpu_start = process_cpu_s();
         status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, all_comms(), *log_);
         if (!control_.stopping()) {
-            run_clock(locals, start, children, status);
+            run_clock(locals, start, children, hosts, status);
         }
         log_->log(control_.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", control_.reason());
         if (!virtual_clock_) {
@@ -68,6 +78,9 @@ public:
         locals.shutdown();
         // Children stop on the communicator's signal; after the grace period the rest are killed.
         children.stop(std::chrono::duration<double>(ex_.run.grace_s));
+        if (hosts) {
+            hosts->stop(std::chrono::duration<double>(ex_.run.grace_s));
+        }
         if (!write_summary(collect_stats(locals), start, process_cpu_s() - cpu_start)) {
             return exit_failure;
         }
@@ -147,9 +160,15 @@ private:
     }
 
     void run_clock(local_components& locals, clock_type::time_point start, supervisor& children,
-                   status_publisher& status) {
+                   std::optional<remote_hosts>& hosts, status_publisher& status) {
+        const auto supervise = [&] {
+            children.poll();
+            if (hosts) {
+                hosts->poll();
+            }
+        };
         if (virtual_clock_) {
-            run_virtual_processes(locals, children);
+            run_virtual_processes(locals, supervise);
             return;
         }
         std::optional<realtime_scheduler> scheduler;
@@ -157,21 +176,22 @@ private:
             scheduler.emplace(locals.realtime_cohorts(), pool_size(ex_.run), control_, start);
         }
         watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
-            children.poll();
+            supervise();
             status.poll();
         });
     }
 
     /// The virtual clock, in lock step with the worker processes (if any) through the tick barrier of the
     /// communicator they share.
-    void run_virtual_processes(local_components& locals, supervisor& children) {
+    template <class Supervise>
+    void run_virtual_processes(local_components& locals, Supervise&& supervise) {
         std::unique_ptr<tick_barrier> barrier;
         if (!ex_.processes.empty()) {
             communicator& shared = *comms_[ex_.processes.front().components.front()->communicator];
             barrier = shared.make_barrier("tick", 1 + ex_.processes.size());
         }
         const auto dead = [&] {
-            children.poll();
+            supervise();
             return stopped_by_signal(control_, options_) || control_.failed();
         };
         run_virtual_clock(

@@ -26,8 +26,9 @@ struct run_settings {
     std::string name;           ///< the experiment's name; default: the config file's stem
     std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
     std::filesystem::path runs_root = "runs";
-    unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
-    double grace_s = 5.0;  ///< how long stopping components get before they are killed
+    unsigned threads = 0;          ///< Thread-worker pool size; 0: one per core
+    double grace_s = 5.0;          ///< how long stopping components get before they are killed
+    double host_timeout_s = 10.0;  ///< how long the root waits for the hosts an experiment names
     /// Where files that components' configs name are found (Python modules): the experiment file's folder,
     /// written into the resolved config so that Process workers find the same files.
     std::filesystem::path folder;
@@ -67,6 +68,9 @@ struct component_spec {
     /// The worker process that hosts it: empty for a Thread worker; its path, or for an entry spread over
     /// `processes` shards, "agents[0] shard 2 of 4".
     std::string process;
+    /// Where that process runs: empty for this machine, a host's name (`maf host --name`), or "*" for any
+    /// host that joined.
+    std::string host;
     std::filesystem::path folder;  ///< the experiment's folder (run_settings::folder)
 
     /// `agents[0] (HelloWorldAgent "A")`.
@@ -87,6 +91,7 @@ struct process_spec {
     std::vector<const component_spec*> components;
     bool restart_on_failure = false;
     unsigned max_restarts = 3;
+    std::string host;  ///< component_spec::host
 
     /// `agents[0]#3 (VirtualDrone2D "d3")`, or for a shard `agents[0] shard 2 of 4 (250 components:
     /// agents[0]#250 (...) to agents[0]#499 (...))`.

@@ -32,6 +32,24 @@ struct run_options {
 [[nodiscard]] int run_child(const std::filesystem::path& run_dir, const std::string& process_name,
                             const std::string& run_id, registry& reg, const run_options& options);
 
+/// `maf host`: a machine that joins runs through a Redis server and hosts the worker processes they place on it.
+struct host_options {
+    std::string redis_host = "localhost";
+    int redis_port = 6400;
+    int redis_db = 0;
+    std::string password_env;                ///< the environment variable holding Redis's password
+    std::string name;                        ///< how experiments name it (`"hosts"`)
+    std::string ns = "maf";                  ///< the namespace of the runs it joins
+    std::filesystem::path dir = "maf-host";  ///< where the runs' directories are made on this machine
+    std::string log_level = "info";
+    std::filesystem::path executable;          ///< this binary, for the worker processes
+    const std::atomic<int>* signal = nullptr;  ///< set by the SIGINT/SIGTERM handler
+};
+
+/// Joins runs until SIGINT or SIGTERM: heartbeats, takes jobs, starts and supervises their worker processes,
+/// forwards their logs and reports their end. Returns the exit status.
+[[nodiscard]] int run_host(const host_options& options, registry& reg);
+
 /// `runs/<name>/<timestamp>` (or `run.out` exactly), created; a second run in the same second gets a suffix.
 [[nodiscard]] std::filesystem::path make_run_dir(const run_settings& run);
 

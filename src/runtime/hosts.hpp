@@ -1,0 +1,74 @@
+#pragma once
+// Hosts: `maf host` on each machine joins runs through Redis and runs the worker processes the root sends it;
+// the root supervises them by heartbeat. Keys and messages: docs/distributed.md, "Several machines".
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <spdlog/logger.h>
+
+#include "comm/redis_connection.hpp"
+#include "runtime/experiment.hpp"
+#include "runtime/runtime.hpp"
+#include "runtime/scheduler.hpp"
+
+namespace maf {
+
+/// The Redis server and key namespace of a RedisCommunicator's config (its defaults included).
+[[nodiscard]] redis_address redis_address_of(const json& config);
+[[nodiscard]] std::string redis_namespace_of(const json& config);
+
+/// The root's side: waits for the hosts an experiment places processes on, sends each its part of the run,
+/// and watches them: a host whose heartbeat stops for 2 s, or that reports a dead process, fails the run (or,
+/// when every process it had may restart, they start again on another host). Each host's log is copied into
+/// `<run dir>/hosts/<name>.log`.
+class remote_hosts {
+public:
+    remote_hosts(const experiment& ex, std::string run_id, std::filesystem::path run_dir, spdlog::logger& log,
+                 run_control& control);
+    remote_hosts(const remote_hosts&) = delete;
+    remote_hosts& operator=(const remote_hosts&) = delete;
+    ~remote_hosts();
+
+    /// Waits up to run.host_timeout_s for the hosts, places the processes for any host ("*") over those that
+    /// joined, and sends each host its processes. Throws std::runtime_error naming the hosts that are missing.
+    void start(const std::string& log_level);
+    /// During the run: the root's heartbeat, the hosts' heartbeats, their reports and logs.
+    void poll();
+    /// After the stop signal: waits up to `grace` (and 2 s more) for every host to report its processes ended.
+    void stop(std::chrono::duration<double> grace);
+
+private:
+    struct host {
+        std::string name;
+        std::vector<const process_spec*> processes;
+        bool done = false;
+        bool silent = false;
+        std::ofstream log;
+    };
+    void send(host& h);
+    void collect_logs();
+    void handle_events();
+    void check_heartbeats();
+    [[nodiscard]] host& host_named(const std::string& name);
+
+    const experiment& ex_;
+    std::string run_id_;
+    std::string prefix_;
+    std::string namespace_;
+    std::filesystem::path dir_;
+    spdlog::logger& log_;
+    run_control& control_;
+    std::string log_level_;
+    std::unique_ptr<redis_connection> conn_;
+    std::map<std::string, host> hosts_;
+    std::map<const process_spec*, unsigned> restarts_;
+    std::chrono::steady_clock::time_point next_poll_{};
+};
+
+}  // namespace maf
