@@ -146,7 +146,7 @@ void add_host(CLI::App& app, registry& reg, int& status) {
     gethostname(name.data(), name.size() - 1);
     o->name = name.data();
     auto* host = app.add_subcommand(
-        "host", "join runs through a Redis server and run the worker processes they place on this machine");
+        "host", "join runs through a Redis server and host the processes (shards) they place on this machine");
     host->add_option("--redis", *redis, "HOST:PORT of the run's redis-server, as this machine reaches it")->required();
     host->add_option("--name", o->name, "how experiments name this host (in \"hosts\")")->capture_default_str();
     host->add_option("--password-env", o->password_env, "environment variable holding the server's password");

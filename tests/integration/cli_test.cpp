@@ -17,7 +17,7 @@ TEST(cli, version_and_help) {
     const auto v = run_maf({"--version"});
     EXPECT_EQ(v.exit_code, 0);
     EXPECT_NE(v.out.find("maf 0."), std::string::npos) << v.out;
-    for (const auto* sub : {"run", "validate", "plugins"}) {
+    for (const auto* sub : {"run", "validate", "plugins", "host"}) {
         const auto h = run_maf({sub, "--help"});
         EXPECT_EQ(h.exit_code, 0) << sub;
         EXPECT_NE(h.out.find("Usage"), std::string::npos) << sub << h.out;

@@ -57,15 +57,11 @@ json swarm(unsigned drones, std::optional<int> port, unsigned processes = 3) {
     return config;
 }
 
-/// The rows of positions.csv (time_s,agent_id,x,y,z,action) per agent id.
+/// The rows of positions.csv per agent id.
 std::map<std::string, std::size_t> rows_per_agent(const std::filesystem::path& run) {
     std::map<std::string, std::size_t> rows;
-    std::istringstream csv(read_file(run / "positions.csv"));
-    std::string line;
-    std::getline(csv, line);
-    while (std::getline(csv, line)) {
-        const auto comma = line.find(',');
-        ++rows[line.substr(comma + 1, line.find(',', comma + 1) - comma - 1)];
+    for (const auto& row : csv_rows(run / "positions.csv", "time_s,agent_id,x,y,z,action")) {
+        ++rows[row[1]];
     }
     return rows;
 }
@@ -76,8 +72,8 @@ TEST(shards, an_entry_over_three_processes_steps_every_drone_and_reports_each) {
     const auto config = dir.write_json("shards.json", swarm(12, server.port()));
     const auto out = dir.path() / "r";
     const double seconds = 3 * time_scale();
-    child_process p({maf_binary().string(), "run", config.string(), "--duration", std::to_string(seconds), "--out",
-                     out.string()});
+    child_process p(
+        {maf_binary().string(), "run", config.string(), "--duration", std::to_string(seconds), "--out", out.string()});
     const auto workers = worker_processes(p.pid(), 3);
     ASSERT_EQ(workers.size(), 3U) << "one process per shard, not per drone: " << p.err();
     const int status = p.wait(30s);
