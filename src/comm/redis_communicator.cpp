@@ -10,13 +10,7 @@
 
 #include <fmt/format.h>
 
-#include "comm/redis_connection.hpp"
-
 namespace maf {
-
-void redis_communicator::reply_deleter::operator()(redisReply* r) const {
-    redis_reply_deleter()(r);
-}
 
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
     : host_(config.optional<std::string>("host", "localhost")),
@@ -36,7 +30,8 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
     config.check(db_ >= 0, "db", fmt::format("must be >= 0, found {}", db_));
     config.check(key_ttl_ >= std::chrono::seconds(1), "key_ttl_s",
                  "must be at least 1 s: the keys must outlive a step");
-    const auto ns = config.optional<std::string>("namespace", "maf");
+    namespace_ = config.optional<std::string>("namespace", "maf");
+    const auto& ns = namespace_;
     config.check(!ns.empty() && ns.find_first_of(" *?[]") == std::string::npos, "namespace",
                  "must be a non-empty name without spaces or glob characters");
     prefix_ = options.run_id.empty() ? ns : ns + ":" + options.run_id;
@@ -47,6 +42,7 @@ redis_communicator::redis_communicator(const redis_communicator& other)
       port_(other.port_),
       db_(other.db_),
       password_env_(other.password_env_),
+      namespace_(other.namespace_),
       prefix_(other.prefix_),
       reconnect_timeout_(other.reconnect_timeout_),
       command_timeout_(other.command_timeout_),
@@ -73,7 +69,7 @@ void redis_communicator::disconnect() {
 std::string redis_communicator::connect_once() {
     disconnect();
     std::string why;
-    context_ = connect_redis({host_, port_, db_, password_env_, command_timeout_}, why);
+    context_ = connect_redis(address(), why);
     return why;
 }
 

@@ -5,18 +5,26 @@
 
 namespace maf {
 
-read_cache::channel_copy* read_cache::fresh_copy(std::string_view channel, const codec& c,
-                                                 std::unique_lock<std::mutex>& lock) {
+read_cache::channel_copy* read_cache::copy_of(std::string_view channel, bool make, std::unique_lock<std::mutex>& lock) {
     channel_copy* copy = nullptr;
     {
         const std::lock_guard guard(mutex_);
         auto at = channels_.find(channel);
-        if (at == channels_.end()) {
+        if (at == channels_.end() && make) {
             at = channels_.try_emplace(std::string(channel)).first;
+        }
+        if (at == channels_.end()) {
+            return nullptr;
         }
         copy = &at->second;
     }
     lock = std::unique_lock(copy->mutex);
+    return copy;
+}
+
+read_cache::channel_copy* read_cache::fresh_copy(std::string_view channel, const codec& c,
+                                                 std::unique_lock<std::mutex>& lock) {
+    channel_copy* copy = copy_of(channel, true, lock);
     const auto now = epoch_.load(std::memory_order_acquire);
     if (copy->epoch == now) {
         // Read as two types in one step is a mistake, which the inner communicator names.
@@ -41,20 +49,11 @@ std::shared_ptr<const void> read_cache::do_read(std::string_view channel, std::s
     {
         // One state of a channel already fetched this step comes from the copy; otherwise it is one small read.
         std::unique_lock<std::mutex> lock;
-        channel_copy* copy = nullptr;
-        {
-            const std::lock_guard guard(mutex_);
-            const auto at = channels_.find(channel);
-            copy = at == channels_.end() ? nullptr : &at->second;
-        }
-        if (copy != nullptr) {
-            lock = std::unique_lock(copy->mutex);
-            if (copy->epoch == epoch_.load(std::memory_order_acquire) && copy->type->type == c.type) {
-                const auto it =
-                    std::lower_bound(copy->entries.begin(), copy->entries.end(), id,
-                                     [](const erased_entry& e, std::string_view key) { return e.id < key; });
-                return it != copy->entries.end() && it->id == id ? it->state : nullptr;
-            }
+        const channel_copy* copy = copy_of(channel, false, lock);
+        if (copy != nullptr && copy->epoch == epoch_.load(std::memory_order_acquire) && copy->type->type == c.type) {
+            const auto it = std::lower_bound(copy->entries.begin(), copy->entries.end(), id,
+                                             [](const erased_entry& e, std::string_view key) { return e.id < key; });
+            return it != copy->entries.end() && it->id == id ? it->state : nullptr;
         }
     }
     return read_of(inner_, channel, id, c);

@@ -481,6 +481,7 @@ memory_estimate estimate_memory(const experiment& ex, const class_memory& memory
 void check_workers(const experiment& ex) {
     const component_spec* first_process = nullptr;
     for (const auto& spec : ex.components) {
+        const auto& comm = ex.communicators[spec.communicator];
         if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time) {
             // One barrier holds every process in lock step, so they must all meet on one communicator.
             if (first_process == nullptr) {
@@ -491,20 +492,18 @@ void check_workers(const experiment& ex) {
                                                "communicator (the tick barrier is on it), and {} uses another",
                                                first_process->path));
             }
-        }
-        const auto& comm = ex.communicators[spec.communicator];
-        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time && !comm.has_barrier) {
-            throw config_error(spec.path + ".worker",
-                               fmt::format("under the virtual clock, Process workers step in lock step through their "
-                                           "communicator's tick barrier, and {} has none: use a RedisCommunicator, "
-                                           "\"worker\": \"Thread\", or the realtime clock",
-                                           comm.class_name));
-        }
-        if (spec.worker == worker_kind::process && ex.run.clock == clock_kind::virtual_time &&
-            spec.restart_on_failure) {
-            throw config_error(spec.path + ".restart",
-                               "a restarted process cannot rejoin a virtual-clock run where it left off: use "
-                               "\"restart\": \"never\" (or the realtime clock)");
+            if (!comm.has_barrier) {
+                throw config_error(spec.path + ".worker",
+                                   fmt::format("under the virtual clock, Process workers step in lock step through "
+                                               "their communicator's tick barrier, and {} has none: use a "
+                                               "RedisCommunicator, \"worker\": \"Thread\", or the realtime clock",
+                                               comm.class_name));
+            }
+            if (spec.restart_on_failure) {
+                throw config_error(spec.path + ".restart",
+                                   "a restarted process cannot rejoin a virtual-clock run where it left off: use "
+                                   "\"restart\": \"never\" (or the realtime clock)");
+            }
         }
         if (!spec.host.empty() && comm.class_name != "RedisCommunicator") {
             throw config_error(

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "comm/redis_communicator.hpp"
 #include "common.hpp"
 #include "maf/record_file.hpp"
 #include "supervisor.hpp"
@@ -55,34 +56,22 @@ std::string describe(const std::vector<const process_spec*>& processes) {
 
 }  // namespace
 
-redis_address redis_address_of(const json& config) {
-    redis_address a;
-    a.host = config.value("host", a.host);
-    a.port = config.value("port", a.port);
-    a.db = config.value("db", a.db);
-    a.password_env = config.value("password_env", a.password_env);
-    a.timeout = std::chrono::milliseconds(static_cast<long>(config.value("command_timeout_ms", 2000.0)));
-    return a;
-}
-
-std::string redis_namespace_of(const json& config) {
-    return config.value("namespace", std::string("maf"));
-}
-
 // ---- the root's side ----
 
-remote_hosts::remote_hosts(const experiment& ex, std::string run_id, std::filesystem::path run_dir, spdlog::logger& log,
-                           run_control& control)
-    : ex_(ex), run_id_(std::move(run_id)), dir_(std::move(run_dir)), log_(log), control_(control) {
+remote_hosts::remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::filesystem::path run_dir,
+                           spdlog::logger& log, run_control& control)
+    : ex_(ex), dir_(std::move(run_dir)), log_(log), control_(control) {
     for (const auto& p : ex_.processes) {
         if (p.host.empty()) {
             continue;
         }
-        const auto& comm = ex_.communicators[p.components.front()->communicator];
         if (!conn_) {
-            namespace_ = redis_namespace_of(comm.config);
-            prefix_ = namespace_ + ":" + run_id_;
-            conn_ = std::make_unique<redis_connection>(redis_address_of(comm.config));
+            // load_experiment saw to it that it is a RedisCommunicator.
+            const auto& redis = dynamic_cast<const redis_communicator&>(*comms.at(p.components.front()->communicator));
+            namespace_ = redis.key_namespace();
+            prefix_ = redis.prefix();
+            run_id_ = prefix_.substr(namespace_.size() + 1);
+            conn_ = std::make_unique<redis_connection>(redis.address());
         }
         restarts_[&p] = 0;
     }
@@ -365,11 +354,7 @@ private:
             start(job);
         } catch (const std::exception& e) {  // a config this machine cannot load: a plugin missing, say
             log_->error("cannot run the processes of {}: {}", job.value("run_id", ""), e.what());
-            const json event{{"host", options_.name},
-                             {"kind", "failed"},
-                             {"reason", fmt::format("cannot run its processes: {}", e.what())}};
-            const std::string prefix = job.value("prefix", "");
-            static_cast<void>(conn_.run({{"RPUSH", events_key(prefix), event.dump()}}));
+            push_event(job.value("prefix", ""), "failed", fmt::format("cannot run its processes: {}", e.what()));
         }
     }
 
@@ -383,10 +368,8 @@ private:
         write_record(config_file, job["config"].dump(2) + '\n');
         j->ex = load_experiment(job["config"], config_file, {}, reg_);
         j->log = make_logger("host " + options_.name, j->dir / "maf.log", options_.log_level);
-        j->workers = std::make_unique<supervisor>(
-            std::vector<std::string>{options_.executable.string(), "worker", "--run-dir", j->dir.string(), "--run-id",
-                                     run_id, "--log-level", job.value("log_level", "info")},
-            *j->log, j->control);
+        j->workers = std::make_unique<supervisor>(options_.executable, j->dir, run_id, job.value("log_level", "info"),
+                                                  *j->log, j->control);
         for (const auto& name : job["processes"]) {
             const auto p = std::find_if(j->ex.processes.begin(), j->ex.processes.end(),
                                         [&](const auto& s) { return s.name == name.get<std::string>(); });
@@ -443,9 +426,14 @@ private:
 
     void report(host_job& j, const std::string& kind, const std::string& reason) {
         j.reported = j.reported || kind == "failed";
+        push_event(j.prefix, kind, reason);
+    }
+
+    /// Tells the root of the run at `prefix` what became of this host's processes.
+    void push_event(const std::string& prefix, const std::string& kind, const std::string& reason) {
         const json event{{"host", options_.name}, {"kind", kind}, {"reason", reason}};
         static_cast<void>(
-            conn_.run({{"RPUSH", events_key(j.prefix), event.dump()}, {"PEXPIRE", events_key(j.prefix), "60000"}}));
+            conn_.run({{"RPUSH", events_key(prefix), event.dump()}, {"PEXPIRE", events_key(prefix), "60000"}}));
     }
 
     void finish(host_job& j) {

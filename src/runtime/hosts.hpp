@@ -19,18 +19,15 @@
 
 namespace maf {
 
-/// The Redis server and key namespace of a RedisCommunicator's config (its defaults included).
-[[nodiscard]] redis_address redis_address_of(const json& config);
-[[nodiscard]] std::string redis_namespace_of(const json& config);
-
 /// The root's side: waits for the hosts an experiment places processes on, sends each its part of the run,
 /// and watches them: a host whose heartbeat stops for 2 s, or that reports a dead process, fails the run (or,
 /// when every process it had may restart, they start again on another host). Each host's log is copied into
 /// `<run dir>/hosts/<name>.log`.
 class remote_hosts {
 public:
-    remote_hosts(const experiment& ex, std::string run_id, std::filesystem::path run_dir, spdlog::logger& log,
-                 run_control& control);
+    /// `comms`: the run's communicators, by index; the hosts meet on the RedisCommunicator of their processes.
+    remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::filesystem::path run_dir,
+                 spdlog::logger& log, run_control& control);
     remote_hosts(const remote_hosts&) = delete;
     remote_hosts& operator=(const remote_hosts&) = delete;
     ~remote_hosts();
@@ -58,7 +55,7 @@ private:
     [[nodiscard]] host& host_named(const std::string& name);
 
     const experiment& ex_;
-    std::string run_id_;
+    std::string run_id_;  ///< the prefix's part after the namespace
     std::string prefix_;
     std::string namespace_;
     std::filesystem::path dir_;

@@ -47,9 +47,7 @@ public:
         if (!open_communicators()) {
             return exit_failure;
         }
-        supervisor children({options_.executable.string(), "worker", "--run-dir", dir_.string(), "--run-id", run_id_,
-                             "--log-level", options_.log_level},
-                            *log_, control_);
+        supervisor children(options_.executable, dir_, run_id_, options_.log_level, *log_, control_);
         for (const auto& p : ex_.processes) {
             if (p.host.empty()) {
                 children.start(p);
@@ -57,7 +55,7 @@ public:
         }
         std::optional<remote_hosts> hosts;
         try {
-            hosts.emplace(ex_, run_id_, dir_, *log_, control_);
+            hosts.emplace(ex_, all_comms(), dir_, *log_, control_);
             hosts->start(options_.log_level);
         } catch (const std::exception& e) {
             control_.fail("the hosts", e.what());

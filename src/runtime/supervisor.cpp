@@ -58,8 +58,13 @@ std::string describe_exit(int status) {
     return fmt::format("ended with wait status {}", status);
 }
 
-supervisor::supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control)
-    : worker_args_(std::move(worker_args)), log_(log), control_(control) {}
+supervisor::supervisor(const std::filesystem::path& executable, const std::filesystem::path& run_dir,
+                       const std::string& run_id, const std::string& log_level, spdlog::logger& log,
+                       run_control& control)
+    : worker_args_{executable.string(), "worker", "--run-dir",   run_dir.string(),
+                   "--run-id",          run_id,   "--log-level", log_level},
+      log_(log),
+      control_(control) {}
 
 supervisor::~supervisor() {
     stop(std::chrono::seconds(0));

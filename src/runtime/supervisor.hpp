@@ -4,6 +4,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,8 +23,9 @@ namespace maf {
 /// child behind: the destructor kills what still runs.
 class supervisor {
 public:
-    /// `worker_args`: the command line of a worker, to which `--process NAME` is added.
-    supervisor(std::vector<std::string> worker_args, spdlog::logger& log, run_control& control);
+    /// Workers run `executable worker --run-dir DIR --run-id ID --log-level LEVEL --process NAME`.
+    supervisor(const std::filesystem::path& executable, const std::filesystem::path& run_dir, const std::string& run_id,
+               const std::string& log_level, spdlog::logger& log, run_control& control);
     supervisor(const supervisor&) = delete;
     supervisor& operator=(const supervisor&) = delete;
     ~supervisor();

@@ -10,11 +10,9 @@
 #include <unordered_set>
 #include <vector>
 
+#include "comm/redis_connection.hpp"
 #include "maf/communicator.hpp"
 #include "maf/registry.hpp"
-
-struct redisContext;
-struct redisReply;
 
 namespace maf {
 
@@ -42,6 +40,10 @@ public:
 
     /// The prefix of every key this communicator uses ("maf:<run id>").
     [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
+    /// Its `namespace` ("maf"), under which hosts meet roots too.
+    [[nodiscard]] const std::string& key_namespace() const noexcept { return namespace_; }
+    /// The server and how to log in to it, for other connections of the run (hosts).
+    [[nodiscard]] redis_address address() const { return {host_, port_, db_, password_env_, command_timeout_}; }
 
 protected:
     void do_publish_all(std::vector<staged_state>& batch) override;
@@ -55,10 +57,7 @@ private:
     /// A second connection with the settings of `other` (a barrier blocks on its own).
     explicit redis_communicator(const redis_communicator& other);
 
-    struct reply_deleter {
-        void operator()(redisReply* r) const;
-    };
-    using reply_ptr = std::unique_ptr<redisReply, reply_deleter>;
+    using reply_ptr = redis_reply;
     using argv = std::vector<std::string>;
 
     /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
@@ -82,6 +81,7 @@ private:
     int port_;
     int db_;
     std::string password_env_;
+    std::string namespace_;
     std::string prefix_;
     std::chrono::milliseconds reconnect_timeout_;
     std::chrono::milliseconds command_timeout_;

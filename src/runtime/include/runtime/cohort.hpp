@@ -55,6 +55,8 @@ private:
         std::vector<erased_entry> entries;  // ordered by id
         std::unordered_map<std::type_index, std::shared_ptr<const void>> derived;
     };
+    /// The copy of `channel` (made when `make`, else null if there is none), locked by `lock`.
+    channel_copy* copy_of(std::string_view channel, bool make, std::unique_lock<std::mutex>& lock);
     /// The copy of `channel`, fetched again when stale; null when it holds states of another type (then the
     /// caller reads `inner_`, which reports the mistake). The caller holds `lock` on it.
     channel_copy* fresh_copy(std::string_view channel, const codec& c, std::unique_lock<std::mutex>& lock);
