@@ -52,6 +52,14 @@ redis_communicator::redis_communicator(const redis_communicator& other)
       log_(other.log_) {}
 
 redis_communicator::~redis_communicator() {
+    // Closing a socket with replies unread resets the connection; read them (what was sent stays sent).
+    for (std::size_t i = 0; context_ != nullptr && i < unread_.size(); ++i) {
+        void* raw = nullptr;
+        if (redisGetReply(context_, &raw) != REDIS_OK) {
+            break;
+        }
+        freeReplyObject(raw);
+    }
     disconnect();
 }
 
@@ -84,45 +92,71 @@ void redis_communicator::open() {
     }
 }
 
-std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands, bool refresh) {
+std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands, bool refresh,
+                                                                   flat_reply* first) {
     if (!lost_.empty()) {
         throw communicator_error(lost_);  // already waited once; every later call fails at once
     }
+    const sigpipe_guard no_sigpipe;
     const auto give_up = std::chrono::steady_clock::now() + reconnect_timeout_;
     auto backoff = std::chrono::milliseconds(50);
     std::string failure;
     for (int attempt = 0;; ++attempt) {
+        bool fresh = false;
         if (context_ == nullptr) {
             failure = connect_once();
+            fresh = true;
         }
         if (context_ != nullptr) {
             const auto expire = refresh ? expiries(commands) : std::vector<argv>{};
-            for (const auto* list : {&commands, &expire}) {
-                for (const auto& args : *list) {
-                    redis_append(context_, args);
+            std::vector<const argv*> sent;  // what the replies answer, in order
+            if (!fresh) {
+                for (const auto& args : unread_) {
+                    sent.push_back(&args);  // already on this connection
+                }
+            }
+            const std::vector<argv>* resend = fresh ? &unread_ : nullptr;  // a new connection has none of them
+            for (const auto* list : {resend, &commands, &expire}) {
+                for (std::size_t i = 0; list != nullptr && i < list->size(); ++i) {
+                    redis_append(context_, (*list)[i]);
+                    sent.push_back(&(*list)[i]);
                 }
             }
             std::vector<reply_ptr> replies;
-            for (std::size_t i = 0; i < commands.size() + expire.size(); ++i) {
+            replies.reserve(sent.size());
+            const std::size_t first_at = unread_.size();
+            for (std::size_t i = 0; i < sent.size(); ++i) {
+                if (i == first_at && first != nullptr && !commands.empty()) {
+                    if (first->read(context_) != REDIS_OK) {
+                        break;
+                    }
+                    replies.emplace_back();  // the reply is in `first`
+                    continue;
+                }
                 void* raw = nullptr;
                 if (redisGetReply(context_, &raw) != REDIS_OK) {
                     break;
                 }
                 replies.emplace_back(static_cast<redisReply*>(raw));
             }
-            if (replies.size() == commands.size() + expire.size()) {
+            if (replies.size() == sent.size()) {
+                // Answered, even when refused below, where sending them again would not help. (The moved vector
+                // keeps its elements where they are, so `sent` still points at them.)
+                const std::vector<argv> answered = std::exchange(unread_, {});
                 for (std::size_t i = 0; i < replies.size(); ++i) {
                     const auto& r = replies[i];
-                    if (r->type == REDIS_REPLY_ERROR) {
-                        const auto& args = i < commands.size() ? commands[i] : expire[i - commands.size()];
+                    const bool refused = r ? r->type == REDIS_REPLY_ERROR : first->type() == REDIS_REPLY_ERROR;
+                    if (refused) {
+                        const argv& args = *sent[i];
                         throw communicator_error(fmt::format("Redis at {}:{} refused {} {}: {}", host_, port_,
                                                              args.front(), args.size() > 1 ? args[1] : "",
-                                                             std::string_view(r->str, r->len)));
+                                                             r ? std::string_view(r->str, r->len) : first->text()));
                     }
                 }
                 if (attempt > 0 && log_) {
                     log_->info("reconnected to Redis at {}:{}", host_, port_);
                 }
+                replies.erase(replies.begin(), replies.begin() + static_cast<std::ptrdiff_t>(first_at));
                 replies.resize(commands.size());
                 return replies;
             }
@@ -143,6 +177,31 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
         }
         std::this_thread::sleep_for(backoff);
         backoff = std::min(backoff * 2, std::chrono::milliseconds(1000));
+    }
+}
+
+void redis_communicator::send(std::vector<argv> commands) {
+    // Past a few periods' worth, the replies are read: a component that only publishes must not pile them up.
+    constexpr std::size_t most_unread = 256;
+    if (!lost_.empty() || context_ == nullptr || unread_.size() + commands.size() > most_unread) {
+        static_cast<void>(run(commands));  // reconnects, or throws saying the server is lost
+        return;
+    }
+    const sigpipe_guard no_sigpipe;
+    auto expire = expiries(commands);
+    for (auto* list : {&commands, &expire}) {
+        for (auto& args : *list) {
+            redis_append(context_, args);
+            unread_.push_back(std::move(args));
+        }
+    }
+    int done = 0;
+    while (done == 0) {
+        if (redisBufferWrite(context_, &done) != REDIS_OK) {
+            refreshed_.clear();
+            disconnect();  // the next call reconnects and sends unread_ again
+            return;
+        }
     }
 }
 
@@ -233,7 +292,7 @@ void redis_communicator::do_publish(std::string_view channel, std::string_view i
         pending_.push_back(std::move(command));
         return;
     }
-    static_cast<void>(run({command}));
+    send({std::move(command)});
 }
 
 void redis_communicator::do_publish_all(std::vector<staged_state>& batch) {
@@ -247,7 +306,7 @@ void redis_communicator::do_publish_all(std::vector<staged_state>& batch) {
         std::move(commands.begin(), commands.end(), std::back_inserter(pending_));
         return;
     }
-    static_cast<void>(run(merged(std::move(commands))));  // one round trip, one HSET per channel
+    send(merged(std::move(commands)));  // one HSET per channel, its reply read with the next round trip
 }
 
 void redis_communicator::commit() {
@@ -255,45 +314,83 @@ void redis_communicator::commit() {
     if (pending_.empty()) {
         return;
     }
-    static_cast<void>(run(merged(std::exchange(pending_, {}))));
+    send(merged(std::exchange(pending_, {})));
 }
 
 std::vector<erased_entry> redis_communicator::do_read_all(std::string_view channel, const codec& c) {
-    reply_ptr reply;
+    const std::string key = channel_key(channel);
+    const std::lock_guard read_lock(read_mutex_);
     {
         const std::lock_guard lock(mutex_);
-        reply = std::move(run({{"HGETALL", channel_key(channel)}}).front());
+        static_cast<void>(run({{"HGETALL", key}}, true, &reply_));
     }
-    std::vector<erased_entry> out;
-    if (reply->type != REDIS_REPLY_ARRAY) {
-        return out;
+    if (reply_.type() != REDIS_REPLY_ARRAY) {
+        return {};
     }
-    out.reserve(reply->elements / 2);
-    {
-        const std::lock_guard lock(decoded_mutex_);
-        auto& known = decoded_[channel_key(channel)];
-        const std::uint64_t read = ++known.reads;
-        for (std::size_t i = 0; i + 1 < reply->elements; i += 2) {
-            const redisReply* field = reply->element[i];
-            const std::string_view bytes(reply->element[i + 1]->str, reply->element[i + 1]->len);
-            std::string id(field->str, field->len);
-            auto at = known.states.find(id);
-            if (at == known.states.end() || at->second.type != c.type || at->second.bytes != bytes) {
-                auto state = decode_or_skip(channel, id, bytes, c);
-                at = known.states.insert_or_assign(id, decoded_state{std::string(bytes), std::move(state), c.type, 0})
-                         .first;
-            }
-            at->second.seen = read;
-            if (at->second.state) {
-                out.push_back({std::move(id), at->second.state});
+    const std::size_t n = reply_.size() / 2;
+    auto& known = decoded_[key];
+    // Redis returns a hash's fields in the same order while none is added or removed, so the states of the last
+    // read are matched by position; only a change of ids rebuilds the list sorted by id.
+    bool rebuild = known.slot.size() != n;
+    for (std::size_t i = 0; i < n && !rebuild; ++i) {
+        rebuild = known.states[i].id != reply_[2 * i];
+    }
+    if (rebuild) {
+        known.slot.clear();  // a decode that throws leaves the channel to be rebuilt
+        std::unordered_map<std::string_view, std::size_t> before;
+        for (std::size_t i = 0; i < known.states.size(); ++i) {
+            before.emplace(known.states[i].id, i);
+        }
+        std::vector<decoded_state> states;
+        states.reserve(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto at = before.find(reply_[2 * i]);
+            if (at != before.end()) {
+                const std::size_t was = at->second;
+                before.erase(at);  // before its id is moved from
+                states.push_back(std::move(known.states[was]));
+            } else {
+                states.push_back({std::string(reply_[2 * i]), {}, nullptr, typeid(void)});
             }
         }
-        if (known.states.size() > reply->elements / 2) {  // ids gone from the channel
-            std::erase_if(known.states, [&](const auto& s) { return s.second.seen != read; });
+        known.states = std::move(states);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        auto& s = known.states[i];
+        const std::string_view bytes = reply_[2 * i + 1];
+        if (s.type == c.type && s.bytes == bytes) {
+            continue;
+        }
+        auto state = decode_or_skip(channel, s.id, bytes, c);
+        if (!rebuild) {
+            if ((state == nullptr) != (s.state == nullptr)) {
+                rebuild = true;
+                known.slot.clear();
+            } else if (state != nullptr) {
+                known.by_id[known.slot[i]].state = state;
+            }
+        }
+        s.bytes.assign(bytes);
+        s.state = std::move(state);
+        s.type = c.type;
+    }
+    if (rebuild) {
+        std::vector<std::size_t> valid;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (known.states[i].state) {
+                valid.push_back(i);
+            }
+        }
+        std::sort(valid.begin(), valid.end(),
+                  [&](std::size_t a, std::size_t b) { return known.states[a].id < known.states[b].id; });
+        known.by_id.clear();
+        known.slot.assign(n, 0);
+        for (const std::size_t i : valid) {
+            known.slot[i] = known.by_id.size();
+            known.by_id.push_back({known.states[i].id, known.states[i].state});
         }
     }
-    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
-    return out;
+    return known.by_id;
 }
 
 std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel, std::string_view id, const codec& c) {
@@ -321,7 +418,7 @@ bool redis_communicator::stop_requested() {
 
 void redis_communicator::clear() {
     {
-        const std::lock_guard lock(decoded_mutex_);
+        const std::lock_guard lock(read_mutex_);
         decoded_.clear();
     }
     const std::lock_guard lock(mutex_);

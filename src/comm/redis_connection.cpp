@@ -1,5 +1,6 @@
 #include "comm/redis_connection.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 
 #include <fmt/format.h>
@@ -56,6 +57,9 @@ redisContext* connect_redis(const redis_address& address, std::string& why) {
         return nullptr;
     }
     redisSetTimeout(context, to_timeval(address.timeout));
+    // Keep the read buffer between replies: hiredis frees one of more than 16 KiB after each, and a channel of
+    // hundreds of states is read every period.
+    context->reader->maxbuf = 0;
     why.clear();
     if (!address.password_env.empty()) {
         const char* password = std::getenv(address.password_env.c_str());
@@ -78,6 +82,84 @@ redisContext* connect_redis(const redis_address& address, std::string& why) {
     return context;
 }
 
+sigpipe_guard::sigpipe_guard() {
+    sigset_t pending;
+    sigpending(&pending);
+    pending_before_ = sigismember(&pending, SIGPIPE) == 1;
+    sigset_t pipe;
+    sigemptyset(&pipe);
+    sigaddset(&pipe, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &pipe, &before_);
+}
+
+sigpipe_guard::~sigpipe_guard() {
+    sigset_t pending;
+    sigpending(&pending);
+    if (!pending_before_ && sigismember(&pending, SIGPIPE) == 1) {
+        sigset_t pipe;
+        sigemptyset(&pipe);
+        sigaddset(&pipe, SIGPIPE);
+        const timespec now{};
+        static_cast<void>(sigtimedwait(&pipe, nullptr, &now));
+    }
+    pthread_sigmask(SIG_SETMASK, &before_, nullptr);
+}
+
+int flat_reply::read(redisContext* context) {
+    static redisReplyObjectFunctions functions{on_string, on_array, on_integer, on_nil, [](void*) {}};
+    type_ = REDIS_REPLY_NIL;
+    bytes_.clear();
+    spans_.clear();
+    redisReader* reader = context->reader;
+    redisReplyObjectFunctions* const own = reader->fn;
+    void* const own_data = reader->privdata;
+    reader->fn = &functions;
+    reader->privdata = this;
+    void* raw = nullptr;
+    const int status = redisGetReply(context, &raw);
+    if (status != REDIS_OK) {
+        reader->reply = nullptr;  // a reply half read is this one, which hiredis's free must not see
+        type_ = REDIS_REPLY_ERROR;
+    }
+    reader->fn = own;
+    reader->privdata = own_data;
+    return status;
+}
+
+void* flat_reply::element(const redisReadTask* task, std::string_view bytes) {
+    auto* self = static_cast<flat_reply*>(task->privdata);
+    if (task->parent == nullptr) {
+        self->type_ = task->type;
+        self->bytes_.assign(bytes);
+    } else if (task->parent->parent == nullptr) {
+        self->spans_.emplace_back(self->bytes_.size(), bytes.size());
+        self->bytes_.append(bytes);
+    }
+    return self;  // hiredis takes a null object for a lack of memory
+}
+
+void* flat_reply::on_string(const redisReadTask* task, char* str, std::size_t len) {
+    return element(task, std::string_view(str, len));
+}
+
+void* flat_reply::on_array(const redisReadTask* task, int elements) {
+    auto* self = static_cast<flat_reply*>(task->privdata);
+    if (task->parent == nullptr) {
+        self->type_ = REDIS_REPLY_ARRAY;
+        self->spans_.reserve(static_cast<std::size_t>(std::max(elements, 0)));
+        return self;
+    }
+    return element(task, {});
+}
+
+void* flat_reply::on_integer(const redisReadTask* task, long long value) {
+    return element(task, std::to_string(value));
+}
+
+void* flat_reply::on_nil(const redisReadTask* task) {
+    return element(task, {});
+}
+
 redis_connection::redis_connection(redis_address address) : address_(std::move(address)) {
     std::string why;
     context_ = connect_redis(address_, why);
@@ -96,6 +178,7 @@ redis_connection::~redis_connection() {
 }
 
 std::vector<redis_reply> redis_connection::run(const std::vector<std::vector<std::string>>& commands) {
+    const sigpipe_guard no_sigpipe;
     std::string why;
     for (int attempt = 0; attempt < 2; ++attempt) {
         if (context_ == nullptr && (context_ = connect_redis(address_, why)) == nullptr) {

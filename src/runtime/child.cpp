@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <thread>
+
 #include <fmt/format.h>
 
 #include "common.hpp"
@@ -13,11 +15,30 @@ namespace maf {
 
 namespace {
 
+/// The worker's side of the start (see `start_channel`): says it is ready, then waits for the root's word. False
+/// when the run stopped first.
+template <class KeepWaiting>
+bool wait_for_start(communicator& comm, const std::string& process, run_control& control, KeepWaiting&& keep_waiting) {
+    try {
+        comm.publish(start_channel, process, start_signal{process});
+        while (!comm.read<start_signal>(start_channel, "root")) {
+            poll_stop_requests(control, {&comm});
+            if (control.stopping() || !keep_waiting()) {
+                return false;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+        return true;
+    } catch (const communicator_error& e) {
+        control.fail(fmt::format("communicator {}", comm.describe()), e.what());
+        return false;
+    }
+}
+
 /// Steps the components until the run stops or the root goes away, then shuts them down.
 void run_components(const experiment& ex, const process_spec& spec, local_components& locals,
                     const std::vector<communicator*>& comms, run_control& control, const run_options& options,
                     spdlog::logger& log) {
-    const auto start = std::chrono::steady_clock::now();
     const pid_t parent = getppid();
     const auto orphaned = [&] {
         if (getppid() == parent) {
@@ -35,7 +56,9 @@ void run_components(const experiment& ex, const process_spec& spec, local_compon
                 return stopped_by_signal(control, options) || orphaned();
             },
             [&] { return !stopped_by_signal(control, options) && !orphaned(); });
-    } else {
+    } else if (wait_for_start(*comms.front(), spec.name, control,
+                              [&] { return !stopped_by_signal(control, options) && !orphaned(); })) {
+        const auto start = std::chrono::steady_clock::now();
         realtime_scheduler scheduler(locals.realtime_cohorts(), pool_size(ex.run), control, start);
         status_publisher status(ex.run.name, spec.name, locals.tasks().size(), control, comms, log);
         watch(

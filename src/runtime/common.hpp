@@ -38,7 +38,9 @@ struct watch_periods {
     std::chrono::milliseconds local{10};   ///< signals, the duration, `extra()`
     std::chrono::milliseconds shared{50};  ///< stop requests through the communicators (a round trip each)
 };
-inline constexpr watch_periods worker_watch{std::chrono::milliseconds(50), std::chrono::milliseconds(250)};
+/// A worker looks for the stop key once a second only: its supervisor (the root, or a host) also sends it SIGTERM
+/// at the stop, and on 2 cores hundreds of workers spend much of their time on wakeups and round trips.
+inline constexpr watch_periods worker_watch{std::chrono::milliseconds(250), std::chrono::milliseconds(1000)};
 
 /// Polls what can end a real-time run (a signal, the duration, a stop through a communicator that crosses
 /// processes, a lost communicator), and calls `extra()` each time, until the run is stopping.

@@ -62,7 +62,7 @@ public:
         }
         local_components locals(local_settings());
         locals.init();
-        const auto start = clock_type::now();
+        auto start = clock_type::now();
         const double cpu_start = process_cpu_s();
         status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, all_comms(), *log_);
         if (!control_.stopping()) {
@@ -157,7 +157,8 @@ private:
         return s;
     }
 
-    void run_clock(local_components& locals, clock_type::time_point start, supervisor& children,
+    /// `start` becomes the moment the clock started.
+    void run_clock(local_components& locals, clock_type::time_point& start, supervisor& children,
                    std::optional<remote_hosts>& hosts, status_publisher& status) {
         const auto supervise = [&] {
             children.poll();
@@ -169,14 +170,77 @@ private:
             run_virtual_processes(locals, supervise);
             return;
         }
+        std::vector<communicator*> gates;  // the communicators of the worker processes
+        for (const auto& p : ex_.processes) {
+            communicator* c = comms_[p.components.front()->communicator].get();
+            if (std::find(gates.begin(), gates.end(), c) == gates.end()) {
+                gates.push_back(c);
+            }
+        }
+        if (!open_start_gate(gates, supervise)) {
+            return;
+        }
+        start = clock_type::now();
         std::optional<realtime_scheduler> scheduler;
         if (!locals.tasks().empty()) {
             scheduler.emplace(locals.realtime_cohorts(), pool_size(ex_.run), control_, start);
         }
+        auto next_go = start + std::chrono::seconds(1);
         watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
             supervise();
             status.poll();
+            if (clock_type::now() >= next_go) {
+                next_go += std::chrono::seconds(1);
+                static_cast<void>(open_start_gate(
+                    gates, [] {}, false));  // for processes started later
+            }
         });
+    }
+
+    /// Waits (supervising) until every worker process said it is ready through `gates`, then tells them to start
+    /// (see `start_channel`). False when the run stopped first.
+    template <class Supervise>
+    bool open_start_gate(const std::vector<communicator*>& gates, Supervise&& supervise, bool wait = true) {
+        if (gates.empty()) {
+            return true;
+        }
+        try {
+            const auto began = clock_type::now();
+            auto next_word = began + std::chrono::seconds(5);
+            for (std::size_t ready = 0; wait && ready < ex_.processes.size();) {
+                std::set<std::string> names;
+                for (auto* c : gates) {
+                    for (const auto& e : c->read_all<start_signal>(start_channel)) {
+                        names.insert(e.id);
+                    }
+                }
+                ready = static_cast<std::size_t>(std::count_if(ex_.processes.begin(), ex_.processes.end(),
+                                                               [&](const auto& p) { return names.contains(p.name); }));
+                if (ready == ex_.processes.size()) {
+                    break;
+                }
+                supervise();
+                if (stopped_by_signal(control_, options_) || control_.stopping()) {
+                    return false;
+                }
+                if (clock_type::now() >= next_word) {
+                    next_word += std::chrono::seconds(10);
+                    log_->info("waiting for worker processes to start: {} of {} ready", ready, ex_.processes.size());
+                }
+                std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            }
+            for (auto* c : gates) {
+                c->publish(start_channel, "root", start_signal{"root"});
+            }
+            if (wait) {
+                log_->info("{} worker processes ready after {:.1f} s; the clock starts", ex_.processes.size(),
+                           std::chrono::duration<double>(clock_type::now() - began).count());
+            }
+            return true;
+        } catch (const communicator_error& e) {
+            control_.fail("the start of the worker processes", e.what());
+            return false;
+        }
     }
 
     /// The virtual clock, in lock step with the worker processes (if any) through the tick barrier of the

@@ -155,8 +155,9 @@ void realtime_scheduler::work() {
         unit* u = queue_.front();
         const auto due = start_ + u->next;
         if (std::chrono::steady_clock::now() < due) {
-            // Wake at least every 50 ms so that a stop is seen even while no step is due.
-            wake_.wait_until(lock, std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
+            // stop() wakes the threads; the timeout only bounds how long a stop of `control_` alone goes unseen.
+            // A shorter one costs hundreds of worker processes a wakeup each, which is most of their idle time.
+            wake_.wait_until(lock, std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(1000)));
             continue;
         }
         std::pop_heap(queue_.begin(), queue_.end(), later<unit>);

@@ -28,6 +28,14 @@ void from_json(const json& j, component_stats& s) {
     j.at("longest_step_ms").get_to(s.longest_step_ms);
 }
 
+void to_json(json& j, const start_signal& s) {
+    j = json{{"process", s.process}};
+}
+
+void from_json(const json& j, start_signal& s) {
+    j.at("process").get_to(s.process);
+}
+
 component_stats stats_of(const task& t) {
     return {t.ctx->name(), t.steps, t.overruns, t.skipped,
             std::chrono::duration<double, std::milli>(t.longest_step).count()};

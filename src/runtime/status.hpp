@@ -29,6 +29,19 @@ void from_json(const json& j, component_stats& s);
 /// Where Process workers leave their `component_stats` for the root.
 inline constexpr std::string_view stats_channel = "maf.stats";
 
+/// Real time with worker processes: every process of the run starts its clock at the same moment, once all
+/// have built their components, so that none steps (and skips periods) while hundreds are still starting. A
+/// worker publishes a `start_signal` here under its process name when it is ready and waits for the root's under
+/// "root"; the root publishes that once every worker is ready, and again every second for the processes that
+/// start later (a restart, a shard moved to another host), which then start at once.
+inline constexpr std::string_view start_channel = "maf.start";
+struct start_signal {
+    static constexpr std::string_view type_name = "maf.start_signal";
+    std::string process;
+};
+void to_json(json& j, const start_signal& s);
+void from_json(const json& j, start_signal& s);
+
 [[nodiscard]] component_stats stats_of(const task& t);
 
 /// Logs one line per component, or one for all beyond 50 (summary.json has each).

@@ -98,6 +98,11 @@ void supervisor::poll() {
 void supervisor::stop(std::chrono::duration<double> grace) {
     using namespace std::chrono_literals;
     const auto give_up = clock_type::now() + grace;
+    for (const auto& c : children_) {
+        if (c.pid > 0) {
+            kill(c.pid, SIGTERM);  // sooner than its next look at the stop key
+        }
+    }
     for (auto& c : children_) {
         while (c.pid > 0) {
             int status = 0;

@@ -33,7 +33,8 @@ public:
     void start(const process_spec& spec);
     /// During the run: handles children that ended.
     void poll();
-    /// After the stop signal: waits up to `grace` for every child to exit, then kills the rest.
+    /// After the stop signal: sends every child SIGTERM (a worker stops on it as on the stop signal), waits up to
+    /// `grace` for each to exit, then kills the rest.
     void stop(std::chrono::duration<double> grace);
 
 private:

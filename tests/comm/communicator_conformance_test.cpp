@@ -446,7 +446,7 @@ TEST(redis_communicator, reconnects_when_the_server_comes_back) {
         std::this_thread::sleep_for(std::chrono::milliseconds(300));
         server = std::make_unique<test::redis_server>(port);
     });
-    c->publish("agents", "a", label{"after"});  // waits for the new server
+    c->publish("agents", "a", label{"after"});  // sent again, with "before", once the new server answers
     restart.join();
     EXPECT_EQ(c->read<label>("agents", "a")->text, "after");
 }
@@ -508,6 +508,51 @@ TEST(redis_communicator, a_refused_command_names_its_key) {
     c->clear();
 }
 
+TEST(redis_communicator, a_refused_publish_is_named_by_the_next_round_trip) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}}, "refusedpublish");
+    c->open();
+    raw_command(server.port(), {"SET", "maf:refusedpublish:state:agents", "a string, not a hash"});
+    c->publish("agents", "a", label{"x"});  // does not wait for its reply
+    try {
+        static_cast<void>(c->stop_requested());
+        FAIL() << "no error";
+    } catch (const communicator_error& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("HSET maf:refusedpublish:state:agents"), std::string::npos) << what;
+        EXPECT_NE(what.find("WRONGTYPE"), std::string::npos) << what;
+    }
+    EXPECT_FALSE(c->stop_requested());  // the connection goes on
+    c->clear();
+}
+
+TEST(redis_communicator, a_channel_read_again_follows_ids_that_come_go_and_turn_bad) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}}, "rereads");
+    c->open();
+    const auto ids = [&] {
+        std::string out;
+        for (const auto& e : c->read_all<label>("agents")) {
+            out += e.id + "=" + e.state->text + " ";
+        }
+        return out;
+    };
+    for (const char* id : {"c", "a", "b"}) {
+        c->publish("agents", id, label{id});
+    }
+    EXPECT_EQ(ids(), "a=a b=b c=c ");
+    c->publish("agents", "b", label{"B"});  // the same ids: matched by place, one decoded again
+    EXPECT_EQ(ids(), "a=a b=B c=c ");
+    raw_command(server.port(), {"HDEL", "maf:rereads:state:agents", "a"});
+    c->publish("agents", "d", label{"d"});
+    EXPECT_EQ(ids(), "b=B c=c d=d ");
+    raw_command(server.port(), {"HSET", "maf:rereads:state:agents", "c", "not json"});
+    EXPECT_EQ(ids(), "b=B d=d ");  // skipped with a warning
+    c->publish("agents", "c", label{"C"});
+    EXPECT_EQ(ids(), "b=B c=C d=d ");
+    c->clear();
+}
+
 TEST(redis_communicator, the_run_keys_expire_unless_the_run_touches_them) {
     auto& server = shared_redis();
     auto c = make_redis({{"port", server.port()}, {"key_ttl_s", 1}}, "ttl");
@@ -538,7 +583,8 @@ TEST(redis_communicator, gives_up_after_the_reconnect_timeout) {
     c->open();
     server.kill();
     try {
-        c->publish("agents", "a", label{"x"});
+        c->publish("agents", "a", label{"x"});  // sent without waiting: the next round trip finds the server gone
+        static_cast<void>(c->read<label>("agents", "a"));
         FAIL() << "no error";
     } catch (const communicator_error& e) {
         EXPECT_NE(std::string(e.what()).find("could not reconnect within 0.3 s"), std::string::npos) << e.what();

@@ -88,6 +88,15 @@ TEST(shards, an_entry_over_three_processes_steps_every_drone_and_reports_each) {
     for (const auto& [id, n] : rows) {
         EXPECT_GE(static_cast<double>(n), 5 * seconds) << id << " stepped at 10 Hz for " << seconds << " s";
     }
+    // The clocks start together once every shard is ready: each drone is in the logger's first few rows.
+    EXPECT_NE(p.err().find("3 worker processes ready after"), std::string::npos) << p.err();
+    std::map<std::string, double> first;
+    for (const auto& row : csv_rows(out / "positions.csv", "time_s,agent_id,x,y,z,action")) {
+        first.try_emplace(row[1], std::stod(row[0]));
+    }
+    for (const auto& [id, t] : first) {
+        EXPECT_LE(t, 0.5 * time_scale()) << id << " first logged at " << t << " s";
+    }
     const auto summary = json::parse(read_file(out / "summary.json"));
     EXPECT_EQ(summary["components"].size(), 16U) << "each drone of each shard reported, with the environment and "
                                                     "the loggers: "

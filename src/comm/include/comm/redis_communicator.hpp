@@ -63,7 +63,13 @@ private:
     /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
     /// connection fails, up to reconnect_timeout_s; then throws communicator_error. With `refresh`, the keys it
     /// names get their PEXPIRE (see `expiries`).
-    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true);
+    /// The reply of the first command goes to `first` when given (its place in the result is empty). The replies
+    /// of what `send` sent are read first, and those commands sent again after a reconnect.
+    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true, flat_reply* first = nullptr);
+    /// Sends `commands` (publishes) without waiting for their replies: the next `run` reads them, and names one
+    /// that was refused. This spares a process a wakeup per publish, which is much of its CPU when it runs a
+    /// single drone.
+    void send(std::vector<argv> commands);
     /// The HSETs of `commands` (in order) as one HSET per key, with every field and value of that key.
     [[nodiscard]] static std::vector<argv> merged(std::vector<argv> commands);
     /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
@@ -93,21 +99,24 @@ private:
     std::mutex mutex_;
     redisContext* context_ = nullptr;
     std::vector<argv> pending_;
-    std::string lost_;  ///< why the server was given up on; empty while it is usable
+    std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
+    std::string lost_;          ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
     /// The states last read of each channel with their bytes: a value read again unchanged (a drone that
     /// hovers, an environment's points) is not decoded again.
     struct decoded_state {
+        std::string id;
         std::string bytes;
-        std::shared_ptr<const void> state;
-        std::type_index type;
-        std::uint64_t seen;
+        std::shared_ptr<const void> state;  ///< null when the bytes are not a valid state
+        std::type_index type;               ///< of the codec that decoded them
     };
     struct decoded_channel {
-        std::unordered_map<std::string, decoded_state> states;
-        std::uint64_t reads = 0;
+        std::vector<decoded_state> states;  ///< in the order of the last HGETALL
+        std::vector<erased_entry> by_id;    ///< the valid states sorted by id: what a read returns
+        std::vector<std::size_t> slot;      ///< where in `by_id` each valid state of `states` is
     };
-    std::mutex decoded_mutex_;
+    std::mutex read_mutex_;  ///< held by a read of a whole channel: for reply_ and decoded_
+    flat_reply reply_;       ///< the last HGETALL's reply, its buffers kept from read to read
     std::unordered_map<std::string, decoded_channel> decoded_;  ///< by channel key
     std::mutex skipped_mutex_;
     std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about

@@ -4,9 +4,12 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include <hiredis/hiredis.h>
+#include <signal.h>
 
 namespace maf {
 
@@ -33,6 +36,47 @@ struct redis_reply_deleter {
     void operator()(redisReply* r) const { freeReplyObject(r); }
 };
 using redis_reply = std::unique_ptr<redisReply, redis_reply_deleter>;
+
+/// Blocks SIGPIPE in this thread while it lives, and discards one raised meanwhile: a write to a server that went
+/// away must fail (and be retried or reported), not kill the process.
+class sigpipe_guard {
+public:
+    sigpipe_guard();
+    sigpipe_guard(const sigpipe_guard&) = delete;
+    sigpipe_guard& operator=(const sigpipe_guard&) = delete;
+    ~sigpipe_guard();
+
+private:
+    sigset_t before_{};
+    bool pending_before_ = false;
+};
+
+/// A reply read into one buffer instead of an object per element. An HGETALL of a channel of thousands of states
+/// then costs one copy of its bytes, where hiredis's own replies allocate twice per element.
+class flat_reply {
+public:
+    /// Reads the next reply of `context` into this one; REDIS_OK, or REDIS_ERR with the reason in
+    /// `context->errstr` as redisGetReply. Nested arrays are not kept (no command maf reads this way has them).
+    int read(redisContext* context);
+
+    [[nodiscard]] int type() const noexcept { return type_; }  ///< REDIS_REPLY_ARRAY, _STRING, _ERROR, ...
+    [[nodiscard]] std::size_t size() const noexcept { return spans_.size(); }  ///< elements of an array
+    [[nodiscard]] std::string_view operator[](std::size_t i) const {
+        return std::string_view(bytes_).substr(spans_[i].first, spans_[i].second);
+    }
+    [[nodiscard]] std::string_view text() const noexcept { return bytes_; }  ///< of a string, status or error
+
+private:
+    static void* on_string(const redisReadTask* task, char* str, std::size_t len);
+    static void* on_array(const redisReadTask* task, int elements);
+    static void* on_integer(const redisReadTask* task, long long value);
+    static void* on_nil(const redisReadTask* task);
+    static void* element(const redisReadTask* task, std::string_view bytes);
+
+    int type_ = REDIS_REPLY_NIL;
+    std::string bytes_;                                       ///< every string of the reply, back to back
+    std::vector<std::pair<std::size_t, std::size_t>> spans_;  ///< offset and length of each element
+};
 
 /// A plain blocking connection for the small protocols of hosts: each `run` is one pipeline; a broken
 /// connection is made again once per call. Errors throw communicator_error naming the server.
