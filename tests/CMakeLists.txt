@@ -55,6 +55,7 @@ maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm
          LIBS maf::runtime PkgConfig::hiredis)
 maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
                           swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
+                          swarm/drone_state_test.cpp
          LIBS maf::swarm maf::runtime)
 maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
 # The batch of DQN drones is private to the library; its test reads the header where it lives.

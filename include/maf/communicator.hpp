@@ -14,6 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "maf/state_reader.hpp"
+
 namespace maf {
 
 using json = nlohmann::json;
@@ -32,15 +34,25 @@ struct codec {
     std::string_view type_name;
     json (*encode)(const void* state);
     std::shared_ptr<const void> (*decode)(const json& value);
+    /// Optional (`T::reader`, see state_reader.hpp): the state straight from an envelope's bytes, or null when
+    /// only `decode` can tell.
+    std::shared_ptr<const void> (*decode_envelope)(std::string_view bytes) = nullptr;
 };
 
 /// The codec of a state type `T`: `T::type_name` names it, and nlohmann's `to_json`/`from_json`
-/// (found by ADL) convert it.
+/// (found by ADL) convert it; a nested `T::reader` (a `state_reader<T>`) reads it faster from bytes.
 template <class T>
 [[nodiscard]] const codec& codec_of() {
     static const codec instance{
         typeid(T), T::type_name, [](const void* state) { return json(*static_cast<const T*>(state)); },
-        [](const json& value) -> std::shared_ptr<const void> { return std::make_shared<const T>(value.get<T>()); }};
+        [](const json& value) -> std::shared_ptr<const void> { return std::make_shared<const T>(value.get<T>()); },
+        [] {
+            if constexpr (requires { typename T::reader; }) {
+                return &state_reader<T>::template read<typename T::reader>;
+            } else {
+                return static_cast<std::shared_ptr<const void> (*)(std::string_view)>(nullptr);
+            }
+        }()};
     return instance;
 }
 
@@ -270,6 +282,21 @@ protected:
             do_publish_at(*s.where, std::move(s.state), *s.type);
         }
     }
+    /// One channel of `do_read_all_many`.
+    struct channel_read {
+        std::string_view channel;
+        const codec* type;
+    };
+    /// Several channels at once, each as `do_read_all` reads it; a server's communicator makes it one round
+    /// trip (a process reads the drones and the world every period). By default, one after the other.
+    virtual std::vector<std::vector<erased_entry>> do_read_all_many(const std::vector<channel_read>& reads) {
+        std::vector<std::vector<erased_entry>> out;
+        out.reserve(reads.size());
+        for (const auto& r : reads) {
+            out.push_back(do_read_all(r.channel, *r.type));
+        }
+        return out;
+    }
 
     /// For communicators that wrap another: its publishes and reads, by type-erased state.
     static void publish_of(communicator& inner, std::string_view channel, std::string_view id,
@@ -285,6 +312,10 @@ protected:
     }
     static std::vector<erased_entry> read_all_of(communicator& inner, std::string_view channel, const codec& c) {
         return inner.do_read_all(channel, c);
+    }
+    static std::vector<std::vector<erased_entry>> read_all_many_of(communicator& inner,
+                                                                   const std::vector<channel_read>& reads) {
+        return inner.do_read_all_many(reads);
     }
     static std::shared_ptr<const void> read_of(communicator& inner, std::string_view channel, std::string_view id,
                                                const codec& c) {

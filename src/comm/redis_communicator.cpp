@@ -93,7 +93,7 @@ void redis_communicator::open() {
 }
 
 std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands, bool refresh,
-                                                                   flat_reply* first) {
+                                                                   std::span<flat_reply> flats) {
     if (!lost_.empty()) {
         throw communicator_error(lost_);  // already waited once; every later call fails at once
     }
@@ -126,11 +126,11 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
             replies.reserve(sent.size());
             const std::size_t first_at = unread_.size();
             for (std::size_t i = 0; i < sent.size(); ++i) {
-                if (i == first_at && first != nullptr && !commands.empty()) {
-                    if (first->read(context_) != REDIS_OK) {
+                if (i >= first_at && i - first_at < flats.size()) {
+                    if (flats[i - first_at].read(context_) != REDIS_OK) {
                         break;
                     }
-                    replies.emplace_back();  // the reply is in `first`
+                    replies.emplace_back();  // the reply is in `flats`
                     continue;
                 }
                 void* raw = nullptr;
@@ -145,12 +145,13 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
                 const std::vector<argv> answered = std::exchange(unread_, {});
                 for (std::size_t i = 0; i < replies.size(); ++i) {
                     const auto& r = replies[i];
-                    const bool refused = r ? r->type == REDIS_REPLY_ERROR : first->type() == REDIS_REPLY_ERROR;
+                    const flat_reply* flat = r ? nullptr : &flats[i - first_at];
+                    const bool refused = r ? r->type == REDIS_REPLY_ERROR : flat->type() == REDIS_REPLY_ERROR;
                     if (refused) {
                         const argv& args = *sent[i];
                         throw communicator_error(fmt::format("Redis at {}:{} refused {} {}: {}", host_, port_,
                                                              args.front(), args.size() > 1 ? args[1] : "",
-                                                             r ? std::string_view(r->str, r->len) : first->text()));
+                                                             r ? std::string_view(r->str, r->len) : flat->text()));
                     }
                 }
                 if (attempt > 0 && log_) {
@@ -253,6 +254,11 @@ std::vector<redis_communicator::argv> redis_communicator::merged(std::vector<arg
 
 std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view channel, std::string_view id,
                                                                std::string_view text, const codec& c) {
+    if (c.decode_envelope != nullptr) {
+        if (auto state = c.decode_envelope(text)) {
+            return state;
+        }
+    }
     // JSON starts with '{' (or blanks); MessagePack's envelope, a map of two, with 0x82.
     const bool packed = !text.empty() && static_cast<unsigned char>(text.front()) == 0x82;
     const json envelope = packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
@@ -318,22 +324,43 @@ void redis_communicator::commit() {
 }
 
 std::vector<erased_entry> redis_communicator::do_read_all(std::string_view channel, const codec& c) {
-    const std::string key = channel_key(channel);
+    return std::move(do_read_all_many({{channel, &c}}).front());
+}
+
+std::vector<std::vector<erased_entry>> redis_communicator::do_read_all_many(const std::vector<channel_read>& reads) {
+    std::vector<argv> commands;
+    commands.reserve(reads.size());
+    for (const auto& r : reads) {
+        commands.push_back({"HGETALL", channel_key(r.channel)});
+    }
     const std::lock_guard read_lock(read_mutex_);
+    if (replies_.size() < reads.size()) {
+        replies_.resize(reads.size());
+    }
     {
         const std::lock_guard lock(mutex_);
-        static_cast<void>(run({{"HGETALL", key}}, true, &reply_));
+        static_cast<void>(run(commands, true, std::span(replies_).first(reads.size())));
     }
-    if (reply_.type() != REDIS_REPLY_ARRAY) {
+    std::vector<std::vector<erased_entry>> out;
+    out.reserve(reads.size());
+    for (std::size_t i = 0; i < reads.size(); ++i) {
+        out.push_back(entries_of(commands[i][1], reads[i].channel, replies_[i], *reads[i].type));
+    }
+    return out;
+}
+
+std::vector<erased_entry> redis_communicator::entries_of(const std::string& key, std::string_view channel,
+                                                         const flat_reply& reply, const codec& c) {
+    if (reply.type() != REDIS_REPLY_ARRAY) {
         return {};
     }
-    const std::size_t n = reply_.size() / 2;
+    const std::size_t n = reply.size() / 2;
     auto& known = decoded_[key];
     // Redis returns a hash's fields in the same order while none is added or removed, so the states of the last
     // read are matched by position; only a change of ids rebuilds the list sorted by id.
     bool rebuild = known.slot.size() != n;
     for (std::size_t i = 0; i < n && !rebuild; ++i) {
-        rebuild = known.states[i].id != reply_[2 * i];
+        rebuild = known.states[i].id != reply[2 * i];
     }
     if (rebuild) {
         known.slot.clear();  // a decode that throws leaves the channel to be rebuilt
@@ -344,20 +371,20 @@ std::vector<erased_entry> redis_communicator::do_read_all(std::string_view chann
         std::vector<decoded_state> states;
         states.reserve(n);
         for (std::size_t i = 0; i < n; ++i) {
-            const auto at = before.find(reply_[2 * i]);
+            const auto at = before.find(reply[2 * i]);
             if (at != before.end()) {
                 const std::size_t was = at->second;
                 before.erase(at);  // before its id is moved from
                 states.push_back(std::move(known.states[was]));
             } else {
-                states.push_back({std::string(reply_[2 * i]), {}, nullptr, typeid(void)});
+                states.push_back({std::string(reply[2 * i]), {}, nullptr, typeid(void)});
             }
         }
         known.states = std::move(states);
     }
     for (std::size_t i = 0; i < n; ++i) {
         auto& s = known.states[i];
-        const std::string_view bytes = reply_[2 * i + 1];
+        const std::string_view bytes = reply[2 * i + 1];
         if (s.type == c.type && s.bytes == bytes) {
             continue;
         }

@@ -30,10 +30,32 @@ read_cache::channel_copy* read_cache::fresh_copy(std::string_view channel, const
         // Read as two types in one step is a mistake, which the inner communicator names.
         return copy->type->type == c.type ? copy : nullptr;
     }
-    copy->entries = read_all_of(inner_, channel, c);
-    copy->derived.clear();
-    copy->type = &c;
-    copy->epoch = now;
+    // The other channels read last step are fetched along, in the same round trip: a drone reads the drones
+    // and the world every period. Those another thread is fetching are left to it.
+    std::vector<channel_read> reads{{channel, &c}};
+    std::vector<channel_copy*> copies{copy};
+    std::vector<std::unique_lock<std::mutex>> held;
+    {
+        const std::lock_guard guard(mutex_);
+        for (auto& [name, other] : channels_) {
+            if (&other == copy) {
+                continue;  // locked by this thread already
+            }
+            std::unique_lock other_lock(other.mutex, std::try_to_lock);
+            if (other_lock.owns_lock() && other.type != nullptr && other.epoch != now) {
+                reads.push_back({name, other.type});
+                copies.push_back(&other);
+                held.push_back(std::move(other_lock));
+            }
+        }
+    }
+    auto fetched = read_all_many_of(inner_, reads);
+    for (std::size_t i = 0; i < copies.size(); ++i) {
+        copies[i]->entries = std::move(fetched[i]);
+        copies[i]->derived.clear();
+        copies[i]->type = reads[i].type;
+        copies[i]->epoch = now;
+    }
     return copy;
 }
 

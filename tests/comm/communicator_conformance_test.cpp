@@ -267,6 +267,24 @@ TEST_P(conformance, a_cohort_makes_its_members_publishes_visible_together_at_its
     EXPECT_TRUE(c->stop_requested());
 }
 
+TEST_P(conformance, a_process_cache_fetches_the_channels_of_the_last_step_together) {
+    auto c = backend_->make(false);
+    read_cache cache(*c);
+    c->publish("drones", "d", label{"1"});
+    c->publish("world", "w", label{"1"});
+    EXPECT_EQ(cache.read_all<label>("drones").front().state->text, "1");
+    EXPECT_EQ(cache.read_all<label>("world").front().state->text, "1");
+    cache.invalidate();  // the next step
+    c->publish("world", "w", label{"2"});
+    EXPECT_EQ(cache.read_all<label>("drones").size(), 1U);  // fetches the world too
+    c->publish("world", "w", label{"3"});
+    EXPECT_EQ(cache.read_all<label>("world").front().state->text, "2") << "fetched with the drones";
+    EXPECT_EQ(cache.read<label>("world", "w")->text, "2");
+    cache.invalidate();
+    EXPECT_EQ(cache.read_all<label>("world").front().state->text, "3");
+    c->clear();
+}
+
 TEST_P(conformance, derived_values_follow_the_channel) {
     auto c = backend_->make(true);
     int builds = 0;

@@ -22,6 +22,44 @@ struct drone_state {
     double z = 0;
     std::string action = "STOP";  ///< an action name (maf/swarm/action.hpp)
     std::vector<float> field;     ///< row-major size x size (84 x 84 by default), or empty
+
+    /// The fast path of its codec: a process of the reference's layout decodes every moving neighbour's state
+    /// every period. Reads what from_json reads, tested against it.
+    class reader;
+};
+
+class drone_state::reader final : public state_reader<drone_state> {
+    bool number(std::string_view key, double value) override {
+        double* to = key == "x" ? &state.x : key == "y" ? &state.y : key == "z" ? &state.z : nullptr;
+        if (to == nullptr) {
+            return false;
+        }
+        *to = value;
+        seen_ |= key == "x" ? 1U : key == "y" ? 2U : 4U;
+        return true;
+    }
+    bool text(std::string_view key, std::string& value) override {
+        if (key != "action") {
+            return false;
+        }
+        state.action = value;
+        seen_ |= 8U;
+        return true;
+    }
+    bool array(std::string_view key) override {
+        if (key != "field" || (seen_ & 16U) != 0) {
+            return false;
+        }
+        seen_ |= 16U;
+        return true;
+    }
+    bool element(std::string_view /*key*/, double value) override {
+        state.field.push_back(static_cast<float>(value));
+        return true;
+    }
+    [[nodiscard]] bool complete() const override { return seen_ == 31U; }
+
+    unsigned seen_ = 0;
 };
 
 /// What an environment publishes (FieldModulationEnvironment): the walls and the points of interest.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <functional>
 #include <mutex>
+#include <span>
 #include <string>
 #include <typeindex>
 #include <unordered_map>
@@ -50,6 +51,7 @@ protected:
     void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                     const codec& c) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override;
+    std::vector<std::vector<erased_entry>> do_read_all_many(const std::vector<channel_read>& reads) override;
     std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const codec& c) override;
 
 private:
@@ -63,9 +65,9 @@ private:
     /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
     /// connection fails, up to reconnect_timeout_s; then throws communicator_error. With `refresh`, the keys it
     /// names get their PEXPIRE (see `expiries`).
-    /// The reply of the first command goes to `first` when given (its place in the result is empty). The replies
+    /// The replies of the first commands go to `flats` (their places in the result are empty). The replies
     /// of what `send` sent are read first, and those commands sent again after a reconnect.
-    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true, flat_reply* first = nullptr);
+    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true, std::span<flat_reply> flats = {});
     /// Sends `commands` (publishes) without waiting for their replies: the next `run` reads them, and names one
     /// that was refused. This spares a process a wakeup per publish, which is much of its CPU when it runs a
     /// single drone.
@@ -115,8 +117,12 @@ private:
         std::vector<erased_entry> by_id;    ///< the valid states sorted by id: what a read returns
         std::vector<std::size_t> slot;      ///< where in `by_id` each valid state of `states` is
     };
-    std::mutex read_mutex_;  ///< held by a read of a whole channel: for reply_ and decoded_
-    flat_reply reply_;       ///< the last HGETALL's reply, its buffers kept from read to read
+    /// The states of `reply`, an HGETALL of `key`, matched to those of the last read (under read_mutex_).
+    [[nodiscard]] std::vector<erased_entry> entries_of(const std::string& key, std::string_view channel,
+                                                       const flat_reply& reply, const codec& c);
+
+    std::mutex read_mutex_;               ///< held by reads of whole channels: for replies_ and decoded_
+    std::vector<flat_reply> replies_;     ///< the last HGETALLs' replies, their buffers kept from read to read
     std::unordered_map<std::string, decoded_channel> decoded_;  ///< by channel key
     std::mutex skipped_mutex_;
     std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about
