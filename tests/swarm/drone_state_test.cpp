@@ -77,8 +77,8 @@ TEST(drone_state_reader, leaves_to_from_json_whatever_it_does_not_read) {
         }
     }
     const std::string bytes = good.dump();
-    for (const std::string& bad : {bytes.substr(0, bytes.size() - 1), bytes + "x", std::string("\x82\xa4type"),
-                                   std::string()}) {
+    for (const std::string& bad :
+         {bytes.substr(0, bytes.size() - 1), bytes + "x", std::string("\x82\xa4type"), std::string()}) {
         EXPECT_EQ(c.decode_envelope(bad), nullptr) << bad;
     }
     EXPECT_NE(c.decode_envelope(bytes), nullptr);

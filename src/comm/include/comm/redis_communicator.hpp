@@ -67,7 +67,8 @@ private:
     /// names get their PEXPIRE (see `expiries`).
     /// The replies of the first commands go to `flats` (their places in the result are empty). The replies
     /// of what `send` sent are read first, and those commands sent again after a reconnect.
-    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true, std::span<flat_reply> flats = {});
+    std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true,
+                               std::span<flat_reply> flats = {});
     /// Sends `commands` (publishes) without waiting for their replies: the next `run` reads them, and names one
     /// that was refused. This spares a process a wakeup per publish, which is much of its CPU when it runs a
     /// single drone.
@@ -121,8 +122,8 @@ private:
     [[nodiscard]] std::vector<erased_entry> entries_of(const std::string& key, std::string_view channel,
                                                        const flat_reply& reply, const codec& c);
 
-    std::mutex read_mutex_;               ///< held by reads of whole channels: for replies_ and decoded_
-    std::vector<flat_reply> replies_;     ///< the last HGETALLs' replies, their buffers kept from read to read
+    std::mutex read_mutex_;            ///< held by reads of whole channels: for replies_ and decoded_
+    std::vector<flat_reply> replies_;  ///< the last HGETALLs' replies, their buffers kept from read to read
     std::unordered_map<std::string, decoded_channel> decoded_;  ///< by channel key
     std::mutex skipped_mutex_;
     std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about
