@@ -189,10 +189,9 @@ private:
         watch(control_, options_, start, ex_.run.duration_s, shared_, [&] {
             supervise();
             status.poll();
-            if (clock_type::now() >= next_go) {
+            if (clock_type::now() >= next_go) {  // again, for the processes started later
                 next_go += std::chrono::seconds(1);
-                static_cast<void>(open_start_gate(
-                    gates, [] {}, false));  // for processes started later
+                static_cast<void>(open_start_gate(gates, supervise, false));
             }
         });
     }
@@ -200,6 +199,7 @@ private:
     /// Waits (supervising) until every worker process said it is ready through `gates`, then tells them to start
     /// (see `start_channel`). False when the run stopped first.
     template <class Supervise>
+    /// With `wait` false it only says go again.
     bool open_start_gate(const std::vector<communicator*>& gates, Supervise&& supervise, bool wait = true) {
         if (gates.empty()) {
             return true;
