@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <thread>
 
 #include "crazyflie/client.hpp"
@@ -216,6 +218,37 @@ TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
     EXPECT_NEAR(static_cast<double>(data.size()), 20, 1) << "one packet per 50 ms";
     ASSERT_FALSE(data.empty());
     EXPECT_EQ(data.front().values.size(), 16U) << "the four appended floats";
+}
+
+TEST(crazyflie_model, sends_each_log_variable_in_the_type_it_was_asked_for) {
+    // A block of 26 one-byte variables once made the model write 104 bytes and throw (found by fuzz.sim).
+    crazyflie_model m({1.5, -2.25, 0, 0}, true);
+    const auto ask = [&](std::uint8_t command, std::uint8_t block, std::size_t int8s) {
+        const log_request r{command, block, std::vector<log_entry>(int8s, log_entry{4, 1}), 0};  // y as an int8
+        return decode_log_reply(m.handle(encode(r), 0).at(0)).error;
+    };
+    ASSERT_EQ(ask(log_command::create_v2, 1, 9), 0);  // 9 fit in a request
+    ASSERT_EQ(ask(log_command::append_v2, 1, 9), 0);
+    ASSERT_EQ(ask(log_command::append_v2, 1, 8), 0);
+    const std::vector<log_entry> mixed{{1, 0}, {5, 1}, {3, 0}, {7, 1}, {8, 0}, {6, 1}};  // x and y, six types
+    ASSERT_EQ(decode_log_reply(m.handle(encode(log_request{log_command::create_v2, 2, mixed, 0}), 0).at(0)).error, 0);
+    for (const std::uint8_t block : {std::uint8_t{1}, std::uint8_t{2}}) {
+        ASSERT_EQ(decode_log_reply(m.handle(encode(log_request{log_command::start_v2, block, {}, 10}), 0).at(0)).error,
+                  0);
+    }
+    std::map<std::uint8_t, std::vector<std::uint8_t>> last;
+    for (double t = 0; t < 0.1; t += 0.01) {
+        for (const auto& p : m.advance(t)) {
+            const auto d = decode_log_data(p);
+            last[d.block] = d.values;
+        }
+    }
+    ASSERT_EQ(last[1].size(), 26U);
+    EXPECT_EQ(static_cast<std::int8_t>(last[1][0]), -2) << "y = -2.25 as an int8";
+    // uint8 1, int16 -2, uint32 1, float -2.25, FP16 1.5 (0x3E00), int32 -2: 1 + 2 + 4 + 4 + 2 + 4 bytes.
+    const std::vector<std::uint8_t> want{1,    0xFE, 0xFF, 1,    0,    0,    0,    0x00, 0x00,
+                                         0x10, 0xC0, 0x00, 0x3E, 0xFE, 0xFF, 0xFF, 0xFF};
+    EXPECT_EQ(last[2], want);
 }
 
 TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refused) {
