@@ -7,9 +7,11 @@
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <iostream>
@@ -108,6 +110,26 @@ public:
     raw_connection& operator=(const raw_connection&) = delete;
     ~raw_connection() { ::close(fd_); }
     [[nodiscard]] bool connected() const noexcept { return connected_; }
+    /// True once `text` arrived, within `wait`.
+    [[nodiscard]] bool receives(std::string_view text, std::chrono::milliseconds wait) const {
+        std::string got;
+        const auto until = std::chrono::steady_clock::now() + wait;
+        while (got.find(text) == std::string::npos) {
+            const auto left =
+                std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+            pollfd p{fd_, POLLIN, 0};
+            if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+                return false;
+            }
+            std::array<char, 512> buffer{};
+            const auto n = ::recv(fd_, buffer.data(), buffer.size(), 0);
+            if (n <= 0) {
+                return false;
+            }
+            got.append(buffer.data(), static_cast<std::size_t>(n));
+        }
+        return true;
+    }
 
 private:
     int fd_;
@@ -122,6 +144,11 @@ TEST(viewer_server, idle_connections_and_open_streams_leave_the_page_and_the_api
     for (int i = 0; i < 200 + 32; ++i) {
         held.push_back(std::make_unique<raw_connection>(port, i < 200 ? "" : stream));
         ASSERT_TRUE(held.back()->connected()) << i;
+    }
+    // Each stream holds its slot once its greeting came; a slower server (the sanitizers) had not taken all 32
+    // when the 33rd asked, which then streamed instead of being refused.
+    for (std::size_t i = 200; i < held.size(); ++i) {
+        ASSERT_TRUE(held[i]->receives("retry:", std::chrono::seconds(10))) << "stream " << i - 200;
     }
     // httplib's pool of 40 threads, one per connection, left the page waiting for the idle ones to time out
     // (5 s); a second is a generous bound for a page served at once (the benchmark measures how fast).
