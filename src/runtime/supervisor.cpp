@@ -107,7 +107,10 @@ void supervisor::stop(std::chrono::duration<double> grace) {
         while (c.pid > 0) {
             int status = 0;
             if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-                if (abnormal(status)) {
+                // A child still starting (a restart, say) has no handler yet, and the SIGTERM sent above ends it:
+                // that is the stop asked for, not a failure.
+                const bool terminated = WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM;
+                if (abnormal(status) && !terminated) {
                     fail(c, c.pid, status);
                 }
                 c.pid = -1;
