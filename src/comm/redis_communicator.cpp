@@ -350,7 +350,7 @@ std::vector<std::vector<erased_entry>> redis_communicator::do_read_all_many(cons
 }
 
 std::vector<erased_entry> redis_communicator::entries_of(const std::string& key, std::string_view channel,
-                                                         const flat_reply& reply, const codec& c) {
+                                                         flat_reply& reply, const codec& c) {
     if (reply.type() != REDIS_REPLY_ARRAY) {
         return {};
     }
@@ -358,49 +358,54 @@ std::vector<erased_entry> redis_communicator::entries_of(const std::string& key,
     auto& known = decoded_[key];
     // Redis returns a hash's fields in the same order while none is added or removed, so the states of the last
     // read are matched by position; only a change of ids rebuilds the list sorted by id.
-    bool rebuild = known.slot.size() != n;
+    const flat_reply& last = known.last;
+    bool rebuild = known.slot.size() != n || last.size() != reply.size();
     for (std::size_t i = 0; i < n && !rebuild; ++i) {
-        rebuild = known.states[i].id != reply[2 * i];
+        rebuild = last[2 * i] != reply[2 * i];
     }
+    constexpr std::size_t none = -1;
+    std::vector<std::size_t> was;  // when the ids changed: where each state was in `last`
     if (rebuild) {
-        known.slot.clear();  // a decode that throws leaves the channel to be rebuilt
+        known.slot.clear();
         std::unordered_map<std::string_view, std::size_t> before;
         for (std::size_t i = 0; i < known.states.size(); ++i) {
-            before.emplace(known.states[i].id, i);
+            before.emplace(last[2 * i], i);
         }
         std::vector<decoded_state> states;
         states.reserve(n);
+        was.reserve(n);
         for (std::size_t i = 0; i < n; ++i) {
             const auto at = before.find(reply[2 * i]);
-            if (at != before.end()) {
-                const std::size_t was = at->second;
-                before.erase(at);  // before its id is moved from
-                states.push_back(std::move(known.states[was]));
-            } else {
-                states.push_back({std::string(reply[2 * i]), {}, nullptr, typeid(void)});
-            }
+            was.push_back(at == before.end() ? none : at->second);
+            states.push_back(at == before.end() ? decoded_state{nullptr, typeid(void)} : known.states[at->second]);
         }
         known.states = std::move(states);
     }
-    for (std::size_t i = 0; i < n; ++i) {
-        auto& s = known.states[i];
-        const std::string_view bytes = reply[2 * i + 1];
-        if (s.type == c.type && s.bytes == bytes) {
-            continue;
-        }
-        auto state = decode_or_skip(channel, s.id, bytes, c);
-        if (!rebuild) {
-            if ((state == nullptr) != (s.state == nullptr)) {
-                rebuild = true;
-                known.slot.clear();
-            } else if (state != nullptr) {
-                known.by_id[known.slot[i]].state = state;
+    try {
+        for (std::size_t i = 0; i < n; ++i) {
+            auto& s = known.states[i];
+            const std::size_t from = was.empty() ? i : was[i];
+            const std::string_view bytes = reply[2 * i + 1];
+            if (s.type == c.type && from != none && last[2 * from + 1] == bytes) {
+                continue;
             }
+            auto state = decode_or_skip(channel, reply[2 * i], bytes, c);
+            if (!rebuild) {
+                if ((state == nullptr) != (s.state == nullptr)) {
+                    rebuild = true;
+                    known.slot.clear();
+                } else if (state != nullptr) {
+                    known.by_id[known.slot[i]].state = state;
+                }
+            }
+            s.state = std::move(state);
+            s.type = c.type;
         }
-        s.bytes.assign(bytes);
-        s.state = std::move(state);
-        s.type = c.type;
+    } catch (const std::exception&) {
+        known = {};  // `states` may no longer match `last`: the next read starts afresh
+        throw;
     }
+    std::swap(known.last, reply);
     if (rebuild) {
         std::vector<std::size_t> valid;
         for (std::size_t i = 0; i < n; ++i) {
@@ -409,12 +414,12 @@ std::vector<erased_entry> redis_communicator::entries_of(const std::string& key,
             }
         }
         std::sort(valid.begin(), valid.end(),
-                  [&](std::size_t a, std::size_t b) { return known.states[a].id < known.states[b].id; });
+                  [&](std::size_t a, std::size_t b) { return known.last[2 * a] < known.last[2 * b]; });
         known.by_id.clear();
         known.slot.assign(n, 0);
         for (const std::size_t i : valid) {
             known.slot[i] = known.by_id.size();
-            known.by_id.push_back({known.states[i].id, known.states[i].state});
+            known.by_id.push_back({std::string(known.last[2 * i]), known.states[i].state});
         }
     }
     return known.by_id;

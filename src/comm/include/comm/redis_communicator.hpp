@@ -105,22 +105,24 @@ private:
     std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
     std::string lost_;          ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
-    /// The states last read of each channel with their bytes: a value read again unchanged (a drone that
-    /// hovers, an environment's points) is not decoded again.
+    /// The states last read of each channel, with the reply they came from: a value read again unchanged (a drone
+    /// that hovers, an environment's points) is not decoded again. The new reply is compared with the last one in
+    /// place: two buffers read front to back, not a string per state, which with hundreds of processes on two
+    /// cores is a cache miss each (a step of a process per drone took a third more CPU).
     struct decoded_state {
-        std::string id;
-        std::string bytes;
         std::shared_ptr<const void> state;  ///< null when the bytes are not a valid state
         std::type_index type;               ///< of the codec that decoded them
     };
     struct decoded_channel {
-        std::vector<decoded_state> states;  ///< in the order of the last HGETALL
+        flat_reply last;                    ///< the last HGETALL: the ids and bytes of `states`, by position
+        std::vector<decoded_state> states;  ///< in the order of `last`
         std::vector<erased_entry> by_id;    ///< the valid states sorted by id: what a read returns
         std::vector<std::size_t> slot;      ///< where in `by_id` each valid state of `states` is
     };
-    /// The states of `reply`, an HGETALL of `key`, matched to those of the last read (under read_mutex_).
+    /// The states of `reply`, an HGETALL of `key`, matched to those of the last read (under read_mutex_). The
+    /// reply becomes the channel's `last`, and `reply` holds the buffer of the one before, to be read into again.
     [[nodiscard]] std::vector<erased_entry> entries_of(const std::string& key, std::string_view channel,
-                                                       const flat_reply& reply, const codec& c);
+                                                       flat_reply& reply, const codec& c);
 
     std::mutex read_mutex_;            ///< held by reads of whole channels: for replies_ and decoded_
     std::vector<flat_reply> replies_;  ///< the last HGETALLs' replies, their buffers kept from read to read
