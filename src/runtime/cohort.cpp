@@ -51,10 +51,19 @@ read_cache::channel_copy* read_cache::fresh_copy(std::string_view channel, const
     }
     auto fetched = read_all_many_of(inner_, reads);
     for (std::size_t i = 0; i < copies.size(); ++i) {
-        copies[i]->entries = std::move(fetched[i]);
-        copies[i]->derived.clear();
-        copies[i]->type = reads[i].type;
-        copies[i]->epoch = now;
+        auto& to = *copies[i];
+        // The derived values (a drone's spatial index) stay while the channel holds the same states: the
+        // communicator hands back the state it decoded before for a value that did not change.
+        const auto same = [](const erased_entry& a, const erased_entry& b) {
+            return a.state == b.state && a.id == b.id;
+        };
+        if (to.type != reads[i].type ||
+            !std::equal(to.entries.begin(), to.entries.end(), fetched[i].begin(), fetched[i].end(), same)) {
+            to.derived.clear();
+        }
+        to.entries = std::move(fetched[i]);
+        to.type = reads[i].type;
+        to.epoch = now;
     }
     return copy;
 }

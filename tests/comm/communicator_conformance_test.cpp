@@ -285,6 +285,35 @@ TEST_P(conformance, a_process_cache_fetches_the_channels_of_the_last_step_togeth
     c->clear();
 }
 
+TEST_P(conformance, a_process_cache_derives_again_only_when_the_channel_changed) {
+    auto c = backend_->make(false);
+    read_cache cache(*c);
+    int builds = 0;
+    const auto count = [&](const std::vector<entry_view<label>>& all) {
+        ++builds;
+        std::string texts;
+        for (const auto& e : all) {
+            texts += e.state->text;
+        }
+        return std::make_shared<const std::string>(texts);
+    };
+    const auto derived = [&] { return *cache.derive<label, std::string>("drones", count); };
+    c->publish("drones", "a", label{"1"});
+    c->publish("drones", "b", label{"1"});
+    EXPECT_EQ(derived(), "11");
+    cache.invalidate();  // the next step, nothing published meanwhile
+    EXPECT_EQ(derived(), "11");
+    EXPECT_EQ(builds, 1) << "the same states: the value derived from them is kept";
+    c->publish("drones", "b", label{"2"});
+    cache.invalidate();
+    EXPECT_EQ(derived(), "12");
+    c->publish("drones", "c", label{"3"});
+    cache.invalidate();
+    EXPECT_EQ(derived(), "123");
+    EXPECT_EQ(builds, 3);
+    c->clear();
+}
+
 TEST_P(conformance, derived_values_follow_the_channel) {
     auto c = backend_->make(true);
     int builds = 0;
