@@ -11,6 +11,12 @@
 
 namespace maf {
 
+/// Whether an envelope's bytes are MessagePack: its map of two (type and state) starts with 0x82, where JSON
+/// starts with '{' or a blank.
+[[nodiscard]] inline bool is_msgpack_envelope(std::string_view bytes) noexcept {
+    return !bytes.empty() && static_cast<unsigned char>(bytes.front()) == 0x82;
+}
+
 /// Reads a `T` straight from the bytes of its envelope (`{"type": ..., "state": {...}}`, JSON or MessagePack)
 /// with nlohmann's SAX parser, without building a json value first: about 4 times faster for MessagePack, and a
 /// quarter faster for JSON. A state type opts in with a nested `reader` deriving from `state_reader<T>` that
@@ -23,14 +29,14 @@ class state_reader : public nlohmann::json_sax<nlohmann::json> {
 public:
     using json = nlohmann::json;
 
-    /// The state in `bytes` (MessagePack when the first byte is 0x82, the envelope's map of two), or null.
+    /// The state in `bytes` (JSON or MessagePack, see is_msgpack_envelope), or null.
     template <class Reader>
     [[nodiscard]] static std::shared_ptr<const void> read(std::string_view bytes) {
         Reader reader;
         state_reader& r = reader;
-        const bool packed = !bytes.empty() && static_cast<unsigned char>(bytes.front()) == 0x82;
-        const bool parsed = json::sax_parse(bytes.begin(), bytes.end(), &r,
-                                            packed ? json::input_format_t::msgpack : json::input_format_t::json);
+        const bool parsed =
+            json::sax_parse(bytes.begin(), bytes.end(), &r,
+                            is_msgpack_envelope(bytes) ? json::input_format_t::msgpack : json::input_format_t::json);
         if (!parsed || !r.typed_ || !r.stated_ || r.depth_ != 0 || !r.complete()) {
             return nullptr;
         }

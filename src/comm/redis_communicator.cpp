@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "maf/state_reader.hpp"
+
 namespace maf {
 
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
@@ -259,8 +261,7 @@ std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view 
             return state;
         }
     }
-    // JSON starts with '{' (or blanks); MessagePack's envelope, a map of two, with 0x82.
-    const bool packed = !text.empty() && static_cast<unsigned char>(text.front()) == 0x82;
+    const bool packed = is_msgpack_envelope(text);
     const json envelope = packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
     std::string reason;
     if (envelope.is_discarded()) {
