@@ -192,8 +192,9 @@ TEST(process_workers, a_foreign_value_in_the_run_keys_is_skipped_and_named_in_th
 TEST(process_workers, a_root_killed_with_sigkill_leaves_keys_that_expire) {
     redis_server server;
     temp_dir dir;
-    // Twice the components' period of 1 s: a TTL of one period let the environment's key expire just before each
-    // publish, right when the logger (started at the same moment) read it, and under load it missed its lines.
+    // Twice the components' period of 1 s: with a TTL of one period, the environment's key expires just before each
+    // publish, and a logger whose clock started within milliseconds of the environment's read it then, every
+    // second, and missed its lines.
     const auto config = reference_on(dir, server.port(), {{"key_ttl_s", 2}});
     child_process p({maf_binary().string(), "run", config.string(), "--out", (dir.path() / "r").string()});
     const auto children = worker_processes(p.pid(), 3);
