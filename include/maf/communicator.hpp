@@ -177,7 +177,9 @@ public:
     };
     /// Publishes every state of `batch` at once: MemoryCommunicator makes them visible together under one
     /// lock, RedisCommunicator sends them in one round trip. The states they replace are left in `batch`, for
-    /// the caller to drop outside the communicator's locks. Used by the runtime for a cohort's publishes.
+    /// the caller to drop outside the communicator's locks. The runtime stages every publish of its components
+    /// and hands them here: in real time a cohort's at the end of its step, under the virtual clock a tick's
+    /// at the end of the tick. So a communicator never stages anything itself; what it is given is published.
     void publish_all(std::vector<staged_state>& batch) { do_publish_all(batch); }
 
     /// Every state of `channel`, ordered by id.
@@ -215,12 +217,9 @@ public:
     virtual void request_stop(std::string_view reason) = 0;
     [[nodiscard]] virtual bool stop_requested() = 0;
 
-    /// Under the virtual clock, publishes are staged and become visible together at `commit()`,
-    /// so a step at time t sees exactly what was published before t.
-    virtual void commit() {}
-
     /// A barrier named `name` within this run for `parties` processes, or null when this communicator has
     /// none (then Process workers cannot run under the virtual clock). Must not need `open()` to be made.
+    /// What a party published before it arrives is visible to every party once they have all passed.
     [[nodiscard]] virtual std::unique_ptr<tick_barrier> make_barrier(std::string_view name, std::size_t parties) {
         static_cast<void>(name);
         static_cast<void>(parties);

@@ -23,7 +23,6 @@ enum class kind { agent, controller, environment, log_handler, communicator };
 
 /// What a communicator is built with besides its config.
 struct communicator_options {
-    bool staged = false;                  ///< virtual clock: publishes become visible at `commit()`
     std::string run_id;                   ///< unique per run; communicators that outlive a run keep its keys apart
     std::shared_ptr<spdlog::logger> log;  ///< for warnings such as reconnect attempts; may be null
 };

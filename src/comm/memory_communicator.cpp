@@ -3,14 +3,12 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <iterator>
-#include <thread>
 
 namespace maf {
 
-memory_communicator::memory_communicator(config_reader& config, const communicator_options& options)
-    : staged_(options.staged) {
+memory_communicator::memory_communicator(config_reader& config, const communicator_options& options) {
     static_cast<void>(config);  // no settings; finish() still rejects unknown keys
+    static_cast<void>(options);
 }
 
 void memory_communicator::request_stop(std::string_view) {
@@ -24,15 +22,14 @@ void memory_communicator::check_type(std::string_view channel, std::string_view 
     }
 }
 
-std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memory_communicator::slot_of(
-    std::string_view channel, std::string_view id) {
+memory_communicator::slot* memory_communicator::slot_of(std::string_view channel, std::string_view id) {
     {
         const std::shared_lock lock(mutex_);
         const auto ch = channels_.find(channel);
         if (ch != channels_.end()) {
             const auto s = ch->second.index.find(id);
             if (s != ch->second.index.end()) {
-                return {&ch->second, s->second};
+                return s->second;
             }
         }
     }
@@ -44,100 +41,43 @@ std::pair<memory_communicator::channel_store*, memory_communicator::slot*> memor
     auto& store = ch->second;
     const auto found = store.index.find(id);  // another thread may have made it meanwhile
     if (found != store.index.end()) {
-        return {&store, found->second};
+        return found->second;
     }
-    auto& made = store.slots.emplace_back(named_slot{std::string(id), {}});
+    auto& made = store.slots.emplace_back(named_slot{std::string(id), {nullptr, nullptr, &store}});
     store.index.emplace(made.id, &made.value);
-    return {&store, &made.value};
-}
-
-memory_communicator::shard& memory_communicator::my_shard() {
-    // Each thread claims a shard of its own, starting at a hash of its id (ids are aligned addresses, so
-    // their bits are mixed first); with more threads than shards, the later ones share.
-    const auto me = std::this_thread::get_id();
-    std::uint64_t h = std::hash<std::thread::id>{}(me);
-    h ^= h >> 33U;
-    h *= 0xff51afd7ed558ccdULL;
-    h ^= h >> 33U;
-    const std::size_t first = h % shard_count;
-    for (std::size_t k = 0; k < shard_count; ++k) {
-        shard& s = shards_[(first + k) % shard_count];
-        auto owner = s.owner.load(std::memory_order_acquire);
-        if (owner == me || (owner == std::thread::id{} && s.owner.compare_exchange_strong(owner, me))) {
-            return s;
-        }
-    }
-    return shards_[first];
+    return &made.value;
 }
 
 void memory_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                      const codec& c) {
-    auto [ch, target] = slot_of(channel, id);
-    publish_to(ch, target, std::move(state), c);
+    publish_to(slot_of(channel, id), std::move(state), c);
 }
 
 void* memory_communicator::do_place(std::string_view channel, std::string_view id) {
-    auto [ch, target] = slot_of(channel, id);
-    const std::lock_guard lock(places_mutex_);
-    return places_.emplace_back(std::make_unique<place_handle>(place_handle{ch, target})).get();
+    return slot_of(channel, id);
 }
 
 void memory_communicator::do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) {
-    const auto* handle = static_cast<const place_handle*>(where.slot);
-    publish_to(handle->channel, handle->target, std::move(state), c);
+    publish_to(static_cast<slot*>(where.slot), std::move(state), c);
 }
 
-void memory_communicator::publish_to(channel_store* ch, slot* target, std::shared_ptr<const void> state,
-                                     const codec& c) {
-    if (staged_) {
-        // The lookups and the freeing of replaced states happen here, on the threads of the tick, so
-        // that the commit between ticks is only a swap per publish.
-        shard& s = my_shard();
-        const std::lock_guard lock(s.mutex);
-        s.released.clear();
-        s.pending.push_back({ch, target, {std::move(state), &c}});
-        return;
-    }
+void memory_communicator::publish_to(slot* target, std::shared_ptr<const void> state, const codec& c) {
     const std::unique_lock lock(mutex_);
-    *target = {std::move(state), &c};
-    ++ch->version;
+    target->state = std::move(state);
+    target->type = &c;
+    ++target->channel->version;
     epoch_.fetch_add(1, std::memory_order_release);
 }
 
 void memory_communicator::do_publish_all(std::vector<staged_state>& batch) {
-    if (staged_) {
-        communicator::do_publish_all(batch);
-        return;
-    }
     const std::unique_lock lock(mutex_);
     for (auto& s : batch) {
-        const auto* handle = static_cast<const place_handle*>(s.where->slot);
-        std::swap(handle->target->state, s.state);  // the replaced state is dropped by the caller
-        handle->target->type = s.type;
-        ++handle->channel->version;
+        auto* target = static_cast<slot*>(s.where->slot);
+        std::swap(target->state, s.state);  // the replaced state is dropped by the caller
+        target->type = s.type;
+        ++target->channel->version;
     }
     epoch_.fetch_add(1, std::memory_order_release);
-}
-
-void memory_communicator::commit() {
-    if (!staged_) {
-        return;
-    }
-    bool changed = false;
-    const std::unique_lock lock(mutex_);
-    for (auto& s : shards_) {
-        const std::lock_guard shard_lock(s.mutex);
-        for (auto& p : s.pending) {
-            std::swap(*p.target, p.value);
-            ++p.channel->version;
-        }
-        changed = changed || !s.pending.empty();
-        std::move(s.pending.begin(), s.pending.end(), std::back_inserter(s.released));
-        s.pending.clear();
-    }
-    if (changed) {
-        epoch_.fetch_add(1, std::memory_order_release);
-    }
 }
 
 template <class F>
@@ -155,7 +95,7 @@ void memory_communicator::visit(std::string_view channel, const codec& c, F&& fn
             __builtin_prefetch(slots[k + ahead]);
         }
         const named_slot& s = *slots[k];
-        if (s.value.state) {  // a slot made by a publish that is not committed yet
+        if (s.value.state) {  // a slot made by place_of, not published yet
             check_type(channel, s.id, s.value, c);
             fn(s.id, s.value.state);
         }
@@ -205,15 +145,11 @@ std::shared_ptr<const void> memory_communicator::do_read(std::string_view channe
 }
 
 void memory_communicator::clear() {
-    for (auto& s : shards_) {
-        const std::lock_guard lock(s.mutex);
-        s.pending.clear();
-        s.released.clear();
-    }
     const std::unique_lock lock(mutex_);
     for (auto& [name, ch] : channels_) {
         for (auto& s : ch.slots) {
-            s.value = {};
+            s.value.state.reset();
+            s.value.type = nullptr;
         }
         ++ch.version;
     }
@@ -223,13 +159,13 @@ void memory_communicator::clear() {
 std::shared_ptr<const void> memory_communicator::do_derive(std::string_view channel, const codec& c,
                                                            std::type_index derived, const erased_make& make) {
     // Fast path: this thread's shard already holds the value for the current epoch. The shard's lock is not
-    // held while the channel's are taken below: commit() takes them in the other order.
+    // held while the channel's are taken below.
     const std::uint64_t epoch = epoch_.load(std::memory_order_acquire);
-    shard& mine = my_shard();
+    auto& mine = shards_.mine();
     const std::pair<std::string, std::type_index> key{std::string(channel), derived};
     {
         const std::lock_guard mine_lock(mine.mutex);
-        const auto& local = mine.derived[key];
+        const auto& local = mine.value[key];
         if (local.second && local.first == epoch) {
             return local.second;
         }
@@ -257,7 +193,7 @@ std::shared_ptr<const void> memory_communicator::do_derive(std::string_view chan
     auto holder = std::make_shared<const std::shared_ptr<const void>>(std::move(value));
     std::shared_ptr<const void> copy(holder, holder->get());
     const std::lock_guard mine_lock(mine.mutex);
-    mine.derived[key] = {epoch, copy};
+    mine.value[key] = {epoch, copy};
     return copy;
 }
 

@@ -23,7 +23,6 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
       command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
       key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
       msgpack_(config.optional<std::string>("encoding", "json") == "msgpack"),
-      staged_(options.staged),
       log_(options.log) {
     const auto encoding = config.optional<std::string>("encoding", "json");
     config.check(encoding == "json" || encoding == "msgpack", "encoding",
@@ -50,7 +49,6 @@ redis_communicator::redis_communicator(const redis_communicator& other)
       command_timeout_(other.command_timeout_),
       key_ttl_(other.key_ttl_),
       msgpack_(other.msgpack_),
-      staged_(false),
       log_(other.log_) {}
 
 redis_communicator::~redis_communicator() {
@@ -208,6 +206,13 @@ void redis_communicator::send(std::vector<argv> commands) {
     }
 }
 
+void redis_communicator::flush() {
+    const std::lock_guard lock(mutex_);
+    if (!unread_.empty()) {
+        static_cast<void>(run({}));
+    }
+}
+
 std::vector<redis_communicator::argv> redis_communicator::expiries(const std::vector<argv>& commands) {
     std::vector<argv> out;
     const auto now = std::chrono::steady_clock::now();
@@ -295,10 +300,6 @@ void redis_communicator::do_publish(std::string_view channel, std::string_view i
                                     const codec& c) {
     argv command{"HSET", channel_key(channel), std::string(id), encode(state.get(), c)};
     const std::lock_guard lock(mutex_);
-    if (staged_) {
-        pending_.push_back(std::move(command));
-        return;
-    }
     send({std::move(command)});
 }
 
@@ -309,19 +310,7 @@ void redis_communicator::do_publish_all(std::vector<staged_state>& batch) {
         commands.push_back({"HSET", channel_key(s.where->channel), s.where->id, encode(s.state.get(), *s.type)});
     }
     const std::lock_guard lock(mutex_);
-    if (staged_) {
-        std::move(commands.begin(), commands.end(), std::back_inserter(pending_));
-        return;
-    }
     send(merged(std::move(commands)));  // one HSET per channel, its reply read with the next round trip
-}
-
-void redis_communicator::commit() {
-    const std::lock_guard lock(mutex_);
-    if (pending_.empty()) {
-        return;
-    }
-    send(merged(std::exchange(pending_, {})));
 }
 
 std::vector<erased_entry> redis_communicator::do_read_all(std::string_view channel, const codec& c) {
@@ -479,13 +468,15 @@ void redis_communicator::clear() {
 /// went missing finds the set complete when it looks again, every 100 ms.
 class redis_communicator::barrier final : public tick_barrier {
 public:
-    barrier(const redis_communicator& settings, std::string_view name, std::size_t parties)
-        : conn_(settings),
-          key_(fmt::format("{}:barrier:{}", settings.prefix_, name)),
+    barrier(redis_communicator& publisher, std::string_view name, std::size_t parties)
+        : publisher_(publisher),
+          conn_(publisher),
+          key_(fmt::format("{}:barrier:{}", publisher.prefix_, name)),
           parties_(parties),
           party_(fmt::format("{}", getpid())) {}
 
     bool arrive_and_wait(std::uint64_t generation, const std::function<bool()>& keep_waiting) override {
+        publisher_.flush();
         const std::string set = fmt::format("{}:{}", key_, generation);
         const std::string go = set + ":go";
         const std::string ttl = std::to_string(conn_.key_ttl_.count());
@@ -534,6 +525,7 @@ public:
 private:
     [[nodiscard]] std::string abandoned() const { return key_ + ":abandoned"; }
 
+    redis_communicator& publisher_;
     redis_communicator conn_;
     std::string key_;
     std::size_t parties_;

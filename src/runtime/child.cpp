@@ -50,7 +50,7 @@ void run_components(const experiment& ex, const process_spec& spec, local_compon
     if (ex.run.clock == clock_kind::virtual_time) {
         const auto barrier = comms.front()->make_barrier("tick", 1 + ex.processes.size());
         run_virtual_clock(
-            ex, locals, comms, barrier.get(), control,
+            ex, locals, barrier.get(), control,
             [&] {
                 poll_stop_requests(control, comms);
                 return stopped_by_signal(control, options) || orphaned();
@@ -78,7 +78,8 @@ void run_components(const experiment& ex, const process_spec& spec, local_compon
 int run_child(const std::filesystem::path& run_dir, const std::string& process_name, const std::string& run_id,
               registry& reg, const run_options& options) {
     const auto config_file = run_dir / "config.json";
-    const experiment ex = load_experiment(read_json_file(config_file), config_file, {}, reg);
+    const experiment ex =
+        load_experiment(read_json_file(config_file), config_file, {}, reg, component_checks::layout_only);
     const auto spec =
         std::find_if(ex.processes.begin(), ex.processes.end(), [&](const auto& p) { return p.name == process_name; });
     if (spec == ex.processes.end()) {
@@ -87,21 +88,22 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
     auto log = make_logger(spec->name, run_dir / "maf.log", options.log_level);
     // Every component of a process shares one communicator (the entry's).
     const std::size_t used = spec->components.front()->communicator;
-    auto comm =
-        build_communicator(ex.communicators[used], reg, {ex.run.clock == clock_kind::virtual_time, run_id, log});
+    std::vector<std::unique_ptr<communicator>> comms;
     try {
-        comm->open();
+        comms = open_communicators(ex, reg, {run_id, log}, [used](std::size_t i) { return i == used; });
     } catch (const communicator_error& e) {
         log->error("{}", e.what());
         return exit_failure;
     }
+    communicator* comm = comms[used].get();
     run_control control;
     local_components::settings s;
     s.ex = &ex;
     s.reg = &reg;
     s.specs = spec->components;
-    s.comms.assign(ex.communicators.size(), nullptr);
-    s.comms[used] = comm.get();
+    for (const auto& c : comms) {
+        s.comms.push_back(c.get());
+    }
     s.virtual_clock = ex.run.clock == clock_kind::virtual_time;
     s.dir = run_dir;
     s.log = log;
@@ -113,17 +115,15 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
     local_components locals(s);
     locals.init();
     if (!control.stopping()) {
-        run_components(ex, *spec, locals, {comm.get()}, control, options, *log);
+        run_components(ex, *spec, locals, {comm}, control, options, *log);
     }
     try {
-        // In one round trip, and past the staging of the virtual clock.
-        cohort_publisher stats(*comm);
+        cohort_publisher stats(*comm);  // in one round trip
         auto& out = stats.add_member();
         for (const auto& st : locals.stats()) {
             out.publish(stats_channel, st.component, st);
         }
         stats.commit();
-        comm->commit();
     } catch (const communicator_error& e) {
         log->warn("could not report statistics: {}", e.what());
     }

@@ -105,49 +105,66 @@ std::shared_ptr<const void> read_cache::do_derive(std::string_view channel, cons
 }
 
 communicator::place& member_communicator::inner_place(std::string_view channel, std::string_view id) {
+    const std::lock_guard lock(places_.mutex);
     // A member publishes under one or two keys: a scan beats a map.
-    for (auto& p : places_) {
-        if (p.channel == channel && p.id == id) {
-            return p;
+    for (auto* p : mine_) {
+        if (p->channel == channel && p->id == id) {
+            return *p;
         }
     }
-    return places_.emplace_back(inner_.place_of(channel, id));
+    return *mine_.emplace_back(&places_.places.emplace_back(inner_.place_of(channel, id)));
+}
+
+void member_communicator::stage(const place& inner, std::shared_ptr<const void> state, const codec& c) {
+    auto& mine = staged_.mine();
+    const std::lock_guard lock(mine.mutex);
+    mine.value.released.clear();
+    mine.value.pending.push_back({&inner, std::move(state), &c});
 }
 
 void member_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                      const codec& c) {
-    const std::lock_guard lock(mutex_);
-    pending_.push_back({&inner_place(channel, id), std::move(state), &c});
+    stage(inner_place(channel, id), std::move(state), c);
 }
 
 void* member_communicator::do_place(std::string_view channel, std::string_view id) {
-    const std::lock_guard lock(mutex_);
     return &inner_place(channel, id);
 }
 
 void member_communicator::do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) {
-    const std::lock_guard lock(mutex_);
-    pending_.push_back({static_cast<const place*>(where.slot), std::move(state), &c});
-}
-
-void member_communicator::take(std::vector<staged_state>& batch) {
-    const std::lock_guard lock(mutex_);
-    std::move(pending_.begin(), pending_.end(), std::back_inserter(batch));
-    pending_.clear();
+    stage(*static_cast<const place*>(where.slot), std::move(state), c);
 }
 
 void cohort_publisher::commit() {
-    for (auto& m : members_) {
-        m.take(batch_);
+    auto& shards = staged_.all();
+    std::array<std::size_t, staged_publishes::size> ends{};
+    for (std::size_t k = 0; k < shards.size(); ++k) {
+        const std::lock_guard lock(shards[k].mutex);
+        auto& pending = shards[k].value.pending;
+        std::move(pending.begin(), pending.end(), std::back_inserter(batch_));
+        pending.clear();
+        ends[k] = batch_.size();
     }
     if (batch_.empty()) {
         return;
     }
-    // Cleared even when the publish throws: the states of a failed commit are not sent twice.
-    struct clear_on_exit {
+    // Given back even when the publish throws: the states of a failed commit are not sent twice.
+    struct give_back {
         std::vector<communicator::staged_state>& batch;
-        ~clear_on_exit() { batch.clear(); }  // drops the replaced states, outside the communicator's locks
-    } const clear{batch_};
+        decltype(shards)& to;
+        const decltype(ends)& at;
+        ~give_back() {
+            std::size_t from = 0;
+            for (std::size_t k = 0; k < to.size(); ++k) {
+                const std::lock_guard lock(to[k].mutex);
+                const auto first = batch.begin() + static_cast<std::ptrdiff_t>(from);
+                const auto last = batch.begin() + static_cast<std::ptrdiff_t>(at[k]);
+                to[k].value.released.assign(std::make_move_iterator(first), std::make_move_iterator(last));
+                from = at[k];
+            }
+            batch.clear();
+        }
+    } const back{batch_, shards, ends};
     inner_.publish_all(batch_);
     begin();  // what the members read next includes what they just published
 }

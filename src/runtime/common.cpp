@@ -37,6 +37,19 @@ component_identity identity_of(const experiment& ex, const component_spec& spec)
     return {spec.id, spec.name(), ex.run.name, spec.period, splitmix64(ex.run.seed ^ splitmix64(index))};
 }
 
+std::vector<std::unique_ptr<communicator>> open_communicators(const experiment& ex, const registry& reg,
+                                                              const communicator_options& options,
+                                                              const std::function<bool(std::size_t)>& wanted) {
+    std::vector<std::unique_ptr<communicator>> out(ex.communicators.size());
+    for (std::size_t i = 0; i < out.size(); ++i) {
+        if (!wanted || wanted(i)) {
+            out[i] = build_communicator(ex.communicators[i], reg, options);
+            out[i]->open();
+        }
+    }
+    return out;
+}
+
 unsigned pool_size(const run_settings& run) {
     return run.threads == 0 ? std::max(1U, std::thread::hardware_concurrency()) : run.threads;
 }

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -25,6 +26,12 @@ namespace maf {
 /// The identity a component's context gets: its id, name, period, the experiment and its own seed (from
 /// the run's seed and the component's place in the config, so the same in whichever process it runs).
 [[nodiscard]] component_identity identity_of(const experiment& ex, const component_spec& spec);
+
+/// The run's communicators, built and opened, by index; those `wanted` leaves out are null (none when it is
+/// empty). Throws communicator_error, with how to fix it, when one cannot open.
+[[nodiscard]] std::vector<std::unique_ptr<communicator>> open_communicators(
+    const experiment& ex, const registry& reg, const communicator_options& options,
+    const std::function<bool(std::size_t)>& wanted = {});
 
 /// The size of the Thread workers' pool: `run.threads`, or one thread per core.
 [[nodiscard]] unsigned pool_size(const run_settings& run);

@@ -414,12 +414,13 @@ constexpr std::uint64_t per_component_bytes = 8 << 10;  // a component's context
 constexpr std::uint64_t process_bytes = 64 << 20;       // maf and its libraries
 constexpr std::uint64_t config_bytes_per_byte = 25;     // a parsed config and its components' copies of it
 
-/// The `count` components of one entry, each built once (and discarded) to check its config.
 /// Per class: how many components, and the bytes they need together.
 using class_memory = std::map<std::string, std::pair<std::size_t, std::uint64_t>>;
 
+/// The `count` components of one entry, with `component_checks::build_each` each built once (and discarded) to
+/// check its config.
 void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::map<std::string, std::string>& agent_ids,
-                experiment& ex, class_memory& memory) {
+                experiment& ex, class_memory& memory, component_checks checks) {
     const json pattern = e.spec.config.value("agent_id", json());
     const std::string entry = e.spec.path;
     for (std::size_t k = 0; k < e.count; ++k) {
@@ -445,11 +446,14 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
         }
-        const auto built = build_component(clone, reg, shared, ex.run.seed);  // checks `delay` among the rest
-        auto& [count, bytes] = memory[clone.class_name];
-        ++count;
-        bytes += per_component_bytes + built->memory_bytes();
-        const double delay_ms = clone.config.value("delay", reg.find(clone.what, clone.class_name)->default_delay_ms);
+        if (checks == component_checks::build_each) {
+            const auto built = build_component(clone, reg, shared, ex.run.seed);  // checks `delay` among the rest
+            auto& [count, bytes] = memory[clone.class_name];
+            ++count;
+            bytes += per_component_bytes + built->memory_bytes();
+        }
+        const double delay_ms = clone.config.value(
+            "delay", find_class(reg, clone.what, clone.class_name, entry + ".class_name").default_delay_ms);
         clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
         ex.components.push_back(std::move(clone));
     }
@@ -644,7 +648,7 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
 }
 
 experiment load_experiment(json document, const std::filesystem::path& source, const run_overrides& overrides,
-                           registry& reg) {
+                           registry& reg, component_checks checks) {
     experiment ex;
     ex.source = source;
     apply_overrides(document, overrides);
@@ -671,7 +675,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
                 throw config_error(index_path(section, i) + ".count",
                                    fmt::format("the experiment would have more than {} components", max_components));
             }
-            add_copies(std::move(e), reg, shared, agent_ids, ex, memory);
+            add_copies(std::move(e), reg, shared, agent_ids, ex, memory, checks);
         }
     }
     top.finish();

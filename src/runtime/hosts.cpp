@@ -366,7 +366,7 @@ private:
         std::filesystem::create_directories(j->dir);
         const auto config_file = j->dir / "config.json";
         write_record(config_file, job["config"].dump(2) + '\n');
-        j->ex = load_experiment(job["config"], config_file, {}, reg_);
+        j->ex = load_experiment(job["config"], config_file, {}, reg_, component_checks::layout_only);
         j->log = make_logger("host " + options_.name, j->dir / "maf.log", options_.log_level);
         j->workers = std::make_unique<supervisor>(options_.executable, j->dir, run_id, job.value("log_level", "info"),
                                                   *j->log, j->control);

@@ -12,31 +12,27 @@ struct local_components::local {
     std::unique_ptr<component> target;
     std::unique_ptr<context> ctx;
     task t;
-    cohort_publisher* cohort = nullptr;  ///< in real time: the cohort it steps and publishes with
+    cohort_publisher* cohort = nullptr;  ///< the cohort it publishes with
 };
 
-local_components::local_components(const settings& s) : control_(*s.control) {
+local_components::local_components(const settings& s)
+    : control_(*s.control), values_(s.shared != nullptr ? *s.shared : own_values_.emplace()) {
     for (const component_spec* spec : s.specs) {
-        communicator* comm = s.comms.at(spec->communicator);
-        auto l = std::make_unique<local>();
-        if (!s.virtual_clock) {
-            auto& p = cohorts_[{spec->period, spec->communicator}];
-            if (!p) {
-                p = std::make_unique<cohort_publisher>(*comm);
-            }
-            l->cohort = p.get();
-            comm = &p->add_member();
-        } else if (comm->crosses_processes()) {
-            auto& cache = caches_[spec->communicator];
-            if (!cache) {
-                cache = std::make_unique<read_cache>(*comm);
-            }
-            comm = cache.get();
+        const auto period = s.virtual_clock ? std::chrono::nanoseconds(0) : spec->period;
+        auto& p = cohorts_[{period, spec->communicator}];
+        if (!p) {
+            p = std::make_unique<cohort_publisher>(*s.comms.at(spec->communicator));
         }
-        l->ctx = std::make_unique<context>(*comm, s.dir, s.log, identity_of(*s.ex, *spec), services_, s.request_stop);
+        auto l = std::make_unique<local>();
+        l->cohort = p.get();
+        l->ctx = std::make_unique<context>(p->add_member(), s.dir, s.log, identity_of(*s.ex, *spec), services_,
+                                           s.request_stop);
         l->target = build_component(*spec, *s.reg, values_, s.ex->run.seed);
         l->t = task{l->target.get(), l->ctx.get(), spec->period};
         locals_.push_back(std::move(l));
+    }
+    if (s.prepare) {
+        s.prepare(services_);
     }
 }
 
@@ -77,9 +73,15 @@ std::vector<cohort> local_components::realtime_cohorts() {
     return out;
 }
 
+void local_components::commit() {
+    for (auto& [key, publisher] : cohorts_) {
+        publisher->commit();
+    }
+}
+
 void local_components::invalidate_reads() noexcept {
-    for (auto& [index, cache] : caches_) {
-        cache->invalidate();
+    for (auto& [key, publisher] : cohorts_) {
+        publisher->begin();
     }
 }
 
@@ -102,9 +104,35 @@ std::vector<component_stats> local_components::stats() const {
     return out;
 }
 
-void run_virtual_clock(const experiment& ex, local_components& locals, const std::vector<communicator*>& comms,
-                       tick_barrier* barrier, run_control& control, const std::function<bool()>& interrupted,
-                       const std::function<bool()>& keep_waiting) {
+std::function<void()> tick_commit(local_components& locals, tick_barrier* barrier, run_control& control,
+                                  std::function<bool()> keep_waiting) {
+    return
+        [&locals, barrier, &control, keep_waiting = std::move(keep_waiting), generation = std::uint64_t{0}]() mutable {
+            const auto in_step = [&] {
+                if (barrier == nullptr || barrier->arrive_and_wait(generation++, keep_waiting)) {
+                    return true;
+                }
+                control.request_stop("another process of the run stopped");
+                return false;
+            };
+            try {
+                if (!in_step()) {  // every process has stepped the tick
+                    return;
+                }
+                locals.commit();
+                if (!in_step()) {  // every process has committed it
+                    return;
+                }
+            } catch (const communicator_error& e) {
+                control.fail(barrier != nullptr ? "the tick barrier" : "the tick's commit", e.what());
+                return;
+            }
+            locals.invalidate_reads();
+        };
+}
+
+void run_virtual_clock(const experiment& ex, local_components& locals, tick_barrier* barrier, run_control& control,
+                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting) {
     std::vector<task*> tasks = locals.tasks();
     std::vector<task> everyone;  // without a component: when the components of the other processes are due
     if (barrier != nullptr) {
@@ -119,34 +147,9 @@ void run_virtual_clock(const experiment& ex, local_components& locals, const std
             tasks.push_back(&t);
         }
     }
-    std::uint64_t generation = 0;
-    const auto in_step = [&] {
-        if (barrier == nullptr || barrier->arrive_and_wait(generation++, keep_waiting)) {
-            return true;
-        }
-        control.request_stop("another process of the run stopped");
-        return false;
-    };
-    const auto commit = [&] {
-        try {
-            if (!in_step()) {  // every process has stepped the tick
-                return;
-            }
-            for (auto* c : comms) {
-                c->commit();
-            }
-            if (!in_step()) {  // every process has committed it
-                return;
-            }
-        } catch (const communicator_error& e) {
-            control.fail("the tick barrier", e.what());
-            return;
-        }
-        locals.invalidate_reads();
-    };
     run_virtual(tasks, pool_size(ex.run), control,
                 std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex.run.duration_s)),
-                commit, interrupted);
+                tick_commit(locals, barrier, control, keep_waiting), interrupted);
 }
 
 }  // namespace maf

@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -17,10 +18,11 @@
 
 namespace maf {
 
-/// Builds the components of `specs` with their contexts, and steps them as one process does: in real time,
-/// the components of one period and communicator as a cohort that publishes in one batch and reads each
-/// channel once per step; under the virtual clock, through the run's staged communicators, reading each
-/// channel once per tick.
+/// Builds the components of `specs` with their contexts, and steps them as one process does. Their publishes
+/// are staged here, never in a communicator: in real time the components of one period and communicator are a
+/// cohort that publishes in one batch when its step ends; under the virtual clock the components of one
+/// communicator publish in one batch at `commit()`, when the tick ends. On a communicator that crosses
+/// processes they read each channel once per step (per tick).
 class local_components {
 public:
     struct settings {
@@ -33,6 +35,8 @@ public:
         std::shared_ptr<spdlog::logger> log;
         run_control* control = nullptr;
         std::function<void(std::string_view)> request_stop;  ///< what a component's ctx.request_stop does
+        shared_values* shared = nullptr;                     ///< values kept across runs; none: the run's own
+        std::function<void(run_services&)> prepare;          ///< called before any `init`: the caller's services
     };
     explicit local_components(const settings& s);
     local_components(const local_components&) = delete;
@@ -45,30 +49,39 @@ public:
     [[nodiscard]] const std::vector<task*>& tasks() const noexcept { return tasks_; }
     /// In real time: their cohorts, with what they published in init made visible.
     [[nodiscard]] std::vector<cohort> realtime_cohorts();
-    /// Under the virtual clock, after a commit: the next reads fetch what the tick published.
+    /// Under the virtual clock, at the end of a tick: publishes what the components published since the last
+    /// commit, one batch per communicator. Throws communicator_error.
+    void commit();
+    /// Under the virtual clock, once every process has committed: the next reads fetch what the tick published.
     void invalidate_reads() noexcept;
     /// Shuts down the components whose init succeeded; a failure fails the run.
     void shutdown();
     [[nodiscard]] std::vector<component_stats> stats() const;
+    [[nodiscard]] run_services& services() noexcept { return services_; }
 
 private:
     struct local;
     run_control& control_;
-    shared_values values_;
+    std::optional<shared_values> own_values_;
+    shared_values& values_;
     run_services services_;
+    /// By (period, communicator index); under the virtual clock the period is 0: one cohort per communicator.
     std::map<std::pair<std::chrono::nanoseconds, std::size_t>, std::unique_ptr<cohort_publisher>> cohorts_;
-    std::map<std::size_t, std::unique_ptr<read_cache>> caches_;  // virtual clock: by communicator index
     std::vector<std::unique_ptr<local>> locals_;
     std::vector<task*> tasks_;
 };
 
+/// What ends a tick under the virtual clock: with `barrier`, every process has stepped it, then each commits,
+/// then every process has committed; then the next reads fetch again. So the records are those of the same run
+/// in one process. A failure fails the run; a wait for a missing process ends when `keep_waiting()` says no or
+/// the barrier is abandoned, and then this process stops too.
+[[nodiscard]] std::function<void()> tick_commit(local_components& locals, tick_barrier* barrier, run_control& control,
+                                                std::function<bool()> keep_waiting);
+
 /// Runs `locals` under the virtual clock until the duration, a stop, or `interrupted()` (checked before each
 /// tick). With `barrier`, in lock step with the run's other processes: every process ticks whenever any
-/// component of the experiment is due, and each tick is stepped everywhere, then committed everywhere, then
-/// read, so the records are those of the same run in one process. A wait for a missing process ends when
-/// `keep_waiting()` says no or the barrier is abandoned; then this process stops too.
-void run_virtual_clock(const experiment& ex, local_components& locals, const std::vector<communicator*>& comms,
-                       tick_barrier* barrier, run_control& control, const std::function<bool()>& interrupted,
-                       const std::function<bool()>& keep_waiting);
+/// component of the experiment is due, and each tick ends with `tick_commit`.
+void run_virtual_clock(const experiment& ex, local_components& locals, tick_barrier* barrier, run_control& control,
+                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting);
 
 }  // namespace maf

@@ -7,14 +7,9 @@
 #include <spdlog/sinks/stdout_sinks.h>
 
 #include "common.hpp"
+#include "local.hpp"
 
 namespace maf {
-
-struct lockstep_run::local {
-    std::unique_ptr<component> target;
-    std::unique_ptr<context> ctx;
-    task t;
-};
 
 namespace {
 
@@ -34,42 +29,35 @@ lockstep_run::lockstep_run(const experiment& ex, const registry& reg, const lock
         }
     }
     std::filesystem::create_directories(options.run_dir);
-    const std::string run_id = fmt::format("{}-lockstep", ex.run.name);
-    for (const auto& spec : ex.communicators) {
-        comms_.push_back(build_communicator(spec, reg, {true, run_id, log_}));
-        comms_.back()->open();
-    }
-    shared_values& shared = options.shared != nullptr ? *options.shared : own_shared_.emplace();
+    comms_ = open_communicators(ex, reg, {fmt::format("{}-lockstep", ex.run.name), log_});
+    local_components::settings s;
+    s.ex = &ex;
+    s.reg = &reg;
     for (const auto& spec : ex.components) {
-        auto l = std::make_unique<local>();
-        l->ctx = std::make_unique<context>(
-            *comms_[spec.communicator], options.run_dir, log_, identity_of(ex, spec), services_,
-            [this](std::string_view reason) { control_.request_stop(std::string(reason)); });
-        l->target = build_component(spec, reg, shared, ex.run.seed);
-        l->t = task{l->target.get(), l->ctx.get(), spec.period};
-        locals_.push_back(std::move(l));
+        s.specs.push_back(&spec);
     }
-    if (options.prepare) {
-        options.prepare(services_);
+    for (const auto& c : comms_) {
+        s.comms.push_back(c.get());
     }
-    for (auto& l : locals_) {
-        try {
-            l->target->init(*l->ctx);
-        } catch (const std::exception& e) {
-            shut_down();
-            throw std::runtime_error(fmt::format("{}: init: {}", l->ctx->name(), e.what()));
-        }
-        tasks_.push_back(&l->t);
+    s.virtual_clock = true;
+    s.dir = options.run_dir;
+    s.log = log_;
+    s.control = &control_;
+    s.request_stop = [this](std::string_view reason) { control_.request_stop(std::string(reason)); };
+    s.shared = options.shared;
+    s.prepare = options.prepare;
+    locals_ = std::make_unique<local_components>(s);
+    locals_->init();
+    if (control_.failed()) {
+        shut_down();
+        throw std::runtime_error(control_.reason());
     }
     const auto duration =
         ex.run.duration_s
             ? std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex.run.duration_s))
             : std::chrono::nanoseconds::max();
-    clock_ = std::make_unique<virtual_clock>(tasks_, pool_size(ex.run), control_, duration, [this] {
-        for (auto& c : comms_) {
-            c->commit();
-        }
-    });
+    clock_ = std::make_unique<virtual_clock>(locals_->tasks(), pool_size(ex.run), control_, duration,
+                                             tick_commit(*locals_, nullptr, control_, [] { return true; }));
 }
 
 lockstep_run::~lockstep_run() {
@@ -113,13 +101,11 @@ void lockstep_run::shut_down() {
     }
     finished_ = true;
     clock_.reset();  // its pool's threads end before the components go
-    for (auto* t : tasks_) {
-        try {
-            t->target->shutdown(*t->ctx);
-        } catch (const std::exception& e) {
-            control_.fail(t->ctx->name(), fmt::format("shutdown: {}", e.what()));
-        }
-    }
+    locals_->shutdown();
+}
+
+run_services& lockstep_run::services() noexcept {
+    return locals_->services();
 }
 
 }  // namespace maf

@@ -110,16 +110,15 @@ private:
     }
 
     bool open_communicators() {
-        for (const auto& spec : ex_.communicators) {
-            comms_.push_back(build_communicator(spec, reg_, {virtual_clock_, run_id_, log_}));
-            try {
-                comms_.back()->open();
-            } catch (const communicator_error& e) {
-                log_->error("{}", e.what());
-                return false;
-            }
-            if (comms_.back()->crosses_processes()) {
-                shared_.push_back(comms_.back().get());
+        try {
+            comms_ = maf::open_communicators(ex_, reg_, {run_id_, log_});
+        } catch (const communicator_error& e) {
+            log_->error("{}", e.what());
+            return false;
+        }
+        for (const auto& c : comms_) {
+            if (c->crosses_processes()) {
+                shared_.push_back(c.get());
             }
         }
         return true;
@@ -257,7 +256,7 @@ private:
             return stopped_by_signal(control_, options_) || control_.failed();
         };
         run_virtual_clock(
-            ex_, locals, all_comms(), barrier.get(), control_,
+            ex_, locals, barrier.get(), control_,
             [&] {
                 if (barrier) {
                     poll_stop_requests(control_, shared_);  // a component of a worker asked for it last tick

@@ -49,34 +49,51 @@ void from_json(const json& j, label& l) {
 class backend {
 public:
     virtual ~backend() = default;
-    [[nodiscard]] virtual std::shared_ptr<communicator> make(bool staged) = 0;
+    [[nodiscard]] virtual std::shared_ptr<communicator> make() = 0;
 };
 
+/// Components of one process share one instance.
 class memory_backend final : public backend {
 public:
-    std::shared_ptr<communicator> make(bool staged) override {
-        // Components of one process share one instance.
-        auto& slot = staged ? staged_ : plain_;
-        if (!slot) {
+    std::shared_ptr<communicator> make() override {
+        if (!shared_) {
             const json empty = json::object();
             config_reader r(empty, "");
-            slot = std::make_shared<memory_communicator>(r, communicator_options{staged, "", nullptr});
+            shared_ = std::make_shared<memory_communicator>(r, communicator_options{"", nullptr});
         }
-        return slot;
+        return shared_;
     }
 
 private:
-    std::shared_ptr<communicator> plain_;
-    std::shared_ptr<communicator> staged_;
+    std::shared_ptr<communicator> shared_;
+};
+
+/// The test plugin's MinimalCommunicator: what docs/plugins.md asks of a communicator, and nothing more.
+class plugin_backend final : public backend {
+public:
+    plugin_backend() { reg_.load_plugin(MAF_TEST_COMPONENTS); }
+    std::shared_ptr<communicator> make() override {
+        if (!shared_) {
+            const json empty = json::object();
+            config_reader r(empty, "");
+            const auto* found = reg_.find(kind::communicator, "MinimalCommunicator");
+            shared_ = std::get<communicator_factory>(found->factory)(r, communicator_options{"", nullptr});
+        }
+        return shared_;
+    }
+
+private:
+    registry reg_;
+    std::shared_ptr<communicator> shared_;  // destroyed before the registry that loaded its code
 };
 
 class redis_backend final : public backend {
 public:
     explicit redis_backend(int port) : port_(port) {}
-    std::shared_ptr<communicator> make(bool staged) override {
+    std::shared_ptr<communicator> make() override {
         const json config = {{"host", "127.0.0.1"}, {"port", port_}, {"reconnect_timeout_s", 1}};
         config_reader r(config, "");
-        auto c = std::make_shared<redis_communicator>(r, communicator_options{staged, run_id_, nullptr});
+        auto c = std::make_shared<redis_communicator>(r, communicator_options{run_id_, nullptr});
         c->open();
         return c;
     }
@@ -97,6 +114,8 @@ protected:
     void SetUp() override {
         if (GetParam() == "memory") {
             backend_ = std::make_unique<memory_backend>();
+        } else if (GetParam() == "plugin") {
+            backend_ = std::make_unique<plugin_backend>();
         } else {
             backend_ = std::make_unique<redis_backend>(shared_redis().port());
         }
@@ -105,7 +124,7 @@ protected:
 };
 
 TEST_P(conformance, reads_back_what_was_published) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     c->publish("agents", "b", position{1.5, -2, {0.25F, 1}});
     c->publish("agents", "a", position{3, 4, {}});
     const auto b = c->read<position>("agents", "b");
@@ -121,7 +140,7 @@ TEST_P(conformance, reads_back_what_was_published) {
 }
 
 TEST_P(conformance, keeps_the_latest_state_per_id) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     for (int i = 0; i < 5; ++i) {
         c->publish("agents", "a", position{static_cast<double>(i), 0, {}});
     }
@@ -130,13 +149,13 @@ TEST_P(conformance, keeps_the_latest_state_per_id) {
 }
 
 TEST_P(conformance, absent_states_read_as_null_and_empty) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     EXPECT_EQ(c->read<position>("agents", "nobody"), nullptr);
     EXPECT_TRUE(c->read_all<position>("no-such-channel").empty());
 }
 
 TEST_P(conformance, channels_are_separate) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     c->publish("agents", "x", position{1, 1, {}});
     c->publish("environments", "x", label{"world"});
     EXPECT_EQ(c->read<label>("environments", "x")->text, "world");
@@ -144,7 +163,7 @@ TEST_P(conformance, channels_are_separate) {
 }
 
 TEST_P(conformance, reading_a_state_as_another_type_is_an_error) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     c->publish("agents", "x", position{1, 1, {}});
     try {
         static_cast<void>(c->read<label>("agents", "x"));
@@ -156,8 +175,8 @@ TEST_P(conformance, reading_a_state_as_another_type_is_an_error) {
 }
 
 TEST_P(conformance, the_stop_signal_reaches_every_participant) {
-    auto a = backend_->make(false);
-    auto b = backend_->make(false);
+    auto a = backend_->make();
+    auto b = backend_->make();
     EXPECT_FALSE(a->stop_requested());
     EXPECT_FALSE(b->stop_requested());
     b->request_stop("test");
@@ -165,20 +184,8 @@ TEST_P(conformance, the_stop_signal_reaches_every_participant) {
     EXPECT_TRUE(b->stop_requested());
 }
 
-TEST_P(conformance, staged_publishes_become_visible_at_commit) {
-    auto c = backend_->make(true);
-    c->publish("agents", "a", position{1, 0, {}});
-    EXPECT_EQ(c->read<position>("agents", "a"), nullptr);
-    c->commit();
-    EXPECT_EQ(c->read<position>("agents", "a")->x, 1);
-    c->publish("agents", "a", position{2, 0, {}});
-    EXPECT_EQ(c->read<position>("agents", "a")->x, 1);  // still the state before this tick
-    c->commit();
-    EXPECT_EQ(c->read<position>("agents", "a")->x, 2);
-}
-
 TEST_P(conformance, concurrent_publishers_lose_nothing) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     std::vector<std::thread> threads;
     for (int t = 0; t < 4; ++t) {
         threads.emplace_back([&, t] {
@@ -195,54 +202,44 @@ TEST_P(conformance, concurrent_publishers_lose_nothing) {
 }
 
 TEST_P(conformance, clear_removes_the_run_state) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     c->publish("agents", "a", position{});
     c->clear();
     EXPECT_TRUE(c->read_all<position>("agents").empty());
 }
 
 TEST_P(conformance, publishing_at_a_place_is_publishing_under_its_channel_and_id) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     const auto here = c->place_of("agents", "p");
     c->publish<position>(here, std::make_shared<const position>(position{7, 8, {}}));
     EXPECT_EQ(c->read<position>("agents", "p")->x, 7);
     c->publish<position>(here, std::make_shared<const position>(position{9, 8, {}}));
     EXPECT_EQ(c->read<position>("agents", "p")->x, 9);
     EXPECT_EQ(c->read_all<position>("agents").size(), 1U);
-    auto staged = backend_->make(true);
-    const auto there = staged->place_of("agents", "q");
-    staged->publish<position>(there, std::make_shared<const position>(position{1, 2, {}}));
-    EXPECT_EQ(staged->read<position>("agents", "q"), nullptr);
-    staged->commit();
-    EXPECT_EQ(staged->read<position>("agents", "q")->y, 2);
 }
 
 TEST_P(conformance, a_batch_is_published_at_once_and_hands_back_what_it_replaced) {
-    for (const bool staged : {false, true}) {
-        auto c = backend_->make(staged);
-        const auto a = c->place_of("batch", "a");
-        const auto b = c->place_of("batch", "b");
-        const auto first = std::make_shared<const position>(position{1, 0, {}});
-        c->publish<position>(a, first);
-        c->commit();
-        std::vector<communicator::staged_state> batch{
-            {&a, std::make_shared<const position>(position{2, 0, {}}), &codec_of<position>()},
-            {&b, std::make_shared<const position>(position{3, 0, {}}), &codec_of<position>()}};
-        c->publish_all(batch);
-        c->commit();
-        const auto all = c->read_all<position>("batch");
-        ASSERT_EQ(all.size(), 2U) << "staged " << staged;
-        EXPECT_EQ(all[0].state->x, 2);
-        EXPECT_EQ(all[1].state->x, 3);
-        if (GetParam() == "memory" && !staged) {
-            EXPECT_EQ(batch[0].state, first) << "the replaced state is the caller's to drop";
-        }
-        c->clear();
+    auto c = backend_->make();
+    const auto a = c->place_of("batch", "a");
+    const auto b = c->place_of("batch", "b");
+    const auto first = std::make_shared<const position>(position{1, 0, {}});
+    c->publish<position>(a, first);
+    std::vector<communicator::staged_state> batch{
+        {&a, std::make_shared<const position>(position{2, 0, {}}), &codec_of<position>()},
+        {&b, std::make_shared<const position>(position{3, 0, {}}), &codec_of<position>()}};
+    c->publish_all(batch);
+    const auto all = c->read_all<position>("batch");
+    ASSERT_EQ(all.size(), 2U);
+    EXPECT_EQ(all[0].state->x, 2);
+    EXPECT_EQ(all[1].state->x, 3);
+    if (GetParam() == "memory") {
+        EXPECT_EQ(batch[0].state, first) << "the replaced state is the caller's to drop";
     }
+    c->clear();
 }
 
 TEST_P(conformance, a_cohort_makes_its_members_publishes_visible_together_at_its_commit) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     cohort_publisher cohort(*c);
     auto& first = cohort.add_member();
     auto& second = cohort.add_member();
@@ -268,7 +265,7 @@ TEST_P(conformance, a_cohort_makes_its_members_publishes_visible_together_at_its
 }
 
 TEST_P(conformance, a_process_cache_fetches_the_channels_of_the_last_step_together) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     read_cache cache(*c);
     c->publish("drones", "d", label{"1"});
     c->publish("world", "w", label{"1"});
@@ -286,7 +283,7 @@ TEST_P(conformance, a_process_cache_fetches_the_channels_of_the_last_step_togeth
 }
 
 TEST_P(conformance, a_process_cache_derives_again_only_when_the_channel_changed) {
-    auto c = backend_->make(false);
+    auto c = backend_->make();
     read_cache cache(*c);
     int builds = 0;
     const auto count = [&](const std::vector<entry_view<label>>& all) {
@@ -315,7 +312,9 @@ TEST_P(conformance, a_process_cache_derives_again_only_when_the_channel_changed)
 }
 
 TEST_P(conformance, derived_values_follow_the_channel) {
-    auto c = backend_->make(true);
+    auto c = backend_->make();
+    cohort_publisher tick(*c);  // the runtime's staging, as under the virtual clock
+    auto& member = tick.add_member();
     int builds = 0;
     auto count_x = [&](const std::vector<entry_view<position>>& all) {
         ++builds;
@@ -325,26 +324,29 @@ TEST_P(conformance, derived_values_follow_the_channel) {
         }
         return std::make_shared<const double>(sum);
     };
-    c->publish("agents", "a", position{1, 0, {}});
-    c->publish("agents", "b", position{2, 0, {}});
-    c->commit();
+    member.publish("agents", "a", position{1, 0, {}});
+    member.publish("agents", "b", position{2, 0, {}});
+    tick.commit();
     EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3);
-    EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3);
-    c->publish("agents", "b", position{5, 0, {}});
+    EXPECT_EQ(*(member.derive<position, double>("agents", count_x)), 3);
+    member.publish("agents", "b", position{5, 0, {}});
     EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 3) << "staged: not visible before the commit";
-    c->commit();
+    tick.commit();
     EXPECT_EQ(*(c->derive<position, double>("agents", count_x)), 6);
     if (GetParam() == "memory") {
         EXPECT_EQ(builds, 2) << "built once per change of the channel";
     } else {
         EXPECT_EQ(builds, 4);
     }
+    c->clear();
 }
 
 TEST_P(conformance, deriving_while_another_thread_commits_never_deadlocks) {
-    // commit() and derive() take the communicator's locks; in opposite orders they deadlocked within a second
+    // A commit and derive() take the communicator's locks; in opposite orders they deadlocked within a second
     // (and ThreadSanitizer reports the inversion even when the timing spares it).
-    auto c = backend_->make(true);
+    auto c = backend_->make();
+    cohort_publisher tick(*c);
+    auto& member = tick.add_member();
     const auto sum_x = [](const std::vector<entry_view<position>>& all) {
         double sum = 0;
         for (const auto& e : all) {
@@ -355,8 +357,8 @@ TEST_P(conformance, deriving_while_another_thread_commits_never_deadlocks) {
     std::atomic<bool> done{false};
     std::thread committer([&] {
         for (int i = 0; !done.load(); ++i) {
-            c->publish("agents", "a", position{static_cast<double>(i), 0, {}});
-            c->commit();
+            member.publish("agents", "a", position{static_cast<double>(i), 0, {}});
+            tick.commit();
         }
     });
     double last = 0;
@@ -367,9 +369,10 @@ TEST_P(conformance, deriving_while_another_thread_commits_never_deadlocks) {
     done = true;
     committer.join();
     EXPECT_GE(last, 0);
+    c->clear();
 }
 
-INSTANTIATE_TEST_SUITE_P(communicators, conformance, ::testing::Values("memory", "redis"),
+INSTANTIATE_TEST_SUITE_P(communicators, conformance, ::testing::Values("memory", "redis", "plugin"),
                          [](const auto& p) { return p.param; });
 
 TEST(memory_communicator, shares_states_without_copying_them) {
@@ -390,7 +393,7 @@ redisContext* raw_connection(int port) {
 std::unique_ptr<redis_communicator> make_redis(json config, std::string run_id = "r",
                                                std::shared_ptr<spdlog::logger> log = nullptr) {
     config_reader r(config, "communicators[0].params.config");
-    auto c = std::make_unique<redis_communicator>(r, communicator_options{false, std::move(run_id), std::move(log)});
+    auto c = std::make_unique<redis_communicator>(r, communicator_options{std::move(run_id), std::move(log)});
     r.finish();
     return c;
 }

@@ -45,5 +45,28 @@ TEST(plugin_drone_controller, flies_virtual_drones_home) {
         << "a flies the diagonal, b flies along y, both stop";
 }
 
+// The test plugin's MinimalCommunicator implements only what docs/plugins.md asks (publish, read, the stop):
+// the runtime stages the virtual clock's ticks, so the run records what it records on MemoryCommunicator.
+TEST(plugin_communicator, records_what_the_memory_communicator_records_under_the_virtual_clock) {
+    const temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "circle_around_center.json"));
+    const auto memory = dir.path() / "memory";
+    const auto plugin = dir.path() / "plugin";
+    const auto run = [&](const json& c, const std::filesystem::path& out) {
+        return run_maf({"run", dir.write_json(out.filename().string() + ".json", c).string(), "--clock", "virtual",
+                        "--duration", "10", "--out", out.string()});
+    };
+    auto r = run(config, memory);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    config["plugins"] = json::array({MAF_TEST_COMPONENTS});
+    config["communicators"] = json::array({{{"class_name", "MinimalCommunicator"}}});
+    r = run(config, plugin);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto positions = read_file(plugin / "positions.csv");
+    EXPECT_GT(std::count(positions.begin(), positions.end(), '\n'), 100);
+    EXPECT_EQ(positions, read_file(memory / "positions.csv"));
+    EXPECT_EQ(read_file(plugin / "fields" / "X.csv"), read_file(memory / "fields" / "X.csv"));
+}
+
 }  // namespace
 }  // namespace maf::test

@@ -1,6 +1,8 @@
-// Components that misbehave on purpose, loaded as a plugin by the integration tests.
+// Components that misbehave on purpose, and the least a communicator can be, loaded as a plugin by the tests.
 
 #include <chrono>
+#include <map>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
@@ -70,9 +72,72 @@ private:
     unsigned predictions_ = 0;
 };
 
+/// What docs/plugins.md asks of a communicator and nothing more: publish, read, the stop signal. No batches, no
+/// places, no derive of its own, no staging: the runtime stages (the conformance suite and a virtual-clock run
+/// check that this is enough).
+class minimal_communicator final : public maf::communicator {
+public:
+    minimal_communicator(maf::config_reader&, const maf::communicator_options&) {}
+    void request_stop(std::string_view) override {
+        const std::lock_guard lock(mutex_);
+        stopped_ = true;
+    }
+    [[nodiscard]] bool stop_requested() override {
+        const std::lock_guard lock(mutex_);
+        return stopped_;
+    }
+    [[nodiscard]] bool crosses_processes() const noexcept override { return false; }
+    void clear() override {
+        const std::lock_guard lock(mutex_);
+        channels_.clear();
+    }
+    [[nodiscard]] std::string describe() const override { return "minimal"; }
+
+protected:
+    void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
+                    const maf::codec& c) override {
+        const std::lock_guard lock(mutex_);
+        channels_[std::string(channel)][std::string(id)] = {std::move(state), &c};
+    }
+    std::vector<maf::erased_entry> do_read_all(std::string_view channel, const maf::codec& c) override {
+        const std::lock_guard lock(mutex_);
+        std::vector<maf::erased_entry> out;
+        if (const auto ch = channels_.find(channel); ch != channels_.end()) {
+            for (const auto& [id, s] : ch->second) {
+                out.push_back({id, checked(channel, id, s, c)});
+            }
+        }
+        return out;
+    }
+    std::shared_ptr<const void> do_read(std::string_view channel, std::string_view id, const maf::codec& c) override {
+        const std::lock_guard lock(mutex_);
+        const auto ch = channels_.find(channel);
+        if (ch == channels_.end()) {
+            return nullptr;
+        }
+        const auto s = ch->second.find(id);
+        return s == ch->second.end() ? nullptr : checked(channel, id, s->second, c);
+    }
+
+private:
+    using stored = std::pair<std::shared_ptr<const void>, const maf::codec*>;
+    static std::shared_ptr<const void> checked(std::string_view channel, std::string_view id, const stored& s,
+                                               const maf::codec& c) {
+        if (s.second->type != c.type) {
+            throw maf::communicator_error(std::string(id) + " on " + std::string(channel) + " is a " +
+                                          std::string(s.second->type_name) + ", read as a " + std::string(c.type_name));
+        }
+        return s.first;
+    }
+    std::mutex mutex_;
+    std::map<std::string, std::map<std::string, stored, std::less<>>, std::less<>> channels_;
+    bool stopped_ = false;
+};
+
 }  // namespace
 
 MAF_PLUGIN(registry) {
+    registry.add<minimal_communicator>("MinimalCommunicator", "test: a communicator with only what the SDK requires");
     registry.add<failing_controller>("FailingController", "test: a drone controller that throws mid-flight");
     registry.add<failing_agent>("FailingAgent", "test: throws from a step");
     registry.add<stopping_agent>("StoppingAgent", "test: asks the run to stop");

@@ -315,6 +315,39 @@ TEST(load_experiment, count_expands_ids_and_hands_each_copy_its_index) {
     EXPECT_EQ(ex.document["agents"][0]["count"], 6) << "the saved config stays compact";
 }
 
+TEST(load_experiment, a_worker_process_builds_none_of_the_components_its_root_checked) {
+    registry reg;
+    register_builtins(reg);
+    int built = 0;
+    const auto& agent = std::get<component_factory>(reg.find(kind::agent, "HelloWorldAgent")->factory);
+    reg.add(kind::agent, "CountedAgent", "HelloWorldAgent, counted", component_factory([&](component_args& a) {
+                ++built;
+                return agent(a);
+            }));
+    json doc = hello();
+    doc["agents"][0]["class_name"] = "CountedAgent";
+    doc["agents"][0]["count"] = 5;
+    doc["agents"][0]["params"]["config"]["agent_id"] = "a{i}";
+    const auto checked = load_experiment(doc, "x.json", {}, reg);
+    EXPECT_EQ(built, 5);
+    EXPECT_GT(checked.memory.bytes, 0U);
+    const auto layout = load_experiment(doc, "x.json", {}, reg, component_checks::layout_only);
+    EXPECT_EQ(built, 5) << "a worker process builds its own components only, when it runs them";
+    ASSERT_EQ(layout.components.size(), checked.components.size());
+    for (std::size_t i = 0; i < layout.components.size(); ++i) {
+        EXPECT_EQ(layout.components[i].id, checked.components[i].id);
+        EXPECT_EQ(layout.components[i].period, checked.components[i].period);
+    }
+    EXPECT_EQ(layout.components[layout.components.size() - 2].id, "a4");  // before the logger
+    doc["agents"][0]["class_name"] = "NoSuchAgent";
+    try {
+        static_cast<void>(load_experiment(doc, "x.json", {}, reg, component_checks::layout_only));
+        FAIL() << "an unknown class was accepted";
+    } catch (const config_error& e) {
+        EXPECT_EQ(e.path(), "agents[0].class_name");
+    }
+}
+
 TEST(load_experiment_errors, count_needs_an_id_pattern) {
     json doc = swarm({{"x", 0}, {"y", 0}});
     doc["agents"][0]["params"]["config"]["agent_id"] = "drone";

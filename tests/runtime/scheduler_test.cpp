@@ -51,7 +51,7 @@ private:
 };
 
 struct harness {
-    explicit harness(bool staged = false) : comm(config, {staged, "", nullptr}) {}
+    harness() : comm(config, {"", nullptr}) {}
     task add(recorder& r, nanoseconds period) {
         contexts.push_back(std::make_unique<context>(
             comm, "", spdlog::default_logger(),
@@ -256,7 +256,7 @@ TEST(realtime_scheduler, a_throwing_step_fails_the_run_with_the_component_name) 
 }
 
 TEST(run_virtual, steps_every_task_at_its_own_period_and_commits_once_per_instant) {
-    harness h(true);
+    harness h;
     recorder a;
     recorder b;
     task ta = h.add(a, 3ms);
@@ -272,7 +272,7 @@ TEST(run_virtual, steps_every_task_at_its_own_period_and_commits_once_per_instan
 }
 
 TEST(run_virtual, stops_when_interrupted) {
-    harness h(true);
+    harness h;
     recorder a;
     task ta = h.add(a, 1ms);
     int calls = 0;

@@ -14,7 +14,7 @@ namespace {
 struct keyboard_fixture : ::testing::Test {
     json empty = json::object();
     config_reader comm_config{empty, ""};
-    memory_communicator comm{comm_config, communicator_options{false, "", nullptr}};
+    memory_communicator comm{comm_config, communicator_options{"", nullptr}};
     run_services services;
     context ctx{comm,
                 std::filesystem::temp_directory_path(),

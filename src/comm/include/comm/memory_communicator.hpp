@@ -1,7 +1,6 @@
 #pragma once
 // The embedded communicator: threads of one process share states by pointer, never copied.
 
-#include <array>
 #include <atomic>
 #include <deque>
 #include <map>
@@ -9,12 +8,12 @@
 #include <mutex>
 #include <shared_mutex>
 #include <string>
-#include <thread>
 #include <typeindex>
 #include <unordered_map>
 
 #include "maf/communicator.hpp"
 #include "maf/registry.hpp"
+#include "maf/thread_shards.hpp"
 
 namespace maf {
 
@@ -24,7 +23,6 @@ public:
 
     void request_stop(std::string_view reason) override;
     [[nodiscard]] bool stop_requested() override { return stopped_.load(std::memory_order_acquire); }
-    void commit() override;
     [[nodiscard]] bool crosses_processes() const noexcept override { return false; }
     void clear() override;
     [[nodiscard]] std::string describe() const override { return "memory"; }
@@ -41,9 +39,12 @@ protected:
                                           const erased_make& make) override;
 
 private:
+    struct channel_store;
+    /// A place's handle is its slot: a batch's publish reads one object per state.
     struct slot {
         std::shared_ptr<const void> state;
         const codec* type = nullptr;
+        channel_store* channel = nullptr;
     };
     struct named_slot {
         std::string id;
@@ -63,51 +64,30 @@ private:
         mutable std::mutex order_mutex_;
         mutable std::vector<const named_slot*> order_;
     };
-    struct staged_publish {
-        channel_store* channel;
-        slot* target;
-        slot value;  ///< the new state; after the commit, the old one until it is released
-    };
-    /// Per-thread-ish buffers (by a hash of the thread id), so that threads publishing in one tick do not
-    /// contend on one lock; and per-shard copies of derived values, for the same reason.
-    struct alignas(64) shard {
-        std::atomic<std::thread::id> owner{};
-        std::mutex mutex;
-        std::vector<staged_publish> pending;
-        std::vector<staged_publish> released;  ///< replaced states, freed by the publishing thread later
-        std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>>
-            derived;
-    };
-    static constexpr std::size_t shard_count = 16;
-    shard& my_shard();
+    /// Per-thread copies of derived values, so that the threads of a tick do not all count references on one
+    /// shared cache line.
+    using derived_copies =
+        std::map<std::pair<std::string, std::type_index>, std::pair<std::uint64_t, std::shared_ptr<const void>>>;
     struct derived_value {
         std::uint64_t version = 0;
         std::shared_ptr<const void> value;
     };
 
-    /// What a place's handle points to.
-    struct place_handle {
-        channel_store* channel;
-        slot* target;
-    };
-    void publish_to(channel_store* ch, slot* target, std::shared_ptr<const void> state, const codec& c);
+    void publish_to(slot* target, std::shared_ptr<const void> state, const codec& c);
     /// Calls `fn(id, state)` for every committed state of `channel`, in id order; the caller holds mutex_.
     template <class F>
     void visit(std::string_view channel, const codec& c, F&& fn) const;
     [[nodiscard]] std::size_t size_of(std::string_view channel) const;
     static void check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c);
-    /// The slot of (channel, id), created empty the first time; stable until clear().
-    std::pair<channel_store*, slot*> slot_of(std::string_view channel, std::string_view id);
+    /// The slot of (channel, id), created empty the first time; it never moves.
+    slot* slot_of(std::string_view channel, std::string_view id);
 
-    bool staged_;
     std::shared_mutex mutex_;  // guards the channels and their slots
     std::map<std::string, channel_store, std::less<>> channels_;
-    std::array<shard, shard_count> shards_;
+    thread_shards<derived_copies> shards_;
     std::atomic<std::uint64_t> epoch_{0};  ///< bumped by every visible change of any channel
     std::atomic<bool> stopped_{false};
     std::mutex derived_mutex_;
-    std::mutex places_mutex_;
-    std::vector<std::unique_ptr<place_handle>> places_;
     std::map<std::pair<std::string, std::type_index>, derived_value> derived_;
 };
 

@@ -33,7 +33,6 @@ public:
     void open() override;
     void request_stop(std::string_view reason) override;
     [[nodiscard]] bool stop_requested() override;
-    void commit() override;
     [[nodiscard]] bool crosses_processes() const noexcept override { return true; }
     void clear() override;
     [[nodiscard]] std::string describe() const override;
@@ -73,6 +72,10 @@ private:
     /// that was refused. This spares a process a wakeup per publish, which is much of its CPU when it runs a
     /// single drone.
     void send(std::vector<argv> commands);
+    /// Reads the replies of what `send` sent: once it returns, the server has applied every publish so far. A
+    /// barrier needs it before it arrives, since its own connection is not ordered with this one (a shard's
+    /// large publishes were still arriving when the others read, and the records differed from run to run).
+    void flush();
     /// The HSETs of `commands` (in order) as one HSET per key, with every field and value of that key.
     [[nodiscard]] static std::vector<argv> merged(std::vector<argv> commands);
     /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
@@ -96,12 +99,10 @@ private:
     std::chrono::milliseconds command_timeout_;
     std::chrono::milliseconds key_ttl_;
     bool msgpack_;
-    bool staged_;
     std::shared_ptr<spdlog::logger> log_;
 
     std::mutex mutex_;
     redisContext* context_ = nullptr;
-    std::vector<argv> pending_;
     std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
     std::string lost_;          ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE

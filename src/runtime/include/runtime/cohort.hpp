@@ -1,7 +1,8 @@
 #pragma once
-// How the components of one process share a communicator that crosses processes: the members of a real-time
-// cohort publish together when the cohort's step ends, in one batch, and the components of a process read
-// each channel once per step (once per period), not once each.
+// Where the runtime stages what its components publish: the members of a cohort publish together when the
+// cohort's step ends (in real time, the components of one period; under the virtual clock, every component
+// of a process at the end of each tick), in one batch; and on a communicator that crosses processes they read
+// each channel once per step, not once each.
 
 #include <atomic>
 #include <deque>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "maf/communicator.hpp"
+#include "maf/thread_shards.hpp"
 
 namespace maf {
 
@@ -29,7 +31,6 @@ public:
 
     void request_stop(std::string_view reason) override { inner_.request_stop(reason); }
     [[nodiscard]] bool stop_requested() override { return inner_.stop_requested(); }
-    void commit() override { inner_.commit(); }
     [[nodiscard]] bool crosses_processes() const noexcept override { return inner_.crosses_processes(); }
     [[nodiscard]] std::string describe() const override { return inner_.describe(); }
 
@@ -67,21 +68,35 @@ private:
     std::map<std::string, channel_copy, std::less<>> channels_;  // nodes never move
 };
 
-/// The communicator one member of a cohort sees. Reads go straight to the run's communicator (`inner`);
-/// publishes wait in this member's own buffer (so the members do not contend on one lock) until the cohort
-/// commits. Publishes from the member's own threads, outside its steps, wait the same way. Reads go to
-/// `reads`, the cohort's read_cache when the communicator crosses processes.
+/// Where the publishes of a cohort's members wait for its commit: a buffer per thread of the step, so that the
+/// members neither contend on one lock nor each keep a buffer of their own (with 10,000 members, gathering
+/// 10,000 buffers at each commit cost a tenth of a full-field tick). The states a commit replaced go back to
+/// the buffer they came from, and its thread drops them at its next publish: in parallel, not one by one in
+/// the commit (100,000 of them took 3 ms of each tick there).
+struct staged_buffer {
+    std::vector<communicator::staged_state> pending;
+    std::vector<communicator::staged_state> released;
+};
+using staged_publishes = thread_shards<staged_buffer>;
+
+/// The communicator one member of a cohort sees. Reads go to `reads` (the cohort's read_cache when the
+/// communicator crosses processes, else the run's communicator); publishes wait in `staged` until the cohort
+/// commits. Publishes from the member's own threads, outside its steps, wait the same way.
 class member_communicator final : public communicator {
 public:
-    member_communicator(communicator& inner, communicator& reads) : inner_(inner), reads_(reads) {}
+    /// `places`: where the places of `inner` are kept, shared by the cohort's members; the members of a cohort
+    /// make their places in order (in init), so a commit reads them in order.
+    struct shared_places {
+        std::mutex mutex;
+        std::deque<place> places;  // never move
+    };
+    member_communicator(communicator& inner, communicator& reads, staged_publishes& staged, shared_places& places)
+        : inner_(inner), reads_(reads), staged_(staged), places_(places) {}
 
     void request_stop(std::string_view reason) override { inner_.request_stop(reason); }
     [[nodiscard]] bool stop_requested() override { return inner_.stop_requested(); }
     [[nodiscard]] bool crosses_processes() const noexcept override { return inner_.crosses_processes(); }
     [[nodiscard]] std::string describe() const override { return inner_.describe(); }
-
-    /// Moves what this member published since the last call to the end of `batch`.
-    void take(std::vector<staged_state>& batch);
 
 protected:
     void do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
@@ -100,17 +115,18 @@ protected:
     }
 
 private:
-    place& inner_place(std::string_view channel, std::string_view id);  // the caller holds mutex_
+    place& inner_place(std::string_view channel, std::string_view id);
+    void stage(const place& inner, std::shared_ptr<const void> state, const codec& c);
 
     communicator& inner_;
     communicator& reads_;
-    std::mutex mutex_;
-    std::deque<place> places_;  // places of `inner_`, which never move
-    std::vector<staged_state> pending_;
+    staged_publishes& staged_;
+    shared_places& places_;
+    std::vector<place*> mine_;  // this member's places in `places_` (under its mutex)
 };
 
-/// The members of one cohort (one period, one communicator), the reads they share, and the commit that ends
-/// each of its steps.
+/// The members of one cohort (one communicator; in real time, one period), the reads they share, and the commit
+/// that ends each of its steps (each tick, under the virtual clock).
 class cohort_publisher {
 public:
     explicit cohort_publisher(communicator& inner) : inner_(inner) {
@@ -124,7 +140,7 @@ public:
 
     /// A new member's communicator; it lives as long as this publisher.
     [[nodiscard]] member_communicator& add_member() {
-        return members_.emplace_back(inner_, reads_ ? static_cast<communicator&>(*reads_) : inner_);
+        return members_.emplace_back(inner_, reads_ ? static_cast<communicator&>(*reads_) : inner_, staged_, places_);
     }
 
     /// Called as a step begins: its reads fetch what other processes published since the last step.
@@ -143,6 +159,8 @@ private:
     communicator& inner_;
     std::optional<read_cache> reads_;
     std::deque<member_communicator> members_;
+    member_communicator::shared_places places_;
+    staged_publishes staged_;
     std::vector<communicator::staged_state> batch_;
 };
 

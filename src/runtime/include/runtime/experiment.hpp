@@ -124,11 +124,20 @@ void check_memory(const experiment& ex);
 /// Reads a JSON file; a syntax error becomes a config_error with line and column.
 [[nodiscard]] json read_json_file(const std::filesystem::path& file);
 
-/// Parses and checks a whole experiment: plugins are loaded into `reg`, every component and
-/// communicator is built once from its config (and discarded) so that every config error is found
-/// now. Throws config_error (or std::runtime_error for a plugin that cannot load).
+/// How much `load_experiment` checks of the components.
+enum class component_checks {
+    build_each,  ///< every component built once from its config (and discarded), its memory estimated
+    /// their classes, layout and periods only: for a worker process or a host, whose root built every component
+    /// already (with one process per drone, each building every drone made N x N constructions)
+    layout_only,
+};
+
+/// Parses and checks a whole experiment: plugins are loaded into `reg`, every communicator is built once from
+/// its config (and discarded), and with `component_checks::build_each` every component too, so that every
+/// config error is found now. Throws config_error (or std::runtime_error for a plugin that cannot load).
 [[nodiscard]] experiment load_experiment(json document, const std::filesystem::path& source,
-                                         const run_overrides& overrides, registry& reg);
+                                         const run_overrides& overrides, registry& reg,
+                                         component_checks checks = component_checks::build_each);
 
 /// The period of the agents flown by `controller_class`, which must all have the same (`who` names them in
 /// the error: "every drone that learns"). Throws config_error when they differ or there is none.

@@ -17,6 +17,8 @@
 
 namespace maf {
 
+class local_components;
+
 struct lockstep_options {
     std::filesystem::path run_dir;        ///< where components write their records; created if missing
     std::shared_ptr<spdlog::logger> log;  ///< the components' log; none: warnings and errors to stderr
@@ -33,7 +35,8 @@ struct lockstep_options {
 /// own time.
 class lockstep_run {
 public:
-    /// Builds and initialises every component; a failing `init` throws std::runtime_error naming it.
+    /// Builds and initialises every component; a failing `init` throws std::runtime_error naming it, and a
+    /// communicator that cannot open throws communicator_error.
     lockstep_run(const experiment& ex, const registry& reg, const lockstep_options& options);
     lockstep_run(const lockstep_run&) = delete;
     lockstep_run& operator=(const lockstep_run&) = delete;
@@ -51,22 +54,18 @@ public:
     [[nodiscard]] std::size_t late_ticks() const noexcept { return late_; }
     /// The experiment's first communicator, where its components publish.
     [[nodiscard]] communicator& comm() const noexcept { return *comms_.front(); }
-    [[nodiscard]] run_services& services() noexcept { return services_; }
+    [[nodiscard]] run_services& services() noexcept;
     /// Why the run stopped, once it has.
     [[nodiscard]] std::string reason() const { return control_.reason(); }
     /// Shuts every component down (records flushed); throws std::runtime_error if a shutdown failed.
     void finish();
 
 private:
-    struct local;
     void shut_down();
     std::shared_ptr<spdlog::logger> log_;
     run_control control_;
     std::vector<std::unique_ptr<communicator>> comms_;
-    std::optional<shared_values> own_shared_;
-    run_services services_;
-    std::vector<std::unique_ptr<local>> locals_;
-    std::vector<task*> tasks_;
+    std::unique_ptr<local_components> locals_;
     std::unique_ptr<virtual_clock> clock_;
     bool paced_;
     std::optional<std::chrono::steady_clock::time_point> start_;  // paced: the wall time of tick 0
