@@ -1,6 +1,7 @@
-# maf's libraries. Dependencies point one way: the SDK <- the runtime, and the SDK <- each domain
-# (a domain uses another only where the concept is shared: a Crazyflie is a swarm drone).
+# maf's libraries. Dependencies point one way: the SDK <- the runtime, the SDK <- the communicators, and the
+# SDK <- each domain (a domain uses another only where the concept is shared: a Crazyflie is a swarm drone).
 add_subdirectory(sdk)
+add_subdirectory(comm)
 add_subdirectory(runtime)
 add_subdirectory(swarm)
 add_subdirectory(record)

@@ -50,19 +50,20 @@ endfunction()
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
 maf_test(sdk_tests unit sdk/config_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/lockstep_test.cpp LIBS maf_builtins maf::runtime)
-maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime)
+maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime maf::comm)
+# The conformance suite also runs the runtime's staging (cohorts, read caches) on each communicator.
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
-         LIBS maf::runtime PkgConfig::hiredis)
+         LIBS maf::comm maf::runtime PkgConfig::hiredis)
 maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
                           swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
                           swarm/drone_state_test.cpp
-         LIBS maf::swarm maf::runtime)
+         LIBS maf::swarm maf::runtime maf::comm)
 maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
 # The batch of DQN drones is private to the library; its test reads the header where it lives.
 target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/learning)
 maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/plot_test.cpp record/sweep_test.cpp
          record/compare_test.cpp LIBS maf::record)
-maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime)
+maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime maf::comm)
 maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm PkgConfig::httplib)
 maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
 # The radio link against the virtual Crazyradio: the dongle's thread and the drones' threads, under TSan too.
@@ -111,16 +112,20 @@ endif()
 
 # Layering: a target that links the runtime only cannot include a domain header (the build of the first
 # fails), and can include the runtime's (the second builds, so the failure is the include's).
-foreach(check runtime_includes_swarm runtime_includes_runtime)
+foreach(check runtime_includes_swarm runtime_includes_comm runtime_includes_runtime)
   add_executable(layering_${check} EXCLUDE_FROM_ALL layering/${check}.cpp)
   target_link_libraries(layering_${check} PRIVATE maf::runtime)
 endforeach()
 add_test(NAME layering.runtime_cannot_include_a_domain
          COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layering_runtime_includes_swarm)
+add_test(NAME layering.runtime_cannot_include_a_communicator
+         COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layering_runtime_includes_comm)
 add_test(NAME layering.runtime_includes_its_own_headers
          COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layering_runtime_includes_runtime)
 set_tests_properties(layering.runtime_cannot_include_a_domain PROPERTIES LABELS unit RUN_SERIAL TRUE
                      PASS_REGULAR_EXPRESSION "swarm/field.hpp: No such file or directory")
+set_tests_properties(layering.runtime_cannot_include_a_communicator PROPERTIES LABELS unit RUN_SERIAL TRUE
+                     PASS_REGULAR_EXPRESSION "comm/redis_communicator.hpp: No such file or directory")
 set_tests_properties(layering.runtime_includes_its_own_headers PROPERTIES LABELS unit RUN_SERIAL TRUE)
 
 # The install: cmake --install into a prefix, the example plugin built out of tree against it with

@@ -7,7 +7,7 @@ set_target_properties(maf_builtins PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(maf_builtins PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/python/include
                                                 $<TARGET_PROPERTY:maf_learning,INTERFACE_INCLUDE_DIRECTORIES>)
 target_link_libraries(maf_builtins PUBLIC maf::sdk ${CMAKE_DL_LIBS}
-                                   PRIVATE maf::runtime maf::record maf::viewer maf::crazyflie maf::hello
+                                   PRIVATE maf::runtime maf::comm maf::record maf::viewer maf::crazyflie maf::hello
                                            maf_warnings maf_sanitizers)
 target_compile_definitions(maf_builtins PRIVATE
   MAF_LEARNING_LIBRARY_BUILT="$<TARGET_FILE:maf_learning>"

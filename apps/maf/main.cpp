@@ -140,6 +140,9 @@ void add_run_commands(CLI::App& app, registry& reg, int& status) {
 void add_host(CLI::App& app, registry& reg, int& status) {
     auto o = std::make_shared<host_options>();
     auto redis = std::make_shared<std::string>();
+    auto password_env = std::make_shared<std::string>();
+    auto db = std::make_shared<int>(0);
+    auto ns = std::make_shared<std::string>("maf");
     o->executable = std::filesystem::read_symlink("/proc/self/exe");
     o->signal = &received_signal();
     std::array<char, 256> name{};
@@ -149,22 +152,28 @@ void add_host(CLI::App& app, registry& reg, int& status) {
         "host", "join runs through a Redis server and host the processes (shards) they place on this machine");
     host->add_option("--redis", *redis, "HOST:PORT of the run's redis-server, as this machine reaches it")->required();
     host->add_option("--name", o->name, "how experiments name this host (in \"hosts\")")->capture_default_str();
-    host->add_option("--password-env", o->password_env, "environment variable holding the server's password");
-    host->add_option("--db", o->redis_db, "Redis database")->capture_default_str();
-    host->add_option("--namespace", o->ns, "the key namespace of the runs (the communicator's namespace)")
+    host->add_option("--password-env", *password_env, "environment variable holding the server's password");
+    host->add_option("--db", *db, "Redis database")->capture_default_str();
+    host->add_option("--namespace", *ns, "the key namespace of the runs (the communicator's namespace)")
         ->capture_default_str();
     host->add_option("--dir", o->dir, "where the runs' directories and logs go on this machine")->capture_default_str();
     host->add_option("--log-level", o->log_level, "on the terminal")
         ->capture_default_str()
         ->check(CLI::IsMember(log_levels));
     host->footer("Ctrl-C ends the processes it runs (their runs fail, naming this host) and leaves.");
-    host->callback([o, redis, &reg, &status] {
+    host->callback([o, redis, password_env, db, ns, &reg, &status] {
         const auto colon = redis->rfind(':');
         if (colon == std::string::npos || colon + 1 == redis->size()) {
             throw CLI::ValidationError("--redis", "expected HOST:PORT, found " + *redis);
         }
-        o->redis_host = redis->substr(0, colon);
-        o->redis_port = std::stoi(redis->substr(colon + 1));
+        json config{{"host", redis->substr(0, colon)},
+                    {"port", std::stoi(redis->substr(colon + 1))},
+                    {"db", *db},
+                    {"namespace", *ns}};
+        if (!password_env->empty()) {
+            config["password_env"] = *password_env;
+        }
+        o->meet = {"RedisCommunicator", config, "--redis"};
         install_signal_handlers();
         status = run_host(*o, reg);
     });

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -131,6 +132,37 @@ public:
     virtual void abandon() = 0;
 };
 
+/// Where the root of a run and the hosts that join it meet (docs/distributed.md, "Several machines"): values
+/// that expire, and queues. Made by `communicator::make_rendezvous`, with a connection of its own that is made
+/// at its first use. Throws communicator_error when the backend cannot be reached.
+class rendezvous {
+public:
+    rendezvous() = default;
+    rendezvous(const rendezvous&) = delete;
+    rendezvous& operator=(const rendezvous&) = delete;
+    virtual ~rendezvous() = default;
+
+    /// Sets `key` to `value` until `ttl` passes without another `put`.
+    virtual void put(std::string_view key, std::string_view value, std::chrono::milliseconds ttl) = 0;
+    [[nodiscard]] virtual bool contains(std::string_view key) = 0;
+    virtual void erase(std::string_view key) = 0;
+    /// The keys that begin with `prefix`, without it.
+    [[nodiscard]] virtual std::vector<std::string> keys_with(std::string_view prefix) = 0;
+    /// Appends `value` to the queue `key`, which expires `ttl` after its last push.
+    virtual void push(std::string_view key, std::string_view value, std::chrono::milliseconds ttl) = 0;
+    /// Up to `most` values from the front of the queue `key`; when it is empty, waits up to `wait` for one.
+    [[nodiscard]] virtual std::vector<std::string> pop(std::string_view key, std::size_t most,
+                                                       std::chrono::milliseconds wait = {}) = 0;
+    /// "localhost:6400": where it meets, for messages.
+    [[nodiscard]] virtual std::string describe() const = 0;
+};
+
+/// Whose keys a rendezvous holds.
+enum class rendezvous_scope {
+    run,       ///< this run's (the communicator's run id)
+    every_run  ///< shared by every run on the backend: where hosts announce themselves
+};
+
 /// The interface every communicator implements (MemoryCommunicator, RedisCommunicator, plugins').
 /// A channel ("agents", "environments", ...) maps ids to the latest state published under them.
 /// All members are safe to call from several threads at once.
@@ -223,6 +255,13 @@ public:
     [[nodiscard]] virtual std::unique_ptr<tick_barrier> make_barrier(std::string_view name, std::size_t parties) {
         static_cast<void>(name);
         static_cast<void>(parties);
+        return nullptr;
+    }
+
+    /// Where the root and the hosts of runs meet through this backend (`maf host`), or null when they cannot (the
+    /// default). Must not connect to be made: the loader asks every communicator whether it has one.
+    [[nodiscard]] virtual std::unique_ptr<rendezvous> make_rendezvous(rendezvous_scope scope) {
+        static_cast<void>(scope);
         return nullptr;
     }
 

@@ -302,6 +302,7 @@ std::size_t communicator_index(communicator_spec comm, const registry& reg, expe
         const auto built = build_communicator(comm, reg, {});
         comm.crosses_processes = built->crosses_processes();
         comm.has_barrier = built->make_barrier("check", 1) != nullptr;
+        comm.has_rendezvous = built->make_rendezvous(rendezvous_scope::run) != nullptr;
         ex.communicators.push_back(std::move(comm));
         same = std::prev(ex.communicators.end());
     }
@@ -509,10 +510,11 @@ void check_workers(const experiment& ex) {
                                    "\"restart\": \"never\" (or the realtime clock)");
             }
         }
-        if (!spec.host.empty() && comm.class_name != "RedisCommunicator") {
-            throw config_error(
-                spec.path + ".hosts",
-                fmt::format("hosts meet through a RedisCommunicator, and this entry uses {}", comm.class_name));
+        if (!spec.host.empty() && !comm.has_rendezvous) {
+            throw config_error(spec.path + ".hosts",
+                               fmt::format("hosts meet through a communicator with a rendezvous (RedisCommunicator "
+                                           "has one), and this entry uses {}, which has none",
+                                           comm.class_name));
         }
         if (spec.worker == worker_kind::process && !comm.crosses_processes) {
             throw config_error(spec.path + ".worker",

@@ -8,7 +8,6 @@
 
 #include <fmt/format.h>
 
-#include "comm/redis_communicator.hpp"
 #include "common.hpp"
 #include "maf/record_file.hpp"
 #include "supervisor.hpp"
@@ -21,28 +20,20 @@ using clock_type = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
 constexpr auto heartbeat_every = 500ms;
-constexpr long heartbeat_ttl_ms = 2000;  // a host or root silent this long is gone
+constexpr auto heartbeat_ttl = 2000ms;  // a host or root silent this long is gone
+constexpr auto report_ttl = 60s;        // the hosts' reports and logs, until the root reads them
 
-std::string heartbeat_key(const std::string& ns, const std::string& host) {
-    return fmt::format("{}:hosts:{}", ns, host);
+// Keys of the rendezvous of every run (where hosts meet roots) and of one run.
+std::string heartbeat_key(const std::string& host) {
+    return "hosts:" + host;
 }
-std::string jobs_key(const std::string& ns, const std::string& host) {
-    return heartbeat_key(ns, host) + ":jobs";
+std::string jobs_key(const std::string& host) {
+    return heartbeat_key(host) + ":jobs";
 }
-std::string events_key(const std::string& prefix) {
-    return prefix + ":host-events";
-}
-std::string log_key(const std::string& prefix, const std::string& host) {
-    return fmt::format("{}:host-log:{}", prefix, host);
-}
-std::string root_key(const std::string& prefix) {
-    return prefix + ":root";
-}
-
-std::string reply_text(const redisReply* r) {
-    return r != nullptr && (r->type == REDIS_REPLY_STRING || r->type == REDIS_REPLY_STATUS)
-               ? std::string(r->str, r->len)
-               : std::string();
+constexpr std::string_view events_key = "host-events";
+constexpr std::string_view root_key = "root";
+std::string log_key(const std::string& host) {
+    return "host-log:" + host;
 }
 
 /// "a shard 1 of 2 (...), b#3 (...)": what a host runs, for messages.
@@ -58,20 +49,18 @@ std::string describe(const std::vector<const process_spec*>& processes) {
 
 // ---- the root's side ----
 
-remote_hosts::remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::filesystem::path run_dir,
-                           spdlog::logger& log, run_control& control)
-    : ex_(ex), dir_(std::move(run_dir)), log_(log), control_(control) {
+remote_hosts::remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::string run_id,
+                           std::filesystem::path run_dir, spdlog::logger& log, run_control& control)
+    : ex_(ex), run_id_(std::move(run_id)), dir_(std::move(run_dir)), log_(log), control_(control) {
     for (const auto& p : ex_.processes) {
         if (p.host.empty()) {
             continue;
         }
-        if (!conn_) {
-            // load_experiment saw to it that it is a RedisCommunicator.
-            const auto& redis = dynamic_cast<const redis_communicator&>(*comms.at(p.components.front()->communicator));
-            namespace_ = redis.key_namespace();
-            prefix_ = redis.prefix();
-            run_id_ = prefix_.substr(namespace_.size() + 1);
-            conn_ = std::make_unique<redis_connection>(redis.address());
+        if (!hosts_meet_) {
+            // load_experiment saw to it that the communicator has a rendezvous.
+            communicator& comm = *comms.at(p.components.front()->communicator);
+            hosts_meet_ = comm.make_rendezvous(rendezvous_scope::every_run);
+            run_meet_ = comm.make_rendezvous(rendezvous_scope::run);
         }
         restarts_[&p] = 0;
     }
@@ -88,7 +77,7 @@ remote_hosts::host& remote_hosts::host_named(const std::string& name) {
 }
 
 void remote_hosts::start(const std::string& log_level) {
-    if (!conn_) {
+    if (!hosts_meet_) {
         return;
     }
     log_level_ = log_level;
@@ -105,17 +94,11 @@ void remote_hosts::start(const std::string& log_level) {
     std::vector<std::string> joined;
     for (;;) {
         joined.clear();
-        std::string cursor = "0";
-        do {
-            auto r = conn_->run({{"SCAN", cursor, "MATCH", heartbeat_key(namespace_, "*"), "COUNT", "1000"}});
-            cursor = reply_text(r[0]->element[0]);
-            for (std::size_t i = 0; i < r[0]->element[1]->elements; ++i) {
-                const std::string key = reply_text(r[0]->element[1]->element[i]);
-                if (!key.ends_with(":jobs")) {
-                    joined.push_back(key.substr(heartbeat_key(namespace_, "").size()));
-                }
+        for (auto& name : hosts_meet_->keys_with(heartbeat_key(""))) {
+            if (!name.ends_with(":jobs")) {
+                joined.push_back(std::move(name));
             }
-        } while (cursor != "0");
+        }
         std::sort(joined.begin(), joined.end());
         std::vector<std::string> missing;
         std::set_difference(named.begin(), named.end(), joined.begin(), joined.end(), std::back_inserter(missing));
@@ -130,7 +113,7 @@ void remote_hosts::start(const std::string& log_level) {
             throw std::runtime_error(fmt::format(
                 "{} within {} s (run.host_timeout_s): start `maf host --redis {} --name NAME` on each machine",
                 missing.empty() ? "no host joined" : "these hosts did not join: " + names, ex_.run.host_timeout_s,
-                conn_->address().describe()));
+                hosts_meet_->describe()));
         }
         std::this_thread::sleep_for(100ms);
     }
@@ -156,20 +139,22 @@ void remote_hosts::send(host& h) {
     }
     json config = ex_.document;  // as config.json has it: the run directory is the root's
     config["run"].erase("out");
-    const json job{{"run_id", run_id_},  {"prefix", prefix_},       {"config", config},
-                   {"processes", names}, {"log_level", log_level_}, {"experiment", ex_.run.name}};
-    static_cast<void>(conn_->run({{"RPUSH", jobs_key(namespace_, h.name), job.dump()},
-                                  {"PEXPIRE", jobs_key(namespace_, h.name), std::to_string(heartbeat_ttl_ms * 5)}}));
+    const json job{{"run_id", run_id_},
+                   {"config", config},
+                   {"processes", names},
+                   {"log_level", log_level_},
+                   {"experiment", ex_.run.name}};
+    hosts_meet_->push(jobs_key(h.name), job.dump(), heartbeat_ttl * 5);
     log_.info("host {} runs {}", h.name, describe(h.processes));
 }
 
 void remote_hosts::poll() {
-    if (!conn_ || clock_type::now() < next_poll_) {
+    if (!hosts_meet_ || clock_type::now() < next_poll_) {
         return;
     }
     next_poll_ = clock_type::now() + 250ms;
     try {
-        static_cast<void>(conn_->run({{"SET", root_key(prefix_), "1", "PX", std::to_string(heartbeat_ttl_ms)}}));
+        run_meet_->put(root_key, "1", heartbeat_ttl);
         collect_logs();
         handle_events();
         check_heartbeats();
@@ -180,24 +165,17 @@ void remote_hosts::poll() {
 
 void remote_hosts::collect_logs() {
     for (auto& [name, h] : hosts_) {
-        // Chunks of lines; each LPOP of a count takes what arrived since the last poll.
-        auto r = conn_->run({{"LPOP", log_key(prefix_, name), "1000"}});
-        if (r[0]->type == REDIS_REPLY_ARRAY) {
-            for (std::size_t i = 0; i < r[0]->elements; ++i) {
-                h.log << reply_text(r[0]->element[i]);
-            }
-            h.log.flush();
+        // Chunks of lines; each pop takes what arrived since the last poll.
+        for (const auto& chunk : run_meet_->pop(log_key(name), 1000)) {
+            h.log << chunk;
         }
+        h.log.flush();
     }
 }
 
 void remote_hosts::handle_events() {
-    auto r = conn_->run({{"LPOP", events_key(prefix_), "1000"}});
-    if (r[0]->type != REDIS_REPLY_ARRAY) {
-        return;
-    }
-    for (std::size_t i = 0; i < r[0]->elements; ++i) {
-        const json event = json::parse(reply_text(r[0]->element[i]), nullptr, false);
+    for (const auto& text : run_meet_->pop(events_key, 1000)) {
+        const json event = json::parse(text, nullptr, false);
         if (!event.is_object() || !event.contains("host")) {
             continue;
         }
@@ -215,8 +193,7 @@ void remote_hosts::check_heartbeats() {
         if (h.done || h.silent || control_.stopping()) {
             continue;
         }
-        auto r = conn_->run({{"EXISTS", heartbeat_key(namespace_, name)}});
-        if (r[0]->integer > 0) {
+        if (hosts_meet_->contains(heartbeat_key(name))) {
             continue;
         }
         h.silent = true;
@@ -250,7 +227,7 @@ void remote_hosts::check_heartbeats() {
 }
 
 void remote_hosts::stop(std::chrono::duration<double> grace) {
-    if (!conn_) {
+    if (!hosts_meet_) {
         return;
     }
     const auto give_up = clock_type::now() + grace + 2s;
@@ -266,7 +243,7 @@ void remote_hosts::stop(std::chrono::duration<double> grace) {
             }
             std::this_thread::sleep_for(100ms);
         }
-        static_cast<void>(conn_->run({{"DEL", root_key(prefix_)}}));
+        run_meet_->erase(root_key);
     } catch (const communicator_error& e) {
         log_.warn("could not hear the hosts out: {}", e.what());
     }
@@ -281,14 +258,17 @@ void remote_hosts::stop(std::chrono::duration<double> grace) {
 
 namespace {
 
-/// One run on this host: its directory, its worker processes, and where its log was read up to.
+/// One run on this host: its directory, its worker processes, where its log was read up to, and the run's
+/// communicator (for its stop) and rendezvous (for the root's heartbeat, the reports and the log).
 struct host_job {
-    std::string prefix;
+    std::string run_id;
     std::filesystem::path dir;
     experiment ex;
     run_control control;
     std::unique_ptr<supervisor> workers;
     std::shared_ptr<spdlog::logger> log;
+    std::unique_ptr<communicator> comm;
+    std::unique_ptr<rendezvous> meet;
     std::uintmax_t log_sent = 0;
     bool reported = false;
     clock_type::time_point root_seen = clock_type::now();
@@ -296,15 +276,14 @@ struct host_job {
 
 class host_loop {
 public:
-    host_loop(const host_options& options, registry& reg)
-        : options_(options),
-          reg_(reg),
-          conn_(redis_address{options.redis_host, options.redis_port, options.redis_db, options.password_env}) {}
+    host_loop(const host_options& options, registry& reg) : options_(options), reg_(reg) {}
 
     int run() {
         log_ = make_logger("host " + options_.name, options_.dir / "host.log", options_.log_level);
-        log_->info("host {} joined {} (namespace {}); runs go to {}", options_.name, conn_.address().describe(),
-                   options_.ns, std::filesystem::absolute(options_.dir).string());
+        meet_comm_ = run_communicator("");
+        meet_ = meet_comm_->make_rendezvous(rendezvous_scope::every_run);
+        log_->info("host {} joined {}; runs go to {}", options_.name, meet_->describe(),
+                   std::filesystem::absolute(options_.dir).string());
         auto next_beat = clock_type::now();
         while (options_.signal == nullptr || options_.signal->load() == 0) {
             try {
@@ -312,13 +291,11 @@ public:
                     next_beat = clock_type::now() + heartbeat_every;
                     const json info{
                         {"pid", getpid()}, {"cores", std::thread::hardware_concurrency()}, {"jobs", jobs_.size()}};
-                    static_cast<void>(conn_.run({{"SET", heartbeat_key(options_.ns, options_.name), info.dump(), "PX",
-                                                  std::to_string(heartbeat_ttl_ms)}}));
+                    meet_->put(heartbeat_key(options_.name), info.dump(), heartbeat_ttl);
                 }
                 // Waits for a job at most 100 ms, so that heartbeats and the jobs' supervision keep their pace.
-                auto r = conn_.run({{"BLPOP", jobs_key(options_.ns, options_.name), "0.1"}});
-                if (r[0]->type == REDIS_REPLY_ARRAY && r[0]->elements == 2) {
-                    take(reply_text(r[0]->element[1]));
+                for (const auto& job : meet_->pop(jobs_key(options_.name), 1, 100ms)) {
+                    take(job);
                 }
                 for (auto it = jobs_.begin(); it != jobs_.end();) {
                     it = supervise(**it) ? std::next(it) : jobs_.erase(it);
@@ -335,7 +312,7 @@ public:
             finish(*j);
         }
         try {
-            static_cast<void>(conn_.run({{"DEL", heartbeat_key(options_.ns, options_.name)}}));
+            meet_->erase(heartbeat_key(options_.name));
         } catch (const communicator_error& e) {
             log_->warn("{}", e.what());
         }
@@ -343,55 +320,69 @@ public:
     }
 
 private:
+    /// The communicator the host meets roots through, opened, for the run `run_id` (empty: for every run).
+    std::unique_ptr<communicator> run_communicator(const std::string& run_id) {
+        auto comm = build_communicator(options_.meet, reg_, {run_id, log_});
+        comm->open();
+        if (!comm->make_rendezvous(rendezvous_scope::run)) {
+            throw config_error(options_.meet.path, fmt::format("{} has no rendezvous: hosts cannot meet through it",
+                                                               options_.meet.class_name));
+        }
+        return comm;
+    }
+
     /// Starts the processes of a job; a job this host cannot run is reported to its root as a failure.
     void take(const std::string& text) {
         const json job = json::parse(text, nullptr, false);
-        if (!job.is_object() || !job.contains("config") || !job.contains("run_id") || !job.contains("prefix")) {
+        if (!job.is_object() || !job.contains("config") || !job.contains("run_id") || !job["run_id"].is_string()) {
             log_->warn("ignoring a job that is not maf's ({} bytes)", text.size());
             return;
         }
+        auto j = std::make_unique<host_job>();
+        j->run_id = job["run_id"].get<std::string>();
         try {
-            start(job);
+            j->comm = run_communicator(j->run_id);
+            j->meet = j->comm->make_rendezvous(rendezvous_scope::run);
+            start(job, *j);
+            jobs_.push_back(std::move(j));
         } catch (const std::exception& e) {  // a config this machine cannot load: a plugin missing, say
-            log_->error("cannot run the processes of {}: {}", job.value("run_id", ""), e.what());
-            push_event(job.value("prefix", ""), "failed", fmt::format("cannot run its processes: {}", e.what()));
+            log_->error("cannot run the processes of {}: {}", j->run_id, e.what());
+            if (j->meet) {
+                push_event(*j->meet, "failed", fmt::format("cannot run its processes: {}", e.what()));
+            }
         }
     }
 
-    void start(const json& job) {
-        auto j = std::make_unique<host_job>();
-        j->prefix = job.value("prefix", "");
-        const std::string run_id = job.value("run_id", "");
-        j->dir = options_.dir / job.value("experiment", "run") / run_id;
-        std::filesystem::create_directories(j->dir);
-        const auto config_file = j->dir / "config.json";
+    void start(const json& job, host_job& j) {
+        j.dir = options_.dir / job.value("experiment", "run") / j.run_id;
+        std::filesystem::create_directories(j.dir);
+        const auto config_file = j.dir / "config.json";
         write_record(config_file, job["config"].dump(2) + '\n');
-        j->ex = load_experiment(job["config"], config_file, {}, reg_, component_checks::layout_only);
-        j->log = make_logger("host " + options_.name, j->dir / "maf.log", options_.log_level);
-        j->workers = std::make_unique<supervisor>(options_.executable, j->dir, run_id, job.value("log_level", "info"),
-                                                  *j->log, j->control);
+        j.ex = load_experiment(job["config"], config_file, {}, reg_, component_checks::layout_only);
+        j.log = make_logger("host " + options_.name, j.dir / "maf.log", options_.log_level);
+        j.workers = std::make_unique<supervisor>(options_.executable, j.dir, j.run_id, job.value("log_level", "info"),
+                                                 *j.log, j.control);
         for (const auto& name : job["processes"]) {
-            const auto p = std::find_if(j->ex.processes.begin(), j->ex.processes.end(),
+            const auto p = std::find_if(j.ex.processes.begin(), j.ex.processes.end(),
                                         [&](const auto& s) { return s.name == name.get<std::string>(); });
-            if (p == j->ex.processes.end()) {
-                j->control.fail(fmt::format("host {}", options_.name), fmt::format("the run has no process {}", name));
+            if (p == j.ex.processes.end()) {
+                j.control.fail(fmt::format("host {}", options_.name), fmt::format("the run has no process {}", name));
                 break;
             }
-            j->workers->start(*p);
+            j.workers->start(*p);
         }
-        log_->info("run {}: {} processes in {}", run_id, job["processes"].size(), j->dir.string());
-        jobs_.push_back(std::move(j));
+        log_->info("run {}: {} processes in {}", j.run_id, job["processes"].size(), j.dir.string());
     }
 
     /// One look at a job; false once it has ended.
     bool supervise(host_job& j) {
-        auto r = conn_.run({{"EXISTS", j.prefix + ":stop"}, {"EXISTS", root_key(j.prefix)}});
-        if (r[1]->integer > 0) {
+        const bool stopped = j.comm->stop_requested();
+        if (j.meet->contains(root_key)) {
             j.root_seen = clock_type::now();
         }
         forward_log(j);
-        const bool root_gone = clock_type::now() - j.root_seen > std::chrono::milliseconds(heartbeat_ttl_ms);
-        if (r[0]->integer == 0 && !root_gone) {
+        const bool root_gone = clock_type::now() - j.root_seen > heartbeat_ttl;
+        if (!stopped && !root_gone) {
             j.workers->poll();  // not once the run stops: then its processes end as they should
             if (j.control.failed() && !j.reported) {
                 report(j, "failed", j.control.reason());
@@ -420,20 +411,18 @@ private:
         }
         chunk.resize(end + 1);
         j.log_sent += chunk.size();
-        static_cast<void>(conn_.run({{"RPUSH", log_key(j.prefix, options_.name), chunk},
-                                     {"PEXPIRE", log_key(j.prefix, options_.name), "60000"}}));
+        j.meet->push(log_key(options_.name), chunk, report_ttl);
     }
 
     void report(host_job& j, const std::string& kind, const std::string& reason) {
         j.reported = j.reported || kind == "failed";
-        push_event(j.prefix, kind, reason);
+        push_event(*j.meet, kind, reason);
     }
 
-    /// Tells the root of the run at `prefix` what became of this host's processes.
-    void push_event(const std::string& prefix, const std::string& kind, const std::string& reason) {
+    /// Tells the root of a run what became of this host's processes.
+    void push_event(rendezvous& run, const std::string& kind, const std::string& reason) {
         const json event{{"host", options_.name}, {"kind", kind}, {"reason", reason}};
-        static_cast<void>(
-            conn_.run({{"RPUSH", events_key(prefix), event.dump()}, {"PEXPIRE", events_key(prefix), "60000"}}));
+        run.push(events_key, event.dump(), report_ttl);
     }
 
     void finish(host_job& j) {
@@ -448,8 +437,9 @@ private:
 
     const host_options& options_;
     registry& reg_;
-    redis_connection conn_;
     std::shared_ptr<spdlog::logger> log_;
+    std::unique_ptr<communicator> meet_comm_;
+    std::unique_ptr<rendezvous> meet_;
     std::vector<std::unique_ptr<host_job>> jobs_;
 };
 

@@ -12,7 +12,6 @@
 
 #include <spdlog/logger.h>
 
-#include "comm/redis_connection.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
 #include "runtime/scheduler.hpp"
@@ -25,9 +24,9 @@ namespace maf {
 /// `<run dir>/hosts/<name>.log`.
 class remote_hosts {
 public:
-    /// `comms`: the run's communicators, by index; the hosts meet on the RedisCommunicator of their processes.
-    remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::filesystem::path run_dir,
-                 spdlog::logger& log, run_control& control);
+    /// `comms`: the run's communicators, by index; the hosts meet on the rendezvous of their processes' communicator.
+    remote_hosts(const experiment& ex, const std::vector<communicator*>& comms, std::string run_id,
+                 std::filesystem::path run_dir, spdlog::logger& log, run_control& control);
     remote_hosts(const remote_hosts&) = delete;
     remote_hosts& operator=(const remote_hosts&) = delete;
     ~remote_hosts();
@@ -55,14 +54,13 @@ private:
     [[nodiscard]] host& host_named(const std::string& name);
 
     const experiment& ex_;
-    std::string run_id_;  ///< the prefix's part after the namespace
-    std::string prefix_;
-    std::string namespace_;
+    std::string run_id_;
     std::filesystem::path dir_;
     spdlog::logger& log_;
     run_control& control_;
     std::string log_level_;
-    std::unique_ptr<redis_connection> conn_;
+    std::unique_ptr<rendezvous> hosts_meet_;  ///< where hosts announce themselves and take jobs
+    std::unique_ptr<rendezvous> run_meet_;    ///< this run's heartbeat, the hosts' reports and logs
     std::map<std::string, host> hosts_;
     std::map<const process_spec*, unsigned> restarts_;
     std::chrono::steady_clock::time_point next_poll_{};

@@ -55,7 +55,7 @@ public:
         }
         std::optional<remote_hosts> hosts;
         try {
-            hosts.emplace(ex_, all_comms(), dir_, *log_, control_);
+            hosts.emplace(ex_, all_comms(), run_id_, dir_, *log_, control_);
             hosts->start(options_.log_level);
         } catch (const std::exception& e) {
             control_.fail("the hosts", e.what());

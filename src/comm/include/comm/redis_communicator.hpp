@@ -37,12 +37,12 @@ public:
     void clear() override;
     [[nodiscard]] std::string describe() const override;
     [[nodiscard]] std::unique_ptr<tick_barrier> make_barrier(std::string_view name, std::size_t parties) override;
+    /// Keys under "<namespace>:<run id>:" for the run, "<namespace>:" for every run (redis_rendezvous.cpp).
+    [[nodiscard]] std::unique_ptr<rendezvous> make_rendezvous(rendezvous_scope scope) override;
 
     /// The prefix of every key this communicator uses ("maf:<run id>").
     [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
-    /// Its `namespace` ("maf"), under which hosts meet roots too.
-    [[nodiscard]] const std::string& key_namespace() const noexcept { return namespace_; }
-    /// The server and how to log in to it, for other connections of the run (hosts).
+    /// The server and how to log in to it, for other connections of the run.
     [[nodiscard]] redis_address address() const { return {host_, port_, db_, password_env_, command_timeout_}; }
 
 protected:

@@ -48,7 +48,8 @@ struct communicator_spec {
     json config;
     std::string path;  ///< JSON path of its config, for errors
     bool crosses_processes = false;
-    bool has_barrier = false;  ///< it can make a tick barrier (communicator::make_barrier)
+    bool has_barrier = false;     ///< it can make a tick barrier (communicator::make_barrier)
+    bool has_rendezvous = false;  ///< hosts can meet through it (communicator::make_rendezvous)
 };
 
 struct component_spec {

@@ -34,12 +34,10 @@ struct run_options {
 
 /// `maf host`: a machine that joins runs through a Redis server and hosts the worker processes they place on it.
 struct host_options {
-    std::string redis_host = "localhost";
-    int redis_port = 6400;
-    int redis_db = 0;
-    std::string password_env;                ///< the environment variable holding Redis's password
+    /// The communicator it meets roots through (as an experiment's `communicators` entry gives one): its
+    /// rendezvous, and for each run it joins, the run's stop signal.
+    communicator_spec meet;
     std::string name;                        ///< how experiments name it (`"hosts"`)
-    std::string ns = "maf";                  ///< the namespace of the runs it joins
     std::filesystem::path dir = "maf-host";  ///< where the runs' directories are made on this machine
     std::string log_level = "info";
     std::filesystem::path executable;          ///< this binary, for the worker processes
