@@ -58,9 +58,12 @@ maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm
                           swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
                           swarm/drone_state_test.cpp
          LIBS maf::swarm maf::runtime maf::comm)
-maf_test(learning_tests unit learning/model_test.cpp LIBS maf::learning)
-# The batch of DQN drones is private to the library; its test reads the header where it lives.
+maf_test(learning_tests unit learning/model_test.cpp learning/replay_buffer_test.cpp LIBS maf::learning)
+# The batch of DQN drones and the replay buffer are private to the library; their tests read the headers where
+# they live, which use libtorch.
+find_package(Torch REQUIRED)
 target_include_directories(learning_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/learning)
+target_link_libraries(learning_tests PRIVATE torch)
 maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/metrics_test.cpp record/plot_test.cpp record/sweep_test.cpp
          record/compare_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime maf::comm)

@@ -28,6 +28,7 @@
 #include "commands.hpp"
 #include "maf/registry.hpp"
 #include "maf/swarm/controller.hpp"
+#include "maf/timing.hpp"
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
 #include "swarm/field.hpp"
@@ -41,17 +42,13 @@ namespace {
 /// Median over `repetitions` batches of the mean time of one call, in microseconds.
 template <class F>
 double median_us(int repetitions, int batch, F&& f) {
-    std::vector<double> means;
-    for (int r = 0; r < repetitions; ++r) {
-        const auto start = std::chrono::steady_clock::now();
-        for (int i = 0; i < batch; ++i) {
-            f();
-        }
-        means.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() /
-                        batch);
-    }
-    std::nth_element(means.begin(), means.begin() + static_cast<std::ptrdiff_t>(means.size() / 2), means.end());
-    return means[means.size() / 2];
+    return median_seconds(repetitions,
+                          [&] {
+                              for (int i = 0; i < batch; ++i) {
+                                  f();
+                              }
+                          }) /
+           batch * 1e6;
 }
 
 }  // namespace

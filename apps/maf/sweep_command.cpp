@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "maf/timing.hpp"
 #include "record/metrics.hpp"
 #include "record/sweep.hpp"
 
@@ -28,11 +29,6 @@ namespace {
 using clock_type = std::chrono::steady_clock;
 using record::sweep_result;
 using record::sweep_run;
-
-std::string hms(double seconds) {
-    const auto s = static_cast<long>(std::max(0.0, seconds));
-    return fmt::format("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60);
-}
 
 /// The parameters of a run, for messages: "agents[*].params.config.max_vel=0.5, seed 2".
 std::string describe_run(const record::sweep_spec& s, const sweep_run& r) {

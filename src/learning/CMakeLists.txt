@@ -2,6 +2,7 @@
 # `maf eval`), on libtorch. The one library that links libtorch, so that the rest builds without it.
 find_package(Torch REQUIRED)
 maf_library(learning
-  SOURCES api.cpp dqn_controller.cpp model.cpp q_batch.cpp session.cpp train.cpp
+  SOURCES api.cpp bench_networks.cpp dqn.cpp dqn_controller.cpp evaluate.cpp imitation.cpp model.cpp q_batch.cpp
+          replay_buffer.cpp session.cpp train.cpp
   PUBLIC maf::sdk maf::swarm
   PRIVATE maf::runtime maf::record torch)

@@ -1,0 +1,62 @@
+// `maf bench dqn`, the networks' part: updates and batched inference of the default Q-networks.
+
+#include <random>
+
+#include "learning/train.hpp"
+#include "maf/timing.hpp"
+#include "training.hpp"
+
+namespace maf::learning {
+
+json bench_networks(unsigned threads) {
+    torch::set_num_threads(static_cast<int>(std::max(1U, threads)));
+    json out = json::array();
+    input_spec field;
+    field.what = input_spec::kind::field;
+    for (const auto& input : {input_spec{}, field}) {
+        q_model online = q_model::create(json::object(), input, 1);
+        q_model target = online.clone();
+        torch::optim::Adam adam(online.internals().parameters(), torch::optim::AdamOptions(1e-3));
+        dqn_settings s;
+        replay_buffer replay(1024, input.values());
+        std::mt19937_64 rng(1);
+        std::normal_distribution<float> noise(0, 0.3F);
+        std::vector<float> x(input.values());
+        for (int i = 0; i < 1024; ++i) {
+            for (auto& v : x) {
+                v = noise(rng);
+            }
+            replay.add(x, static_cast<swarm::action>(i % 9), noise(rng), x, i % 50 == 0);
+        }
+        const int updates = input.what == input_spec::kind::pooled ? 200 : 10;
+        const double update_s = median_seconds(5, [&] {
+            for (int i = 0; i < updates; ++i) {
+                static_cast<void>(ddqn_update(online.internals(), target.internals(), adam,
+                                              replay.draw(s.batch_size, rng, input), s));
+            }
+        });
+        json inference = json::object();
+        for (const std::size_t batch : {1, 100, 1000}) {
+            std::vector<float> inputs(batch * input.values());
+            for (auto& v : inputs) {
+                v = noise(rng);
+            }
+            const int calls =
+                std::max<int>(1, static_cast<int>((input.what == input_spec::kind::pooled ? 20000 : 200) / batch));
+            const double t = median_seconds(5, [&] {
+                for (int i = 0; i < calls; ++i) {
+                    static_cast<void>(online.greedy(inputs, batch));
+                }
+            });
+            inference[std::to_string(batch)] = t / calls / static_cast<double>(batch) * 1e6;
+        }
+        out.push_back({{"input", input.describe()},
+                       {"parameters", online.parameter_count()},
+                       {"batch_size", s.batch_size},
+                       {"updates_per_s", updates / update_s},
+                       {"inference_us_per_agent_step", inference}});
+    }
+    return out;
+}
+
+}  // namespace maf::learning
