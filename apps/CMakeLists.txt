@@ -1,2 +1,1 @@
-add_subdirectory(builtins)
 add_subdirectory(maf)

@@ -10,3 +10,5 @@ add_subdirectory(crazyflie)
 add_subdirectory(hello)
 # Learning drives experiments (maf train runs them tick by tick), so it uses the runtime and the records.
 add_subdirectory(learning)
+# The composition root: registers every library's classes, for the maf command, the Python module and the tests.
+add_subdirectory(builtins)

@@ -48,7 +48,7 @@ function(maf_test name labels)
 endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
-maf_test(sdk_tests unit sdk/config_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(sdk_tests unit sdk/config_test.cpp sdk/experiment_document_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/lockstep_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime maf::comm)
 # The conformance suite also runs the runtime's staging (cohorts, read caches) on each communicator.

@@ -26,6 +26,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "maf/experiment_document.hpp"
 #include "maf/registry.hpp"
 #include "maf/swarm/controller.hpp"
 #include "maf/timing.hpp"
@@ -95,12 +96,8 @@ json swarm_config(unsigned agents, double duration_s, bool decision_only, unsign
     }
     json uniform = area;
     uniform["seed"] = 2;
-    return {
-        {"run",
-         {{"name", "bench_swarm"},
-          {"clock", realtime ? "realtime" : "virtual"},
-          {"duration", duration_s},
-          {"threads", threads}}},
+    json swarm = {
+        {"run", {{"name", "bench_swarm"}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
                                        {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
         {"agents", json::array({{{"class_name", "VirtualDrone2D"},
@@ -112,6 +109,11 @@ json swarm_config(unsigned agents, double duration_s, bool decision_only, unsign
                                      {"record_field", !decision_only},
                                      {"publish_field", false}}},
                                    {"controller", controller}}}}})}};
+    return experiment_document(std::move(swarm))
+        .set_clock(realtime ? "realtime" : "virtual")
+        .set_duration(duration_s)
+        .set_threads(threads)
+        .take();
 }
 
 std::filesystem::path temp_dir() {
@@ -301,14 +303,12 @@ int bench_distributed(registry& reg, const distributed_bench& b) {
     }
     json config =
         swarm_config(b.agents, b.seconds, b.decision_only, b.threads, {{"class_name", "HillClimbingController"}}, true);
-    config["communicators"] =
-        json::array({{{"class_name", "RedisCommunicator"},
-                      {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}}});
-    auto& agents = config["agents"][0];
-    agents["worker"] = "Process";
-    if (!b.reference_layout) {
-        agents["processes"] = std::min(b.processes, b.agents);
-    }
+    config = experiment_document(std::move(config))
+                 .use_only_communicator(
+                     {{"class_name", "RedisCommunicator"},
+                      {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}})
+                 .scale_agents(0, b.agents, true, b.reference_layout ? 0 : std::min(b.processes, b.agents))
+                 .take();
     const auto dir = temp_dir();
     const double redis_start = own ? process_cpu_s(own->pid()) : -1;
     json out = timed_run(reg, config, dir, b.agents, 0);

@@ -25,7 +25,7 @@ struct viewer_request {
 
 /// Reads and checks an experiment file (`maf run`, `validate`, `plugins --config`), with a WebViewer added
 /// when `viewer.wanted`.
-[[nodiscard]] experiment load(const std::string& file, const run_overrides& overrides, registry& reg,
+[[nodiscard]] experiment load(const std::string& file, run_overrides overrides, registry& reg,
                               const viewer_request& viewer = {});
 
 /// `maf plugins`: every class of `reg` by kind, with its description and origin.

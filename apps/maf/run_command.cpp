@@ -10,34 +10,12 @@
 
 namespace maf::cli {
 
-namespace {
-
-/// Adds a WebViewer (at `viewer`'s address) to `config`'s log handlers, unless it has one.
-void add_viewer(json& config, const viewer_request& viewer) {
-    if (!config.is_object()) {
-        return;  // reported by the loader
-    }
-    auto& handlers = config["log_handlers"];
-    if (handlers.is_null()) {
-        handlers = json::array();
-    }
-    const bool has_one = handlers.is_array() && std::any_of(handlers.begin(), handlers.end(), [](const auto& h) {
-                             return h.is_object() && h.value("class_name", "") == "WebViewer";
-                         });
-    if (!has_one && handlers.is_array()) {
-        handlers.push_back(
+experiment load(const std::string& file, run_overrides overrides, registry& reg, const viewer_request& viewer) {
+    if (viewer.wanted) {  // unless the experiment has a WebViewer
+        overrides.log_handlers.push_back(
             {{"class_name", "WebViewer"}, {"params", {{"config", {{"host", viewer.host}, {"port", viewer.port}}}}}});
     }
-}
-
-}  // namespace
-
-experiment load(const std::string& file, const run_overrides& overrides, registry& reg, const viewer_request& viewer) {
-    json config = read_json_file(file);
-    if (viewer.wanted) {
-        add_viewer(config, viewer);
-    }
-    auto ex = load_experiment(std::move(config), file, overrides, reg);
+    auto ex = load_experiment(read_json_file(file), file, overrides, reg);
     check_memory(ex);
     return ex;
 }

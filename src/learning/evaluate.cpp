@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "learning/train.hpp"
+#include "maf/experiment_document.hpp"
 #include "maf/record_file.hpp"
 #include "record/metrics.hpp"
 #include "runtime/experiment.hpp"
@@ -33,10 +34,9 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
         ss.seed = 1;
         ss.threads = options.threads;
         ss.records = true;
-        json prepared = prepare_experiment(doc, ss);
-        if (!prepared.contains("log_handlers") || prepared["log_handlers"].empty()) {
-            prepared["log_handlers"] = json::array({{{"class_name", "PositionLogger"}}});
-        }
+        // The metrics read positions.csv.
+        json prepared =
+            experiment_document(prepare_experiment(doc, ss)).add_log_handler({{"class_name", "PositionLogger"}}).take();
         const std::string name = with_model ? "dqn" : "as_written";
         const auto dir = options.out / name;
         if (std::filesystem::exists(dir / "config.json")) {

@@ -1,4 +1,5 @@
 #include "runtime/experiment.hpp"
+#include "maf/experiment_document.hpp"
 
 #include <unistd.h>
 
@@ -165,32 +166,27 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     return s;
 }
 
-void apply_overrides(json& doc, const run_overrides& o) {
-    if (!doc.is_object()) {
-        return;
-    }
-    json& run = doc["run"];
-    if (run.is_null()) {
-        run = json::object();
-    }
-    if (!run.is_object()) {
-        return;  // reported by read_run with its path
-    }
+json apply_overrides(json doc, const run_overrides& o) {
+    experiment_document edit(std::move(doc));
     if (o.clock) {
-        run["clock"] = *o.clock;
+        edit.set_clock(*o.clock);
     }
     if (o.duration_s) {
-        run["duration"] = *o.duration_s;
+        edit.set_duration(*o.duration_s);
     }
     if (o.seed) {
-        run["seed"] = *o.seed;
+        edit.set_seed(*o.seed);
     }
     if (o.out) {
-        run["out"] = o.out->string();
+        edit.set_out(*o.out);
     }
     if (o.threads) {
-        run["threads"] = *o.threads;
+        edit.set_threads(*o.threads);
     }
+    for (const auto& handler : o.log_handlers) {
+        edit.add_log_handler(handler);
+    }
+    return std::move(edit).take();
 }
 
 std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std::size_t byte) {
@@ -653,8 +649,7 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
                            registry& reg, component_checks checks) {
     experiment ex;
     ex.source = source;
-    apply_overrides(document, overrides);
-    ex.document = std::move(document);
+    ex.document = apply_overrides(std::move(document), overrides);
     config_reader top(ex.document, "");
     ex.run = read_run(top, source);
     ex.document["run"]["name"] = ex.run.name;  // children read the resolved config from another file name

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "maf/config.hpp"
+#include "maf/experiment_document.hpp"
 #include "maf/swarm/drone.hpp"
 
 namespace maf::swarm {
@@ -16,34 +17,23 @@ json prepare_experiment(json doc, const session_settings& s) {
     if (!doc.is_object()) {
         throw config_error("experiment", "an experiment file holds a JSON object");
     }
-    doc["communicators"] = json::array({{{"class_name", "MemoryCommunicator"}}});
-    json& run = doc["run"];
-    if (!run.is_object()) {
-        run = json::object();
-    }
-    run["clock"] = "virtual";
-    run["duration"] = s.duration_s;
-    run["seed"] = s.seed;
-    run["threads"] = s.threads;
-    run.erase("out");
-    if (!s.records) {
-        doc.erase("log_handlers");
-    }
-    std::mt19937_64 rng(s.seed);
-    std::uniform_real_distribution<double> offset(-s.jitter_m, s.jitter_m);
-    for (const char* group : {"agents", "environments", "log_handlers"}) {
-        if (!doc.contains(group)) {
-            continue;
-        }
-        for (auto& entry : doc[group]) {
-            entry["worker"] = "Thread";
-            entry.erase("communicator");
-        }
-    }
     if (!doc.contains("agents")) {
         throw config_error("agents", "the experiment has no agents to fly");
     }
-    for (auto& agent : doc["agents"]) {
+    experiment_document edit(std::move(doc));
+    edit.use_only_communicator({{"class_name", "MemoryCommunicator"}})
+        .set_clock("virtual")
+        .set_duration(s.duration_s)
+        .set_seed(s.seed)
+        .set_threads(s.threads)
+        .clear_out()
+        .run_as_threads();
+    if (!s.records) {
+        edit.drop_log_handlers();
+    }
+    std::mt19937_64 rng(s.seed);
+    std::uniform_real_distribution<double> offset(-s.jitter_m, s.jitter_m);
+    edit.each_agent([&](json& agent) {
         json& params = agent["params"];
         json& config = params["config"];
         if (s.jitter_m > 0 && config.contains("initial_position") && config["initial_position"].contains("x")) {
@@ -51,7 +41,7 @@ json prepare_experiment(json doc, const session_settings& s) {
             config["initial_position"]["y"] = config["initial_position"]["y"].get<double>() + offset(rng);
         }
         if (!s.controller || !params.contains("controller")) {
-            continue;
+            return;
         }
         if (s.needs_field) {
             config["record_field"] = true;
@@ -61,9 +51,11 @@ json prepare_experiment(json doc, const session_settings& s) {
         if (!s.records) {
             config["publish_field"] = false;
         }
-        params["controller"] = *s.controller;
+    });
+    if (s.controller) {
+        edit.replace_controllers(*s.controller);
     }
-    return doc;
+    return std::move(edit).take();
 }
 
 std::optional<step_rewards> reward_tracker::update(communicator& comm, const std::vector<std::string>& ids) {

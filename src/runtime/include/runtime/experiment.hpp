@@ -34,13 +34,14 @@ struct run_settings {
     std::filesystem::path folder;
 };
 
-/// Command-line overrides of `run`; they are written into the resolved config.
+/// Command-line overrides; they are written into the resolved config.
 struct run_overrides {
     std::optional<std::string> clock;
     std::optional<double> duration_s;
     std::optional<std::uint64_t> seed;
     std::optional<std::filesystem::path> out;
     std::optional<unsigned> threads;
+    std::vector<json> log_handlers;  ///< added unless the experiment has one of the same class (`--viewer`)
 };
 
 struct communicator_spec {
