@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
-#include "crazyflie/cf_drone.hpp"
+#include "crazyflie/virtual_crazyflies.hpp"
 
 namespace maf::cli {
 

@@ -23,7 +23,8 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
       command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
       key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
       msgpack_(config.optional<std::string>("encoding", "json") == "msgpack"),
-      log_(options.log) {
+      log_(options.log),
+      decoded_(fmt::format("{}:{}", host_, port_), log_) {
     const auto encoding = config.optional<std::string>("encoding", "json");
     config.check(encoding == "json" || encoding == "msgpack", "encoding",
                  fmt::format("expected \"json\" or \"msgpack\", found \"{}\"", encoding));
@@ -49,7 +50,8 @@ redis_communicator::redis_communicator(const redis_communicator& other)
       command_timeout_(other.command_timeout_),
       key_ttl_(other.key_ttl_),
       msgpack_(other.msgpack_),
-      log_(other.log_) {}
+      log_(other.log_),
+      decoded_(fmt::format("{}:{}", host_, port_), log_) {}
 
 redis_communicator::~redis_communicator() {
     // Closing a socket with replies unread resets the connection; read them (what was sent stays sent).
@@ -259,43 +261,6 @@ std::vector<redis_communicator::argv> redis_communicator::merged(std::vector<arg
     return out;
 }
 
-std::shared_ptr<const void> redis_communicator::decode_or_skip(std::string_view channel, std::string_view id,
-                                                               std::string_view text, const codec& c) {
-    if (c.decode_envelope != nullptr) {
-        if (auto state = c.decode_envelope(text)) {
-            return state;
-        }
-    }
-    const bool packed = is_msgpack_envelope(text);
-    const json envelope = packed ? json::from_msgpack(text, true, false) : json::parse(text, nullptr, false);
-    std::string reason;
-    if (envelope.is_discarded()) {
-        reason = fmt::format("its {} bytes are not {}", text.size(), packed ? "MessagePack" : "JSON");
-    } else if (!envelope.is_object() || !envelope.contains("state") || !envelope.contains("type") ||
-               !envelope["type"].is_string()) {
-        reason = "it is not maf's {\"type\", \"state\"} envelope";
-    } else {
-        const auto& type = envelope["type"].get_ref<const std::string&>();
-        if (type != c.type_name) {  // a mistake in the experiment, an error in every communicator
-            throw communicator_error(
-                fmt::format("state \"{}\" on channel \"{}\" is a {}, read as a {}", id, channel, type, c.type_name));
-        }
-        try {
-            return c.decode(envelope["state"]);
-        } catch (const std::exception& e) {
-            reason = fmt::format("it is not a valid {}: {}", c.type_name, e.what());
-        }
-    }
-    const std::lock_guard lock(skipped_mutex_);
-    if (skipped_.insert(fmt::format("{}\n{}", channel, id)).second && log_) {
-        log_->warn(
-            "skipping the state of \"{}\" in {} at {}:{}: {}. maf never writes such a value: another program "
-            "wrote it. Later bad values of this id are skipped without a word",
-            id, channel_key(channel), host_, port_, reason);
-    }
-    return nullptr;
-}
-
 void redis_communicator::do_publish(std::string_view channel, std::string_view id, std::shared_ptr<const void> state,
                                     const codec& c) {
     argv command{"HSET", channel_key(channel), std::string(id), encode(state.get(), c)};
@@ -334,85 +299,9 @@ std::vector<std::vector<erased_entry>> redis_communicator::do_read_all_many(cons
     std::vector<std::vector<erased_entry>> out;
     out.reserve(reads.size());
     for (std::size_t i = 0; i < reads.size(); ++i) {
-        out.push_back(entries_of(commands[i][1], reads[i].channel, replies_[i], *reads[i].type));
+        out.push_back(decoded_.entries_of(commands[i][1], reads[i].channel, replies_[i], *reads[i].type));
     }
     return out;
-}
-
-std::vector<erased_entry> redis_communicator::entries_of(const std::string& key, std::string_view channel,
-                                                         flat_reply& reply, const codec& c) {
-    if (reply.type() != REDIS_REPLY_ARRAY) {
-        return {};
-    }
-    const std::size_t n = reply.size() / 2;
-    auto& known = decoded_[key];
-    // Redis returns a hash's fields in the same order while none is added or removed, so the states of the last
-    // read are matched by position; only a change of ids rebuilds the list sorted by id.
-    const flat_reply& last = known.last;
-    bool rebuild = known.slot.size() != n || last.size() != reply.size();
-    for (std::size_t i = 0; i < n && !rebuild; ++i) {
-        rebuild = last[2 * i] != reply[2 * i];
-    }
-    constexpr std::size_t none = -1;
-    std::vector<std::size_t> was;  // when the ids changed: where each state was in `last`
-    if (rebuild) {
-        known.slot.clear();
-        std::unordered_map<std::string_view, std::size_t> before;
-        for (std::size_t i = 0; i < known.states.size(); ++i) {
-            before.emplace(last[2 * i], i);
-        }
-        std::vector<decoded_state> states;
-        states.reserve(n);
-        was.reserve(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            const auto at = before.find(reply[2 * i]);
-            was.push_back(at == before.end() ? none : at->second);
-            states.push_back(at == before.end() ? decoded_state{nullptr, typeid(void)} : known.states[at->second]);
-        }
-        known.states = std::move(states);
-    }
-    try {
-        for (std::size_t i = 0; i < n; ++i) {
-            auto& s = known.states[i];
-            const std::size_t from = was.empty() ? i : was[i];
-            const std::string_view bytes = reply[2 * i + 1];
-            if (s.type == c.type && from != none && last[2 * from + 1] == bytes) {
-                continue;
-            }
-            auto state = decode_or_skip(channel, reply[2 * i], bytes, c);
-            if (!rebuild) {
-                if ((state == nullptr) != (s.state == nullptr)) {
-                    rebuild = true;
-                    known.slot.clear();
-                } else if (state != nullptr) {
-                    known.by_id[known.slot[i]].state = state;
-                }
-            }
-            s.state = std::move(state);
-            s.type = c.type;
-        }
-    } catch (const std::exception&) {
-        known = {};  // `states` may no longer match `last`: the next read starts afresh
-        throw;
-    }
-    std::swap(known.last, reply);
-    if (rebuild) {
-        std::vector<std::size_t> valid;
-        for (std::size_t i = 0; i < n; ++i) {
-            if (known.states[i].state) {
-                valid.push_back(i);
-            }
-        }
-        std::sort(valid.begin(), valid.end(),
-                  [&](std::size_t a, std::size_t b) { return known.last[2 * a] < known.last[2 * b]; });
-        known.by_id.clear();
-        known.slot.assign(n, 0);
-        for (const std::size_t i : valid) {
-            known.slot[i] = known.by_id.size();
-            known.by_id.push_back({std::string(known.last[2 * i]), known.states[i].state});
-        }
-    }
-    return known.by_id;
 }
 
 std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel, std::string_view id, const codec& c) {
@@ -424,7 +313,7 @@ std::shared_ptr<const void> redis_communicator::do_read(std::string_view channel
     if (reply->type != REDIS_REPLY_STRING) {
         return nullptr;
     }
-    return decode_or_skip(channel, id, std::string_view(reply->str, reply->len), c);
+    return decoded_.decode_or_skip(channel_key(channel), channel, id, std::string_view(reply->str, reply->len), c);
 }
 
 void redis_communicator::request_stop(std::string_view reason) {
@@ -441,7 +330,7 @@ bool redis_communicator::stop_requested() {
 void redis_communicator::clear() {
     {
         const std::lock_guard lock(read_mutex_);
-        decoded_.clear();
+        decoded_.forget();
     }
     const std::lock_guard lock(mutex_);
     std::string cursor = "0";
@@ -461,79 +350,6 @@ void redis_communicator::clear() {
             static_cast<void>(run({del}));
         }
     } while (cursor != "0");
-}
-
-/// Parties add their name to the set of a generation (idempotent, so a command resent after a reconnect counts
-/// once); the one that completes it pushes a token for each waiter, who block on the list. A waiter whose token
-/// went missing finds the set complete when it looks again, every 100 ms.
-class redis_communicator::barrier final : public tick_barrier {
-public:
-    barrier(redis_communicator& publisher, std::string_view name, std::size_t parties)
-        : publisher_(publisher),
-          conn_(publisher),
-          key_(fmt::format("{}:barrier:{}", publisher.prefix_, name)),
-          parties_(parties),
-          party_(fmt::format("{}", getpid())) {}
-
-    bool arrive_and_wait(std::uint64_t generation, const std::function<bool()>& keep_waiting) override {
-        publisher_.flush();
-        const std::string set = fmt::format("{}:{}", key_, generation);
-        const std::string go = set + ":go";
-        const std::string ttl = std::to_string(conn_.key_ttl_.count());
-        std::vector<argv> arrive{{"MULTI"}, {"SADD", set, party_}, {"SCARD", set},
-                                 {"EXEC"},  {"PEXPIRE", set, ttl}, {"EXISTS", abandoned()}};
-        if (generation >= 2) {  // everyone has passed generation - 2 to reach generation - 1
-            const std::string old = fmt::format("{}:{}", key_, generation - 2);
-            arrive.push_back({"DEL", old, old + ":go"});
-        }
-        const std::lock_guard lock(conn_.mutex_);
-        auto replies = conn_.run(arrive, false);
-        if (replies[5]->integer > 0) {
-            return false;
-        }
-        const redisReply* exec = replies[3].get();
-        if (exec->type == REDIS_REPLY_ARRAY && exec->elements == 2 &&
-            static_cast<std::size_t>(exec->element[1]->integer) >= parties_) {
-            if (parties_ > 1) {
-                argv push{"RPUSH", go};
-                push.insert(push.end(), parties_ - 1, "1");
-                static_cast<void>(conn_.run({push, {"PEXPIRE", go, ttl}}, false));
-            }
-            return true;
-        }
-        for (;;) {
-            // The token, or after 100 ms a look at the set and at whether the run was abandoned.
-            replies = conn_.run({{"BLPOP", go, "0.1"}}, false);
-            if (replies[0]->type == REDIS_REPLY_ARRAY) {
-                return true;
-            }
-            replies = conn_.run({{"SCARD", set}, {"EXISTS", abandoned()}}, false);
-            if (static_cast<std::size_t>(replies[0]->integer) >= parties_) {
-                return true;
-            }
-            if (replies[1]->integer > 0 || !keep_waiting()) {
-                return false;
-            }
-        }
-    }
-
-    void abandon() override {
-        const std::lock_guard lock(conn_.mutex_);
-        static_cast<void>(conn_.run({{"SET", abandoned(), "1", "PX", std::to_string(conn_.key_ttl_.count())}}, false));
-    }
-
-private:
-    [[nodiscard]] std::string abandoned() const { return key_ + ":abandoned"; }
-
-    redis_communicator& publisher_;
-    redis_communicator conn_;
-    std::string key_;
-    std::size_t parties_;
-    std::string party_;
-};
-
-std::unique_ptr<tick_barrier> redis_communicator::make_barrier(std::string_view name, std::size_t parties) {
-    return std::make_unique<barrier>(*this, name, parties);
 }
 
 }  // namespace maf

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "comm/redis_connection.hpp"
+#include "comm/redis_states.hpp"
 #include "maf/communicator.hpp"
 #include "maf/registry.hpp"
 
@@ -80,10 +81,6 @@ private:
     [[nodiscard]] static std::vector<argv> merged(std::vector<argv> commands);
     /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
     [[nodiscard]] std::vector<argv> expiries(const std::vector<argv>& commands);
-    /// The state in `text`, or nullptr (and a warning, once per id) when it is not a valid one; a state of
-    /// another type is an error, as in every communicator.
-    [[nodiscard]] std::shared_ptr<const void> decode_or_skip(std::string_view channel, std::string_view id,
-                                                             std::string_view text, const codec& c);
     std::string connect_once();  // empty on success, else the reason
     void disconnect();
     [[nodiscard]] std::string channel_key(std::string_view channel) const;
@@ -106,30 +103,9 @@ private:
     std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
     std::string lost_;          ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
-    /// The states last read of each channel, with the reply they came from: a value read again unchanged (a drone
-    /// that hovers, an environment's points) is not decoded again. The new reply is compared with the last one in
-    /// place: two buffers read front to back, not a string per state, which with hundreds of processes on two
-    /// cores is a cache miss each (a step of a process per drone took a third more CPU).
-    struct decoded_state {
-        std::shared_ptr<const void> state;  ///< null when the bytes are not a valid state
-        std::type_index type;               ///< of the codec that decoded them
-    };
-    struct decoded_channel {
-        flat_reply last;                    ///< the last HGETALL: the ids and bytes of `states`, by position
-        std::vector<decoded_state> states;  ///< in the order of `last`
-        std::vector<erased_entry> by_id;    ///< the valid states sorted by id: what a read returns
-        std::vector<std::size_t> slot;      ///< where in `by_id` each valid state of `states` is
-    };
-    /// The states of `reply`, an HGETALL of `key`, matched to those of the last read (under read_mutex_). The
-    /// reply becomes the channel's `last`, and `reply` holds the buffer of the one before, to be read into again.
-    [[nodiscard]] std::vector<erased_entry> entries_of(const std::string& key, std::string_view channel,
-                                                       flat_reply& reply, const codec& c);
-
-    std::mutex read_mutex_;            ///< held by reads of whole channels: for replies_ and decoded_
+    std::mutex read_mutex_;            ///< held by reads of whole channels: for replies_ and decoded_'s channels
     std::vector<flat_reply> replies_;  ///< the last HGETALLs' replies, their buffers kept from read to read
-    std::unordered_map<std::string, decoded_channel> decoded_;  ///< by channel key
-    std::mutex skipped_mutex_;
-    std::unordered_set<std::string> skipped_;  ///< "channel\nid" of the states warned about
+    decoded_states decoded_;
 };
 
 }  // namespace maf

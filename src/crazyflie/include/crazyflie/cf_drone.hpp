@@ -1,6 +1,6 @@
 #pragma once
 // CFDrone2D: a real (or virtual) Crazyflie flown by a field-modulation controller, interchangeable with
-// VirtualDrone2D; and VirtualCrazyflies, an environment that runs virtual Crazyflies for an experiment.
+// VirtualDrone2D (VirtualCrazyflies, which flies virtual ones for an experiment: virtual_crazyflies.hpp).
 
 #include <array>
 #include <chrono>
@@ -96,76 +96,7 @@ private:
     std::shared_ptr<radio_pool> radios_;
 };
 
-/// The CSV recorder of virtual Crazyflies (`time_s,uri,x,y,z,yaw,flying,locked`), written every second.
-/// A write that fails ends the recording; `error` says why, for the component to stop the run.
-class sim_recorder {
-public:
-    explicit sim_recorder(const std::filesystem::path& file);
-    sim_recorder(const sim_recorder&) = delete;
-    sim_recorder& operator=(const sim_recorder&) = delete;
-    ~sim_recorder();
-    void operator()(const std::string& uri, double t, const true_state& s);
-    [[nodiscard]] std::optional<std::string> error() const;
-
-private:
-    void write();  // under mutex_
-    mutable std::mutex mutex_;
-    record_file out_;
-    std::string rows_;
-    std::optional<std::string> error_;
-    std::chrono::steady_clock::time_point written_;
-};
-
-/// What a virtual Crazyflie calls to record its state, writing through `r` (shared by the drones of a run).
-[[nodiscard]] virtual_crazyflie::recorder recorder_of(const std::shared_ptr<sim_recorder>& r);
-
-/// Virtual Crazyflies on udp://127.0.0.1:port, port+1, ..., starting at `starts`, drone i with the faults
-/// `per_drone[i]`, all recorded by `recorder`.
-[[nodiscard]] std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
-    int port, const std::vector<swarm::vec2>& starts, const std::vector<faults>& per_drone, std::uint64_t seed,
-    const std::shared_ptr<sim_recorder>& recorder);
-/// Which drones (by index) differ from the others.
-struct drone_lists {
-    std::vector<std::size_t> without_deck;  ///< no Lighthouse deck
-    std::vector<std::size_t> unsettled;     ///< an estimate that never settles
-    std::vector<std::size_t> needs_arming;  ///< a Bolt or 2.1 Brushless
-};
-/// `all` for each of `count` drones, changed for those `lists` names.
-[[nodiscard]] std::vector<faults> drone_faults(const faults& all, std::size_t count, const drone_lists& lists);
-
-/// VirtualCrazyflies (config `port` 19850, `count` 5, `initial_positions` [{x, y}], `protocol` 12 (the
-/// firmware's CRTP version, 8 for firmware before 2025.02), and faults: `loss`, `latency_ms`, `without_deck`
-/// [indices], `unsettled` [indices: no position fix], `needs_arming` [indices: Bolts], `drop_link` [{"drone", "at_s",
-/// "for_s"}]) and `radio`: virtual Crazyflies on udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI
-/// such as radio://0/80/2M/E7E7E7E7E7) on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached
-/// through the radio link itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped
-/// over UDP and lasts `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown,
-/// so the agents can land them.
-class virtual_crazyflies final : public environment {
-public:
-    static constexpr double default_delay_ms = 100;
-    explicit virtual_crazyflies(component_args& args);
-    void init(context& ctx) override;
-    void step(context& ctx, const tick& t) override;
-
-private:
-    struct drop {
-        std::size_t drone = 0;
-        double at_s = 0;
-        double for_s = 0;  ///< on the radio: how long (a link over UDP stays dropped)
-        bool done = false;
-    };
-    int port_;
-    std::vector<swarm::vec2> starts_;
-    faults faults_;
-    drone_lists lists_;
-    std::vector<drop> drops_;
-    std::optional<radio_address> radio_;  ///< on the radio from this address on; else on UDP
-    std::shared_ptr<sim_recorder> recorder_;
-    std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
-    std::vector<std::shared_ptr<radio_crazyflie>> radio_drones_;
-};
-
+/// Registers CFDrone2D and VirtualCrazyflies.
 void register_classes(registry& r);
 
 }  // namespace maf::crazyflie
