@@ -68,7 +68,7 @@ maf_test(record_tests unit record/npy_test.cpp record/recording_test.cpp record/
          record/compare_test.cpp LIBS maf::record)
 maf_test(hello_tests unit hello/hello_world_test.cpp LIBS maf::hello maf_builtins maf::runtime maf::comm)
 maf_test(viewer_tests unit viewer/encoding_test.cpp viewer/server_test.cpp LIBS maf::viewer maf::swarm PkgConfig::httplib)
-maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp LIBS maf::crazyflie)
+maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp crazyflie/pilot_test.cpp LIBS maf::crazyflie)
 # The radio link against the virtual Crazyradio: the dongle's thread and the drones' threads, under TSan too.
 maf_test(radio_tests "unit;sanitizer" crazyflie/radio_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.

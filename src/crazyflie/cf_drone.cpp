@@ -1,11 +1,11 @@
 #include "crazyflie/cf_drone.hpp"
 
+#include "crazyflie/pilot.hpp"
 #include "crazyflie/virtual_crazyflies.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numbers>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -15,18 +15,6 @@ namespace maf::crazyflie {
 namespace {
 
 using namespace std::chrono_literals;
-
-constexpr auto pilot_period = 50ms;     // 20 Hz: the firmware wants >= 10 Hz
-constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
-constexpr double landed_height = 0.05;  // below this a landing cuts the motors
-constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
-constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
-constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
-// The estimate has settled when, over the last 10 samples of kalman.varPX/Y/Z, each moved less than 0.001
-// (cflib's examples log them every 500 ms; every 100 ms settles a fleet sooner).
-constexpr std::uint16_t variance_period_ms = 100;
-constexpr std::size_t variance_samples = 10;
-constexpr double settled_spread = 0.001;
 
 std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
     return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
@@ -44,10 +32,10 @@ cf_drone::cf_drone(component_args& args)
           "log_variables", {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"})),
       log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
-      kalman_settle_s_(args.config.optional<double>("kalman_settle_s", 0.0)),
-      estimate_timeout_s_(args.config.positive("estimate_timeout_s", 10.0)),
-      start_tolerance_m_(args.config.positive("start_tolerance_m", 0.5)),
-      senses_(args, *controller_) {
+      senses_(args, *controller_),
+      flight_(pilot_settings{uri_, default_height_, args.config.optional<double>("kalman_settle_s", 0.0),
+                             args.config.positive("estimate_timeout_s", 10.0), std::nullopt,
+                             args.config.positive("start_tolerance_m", 0.5)}) {
     args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
                       fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
     args.config.check(
@@ -61,7 +49,7 @@ cf_drone::cf_drone(component_args& args)
                       "must include stateEstimate.x and stateEstimate.y (the position the controller needs)");
     if (const json* start = args.config.raw("initial_position")) {
         config_reader p(*start, args.config.path_of("initial_position"));
-        initial_position_ = swarm::vec2{p.required<double>("x"), p.required<double>("y")};
+        flight_.expect_at(swarm::vec2{p.required<double>("x"), p.required<double>("y")});
         p.finish();
     }
     has_z_ = z_at_ < log_variables_.size();
@@ -187,138 +175,68 @@ bool cf_drone::estimate_settled() const {
 
 void cf_drone::pilot() {
     try {
-        double z_target = 0;
         auto next = std::chrono::steady_clock::now();
-        bool in_gap = false;  // a silence the log mentioned, since the last packet before it
-        std::chrono::steady_clock::time_point gap_from{};
-        // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
-        const auto after = [&](double s) {
-            return next +
-                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
-        };
-        const auto take_off_at = after(variances_logged_ ? kalman_settle_s_ : std::max(kalman_settle_s_, 2.0));
-        const auto give_up_at = after(estimate_timeout_s_);
+        {
+            // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
+            const std::lock_guard lock(mutex_);
+            flight_.start(next, variances_logged_);
+        }
         for (;;) {
-            next += pilot_period;
+            next += pilot_machine::period;
             std::this_thread::sleep_until(next);
-            const double dt = std::chrono::duration<double>(pilot_period).count();
-            setpoint sp;
+            pilot_order order;
             {
-                std::unique_lock lock(mutex_);
-                if (phase_ == phase::grounded) {
-                    if (stay_down_) {
-                        return;  // asked to land before it took off: it never flies
-                    }
-                    const auto now = std::chrono::steady_clock::now();
-                    if (now < take_off_at || (variances_logged_ && !estimate_settled())) {
-                        if (now > give_up_at) {
-                            throw std::runtime_error(fmt::format(
-                                "drone {}: the position estimate did not settle within {} s (kalman.varPX/Y/Z moved by "
-                                "{} or more over the last {} samples): check the positioning system (the Lighthouse "
-                                "base stations and deck); not taking off",
-                                uri_, estimate_timeout_s_, settled_spread, variance_samples));
-                        }
-                        continue;
-                    }
-                    if (const double off =
-                            initial_position_ ? std::hypot(x_ - initial_position_->x, y_ - initial_position_->y) : 0;
-                        off > start_tolerance_m_) {
-                        throw std::runtime_error(fmt::format(
-                            "drone {}: it estimates it is at ({:.2f}, {:.2f}), {:.2f} m from its initial_position "
-                            "({:.2f}, {:.2f}); more than start_tolerance_m {} m: not taking off (is it the drone you "
-                            "meant, placed where the experiment says?)",
-                            uri_, x_, y_, off, initial_position_->x, initial_position_->y, start_tolerance_m_));
-                    }
-                    phase_ = phase::taking_off;
+                const std::lock_guard lock(mutex_);
+                const telemetry now{x_,
+                                    y_,
+                                    z_,
+                                    yaw_deg_,
+                                    client_->last_heard(),
+                                    !variances_logged_ || estimate_settled(),
+                                    command_vx_,
+                                    command_vy_};
+                order = flight_.tick(std::chrono::steady_clock::now(), now);
+            }
+            for (const auto& [level, text] : order.notes) {
+                if (log_) {
+                    log_->log(level, "{}", text);
                 }
-                const auto silent = std::chrono::steady_clock::now() - client_->last_heard();
-                if (!in_gap && silent > gap_noted) {
-                    in_gap = true;
-                    gap_from = client_->last_heard();
-                    if (log_) {
-                        log_->warn("drone {}: no packet for {} ms (a radio dropout?); still commanding it", uri_,
-                                   std::chrono::duration_cast<std::chrono::milliseconds>(silent).count());
-                    }
-                } else if (in_gap && silent < pilot_period) {
-                    if (log_) {
-                        log_->info(
-                            "drone {}: packets again after {} ms of silence", uri_,
-                            std::chrono::duration_cast<std::chrono::milliseconds>(client_->last_heard() - gap_from)
-                                .count());
-                    }
-                    in_gap = false;
-                }
-                if (phase_ != phase::landing && silent > link_patience) {
-                    if (log_) {
-                        log_->warn("drone {}: no packet for {} ms: the link degraded, landing", uri_,
-                                   link_patience.count());
-                    }
-                    phase_ = phase::landing;
-                }
-                if (phase_ == phase::taking_off) {
-                    z_target = std::min(default_height_, z_target + climb_rate * dt);
-                    if (z_target >= default_height_) {
-                        phase_ = phase::flying;
-                    }
-                } else if (phase_ == phase::landing) {
-                    z_target = std::max(0.0, std::min(z_target, z_) - climb_rate * dt);
-                    if (z_target <= landed_height) {
-                        phase_ = phase::landed;
-                    }
-                }
-                if (phase_ == phase::landed) {
-                    lock.unlock();
-                    // Motors off, resent until the drone reports it is down (a lost packet must not leave it
-                    // hovering at 5 cm until the watchdog), for at most a second.
-                    const auto give_up = std::chrono::steady_clock::now() + 1s;
-                    do {
-                        client_->send(encode(setpoint{}));
-                        client_->send(notify_setpoint_stop(0));
-                        std::this_thread::sleep_for(pilot_period);
-                        lock.lock();
-                        const bool down = z_ < 0.02;
-                        lock.unlock();
-                        if (down) {
-                            break;
-                        }
-                    } while (std::chrono::steady_clock::now() < give_up);
+            }
+            switch (order.what) {
+                case pilot_order::kind::nothing:
+                    break;
+                case pilot_order::kind::hover:
+                    client_->send(encode(
+                        hover_setpoint(client_->protocol_version(), order.vx, order.vy, order.yaw_rate, order.z)));
+                    break;
+                case pilot_order::kind::motors_off:
+                    client_->send(encode(setpoint{}));
+                    client_->send(notify_setpoint_stop(0));
+                    break;
+                case pilot_order::kind::landed:
                     if (client_->protocol_version() >= first_protocol_with_supervisor) {
                         client_->send(arming_request(false));  // disarmed on the ground, no answer awaited
                     }
                     changed_.notify_all();
                     return;
-                }
-                // The controller's command is in the world frame; hover setpoints are in the body frame.
-                const double yaw = yaw_deg_ * std::numbers::pi / 180;
-                const double vx = phase_ == phase::flying ? command_vx_ : 0;
-                const double vy = phase_ == phase::flying ? command_vy_ : 0;
-                const double to_180 = std::remainder(180.0 - yaw_deg_, 360.0);  // the reference's yaw hold
-                sp = hover_setpoint(client_->protocol_version(),
-                                    static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy),
-                                    static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy),
-                                    static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit)),
-                                    static_cast<float>(z_target));
+                case pilot_order::kind::never_flew:
+                    return;
             }
-            client_->send(encode(sp));
         }
     } catch (...) {
         // Carried to the agent's next step, which fails the run; the drone is no longer commanded, so the
         // firmware's watchdog levels it out and then stops it.
         const std::lock_guard lock(mutex_);
         pilot_error_ = std::current_exception();
-        phase_ = phase::landed;
+        flight_.abandon();
         changed_.notify_all();
     }
 }
 
 void cf_drone::land() {
     const std::lock_guard lock(mutex_);
-    stay_down_ = true;
-    if (phase_ == phase::taking_off || phase_ == phase::flying) {
-        phase_ = phase::landing;
-        if (log_) {
-            log_->info("drone {}: landing", uri_);
-        }
+    if (flight_.land() && log_) {
+        log_->info("drone {}: landing", uri_);
     }
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "crazyflie/client.hpp"
+#include "crazyflie/pilot.hpp"
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "crazyflie/virtual_radio.hpp"
@@ -56,7 +57,6 @@ public:
     [[nodiscard]] std::size_t memory_bytes() const override { return senses_.memory_bytes(); }
 
 private:
-    enum class phase { grounded, taking_off, flying, landing, landed };
     void pilot();
     void land();
     /// Under mutex_: the last kalman.varPX/Y/Z samples have stopped moving.
@@ -70,10 +70,6 @@ private:
     std::vector<std::string> log_variables_;
     std::uint16_t log_interval_ms_;
     std::string required_deck_;
-    double kalman_settle_s_;
-    double estimate_timeout_s_;
-    std::optional<swarm::vec2> initial_position_;
-    double start_tolerance_m_;
     swarm::drone_senses senses_;
     std::unique_ptr<client> client_;
     std::size_t x_at_ = 0, y_at_ = 0, z_at_ = 0, yaw_at_ = 0;  // indices in log_variables_
@@ -86,8 +82,7 @@ private:
     std::deque<std::array<double, 3>> variances_;  ///< the last kalman.varPX/Y/Z samples, newest last
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
     double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
-    phase phase_ = phase::grounded;
-    bool stay_down_ = false;  ///< a landing was asked for
+    pilot_machine flight_;                    ///< under mutex_
     std::exception_ptr pilot_error_;
     std::thread pilot_;
     std::shared_ptr<spdlog::logger> log_;

@@ -1,0 +1,99 @@
+#pragma once
+// The pilot of a CFDrone2D as a state machine, without threads or sockets: from what the drone reports at each
+// tick of 50 ms, what to send it (settle on the ground, take off, fly the controller's command, notice radio
+// gaps, land, cut the motors). CFDrone2D's pilot thread feeds it and sends what it says.
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <spdlog/common.h>
+
+#include "maf/swarm/geometry.hpp"
+
+namespace maf::crazyflie {
+
+enum class flight_phase { grounded, taking_off, flying, landing, landed };
+
+/// The estimate has settled when, over the last `variance_samples` samples of kalman.varPX/Y/Z, each moved less
+/// than `settled_spread` (cflib's examples log them every 500 ms; every 100 ms settles a fleet sooner).
+inline constexpr std::uint16_t variance_period_ms = 100;
+inline constexpr std::size_t variance_samples = 10;
+inline constexpr double settled_spread = 0.001;
+
+/// How a CFDrone2D flies (its config).
+struct pilot_settings {
+    std::string uri;  ///< for messages
+    double default_height = 0.55;
+    double kalman_settle_s = 0;      ///< at least this long on the ground before taking off
+    double estimate_timeout_s = 10;  ///< an estimate not settled by then: no take-off, an error
+    std::optional<swarm::vec2> initial_position;
+    double start_tolerance_m = 0.5;  ///< how far from `initial_position` the drone may estimate it is
+};
+
+/// What the drone reported by a tick.
+struct telemetry {
+    double x = 0;
+    double y = 0;
+    double z = 0;
+    double yaw_deg = 0;
+    std::chrono::steady_clock::time_point last_heard;  ///< its last packet
+    bool estimate_settled = false;                     ///< the Kalman estimate may be flown on
+    double command_vx = 0;                             ///< the controller's velocity, world frame (m/s)
+    double command_vy = 0;
+};
+
+/// What to send at a tick.
+struct pilot_order {
+    enum class kind {
+        nothing,     ///< waiting on the ground
+        hover,       ///< a hover setpoint of the fields below
+        motors_off,  ///< the stop setpoint, until the drone reports it is down
+        landed,      ///< down: disarm, and the pilot is done
+        never_flew,  ///< asked to land before it took off: the pilot is done
+    };
+    kind what = kind::nothing;
+    float vx = 0;  ///< body frame, m/s
+    float vy = 0;
+    float yaw_rate = 0;                                                    ///< deg/s
+    float z = 0;                                                           ///< m
+    std::vector<std::pair<spdlog::level::level_enum, std::string>> notes;  ///< for the drone's log
+};
+
+/// The flight of one drone, tick by tick (`period` apart). Not thread-safe: its owner locks.
+class pilot_machine {
+public:
+    static constexpr std::chrono::milliseconds period{50};  // 20 Hz: the firmware wants >= 10 Hz
+
+    explicit pilot_machine(pilot_settings settings) : s_(std::move(settings)) {}
+
+    /// The drone must start within `start_tolerance_m` of `start`.
+    void expect_at(swarm::vec2 start) { s_.initial_position = start; }
+    /// The pilot starts at `now`; without variances to judge the estimate by, it waits at least 2 s.
+    void start(std::chrono::steady_clock::time_point now, bool variances_logged);
+    /// The order for the tick at `now`. Throws std::runtime_error, saying why, when the drone must not take off
+    /// (its estimate did not settle in time, or it is too far from its initial position).
+    [[nodiscard]] pilot_order tick(std::chrono::steady_clock::time_point now, const telemetry& t);
+    /// Lands a drone in the air, or keeps one on the ground from taking off; true when a landing began.
+    bool land();
+    /// No longer flown (after an error): the firmware's watchdog levels it out and stops it.
+    void abandon() noexcept { phase_ = flight_phase::landed; }
+    [[nodiscard]] flight_phase phase() const noexcept { return phase_; }
+
+private:
+    pilot_settings s_;
+    flight_phase phase_ = flight_phase::grounded;
+    bool stay_down_ = false;
+    double z_target_ = 0;
+    std::chrono::steady_clock::time_point take_off_at_{};
+    std::chrono::steady_clock::time_point give_up_at_{};
+    std::optional<std::chrono::steady_clock::time_point> landed_at_;
+    bool variances_logged_ = true;
+    bool in_gap_ = false;  ///< a silence the log mentioned, since the last packet before it
+    std::chrono::steady_clock::time_point gap_from_{};
+};
+
+}  // namespace maf::crazyflie

@@ -1,0 +1,137 @@
+#include "crazyflie/pilot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace maf::crazyflie {
+
+namespace {
+
+using namespace std::chrono_literals;
+using clock_type = std::chrono::steady_clock;
+
+constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
+constexpr double landed_height = 0.05;  // below this a landing cuts the motors
+constexpr double down_height = 0.02;    // the drone reports it is down
+constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
+constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
+constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
+constexpr auto motors_off_for = 1s;     // the stop setpoint is resent until the drone is down, this long at most
+
+clock_type::time_point after(clock_type::time_point t, double s) {
+    return t + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(s));
+}
+
+long long ms(clock_type::duration d) {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(d).count();
+}
+
+}  // namespace
+
+void pilot_machine::start(clock_type::time_point now, bool variances_logged) {
+    variances_logged_ = variances_logged;
+    take_off_at_ = after(now, variances_logged ? s_.kalman_settle_s : std::max(s_.kalman_settle_s, 2.0));
+    give_up_at_ = after(now, s_.estimate_timeout_s);
+}
+
+bool pilot_machine::land() {
+    stay_down_ = true;
+    if (phase_ == flight_phase::taking_off || phase_ == flight_phase::flying) {
+        phase_ = flight_phase::landing;
+        return true;
+    }
+    return false;
+}
+
+pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) {
+    pilot_order out;
+    if (phase_ == flight_phase::grounded) {
+        if (stay_down_) {
+            out.what = pilot_order::kind::never_flew;
+            return out;
+        }
+        if (now < take_off_at_ || (variances_logged_ && !t.estimate_settled)) {
+            if (now > give_up_at_) {
+                throw std::runtime_error(fmt::format(
+                    "drone {}: the position estimate did not settle within {} s (kalman.varPX/Y/Z moved by {} or more "
+                    "over the last {} samples): check the positioning system (the Lighthouse base stations and deck); "
+                    "not taking off",
+                    s_.uri, s_.estimate_timeout_s, settled_spread, variance_samples));
+            }
+            return out;
+        }
+        if (const double off =
+                s_.initial_position ? std::hypot(t.x - s_.initial_position->x, t.y - s_.initial_position->y) : 0;
+            off > s_.start_tolerance_m) {
+            throw std::runtime_error(fmt::format(
+                "drone {}: it estimates it is at ({:.2f}, {:.2f}), {:.2f} m from its initial_position ({:.2f}, "
+                "{:.2f}); "
+                "more than start_tolerance_m {} m: not taking off (is it the drone you meant, placed where the "
+                "experiment says?)",
+                s_.uri, t.x, t.y, off, s_.initial_position->x, s_.initial_position->y, s_.start_tolerance_m));
+        }
+        phase_ = flight_phase::taking_off;
+    }
+    if (phase_ == flight_phase::landed) {
+        // Motors off, resent until the drone reports it is down (a lost packet must not leave it hovering at 5 cm
+        // until the watchdog), for at most a second.
+        if (!landed_at_) {
+            landed_at_ = now;
+        } else if (t.z < down_height || now - *landed_at_ >= motors_off_for) {
+            out.what = pilot_order::kind::landed;
+            return out;
+        }
+        out.what = pilot_order::kind::motors_off;
+        return out;
+    }
+    const auto silent = now - t.last_heard;
+    if (!in_gap_ && silent > gap_noted) {
+        in_gap_ = true;
+        gap_from_ = t.last_heard;
+        out.notes.emplace_back(
+            spdlog::level::warn,
+            fmt::format("drone {}: no packet for {} ms (a radio dropout?); still commanding it", s_.uri, ms(silent)));
+    } else if (in_gap_ && silent < period) {
+        out.notes.emplace_back(spdlog::level::info, fmt::format("drone {}: packets again after {} ms of silence",
+                                                                s_.uri, ms(t.last_heard - gap_from_)));
+        in_gap_ = false;
+    }
+    if (phase_ != flight_phase::landing && silent > link_patience) {
+        out.notes.emplace_back(spdlog::level::warn, fmt::format("drone {}: no packet for {} ms: the link degraded, "
+                                                                "landing",
+                                                                s_.uri, link_patience.count()));
+        phase_ = flight_phase::landing;
+    }
+    const double dt = std::chrono::duration<double>(period).count();
+    if (phase_ == flight_phase::taking_off) {
+        z_target_ = std::min(s_.default_height, z_target_ + climb_rate * dt);
+        if (z_target_ >= s_.default_height) {
+            phase_ = flight_phase::flying;
+        }
+    } else if (phase_ == flight_phase::landing) {
+        z_target_ = std::max(0.0, std::min(z_target_, t.z) - climb_rate * dt);
+        if (z_target_ <= landed_height) {
+            phase_ = flight_phase::landed;
+            landed_at_ = now;
+            out.what = pilot_order::kind::motors_off;
+            return out;
+        }
+    }
+    // The controller's command is in the world frame; hover setpoints are in the body frame.
+    const double yaw = t.yaw_deg * std::numbers::pi / 180;
+    const double vx = phase_ == flight_phase::flying ? t.command_vx : 0;
+    const double vy = phase_ == flight_phase::flying ? t.command_vy : 0;
+    const double to_180 = std::remainder(180.0 - t.yaw_deg, 360.0);  // the reference's yaw hold
+    out.what = pilot_order::kind::hover;
+    out.vx = static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy);
+    out.vy = static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy);
+    out.yaw_rate = static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit));
+    out.z = static_cast<float>(z_target_);
+    return out;
+}
+
+}  // namespace maf::crazyflie

@@ -1,0 +1,156 @@
+// CFDrone2D's pilot as a state machine: the flight it commands from what the drone reports, tick by tick,
+// without threads, sockets or a drone.
+
+#include "crazyflie/pilot.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace maf::crazyflie {
+namespace {
+
+using namespace std::chrono_literals;
+using clock_type = std::chrono::steady_clock;
+using kind = pilot_order::kind;
+
+/// A pilot and a drone that reports what it is told, one tick after another.
+struct flight {
+    explicit flight(pilot_settings s = {"udp://drone", 0.5, 0, 10, std::nullopt, 0.5}, bool variances = true)
+        : pilot(std::move(s)) {
+        pilot.start(now, variances);
+        drone.last_heard = now;
+        drone.estimate_settled = true;
+    }
+    /// One tick, the drone heard from just before unless `silent`.
+    pilot_order tick(bool silent = false) {
+        now += pilot_machine::period;
+        if (!silent) {
+            drone.last_heard = now - 1ms;
+        }
+        auto order = pilot.tick(now, drone);
+        if (order.what == kind::hover) {
+            drone.z = order.z;  // it holds the height it is told
+        }
+        return order;
+    }
+    /// Ticks until the order is not `what` (at most `limit` ticks); how many there were.
+    int ticks_while(kind what, int limit = 1000) {
+        for (int n = 0; n < limit; ++n) {
+            if (tick().what != what) {
+                return n;
+            }
+        }
+        return limit;
+    }
+    clock_type::time_point now = clock_type::now();
+    pilot_machine pilot;
+    telemetry drone;
+};
+
+TEST(pilot_machine, waits_for_a_settled_estimate_climbs_at_20_cm_per_s_and_flies_the_command_in_the_body_frame) {
+    flight f;
+    f.drone.estimate_settled = false;
+    for (int i = 0; i < 20; ++i) {
+        EXPECT_EQ(f.tick().what, kind::nothing) << "on the ground while the estimate moves";
+    }
+    f.drone.estimate_settled = true;
+    auto order = f.tick();
+    ASSERT_EQ(order.what, kind::hover);
+    EXPECT_FLOAT_EQ(order.z, 0.01F) << "0.2 m/s for 50 ms";
+    EXPECT_EQ(f.pilot.phase(), flight_phase::taking_off);
+    f.drone.command_vx = 0.3;  // ignored while it climbs
+    EXPECT_FLOAT_EQ(f.tick().vx, 0);
+    const int climbing = f.ticks_while(kind::hover, 200);
+    EXPECT_EQ(climbing, 200) << "it keeps hovering";
+    EXPECT_EQ(f.pilot.phase(), flight_phase::flying);
+    EXPECT_NEAR(f.drone.z, 0.5, 1e-6);
+    f.drone.yaw_deg = 90;  // facing +y: the world's +x is the body's -y
+    order = f.tick();
+    EXPECT_NEAR(order.vx, 0, 1e-6);
+    EXPECT_NEAR(order.vy, -0.3, 1e-6);
+    EXPECT_FLOAT_EQ(order.yaw_rate, 5) << "turned toward 180 degrees at the reference's 5 deg/s";
+}
+
+TEST(pilot_machine, without_variances_waits_two_seconds_and_never_past_the_settle_time) {
+    flight f({"udp://drone", 0.5, 0, 10, std::nullopt, 0.5}, false);
+    f.drone.estimate_settled = false;  // not judged without variances
+    EXPECT_EQ(f.ticks_while(kind::nothing), 39) << "2 s of 50 ms ticks";
+    flight g({"udp://drone", 0.5, 3, 10, std::nullopt, 0.5});
+    EXPECT_EQ(g.ticks_while(kind::nothing), 59) << "kalman_settle_s 3";
+}
+
+TEST(pilot_machine, refuses_to_take_off_on_an_estimate_that_never_settles_or_far_from_its_start) {
+    flight f({"udp://drone-7", 0.5, 0, 1, std::nullopt, 0.5});
+    f.drone.estimate_settled = false;
+    EXPECT_EQ(f.ticks_while(kind::nothing, 20), 20);
+    try {
+        static_cast<void>(f.tick());
+        FAIL() << "took off";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("udp://drone-7: the position estimate did not settle within 1 s"),
+                  std::string::npos)
+            << e.what();
+    }
+    flight far({"udp://drone-8", 0.5, 0, 10, swarm::vec2{1, 1}, 0.5});
+    far.drone.x = 1.4;
+    far.drone.y = 1.4;
+    try {
+        static_cast<void>(far.tick());
+        FAIL() << "took off 0.57 m away";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("0.57 m from its initial_position"), std::string::npos) << e.what();
+    }
+    far.drone.x = 1.3;  // 0.42 m
+    EXPECT_EQ(far.tick().what, kind::hover);
+}
+
+TEST(pilot_machine, lands_cuts_the_motors_until_the_drone_is_down_and_never_flies_if_told_first) {
+    flight grounded;
+    EXPECT_FALSE(grounded.pilot.land());
+    EXPECT_EQ(grounded.tick().what, kind::never_flew);
+
+    flight f;
+    f.ticks_while(kind::hover, 100);
+    EXPECT_TRUE(f.pilot.land());
+    EXPECT_FALSE(f.pilot.land()) << "once";
+    const int descending = f.ticks_while(kind::hover);
+    EXPECT_EQ(descending, 44) << "from 0.5 m to 0.05 m at 1 cm a tick";
+    EXPECT_EQ(f.pilot.phase(), flight_phase::landed);
+    f.drone.z = 0.04;
+    EXPECT_EQ(f.tick().what, kind::motors_off) << "resent while the drone is not down";
+    f.drone.z = 0.01;
+    EXPECT_EQ(f.tick().what, kind::landed);
+
+    flight stuck;
+    stuck.ticks_while(kind::hover, 100);
+    static_cast<void>(stuck.pilot.land());
+    static_cast<void>(stuck.ticks_while(kind::hover));
+    stuck.drone.z = 0.04;  // never reports it is down
+    EXPECT_EQ(stuck.ticks_while(kind::motors_off), 19) << "for a second at most";
+}
+
+TEST(pilot_machine, notes_radio_gaps_and_lands_when_the_link_is_silent_for_a_second) {
+    flight f;
+    f.ticks_while(kind::hover, 100);
+    pilot_order order;
+    for (int i = 0; i < 11 && order.notes.empty(); ++i) {
+        order = f.tick(true);
+    }
+    ASSERT_EQ(order.notes.size(), 1U);
+    EXPECT_EQ(order.notes[0].first, spdlog::level::warn);
+    EXPECT_NE(order.notes[0].second.find("no packet for 5"), std::string::npos) << order.notes[0].second;
+    EXPECT_EQ(f.pilot.phase(), flight_phase::flying) << "still commanded through a short gap";
+    order = f.tick();
+    ASSERT_EQ(order.notes.size(), 1U);
+    EXPECT_NE(order.notes[0].second.find("packets again after"), std::string::npos) << order.notes[0].second;
+    for (int i = 0; i < 21 && f.pilot.phase() != flight_phase::landing; ++i) {
+        order = f.tick(true);
+    }
+    EXPECT_EQ(f.pilot.phase(), flight_phase::landing);
+    EXPECT_NE(order.notes.back().second.find("the link degraded, landing"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace maf::crazyflie
