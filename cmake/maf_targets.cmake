@@ -23,12 +23,13 @@ endif()
 
 option(MAF_UNITY_BUILD "Compile each library and test program as one translation unit (faster clean builds)" ON)
 
-# maf_library(NAME SOURCES ... [PUBLIC deps] [PRIVATE deps])
+# maf_library(NAME [EXPORTED] SOURCES ... [PUBLIC deps] [PRIVATE deps])
 # A shared library of maf: C++20, the warnings, and the include directory `include/` beside its sources as
 # its interface. Only what a target links can be included, so a layer cannot reach a library it does not
-# depend on.
+# depend on. Every library is installed (the maf command needs them); only an EXPORTED one, whose headers are
+# installed too, is a target of the installed package (the SDK).
 function(maf_library name)
-  cmake_parse_arguments(arg "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  cmake_parse_arguments(arg "EXPORTED" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
   add_library(maf_${name} SHARED ${arg_SOURCES})
   add_library(maf::${name} ALIAS maf_${name})
   target_compile_features(maf_${name} PUBLIC cxx_std_20)
@@ -41,5 +42,9 @@ function(maf_library name)
   set_target_properties(maf_${name} PROPERTIES EXPORT_NAME ${name} VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
                                                INSTALL_RPATH "$ORIGIN" UNITY_BUILD ${MAF_UNITY_BUILD}
                                                UNITY_BUILD_BATCH_SIZE 0)
-  install(TARGETS maf_${name} EXPORT maf-targets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  if(arg_EXPORTED)
+    install(TARGETS maf_${name} EXPORT maf-targets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  else()
+    install(TARGETS maf_${name} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  endif()
 endfunction()

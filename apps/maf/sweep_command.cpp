@@ -16,9 +16,11 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "maf/errors.hpp"
 #include "maf/timing.hpp"
 #include "record/metrics.hpp"
 #include "record/sweep.hpp"
+#include "runtime/runtime.hpp"
 
 extern char** environ;  // NOLINT(readability-redundant-declaration): posix_spawn passes it on
 
@@ -87,7 +89,7 @@ pid_t spawn(const std::vector<std::string>& args, const std::filesystem::path& l
     const int error = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
     if (error != 0) {
-        throw std::runtime_error(fmt::format("cannot start {}: {}", args[0], std::strerror(error)));
+        throw std::runtime_error(fmt::format("cannot start {}: {}", args[0], errno_text(error)));
     }
     return pid;
 }

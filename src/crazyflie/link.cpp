@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "crazyflie/radio.hpp"
+#include "maf/errors.hpp"
 
 namespace maf::crazyflie {
 
@@ -33,7 +34,7 @@ public:
         const int connected = fd_ < 0 ? -1 : ::connect(fd_, found->ai_addr, found->ai_addrlen);
         freeaddrinfo(found);
         if (connected != 0) {
-            const std::string why = std::strerror(errno);
+            const std::string why = errno_text(errno);
             if (fd_ >= 0) {
                 ::close(fd_);
             }

@@ -1,5 +1,7 @@
 #include "crazyflie/virtual_crazyflie.hpp"
 
+#include "maf/errors.hpp"
+
 #include <arpa/inet.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -394,7 +396,7 @@ virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::
     address.sin_port = htons(static_cast<std::uint16_t>(port));
     address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     if (fd_ < 0 || ::bind(fd_, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0) {
-        const std::string why = std::strerror(errno);
+        const std::string why = errno_text(errno);
         if (fd_ >= 0) {
             ::close(fd_);
         }

@@ -1,5 +1,7 @@
 #include "common.hpp"
 
+#include "maf/errors.hpp"
+
 #include <cstring>
 
 #include <fmt/format.h>
@@ -57,7 +59,7 @@ unsigned pool_size(const run_settings& run) {
 bool stopped_by_signal(run_control& control, const run_options& options) {
     const int sig = options.signal != nullptr ? options.signal->load() : 0;
     if (sig != 0) {
-        control.request_stop(fmt::format("stop requested by {}", strsignal(sig)));
+        control.request_stop(fmt::format("stop requested by {}", signal_text(sig)));
     }
     return sig != 0;
 }

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "maf/csv.hpp"
+#include "maf/errors.hpp"
 
 namespace maf {
 
@@ -558,7 +559,7 @@ std::string component_spec::name() const {
 json read_json_file(const std::filesystem::path& file) {
     std::ifstream in(file, std::ios::binary);
     if (!in) {
-        throw config_error("", fmt::format("cannot read {}: {}", file.string(), std::strerror(errno)));
+        throw config_error("", fmt::format("cannot read {}: {}", file.string(), errno_text(errno)));
     }
     // In chunks, up to the limit: /dev/zero or a huge file is refused, not read forever.
     std::string text;

@@ -1,5 +1,7 @@
 #include "supervisor.hpp"
 
+#include "maf/errors.hpp"
+
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -30,7 +32,7 @@ pid_t spawn(const std::vector<std::string>& args) {
     const pid_t parent = getpid();
     const pid_t pid = fork();
     if (pid < 0) {
-        throw std::runtime_error(fmt::format("cannot start a process: {}", std::strerror(errno)));
+        throw std::runtime_error(fmt::format("cannot start a process: {}", errno_text(errno)));
     }
     if (pid == 0) {
         // Own process group: a terminal's Ctrl-C reaches the root only, which stops children in order.
@@ -50,7 +52,7 @@ pid_t spawn(const std::vector<std::string>& args) {
 
 std::string describe_exit(int status) {
     if (WIFSIGNALED(status)) {
-        return fmt::format("was killed by signal {} ({})", WTERMSIG(status), strsignal(WTERMSIG(status)));
+        return fmt::format("was killed by signal {} ({})", WTERMSIG(status), signal_text(WTERMSIG(status)));
     }
     if (WIFEXITED(status)) {
         return WEXITSTATUS(status) == 0 ? "exited" : fmt::format("exited with status {}", WEXITSTATUS(status));

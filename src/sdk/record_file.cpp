@@ -1,5 +1,7 @@
 #include "maf/record_file.hpp"
 
+#include "maf/errors.hpp"
+
 #include <cerrno>
 #include <cstring>
 #include <utility>
@@ -102,7 +104,7 @@ void record_file::replace(std::string_view bytes) {
 }
 
 void record_file::fail(std::string_view what, int error) const {
-    throw record_error(fmt::format("{} {}: {}", what, path_.string(), std::strerror(error)));
+    throw record_error(fmt::format("{} {}: {}", what, path_.string(), errno_text(error)));
 }
 
 void write_record(const std::filesystem::path& file, std::string_view bytes) {

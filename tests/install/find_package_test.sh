@@ -13,6 +13,30 @@ for f in bin/maf include/maf/plugin.hpp include/maf/swarm/controller.hpp lib/cma
   [[ -e "$work/prefix/$f" ]] || { echo "FAIL: the install has no $f" >&2; exit 1; }
 done
 
+# The package's targets: the SDK with the installed headers, the command; no library whose headers are not installed.
+mkdir -p "$work/targets"
+cat > "$work/targets/CMakeLists.txt" <<'CMAKE'
+cmake_minimum_required(VERSION 3.25)
+project(targets LANGUAGES CXX)
+find_package(maf REQUIRED)
+get_target_property(includes maf::sdk INTERFACE_INCLUDE_DIRECTORIES)
+foreach(t maf::sdk maf::maf)
+  if(NOT TARGET ${t})
+    message(FATAL_ERROR "the package has no ${t}")
+  endif()
+endforeach()
+foreach(t maf::runtime maf::comm maf::swarm maf::record maf::viewer maf::crazyflie maf::learning)
+  if(TARGET ${t})
+    message(FATAL_ERROR "the package exports ${t}, whose headers are not installed")
+  endif()
+endforeach()
+if(NOT includes MATCHES "${CMAKE_PREFIX_PATH}/include")
+  message(FATAL_ERROR "maf::sdk's include directories are ${includes}, not the installed include/")
+endif()
+CMAKE
+cmake -S "$work/targets" -B "$work/targets-build" -DCMAKE_PREFIX_PATH="$work/prefix" >/dev/null \
+  || { echo "FAIL: the installed package's targets are not as documented" >&2; exit 1; }
+
 # The consumer: the example plugin alone, as a plugin author's project, against the installed package only.
 cp -r "$source/examples/plugin" "$work/plugin-src"
 cmake -S "$work/plugin-src" -B "$work/plugin-build" -G Ninja -DCMAKE_BUILD_TYPE=Release \

@@ -156,11 +156,11 @@ public:
     void commit();
 
 private:
+    staged_publishes staged_;  // first: its cache lines' alignment would pad the members around it
+    member_communicator::shared_places places_;
     communicator& inner_;
     std::optional<read_cache> reads_;
-    std::deque<member_communicator> members_;
-    member_communicator::shared_places places_;
-    staged_publishes staged_;
+    std::deque<member_communicator> members_;  // after what they refer to
     std::vector<communicator::staged_state> batch_;
 };
 
