@@ -9,7 +9,6 @@
 #include <vector>
 
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <hiredis/hiredis.h>
 #include <netinet/in.h>
 #include <sys/resource.h>
@@ -31,6 +30,7 @@
 #include "maf/swarm/controller.hpp"
 #include "maf/timing.hpp"
 #include "runtime/experiment.hpp"
+#include "runtime/launch.hpp"
 #include "runtime/runtime.hpp"
 #include "swarm/field.hpp"
 
@@ -240,15 +240,9 @@ public:
         port_ = ntohs(addr.sin_port);
         close(fd);
         const std::string port = std::to_string(port_);
-        pid_ = fork();
-        if (pid_ == 0) {
-            const int null = open("/dev/null", O_WRONLY);
-            dup2(null, STDOUT_FILENO);
-            dup2(null, STDERR_FILENO);
-            execlp("redis-server", "redis-server", "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "",
-                   "--appendonly", "no", "--loglevel", "warning", static_cast<char*>(nullptr));
-            _exit(127);
-        }
+        pid_ = launch({"redis-server", "--port", port, "--bind", "127.0.0.1", "--save", "", "--appendonly", "no",
+                       "--loglevel", "warning"},
+                      {"/dev/null", true});
         for (int i = 0; i < 100; ++i) {
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
             int status = 0;

@@ -1,8 +1,6 @@
 // `maf sweep SWEEP.json`: the runs of a sweep as parallel maf processes, resumable, with a progress line,
 // then sweep.csv and sweep.png (docs/sweeps.md).
 
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,9 +18,8 @@
 #include "maf/timing.hpp"
 #include "record/metrics.hpp"
 #include "record/sweep.hpp"
+#include "runtime/launch.hpp"
 #include "runtime/runtime.hpp"
-
-extern char** environ;  // NOLINT(readability-redundant-declaration): posix_spawn passes it on
 
 namespace maf::cli {
 
@@ -73,26 +70,6 @@ struct running {
     std::filesystem::path dir;
     clock_type::time_point start;
 };
-
-pid_t spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-    std::vector<char*> argv;
-    argv.reserve(args.size() + 1);
-    for (const auto& a : args) {
-        argv.push_back(const_cast<char*>(a.c_str()));  // NOLINT(cppcoreguidelines-pro-type-const-cast): C API
-    }
-    argv.push_back(nullptr);
-    pid_t pid = -1;
-    const int error = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (error != 0) {
-        throw std::runtime_error(fmt::format("cannot start {}: {}", args[0], errno_text(error)));
-    }
-    return pid;
-}
 
 }  // namespace
 
@@ -175,7 +152,7 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
             if (spec.duration_s) {
                 args.insert(args.end(), {"--duration", fmt::format("{}", *spec.duration_s)});
             }
-            active.emplace(spawn(args, dir / "runs" / (run.name + ".log")),
+            active.emplace(launch(args, {dir / "runs" / (run.name + ".log")}),
                            running{todo[next], run, run_dir, clock_type::now()});
             ++next;
         }

@@ -1,9 +1,9 @@
 #include "supervisor.hpp"
 
 #include "maf/errors.hpp"
+#include "runtime/launch.hpp"
 
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,32 +20,6 @@ using clock_type = std::chrono::steady_clock;
 
 bool abnormal(int status) {
     return !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-}
-
-pid_t spawn(const std::vector<std::string>& args) {
-    std::vector<char*> argv;
-    argv.reserve(args.size() + 1);
-    for (const auto& a : args) {
-        argv.push_back(const_cast<char*>(a.c_str()));
-    }
-    argv.push_back(nullptr);
-    const pid_t parent = getpid();
-    const pid_t pid = fork();
-    if (pid < 0) {
-        throw std::runtime_error(fmt::format("cannot start a process: {}", errno_text(errno)));
-    }
-    if (pid == 0) {
-        // Own process group: a terminal's Ctrl-C reaches the root only, which stops children in order.
-        setpgid(0, 0);
-        prctl(PR_SET_PDEATHSIG, SIGTERM);
-        if (getppid() != parent) {
-            _exit(1);
-        }
-        execv(argv[0], argv.data());
-        _exit(127);
-    }
-    setpgid(pid, pid);
-    return pid;
 }
 
 }  // namespace
@@ -132,7 +106,7 @@ void supervisor::stop(std::chrono::duration<double> grace) {
 void supervisor::launch(child& c) {
     auto args = worker_args_;
     args.insert(args.end(), {"--process", c.spec->name});
-    c.pid = spawn(args);
+    c.pid = maf::launch(args);
     log_.info("{} started as process {}", c.spec->describe(), c.pid);
 }
 
