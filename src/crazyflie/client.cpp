@@ -13,69 +13,25 @@ namespace {
 
 using nlohmann::json;
 
+/// The value of a log variable (`param` false) or parameter of `type`, from its bytes.
 double decode_value(std::uint8_t type, std::span<const std::uint8_t> bytes, bool param) {
+    const auto kind = param ? param_value_kind(type) : log_value_kind(type);
+    if (!value_supported(kind)) {
+        throw crtp_error(param ? fmt::format("parameter type {:#04x} is not supported", type)
+                               : fmt::format("log type {} is not supported", type));
+    }
     reader r(bytes, "value");
-    if (param) {
-        switch (type & 0x0FU) {
-            case 0x08:
-                return r.u8();
-            case 0x09:
-                return r.u16();
-            case 0x0A:
-                return r.u32();
-            case 0x00:
-                return static_cast<std::int8_t>(r.u8());
-            case 0x01:
-                return static_cast<std::int16_t>(r.u16());
-            case 0x02:
-                return static_cast<std::int32_t>(r.u32());
-            case 0x06:
-                return r.f32();
-            default:
-                throw crtp_error(fmt::format("parameter type {:#04x} is not supported", type));
-        }
-    }
-    switch (type) {
-        case 1:
-            return r.u8();
-        case 2:
-            return r.u16();
-        case 3:
-            return r.u32();
-        case 4:
-            return static_cast<std::int8_t>(r.u8());
-        case 5:
-            return static_cast<std::int16_t>(r.u16());
-        case 6:
-            return static_cast<std::int32_t>(r.u32());
-        case 7:
-            return r.f32();
-        default:
-            throw crtp_error(fmt::format("log type {} is not supported", type));
-    }
+    return read_value(r, kind);
 }
 
+/// `v` as the bytes of a parameter of `type`.
 std::vector<std::uint8_t> encode_param(std::uint8_t type, double v) {
-    writer w;
-    switch (type & 0x0FU) {
-        case 0x08:
-        case 0x00:
-            w.u8(static_cast<std::uint8_t>(static_cast<std::int64_t>(v)));
-            break;
-        case 0x09:
-        case 0x01:
-            w.u16(static_cast<std::uint16_t>(static_cast<std::int64_t>(v)));
-            break;
-        case 0x0A:
-        case 0x02:
-            w.u32(static_cast<std::uint32_t>(static_cast<std::int64_t>(v)));
-            break;
-        case 0x06:
-            w.f32(static_cast<float>(v));
-            break;
-        default:
-            throw crtp_error(fmt::format("parameter type {:#04x} is not supported", type));
+    const auto kind = param_value_kind(type);
+    if (!value_supported(kind)) {
+        throw crtp_error(fmt::format("parameter type {:#04x} is not supported", type));
     }
+    writer w;
+    write_value(w, kind, v);
     return w.to(0, 0).payload;
 }
 

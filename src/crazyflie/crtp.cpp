@@ -1,8 +1,11 @@
 #include "crazyflie/crtp.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -204,12 +207,132 @@ std::optional<toc_item> decode_toc_item(const packet& p) {
     return item;
 }
 
-// ---- Log ---------------------------------------------------------------------------------------------
+// ---- Values ------------------------------------------------------------------------------------------
 
-std::size_t log_type_size(std::uint8_t type) noexcept {
-    static constexpr std::array<std::size_t, 9> sizes{0, 1, 2, 4, 1, 2, 4, 4, 2};
-    return type < sizes.size() ? sizes[type] : 0;
+namespace {
+
+/// `f` in IEEE binary16, as the firmware's FP16: too small flushes to zero, too large is infinity.
+std::uint16_t half_of(float f) {
+    const auto bits = std::bit_cast<std::uint32_t>(f);
+    const auto sign = static_cast<std::uint16_t>((bits >> 16U) & 0x8000U);
+    const int exponent = static_cast<int>((bits >> 23U) & 0xFFU) - 127 + 15;
+    if (exponent <= 0) {
+        return sign;
+    }
+    if (exponent >= 31) {
+        return static_cast<std::uint16_t>(sign | 0x7C00U);
+    }
+    return static_cast<std::uint16_t>(sign | static_cast<unsigned>(exponent) << 10U | (bits & 0x7FFFFFU) >> 13U);
 }
+
+/// The binary16 `h` as a float (subnormals included).
+float float_of_half(std::uint16_t h) {
+    const float sign = (h & 0x8000U) != 0 ? -1.0F : 1.0F;
+    const int exponent = (h >> 10U) & 0x1F;
+    const auto mantissa = static_cast<float>(h & 0x3FFU);
+    if (exponent == 0) {
+        return sign * std::ldexp(mantissa, -24);
+    }
+    if (exponent == 31) {
+        return mantissa == 0 ? sign * std::numeric_limits<float>::infinity() : std::numeric_limits<float>::quiet_NaN();
+    }
+    return sign * std::ldexp(1024.0F + mantissa, exponent - 25);
+}
+
+}  // namespace
+
+value_kind log_value_kind(std::uint8_t type) noexcept {
+    static constexpr std::array<value_kind, 9> kinds{value_kind::none, value_kind::u8,  value_kind::u16,
+                                                     value_kind::u32,  value_kind::i8,  value_kind::i16,
+                                                     value_kind::i32,  value_kind::f32, value_kind::f16};
+    return type < kinds.size() ? kinds[type] : value_kind::none;
+}
+
+value_kind param_value_kind(std::uint8_t type) noexcept {
+    static constexpr std::array<value_kind, 16> kinds{
+        value_kind::i8,   value_kind::i16,  value_kind::i32,  value_kind::i64, value_kind::none, value_kind::f16,
+        value_kind::f32,  value_kind::f64,  value_kind::u8,   value_kind::u16, value_kind::u32,  value_kind::u64,
+        value_kind::none, value_kind::none, value_kind::none, value_kind::none};
+    return kinds[type & 0x0FU];
+}
+
+std::size_t value_size(value_kind kind) noexcept {
+    switch (kind) {
+        case value_kind::u8:
+        case value_kind::i8:
+            return 1;
+        case value_kind::u16:
+        case value_kind::i16:
+        case value_kind::f16:
+            return 2;
+        case value_kind::u32:
+        case value_kind::i32:
+        case value_kind::f32:
+            return 4;
+        case value_kind::u64:
+        case value_kind::i64:
+        case value_kind::f64:
+            return 8;
+        case value_kind::none:
+            break;
+    }
+    return 0;
+}
+
+bool value_supported(value_kind kind) noexcept {
+    return kind != value_kind::none && value_size(kind) <= 4;
+}
+
+double read_value(reader& r, value_kind kind) {
+    switch (kind) {
+        case value_kind::u8:
+            return r.u8();
+        case value_kind::u16:
+            return r.u16();
+        case value_kind::u32:
+            return r.u32();
+        case value_kind::i8:
+            return static_cast<std::int8_t>(r.u8());
+        case value_kind::i16:
+            return static_cast<std::int16_t>(r.u16());
+        case value_kind::i32:
+            return static_cast<std::int32_t>(r.u32());
+        case value_kind::f16:
+            return float_of_half(r.u16());
+        case value_kind::f32:
+            return r.f32();
+        default:
+            throw crtp_error(fmt::format("a value of {} bytes is not supported", value_size(kind)));
+    }
+}
+
+void write_value(writer& w, value_kind kind, double v) {
+    const auto whole = std::isfinite(v) ? static_cast<std::int64_t>(std::clamp(v, -2147483648.0, 4294967295.0)) : 0;
+    switch (kind) {
+        case value_kind::u8:
+        case value_kind::i8:
+            w.u8(static_cast<std::uint8_t>(whole));
+            break;
+        case value_kind::u16:
+        case value_kind::i16:
+            w.u16(static_cast<std::uint16_t>(whole));
+            break;
+        case value_kind::u32:
+        case value_kind::i32:
+            w.u32(static_cast<std::uint32_t>(whole));
+            break;
+        case value_kind::f16:
+            w.u16(half_of(static_cast<float>(v)));
+            break;
+        case value_kind::f32:
+            w.f32(static_cast<float>(v));
+            break;
+        default:
+            throw crtp_error(fmt::format("a value of {} bytes is not supported", value_size(kind)));
+    }
+}
+
+// ---- Log ---------------------------------------------------------------------------------------------
 
 packet encode(const log_request& r) {
     writer w;
@@ -309,28 +432,6 @@ log_data decode_log_data(const packet& p) {
 }
 
 // ---- Parameters ----------------------------------------------------------------------------------------
-
-std::size_t param_type_size(std::uint8_t type) noexcept {
-    switch (type & 0x0FU) {
-        case 0x00:
-        case 0x08:
-            return 1;
-        case 0x01:
-        case 0x09:
-        case 0x05:
-            return 2;
-        case 0x02:
-        case 0x0A:
-        case 0x06:
-            return 4;
-        case 0x03:
-        case 0x0B:
-        case 0x07:
-            return 8;
-        default:
-            return 0;
-    }
-}
 
 packet param_read_request(std::uint16_t id) {
     return writer().u16(id).to(ports::param, 1);

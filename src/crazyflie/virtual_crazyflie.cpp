@@ -44,45 +44,6 @@ constexpr std::uint8_t eexist = 17;
 constexpr std::uint8_t enomem = 12;
 constexpr std::uint8_t e2big = 7;
 
-/// `f` in IEEE binary16, as the firmware's FP16 log type: too small flushes to zero, too large is infinity.
-std::uint16_t half_of(float f) {
-    const auto bits = std::bit_cast<std::uint32_t>(f);
-    const auto sign = static_cast<std::uint16_t>((bits >> 16U) & 0x8000U);
-    const int exponent = static_cast<int>((bits >> 23U) & 0xFFU) - 127 + 15;
-    if (exponent <= 0) {
-        return sign;
-    }
-    if (exponent >= 31) {
-        return static_cast<std::uint16_t>(sign | 0x7C00U);
-    }
-    return static_cast<std::uint16_t>(sign | static_cast<unsigned>(exponent) << 10U | (bits & 0x7FFFFFU) >> 13U);
-}
-
-/// `v` as the firmware sends a log variable asked for as `type` (1..8: uint8, uint16, uint32, int8, int16,
-/// int32, float, FP16), in that type's size, so that a block's data is as long as its entries say.
-void write_log_value(writer& w, std::uint8_t type, double v) {
-    const auto whole = std::isfinite(v) ? static_cast<std::int64_t>(std::clamp(v, -2147483648.0, 4294967295.0)) : 0;
-    switch (type) {
-        case 1:
-        case 4:
-            w.u8(static_cast<std::uint8_t>(whole));
-            break;
-        case 2:
-        case 5:
-            w.u16(static_cast<std::uint16_t>(whole));
-            break;
-        case 3:
-        case 6:
-            w.u32(static_cast<std::uint32_t>(whole));
-            break;
-        case 8:
-            w.u16(half_of(static_cast<float>(v)));
-            break;
-        default:
-            w.f32(static_cast<float>(v));
-    }
-}
-
 std::size_t block_bytes(const std::vector<log_entry>& entries) {
     std::size_t bytes = 0;
     for (const auto& e : entries) {
@@ -373,7 +334,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
             b.next_s += b.period_s * std::max(1.0, std::ceil((now_s - b.next_s) / b.period_s));
             writer values;
             for (const auto& e : b.entries) {
-                write_log_value(values, e.type, log_value(e.id));
+                write_value(values, log_value_kind(e.type), log_value(e.id));
             }
             const auto payload = values.to(0, 0).payload;
             out.push_back(encode(log_data{id, static_cast<std::uint32_t>(now_s * 1000), payload}));

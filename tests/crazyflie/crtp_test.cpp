@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "crazyflie/crtp.hpp"
 
 namespace maf::crazyflie {
@@ -114,6 +116,55 @@ TEST(crtp, log_blocks) {
     EXPECT_NE(error_of([] {
                   (void)decode_log_data(parsed({0x5D, 0x01, 0x56, 0, 0}));
               }).find("expected port 5 channel 2"),
+              std::string::npos);
+}
+
+/// `v` written as `kind` and read back.
+double round_trip(value_kind kind, double v) {
+    writer w;
+    write_value(w, kind, v);
+    const auto payload = w.to(0, 0).payload;
+    EXPECT_EQ(payload.size(), value_size(kind));
+    reader r(payload, "value");
+    return read_value(r, kind);
+}
+
+TEST(crtp, values_of_every_log_and_parameter_type_in_one_codec) {
+    const std::vector<std::pair<std::uint8_t, value_kind>> logs{
+        {1, value_kind::u8},  {2, value_kind::u16}, {3, value_kind::u32}, {4, value_kind::i8},
+        {5, value_kind::i16}, {6, value_kind::i32}, {7, value_kind::f32}, {8, value_kind::f16}};
+    for (const auto& [type, kind] : logs) {
+        EXPECT_EQ(log_value_kind(type), kind) << int(type);
+        EXPECT_EQ(log_type_size(type), value_size(kind));
+        EXPECT_EQ(round_trip(kind, 100), 100) << int(type);
+    }
+    EXPECT_EQ(log_value_kind(0), value_kind::none);
+    EXPECT_EQ(log_value_kind(9), value_kind::none);
+    EXPECT_EQ(round_trip(value_kind::i8, -5), -5);
+    EXPECT_EQ(round_trip(value_kind::i32, -2147483648.0), -2147483648.0);
+    EXPECT_EQ(round_trip(value_kind::u16, 70000), 70000 - 65536) << "its low bytes, as the firmware's cast";
+    EXPECT_EQ(round_trip(value_kind::u8, 1e300), 255) << "clamped to 32 bits first";
+    EXPECT_EQ(round_trip(value_kind::u8, NAN), 0);
+    EXPECT_FLOAT_EQ(static_cast<float>(round_trip(value_kind::f32, 0.1)), 0.1F);
+    // FP16 as the firmware encodes it: 1 is 0x3C00, -2 is 0xC000; 65504 is its largest, beyond is infinity.
+    writer half;
+    write_value(half, value_kind::f16, 1);
+    write_value(half, value_kind::f16, -2);
+    EXPECT_EQ(half.to(0, 0).payload, (bytes{0x00, 0x3C, 0x00, 0xC0}));
+    EXPECT_EQ(round_trip(value_kind::f16, 65504), 65504);
+    EXPECT_TRUE(std::isinf(round_trip(value_kind::f16, 1e6)));
+    EXPECT_EQ(round_trip(value_kind::f16, 1e-9), 0) << "too small flushes to zero";
+    EXPECT_NEAR(round_trip(value_kind::f16, 0.55), 0.55, 0.55 / 1024);
+    EXPECT_EQ(param_value_kind(0x48), value_kind::u8) << "read-only u8";
+    EXPECT_EQ(param_value_kind(0x06), value_kind::f32);
+    EXPECT_EQ(param_value_kind(0x05), value_kind::f16);
+    EXPECT_EQ(param_value_kind(0x07), value_kind::f64);
+    EXPECT_EQ(param_type_size(0x07), 8U);
+    EXPECT_FALSE(value_supported(value_kind::f64));
+    EXPECT_NE(error_of([] {
+                  writer w;
+                  write_value(w, value_kind::u64, 1);
+              }).find("not supported"),
               std::string::npos);
 }
 

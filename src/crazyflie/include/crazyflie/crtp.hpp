@@ -124,8 +124,28 @@ inline constexpr std::uint8_t append_v2 = 0x07;  ///< more entries for a block c
 inline constexpr std::uint8_t start_v2 = 0x08;
 }  // namespace log_command
 
+// ---- Values of log and parameter variables ------------------------------------------------------------
+/// How the value of a log or parameter variable is laid out (little-endian), as the firmware's type codes say.
+enum class value_kind : std::uint8_t { none, u8, u16, u32, u64, i8, i16, i32, i64, f16, f32, f64 };
+/// The kind of a log type: 1..8 are uint8, uint16, uint32, int8, int16, int32, float, FP16 (log.h); none else.
+[[nodiscard]] value_kind log_value_kind(std::uint8_t type) noexcept;
+/// The kind of a parameter's TOC type byte, by its low nibble (param.h: 0x08 uint8 ... 0x06 float, 0x07 double).
+[[nodiscard]] value_kind param_value_kind(std::uint8_t type) noexcept;
+/// Bytes of a value of `kind`; 0 for none.
+[[nodiscard]] std::size_t value_size(value_kind kind) noexcept;
+/// Whether maf reads and writes values of `kind` (all but none and the 64-bit ones).
+[[nodiscard]] bool value_supported(value_kind kind) noexcept;
+/// The value of `kind` at `r`. Throws crtp_error for a kind that is not supported, or too few bytes.
+[[nodiscard]] double read_value(reader& r, value_kind kind);
+/// `v` as a value of `kind`: an integer kind takes `v` toward zero (clamped to the 32-bit range, then its low
+/// bytes, as a cast does), FP16 flushes what is too small to zero and what is too large to infinity. Throws
+/// crtp_error for a kind that is not supported.
+void write_value(writer& w, value_kind kind, double v);
+
 /// Sizes of the log types 1..8 (uint8 ... FP16); 0 for an unknown type.
-[[nodiscard]] std::size_t log_type_size(std::uint8_t type) noexcept;
+[[nodiscard]] inline std::size_t log_type_size(std::uint8_t type) noexcept {
+    return value_size(log_value_kind(type));
+}
 
 struct log_entry {
     std::uint8_t type;  ///< 1..8
@@ -160,7 +180,9 @@ struct log_data {
 
 // ---- Parameters (port 2: channel 1 read, channel 2 write) ------------------------------------------
 /// Size of a parameter type (the low bits of the TOC type byte); 0 for an unknown type.
-[[nodiscard]] std::size_t param_type_size(std::uint8_t type) noexcept;
+[[nodiscard]] inline std::size_t param_type_size(std::uint8_t type) noexcept {
+    return value_size(param_value_kind(type));
+}
 inline constexpr std::uint8_t param_read_only = 0x40;
 
 [[nodiscard]] packet param_read_request(std::uint16_t id);
