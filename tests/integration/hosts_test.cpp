@@ -153,7 +153,13 @@ protected:
     /// Waits until every drone has rows, then returns.
     void wait_for_every_drone(child_process& p) {
         ASSERT_TRUE(eventually(
-            [&] { return std::filesystem::exists(out() / "positions.csv") && drones_in(out()).size() == 1000U; }, 40s))
+            [&] {
+                // The logger makes the file, then writes its header: an empty file is not read yet.
+                const auto file = out() / "positions.csv";
+                return std::filesystem::exists(file) && std::filesystem::file_size(file) > 0 &&
+                       drones_in(out()).size() == 1000U;
+            },
+            40s))
             << p.err();
     }
 
