@@ -190,13 +190,14 @@ TEST(shards, under_the_virtual_clock_shards_that_publish_full_fields_record_the_
         EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
         return read_file(out / "positions.csv");
     };
-    const auto one = run("one", swarm(40, std::nullopt));
-    ASSERT_GT(std::count(one.begin(), one.end(), '\n'), 40 * 25);
-    // Before the fix 4 of 5 runs of this differed, so 3 reruns miss it about once in a hundred; the sanitizers'
-    // builds check the same path once, slower.
-    const int reruns = time_scale() > 1 ? 1 : 3;
-    for (int i = 0; i < reruns; ++i) {
-        EXPECT_TRUE(run("shards-" + std::to_string(i), swarm(40, server.port(), 4)) == one)
+    // Before the fix 4 of 5 runs of this differed, so 3 reruns miss it about once in a hundred. The sanitizers'
+    // builds check the same path once, with fewer drones (each still publishes its 84 x 84 field).
+    const bool sanitized = time_scale() > 1;
+    const unsigned drones = sanitized ? 16 : 40;
+    const auto one = run("one", swarm(drones, std::nullopt));
+    ASSERT_GT(std::count(one.begin(), one.end(), '\n'), drones * 25);
+    for (int i = 0; i < (sanitized ? 1 : 3); ++i) {
+        EXPECT_TRUE(run("shards-" + std::to_string(i), swarm(drones, server.port(), 4)) == one)
             << "rerun " << i << " of the shards differs from one process";
     }
 }
