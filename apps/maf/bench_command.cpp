@@ -146,7 +146,7 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
     const double children_start = children_cpu_s();
     const int status = run_root(ex, reg, options);
     const double workers_cpu = children_cpu_s() - children_start;
-    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - setup_start).count();
+    const double total_s = seconds_since(setup_start);
     const json summary = json::parse(std::ifstream(dir / "run" / "summary.json"));
     std::filesystem::remove_all(dir / "run");
     if (status != 0) {

@@ -14,7 +14,6 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
-#include "maf/errors.hpp"
 #include "maf/timing.hpp"
 #include "record/metrics.hpp"
 #include "record/sweep.hpp"
@@ -174,7 +173,7 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
         }
         const running r = it->second;
         active.erase(it);
-        const double wall = std::chrono::duration<double>(clock_type::now() - r.start).count();
+        const double wall = seconds_since(r.start);
         const std::size_t i = r.index;
         if (received_signal().load() != 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
             continue;  // stopped by the interruption: not finished

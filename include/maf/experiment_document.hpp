@@ -60,6 +60,8 @@ public:
 private:
     /// The `run` object, made if missing; null when `run` is something else.
     json* run();
+    /// Sets `run.key` (when `run` is an object).
+    experiment_document& set_run(std::string_view key, json value);
     /// The array `name` of component entries, or null.
     json* section(std::string_view name);
 

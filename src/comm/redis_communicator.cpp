@@ -24,7 +24,7 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
       key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
       msgpack_(config.optional<std::string>("encoding", "json") == "msgpack"),
       log_(options.log),
-      decoded_(fmt::format("{}:{}", host_, port_), log_) {
+      decoded_(describe(), log_) {
     const auto encoding = config.optional<std::string>("encoding", "json");
     config.check(encoding == "json" || encoding == "msgpack", "encoding",
                  fmt::format("expected \"json\" or \"msgpack\", found \"{}\"", encoding));
@@ -51,7 +51,7 @@ redis_communicator::redis_communicator(const redis_communicator& other)
       key_ttl_(other.key_ttl_),
       msgpack_(other.msgpack_),
       log_(other.log_),
-      decoded_(fmt::format("{}:{}", host_, port_), log_) {}
+      decoded_(describe(), log_) {}
 
 redis_communicator::~redis_communicator() {
     // Closing a socket with replies unread resets the connection; read them (what was sent stays sent).

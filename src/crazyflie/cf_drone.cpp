@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -187,14 +186,8 @@ void cf_drone::pilot() {
             pilot_order order;
             {
                 const std::lock_guard lock(mutex_);
-                const telemetry now{x_,
-                                    y_,
-                                    z_,
-                                    yaw_deg_,
-                                    client_->last_heard(),
-                                    !variances_logged_ || estimate_settled(),
-                                    command_vx_,
-                                    command_vy_};
+                const telemetry now{x_,          y_,         z_, yaw_deg_, client_->last_heard(), estimate_settled(),
+                                    command_vx_, command_vy_};
                 order = flight_.tick(std::chrono::steady_clock::now(), now);
             }
             for (const auto& [level, text] : order.notes) {

@@ -1,6 +1,7 @@
 #include "crazyflie/virtual_crazyflie.hpp"
 
 #include "maf/errors.hpp"
+#include "maf/timing.hpp"
 
 #include <arpa/inet.h>
 #include <poll.h>
@@ -393,7 +394,7 @@ int virtual_crazyflie::kalman_resets_for_test() const {
 
 void virtual_crazyflie::run() {
     const auto boot = std::chrono::steady_clock::now();
-    const auto now_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - boot).count(); };
+    const auto now_s = [&] { return seconds_since(boot); };
     std::uniform_real_distribution<double> chance(0, 1);
     sockaddr_in peer{};
     socklen_t peer_len = 0;

@@ -1,4 +1,5 @@
 #include "crazyflie/virtual_radio.hpp"
+#include "maf/timing.hpp"
 
 #include <algorithm>
 #include <array>
@@ -112,7 +113,7 @@ radio_crazyflie::~radio_crazyflie() {
 }
 
 double radio_crazyflie::now_s() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_).count();
+    return seconds_since(boot_);
 }
 
 bool radio_crazyflie::lost() {

@@ -101,9 +101,7 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
     s.ex = &ex;
     s.reg = &reg;
     s.specs = spec->components;
-    for (const auto& c : comms) {
-        s.comms.push_back(c.get());
-    }
+    s.comms = pointers_of(comms);
     s.virtual_clock = ex.run.clock == clock_kind::virtual_time;
     s.dir = run_dir;
     s.log = log;

@@ -52,6 +52,15 @@ std::vector<std::unique_ptr<communicator>> open_communicators(const experiment& 
     return out;
 }
 
+std::vector<communicator*> pointers_of(const std::vector<std::unique_ptr<communicator>>& owned) {
+    std::vector<communicator*> out;
+    out.reserve(owned.size());
+    for (const auto& c : owned) {
+        out.push_back(c.get());
+    }
+    return out;
+}
+
 unsigned pool_size(const run_settings& run) {
     return run.threads == 0 ? std::max(1U, std::thread::hardware_concurrency()) : run.threads;
 }

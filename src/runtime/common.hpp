@@ -33,6 +33,9 @@ namespace maf {
     const experiment& ex, const registry& reg, const communicator_options& options,
     const std::function<bool(std::size_t)>& wanted = {});
 
+/// The communicators `owned` holds, by index (null where it holds none).
+[[nodiscard]] std::vector<communicator*> pointers_of(const std::vector<std::unique_ptr<communicator>>& owned);
+
 /// The size of the Thread workers' pool: `run.threads`, or one thread per core.
 [[nodiscard]] unsigned pool_size(const run_settings& run);
 

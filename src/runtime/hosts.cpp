@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <set>
 #include <thread>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -280,8 +281,7 @@ public:
 
     int run() {
         log_ = make_logger("host " + options_.name, options_.dir / "host.log", options_.log_level);
-        meet_comm_ = run_communicator("");
-        meet_ = meet_comm_->make_rendezvous(rendezvous_scope::every_run);
+        std::tie(meet_comm_, meet_) = meeting("", rendezvous_scope::every_run);
         log_->info("host {} joined {}; runs go to {}", options_.name, meet_->describe(),
                    std::filesystem::absolute(options_.dir).string());
         auto next_beat = clock_type::now();
@@ -320,15 +320,18 @@ public:
     }
 
 private:
-    /// The communicator the host meets roots through, opened, for the run `run_id` (empty: for every run).
-    std::unique_ptr<communicator> run_communicator(const std::string& run_id) {
+    /// The communicator the host meets roots through, opened, for the run `run_id` (empty: for every run), and
+    /// its rendezvous of `scope`.
+    std::pair<std::unique_ptr<communicator>, std::unique_ptr<rendezvous>> meeting(const std::string& run_id,
+                                                                                  rendezvous_scope scope) {
         auto comm = build_communicator(options_.meet, reg_, {run_id, log_});
         comm->open();
-        if (!comm->make_rendezvous(rendezvous_scope::run)) {
+        auto meet = comm->make_rendezvous(scope);
+        if (!meet) {
             throw config_error(options_.meet.path, fmt::format("{} has no rendezvous: hosts cannot meet through it",
                                                                options_.meet.class_name));
         }
-        return comm;
+        return {std::move(comm), std::move(meet)};
     }
 
     /// Starts the processes of a job; a job this host cannot run is reported to its root as a failure.
@@ -341,8 +344,7 @@ private:
         auto j = std::make_unique<host_job>();
         j->run_id = job["run_id"].get<std::string>();
         try {
-            j->comm = run_communicator(j->run_id);
-            j->meet = j->comm->make_rendezvous(rendezvous_scope::run);
+            std::tie(j->comm, j->meet) = meeting(j->run_id, rendezvous_scope::run);
             start(job, *j);
             jobs_.push_back(std::move(j));
         } catch (const std::exception& e) {  // a config this machine cannot load: a plugin missing, say

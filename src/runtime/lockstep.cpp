@@ -36,9 +36,7 @@ lockstep_run::lockstep_run(const experiment& ex, const registry& reg, const lock
     for (const auto& spec : ex.components) {
         s.specs.push_back(&spec);
     }
-    for (const auto& c : comms_) {
-        s.comms.push_back(c.get());
-    }
+    s.comms = pointers_of(comms_);
     s.virtual_clock = true;
     s.dir = options.run_dir;
     s.log = log_;

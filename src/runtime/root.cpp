@@ -13,6 +13,7 @@
 #include "hosts.hpp"
 #include "local.hpp"
 #include "maf/record_file.hpp"
+#include "maf/timing.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
 #include "supervisor.hpp"
@@ -55,7 +56,7 @@ public:
         }
         std::optional<remote_hosts> hosts;
         try {
-            hosts.emplace(ex_, all_comms(), run_id_, dir_, *log_, control_);
+            hosts.emplace(ex_, pointers_of(comms_), run_id_, dir_, *log_, control_);
             hosts->start(options_.log_level);
         } catch (const std::exception& e) {
             control_.fail("the hosts", e.what());
@@ -64,7 +65,7 @@ public:
         locals.init();
         auto start = clock_type::now();
         const double cpu_start = process_cpu_s();
-        status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, all_comms(), *log_);
+        status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, pointers_of(comms_), *log_);
         if (!control_.stopping()) {
             run_clock(locals, start, children, hosts, status);
         }
@@ -124,14 +125,6 @@ private:
         return true;
     }
 
-    [[nodiscard]] std::vector<communicator*> all_comms() const {
-        std::vector<communicator*> all;
-        for (const auto& c : comms_) {
-            all.push_back(c.get());
-        }
-        return all;
-    }
-
     [[nodiscard]] local_components::settings local_settings() {
         local_components::settings s;
         s.ex = &ex_;
@@ -141,7 +134,7 @@ private:
                 s.specs.push_back(&spec);
             }
         }
-        s.comms = all_comms();
+        s.comms = pointers_of(comms_);
         s.virtual_clock = virtual_clock_;
         s.dir = dir_;
         s.log = log_;
@@ -233,7 +226,7 @@ private:
             }
             if (wait) {
                 log_->info("{} worker processes ready after {:.1f} s; the clock starts", ex_.processes.size(),
-                           std::chrono::duration<double>(clock_type::now() - began).count());
+                           seconds_since(began));
             }
             return true;
         } catch (const communicator_error& e) {
@@ -314,7 +307,7 @@ private:
                      {"finished", true},
                      {"reason", control_.reason()},
                      {"failed", control_.failed()},
-                     {"wall_s", std::chrono::duration<double>(clock_type::now() - start).count()},
+                     {"wall_s", seconds_since(start)},
                      {"cpu_s", cpu_s},
                      {"components", stats}};
         // A component whose statistics never came (its process died, the communicator was lost) is listed too.

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "maf/status.hpp"
+#include "maf/timing.hpp"
 
 namespace maf {
 
@@ -80,9 +81,8 @@ void status_publisher::poll() {
 }
 
 void status_publisher::publish(bool running) {
-    const run_status status{
-        experiment_, running,          std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(),
-        components_, control_.steps(), control_.overruns()};
+    const run_status status{experiment_, running,          seconds_since(start_),
+                            components_, control_.steps(), control_.overruns()};
     for (auto* c : comms_) {
         try {
             c->publish(status_channel, id_, status);

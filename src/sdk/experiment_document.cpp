@@ -30,39 +30,31 @@ nlohmann::json* experiment_document::section(std::string_view name) {
     return it != doc_.end() && it->is_array() ? &*it : nullptr;
 }
 
-experiment_document& experiment_document::set_clock(std::string_view clock) {
+experiment_document& experiment_document::set_run(std::string_view key, json value) {
     if (json* r = run()) {
-        (*r)["clock"] = clock;
+        (*r)[key] = std::move(value);
     }
     return *this;
+}
+
+experiment_document& experiment_document::set_clock(std::string_view clock) {
+    return set_run("clock", clock);
 }
 
 experiment_document& experiment_document::set_duration(double seconds) {
-    if (json* r = run()) {
-        (*r)["duration"] = seconds;
-    }
-    return *this;
+    return set_run("duration", seconds);
 }
 
 experiment_document& experiment_document::set_seed(std::uint64_t seed) {
-    if (json* r = run()) {
-        (*r)["seed"] = seed;
-    }
-    return *this;
+    return set_run("seed", seed);
 }
 
 experiment_document& experiment_document::set_threads(unsigned threads) {
-    if (json* r = run()) {
-        (*r)["threads"] = threads;
-    }
-    return *this;
+    return set_run("threads", threads);
 }
 
 experiment_document& experiment_document::set_out(const std::filesystem::path& dir) {
-    if (json* r = run()) {
-        (*r)["out"] = dir.string();
-    }
-    return *this;
+    return set_run("out", dir.string());
 }
 
 experiment_document& experiment_document::clear_out() {

@@ -41,7 +41,7 @@ struct telemetry {
     double z = 0;
     double yaw_deg = 0;
     std::chrono::steady_clock::time_point last_heard;  ///< its last packet
-    bool estimate_settled = false;                     ///< the Kalman estimate may be flown on
+    bool estimate_settled = false;                     ///< its variances stopped moving (when they are logged)
     double command_vx = 0;                             ///< the controller's velocity, world frame (m/s)
     double command_vy = 0;
 };
