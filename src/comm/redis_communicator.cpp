@@ -1,12 +1,9 @@
 #include "comm/redis_communicator.hpp"
 
 #include <hiredis/hiredis.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <iterator>
-#include <thread>
 
 #include <fmt/format.h>
 
@@ -14,22 +11,30 @@
 
 namespace maf {
 
+namespace {
+
+redis_address address_from(config_reader& config) {
+    return {config.optional<std::string>("host", "localhost"), config.optional<int>("port", 6400),
+            config.optional<int>("db", 0), config.optional<std::string>("password_env", ""),
+            std::chrono::milliseconds(static_cast<long>(config.positive("command_timeout_ms", 2000.0)))};
+}
+
+}  // namespace
+
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
-    : host_(config.optional<std::string>("host", "localhost")),
-      port_(config.optional<int>("port", 6400)),
-      db_(config.optional<int>("db", 0)),
-      password_env_(config.optional<std::string>("password_env", "")),
+    : address_(address_from(config)),
       reconnect_timeout_(static_cast<long>(config.positive("reconnect_timeout_s", 10.0) * 1000)),
-      command_timeout_(static_cast<long>(config.positive("command_timeout_ms", 2000.0))),
       key_ttl_(static_cast<long>(config.positive("key_ttl_s", 60.0) * 1000)),
       msgpack_(config.optional<std::string>("encoding", "json") == "msgpack"),
       log_(options.log),
+      conn_(address_, reconnect_timeout_, log_),
       decoded_(describe(), log_) {
     const auto encoding = config.optional<std::string>("encoding", "json");
     config.check(encoding == "json" || encoding == "msgpack", "encoding",
                  fmt::format("expected \"json\" or \"msgpack\", found \"{}\"", encoding));
-    config.check(port_ > 0 && port_ < 65536, "port", fmt::format("must be a TCP port (1-65535), found {}", port_));
-    config.check(db_ >= 0, "db", fmt::format("must be >= 0, found {}", db_));
+    config.check(address_.port > 0 && address_.port < 65536, "port",
+                 fmt::format("must be a TCP port (1-65535), found {}", address_.port));
+    config.check(address_.db >= 0, "db", fmt::format("must be >= 0, found {}", address_.db));
     config.check(key_ttl_ >= std::chrono::seconds(1), "key_ttl_s",
                  "must be at least 1 s: the keys must outlive a step");
     namespace_ = config.optional<std::string>("namespace", "maf");
@@ -40,182 +45,76 @@ redis_communicator::redis_communicator(config_reader& config, const communicator
 }
 
 redis_communicator::redis_communicator(const redis_communicator& other)
-    : host_(other.host_),
-      port_(other.port_),
-      db_(other.db_),
-      password_env_(other.password_env_),
+    : address_(other.address_),
       namespace_(other.namespace_),
       prefix_(other.prefix_),
       reconnect_timeout_(other.reconnect_timeout_),
-      command_timeout_(other.command_timeout_),
       key_ttl_(other.key_ttl_),
       msgpack_(other.msgpack_),
       log_(other.log_),
+      conn_(address_, reconnect_timeout_, log_),
       decoded_(describe(), log_) {}
 
-redis_communicator::~redis_communicator() {
-    // Closing a socket with replies unread resets the connection; read them (what was sent stays sent).
-    for (std::size_t i = 0; context_ != nullptr && i < unread_.size(); ++i) {
-        void* raw = nullptr;
-        if (redisGetReply(context_, &raw) != REDIS_OK) {
-            break;
-        }
-        freeReplyObject(raw);
-    }
-    disconnect();
-}
+redis_communicator::~redis_communicator() = default;
 
 std::string redis_communicator::describe() const {
-    return fmt::format("{}:{}", host_, port_);
-}
-
-void redis_communicator::disconnect() {
-    if (context_ != nullptr) {
-        redisFree(context_);
-        context_ = nullptr;
-    }
-}
-
-std::string redis_communicator::connect_once() {
-    disconnect();
-    std::string why;
-    context_ = connect_redis(address(), why);
-    return why;
+    return address_.describe();
 }
 
 void redis_communicator::open() {
     const std::lock_guard lock(mutex_);
-    const std::string failure = connect_once();
+    const std::string failure = conn_.connect();
     if (!failure.empty()) {
         throw communicator_error(fmt::format(
-            "cannot use the Redis server at {}:{}: {}. Start one with `redis-server --port {}` (Debian package "
+            "cannot use the Redis server at {}: {}. Start one with `redis-server --port {}` (Debian package "
             "redis-server), or set host and port in the RedisCommunicator's config",
-            host_, port_, failure, port_));
+            describe(), failure, address_.port));
+    }
+}
+
+template <class Call>
+decltype(auto) redis_communicator::guarded(Call&& call) {
+    if (!lost_.empty()) {
+        throw communicator_error(lost_);  // already waited once; every later call fails at once
+    }
+    try {
+        return call();
+    } catch (const redis_unreachable& e) {
+        lost_ = fmt::format("{} (reconnect_timeout_s sets how long to wait)", e.what());
+        throw communicator_error(lost_);
     }
 }
 
 std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::vector<argv>& commands, bool refresh,
                                                                    std::span<flat_reply> flats) {
-    if (!lost_.empty()) {
-        throw communicator_error(lost_);  // already waited once; every later call fails at once
-    }
-    const sigpipe_guard no_sigpipe;
-    const auto give_up = std::chrono::steady_clock::now() + reconnect_timeout_;
-    auto backoff = std::chrono::milliseconds(50);
-    std::string failure;
-    for (int attempt = 0;; ++attempt) {
-        bool fresh = false;
-        if (context_ == nullptr) {
-            failure = connect_once();
-            fresh = true;
+    return guarded([&] {
+        const std::uint64_t before = conn_.connections();
+        auto replies = conn_.run(commands, flats, refresh ? expiries(commands) : std::vector<argv>{});
+        if (refresh && conn_.connections() != before) {
+            conn_.send(expiries(commands));  // the server may have lost the TTLs: every key of these gets one
         }
-        if (context_ != nullptr) {
-            const auto expire = refresh ? expiries(commands) : std::vector<argv>{};
-            std::vector<const argv*> sent;  // what the replies answer, in order
-            if (!fresh) {
-                for (const auto& args : unread_) {
-                    sent.push_back(&args);  // already on this connection
-                }
-            }
-            const std::vector<argv>* resend = fresh ? &unread_ : nullptr;  // a new connection has none of them
-            for (const auto* list : {resend, &commands, &expire}) {
-                for (std::size_t i = 0; list != nullptr && i < list->size(); ++i) {
-                    redis_append(context_, (*list)[i]);
-                    sent.push_back(&(*list)[i]);
-                }
-            }
-            std::vector<reply_ptr> replies;
-            replies.reserve(sent.size());
-            const std::size_t first_at = unread_.size();
-            for (std::size_t i = 0; i < sent.size(); ++i) {
-                if (i >= first_at && i - first_at < flats.size()) {
-                    if (flats[i - first_at].read(context_) != REDIS_OK) {
-                        break;
-                    }
-                    replies.emplace_back();  // the reply is in `flats`
-                    continue;
-                }
-                void* raw = nullptr;
-                if (redisGetReply(context_, &raw) != REDIS_OK) {
-                    break;
-                }
-                replies.emplace_back(static_cast<redisReply*>(raw));
-            }
-            if (replies.size() == sent.size()) {
-                // Answered, even when refused below, where sending them again would not help. (The moved vector
-                // keeps its elements where they are, so `sent` still points at them.)
-                const std::vector<argv> answered = std::exchange(unread_, {});
-                for (std::size_t i = 0; i < replies.size(); ++i) {
-                    const auto& r = replies[i];
-                    const flat_reply* flat = r ? nullptr : &flats[i - first_at];
-                    const bool refused = r ? r->type == REDIS_REPLY_ERROR : flat->type() == REDIS_REPLY_ERROR;
-                    if (refused) {
-                        const argv& args = *sent[i];
-                        throw communicator_error(fmt::format("Redis at {}:{} refused {} {}: {}", host_, port_,
-                                                             args.front(), args.size() > 1 ? args[1] : "",
-                                                             r ? std::string_view(r->str, r->len) : flat->text()));
-                    }
-                }
-                if (attempt > 0 && log_) {
-                    log_->info("reconnected to Redis at {}:{}", host_, port_);
-                }
-                replies.erase(replies.begin(), replies.begin() + static_cast<std::ptrdiff_t>(first_at));
-                replies.resize(commands.size());
-                return replies;
-            }
-            refreshed_.clear();  // the server may have lost what was sent
-            failure = context_->errstr;
-            disconnect();
-        }
-        if (std::chrono::steady_clock::now() >= give_up) {
-            lost_ = fmt::format(
-                "lost the Redis server at {}:{} ({}) and could not reconnect within {} s; is redis-server still "
-                "running? (reconnect_timeout_s sets how long to wait)",
-                host_, port_, failure, std::chrono::duration<double>(reconnect_timeout_).count());
-            throw communicator_error(lost_);
-        }
-        if (attempt == 0 && log_) {
-            log_->warn("Redis at {}:{} unreachable ({}); reconnecting for up to {} s", host_, port_, failure,
-                       std::chrono::duration<double>(reconnect_timeout_).count());
-        }
-        std::this_thread::sleep_for(backoff);
-        backoff = std::min(backoff * 2, std::chrono::milliseconds(1000));
-    }
+        return replies;
+    });
 }
 
 void redis_communicator::send(std::vector<argv> commands) {
-    // Past a few periods' worth, the replies are read: a component that only publishes must not pile them up.
-    constexpr std::size_t most_unread = 256;
-    if (!lost_.empty() || context_ == nullptr || unread_.size() + commands.size() > most_unread) {
-        static_cast<void>(run(commands));  // reconnects, or throws saying the server is lost
-        return;
-    }
-    const sigpipe_guard no_sigpipe;
-    auto expire = expiries(commands);
-    for (auto* list : {&commands, &expire}) {
-        for (auto& args : *list) {
-            redis_append(context_, args);
-            unread_.push_back(std::move(args));
-        }
-    }
-    int done = 0;
-    while (done == 0) {
-        if (redisBufferWrite(context_, &done) != REDIS_OK) {
-            refreshed_.clear();
-            disconnect();  // the next call reconnects and sends unread_ again
-            return;
-        }
-    }
+    guarded([&] {
+        auto expire = expiries(commands);
+        std::move(expire.begin(), expire.end(), std::back_inserter(commands));
+        conn_.send(std::move(commands));
+    });
 }
 
 void redis_communicator::flush() {
     const std::lock_guard lock(mutex_);
-    if (!unread_.empty()) {
-        static_cast<void>(run({}));
-    }
+    guarded([&] { conn_.flush(); });
 }
 
 std::vector<redis_communicator::argv> redis_communicator::expiries(const std::vector<argv>& commands) {
+    if (refreshed_at_ != conn_.connections()) {
+        refreshed_.clear();  // a new connection: the server may have lost what was sent
+        refreshed_at_ = conn_.connections();
+    }
     std::vector<argv> out;
     const auto now = std::chrono::steady_clock::now();
     for (const auto& args : commands) {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <thread>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -160,54 +162,152 @@ void* flat_reply::on_nil(const redisReadTask* task) {
     return element(task, {});
 }
 
-redis_connection::redis_connection(redis_address address) : address_(std::move(address)) {
-    std::string why;
-    context_ = connect_redis(address_, why);
-    if (context_ == nullptr) {
-        throw communicator_error(
-            fmt::format("cannot use the Redis server at {}: {}. Is redis-server running there, "
-                        "and reachable from this machine?",
-                        address_.describe(), why));
-    }
-}
+redis_connection::redis_connection(redis_address address, std::chrono::milliseconds reconnect_for,
+                                   std::shared_ptr<spdlog::logger> log)
+    : address_(std::move(address)), reconnect_for_(reconnect_for), log_(std::move(log)) {}
 
 redis_connection::~redis_connection() {
-    if (context_ != nullptr) {
-        redisFree(context_);
+    for (std::size_t i = 0; context_ != nullptr && i < unread_.size(); ++i) {
+        void* raw = nullptr;
+        if (redisGetReply(context_, &raw) != REDIS_OK) {
+            break;
+        }
+        freeReplyObject(raw);
     }
+    disconnect();
 }
 
-std::vector<redis_reply> redis_connection::run(const std::vector<std::vector<std::string>>& commands) {
-    const sigpipe_guard no_sigpipe;
-    std::string why;
-    for (int attempt = 0; attempt < 2; ++attempt) {
-        if (context_ == nullptr && (context_ = connect_redis(address_, why)) == nullptr) {
-            continue;
-        }
-        for (const auto& c : commands) {
-            redis_append(context_, c);
-        }
-        std::vector<redis_reply> replies;
-        for (std::size_t i = 0; i < commands.size(); ++i) {
-            void* raw = nullptr;
-            if (redisGetReply(context_, &raw) != REDIS_OK) {
-                break;
-            }
-            replies.emplace_back(static_cast<redisReply*>(raw));
-            if (replies.back()->type == REDIS_REPLY_ERROR) {
-                throw communicator_error(fmt::format("Redis at {} refused {}: {}", address_.describe(),
-                                                     commands[i].front(),
-                                                     std::string_view(replies.back()->str, replies.back()->len)));
-            }
-        }
-        if (replies.size() == commands.size()) {
-            return replies;
-        }
-        why = context_->errstr;
+void redis_connection::disconnect() {
+    if (context_ != nullptr) {
         redisFree(context_);
         context_ = nullptr;
     }
-    throw communicator_error(fmt::format("lost the Redis server at {}: {}", address_.describe(), why));
+}
+
+std::string redis_connection::connect() {
+    disconnect();
+    std::string why;
+    context_ = connect_redis(address_, why);
+    connections_ += context_ != nullptr ? 1 : 0;
+    return why;
+}
+
+std::vector<redis_reply> redis_connection::attempt(const std::vector<argv>& commands, std::span<flat_reply> flats,
+                                                   const std::vector<argv>& trailing) {
+    for (const auto* list : {&commands, &trailing}) {
+        for (const auto& args : *list) {
+            redis_append(context_, args);
+        }
+    }
+    const std::size_t expected = unread_.size() + commands.size() + trailing.size();
+    std::vector<redis_reply> replies;
+    replies.reserve(expected);
+    for (std::size_t i = 0; i < expected; ++i) {
+        const std::size_t own = i - unread_.size();  // the index in `commands`, once past what `send` sent
+        if (i >= unread_.size() && own < flats.size()) {
+            if (flats[own].read(context_) != REDIS_OK) {
+                break;
+            }
+            replies.emplace_back();  // the reply is in `flats`
+            continue;
+        }
+        void* raw = nullptr;
+        if (redisGetReply(context_, &raw) != REDIS_OK) {
+            break;
+        }
+        replies.emplace_back(static_cast<redisReply*>(raw));
+    }
+    return replies;
+}
+
+std::vector<redis_reply> redis_connection::run(const std::vector<argv>& commands, std::span<flat_reply> flats,
+                                               const std::vector<argv>& trailing) {
+    const sigpipe_guard no_sigpipe;
+    const auto give_up = std::chrono::steady_clock::now() + reconnect_for_;
+    auto backoff = std::chrono::milliseconds(50);
+    std::string failure;
+    for (int attempt_no = 0;; ++attempt_no) {
+        if (context_ == nullptr) {
+            failure = connect();
+            for (std::size_t i = 0; context_ != nullptr && i < unread_.size(); ++i) {
+                redis_append(context_, unread_[i]);  // a new connection has none of them
+            }
+        }
+        if (context_ != nullptr) {
+            auto replies = attempt(commands, flats, trailing);
+            if (replies.size() == unread_.size() + commands.size() + trailing.size()) {
+                // Answered, even when refused below, where sending them again would not help.
+                const std::vector<argv> answered = std::exchange(unread_, {});
+                for (std::size_t i = 0; i < replies.size(); ++i) {
+                    const std::size_t own = i - answered.size();
+                    const bool flat = !replies[i];
+                    if (flat ? flats[own].type() != REDIS_REPLY_ERROR : replies[i]->type != REDIS_REPLY_ERROR) {
+                        continue;
+                    }
+                    const argv& args = i < answered.size()     ? answered[i]
+                                       : own < commands.size() ? commands[own]
+                                                               : trailing[own - commands.size()];
+                    throw communicator_error(
+                        fmt::format("Redis at {} refused {} {}: {}", address_.describe(), args.front(),
+                                    args.size() > 1 ? args[1] : "",
+                                    flat ? flats[own].text() : std::string_view(replies[i]->str, replies[i]->len)));
+                }
+                if (attempt_no > 0 && log_) {
+                    log_->info("reconnected to Redis at {}", address_.describe());
+                }
+                replies.erase(replies.begin(), replies.begin() + static_cast<std::ptrdiff_t>(answered.size()));
+                replies.resize(commands.size());
+                return replies;
+            }
+            failure = context_->errstr;
+            disconnect();
+        }
+        if (attempt_no > 0 && std::chrono::steady_clock::now() >= give_up) {
+            if (connections_ == 0) {
+                throw redis_unreachable(fmt::format(
+                    "cannot use the Redis server at {}: {}. Is redis-server running there, and reachable from this "
+                    "machine?",
+                    address_.describe(), failure));
+            }
+            throw redis_unreachable(
+                fmt::format("lost the Redis server at {} ({}) and could not reconnect within {} s; "
+                            "is redis-server still running?",
+                            address_.describe(), failure, std::chrono::duration<double>(reconnect_for_).count()));
+        }
+        if (attempt_no == 0 && log_) {
+            log_->warn("Redis at {} unreachable ({}); reconnecting for up to {} s", address_.describe(), failure,
+                       std::chrono::duration<double>(reconnect_for_).count());
+        }
+        std::this_thread::sleep_for(backoff);
+        backoff = std::min(backoff * 2, std::chrono::milliseconds(1000));
+    }
+}
+
+void redis_connection::send(std::vector<argv> commands) {
+    // Past a few periods' worth, the replies are read: a component that only publishes must not pile them up.
+    constexpr std::size_t most_unread = 256;
+    if (context_ == nullptr || unread_.size() + commands.size() > most_unread) {
+        static_cast<void>(run(commands));  // reconnects, or throws saying the server is lost
+        return;
+    }
+    const sigpipe_guard no_sigpipe;
+    for (auto& args : commands) {
+        redis_append(context_, args);
+        unread_.push_back(std::move(args));
+    }
+    int done = 0;
+    while (done == 0) {
+        if (redisBufferWrite(context_, &done) != REDIS_OK) {
+            disconnect();  // the next call reconnects and sends unread_ again
+            return;
+        }
+    }
+}
+
+void redis_connection::flush() {
+    if (!unread_.empty()) {
+        static_cast<void>(run({}));
+    }
 }
 
 }  // namespace maf

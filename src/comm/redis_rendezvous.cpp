@@ -1,7 +1,5 @@
 // RedisCommunicator's rendezvous: the keys of `maf host` and the root's supervision of hosts (docs/distributed.md).
 
-#include <optional>
-
 #include <fmt/format.h>
 
 #include "comm/redis_communicator.hpp"
@@ -29,11 +27,10 @@ std::string glob_escaped(std::string_view text) {
     return out;
 }
 
-/// Keys under `scope` ("maf:" or "maf:<run id>:"), on a connection of its own made at the first use.
+/// Keys under `scope` ("maf:" or "maf:<run id>:"), on a connection of its own.
 class redis_rendezvous final : public rendezvous {
 public:
-    redis_rendezvous(redis_address address, std::string scope)
-        : address_(std::move(address)), scope_(std::move(scope)) {}
+    redis_rendezvous(redis_address address, std::string scope) : conn_(std::move(address)), scope_(std::move(scope)) {}
 
     void put(std::string_view key, std::string_view value, std::chrono::milliseconds ttl) override {
         static_cast<void>(run({{"SET", at(key), std::string(value), "PX", std::to_string(ttl.count())}}));
@@ -72,20 +69,14 @@ public:
         }
         return out;
     }
-    std::string describe() const override { return address_.describe(); }
+    std::string describe() const override { return conn_.address().describe(); }
 
 private:
     [[nodiscard]] std::string at(std::string_view key) const { return scope_ + std::string(key); }
-    std::vector<redis_reply> run(const std::vector<std::vector<std::string>>& commands) {
-        if (!conn_) {
-            conn_.emplace(address_);
-        }
-        return conn_->run(commands);
-    }
+    std::vector<redis_reply> run(const std::vector<std::vector<std::string>>& commands) { return conn_.run(commands); }
 
-    redis_address address_;
+    redis_connection conn_;  ///< one reconnection per call: the host's loop tries again a second later
     std::string scope_;
-    std::optional<redis_connection> conn_;
 };
 
 }  // namespace

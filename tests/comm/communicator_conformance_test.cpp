@@ -485,20 +485,51 @@ TEST(redis_communicator, authenticates_with_a_password_from_the_environment) {
     EXPECT_THROW(none->open(), communicator_error);
 }
 
+std::string raw_command(int port, const std::vector<std::string>& args);
+
 TEST(redis_communicator, reconnects_when_the_server_comes_back) {
     const int port = test::free_port();
     auto server = std::make_unique<test::redis_server>(port);
     auto c = make_redis({{"port", port}, {"reconnect_timeout_s", 10}});
     c->open();
     c->publish("agents", "a", label{"before"});
+    EXPECT_EQ(c->read<label>("agents", "a")->text, "before");  // the key's PEXPIRE answered: not sent again
     server->kill();
     std::thread restart([&] {
         std::this_thread::sleep_for(std::chrono::milliseconds(300));
         server = std::make_unique<test::redis_server>(port);
     });
-    c->publish("agents", "a", label{"after"});  // sent again, with "before", once the new server answers
+    c->publish("agents", "a", label{"after"});  // sent again once the new server answers
     restart.join();
     EXPECT_EQ(c->read<label>("agents", "a")->text, "after");
+    // The new server has the key, and its TTL: a run killed now leaves nothing behind.
+    EXPECT_GT(std::stoi(raw_command(port, {"PTTL", "maf:r:state:agents"})), 0);
+}
+
+TEST(redis_connection, reconnects_once_per_call_and_says_when_the_server_is_gone) {
+    const int port = test::free_port();
+    auto server = std::make_unique<test::redis_server>(port);
+    redis_address address;
+    address.host = "127.0.0.1";
+    address.port = port;
+    redis_connection conn(address);
+    EXPECT_EQ(conn.run({{"SET", "k", "1"}}).front()->type, REDIS_REPLY_STATUS);
+    server->kill();
+    server = std::make_unique<test::redis_server>(port);
+    EXPECT_EQ(conn.run({{"PING"}}).front()->type, REDIS_REPLY_STATUS);  // the old connection broke: a new one
+    EXPECT_EQ(conn.connections(), 2U);
+    server.reset();
+    try {
+        static_cast<void>(conn.run({{"PING"}}));
+        FAIL() << "no error";
+    } catch (const redis_unreachable& e) {
+        EXPECT_NE(std::string(e.what()).find(fmt::format("lost the Redis server at 127.0.0.1:{}", port)),
+                  std::string::npos)
+            << e.what();
+    }
+    address.port = test::free_port();
+    redis_connection never(address);
+    EXPECT_THROW(static_cast<void>(never.run({{"PING"}})), redis_unreachable);
 }
 
 /// The reply of one command on a raw connection, as text (integers in decimal, nil as "nil").

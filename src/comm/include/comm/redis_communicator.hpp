@@ -44,7 +44,7 @@ public:
     /// The prefix of every key this communicator uses ("maf:<run id>").
     [[nodiscard]] const std::string& prefix() const noexcept { return prefix_; }
     /// The server and how to log in to it, for other connections of the run.
-    [[nodiscard]] redis_address address() const { return {host_, port_, db_, password_env_, command_timeout_}; }
+    [[nodiscard]] const redis_address& address() const noexcept { return address_; }
 
 protected:
     void do_publish_all(std::vector<staged_state>& batch) override;
@@ -62,16 +62,14 @@ private:
     using reply_ptr = redis_reply;
     using argv = std::vector<std::string>;
 
-    /// Sends `commands` in one pipeline and returns their replies, reconnecting with backoff when the
-    /// connection fails, up to reconnect_timeout_s; then throws communicator_error. With `refresh`, the keys it
-    /// names get their PEXPIRE (see `expiries`).
-    /// The replies of the first commands go to `flats` (their places in the result are empty). The replies
-    /// of what `send` sent are read first, and those commands sent again after a reconnect.
+    /// `call` on the connection, under mutex_; once the server is lost (reconnect_timeout_s passed), every
+    /// later call throws at once with the same message.
+    template <class Call>
+    decltype(auto) guarded(Call&& call);
+    /// redis_connection::run; with `refresh`, the keys it names get their PEXPIRE (see `expiries`).
     std::vector<reply_ptr> run(const std::vector<argv>& commands, bool refresh = true,
                                std::span<flat_reply> flats = {});
-    /// Sends `commands` (publishes) without waiting for their replies: the next `run` reads them, and names one
-    /// that was refused. This spares a process a wakeup per publish, which is much of its CPU when it runs a
-    /// single drone.
+    /// redis_connection::send, with the PEXPIREs the keys are due.
     void send(std::vector<argv> commands);
     /// Reads the replies of what `send` sent: once it returns, the server has applied every publish so far. A
     /// barrier needs it before it arrives, since its own connection is not ordered with this one (a shard's
@@ -81,28 +79,22 @@ private:
     [[nodiscard]] static std::vector<argv> merged(std::vector<argv> commands);
     /// PEXPIRE for the keys of `commands` not refreshed in the last third of key_ttl_s (under mutex_).
     [[nodiscard]] std::vector<argv> expiries(const std::vector<argv>& commands);
-    std::string connect_once();  // empty on success, else the reason
-    void disconnect();
     [[nodiscard]] std::string channel_key(std::string_view channel) const;
     [[nodiscard]] std::string encode(const void* state, const codec& c) const;
 
-    std::string host_;
-    int port_;
-    int db_;
-    std::string password_env_;
+    redis_address address_;
     std::string namespace_;
     std::string prefix_;
     std::chrono::milliseconds reconnect_timeout_;
-    std::chrono::milliseconds command_timeout_;
     std::chrono::milliseconds key_ttl_;
     bool msgpack_;
     std::shared_ptr<spdlog::logger> log_;
 
     std::mutex mutex_;
-    redisContext* context_ = nullptr;
-    std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
-    std::string lost_;          ///< why the server was given up on; empty while it is usable
+    redis_connection conn_;
+    std::string lost_;  ///< why the server was given up on; empty while it is usable
     std::unordered_map<std::string, std::chrono::steady_clock::time_point> refreshed_;  ///< key: its last PEXPIRE
+    std::uint64_t refreshed_at_ = 0;   ///< conn_.connections() when refreshed_ was last valid
     std::mutex read_mutex_;            ///< held by reads of whole channels: for replies_ and decoded_'s channels
     std::vector<flat_reply> replies_;  ///< the last HGETALLs' replies, their buffers kept from read to read
     decoded_states decoded_;

@@ -2,7 +2,9 @@
 // A connection to a Redis server, as RedisCommunicator, `maf host` and the root's host supervision make it.
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -10,6 +12,9 @@
 
 #include <hiredis/hiredis.h>
 #include <signal.h>
+#include <spdlog/logger.h>
+
+#include "maf/communicator.hpp"
 
 namespace maf {
 
@@ -78,21 +83,56 @@ private:
     std::vector<std::pair<std::size_t, std::size_t>> spans_;  ///< offset and length of each element
 };
 
-/// A plain blocking connection for the small protocols of hosts: each `run` is one pipeline; a broken
-/// connection is made again once per call. Errors throw communicator_error naming the server.
+/// The server could not be reached (or reached again) in time; a refused command is a plain communicator_error.
+class redis_unreachable : public communicator_error {
+public:
+    using communicator_error::communicator_error;
+};
+
+/// A blocking, pipelined connection, the one way maf talks to Redis (RedisCommunicator, its barrier, the hosts'
+/// rendezvous). It connects at the first use. When the connection fails it connects again with backoff (50 ms
+/// doubling to 1 s) for up to `reconnect_for`, at least once, and sends again what the server may not have
+/// applied; then it throws redis_unreachable naming the server. A reply that is an error throws
+/// communicator_error.
 class redis_connection {
 public:
-    explicit redis_connection(redis_address address);  ///< connects, or throws saying how to fix it
+    using argv = std::vector<std::string>;
+
+    /// `log`, when given, hears of a lost server and of the reconnection.
+    explicit redis_connection(redis_address address, std::chrono::milliseconds reconnect_for = {},
+                              std::shared_ptr<spdlog::logger> log = nullptr);
     redis_connection(const redis_connection&) = delete;
     redis_connection& operator=(const redis_connection&) = delete;
-    ~redis_connection();
+    ~redis_connection();  ///< reads the replies still unread first: closing with them unread resets the connection
 
-    std::vector<redis_reply> run(const std::vector<std::vector<std::string>>& commands);
+    /// Connects now; empty on success, else the reason.
+    [[nodiscard]] std::string connect();
+    /// Sends `commands`, then `trailing`, in one pipeline and returns the replies of `commands`. The replies of
+    /// the first commands go to `flats` (their places in the result are empty). The replies of what `send` sent
+    /// are read first, and those commands sent again after a reconnect.
+    std::vector<redis_reply> run(const std::vector<argv>& commands, std::span<flat_reply> flats = {},
+                                 const std::vector<argv>& trailing = {});
+    /// Sends `commands` without waiting for their replies: the next `run` reads them, and names one that was
+    /// refused. This spares a process a wakeup per publish, which is much of its CPU when it runs one drone.
+    void send(std::vector<argv> commands);
+    /// Reads the replies of what `send` sent: once it returns, the server has applied all of it.
+    void flush();
+    /// How many times it has connected: a change means the server may have lost what it held.
+    [[nodiscard]] std::uint64_t connections() const noexcept { return connections_; }
     [[nodiscard]] const redis_address& address() const noexcept { return address_; }
 
 private:
+    void disconnect();
+    /// One attempt at the pipeline; the replies, or fewer than were sent when the connection failed.
+    std::vector<redis_reply> attempt(const std::vector<argv>& commands, std::span<flat_reply> flats,
+                                     const std::vector<argv>& trailing);
+
     redis_address address_;
+    std::chrono::milliseconds reconnect_for_;
+    std::shared_ptr<spdlog::logger> log_;
     redisContext* context_ = nullptr;
+    std::uint64_t connections_ = 0;
+    std::vector<argv> unread_;  ///< sent by `send`, their replies not read yet
 };
 
 }  // namespace maf
