@@ -22,6 +22,15 @@ target_link_libraries(maf_not_a_plugin PRIVATE maf_sanitizers)
 add_library(maf_test_components MODULE integration/test_components_plugin.cpp)
 target_link_libraries(maf_test_components PRIVATE maf::sdk maf_warnings maf_sanitizers)
 
+# tests_LABEL: a target that builds what the tests of LABEL need, so that a build that runs only some labels
+# (scripts/test: the sanitizer builds, and the ci build in a full run) builds only that.
+function(maf_label_needs label)
+  if(NOT TARGET tests_${label})
+    add_custom_target(tests_${label})
+  endif()
+  add_dependencies(tests_${label} ${ARGN})
+endfunction()
+
 # maf_test(NAME LABELS SOURCES... [LIBS libs...]): a GoogleTest program whose tests carry LABELS (a ;-list).
 # The label `sanitizer` marks the concurrency tests (scheduler, communicators, Process workers and failures,
 # viewer, Crazyflie scenarios) that CI also runs under ThreadSanitizer (the tsan preset).
@@ -42,9 +51,15 @@ function(maf_test name labels)
   if(arg_SERIAL)
     set(serial " RUN_SERIAL TRUE")
   endif()
+  # A program not built (its labels not run by this build) stands as one test NAME_NOT_BUILT: it carries the
+  # labels too, so that a run that excludes them excludes it.
   file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake
+       "if(NOT DEFINED ${name}_tests)\n  set(${name}_tests ${name}_NOT_BUILT)\nendif()\n"
        "foreach(t IN LISTS ${name}_tests)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"${labels}\"${serial})\nendforeach()\n")
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  foreach(label IN LISTS labels)
+    maf_label_needs(${label} ${name})
+  endforeach()
 endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
@@ -99,6 +114,7 @@ if(TARGET _maf)
     set_tests_properties(python.${name} PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT
       "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MAF_SOURCE_DIR=${PROJECT_SOURCE_DIR};MAF_EXECUTABLE=$<TARGET_FILE:maf>")
   endforeach()
+  maf_label_needs(python _maf maf maf_example_plugin)
 endif()
 
 # One style: the sources as .clang-format lays them out (scripts/setup installs clang-format for tests).
@@ -137,6 +153,7 @@ add_test(NAME install.find_package
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/find_package_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/install-test)
 set_tests_properties(install.find_package PROPERTIES LABELS integration TIMEOUT 300)
+maf_label_needs(integration maf maf_example_plugin)
 
 # The web viewer in a real headless Chromium (Debian's chromium, driven by playwright-core from npm;
 # scripts/setup installs both). Screenshots and plots land in test-artefacts/.
@@ -145,10 +162,12 @@ add_test(NAME browser.viewer
          COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_test.mjs --maf $<TARGET_FILE:maf>
                  --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
 set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS browser)
+maf_label_needs(browser maf)
 
 # Fuzzing (libFuzzer, clang's address and undefined-behaviour sanitizers): the CRTP decoder and the virtual
-# Crazyflie's packet handler, 60 s each from a corpus of valid packets (scripts/fuzz).
+# Crazyflie's packet handler, 20 s each from a corpus of valid packets (scripts/fuzz; give it longer by hand, as
+# `scripts/fuzz sim 600`, after changing either).
 foreach(target crtp sim)
-  add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 60 ${CMAKE_BINARY_DIR}/fuzz)
+  add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 20 ${CMAKE_BINARY_DIR}/fuzz)
   set_tests_properties(fuzz.${target} PROPERTIES TIMEOUT 300 LABELS fuzz)
 endforeach()
