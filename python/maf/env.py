@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import threading
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -13,6 +14,18 @@ import numpy as np
 from . import _maf, spaces
 
 STOP = 4  # the action of agents that are given none (see maf.ACTIONS)
+
+
+def _one_at_a_time(method):
+    """Calls of the method from several threads run one after the other: the episode is one object, and the
+    runtime underneath is stepped by one caller at a time."""
+
+    @functools.wraps(method)
+    def serialised(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return serialised
 
 
 class ParallelEnv:
@@ -44,6 +57,7 @@ class ParallelEnv:
             raise ValueError(f"render_mode: \"rgb_array\" or None, not {render_mode!r}")
         text, source = _document(config)
         self.render_mode = render_mode
+        self._lock = threading.RLock()
         self._core = _maf.Env(_registry(), text, source, observation, float(duration), int(seed), int(threads),
                               bool(realtime), None if out is None else os.fspath(out), json.dumps(dict(reward or {})),
                               float(jitter))
@@ -78,6 +92,7 @@ class ParallelEnv:
     def max_num_agents(self) -> int:
         return len(self.possible_agents)
 
+    @_one_at_a_time
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None) -> Tuple[dict, dict]:
         """Starts an episode (the last one is shut down). Returns observations and infos for every agent."""
         self._observations = self._core.reset(seed)
@@ -86,6 +101,7 @@ class ParallelEnv:
         observations = {a: self._observations[i] for i, a in enumerate(self.possible_agents)}
         return observations, {a: {} for a in self.possible_agents}
 
+    @_one_at_a_time
     def step(self, actions: Union[Mapping[str, Any], Sequence[int], np.ndarray]) -> tuple:
         """One step of every drone. With a dict of actions (agents without one STOP): dicts of the agents
         that were live, and finished agents leave `agents`. With an array of one action per possible agent:
@@ -117,10 +133,12 @@ class ParallelEnv:
         self.agents = [] if truncated else [a for a in were_live if not self._done[self._index[a]]]
         return result
 
+    @_one_at_a_time
     def state(self) -> np.ndarray:
         """Every possible agent's position (x, y) in metres, shape (agents, 2)."""
         return self._core.positions()
 
+    @_one_at_a_time
     def render(self, size: int = 400) -> Optional[np.ndarray]:
         """The arena as an RGB array (size x size x 3, uint8): walls grey, points of interest red, live drones
         blue, finished ones grey. None when render_mode is None."""
@@ -157,6 +175,7 @@ class ParallelEnv:
         dots(positions[self._done], (150, 150, 150))
         return image
 
+    @_one_at_a_time
     def close(self) -> None:
         """Ends the episode: records flushed, real drones landed."""
         self._core.close()

@@ -142,12 +142,19 @@ swarm::action python_controller::predict(const swarm::drone_observation& o) {
                                              name_, name, fmt::join(swarm::action_names, ", ")));
     }
     if (!py::isinstance<py::bool_>(result) && PyIndex_Check(result.ptr()) != 0) {  // int, numpy integers
-        const auto index = py::reinterpret_steal<py::int_>(PyNumber_Index(result.ptr())).cast<long long>();
-        if (index >= 0 && index < static_cast<long long>(swarm::action_count)) {
-            return static_cast<swarm::action>(index);
+        const auto index = py::reinterpret_steal<py::object>(PyNumber_Index(result.ptr()));
+        if (!index) {  // an array of several values, say, or an __index__ that raises
+            py::error_already_set e;
+            throw std::runtime_error(fmt::format("{}.predict returned {}, whose __index__ raised:\n{}", name_,
+                                                 py::repr(result).cast<std::string>(), format_exception(e)));
         }
-        throw std::runtime_error(
-            fmt::format("{}.predict returned {}: an action index is 0 to {}", name_, index, swarm::action_count - 1));
+        int overflow = 0;
+        const long long value = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
+        if (overflow == 0 && value >= 0 && value < static_cast<long long>(swarm::action_count)) {
+            return static_cast<swarm::action>(value);
+        }
+        throw std::runtime_error(fmt::format("{}.predict returned {}: an action index is 0 to {}", name_,
+                                             py::str(index).cast<std::string>(), swarm::action_count - 1));
     }
     throw std::runtime_error(fmt::format("{}.predict returned {}: expected an action name or index", name_,
                                          py::repr(result).cast<std::string>()));

@@ -10,7 +10,7 @@
 namespace maf::test {
 namespace {
 
-constexpr const char* policies = R"(import numpy as np
+constexpr const char* policies = R"py(import numpy as np
 
 class Square:
     def __init__(self, side=5):
@@ -28,7 +28,25 @@ class Greedy:
 class Failing:
     def predict(self, observation):
         raise ValueError("this policy cannot decide")
-)";
+
+class ReturnsArray:
+    def predict(self, observation):
+        return np.array([1, 2])
+
+class BadIndex:
+    def __index__(self):
+        raise RuntimeError("no index here")
+    def __repr__(self):
+        return "BadIndex()"
+
+class ReturnsBadIndex:
+    def predict(self, observation):
+        return BadIndex()
+
+class ReturnsHuge:
+    def predict(self, observation):
+        return 2**100
+)py";
 
 /// circle_around_center with drone A flown by policies.`cls` (config `extra`), in `dir` beside policies.py.
 std::filesystem::path experiment(const temp_dir& dir, const std::string& cls, json extra = json::object()) {
@@ -81,6 +99,19 @@ TEST(python_controller, an_exception_fails_the_run_with_its_traceback) {
     EXPECT_NE(r.err.find("policies.Failing.predict raised"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("Traceback (most recent call last)"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("ValueError: this policy cannot decide"), std::string::npos) << r.err;
+}
+
+TEST(python_controller, a_return_that_is_no_action_fails_the_run_naming_the_controller_and_the_value) {
+    const temp_dir dir;
+    for (const auto& [cls, said] : std::vector<std::pair<std::string, std::string>>{
+             {"ReturnsArray", "returned array([1, 2])"},
+             {"ReturnsBadIndex", "returned BadIndex(), whose __index__ raised"},
+             {"ReturnsHuge", "returned 1267650600228229401496703205376: an action index is 0 to 8"}}) {
+        const auto r = run_maf({"run", experiment(dir, cls).string(), "--clock", "virtual", "--duration", "1", "--out",
+                                (dir.path() / cls).string()});
+        EXPECT_EQ(r.exit_code, 1) << cls << ": " << r.err;
+        EXPECT_NE(r.err.find("policies." + cls + ".predict " + said), std::string::npos) << r.err;
+    }
 }
 
 TEST(python_controller, missing_modules_classes_and_arguments_are_config_errors) {

@@ -1,6 +1,8 @@
 """maf.ParallelEnv against the Parallel API's contract, written after PettingZoo's parallel_api_test and
 parallel_seed_test (pettingzoo itself cannot be installed here), and its own promises."""
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -180,6 +182,38 @@ def test_batched_observations_are_not_copies(swarm):
         assert obs["d0"].base is not None, "a view into the step's array"
         o, *_ = env.step(np.zeros(10, dtype=np.int64))
         assert o.flags["C_CONTIGUOUS"] and o.base is not None, "the array owns the runtime's buffer"
+
+
+def test_threads_that_step_and_reset_one_env_take_turns(swarm):
+    stop = np.full(20, maf.env.STOP, dtype=np.int64)
+    with maf.ParallelEnv(swarm(20), duration=60, seed=1) as env:
+        env.reset()
+        errors = []
+
+        def steps():
+            try:
+                for _ in range(60):
+                    env.step(stop)
+                    env.state()
+            except Exception as e:  # noqa: BLE001 - reported by the assertion below
+                errors.append(e)
+
+        def resets():
+            try:
+                for seed in range(6):
+                    env.reset(seed=seed)
+            except Exception as e:  # noqa: BLE001
+                errors.append(e)
+
+        threads = [threading.Thread(target=steps) for _ in range(2)] + [threading.Thread(target=resets)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=120)
+        assert not any(t.is_alive() for t in threads), "a thread is stuck: deadlock"
+        assert not errors, errors
+        o, r, te, tr, _ = env.step(stop)
+        assert o.shape == (20, 9) and not te.any()
 
 
 def test_state_render_and_spaces(circle):
