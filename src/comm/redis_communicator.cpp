@@ -89,7 +89,16 @@ std::vector<redis_communicator::reply_ptr> redis_communicator::run(const std::ve
                                                                    std::span<flat_reply> flats) {
     return guarded([&] {
         const std::uint64_t before = conn_.connections();
-        auto replies = conn_.run(commands, flats, refresh ? expiries(commands) : std::vector<argv>{});
+        const auto expire = refresh ? expiries(commands) : std::vector<argv>{};
+        auto replies = conn_.run(commands, flats, expire);
+        for (std::size_t i = 0; i < expire.size(); ++i) {
+            // A key that does not exist yet (a channel read before its first publish) got no TTL: the first
+            // publish must give it one, not wait a third of key_ttl_s.
+            if (const auto& r = replies[commands.size() + i]; r->type == REDIS_REPLY_INTEGER && r->integer == 0) {
+                refreshed_.erase(expire[i][1]);
+            }
+        }
+        replies.resize(commands.size());
         if (refresh && conn_.connections() != before) {
             conn_.send(expiries(commands));  // the server may have lost the TTLs: every key of these gets one
         }

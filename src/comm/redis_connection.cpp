@@ -256,7 +256,6 @@ std::vector<redis_reply> redis_connection::run(const std::vector<argv>& commands
                     log_->info("reconnected to Redis at {}", address_.describe());
                 }
                 replies.erase(replies.begin(), replies.begin() + static_cast<std::ptrdiff_t>(answered.size()));
-                replies.resize(commands.size());
                 return replies;
             }
             failure = context_->errstr;

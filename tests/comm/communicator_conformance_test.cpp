@@ -657,6 +657,17 @@ TEST(redis_communicator, the_run_keys_expire_unless_the_run_touches_them) {
         std::chrono::seconds(3)));
 }
 
+TEST(redis_communicator, a_channel_read_before_its_first_publish_gets_its_ttl_with_that_publish) {
+    auto& server = shared_redis();
+    auto c = make_redis({{"port", server.port()}}, "readfirst");
+    c->open();
+    EXPECT_TRUE(c->read_all<label>("agents").empty());  // its PEXPIRE finds no key
+    c->publish("agents", "a", label{"x"});
+    EXPECT_FALSE(c->stop_requested());  // a round trip: the publish is applied
+    EXPECT_GT(std::stoi(raw_command(server.port(), {"PTTL", "maf:readfirst:state:agents"})), 0);
+    c->clear();
+}
+
 TEST(redis_communicator, gives_up_after_the_reconnect_timeout) {
     const int port = test::free_port();
     test::redis_server server(port);
