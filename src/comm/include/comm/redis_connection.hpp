@@ -108,8 +108,8 @@ public:
     /// Connects now; empty on success, else the reason.
     [[nodiscard]] std::string connect();
     /// Sends `commands`, then `trailing`, in one pipeline and returns the replies of `commands`, then those of
-    /// `trailing`. The replies of the first commands go to `flats` (their places in the result are empty). The replies of what `send` sent
-    /// are read first, and those commands sent again after a reconnect.
+    /// `trailing`. The replies of the first commands go to `flats` (their places in the result are empty). The replies
+    /// of what `send` sent are read first, and those commands sent again after a reconnect.
     std::vector<redis_reply> run(const std::vector<argv>& commands, std::span<flat_reply> flats = {},
                                  const std::vector<argv>& trailing = {});
     /// Sends `commands` without waiting for their replies: the next `run` reads them, and names one that was
