@@ -220,7 +220,10 @@ class ParallelEnv:
                            + (" ..." if len(self.possible_agents) > 5 else ""))
 
     def _batched_actions(self, actions: Union[Sequence[int], np.ndarray]) -> np.ndarray:
-        chosen = np.array(actions, dtype=np.int64).reshape(-1)
+        given = np.asarray(actions)
+        if given.size and given.dtype.kind not in "iu":  # floats, booleans, complex and objects would be truncated or cast
+            raise TypeError(f"step() takes integer action indices, found an array of {given.dtype}")
+        chosen = given.astype(np.int64).reshape(-1)
         if chosen.shape[0] != len(self.possible_agents):
             raise ValueError(f"step() takes one action per possible agent: {len(self.possible_agents)} agents, "
                              f"{chosen.shape[0]} actions")
@@ -241,4 +244,6 @@ def _action_index(action: Any) -> int:
             return _maf.action_names.index(action)
         except ValueError:
             raise ValueError(f"no action {action!r}: the actions are {', '.join(_maf.action_names)}") from None
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise TypeError(f"an action is an integer index or a name, not {action!r} ({type(action).__name__})")
     return int(action)

@@ -246,6 +246,15 @@ def test_step_errors_say_what_is_wrong(circle):
             env.step({"A": 9})
         with pytest.raises(ValueError, match="one action per possible agent"):
             env.step(np.zeros(3, dtype=np.int64))
+        for wrong in (1.7, True, 1 + 2j, None):
+            with pytest.raises(TypeError, match="an action is an integer index or a name"):
+                env.step({"A": wrong})
+        n = len(env.possible_agents)
+        for wrong in (np.full(n, 1.7), np.ones(n, dtype=bool), np.ones(n, dtype=complex), [1.5] * n):
+            with pytest.raises(TypeError, match="integer action indices"):
+                env.step(wrong)
+        env.step(np.ones(n, dtype=np.int32))  # any integer type
+        env.step({"A": np.uint8(3)})
 
 
 def test_config_errors_name_the_json_path(circle):
