@@ -298,7 +298,19 @@ q_model q_model::create(const nlohmann::json& architecture, const input_spec& in
 
 std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t batch) const {
     const torch::NoGradGuard no_grad;
-    const auto q = impl_->forward(impl_->view(inputs, batch)).contiguous();
+    torch::Tensor q;
+    try {
+        q = impl_->forward(impl_->view(inputs, batch));
+    } catch (const std::exception& e) {  // c10::Error, or a TorchScript exception raised by the model
+        throw model_error(fmt::format("the model's forward fails on a batch of {}: {}", batch, first_line(e)));
+    }
+    // Checked on every pass, not only at load: an output whose shape depends on the batch would be read past.
+    const auto rows = static_cast<std::int64_t>(batch);
+    if (q.dim() != 2 || q.size(0) != rows || q.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
+        throw model_error(fmt::format("the model's forward maps a batch of {} inputs to {}, expected [{}, {}]", batch,
+                                      shape_of(q), batch, swarm::action_count));
+    }
+    q = q.to(torch::kFloat32).contiguous();
     const float* p = q.data_ptr<float>();
     return {p, p + q.numel()};
 }

@@ -1,6 +1,7 @@
 // Q-networks as TorchScript files: round trips, models made by PyTorch, shape and file errors, inputs,
 // and the batch that evaluates a process's drones together.
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -88,6 +89,23 @@ TEST(q_model, wrong_shapes_are_refused_with_the_expected_and_the_found_shape) {
     // A pooled network given fields.
     const auto pooled_as_field = load_error(test_data() / "models" / "pytorch_pooled.pt", field_input());
     EXPECT_NE(pooled_as_field.find("[2, 1, 84, 84]"), std::string::npos) << pooled_as_field;
+}
+
+TEST(q_model, an_output_whose_shape_depends_on_the_batch_is_refused_on_every_pass) {
+    const auto model = q_model::load(test_data() / "models" / "batch_of_two.pt", {});  // right for a batch of 2
+    EXPECT_EQ(model.q_values(std::vector<float>(18, 1.0F), 2).size(), 18U);
+    for (const std::size_t batch : {5, 1000}) {
+        try {
+            static_cast<void>(model.q_values(std::vector<float>(9 * batch, 1.0F), batch));
+            FAIL() << "no error at a batch of " << batch;
+        } catch (const learning::model_error& e) {
+            EXPECT_NE(std::string(e.what()).find(
+                          fmt::format("a batch of {} inputs to [2, 9], expected [{}, 9]", batch, batch)),
+                      std::string::npos)
+                << e.what();
+        }
+    }
+    EXPECT_THROW(static_cast<void>(model.q_values(std::vector<float>(9, 1.0F), 1)), learning::model_error);
 }
 
 TEST(q_model, missing_and_corrupt_files_are_named) {

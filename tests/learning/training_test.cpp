@@ -151,6 +151,16 @@ TEST(dqn_controller, validate_refuses_a_model_of_the_wrong_shape_and_names_a_mis
     EXPECT_NE(r.err.find((dir.path() / "nowhere.pt").string() + " does not exist"), std::string::npos) << r.err;
 }
 
+TEST(dqn_controller, a_model_whose_output_depends_on_the_batch_fails_the_run_with_a_message) {
+    temp_dir dir;
+    // Right for the load check's batch of two; circle_around_center's five drones make a batch of five.
+    const auto file =
+        dir.write_json("batch.json", dqn_experiment(test_data() / "models" / "batch_of_two.pt", "pooled"));
+    const auto r = run_maf({"run", file.string(), "--out", (dir.path() / "run").string()});
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("the model's forward"), std::string::npos) << r.err;  // fails, or maps to [2, 9]
+}
+
 TEST(dqn_controller, flies_a_model_made_in_pytorch) {
     temp_dir dir;
     for (const auto& [model, input] :

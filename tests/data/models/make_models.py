@@ -19,6 +19,17 @@ torch.jit.save(torch.jit.script(field), "pytorch_field.pt")
 wrong = torch.nn.Linear(9, 4)  # four outputs: not a Q-network of the nine actions
 torch.jit.save(torch.jit.script(wrong), "wrong_output.pt")
 
+
+
+class BatchOfTwo(torch.nn.Module):
+    """Two rows of Q-values whatever the batch: right for the load check's batch of two only."""
+
+    def forward(self, x):
+        return x.reshape(-1)[:18].reshape(2, 9)
+
+
+torch.jit.save(torch.jit.script(BatchOfTwo()), "batch_of_two.pt")
+
 inputs = torch.randn(3, 9)
 with torch.no_grad():
     q = pooled(inputs)

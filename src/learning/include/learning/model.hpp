@@ -78,7 +78,8 @@ public:
     q_model& operator=(q_model&&) noexcept;
     ~q_model();
 
-    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats.
+    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats. Throws model_error when the
+    /// model's forward fails or returns any other shape.
     [[nodiscard]] std::vector<float> q_values(std::span<const float> inputs, std::size_t batch) const;
     /// The greedy actions of `batch` inputs (first maximum).
     [[nodiscard]] std::vector<swarm::action> greedy(std::span<const float> inputs, std::size_t batch) const;
