@@ -277,11 +277,12 @@ double ddqn_update(q_model::impl& online, q_model::impl& target, torch::optim::O
     }
     const auto loss =
         torch::nn::functional::huber_loss(q, y, torch::nn::functional::HuberLossFuncOptions().delta(s.huber_delta));
+    const double value = finite_loss(loss, "a Double DQN update");  // before the step spreads it to the weights
     optimiser.zero_grad();
     loss.backward();
     torch::nn::utils::clip_grad_norm_(optimiser.param_groups().front().params(), s.grad_clip);
     optimiser.step();
-    return loss.item<double>();
+    return value;
 }
 
 json train_dqn(config_reader& top, const common_settings& c, const train_options& o, registry& reg) {

@@ -204,10 +204,10 @@ double epoch(q_model& model, torch::optim::Optimizer& optimiser, labelled_fields
         const auto logits = net.forward(net.view(x, count));
         const auto target = torch::from_blob(y.data(), {static_cast<std::int64_t>(count)}, torch::kInt64);
         const auto loss = torch::nn::functional::cross_entropy(logits, target);
+        loss_sum += finite_loss(loss, fmt::format("a batch of fields {} to {}", from, from + count));
         optimiser.zero_grad();
         loss.backward();
         optimiser.step();
-        loss_sum += loss.item<double>();
         ++batches;
     }
     return loss_sum / static_cast<double>(std::max<std::size_t>(batches, 1));

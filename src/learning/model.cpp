@@ -336,9 +336,15 @@ void q_model::save(const std::filesystem::path& file) const {
     if (file.has_parent_path()) {
         std::filesystem::create_directories(file.parent_path());
     }
+    // Written beside it and renamed over it, so that a full disk or a kill never leaves a torn model.
+    auto partial = file;
+    partial += ".partial";
     try {
-        impl_->module.save(file.string());
-    } catch (const c10::Error& e) {
+        impl_->module.save(partial.string());
+        std::filesystem::rename(partial, file);
+    } catch (const std::exception& e) {  // c10::Error, std::filesystem::filesystem_error
+        std::error_code ignored;
+        std::filesystem::remove(partial, ignored);
         throw std::runtime_error(fmt::format("cannot write the model {}: {}", file.string(), first_line(e)));
     }
 }

@@ -4,8 +4,13 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
+#include <string_view>
+
+#include <fmt/format.h>
 
 #include "learning/model.hpp"
 #include "learning/train.hpp"
@@ -29,6 +34,19 @@ struct common_settings {
 inline std::filesystem::path resolve(const std::filesystem::path& base, const std::string& p) {
     const std::filesystem::path path(p);
     return path.is_absolute() ? path : base / path;
+}
+
+/// `loss`, or throws when it is not finite: the network diverged (a learning rate too high) or the inputs hold
+/// NaN, and going on would only write NaN weights that `maf eval` then flies.
+inline double finite_loss(const torch::Tensor& loss, std::string_view where) {
+    const double value = loss.item<double>();
+    if (!std::isfinite(value)) {
+        throw std::runtime_error(fmt::format(
+            "the training loss is {} at {}: the network diverged (try a lower learning_rate) or the inputs hold NaN; "
+            "the models written before it are kept",
+            value, where));
+    }
+    return value;
 }
 
 /// A CSV file written row by row and flushed, so that a stopped training keeps what it did.

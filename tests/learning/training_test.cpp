@@ -90,6 +90,19 @@ TEST(train, two_seeded_trainings_give_identical_models) {
     EXPECT_NE(a.q_values(x, 64), untrained.q_values(x, 64)) << "the training changed the network";
 }
 
+TEST(train, a_diverging_training_stops_with_an_error_instead_of_writing_nan_weights) {
+    temp_dir dir;
+    json training = json::parse(read_file(dqn_training(dir, 2)));
+    training["dqn"]["learning_rate"] = 1e12;
+    const auto file = dir.write_json("diverge.json", training);
+    const auto r =
+        run_maf({"train", file.string(), "--out", (dir.path() / "out").string(), "--threads", "2"}, {}, 300s);
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("the training loss is"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("try a lower learning_rate"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "out" / "model.pt")) << "no model of NaN weights";
+}
+
 TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_fields) {
     temp_dir dir;
     json config = json::parse(read_file(experiment_file("circle_around_center_fields.json")));
