@@ -49,7 +49,7 @@ private:
     std::uint64_t size_ = 0;
 };
 
-/// Writes `file` whole (config.json), or throws record_error and leaves no part of it.
+/// Writes `file` whole (config.json, a model), or throws record_error and leaves it as it was.
 void write_record(const std::filesystem::path& file, std::string_view bytes);
 
 }  // namespace maf

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "maf/record_file.hpp"
 #include "network.hpp"
 
 namespace maf::learning {
@@ -336,15 +337,13 @@ void q_model::save(const std::filesystem::path& file) const {
     if (file.has_parent_path()) {
         std::filesystem::create_directories(file.parent_path());
     }
-    // Written beside it and renamed over it, so that a full disk or a kill never leaves a torn model.
-    auto partial = file;
-    partial += ".partial";
+    // Serialised in memory, then written whole or not at all: libtorch's file writer throws from its destructor
+    // when a write fails (a full disk aborted the process and left a torn model).
+    std::ostringstream bytes;
+    impl_->module.save(bytes);
     try {
-        impl_->module.save(partial.string());
-        std::filesystem::rename(partial, file);
-    } catch (const std::exception& e) {  // c10::Error, std::filesystem::filesystem_error
-        std::error_code ignored;
-        std::filesystem::remove(partial, ignored);
+        write_record(file, bytes.view());
+    } catch (const record_error& e) {
         throw std::runtime_error(fmt::format("cannot write the model {}: {}", file.string(), first_line(e)));
     }
 }

@@ -108,12 +108,21 @@ void record_file::fail(std::string_view what, int error) const {
 }
 
 void write_record(const std::filesystem::path& file, std::string_view bytes) {
+    // Beside it, then renamed over it: a failed write (a full disk) keeps what the file held before.
+    auto partial = file;
+    partial += ".partial";
+    std::error_code failed;
     try {
-        record_file(file).append(bytes);
+        record_file(partial).append(bytes);  // throws naming the file and the reason
+        std::filesystem::rename(partial, file, failed);
     } catch (const record_error&) {
-        std::error_code ignored;
-        std::filesystem::remove(file, ignored);
+        std::filesystem::remove(partial, failed);
         throw;
+    }
+    if (failed) {
+        const std::string why = failed.message();
+        std::filesystem::remove(partial, failed);
+        throw record_error(fmt::format("cannot write {}: {}", file.string(), why));
     }
 }
 

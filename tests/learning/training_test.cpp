@@ -103,6 +103,20 @@ TEST(train, a_diverging_training_stops_with_an_error_instead_of_writing_nan_weig
     EXPECT_FALSE(std::filesystem::exists(dir.path() / "out" / "model.pt")) << "no model of NaN weights";
 }
 
+TEST(train, a_model_that_does_not_fit_on_the_disk_is_an_error_and_leaves_no_torn_file) {
+    temp_dir dir;
+    const auto file = dqn_training(dir, 2);
+    const auto out = dir.path() / "out";
+    // Files of at most 8 KiB, with SIGXFSZ ignored: writes past that fail as on a full disk.
+    const auto r = run_command({"bash", "-c", "trap '' XFSZ; ulimit -f 8; exec \"$0\" \"$@\"", maf_binary().string(),
+                                "train", file.string(), "--out", out.string()},
+                               {}, 120s);
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("cannot write the model " + (out / "initial.pt").string()), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out / "initial.pt"));
+    EXPECT_FALSE(std::filesystem::exists(out / "initial.pt.partial"));
+}
+
 TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_fields) {
     temp_dir dir;
     json config = json::parse(read_file(experiment_file("circle_around_center_fields.json")));
