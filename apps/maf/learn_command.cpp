@@ -14,8 +14,14 @@ int train_command(registry& reg, learning_library& learning, const std::filesyst
     learning::train_options o;
     o.out = out;
     o.threads = threads;
+    install_signal_handlers();
+    o.signal = &received_signal();
     const auto summary = learning.api().train(file, o, reg);
     std::cout << summary.dump(2) << '\n';
+    if (!summary["finished"].get<bool>()) {
+        fmt::print(stderr, "maf train: {}; model.pt, best.pt and summary.json hold what it had learnt\n",
+                   summary["stopped"].get<std::string>());
+    }
     return 0;
 }
 

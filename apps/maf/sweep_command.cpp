@@ -1,11 +1,16 @@
 // `maf sweep SWEEP.json`: the runs of a sweep as parallel maf processes, resumable, with a progress line,
 // then sweep.csv and sweep.png (docs/sweeps.md).
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -14,9 +19,11 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "maf/record_file.hpp"
 #include "maf/timing.hpp"
 #include "record/metrics.hpp"
 #include "record/sweep.hpp"
+#include "runtime/experiment.hpp"
 #include "runtime/launch.hpp"
 #include "runtime/runtime.hpp"
 
@@ -63,6 +70,53 @@ std::string last_line(const std::filesystem::path& file) {
     return last;
 }
 
+/// Holds `dir` for one sweep at a time: a second `maf sweep` into it would run the same runs and mark the
+/// other's half-written ones failed. An flock, so a killed sweep leaves no stale lock.
+class folder_lock {
+public:
+    explicit folder_lock(const std::filesystem::path& dir) : file_(dir / "sweep.lock") {
+        fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (fd_ < 0) {
+            throw std::runtime_error(fmt::format("cannot open {}: {}", file_.string(), std::strerror(errno)));
+        }
+        if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+            ::close(fd_);
+            throw std::runtime_error(fmt::format(
+                "another maf sweep is running into {}: wait for it to end, or give another --out", dir.string()));
+        }
+    }
+    folder_lock(const folder_lock&) = delete;
+    folder_lock& operator=(const folder_lock&) = delete;
+    ~folder_lock() { ::close(fd_); }  // releases the lock
+
+private:
+    std::filesystem::path file_;
+    int fd_ = -1;
+};
+
+/// Keeps a copy of the sweep file in `dir`, which holds one sweep: resuming another one into it would mix their
+/// rows. The copy is compared as JSON, so reformatting the file is no other sweep.
+void claim_folder(const std::filesystem::path& file, const std::filesystem::path& dir) {
+    const json sweep = read_json_file(file);
+    const auto copy = dir / "sweep.json";
+    if (std::filesystem::exists(copy)) {
+        json held;
+        try {
+            held = read_json_file(copy);
+        } catch (const config_error& e) {
+            throw config_error("", fmt::format("{} is corrupt ({}): it is maf sweep's copy of the sweep file; if the "
+                                               "runs in {} are of this sweep, remove it to resume them, or give "
+                                               "another --out",
+                                               copy.string(), e.what(), dir.string()));
+        }
+        if (held != sweep) {
+            throw config_error(
+                "", fmt::format("{} holds another sweep (its sweep.json differs): give another --out", dir.string()));
+        }
+    }
+    write_record(copy, sweep.dump(2) + '\n');
+}
+
 struct running {
     std::size_t index;  // into the sweep's runs
     sweep_run run;
@@ -76,22 +130,8 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
     const record::sweep_spec spec = record::read_sweep(file);
     const std::filesystem::path dir = out ? *out : std::filesystem::path("runs") / "sweeps" / spec.name;
     std::filesystem::create_directories(dir / "runs");
-    {  // a directory holds one sweep: resuming another one into it would mix their rows
-        const std::string text = [&] {
-            std::ifstream in(file);
-            return std::string(std::istreambuf_iterator<char>(in), {});
-        }();
-        const auto copy = dir / "sweep.json";
-        if (std::filesystem::exists(copy)) {
-            std::ifstream in(copy);
-            if (std::string(std::istreambuf_iterator<char>(in), {}) != text) {
-                throw config_error(
-                    "",
-                    fmt::format("{} holds another sweep (its sweep.json differs): give another --out", dir.string()));
-            }
-        }
-        std::ofstream(copy) << text;
-    }
+    const folder_lock lock(dir);
+    claim_folder(file, dir);
     const auto runs = record::sweep_runs(spec);
     const std::string maf = std::filesystem::read_symlink("/proc/self/exe").string();
     const std::string folder = std::filesystem::absolute(spec.experiment).parent_path().lexically_normal().string();
@@ -175,13 +215,14 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
         active.erase(it);
         const double wall = seconds_since(r.start);
         const std::size_t i = r.index;
-        if (received_signal().load() != 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-            continue;  // stopped by the interruption: not finished
+        if (received_signal().load() != 0) {  // stopped by the interruption, however it ended: run again on resume
+            results.emplace(i, sweep_result{r.run, false, "interrupted", wall, json(), true});
+            continue;
         }
         if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
             try {
                 json metrics = record::run_metrics(r.dir, spec.threshold_m);
-                std::ofstream(r.dir / "sweep_result.json") << json{{"wall_s", wall}, {"metrics", metrics}}.dump(2);
+                write_record(r.dir / "sweep_result.json", json{{"wall_s", wall}, {"metrics", metrics}}.dump(2));
                 results.emplace(i, sweep_result{r.run, true, "", wall, std::move(metrics)});
             } catch (const std::exception& e) {
                 results.emplace(i, sweep_result{r.run, false, e.what(), wall, json()});
@@ -211,7 +252,8 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
         record::write_sweep_plot(dir / "sweep.png", spec, rows);
     }
     if (received_signal().load() != 0) {
-        fmt::print(stderr, "maf sweep: interrupted with {} of {} runs done; the same command resumes it\n", rows.size(),
+        const auto done = std::count_if(rows.begin(), rows.end(), [](const sweep_result& r) { return !r.interrupted; });
+        fmt::print(stderr, "maf sweep: interrupted with {} of {} runs done; the same command resumes it\n", done,
                    runs.size());
         return exit_failure;
     }

@@ -97,6 +97,7 @@ public:
         double best = -std::numeric_limits<double>::infinity();
         unsigned done = 0;
         std::string stopped = "episodes done";
+        bool finished = true;
         for (unsigned ep = 1; ep <= s_.episodes; ++ep) {
             const auto updates_before = updates_;
             const auto t0 = clock_type::now();
@@ -143,6 +144,11 @@ public:
                 stopped = fmt::format("time limit of {} minutes", s_.max_minutes);
                 break;
             }
+            if (const auto by = stop_request(o_); !by.empty() && ep < s_.episodes) {
+                stopped = fmt::format("stopped by {} after episode {}", by, ep);
+                finished = false;
+                break;
+            }
         }
         online_->save(o_.out / "model.pt");
         if (!std::filesystem::exists(o_.out / "best.pt")) {
@@ -157,6 +163,7 @@ public:
         return {{"method", "dqn"},
                 {"episodes", done},
                 {"stopped", stopped},
+                {"finished", finished},
                 {"steps", steps_},
                 {"updates", updates_},
                 {"best_eval_reward", std::isfinite(best) ? json(best) : json()},

@@ -225,6 +225,7 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
     csv_log log(o.out / "train.csv", "epoch,loss,train_agreement,holdout_agreement,elapsed_s");
     std::vector<double> xs, losses, train_agree, test_agree;
     double best = -1;
+    std::string stopped = "epochs done";
     for (unsigned e = 1; e <= s.epochs; ++e) {
         const double loss = epoch(model, adam, data, c.input, s.batch_size, rng);
         const double tr = agreement(model, data, c.input, data.train);
@@ -245,6 +246,10 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
                 "maf train: epoch {}/{}  loss {:.4f}  agreement {:.1f}% (held out {:.1f}%)  elapsed {}  left {}\n", e,
                 s.epochs, loss, 100 * tr, 100 * te, hms(elapsed), hms(elapsed / e * (s.epochs - e)));
         }
+        if (const auto by = stop_request(o); !by.empty() && e < s.epochs) {
+            stopped = fmt::format("stopped by {} after epoch {}", by, e);
+            break;
+        }
     }
     model.save(o.out / "model.pt");
     record::write_line_charts(o.out / "learning_curve.png", "maf train: imitation", "epoch",
@@ -254,7 +259,9 @@ json train_imitation(config_reader& top, const common_settings& c, const train_o
     return {{"method", "imitation"},
             {"samples", data.samples()},
             {"held_out", data.test.size()},
-            {"epochs", s.epochs},
+            {"epochs", xs.size()},
+            {"stopped", stopped},
+            {"finished", xs.size() == s.epochs},
             {"train_agreement", train_agree.back()},
             {"holdout_agreement", test_agree.back()},
             {"best_holdout_agreement", best},

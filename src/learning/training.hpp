@@ -15,6 +15,7 @@
 #include "learning/model.hpp"
 #include "learning/train.hpp"
 #include "maf/config.hpp"
+#include "maf/errors.hpp"
 #include "maf/record_file.hpp"
 #include "network.hpp"
 #include "replay_buffer.hpp"
@@ -47,6 +48,12 @@ inline double finite_loss(const torch::Tensor& loss, std::string_view where) {
             value, where));
     }
     return value;
+}
+
+/// The text of the signal that asked the training to stop (SIGINT, SIGTERM), once one has; empty until then.
+inline std::string stop_request(const train_options& o) {
+    const int sig = o.signal != nullptr ? o.signal->load() : 0;
+    return sig != 0 ? signal_text(sig) : std::string();
 }
 
 /// A CSV file written row by row and flushed, so that a stopped training keeps what it did.

@@ -257,7 +257,8 @@ void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, con
         for (const auto& v : s.combinations[r.run.combination]) {
             out << ',' << (v.is_string() ? v.get<std::string>() : v.dump());
         }
-        out << fmt::format(",{},{},{:.3f}", r.run.seed, r.ok ? "ok" : "failed", r.wall_s);
+        out << fmt::format(",{},{},{:.3f}", r.run.seed, r.ok ? "ok" : (r.interrupted ? "interrupted" : "failed"),
+                           r.wall_s);
         for (const auto& [name, v] : summary_figures(r.ok ? r.metrics : json::object())) {
             out << ',' << (std::isfinite(v) ? fmt::format("{:.6g}", v) : "");
         }

@@ -4,6 +4,7 @@
 
 #include <csignal>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "support.hpp"
@@ -89,6 +90,14 @@ TEST(sweep, an_interrupted_sweep_resumes_and_skips_finished_runs) {
     const std::size_t finished = done.size();
     ASSERT_GE(finished, 2U);
     ASSERT_LT(finished, 12U) << "interrupted before the end";
+    // The runs cut short are "interrupted", not "failed", and the finished ones are "ok".
+    std::map<std::string, std::size_t> statuses;
+    for (const auto& row : csv_rows(out / "sweep.csv", header)) {
+        ++statuses[row[4]];
+    }
+    EXPECT_EQ(statuses["ok"], finished);
+    EXPECT_GE(statuses["interrupted"], 1U) << "the runs under way when Ctrl-C came";
+    EXPECT_EQ(statuses.count("failed"), 0U) << first.err();
     const auto kept = std::filesystem::last_write_time(done.front());
     const auto second = run_maf({"sweep", file.string(), "--out", out.string(), "--jobs", "2"});
     ASSERT_EQ(second.exit_code, 0) << second.err;
@@ -97,6 +106,44 @@ TEST(sweep, an_interrupted_sweep_resumes_and_skips_finished_runs) {
         << second.err;
     EXPECT_EQ(std::filesystem::last_write_time(done.front()), kept) << "a finished run is not run again";
     EXPECT_EQ(csv_rows(out / "sweep.csv", header).size(), 12U);
+}
+
+TEST(sweep, a_second_sweep_into_the_same_folder_is_refused_while_the_first_runs) {
+    const temp_dir dir;
+    const auto out = dir.path() / "out";
+    const auto file = write_sweep(dir, "realtime", 1);
+    child_process first({maf_binary().string(), "sweep", file.string(), "--out", out.string(), "--jobs", "2"});
+    ASSERT_TRUE(eventually([&] { return std::filesystem::exists(out / "runs" / "c0-s1.log"); }));
+    const auto second = run_maf({"sweep", file.string(), "--out", out.string(), "--jobs", "2"});
+    EXPECT_EQ(second.exit_code, 1) << second.err;
+    EXPECT_NE(second.err.find("another maf sweep is running into " + out.string()), std::string::npos) << second.err;
+    const int status = first.wait(std::chrono::seconds(60));
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << first.err();
+    const auto rows = csv_rows(out / "sweep.csv", header);
+    ASSERT_EQ(rows.size(), 12U);
+    for (const auto& row : rows) {
+        EXPECT_EQ(row[4], "ok") << row[0] << ": the second sweep touched nothing";
+    }
+    // Once the first has ended, the folder is free again: everything is done already.
+    const auto again = run_maf({"sweep", file.string(), "--out", out.string()});
+    EXPECT_EQ(again.exit_code, 0) << again.err;
+    EXPECT_NE(again.err.find("0 to do, 12 already done"), std::string::npos) << again.err;
+}
+
+TEST(sweep, a_corrupt_copy_of_the_sweep_file_is_reported_as_corrupt) {
+    const temp_dir dir;
+    const auto out = dir.path() / "out";
+    const auto file = write_sweep(dir, "virtual", 1);
+    std::filesystem::create_directories(out);
+    std::ofstream(out / "sweep.json") << R"({"experiment": "swarm.j)";
+    const auto r = run_maf({"sweep", file.string(), "--out", out.string()});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find((out / "sweep.json").string() + " is corrupt"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("holds another sweep"), std::string::npos) << r.err;
+    // The same sweep written with other spacing is the same sweep.
+    std::ofstream(out / "sweep.json") << json::parse(read_file(file)).dump();
+    EXPECT_EQ(run_maf({"sweep", file.string(), "--out", out.string()}).exit_code, 0);
 }
 
 TEST(sweep, a_failing_combination_is_reported_and_the_others_run) {

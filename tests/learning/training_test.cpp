@@ -4,9 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <fstream>
 
 #include "learning/model.hpp"
+#include "maf/errors.hpp"
 #include "support.hpp"
 
 namespace maf::test {
@@ -68,6 +70,38 @@ std::vector<std::vector<std::string>> figures_of(const std::filesystem::path& cs
         row.erase(row.begin() + 6, row.begin() + 8);
     }
     return rows;
+}
+
+/// Sends `sig` to a training once train.csv has two rows, and checks that it finishes the episode or epoch under
+/// way and writes what it learnt, with `"finished": false`.
+void expect_a_signal_keeps_the_training(child_process& p, int sig, const std::filesystem::path& out,
+                                        const std::string& header, const std::string& count_key,
+                                        learning::input_spec input) {
+    const auto rows = [&] {
+        return std::filesystem::exists(out / "train.csv") ? csv_rows(out / "train.csv", header).size() : 0;
+    };
+    ASSERT_TRUE(eventually([&] { return rows() >= 2; }, 300s)) << p.err();
+    p.signal(sig);
+    const int status = p.wait(120s);
+    ASSERT_TRUE(WIFEXITED(status)) << status << p.err();
+    EXPECT_EQ(WEXITSTATUS(status), 0) << p.err();
+    EXPECT_NE(p.err().find("stopped by " + signal_text(sig) + " after"), std::string::npos) << p.err();
+    for (const char* f : {"model.pt", "best.pt", "learning_curve.png", "summary.json"}) {
+        EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+    }
+    const auto summary = json::parse(read_file(out / "summary.json"));
+    EXPECT_FALSE(summary["finished"].get<bool>());
+    EXPECT_EQ(summary[count_key].get<std::size_t>(), rows()) << "each episode or epoch begun is finished and logged";
+    EXPECT_NO_THROW(static_cast<void>(learning::q_model::load(out / "model.pt", input)));
+}
+
+TEST(train, sigint_ends_a_dqn_training_after_the_episode_with_its_models_and_summary) {
+    temp_dir dir;
+    const auto out = dir.path() / "out";
+    child_process p({maf_binary().string(), "train", dqn_training(dir, 1000).string(), "--out", out.string()});
+    expect_a_signal_keeps_the_training(
+        p, SIGINT, out, "episode,steps,mean_reward,loss,epsilon,updates,updates_per_s,elapsed_s,eval_reward",
+        "episodes", {});
 }
 
 TEST(train, two_seeded_trainings_give_identical_models) {
@@ -145,6 +179,16 @@ TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_field
     const auto summary = json::parse(r.out);
     EXPECT_GT(summary["held_out"].get<int>(), 500);
     EXPECT_GE(summary["best_holdout_agreement"].get<double>(), 0.9) << r.err;
+    EXPECT_TRUE(summary["finished"].get<bool>());
+
+    // SIGTERM ends a long imitation after the epoch under way, with its models, curve and summary.
+    json longer = json::parse(read_file(training));
+    longer["imitation"]["epochs"] = 10000;
+    const auto out = dir.path() / "stopped";
+    child_process p({maf_binary().string(), "train", dir.write_json("longer.json", longer).string(), "--out",
+                     out.string(), "--threads", "2"});
+    expect_a_signal_keeps_the_training(p, SIGTERM, out, "epoch,loss,train_agreement,holdout_agreement,elapsed_s",
+                                       "epochs", {learning::input_spec::kind::field});
 }
 
 json dqn_experiment(const std::filesystem::path& model, const std::string& input) {

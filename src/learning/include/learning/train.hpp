@@ -1,6 +1,7 @@
 #pragma once
 // `maf train` and `maf eval`: the learning loop of the paper around DQNController (docs/learning.md).
 
+#include <atomic>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -16,6 +17,9 @@ struct train_options {
     std::filesystem::path out;  ///< where the models, train.csv and the curve go; default: next to the file
     unsigned threads = 1;       ///< the simulation's pool and libtorch's threads; results repeat per count
     bool progress = true;       ///< a line per episode (or epoch) on stderr
+    /// Set by the SIGINT/SIGTERM handler: the episode (or epoch) under way finishes, then the models, the curve
+    /// and the summary (`"finished": false`) are written. None: training runs to its end.
+    const std::atomic<int>* signal = nullptr;
 };
 
 /// Trains as the training file says (`method`: "dqn" or "imitation"; docs/learning.md) and returns a

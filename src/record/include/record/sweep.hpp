@@ -61,6 +61,7 @@ struct sweep_result {
     std::string error;  ///< why it failed
     double wall_s = 0;
     nlohmann::json metrics;
+    bool interrupted = false;  ///< not ok because the sweep was stopped (Ctrl-C) while it ran: run again on resume
 };
 
 /// sweep.csv: a row per run (run, the parameters, seed, status, wall_s, the summary figures of maf metrics).
