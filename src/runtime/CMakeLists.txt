@@ -2,6 +2,6 @@
 # their supervisor, and hosts. It knows no domain and no communicator: it runs the classes of the registry it
 # is given.
 maf_library(runtime
-  SOURCES child.cpp cohort.cpp common.cpp experiment.cpp hosts.cpp launch.cpp local.cpp lockstep.cpp root.cpp scheduler.cpp
-          status.cpp supervisor.cpp
+  SOURCES child.cpp cohort.cpp common.cpp experiment.cpp hosts.cpp launch.cpp liveness.cpp local.cpp lockstep.cpp root.cpp scheduler.cpp
+          status.cpp supervisor.cpp watchdog.cpp
   PUBLIC maf::sdk)

@@ -7,9 +7,11 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "liveness.hpp"
 #include "local.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
+#include "watchdog.hpp"
 
 namespace maf {
 
@@ -96,6 +98,7 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
         return exit_failure;
     }
     communicator* comm = comms[used].get();
+    const worker_heartbeat heartbeat(*comm, spec->name, *log);
     run_control control;
     local_components::settings s;
     s.ex = &ex;
@@ -112,8 +115,16 @@ int run_child(const std::filesystem::path& run_dir, const std::string& process_n
     };
     local_components locals(s);
     locals.init();
-    if (!control.stopping()) {
-        run_components(ex, *spec, locals, {comm}, control, options, *log);
+    {
+        // Sooner than the root's grace, so that the worker names its stuck step before its supervisor kills it.
+        stop_watchdog watchdog(control, options, std::chrono::duration<double>(0.8 * ex.run.grace_s), locals.tasks(),
+                               [&] {
+                                   log->error("{}", control.reason());
+                                   log->flush();
+                               });
+        if (!control.stopping()) {
+            run_components(ex, *spec, locals, {comm}, control, options, *log);
+        }
     }
     try {
         cohort_publisher stats(*comm);  // in one round trip

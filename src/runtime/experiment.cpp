@@ -156,6 +156,9 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
             fmt::format("must be at most {} (0: one per core), found {}", max_threads, s.threads));
     s.grace_s = r.positive("grace_s", 5.0);
     s.host_timeout_s = r.positive("host_timeout_s", 10.0);
+    s.worker_timeout_s = r.positive("worker_timeout_s", 10.0);
+    r.check(s.worker_timeout_s >= 2, "worker_timeout_s",
+            fmt::format("must be at least 2 seconds (a heartbeat comes every second), found {:g}", s.worker_timeout_s));
     s.folder = r.optional<std::string>(
         "folder", (source.empty() ? std::filesystem::current_path() : std::filesystem::absolute(source).parent_path())
                       .lexically_normal()

@@ -11,12 +11,14 @@
 
 #include "common.hpp"
 #include "hosts.hpp"
+#include "liveness.hpp"
 #include "local.hpp"
 #include "maf/record_file.hpp"
 #include "maf/timing.hpp"
 #include "runtime/runtime.hpp"
 #include "status.hpp"
 #include "supervisor.hpp"
+#include "watchdog.hpp"
 
 namespace maf {
 
@@ -61,13 +63,30 @@ public:
         } catch (const std::exception& e) {
             control_.fail("the hosts", e.what());
         }
+        worker_liveness liveness(ex_, pointers_of(comms_), control_);
         local_components locals(local_settings());
         locals.init();
         auto start = clock_type::now();
         const double cpu_start = process_cpu_s();
         status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, pointers_of(comms_), *log_);
+        stop_watchdog watchdog(control_, options_, std::chrono::duration<double>(ex_.run.grace_s), locals.tasks(), [&] {
+            send_stop();
+            // No statistics: the threads that wrote them are not joined (the stuck one cannot be).
+            static_cast<void>(write_summary({}, start, process_cpu_s() - cpu_start));
+            log_->error("run failed: {}; records so far are in {}", control_.reason(), dir_.string());
+            log_->flush();
+        });
         if (!control_.stopping()) {
-            run_clock(locals, start, children, hosts, status);
+            run_clock(
+                locals, start,
+                [&] {
+                    children.poll();
+                    if (hosts) {
+                        hosts->poll();
+                    }
+                    liveness.poll();
+                },
+                status);
         }
         log_->log(control_.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", control_.reason());
         if (!virtual_clock_) {
@@ -75,6 +94,7 @@ public:
         }
         send_stop();
         locals.shutdown();
+        watchdog.stand_down();
         // Children stop on the communicator's signal; after the grace period the rest are killed.
         children.stop(std::chrono::duration<double>(ex_.run.grace_s));
         if (hosts) {
@@ -149,15 +169,10 @@ private:
         return s;
     }
 
-    /// `start` becomes the moment the clock started.
-    void run_clock(local_components& locals, clock_type::time_point& start, supervisor& children,
-                   std::optional<remote_hosts>& hosts, status_publisher& status) {
-        const auto supervise = [&] {
-            children.poll();
-            if (hosts) {
-                hosts->poll();
-            }
-        };
+    /// `start` becomes the moment the clock started; `supervise` watches the worker processes and the hosts.
+    template <class Supervise>
+    void run_clock(local_components& locals, clock_type::time_point& start, Supervise&& supervise,
+                   status_publisher& status) {
         if (virtual_clock_) {
             run_virtual_processes(locals, supervise);
             return;

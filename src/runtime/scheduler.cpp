@@ -47,6 +47,13 @@ std::string run_control::reason() const {
 }
 
 bool run_step(task& t, run_control& control, const tick& now) {
+    const std::atomic_ref<bool> in_step(t.in_step);
+    in_step.store(true, std::memory_order_relaxed);
+    // Cleared however the step ends, so that only a step that has not returned is named stuck.
+    const struct clear {
+        const std::atomic_ref<bool>& flag;
+        ~clear() { flag.store(false, std::memory_order_release); }
+    } cleared{in_step};
     try {
         t.target->step(*t.ctx, now);
         return true;

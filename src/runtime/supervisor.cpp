@@ -93,6 +93,10 @@ void supervisor::stop(std::chrono::duration<double> grace) {
             } else if (clock_type::now() >= give_up) {
                 log_.warn("{} (process {}) did not stop within {} s; killing it", c.spec->describe(), c.pid,
                           grace.count());
+                control_.fail(c.spec->describe(),
+                              fmt::format("its process {} did not stop within {:g} s (run.grace_s) of the stop and was "
+                                          "killed; what it had not written is lost",
+                                          c.pid, grace.count()));
                 kill(-c.pid, SIGKILL);
                 waitpid(c.pid, &status, 0);
                 c.pid = -1;

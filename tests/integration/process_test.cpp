@@ -17,11 +17,6 @@ using namespace std::chrono_literals;
 
 const std::filesystem::path reference = test_data() / "reference-configs" / "hello_world.json";
 
-std::size_t line_count(const std::filesystem::path& file) {
-    const auto text = read_file(file);
-    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
-}
-
 /// The reference Hello World, pointed at `port`, with options for the test.
 std::filesystem::path reference_on(const temp_dir& dir, int port, json extra = json::object()) {
     json config = json::parse(read_file(reference));

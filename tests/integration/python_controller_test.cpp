@@ -46,6 +46,16 @@ class ReturnsBadIndex:
 class ReturnsHuge:
     def predict(self, observation):
         return 2**100
+
+class Sleeps:
+    def __init__(self):
+        self.steps = 0
+    def predict(self, observation):
+        import time
+        self.steps += 1
+        if self.steps > 20:
+            time.sleep(100000)
+        return "STOP"
 )py";
 
 /// circle_around_center with drone A flown by policies.`cls` (config `extra`), in `dir` beside policies.py.
@@ -112,6 +122,25 @@ TEST(python_controller, a_return_that_is_no_action_fails_the_run_naming_the_cont
         EXPECT_EQ(r.exit_code, 1) << cls << ": " << r.err;
         EXPECT_NE(r.err.find("policies." + cls + ".predict " + said), std::string::npos) << r.err;
     }
+}
+
+TEST(python_controller, one_that_sleeps_for_ever_ends_the_run_after_its_duration_and_the_grace_period) {
+    const temp_dir dir;
+    json doc = json::parse(read_file(experiment(dir, "Sleeps")));
+    doc["run"]["grace_s"] = 1;
+    const auto started = std::chrono::steady_clock::now();
+    const auto r = run_maf(
+        {"run", dir.write_json("sleeps.json", doc).string(), "--duration", "4", "--out", (dir.path() / "r").string()},
+        {}, std::chrono::seconds(60));
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(20));
+    EXPECT_NE(r.err.find("agents[0] (VirtualDrone2D \"A\") failed: its step has not returned 1 s (run.grace_s) after "
+                         "the stop (duration reached)"),
+              std::string::npos)
+        << r.err;
+    const auto summary = json::parse(read_file(dir.path() / "r" / "summary.json"));
+    EXPECT_TRUE(summary["finished"].get<bool>());
+    EXPECT_TRUE(summary["failed"].get<bool>());
 }
 
 TEST(python_controller, missing_modules_classes_and_arguments_are_config_errors) {

@@ -44,6 +44,22 @@ private:
     unsigned stop_at_;
 };
 
+/// Never returns from its step number `stuck_at`: a controller that sleeps or loops for ever.
+class stuck_agent final : public maf::agent {
+public:
+    explicit stuck_agent(maf::component_args& args) : stuck_at_(args.config.optional<unsigned>("stuck_at", 2)) {
+        static_cast<void>(args.config.required<std::string>("agent_id"));
+    }
+    void step(maf::context&, const maf::tick& t) override {
+        while (t.index + 1 >= stuck_at_) {
+            std::this_thread::sleep_for(std::chrono::seconds(1));
+        }
+    }
+
+private:
+    unsigned stuck_at_;
+};
+
 /// Takes `shutdown_s` seconds to shut down.
 class slow_logger final : public maf::log_handler {
 public:
@@ -142,4 +158,5 @@ MAF_PLUGIN(registry) {
     registry.add<failing_agent>("FailingAgent", "test: throws from a step");
     registry.add<stopping_agent>("StoppingAgent", "test: asks the run to stop");
     registry.add<slow_logger>("SlowLogger", "test: takes long to shut down");
+    registry.add<stuck_agent>("StuckAgent", "test: a step that never returns");
 }

@@ -63,6 +63,11 @@ std::string read_file(const std::filesystem::path& file) {
     return s.str();
 }
 
+std::size_t line_count(const std::filesystem::path& file) {
+    const auto text = read_file(file);
+    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
 std::vector<std::vector<std::string>> csv_rows(const std::filesystem::path& file, const std::string& header) {
     const auto split = [](const std::string& line) {  // keeps empty fields, the last one too
         std::vector<std::string> fields;

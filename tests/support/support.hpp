@@ -43,6 +43,8 @@ private:
 };
 
 [[nodiscard]] std::string read_file(const std::filesystem::path& file);
+/// The lines `file` holds (0 when it does not exist yet).
+[[nodiscard]] std::size_t line_count(const std::filesystem::path& file);
 /// The rows of a CSV record whose first line must be `header` (else std::runtime_error), split at commas;
 /// rows with another number of fields than the header (a last line cut short) are left out.
 [[nodiscard]] std::vector<std::vector<std::string>> csv_rows(const std::filesystem::path& file,

@@ -26,9 +26,10 @@ struct run_settings {
     std::string name;           ///< the experiment's name; default: the config file's stem
     std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
     std::filesystem::path runs_root = "runs";
-    unsigned threads = 0;          ///< Thread-worker pool size; 0: one per core
-    double grace_s = 5.0;          ///< how long stopping components get before they are killed
-    double host_timeout_s = 10.0;  ///< how long the root waits for the hosts an experiment names
+    unsigned threads = 0;            ///< Thread-worker pool size; 0: one per core
+    double grace_s = 5.0;            ///< how long stopping components get before they are killed
+    double host_timeout_s = 10.0;    ///< how long the root waits for the hosts an experiment names
+    double worker_timeout_s = 10.0;  ///< how long a worker process may go unheard before the run fails
     /// Where files that components' configs name are found (Python modules): the experiment file's folder,
     /// written into the resolved config so that Process workers find the same files.
     std::filesystem::path folder;
