@@ -272,7 +272,9 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         "swarm",
         "time a swarm of hill climbers at 10 Hz: ticks/s under the virtual clock, or the share of periods "
         "skipped and steps/s in real time; as JSON");
-    swarm->add_option("--agents", sb->agents, "number of agents")->capture_default_str()->check(CLI::PositiveNumber);
+    swarm->add_option("--agents", sb->agents, "number of agents")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, max_components));
     swarm->add_option("--clock", sb->clock, "virtual (as fast as possible) or realtime (paced by the wall clock)")
         ->capture_default_str()
         ->check(CLI::IsMember({"virtual", "realtime"}));
@@ -293,7 +295,7 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         "periods skipped, CPU per drone-step and the Redis server's CPU share, as JSON");
     distributed->add_option("--agents", db->agents, "number of drones")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(CLI::Range(1U, max_components));
     distributed->add_option("--processes", db->processes, "worker processes the drones are spread over (shards)")
         ->capture_default_str()
         ->check(CLI::Range(1U, 1024U));

@@ -31,6 +31,14 @@ private:
 /// Short human description of a JSON value's type and content, for error messages ("string \"abc\"").
 [[nodiscard]] std::string describe(const json& value);
 
+/// Parses JSON text as maf reads its files: at most 64 levels of arrays and objects (deeper overflowed the
+/// parser's stack), and a mistake as a config_error saying `name`, the line and the column.
+[[nodiscard]] json parse_json_text(const std::string& text, const std::string& name);
+
+/// Reads and parses a JSON file of at most 64 MiB (so /dev/zero or a huge file is refused, not read for
+/// ever), as parse_json_text does.
+[[nodiscard]] json read_json_file(const std::filesystem::path& file);
+
 /// The closest of `candidates` to `word` if it is close enough to be a likely typo, else empty.
 [[nodiscard]] std::string closest_match(std::string_view word, const std::vector<std::string>& candidates);
 

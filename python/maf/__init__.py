@@ -12,6 +12,8 @@ See docs/python.md.
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import os
 import pathlib
 from typing import Any, Mapping, Optional, Union
@@ -42,24 +44,52 @@ def _registry() -> _maf.Registry:
     return _shared_registry
 
 
+_MAX_NESTING = 64  # as for experiment files: deeper, the C++ parser would overflow its stack
+_LOG_LEVELS = ("trace", "debug", "info", "warn", "error", "critical", "off")
+
+
+def _check_mapping(config: Mapping) -> None:
+    """Refuses what a JSON experiment file could not hold, naming where: nesting deeper than 64 levels (json.dumps
+    would raise RecursionError), NaN and infinities (JSON has no such numbers) and keys that are not strings."""
+    stack = [(config, "", 1)]
+    while stack:
+        value, path, depth = stack.pop()
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{path or 'the config'}: {value} is not a JSON number; give a finite number")
+        if isinstance(value, (Mapping, list, tuple)):
+            if depth > _MAX_NESTING:
+                raise ConfigError(f"{path}: dicts and lists nested deeper than {_MAX_NESTING} levels")
+            if isinstance(value, Mapping):
+                for key, item in value.items():
+                    if not isinstance(key, str):
+                        raise ConfigError(f"{path or 'the config'}: the key {key!r} is not a string")
+                    stack.append((item, f"{path}.{key}" if path else key, depth + 1))
+            else:
+                stack.extend((item, f"{path}[{i}]", depth + 1) for i, item in enumerate(value))
+
+
 def _document(config: Config) -> tuple:
     """The JSON text of a config given as a file or a dict, and the file it counts as coming from (whose
     folder is where the config's files and Python modules are found; for a dict, the working directory)."""
     if isinstance(config, (str, os.PathLike)):
         path = pathlib.Path(config)
-        try:
-            text = path.read_text()
-        except OSError as e:
-            raise ConfigError(f"cannot read {path}: {e.strerror}") from None
-        try:
-            json.loads(text)
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"{path}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}") from None
-        return text, str(path.resolve())
+        return _maf.read_json_file(os.fspath(path)), str(path.resolve())  # at most 64 MiB: not /dev/zero
     if isinstance(config, Mapping):
+        _check_mapping(config)
         name = config.get("run", {}).get("name", "experiment") if isinstance(config.get("run"), Mapping) else "experiment"
         return json.dumps(config), str(pathlib.Path.cwd() / f"{name}.json")
     raise TypeError(f"config: a path to an experiment file or a dict, not {type(config).__name__}")
+
+
+def _check_seed(seed: Any, name: str = "seed") -> Optional[int]:
+    """A seed is None or an integer from 0 to 2**64 - 1 (not a bool or a float)."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise ConfigError(f"{name}: an integer from 0 to 2**64 - 1, not {type(seed).__name__} {seed!r}")
+    if not 0 <= int(seed) < 2**64:
+        raise ConfigError(f"{name}: an integer from 0 to 2**64 - 1, found {int(seed)}")
+    return int(seed)
 
 
 def validate(config: Config) -> None:
@@ -77,6 +107,9 @@ def run(config: Config, clock: Optional[str] = None, duration: Optional[float] =
     `threads` override the config's `run` section. Raises ConfigError before anything starts, RunError if
     the run failed, and KeyboardInterrupt after a Ctrl-C has stopped the run (its records are complete)."""
     text, source = _document(config)
+    seed = _check_seed(seed)
+    if log_level not in _LOG_LEVELS:
+        raise ConfigError(f"log_level: one of {', '.join(_LOG_LEVELS)}, not {log_level!r}")
     try:
         directory, interrupted = _maf.run(_registry(), text, source, clock, duration, seed,
                                           None if out is None else os.fspath(out), threads, log_level)

@@ -51,14 +51,14 @@ class ParallelEnv:
                  threads: int = 0, realtime: bool = False, out: Union[str, os.PathLike, None] = None,
                  reward: Optional[Mapping[str, float]] = None, jitter: float = 0.0,
                  render_mode: Optional[str] = "rgb_array"):
-        from . import _document, _registry
+        from . import _check_seed, _document, _registry
 
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: \"rgb_array\" or None, not {render_mode!r}")
         text, source = _document(config)
         self.render_mode = render_mode
         self._lock = threading.RLock()
-        self._core = _maf.Env(_registry(), text, source, observation, float(duration), int(seed), int(threads),
+        self._core = _maf.Env(_registry(), text, source, observation, float(duration), _check_seed(seed), int(threads),
                               bool(realtime), None if out is None else os.fspath(out), json.dumps(dict(reward or {})),
                               float(jitter))
         self.possible_agents = list(self._core.agents)
@@ -95,7 +95,9 @@ class ParallelEnv:
     @_one_at_a_time
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None) -> Tuple[dict, dict]:
         """Starts an episode (the last one is shut down). Returns observations and infos for every agent."""
-        self._observations = self._core.reset(seed)
+        from . import _check_seed
+
+        self._observations = self._core.reset(_check_seed(seed))
         self._done[:] = False
         self.agents = list(self.possible_agents)
         observations = {a: self._observations[i] for i, a in enumerate(self.possible_agents)}

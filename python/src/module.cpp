@@ -72,7 +72,7 @@ std::filesystem::path maf_executable() {
 /// Runs an experiment as `maf run` does; returns its run directory and whether Ctrl-C stopped it.
 std::pair<std::string, bool> run(registry& reg, const std::string& document, const std::filesystem::path& source,
                                  const run_overrides& overrides, const std::string& log_level) {
-    experiment ex = load_experiment(json::parse(document), source, overrides, reg);
+    experiment ex = load_experiment(parse_json_text(document, source.string()), source, overrides, reg);
     std::filesystem::path dir;
     int status = 0;
     {
@@ -126,7 +126,8 @@ class env_binding {
 public:
     env_binding(registry& reg, const std::string& document, const std::filesystem::path& source,
                 const env_options& options)
-        : core_(std::make_unique<env_core>(json::parse(document), source, options, reg)), kind_(options.observation) {}
+        : core_(std::make_unique<env_core>(parse_json_text(document, source.string()), source, options, reg)),
+          kind_(options.observation) {}
     env_binding(const env_binding&) = delete;
     env_binding& operator=(const env_binding&) = delete;
     /// Python drops the object holding the GIL, and the run's threads may need it to end.
@@ -202,9 +203,12 @@ PYBIND11_MODULE(_maf, m) {
         .def(py::init(&make_registry));
 
     m.def(
+        "read_json_file", [](const std::filesystem::path& file) { return read_json_file(file).dump(); },
+        py::arg("file"), "a JSON file's text as maf reads it: at most 64 MiB and 64 levels deep");
+    m.def(
         "validate",
         [](registry& reg, const std::string& document, const std::filesystem::path& source) {
-            static_cast<void>(load_experiment(json::parse(document), source, {}, reg));
+            static_cast<void>(load_experiment(parse_json_text(document, source.string()), source, {}, reg));
         },
         py::arg("registry"), py::arg("document"), py::arg("source"));
     m.def(

@@ -17,15 +17,22 @@ using nlohmann::json;
 
 namespace {
 
+/// A file's JSON; a mistake in it names `what` (the key that named the file) when it is not the sweep file itself.
 json read_json(const std::filesystem::path& file, const std::string& what) {
-    std::ifstream in(file);
-    if (!in) {
-        throw config_error(what, fmt::format("cannot read {}", file.string()));
-    }
     try {
-        return json::parse(in);
-    } catch (const json::parse_error& e) {
-        throw config_error(what, fmt::format("{} is not valid JSON: {}", file.string(), e.what()));
+        return read_json_file(file);
+    } catch (const config_error& e) {
+        if (what.empty()) {
+            throw;
+        }
+        throw config_error(what, e.what());
+    }
+}
+
+/// At most 100,000 runs, checked before they are made.
+void check_run_count(std::size_t runs) {
+    if (runs > 100000) {
+        throw config_error("parameters", fmt::format("{} runs or more: at most 100,000", runs));
     }
 }
 
@@ -179,6 +186,12 @@ sweep_spec read_sweep(const std::filesystem::path& file) {
         for (const auto& [path, values] : grid->items()) {
             s.parameters.push_back({path, read_values(values, "parameters." + path)});
         }
+        // The count before the grid: 6 parameters of 100 values would take gigabytes to build, then be refused.
+        std::size_t count = s.seeds.size();
+        for (const auto& p : s.parameters) {
+            count *= p.values.size();  // every factor is at least 1 and the product is checked at each step
+            check_run_count(count);
+        }
         // the parameters keep the file's order only for nlohmann's ordered JSON; a map sorts them, which is
         // also an order the user can predict
         s.combinations = {{}};
@@ -212,10 +225,7 @@ sweep_spec read_sweep(const std::filesystem::path& file) {
             s.combinations.push_back(std::move(values));
         }
     }
-    if (s.combinations.size() * s.seeds.size() > 100000) {
-        throw config_error("parameters",
-                           fmt::format("{} runs: at most 100,000", s.combinations.size() * s.seeds.size()));
-    }
+    check_run_count(s.combinations.size() * s.seeds.size());
     r.finish();
     for (std::size_t k = 0; k < s.combinations.size(); ++k) {
         static_cast<void>(sweep_experiment(s, k));  // every path reaches the experiment

@@ -49,37 +49,7 @@ void check_out(config_reader& r, const std::filesystem::path& out) {
 constexpr double min_delay_ms = 0.01;
 constexpr double max_delay_ms = 86'400'000;
 constexpr double max_duration_s = 1e8;
-constexpr std::size_t max_config_bytes = std::size_t{64} << 20U;
-constexpr int max_nesting = 64;
 constexpr unsigned max_threads = 1024;
-constexpr unsigned max_components = 200'000;  // in all: a million drones took all 23 GB of the machine
-
-/// The deepest nesting of `text`'s arrays and objects is at most `max_nesting`: nlohmann's parser and the
-/// values it makes recurse, and 100,000 levels overflowed the stack. Returns the byte where it is exceeded,
-/// or npos. Brackets in strings do not count.
-std::size_t too_deep(const std::string& text) {
-    int depth = 0;
-    bool in_string = false;
-    for (std::size_t i = 0; i < text.size(); ++i) {
-        const char c = text[i];
-        if (in_string) {
-            if (c == '\\') {
-                ++i;
-            } else if (c == '"') {
-                in_string = false;
-            }
-        } else if (c == '"') {
-            in_string = true;
-        } else if (c == '[' || c == '{') {
-            if (++depth > max_nesting) {
-                return i;
-            }
-        } else if (c == ']' || c == '}') {
-            --depth;
-        }
-    }
-    return std::string::npos;
-}
 
 std::string index_path(std::string_view section, std::size_t i) {
     return fmt::format("{}[{}]", section, i);
@@ -191,20 +161,6 @@ json apply_overrides(json doc, const run_overrides& o) {
         edit.add_log_handler(handler);
     }
     return std::move(edit).take();
-}
-
-std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std::size_t byte) {
-    std::size_t line = 1;
-    std::size_t column = 1;
-    for (std::size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
-        if (text[i] == '\n') {
-            ++line;
-            column = 1;
-        } else {
-            ++column;
-        }
-    }
-    return {line, column};
 }
 
 /// The id of copy `k` of an entry: `{i}` in the `agent_id` pattern replaced by k. An entry of more than one
@@ -557,42 +513,6 @@ std::string component_spec::name() const {
         return fmt::format("{} ({} \"{}\")", path, class_name, id);
     }
     return fmt::format("{} ({})", path, class_name);
-}
-
-json read_json_file(const std::filesystem::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
-        throw config_error("", fmt::format("cannot read {}: {}", file.string(), errno_text(errno)));
-    }
-    // In chunks, up to the limit: /dev/zero or a huge file is refused, not read forever.
-    std::string text;
-    std::array<char, 1U << 16U> chunk{};
-    while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0) {
-        text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
-        if (text.size() > max_config_bytes) {
-            throw config_error("", fmt::format("{} is larger than {} MiB: not an experiment file", file.string(),
-                                               max_config_bytes >> 20U));
-        }
-    }
-    const auto invalid = [&](std::size_t byte, const std::string& why) {
-        const auto [line, column] = line_and_column(text, byte);
-        return config_error(
-            "", fmt::format("{}: invalid JSON at line {}, column {}: {}", file.string(), line, column, why));
-    };
-    if (const auto deep = too_deep(text); deep != std::string::npos) {
-        throw invalid(deep, fmt::format("arrays and objects nested deeper than {} levels", max_nesting));
-    }
-    try {
-        return json::parse(text);
-    } catch (const json::parse_error& e) {
-        std::string what = e.what();
-        if (const auto colon = what.find(": "); colon != std::string::npos) {
-            what = what.substr(colon + 2);  // drop nlohmann's "[json.exception...] parse error at ..." prefix
-        }
-        throw invalid(e.byte, what);
-    } catch (const json::exception& e) {  // a number too large for a double (1e309), say
-        throw config_error("", fmt::format("{}: invalid JSON: {}", file.string(), e.what()));
-    }
 }
 
 std::chrono::nanoseconds agents_period(const experiment& ex, std::string_view controller_class, std::string_view who) {

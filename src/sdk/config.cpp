@@ -1,13 +1,104 @@
 #include "maf/config.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <fstream>
 #include <list>
 #include <set>
 
 #include <fmt/format.h>
 
+#include "maf/errors.hpp"
+
 namespace maf {
+
+namespace {
+
+constexpr std::size_t max_json_file_bytes = std::size_t{64} << 20U;
+constexpr int max_nesting = 64;
+
+/// The deepest nesting of `text`'s arrays and objects is at most `max_nesting`: nlohmann's parser and the
+/// values it makes recurse, and 100,000 levels overflowed the stack. Returns the byte where it is exceeded,
+/// or npos. Brackets in strings do not count.
+std::size_t too_deep(const std::string& text) {
+    int depth = 0;
+    bool in_string = false;
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (in_string) {
+            if (c == '\\') {
+                ++i;
+            } else if (c == '"') {
+                in_string = false;
+            }
+        } else if (c == '"') {
+            in_string = true;
+        } else if (c == '[' || c == '{') {
+            if (++depth > max_nesting) {
+                return i;
+            }
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+    return std::string::npos;
+}
+
+std::pair<std::size_t, std::size_t> line_and_column(const std::string& text, std::size_t byte) {
+    std::size_t line = 1;
+    std::size_t column = 1;
+    for (std::size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
+        if (text[i] == '\n') {
+            ++line;
+            column = 1;
+        } else {
+            ++column;
+        }
+    }
+    return {line, column};
+}
+
+}  // namespace
+
+json parse_json_text(const std::string& text, const std::string& name) {
+    const auto invalid = [&](std::size_t byte, const std::string& why) {
+        const auto [line, column] = line_and_column(text, byte);
+        return config_error("", fmt::format("{}: invalid JSON at line {}, column {}: {}", name, line, column, why));
+    };
+    if (const auto deep = too_deep(text); deep != std::string::npos) {
+        throw invalid(deep, fmt::format("arrays and objects nested deeper than {} levels", max_nesting));
+    }
+    try {
+        return json::parse(text);
+    } catch (const json::parse_error& e) {
+        std::string what = e.what();
+        if (const auto colon = what.find(": "); colon != std::string::npos) {
+            what = what.substr(colon + 2);  // drop nlohmann's "[json.exception...] parse error at ..." prefix
+        }
+        throw invalid(e.byte, what);
+    } catch (const json::exception& e) {  // a number too large for a double (1e309), say
+        throw config_error("", fmt::format("{}: invalid JSON: {}", name, e.what()));
+    }
+}
+
+json read_json_file(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) {
+        throw config_error("", fmt::format("cannot read {}: {}", file.string(), errno_text(errno)));
+    }
+    // In chunks, up to the limit: /dev/zero or a huge file is refused, not read forever.
+    std::string text;
+    std::array<char, 1U << 16U> chunk{};
+    while (in.read(chunk.data(), chunk.size()) || in.gcount() > 0) {
+        text.append(chunk.data(), static_cast<std::size_t>(in.gcount()));
+        if (text.size() > max_json_file_bytes) {
+            throw config_error("", fmt::format("{} is larger than {} MiB: not a maf JSON file", file.string(),
+                                               max_json_file_bytes >> 20U));
+        }
+    }
+    return parse_json_text(text, file.string());
+}
 
 config_error::config_error(std::string path, const std::string& message)
     : std::runtime_error(path.empty() ? message : path + ": " + message), path_(std::move(path)) {}

@@ -322,5 +322,15 @@ TEST(cli, bench_swarm_prints_its_figures_as_json) {
     }
 }
 
+TEST(cli, a_swarm_bench_larger_than_an_experiment_may_be_is_refused_before_it_is_built) {
+    for (const auto* command : {"swarm", "distributed"}) {
+        // a billion drones: the points of interest alone were built for minutes before the run was refused
+        const auto r = run_maf({"bench", command, "--agents", "1000000000"}, {}, std::chrono::seconds(20));
+        EXPECT_EQ(r.exit_code, 2) << command << ": " << r.err;
+        EXPECT_NE(r.err.find("--agents"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("200000"), std::string::npos) << r.err;
+    }
+}
+
 }  // namespace
 }  // namespace maf::test

@@ -61,6 +61,29 @@ def test_validate_and_run_report_config_errors(circle, tmp_path):
         maf.run(42)
 
 
+def test_what_a_json_file_could_not_hold_is_a_config_error(circle):
+    deep: dict = {}
+    inner = deep
+    for _ in range(100_000):  # json.dumps raised RecursionError
+        inner["a"] = {}
+        inner = inner["a"]
+    with pytest.raises(maf.ConfigError, match="nested deeper than 64 levels"):
+        maf.validate(deep)
+    bad = json.loads(json.dumps(circle))
+    bad["agents"][0]["params"]["config"]["delay"] = float("nan")
+    with pytest.raises(maf.ConfigError, match=r"agents\[0\]\.params\.config\.delay: nan is not a JSON number"):
+        maf.validate(bad)
+    with pytest.raises(maf.ConfigError, match="larger than 64 MiB"):
+        maf.run("/dev/zero")  # was read until MemoryError
+    with pytest.raises(maf.ConfigError, match="log_level: one of trace"):
+        maf.run(circle, clock="virtual", duration=1, log_level="bogus")
+    for seed in (-1, 2**64, 1.5, True):
+        with pytest.raises(maf.ConfigError, match="seed: an integer from 0 to 2\\*\\*64 - 1"):
+            maf.run(circle, clock="virtual", duration=1, seed=seed)
+    with pytest.raises(maf.ConfigError, match="seed"):
+        maf.ParallelEnv(circle, seed=-1)
+
+
 def test_a_python_controller_flies_its_drone(python_policy, tmp_path):
     experiment = python_policy("Square", "Greedy", side=4)
     with pytest.raises(maf.ConfigError):  # Greedy takes no `side`: the constructor's TypeError, at validate

@@ -4,6 +4,8 @@
 
 #include <fstream>
 
+#include <fmt/format.h>
+
 #include "maf/config.hpp"
 #include "record/sweep.hpp"
 #include "support.hpp"
@@ -99,6 +101,31 @@ TEST(sweep, mistakes_are_config_errors_with_their_path) {
                         {"agents[1].params.config.delay": 2}]})")
                   .find("combinations[1]"),
               std::string::npos);
+}
+
+TEST(sweep, a_grid_past_the_cap_is_refused_before_it_is_built) {
+    const temp_dir dir;
+    dir.write_json("experiment.json", experiment());
+    json grid = json::object();
+    for (int p = 0; p < 6; ++p) {  // 10^12 runs: built first, the grid took gigabytes and then bad_alloc
+        grid[fmt::format("agents[0].params.config.p{}", p)] = {{"from", 1}, {"to", 100}, {"step", 1}};
+    }
+    const auto file = dir.write_json("huge.json", {{"experiment", "experiment.json"}, {"parameters", grid}});
+    try {
+        static_cast<void>(record::read_sweep(file));
+        ADD_FAILURE() << "a grid of 10^12 runs was accepted";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("at most 100,000"), std::string::npos) << e.what();
+    }
+}
+
+TEST(sweep, a_sweep_file_that_never_ends_is_refused_at_64_mib) {
+    try {
+        static_cast<void>(record::read_sweep("/dev/zero"));
+        ADD_FAILURE() << "/dev/zero was read as a sweep";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("larger than 64 MiB"), std::string::npos) << e.what();
+    }
 }
 
 }  // namespace

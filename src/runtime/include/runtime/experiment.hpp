@@ -118,14 +118,14 @@ struct experiment {
     experiment& operator=(experiment&&) noexcept = default;
 };
 
+/// The most components an experiment may have, in all: a million drones took all 23 GB of a 24 GB machine.
+inline constexpr unsigned max_components = 200'000;
+
 /// Throws config_error when `ex.memory` exceeds what this machine has available (MemAvailable of
 /// /proc/meminfo; no check where it cannot be read), saying what needs the memory.
 void check_memory(const experiment& ex);
 /// "1.5 GiB", "340 MiB", "12 KiB".
 [[nodiscard]] std::string format_bytes(std::uint64_t bytes);
-
-/// Reads a JSON file; a syntax error becomes a config_error with line and column.
-[[nodiscard]] json read_json_file(const std::filesystem::path& file);
 
 /// How much `load_experiment` checks of the components.
 enum class component_checks {
