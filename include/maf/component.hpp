@@ -188,6 +188,9 @@ public:
     /// Called by its agent's `init`: the one chance to reach the communicator, for controllers whose
     /// input arrives through it (KeyboardController's key events).
     virtual void init(context& ctx) { static_cast<void>(ctx); }
+    /// As component::memory_bytes: what the controller holds while it runs (a model, its inputs); the agent
+    /// that owns it adds it to its own.
+    [[nodiscard]] virtual std::size_t memory_bytes() const { return 0; }
 };
 
 /// A controller that maps an `Input` (what the agent perceives) to an `Action`. An agent accepts any

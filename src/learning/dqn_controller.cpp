@@ -14,12 +14,18 @@ dqn_controller::dqn_controller(config_reader& config, shared_values& shared)
       epsilon_(config.optional<double>("epsilon", 0)) {
     config.check(std::isfinite(epsilon_) && epsilon_ >= 0 && epsilon_ <= 1, "epsilon",
                  fmt::format("must be between 0 and 1, found {}", epsilon_));
+    bool loaded = false;
     try {
-        model_ = shared.get<q_model>(fmt::format("maf.learning.model {} {}", model_path_.string(), input_.describe()),
-                                     [&] { return std::make_shared<q_model>(q_model::load(model_path_, input_)); });
+        model_ =
+            shared.get<q_model>(fmt::format("maf.learning.model {} {}", model_path_.string(), input_.describe()), [&] {
+                loaded = true;
+                return std::make_shared<q_model>(q_model::load(model_path_, input_));
+            });
     } catch (const model_error& e) {
         throw config_error(config.path_of("model"), e.what());
     }
+    // The drone that loaded the model counts it; each counts its input and the frames its encoder keeps.
+    memory_bytes_ = (loaded ? model_->memory_bytes() : 0) + 2 * input_.values() * sizeof(float);
 }
 
 dqn_controller::~dqn_controller() = default;

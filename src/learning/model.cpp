@@ -1,3 +1,5 @@
+#include <fstream>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -228,6 +230,37 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
 }
 
 /// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, 9].
+/// A figure of /proc/self/status in bytes ("VmRSS:", say), if it can be read.
+std::optional<std::size_t> status_bytes(std::string_view field) {
+    std::ifstream in("/proc/self/status");
+    for (std::string line; std::getline(in, line);) {
+        if (line.starts_with(field)) {
+            return std::stoull(line.substr(field.size())) * 1024;  // "VmRSS:   1234 kB"
+        }
+    }
+    return std::nullopt;
+}
+
+/// What a forward pass of `inputs` zero inputs adds to the process's resident memory at its peak: the kernel's
+/// high-water mark (VmHWM), reset first (clear_refs 5). A field model's activations are megabytes per input,
+/// and nothing else tells them; 0 where /proc does not allow it.
+std::size_t pass_peak_bytes(q_model::impl& m, std::size_t inputs) {
+    const auto x = torch::zeros(m.input.shape(static_cast<std::int64_t>(inputs)));
+    std::ofstream reset("/proc/self/clear_refs");
+    if (!(reset << "5" << std::flush)) {
+        return 0;
+    }
+    const auto before = status_bytes("VmRSS:");
+    try {
+        const torch::NoGradGuard no_grad;
+        static_cast<void>(m.module.forward({x}));
+    } catch (const std::exception& e) {  // the shape check has passed: a model that fails only on a larger batch
+        throw model_error(fmt::format("forward fails on a batch of {}: {}", inputs, first_line(e)));
+    }
+    const auto peak = status_bytes("VmHWM:");
+    return before && peak && *peak > *before ? *peak - *before : 0;
+}
+
 void check_shape(q_model::impl& m, const std::string& what) {
     const auto expected = m.input.shape(2);
     c10::IValue result;
@@ -273,6 +306,7 @@ q_model q_model::load(const std::filesystem::path& file, const input_spec& input
     }
     i->module.eval();
     check_shape(*i, path.string());
+    i->pass_bytes = pass_peak_bytes(*i, max_pass_inputs);
     return q_model(std::move(i));
 }
 
@@ -299,21 +333,28 @@ q_model q_model::create(const nlohmann::json& architecture, const input_spec& in
 
 std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t batch) const {
     const torch::NoGradGuard no_grad;
-    torch::Tensor q;
-    try {
-        q = impl_->forward(impl_->view(inputs, batch));
-    } catch (const std::exception& e) {  // c10::Error, or a TorchScript exception raised by the model
-        throw model_error(fmt::format("the model's forward fails on a batch of {}: {}", batch, first_line(e)));
+    const std::size_t values = impl_->input.values();
+    std::vector<float> out;
+    out.reserve(batch * swarm::action_count);
+    for (std::size_t first = 0; first < batch; first += max_pass_inputs) {
+        const std::size_t n = std::min(max_pass_inputs, batch - first);
+        torch::Tensor q;
+        try {
+            q = impl_->forward(impl_->view(inputs.subspan(first * values, n * values), n));
+        } catch (const std::exception& e) {  // c10::Error, or a TorchScript exception raised by the model
+            throw model_error(fmt::format("the model's forward fails on a batch of {}: {}", n, first_line(e)));
+        }
+        // Checked on every pass, not only at load: an output whose shape depends on the batch would be read past.
+        const auto rows = static_cast<std::int64_t>(n);
+        if (q.dim() != 2 || q.size(0) != rows || q.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
+            throw model_error(fmt::format("the model's forward maps a batch of {} inputs to {}, expected [{}, {}]", n,
+                                          shape_of(q), n, swarm::action_count));
+        }
+        q = q.to(torch::kFloat32).contiguous();
+        const float* p = q.data_ptr<float>();
+        out.insert(out.end(), p, p + q.numel());
     }
-    // Checked on every pass, not only at load: an output whose shape depends on the batch would be read past.
-    const auto rows = static_cast<std::int64_t>(batch);
-    if (q.dim() != 2 || q.size(0) != rows || q.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
-        throw model_error(fmt::format("the model's forward maps a batch of {} inputs to {}, expected [{}, {}]", batch,
-                                      shape_of(q), batch, swarm::action_count));
-    }
-    q = q.to(torch::kFloat32).contiguous();
-    const float* p = q.data_ptr<float>();
-    return {p, p + q.numel()};
+    return out;
 }
 
 std::vector<swarm::action> q_model::greedy(std::span<const float> inputs, std::size_t batch) const {
@@ -350,6 +391,14 @@ void q_model::save(const std::filesystem::path& file) const {
 
 const input_spec& q_model::input() const noexcept {
     return impl_->input;
+}
+
+std::size_t q_model::memory_bytes() const {
+    std::size_t bytes = impl_->pass_bytes;
+    for (const auto& p : impl_->module.parameters()) {
+        bytes += static_cast<std::size_t>(p.numel()) * p.element_size();
+    }
+    return bytes;
 }
 
 std::size_t q_model::parameter_count() const {

@@ -11,6 +11,7 @@ namespace maf::learning {
 struct q_model::impl {
     torch::jit::Module module;
     input_spec input;
+    std::size_t pass_bytes = 0;  ///< measured at load: what a pass of max_pass_inputs inputs adds at its peak
 
     /// [batch, ...] view of `inputs`, without a copy.
     [[nodiscard]] torch::Tensor view(std::span<const float> inputs, std::size_t batch) const;

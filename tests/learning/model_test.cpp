@@ -95,17 +95,65 @@ TEST(q_model, an_output_whose_shape_depends_on_the_batch_is_refused_on_every_pas
     const auto model = q_model::load(test_data() / "models" / "batch_of_two.pt", {});  // right for a batch of 2
     EXPECT_EQ(model.q_values(std::vector<float>(18, 1.0F), 2).size(), 18U);
     for (const std::size_t batch : {5, 1000}) {
+        const std::size_t pass = std::min(batch, q_model::max_pass_inputs);
         try {
             static_cast<void>(model.q_values(std::vector<float>(9 * batch, 1.0F), batch));
             FAIL() << "no error at a batch of " << batch;
         } catch (const learning::model_error& e) {
-            EXPECT_NE(std::string(e.what()).find(
-                          fmt::format("a batch of {} inputs to [2, 9], expected [{}, 9]", batch, batch)),
-                      std::string::npos)
+            EXPECT_NE(
+                std::string(e.what()).find(fmt::format("a batch of {} inputs to [2, 9], expected [{}, 9]", pass, pass)),
+                std::string::npos)
                 << e.what();
         }
     }
     EXPECT_THROW(static_cast<void>(model.q_values(std::vector<float>(9, 1.0F), 1)), learning::model_error);
+}
+
+TEST(q_model, a_swarm_is_evaluated_in_passes_that_give_what_one_input_at_a_time_gives) {
+    const auto model = q_model::create(json::object(), field_input(), 3);
+    const std::size_t batch = 2 * q_model::max_pass_inputs + 5;  // two whole passes and a part
+    const auto x = random_inputs(batch * model.input().values(), 4);
+    const auto q = model.q_values(x, batch);
+    ASSERT_EQ(q.size(), batch * 9);
+    for (const std::size_t k : {std::size_t{0}, q_model::max_pass_inputs, batch - 1}) {
+        const auto one =
+            model.q_values(std::span<const float>(x).subspan(k * model.input().values(), model.input().values()), 1);
+        for (std::size_t a = 0; a < 9; ++a) {
+            EXPECT_NEAR(q[k * 9 + a], one[a], 1e-5) << "input " << k;
+        }
+    }
+}
+
+/// The memory `maf validate` says a run needs, in MiB.
+double validated_mib(const std::filesystem::path& experiment) {
+    const auto r = run_maf({"validate", experiment.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const auto at = r.out.find("needs about ");
+    const auto mib = r.out.find(" MiB", at);
+    EXPECT_TRUE(at != std::string::npos && mib != std::string::npos) << r.out;
+    return at == std::string::npos ? 0 : std::stod(r.out.substr(at + 12, mib - at - 12));
+}
+
+TEST(q_model, the_memory_a_run_needs_counts_a_field_model_once_and_each_drones_input) {
+    const temp_dir dir;
+    q_model::create(json::parse(R"({"type": "nature"})"), field_input(), 1).save(dir.path() / "nature.pt");
+    const auto swarm = [&](const json& controller) {
+        return dir.write_json("swarm.json",
+                              {{"run", {{"name", "swarm"}}},
+                               {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                                        {"count", 100},
+                                                        {"params",
+                                                         {{"config", {{"agent_id", "d{i}"}, {"publish_field", false}}},
+                                                          {"controller", controller}}}}})}});
+    };
+    const double hill = validated_mib(swarm({{"class_name", "HillClimbingController"}}));
+    const double dqn = validated_mib(
+        swarm({{"class_name", "DQNController"},
+               {"params", {{"config", {{"model", (dir.path() / "nature.pt").string()}, {"input", "field"}}}}}}));
+    // Each drone's input and its encoder's frame (2 x 84 x 84 floats, 5.4 MiB in all) and the model's 1.7 M
+    // parameters (6.4 MiB), before the pass that the load measures; less 1 MiB for the rounding of the two
+    // figures. The estimate counted nothing of it, and 1,000 drones of a 1.7 MB model took 2.9 GB.
+    EXPECT_GE(dqn - hill, 10.8) << "a swarm of hill climbers needs " << hill << " MiB, of DQN drones " << dqn;
 }
 
 TEST(q_model, missing_and_corrupt_files_are_named) {

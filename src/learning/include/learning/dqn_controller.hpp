@@ -27,6 +27,7 @@ public:
     [[nodiscard]] swarm::action predict(const swarm::drone_observation& o) override;
     /// The `pooled` input is defined on sum pooling.
     [[nodiscard]] swarm::reward pooling() const noexcept override { return swarm::reward::sum; }
+    [[nodiscard]] std::size_t memory_bytes() const override { return memory_bytes_; }
 
     /// The run service key of the batch that evaluates `model` for `input`: a training loop provides its
     /// own batch (the network being trained) under it.
@@ -40,6 +41,7 @@ private:
     std::shared_ptr<q_batch> batch_;
     std::size_t slot_ = 0;
     bool observed_ = false;  // observe() came before this predict()
+    std::size_t memory_bytes_ = 0;
 };
 
 }  // namespace maf::learning

@@ -78,8 +78,12 @@ public:
     q_model& operator=(q_model&&) noexcept;
     ~q_model();
 
-    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats. Throws model_error when the
-    /// model's forward fails or returns any other shape.
+    /// Inputs evaluated per forward pass: a swarm's batch is cut into passes of at most this many, so that
+    /// what a pass holds (a field model's activations, megabytes per input) does not grow with the swarm.
+    static constexpr std::size_t max_pass_inputs = 64;
+
+    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats, in passes of at most
+    /// `max_pass_inputs`. Throws model_error when the model's forward fails or returns any other shape.
     [[nodiscard]] std::vector<float> q_values(std::span<const float> inputs, std::size_t batch) const;
     /// The greedy actions of `batch` inputs (first maximum).
     [[nodiscard]] std::vector<swarm::action> greedy(std::span<const float> inputs, std::size_t batch) const;
@@ -89,6 +93,9 @@ public:
     void save(const std::filesystem::path& file) const;
     [[nodiscard]] const input_spec& input() const noexcept;
     [[nodiscard]] std::size_t parameter_count() const;
+    /// What the model holds while drones fly it: its parameters and, for a loaded model, the peak that a pass
+    /// of `max_pass_inputs` inputs added to the process's memory when it was measured at load.
+    [[nodiscard]] std::size_t memory_bytes() const;
 
     struct impl;
     [[nodiscard]] impl& internals() noexcept { return *impl_; }
