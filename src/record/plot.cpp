@@ -63,6 +63,7 @@ struct trajectory_figure {
     std::vector<std::vector<swarm::vec2>> paths;  ///< by agent, in metres
 };
 
+constexpr std::size_t max_svg_agents = 10000;
 constexpr double left = 90;
 constexpr double top = 60;
 constexpr double right = 240;  // the legend
@@ -423,8 +424,16 @@ json plot_run(const recording& r, const std::filesystem::path& out) {
     const trajectory_figure fig = gather_trajectories(r);
     write_trajectories_png(r, fig, out / "trajectories.png");
     files.push_back((out / "trajectories.png").string());
-    {
-        const auto svg = out / "trajectories.svg";
+    json skipped = json::array();
+    const auto svg = out / "trajectories.svg";
+    if (r.ids.size() > max_svg_agents) {
+        // An SVG holds every path and marker, and cairo keeps the whole document until it is written: 2 million
+        // agents took 7.2 GB, then failed. The PNG shows them.
+        skipped.push_back({{"file", svg.string()},
+                           {"reason", fmt::format("{} agents: an SVG is written for at most {}; trajectories.png "
+                                                  "shows them",
+                                                  r.ids.size(), max_svg_agents)}});
+    } else {
         const surface_ptr surface(cairo_svg_surface_create(svg.c_str(), width, height), cairo_surface_destroy);
         {
             const context_ptr c(cairo_create(surface.get()), cairo_destroy);
@@ -434,7 +443,6 @@ json plot_run(const recording& r, const std::filesystem::path& out) {
         check(cairo_surface_status(surface.get()), svg);
         files.push_back(svg.string());
     }
-    json skipped = json::array();
     for (const auto& [agent, f] : r.fields) {
         if (f.times.empty()) {
             continue;

@@ -41,5 +41,22 @@ TEST(plot, a_corrupt_npy_costs_its_own_figure_and_the_rest_are_drawn) {
         << "the file's bytes are shown escaped";
 }
 
+TEST(plot, a_swarm_past_10000_agents_gets_a_png_and_no_svg) {
+    const test::temp_dir dir;
+    std::ofstream csv(dir.path() / "positions.csv");
+    csv << "time_s,agent_id,x,y,z,action\n";
+    for (int i = 0; i <= 10000; ++i) {  // cairo's SVG of 2 million agents took 7.2 GB, then failed
+        csv << "0.0,a" << i << ',' << i % 100 << ',' << i / 100 << ",0,STOP\n";
+    }
+    csv.close();
+    const auto out = dir.path() / "figures";
+    const auto figures = plot_run(read_recording(dir.path()), out);
+    EXPECT_GT(std::filesystem::file_size(out / "trajectories.png"), 1000U);
+    EXPECT_FALSE(std::filesystem::exists(out / "trajectories.svg"));
+    ASSERT_EQ(figures["skipped"].size(), 1U) << figures;
+    EXPECT_NE(figures["skipped"][0]["reason"].get<std::string>().find("10001 agents"), std::string::npos)
+        << figures["skipped"];
+}
+
 }  // namespace
 }  // namespace maf::record
