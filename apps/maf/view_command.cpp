@@ -69,7 +69,7 @@ std::string replay_json(const record::recording& r) {
 int view_command(const std::filesystem::path& run_dir, const std::string& host, int port) {
     static_cast<void>(warn_if_unfinished(run_dir));
     const record::recording rec = record::read_recording(run_dir);
-    std::string replay = replay_json(rec);
+    const auto replay = std::make_shared<const std::string>(replay_json(rec));
     viewer::routes r;
     r.info = [&] {
         return json{{"mode", "replay"},
@@ -77,7 +77,7 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
                     {"actions", viewer::action_names()},
                     {"field_agent", rec.fields.empty() ? json(nullptr) : json(rec.fields.begin()->first)}};
     };
-    r.replay = [&] { return replay; };
+    r.replay = replay;
     r.replay_field = [&](const std::string& agent, std::uint64_t k) -> std::optional<std::string> {
         const auto f = rec.fields.find(agent);
         if (f == rec.fields.end() || k >= f->second.times.size()) {

@@ -90,6 +90,9 @@ private:
 
 /// Connections served at once: idle ones, streams and pages together.
 constexpr std::size_t max_connections = 1024;
+/// Replays sent at once: each holds a connection thread while a slow client reads hundreds of megabytes.
+constexpr std::size_t max_replays = 4;
+constexpr std::size_t replay_chunk = std::size_t{1} << 16U;
 
 }  // namespace
 
@@ -105,6 +108,7 @@ struct server::impl {
     std::condition_variable changed;
     bool stopping = false;
     std::size_t streams = 0;
+    std::size_t replays = 0;
     std::string frame = "{}";
     std::uint64_t frame_seq = 0;
     std::string ids = "[]";
@@ -283,6 +287,10 @@ struct server::impl {
                 answer_error(res, 400, "bad path");
                 return httplib::Server::HandlerResponse::Handled;
             }
+            if (req.ranges.size() > 1) {  // httplib answers each range as a part: 2,000 of them made 32 KB into 64 MB
+                answer_error(res, 416, "one byte range per request at most");
+                return httplib::Server::HandlerResponse::Handled;
+            }
             if (const auto refused = refused_before_routing(req)) {
                 answer_error(res, refused->status, refused->message);
                 return httplib::Server::HandlerResponse::Handled;
@@ -321,9 +329,7 @@ struct server::impl {
             http.Post("/api/key", [this](const httplib::Request& req, httplib::Response& res) { key(req, res); });
         }
         if (r.replay) {
-            http.Get("/api/replay", [this](const httplib::Request&, httplib::Response& res) {
-                res.set_content(r.replay(), "application/json");
-            });
+            http.Get("/api/replay", [this](const httplib::Request&, httplib::Response& res) { send_replay(res); });
         }
         if (r.replay_field) {
             http.Get("/api/replay/field", [this](const httplib::Request& req, httplib::Response& res) {
@@ -347,6 +353,28 @@ struct server::impl {
                 }
             });
         }
+    }
+
+    /// The replay from its one buffer, in chunks as the client reads them (httplib cuts a range out of it).
+    void send_replay(httplib::Response& res) {
+        {
+            const std::lock_guard lock(mutex);
+            if (replays >= max_replays) {
+                answer_error(res, 503, fmt::format("at most {} replays are sent at once; try again", max_replays));
+                return;
+            }
+            ++replays;
+        }
+        res.set_header("Cache-Control", "no-store");
+        res.set_content_provider(
+            r.replay->size(), "application/json",
+            [body = r.replay](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                return sink.write(body->data() + offset, std::min(length, replay_chunk));
+            },
+            [this](bool) {
+                const std::lock_guard lock(mutex);
+                --replays;
+            });
     }
 
     [[nodiscard]] std::string owner_frame() const {

@@ -18,7 +18,10 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
+
+#include <fmt/format.h>
 
 namespace maf::viewer {
 namespace {
@@ -95,6 +98,18 @@ TEST(viewer_server, on_loopback_only_loopback_names_are_served) {
     EXPECT_EQ(k.keys, 0);
 }
 
+/// Polls `ok` every 50 ms for up to 10 s: the server ends a replay whose client went away at its next write.
+template <class F>
+bool eventually_ok(F&& ok) {
+    for (int i = 0; i < 200; ++i) {
+        if (ok()) {
+            return true;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
+}
+
 /// A TCP connection to 127.0.0.1:port that sends `request` (nothing: an idle connection) and reads nothing.
 class raw_connection {
 public:
@@ -167,6 +182,42 @@ TEST(viewer_server, idle_connections_and_open_streams_leave_the_page_and_the_api
     const auto more = c.Get("/api/stream");
     ASSERT_TRUE(more);
     EXPECT_EQ(more->status, 503) << "the 33rd stream is refused, not left waiting";
+}
+
+TEST(viewer_server, a_replay_is_sent_from_one_buffer_to_four_clients_at_once_and_one_range_each) {
+    routes r;
+    // 64 MB: more than a socket's buffers, so a client that reads nothing holds its replay. Each request
+    // copied the replay (12 slow clients of an 848 MB run took 5 GB).
+    auto body = std::make_shared<std::string>(std::size_t{64} << 20U, 'x');
+    body->replace(0, 10, "0123456789");
+    const std::shared_ptr<const std::string> replay = std::move(body);
+    r.replay = replay;
+    server s({"127.0.0.1", 0, 32}, std::move(r));
+    const std::string host = "Host: 127.0.0.1:" + std::to_string(s.port()) + "\r\n";
+    std::vector<std::unique_ptr<raw_connection>> slow;
+    for (int i = 0; i < 4; ++i) {
+        slow.push_back(std::make_unique<raw_connection>(s.port(), "GET /api/replay HTTP/1.1\r\n" + host + "\r\n"));
+        ASSERT_TRUE(slow.back()->receives("200 OK", std::chrono::seconds(10))) << "replay " << i;
+    }
+    EXPECT_LE(replay.use_count(), 1 + 1 + 4) << "the test's, the server's and one per replay under way: no copies";
+    httplib::Client c("127.0.0.1", s.port());
+    const auto fifth = c.Get("/api/replay");
+    ASSERT_TRUE(fifth);
+    EXPECT_EQ(fifth->status, 503) << "a fifth replay waits for one of the four";
+    EXPECT_NE(fifth->body.find("at most 4 replays"), std::string::npos) << fifth->body;
+    slow.clear();  // the four end
+    ASSERT_TRUE(eventually_ok([&] {
+        const auto one = c.Get("/api/replay", {{"Range", "bytes=2-5"}});
+        return one && one->status == 206 && one->body == "2345";
+    }));
+    std::string ranges = "bytes=0-0";
+    for (int k = 1; k < 900; ++k) {  // each range was sent as a part: 2,000 made 32 KB into 64 MB
+        ranges += fmt::format(",{}-{}", k, k);
+    }
+    const auto many = c.Get("/api/replay", {{"Range", ranges}});
+    ASSERT_TRUE(many);
+    EXPECT_EQ(many->status, 416);
+    EXPECT_LT(many->body.size(), 1000U);
 }
 
 }  // namespace

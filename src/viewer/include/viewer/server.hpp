@@ -28,7 +28,9 @@ struct routes {
     std::function<json()> info;  ///< GET /api/info: {"mode": "live"|"replay", "experiment": ..., ...}
     /// POST /api/key with {"agent", "action"}: nullopt when taken.
     std::function<std::optional<refusal>(const std::string& agent, const std::string& action)> key;
-    std::function<std::string()> replay;  ///< GET /api/replay: the whole recording, as JSON text
+    /// GET /api/replay: the whole recording, as JSON text, made once and sent from this one buffer to every
+    /// request (at most 4 at once; more get 503), whole or one byte range of it.
+    std::shared_ptr<const std::string> replay;
     /// GET /api/replay/field?agent=ID&frame=K: one recorded field, as JSON text, or nullopt (404).
     std::function<std::optional<std::string>(const std::string& agent, std::uint64_t frame)> replay_field;
 };
