@@ -39,7 +39,14 @@ int compare_command(const std::filesystem::path& a, const std::filesystem::path&
         if (eq == std::string::npos || eq == 0 || eq + 1 == p.size()) {
             throw config_error("--pair", fmt::format("expected ID_A=ID_B, found \"{}\"", p));
         }
-        matched[p.substr(0, eq)] = p.substr(eq + 1);
+        const auto [id_a, id_b] = std::pair(p.substr(0, eq), p.substr(eq + 1));
+        for (const auto& [a_was, b_was] : matched) {
+            if (a_was == id_a || b_was == id_b) {
+                throw config_error(
+                    "--pair", fmt::format("{} and {}={} pair an agent twice: one pair per agent", p, a_was, b_was));
+            }
+        }
+        matched[id_a] = id_b;
     }
     const json c = record::compare_runs(a, b, max_offset_s, matched, plot);
     if (as_json) {

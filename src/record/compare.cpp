@@ -265,6 +265,18 @@ json compare_runs(const std::filesystem::path& a, const std::filesystem::path& b
         }
         tb = std::move(renamed);
     }
+    if (ta.empty() || tb.empty()) {
+        throw std::runtime_error(
+            fmt::format("{} has no recorded positions: nothing to compare", (ta.empty() ? a : b).string()));
+    }
+    if (std::none_of(ta.begin(), ta.end(), [&](const auto& t) { return tb.contains(t.first); })) {
+        const auto some = [](const tracks& t) {
+            return t.size() == 1 ? t.begin()->first : fmt::format("{} and {} more", t.begin()->first, t.size() - 1);
+        };
+        throw std::runtime_error(
+            fmt::format("A and B have no agent in common (A has {}, B has {}): pair them with --pair ID_A=ID_B",
+                        some(ta), some(tb)));
+    }
     const double offset = estimate_offset(ta, tb, max_offset_s);
     json out{{"a", a.string()}, {"b", b.string()}, {"offset_s", offset}};
     out["agents"] = compare_tracks(ta, tb, offset);

@@ -186,6 +186,21 @@ TEST(compare, the_command_compares_a_run_with_itself_and_with_another_seed) {
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "overlay.png"));
     const auto bad = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / "2").string(), "--pair", "d0"});
     EXPECT_EQ(bad.exit_code, 2) << bad.err;
+    const auto twice = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / "2").string(), "--pair", "d0=d1",
+                                "--pair", "d0=d2"});  // the second pair replaced the first
+    EXPECT_EQ(twice.exit_code, 2) << twice.err;
+    EXPECT_NE(twice.err.find("pair an agent twice"), std::string::npos) << twice.err;
+    // Another swarm's ids, and a run that recorded nothing: each was a table of nothing and exit 0.
+    std::filesystem::create_directories(dir.path() / "other");
+    std::ofstream(dir.path() / "other" / "positions.csv") << "time_s,agent_id,x,y,z,action\n0.0,zz,0,0,0,STOP\n";
+    std::filesystem::create_directories(dir.path() / "empty");
+    std::ofstream(dir.path() / "empty" / "positions.csv") << "time_s,agent_id,x,y,z,action\n";
+    for (const auto& [b, says] :
+         {std::pair{"other", "no agent in common"}, std::pair{"empty", "no recorded positions"}}) {
+        const auto r = run_maf({"compare", (dir.path() / "1").string(), (dir.path() / b).string()});
+        EXPECT_EQ(r.exit_code, 1) << b << ": " << r.err;
+        EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    }
 }
 
 }  // namespace
