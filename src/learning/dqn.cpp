@@ -71,6 +71,19 @@ struct episode_result {
     bool left_arena = false;
 };
 
+/// The network training starts from: `init`, or a new one. A missing or unusable `init` is a mistake in the
+/// training file (exit 2), as a wrong model of a DQNController is in an experiment.
+q_model initial_model(const dqn_settings& s, const common_settings& c) {
+    if (!s.init) {
+        return q_model::create(c.network, c.input, c.seed);
+    }
+    try {
+        return q_model::load(*s.init, c.input);
+    } catch (const model_error& e) {
+        throw config_error("dqn.init", e.what());
+    }
+}
+
 class dqn_trainer {
 public:
     dqn_trainer(const dqn_settings& s, const common_settings& c, const train_options& o, registry& reg)
@@ -78,8 +91,7 @@ public:
           c_(c),
           o_(o),
           reg_(reg),
-          online_(std::make_shared<q_model>(s.init ? q_model::load(*s.init, c.input)
-                                                   : q_model::create(c.network, c.input, c.seed))),
+          online_(std::make_shared<q_model>(initial_model(s, c))),
           target_(online_->clone()),
           replay_(s.replay, c.input.values()),
           rng_(c.seed ^ 0x9e3779b97f4a7c15ULL) {

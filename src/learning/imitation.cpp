@@ -4,6 +4,7 @@
 #include <random>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "maf/timing.hpp"
 #include "record/plot.hpp"
@@ -50,7 +51,7 @@ imitation_settings read_imitation(config_reader& top, const common_settings& c) 
 /// One agent's recorded fields: frames and the action its drone took after each.
 struct recorded_sequence {
     std::vector<float> frames;     // n x size x size
-    std::vector<int> next_action;  // per frame; -1: none (the last frame, an unknown name)
+    std::vector<int> next_action;  // per frame; -1: none (the last frame)
     int size = 0;
 };
 
@@ -65,6 +66,13 @@ std::vector<recorded_sequence> read_sequences(const std::vector<std::filesystem:
                                            dir.string()));
         }
         for (const auto& [id, f] : rec.fields) {
+            const auto index = std::filesystem::path(f.npy).replace_extension(".csv");
+            if (const auto frames = record::npy_frame_count(f.npy); frames > f.times.size()) {
+                throw config_error("imitation.runs",
+                                   fmt::format("{} holds {} fields and its index {} {} rows: the fields past the "
+                                               "index have no action, and the two may not belong together",
+                                               f.npy.string(), frames, index.string(), f.times.size()));
+            }
             recorded_sequence seq;
             for (std::size_t k = 0; k < f.times.size(); ++k) {
                 int n = 0;
@@ -80,7 +88,13 @@ std::vector<recorded_sequence> read_sequences(const std::vector<std::filesystem:
                 if (k > 0) {
                     // The action in row k was chosen from the field of row k - 1.
                     const auto a = swarm::parse_action(f.actions[k]);
-                    seq.next_action[k - 1] = a ? static_cast<int>(*a) : -1;
+                    if (!a) {
+                        throw config_error(
+                            "imitation.runs",
+                            fmt::format("{} line {}: unknown action \"{}\" (expected one of {})", index.string(), k + 2,
+                                        record::printable(f.actions[k]), fmt::join(swarm::action_names, ", ")));
+                    }
+                    seq.next_action[k - 1] = static_cast<int>(*a);
                 }
             }
             out.push_back(std::move(seq));

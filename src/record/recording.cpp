@@ -280,8 +280,17 @@ std::optional<std::string> unfinished_run(const std::filesystem::path& dir) {
     return std::nullopt;
 }
 
-std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
-    std::ifstream in(file, std::ios::binary);
+namespace {
+
+/// Where a FieldStateLogger .npy's frames are: their count, their side and the byte of the first.
+struct npy_layout {
+    std::size_t frames = 0;
+    int n = 0;
+    std::size_t data = 0;
+};
+
+npy_layout read_npy_layout(std::ifstream& in, const std::filesystem::path& file) {
+    npy_layout l;
     char preamble[10];
     if (!in.read(preamble, sizeof preamble) || std::string_view(preamble, 6) != "\x93NUMPY") {
         throw std::runtime_error(fmt::format("{} is not a .npy file", file.string()));
@@ -298,16 +307,31 @@ std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t
         throw std::runtime_error(
             fmt::format("{}: expected float32 frames of n x n, found \"{}\"", file.string(), printable(header)));
     }
-    const std::size_t frames = std::stoull(m[1]);
-    n = std::stoi(m[2]);
-    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+    l.frames = std::stoull(m[1]);
+    l.n = std::stoi(m[2]);
+    const std::size_t count = static_cast<std::size_t>(l.n) * static_cast<std::size_t>(l.n);
     // The header is checked against the file's size before anything is allocated from it.
     const auto size = std::filesystem::file_size(file);
-    const std::size_t data = 10 + header_len;
-    if (n == 0 || (size - data) / sizeof(float) / count < frames) {
+    l.data = 10 + header_len;
+    if (l.n == 0 || (size - l.data) / sizeof(float) / count < l.frames) {
         throw std::runtime_error(fmt::format("{}: the header says {} frames of {} x {}, the file holds {} bytes",
-                                             file.string(), frames, n, n, size));
+                                             file.string(), l.frames, l.n, l.n, size));
     }
+    return l;
+}
+
+}  // namespace
+
+std::size_t npy_frame_count(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    return read_npy_layout(in, file).frames;
+}
+
+std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
+    std::ifstream in(file, std::ios::binary);
+    const auto [frames, side, data] = read_npy_layout(in, file);
+    n = side;
+    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
     if (k >= frames) {
         throw std::out_of_range(fmt::format("{} has {} frames, asked for frame {}", file.string(), frames, k));
     }

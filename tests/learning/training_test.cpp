@@ -9,6 +9,7 @@
 
 #include "learning/model.hpp"
 #include "maf/errors.hpp"
+#include "record/npy.hpp"
 #include "support.hpp"
 
 namespace maf::test {
@@ -189,6 +190,52 @@ TEST(train, imitation_of_recorded_hill_climbing_agrees_with_it_on_held_out_field
                      out.string(), "--threads", "2"});
     expect_a_signal_keeps_the_training(p, SIGTERM, out, "epoch,loss,train_agreement,holdout_agreement,elapsed_s",
                                        "epochs", {learning::input_spec::kind::field});
+}
+
+/// A run of one agent's recorded fields: `frames` 84 x 84 frames and an index of `actions`, one row each.
+std::filesystem::path write_field_run(const std::filesystem::path& dir, std::size_t frames,
+                                      const std::vector<std::string>& actions) {
+    std::filesystem::create_directories(dir / "fields");
+    std::ofstream(dir / "positions.csv") << "time_s,agent_id,x,y,z,action\n0.000,A,0,0,0.5,STOP\n";
+    npy_writer npy(dir / "fields" / "A.npy", {84, 84});
+    for (std::size_t k = 0; k < frames; ++k) {
+        npy.append(std::vector<float>(84 * 84, static_cast<float>(k)));
+    }
+    std::ofstream index(dir / "fields" / "A.csv");
+    index << "frame,time_s,action\n";
+    for (std::size_t k = 0; k < actions.size(); ++k) {
+        index << k << ',' << 0.1 * static_cast<double>(k) << ',' << actions[k] << '\n';
+    }
+    return dir;
+}
+
+TEST(train, mistakes_in_what_training_reads_are_config_errors_naming_the_file) {
+    temp_dir dir;
+    const auto imitate = [&](const std::filesystem::path& run) {
+        return run_maf({"train",
+                        dir.write_json("imitate.json", {{"method", "imitation"},
+                                                        {"input", "field"},
+                                                        {"imitation", {{"runs", {run.string()}}, {"epochs", 1}}}})
+                            .string(),
+                        "--out", (dir.path() / "out" / run.filename()).string()});
+    };
+    // An action that is no action was taken as no label; fields past the index were dropped without a word.
+    auto r = imitate(write_field_run(dir.path() / "label", 3, {"STOP", "SIDEWAYS", "FRONT"}));
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("A.csv line 3: unknown action \"SIDEWAYS\""), std::string::npos) << r.err;
+    r = imitate(write_field_run(dir.path() / "short", 4, {"STOP", "FRONT"}));
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("A.npy holds 4 fields and its index"), std::string::npos) << r.err;
+    // A missing or unusable model to start from was exit 1, where a DQNController's is a config error.
+    json dqn = json::parse(read_file(source_dir() / "experiments" / "training" / "circle_around_center_dqn.json"));
+    dqn["experiment"] = experiment_file("circle_around_center.json").string();
+    for (const auto& init : {dir.path() / "nowhere.pt", test_data() / "models" / "wrong_output.pt"}) {
+        dqn["dqn"]["init"] = init.string();
+        r = run_maf({"train", dir.write_json("dqn.json", dqn).string(), "--out",
+                     (dir.path() / "dqn" / init.filename()).string()});
+        EXPECT_EQ(r.exit_code, 2) << r.err;
+        EXPECT_NE(r.err.find("dqn.init"), std::string::npos) << r.err;
+    }
 }
 
 json dqn_experiment(const std::filesystem::path& model, const std::string& input) {

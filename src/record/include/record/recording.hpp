@@ -109,6 +109,8 @@ private:
 /// runs, or was killed), or there is no summary; nullopt for a run that finished as planned.
 [[nodiscard]] std::optional<std::string> unfinished_run(const std::filesystem::path& dir);
 
+/// The frames of a float32 .npy of shape (frames, n, n), as its header says (checked against its size).
+[[nodiscard]] std::size_t npy_frame_count(const std::filesystem::path& file);
 /// Frame `k` of a float32 .npy of shape (frames, n, n), as written by FieldStateLogger.
 [[nodiscard]] std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n);
 
