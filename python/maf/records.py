@@ -6,6 +6,7 @@ import dataclasses
 import json
 import os
 import pathlib
+import warnings
 from typing import Any, Dict, Optional, Union
 
 import numpy as np
@@ -55,7 +56,11 @@ def load_run(directory: Union[str, os.PathLike]) -> Run:
     fields: Dict[str, np.ndarray] = {}
     index: Dict[str, Any] = {}
     for file in sorted((path / "fields").glob("*.npy")):
-        fields[file.stem] = np.load(file, mmap_mode="r")
+        try:
+            fields[file.stem] = np.load(file, mmap_mode="r", allow_pickle=False)
+        except (ValueError, OSError, EOFError) as e:  # one corrupt record costs its own fields, as in maf plot
+            warnings.warn(f"{file} is skipped: it is not a readable .npy ({e})", RuntimeWarning, stacklevel=2)
+            continue
         csv = file.with_suffix(".csv")
         if csv.exists():
             index[file.stem] = pd.read_csv(csv)

@@ -39,6 +39,16 @@ def test_run_returns_a_run_directory_that_load_run_reads(tmp_path):
     np.testing.assert_array_equal(run.positions.x.to_numpy(), pd.read_csv(out / "positions.csv").x.to_numpy())
 
 
+def test_load_run_skips_a_corrupt_field_record_with_a_warning(tmp_path):
+    out = maf.run(SOURCE_DIR / "experiments" / "circle_around_center_fields.json", clock="virtual", duration=1,
+                  out=tmp_path / "run")
+    (out / "fields" / "B.npy").write_bytes(b"\x93NUMPY\x01\x00\x10\x00garbage!!!!!!!!")
+    with pytest.warns(RuntimeWarning, match=r"B\.npy is skipped"):
+        run = maf.load_run(out)  # raised ValueError, and none of the run could be read
+    assert "B" not in run.fields and "A" in run.fields
+    assert len(run.positions) > 0
+
+
 def test_run_takes_a_dict_and_its_defaults_go_under_runs(tmp_path, circle, monkeypatch):
     monkeypatch.chdir(tmp_path)
     circle["run"] = {"name": "from_python", "clock": "virtual", "duration": 1}
