@@ -57,6 +57,14 @@ double csv_reader::number(std::string_view text, std::string_view column) const 
     return v;
 }
 
+double csv_reader::coordinate(std::string_view text, std::string_view column) const {
+    const double v = number(text, column);
+    if (std::abs(v) > swarm::max_coordinate_m) {
+        fail(fmt::format("{} {} is beyond {:g} m: not a position of a run", column, v, swarm::max_coordinate_m));
+    }
+    return v;
+}
+
 double csv_reader::time(std::string_view text) const {
     const double t = number(text, "time_s");
     if (t < 0 || t > 1e9) {
@@ -109,8 +117,8 @@ struct position_row {
 };
 
 position_row read_position(const csv_reader& in, const std::vector<std::string_view>& row) {
-    static_cast<void>(in.number(row[4], "z"));
-    return {in.time(row[0]), {in.number(row[2], "x"), in.number(row[3], "y")}};
+    static_cast<void>(in.coordinate(row[4], "z"));
+    return {in.time(row[0]), {in.coordinate(row[2], "x"), in.coordinate(row[3], "y")}};
 }
 
 }  // namespace
@@ -153,6 +161,12 @@ recording read_recording(const std::filesystem::path& dir) {
     std::string id;
     while (positions.next(row)) {
         const double t = read_position(positions, row).t;
+        if (last && t < *last) {
+            positions.fail(
+                fmt::format("time_s {} comes after {}: times go backwards (two runs in one file, or rows "
+                            "moved by hand)",
+                            t, *last));
+        }
         if (last != t) {
             ++r.frame_count;
             last = t;

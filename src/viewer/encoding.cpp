@@ -36,9 +36,15 @@ std::string base64(std::span<const unsigned char> bytes) {
 json millimetres(std::span<const swarm::vec2> points) {
     json out = json::array();
     out.get_ref<json::array_t&>().reserve(points.size() * 2);
+    // A plugin's agent may publish anything: a coordinate past the limit is drawn at it (std::lround of 1e311
+    // is undefined), and one that is not a number at 0.
+    const auto mm = [](double v) {
+        return std::isnan(v) ? 0L
+                             : std::lround(std::clamp(v, -swarm::max_coordinate_m, swarm::max_coordinate_m) * 1000);
+    };
     for (const auto& p : points) {
-        out.push_back(std::lround(p.x * 1000));
-        out.push_back(std::lround(p.y * 1000));
+        out.push_back(mm(p.x));
+        out.push_back(mm(p.y));
     }
     return out;
 }

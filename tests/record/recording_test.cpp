@@ -95,6 +95,19 @@ TEST(recording, refuses_numbers_that_are_not_finite_and_shows_garbage_escaped) {
         std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\n" << time << ",A,0,0,0,STOP\n";
         EXPECT_THROW(static_cast<void>(read_recording(dir.path())), std::runtime_error) << time;
     }
+    // Past 1e12 m the viewer's millimetres lose their exactness (1e308 overflowed them); a file whose times go
+    // backwards holds two runs (its frames were mixed).
+    for (const auto& [rows, says] :
+         {std::pair{"0.0,A,1e308,0,0,STOP\n", "x 1e+308 is beyond 1e+12 m"},
+          std::pair{"0.0,A,0,0,0,STOP\n0.5,A,0,0,0,STOP\n0.3,A,0,0,0,STOP\n", "line 4: time_s 0.3 comes after 0.5"}}) {
+        std::ofstream(dir.path() / "positions.csv") << "time_s,agent_id,x,y,z,action\n" << rows;
+        try {
+            static_cast<void>(read_recording(dir.path()));
+            ADD_FAILURE() << rows << " was read";
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+        }
+    }
     EXPECT_EQ(printable(std::string(100, 'a')), std::string(40, 'a') + "...");
     EXPECT_EQ(printable("a\nb\xff"), "a\\x0ab\\xff");
 }

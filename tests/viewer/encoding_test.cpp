@@ -30,6 +30,9 @@ std::vector<unsigned char> unbase64(const std::string& text) {
 TEST(viewer_encoding, positions_in_millimetres_and_actions_as_digits) {
     const std::vector<swarm::vec2> points{{1.2344, -0.5}, {0.0006, 2}};
     EXPECT_EQ(millimetres(points), json({1234, -500, 1, 2000}));
+    // A plugin may publish anything: std::lround of 1e311 mm is undefined (LONG_MIN here)
+    const std::vector<swarm::vec2> wild{{1e308, -1e308}, {std::nan(""), 0}};
+    EXPECT_EQ(millimetres(wild), json({1'000'000'000'000'000, -1'000'000'000'000'000, 0, 0}));
     EXPECT_EQ(action_digit("STOP"), '4');
     EXPECT_EQ(action_digit("FRONT_LEFT"), '8');
     EXPECT_EQ(action_digit("nonsense"), '4');

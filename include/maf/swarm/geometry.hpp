@@ -5,6 +5,10 @@
 
 namespace maf::swarm {
 
+/// The largest coordinate a record may hold, in metres, as the config reader's bound on every number: the
+/// viewer sends millimetres as integers, which a browser holds exactly up to 2^53 (9e15 mm).
+inline constexpr double max_coordinate_m = 1e12;
+
 /// A point or a direction in the plane.
 struct vec2 {
     double x = 0;

@@ -87,6 +87,8 @@ public:
     bool next(std::vector<std::string_view>& fields);
     /// The field as a finite number, else an error naming the line and the column.
     [[nodiscard]] double number(std::string_view text, std::string_view column) const;
+    /// A coordinate in metres: a finite number within +-swarm::max_coordinate_m.
+    [[nodiscard]] double coordinate(std::string_view text, std::string_view column) const;
     /// A time in seconds: a finite number from 0 to 1e9 (a run lasts at most 1e8 s).
     [[nodiscard]] double time(std::string_view text) const;
     [[noreturn]] void fail(std::string_view what) const;

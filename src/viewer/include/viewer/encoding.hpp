@@ -15,7 +15,7 @@ namespace maf::viewer {
 
 using json = nlohmann::json;
 
-/// [x0, y0, x1, y1, ...] in whole millimetres.
+/// [x0, y0, x1, y1, ...] in whole millimetres, clamped to +-swarm::max_coordinate_m (NaN as 0).
 [[nodiscard]] json millimetres(std::span<const swarm::vec2> points);
 /// One digit per agent: the action's number (k = 3 i + j of the spec), '4' (STOP) when unknown.
 [[nodiscard]] char action_digit(std::string_view action);
