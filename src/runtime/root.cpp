@@ -89,9 +89,7 @@ public:
                 status);
         }
         log_->log(control_.failed() ? spdlog::level::err : spdlog::level::info, "stopping: {}", control_.reason());
-        if (!virtual_clock_) {
-            status.publish(false);
-        }
+        status.publish(false);
         send_stop();
         locals.shutdown();
         watchdog.stand_down();
@@ -174,7 +172,11 @@ private:
     void run_clock(local_components& locals, clock_type::time_point& start, Supervise&& supervise,
                    status_publisher& status) {
         if (virtual_clock_) {
-            run_virtual_processes(locals, supervise);
+            // Between ticks: the viewer's tick rate and run state come from the status, as in real time.
+            run_virtual_processes(locals, [&] {
+                supervise();
+                status.poll();
+            });
             return;
         }
         std::vector<communicator*> gates;  // the communicators of the worker processes

@@ -360,10 +360,13 @@ bool virtual_clock::advance() {
         }
     });
     commit_();
+    std::uint64_t stepped = 0;
     for (task* t : due_) {
         ++t->steps;
         t->next += t->period;
+        stepped += t->target != nullptr ? 1 : 0;
     }
+    control_.count_steps(stepped, false);  // the status's count, which the viewer's tick rate reads
     return true;
 }
 

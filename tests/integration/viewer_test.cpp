@@ -103,5 +103,56 @@ TEST(viewer, keys_reach_a_keyboard_agent_in_another_process_through_redis) {
     }
 }
 
+TEST(viewer, a_virtual_clock_run_shows_its_status_and_tick_rate) {
+    temp_dir dir;
+    // Enough drones that the run lasts while the page looks: the status was published in real time only, and
+    // the page showed "-" for the tick rate of every virtual-clock run.
+    const json area = {{"x_min", -20}, {"x_max", 20}, {"y_min", -20}, {"y_max", 20}};
+    json uniform = area;
+    uniform["seed"] = 1;
+    const auto file = dir.write_json(
+        "virtual.json", {{"run", {{"name", "virtual"}, {"clock", "virtual"}, {"duration", 100000}}},
+                         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
+                                                        {"params", {{"config", {{"space_limit", area}}}}}}})},
+                         {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                                  {"count", 500},
+                                                  {"params",
+                                                   {{"config",
+                                                     {{"agent_id", "d{i}"},
+                                                      {"initial_position", {{"uniform", uniform}}},
+                                                      {"record_field", false},
+                                                      {"publish_field", false}}},
+                                                    {"controller", {{"class_name", "HillClimbingController"}}}}}}})}});
+    const int port = free_port();
+    child_process run({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "run").string(),
+                       "--viewer-port", std::to_string(port)});
+    httplib::Client http("127.0.0.1", port);
+    http.set_connection_timeout(1s);
+    json first;
+    json later;
+    const auto status = [&] {
+        const auto res = http.Get("/api/state");
+        return res && res->status == 200 ? json::parse(res->body).value("status", json{}) : json{};
+    };
+    ASSERT_TRUE(eventually(
+        [&] {
+            first = status();
+            return first.is_object() && first.value("steps", 0) > 0;
+        },
+        20s))
+        << run.err();
+    EXPECT_EQ(first["components"], 502);
+    EXPECT_TRUE(first["running"].get<bool>());
+    ASSERT_TRUE(eventually(
+        [&] {
+            later = status();
+            return later.is_object() && later["wall_s"].get<double>() > first["wall_s"].get<double>();
+        },
+        10s));
+    EXPECT_GT(later["steps"].get<std::uint64_t>(), first["steps"].get<std::uint64_t>()) << "the page's tick rate";
+    run.signal(SIGINT);
+    EXPECT_EQ(run.wait(30s), 0) << run.err();
+}
+
 }  // namespace
 }  // namespace maf::test
