@@ -99,7 +99,7 @@ maf_test(hosts_tests integration integration/hosts_test.cpp SERIAL)
 # The readers of records on a run too big to hold in memory (not under the sanitizers, which keep what is freed).
 maf_test(big_run_tests scale integration/big_run_test.cpp)
 # Scenario tests: small experiments judged by their outcome.
-maf_test(scenario_tests scenario scenario/hypotheses_test.cpp)
+maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/determinism_test.cpp)
 maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)
 maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
 

@@ -75,6 +75,9 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
     });
 }
 
+/// Beyond this, what worker processes publish makes a run slow (measured: 200 drones with their fields, 56 MB/s).
+constexpr std::uint64_t costly_traffic_bytes_per_s = std::uint64_t{5} << 20U;
+
 /// `maf validate CONFIG.json`: every check of `run`, and nothing started.
 void add_validate(CLI::App& app, registry& reg, int& status, const std::shared_ptr<run_command_options>& o) {
     auto* validate = app.add_subcommand("validate", "check an experiment file without running it (exit 2 on error)");
@@ -83,6 +86,19 @@ void add_validate(CLI::App& app, registry& reg, int& status, const std::shared_p
         const auto ex = load(o->config_file, {}, reg);
         fmt::print("{}: valid ({} components, {} communicators; a run needs about {} of memory)\n", o->config_file,
                    ex.components.size(), ex.communicators.size(), format_bytes(ex.memory.bytes));
+        if (const auto& t = ex.process_traffic; t.bytes_per_s > 0) {
+            const auto per_s = static_cast<std::uint64_t>(t.bytes_per_s);
+            fmt::print("the worker processes publish about {}/s through their communicator, before encoding\n",
+                       format_bytes(per_s));
+            if (per_s > costly_traffic_bytes_per_s) {
+                fmt::print(stderr,
+                           "maf validate: warning: that much crosses processes on every tick ({} publish it): 200 "
+                           "drones publishing their 84 x 84 fields over Redis in 4 processes tick about 0.5 times a "
+                           "second, and 30 times or more without them. Give drones publish_field false unless "
+                           "another process reads their fields (a FieldStateLogger, the viewer)\n",
+                           t.publishers);
+            }
+        }
         status = 0;
     });
 }

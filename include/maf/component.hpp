@@ -167,6 +167,10 @@ public:
     /// bytes. `maf validate` and `maf run` add these up and refuse a run that does not fit in the memory the
     /// machine has available; a component that holds little keeps the default, 0.
     [[nodiscard]] virtual std::size_t memory_bytes() const { return 0; }
+    /// Roughly what one step publishes, in bytes (its state's values, before encoding). `maf validate` adds up
+    /// what the components of worker processes publish a second, which crosses processes through the
+    /// communicator; a component that publishes little keeps the default, 0.
+    [[nodiscard]] virtual std::size_t published_bytes() const { return 0; }
 };
 
 /// An actor with an id and a state; it asks its controller what to do.

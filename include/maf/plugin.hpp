@@ -13,7 +13,7 @@
 
 #include "maf/registry.hpp"
 
-// 9: controller::memory_bytes; 8: no communicator::commit (the runtime stages), rendezvous; 7: decode_envelope in
+// 9: controller::memory_bytes, component::published_bytes; 8: no communicator::commit (the runtime stages), rendezvous; 7: decode_envelope in
 // codecs, do_read_all_many; 6: tick barriers.
 #define MAF_PLUGIN_ABI_VERSION 9
 

@@ -332,5 +332,24 @@ TEST(cli, a_swarm_bench_larger_than_an_experiment_may_be_is_refused_before_it_is
     }
 }
 
+TEST(cli, validate_says_what_worker_processes_publish_and_warns_when_fields_cross_them) {
+    const temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "swarm_20.json"));
+    config["agents"][0]["count"] = 200;
+    config["agents"][0]["worker"] = "Process";
+    config["agents"][0]["processes"] = 4;
+    config["communicators"] = json::array({{{"class_name", "RedisCommunicator"}}});
+    // Fields published (the default): 200 x 84 x 84 floats ten times a second, about 54 MiB/s.
+    const auto fields = run_maf({"validate", dir.write_json("fields.json", config).string()});
+    EXPECT_EQ(fields.exit_code, 0) << fields.err;
+    EXPECT_NE(fields.out.find("publish about 54 MiB/s"), std::string::npos) << fields.out;
+    EXPECT_NE(fields.err.find("Give drones publish_field false"), std::string::npos) << fields.err;
+    config["agents"][0]["params"]["config"]["publish_field"] = false;
+    const auto light = run_maf({"validate", dir.write_json("light.json", config).string()});
+    EXPECT_EQ(light.exit_code, 0) << light.err;
+    EXPECT_NE(light.out.find("KiB/s"), std::string::npos) << light.out;
+    EXPECT_EQ(light.err.find("warning"), std::string::npos) << light.err;
+}
+
 }  // namespace
 }  // namespace maf::test

@@ -254,12 +254,15 @@ TEST_F(hosts, the_shards_of_a_dead_host_restart_on_another_when_they_may) {
 
 TEST_F(hosts, under_the_virtual_clock_two_hosts_record_what_one_process_records) {
     json config = across_hosts(40);
+    auto& drone = config["agents"][0]["params"]["config"];
+    drone["record_field"] = true;  // published, as by default: they made sharded records differ
+    drone["publish_field"] = true;
     config["agents"][0]["hosts"] = "*";  // spread over the hosts that joined
     auto p = root(config, {"--clock", "virtual", "--duration", "3"});
-    const int status = p->wait(60s);
+    const int status = p->wait(120s);
     ASSERT_TRUE(WIFEXITED(status));
     ASSERT_EQ(WEXITSTATUS(status), 0) << p->err();
-    json alone = across_hosts(40);
+    json alone = config;
     alone.erase("communicators");
     alone["agents"][0].erase("worker");
     alone["agents"][0].erase("processes");

@@ -175,33 +175,6 @@ TEST(shards, under_the_virtual_clock_shards_record_what_one_process_records_byte
     EXPECT_EQ(server.key_count(), 0);
 }
 
-// Issue 31's repro: full 84x84 fields published by 40 drones over 4 shards. A shard's large publishes were
-// still arriving when the others read them past the barrier, and 4 of 5 runs differed from one process.
-TEST(shards, under_the_virtual_clock_shards_that_publish_full_fields_record_the_same_on_every_rerun) {
-    redis_server server;
-    temp_dir dir;
-    const auto run = [&](const std::string& name, json config) {
-        config["agents"][0]["params"]["config"].erase("field_size");  // the paper's 84 x 84
-        config["run"]["seed"] = 3;
-        config["log_handlers"] = json::array({{{"class_name", "PositionLogger"}}});
-        const auto out = dir.path() / name;
-        const auto r = run_maf({"run", dir.write_json(name + ".json", config).string(), "--clock", "virtual",
-                                "--duration", "3", "--out", out.string()});
-        EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
-        return read_file(out / "positions.csv");
-    };
-    // Before the fix 4 of 5 runs of this differed, so 3 reruns miss it about once in a hundred. The sanitizers'
-    // builds check the same path once, with fewer drones (each still publishes its 84 x 84 field).
-    const bool sanitized = time_scale() > 1;
-    const unsigned drones = sanitized ? 16 : 40;
-    const auto one = run("one", swarm(drones, std::nullopt));
-    ASSERT_GT(std::count(one.begin(), one.end(), '\n'), drones * 25);
-    for (int i = 0; i < (sanitized ? 1 : 3); ++i) {
-        EXPECT_TRUE(run("shards-" + std::to_string(i), swarm(drones, server.port(), 4)) == one)
-            << "rerun " << i << " of the shards differs from one process";
-    }
-}
-
 TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang) {
     redis_server server;
     temp_dir dir;

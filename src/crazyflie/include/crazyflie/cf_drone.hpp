@@ -54,6 +54,7 @@ public:
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     void shutdown(context& ctx) override;
+    [[nodiscard]] std::size_t published_bytes() const override { return senses_.published_bytes(); }
     [[nodiscard]] std::size_t memory_bytes() const override {
         return senses_.memory_bytes() + controller_->memory_bytes();
     }

@@ -88,6 +88,12 @@ struct memory_estimate {
     std::string largest;  ///< the class that needs the most, e.g. "20000 VirtualDrone2D at 4.0 MiB each"
 };
 
+/// What the components of worker processes publish, which crosses processes through their communicator.
+struct traffic_estimate {
+    double bytes_per_s = 0;
+    std::string publishers;  ///< a class that publishes it, e.g. "VirtualDrone2D"
+};
+
 /// One worker process of a run and the components it hosts, in config order.
 struct process_spec {
     std::string name;  ///< component_spec::process
@@ -109,6 +115,7 @@ struct experiment {
     std::vector<communicator_spec> communicators;
     std::vector<component_spec> components;
     memory_estimate memory;
+    traffic_estimate process_traffic;     ///< with component_checks::build_each
     std::vector<process_spec> processes;  ///< the worker processes, in config order (point into `components`)
 
     experiment() = default;

@@ -49,6 +49,11 @@ public:
     void publish(context& ctx, const drone_state& state);
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
     /// fields a drone with publish_field, 1.1 without).
+    /// A state's position, action and id, and the field when it is published.
+    [[nodiscard]] std::size_t published_bytes() const noexcept {
+        constexpr std::size_t state_bytes = 64;
+        return state_bytes + (publish_field_ ? field_values() * sizeof(float) : 0);
+    }
     [[nodiscard]] std::size_t memory_bytes() const noexcept {
         return record_field_ ? field_values() * sizeof(float) * (publish_field_ ? 3 : 1) : 0;
     }

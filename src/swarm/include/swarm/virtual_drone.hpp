@@ -22,6 +22,7 @@ public:
     explicit virtual_drone(component_args& args);
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
+    [[nodiscard]] std::size_t published_bytes() const override { return senses_.published_bytes(); }
     [[nodiscard]] std::size_t memory_bytes() const override {
         return senses_.memory_bytes() + controller_->memory_bytes();
     }
