@@ -13,8 +13,8 @@
 
 #include "maf/registry.hpp"
 
-// 9: controller::memory_bytes, component::published_bytes; 8: no communicator::commit (the runtime stages), rendezvous; 7: decode_envelope in
-// codecs, do_read_all_many; 6: tick barriers.
+// 9: controller::memory_bytes, component::published_bytes; 8: no communicator::commit (the runtime stages), rendezvous;
+// 7: decode_envelope in codecs, do_read_all_many; 6: tick barriers.
 #define MAF_PLUGIN_ABI_VERSION 9
 
 #define MAF_PLUGIN(registry_name)                                                                         \
