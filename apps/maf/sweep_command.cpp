@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "maf/errors.hpp"
 #include "maf/record_file.hpp"
 #include "maf/timing.hpp"
 #include "record/metrics.hpp"
@@ -77,7 +78,7 @@ public:
     explicit folder_lock(const std::filesystem::path& dir) : file_(dir / "sweep.lock") {
         fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
         if (fd_ < 0) {
-            throw std::runtime_error(fmt::format("cannot open {}: {}", file_.string(), std::strerror(errno)));
+            throw std::runtime_error(fmt::format("cannot open {}: {}", file_.string(), errno_text(errno)));
         }
         if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
             ::close(fd_);
@@ -184,7 +185,7 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
             experiment["run"]["folder"] = experiment["run"].value("folder", folder);
             experiment["run"]["name"] = experiment["run"].value("name", spec.experiment.stem().string());
             const auto config = dir / "runs" / (run.name + ".json");
-            std::ofstream(config) << experiment.dump(2) << '\n';
+            write_record(config, experiment.dump(2) + '\n');
             std::vector<std::string> args{
                 maf,       "run",      config.string(), "--out", run_dir.string(), "--seed", std::to_string(run.seed),
                 "--clock", spec.clock, "--log-level",   "warn"};

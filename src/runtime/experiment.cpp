@@ -403,18 +403,20 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
         if (clone.what == kind::agent && pattern.is_string()) {  // else the class reports the missing id
             check_agent_id(clone.path + ".params.config.agent_id", clone.id, agent_ids);
         }
-        const double delay_ms = clone.config.value(
-            "delay", find_class(reg, clone.what, clone.class_name, entry + ".class_name").default_delay_ms);
-        clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
+        std::size_t published = 0;
         if (checks == component_checks::build_each) {
             const auto built = build_component(clone, reg, shared, ex.run.seed);  // checks `delay` among the rest
             auto& [count, bytes] = memory[clone.class_name];
             ++count;
             bytes += per_component_bytes + built->memory_bytes();
-            if (clone.worker == worker_kind::process) {
-                ex.process_traffic.bytes_per_s += static_cast<double>(built->published_bytes()) * 1000 / delay_ms;
-                ex.process_traffic.publishers = clone.class_name;
-            }
+            published = clone.worker == worker_kind::process ? built->published_bytes() : 0;
+        }
+        const double delay_ms = clone.config.value(
+            "delay", find_class(reg, clone.what, clone.class_name, entry + ".class_name").default_delay_ms);
+        clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
+        if (published > 0) {
+            ex.process_traffic.bytes_per_s += static_cast<double>(published) * 1000 / delay_ms;
+            ex.process_traffic.publishers = clone.class_name;
         }
         ex.components.push_back(std::move(clone));
     }

@@ -16,7 +16,7 @@ std::string heartbeat_key_of(const std::string& process) {
     return fmt::format("{}{}", prefix, process);
 }
 
-worker_heartbeat::worker_heartbeat(communicator& comm, std::string process, spdlog::logger& log)
+worker_heartbeat::worker_heartbeat(communicator& comm, const std::string& process, spdlog::logger& log)
     : meet_(comm.make_rendezvous(rendezvous_scope::run)), key_(heartbeat_key_of(process)), log_(log) {
     if (meet_) {
         thread_ = std::thread([this] { beat(); });

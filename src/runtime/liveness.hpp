@@ -24,7 +24,7 @@ namespace maf {
 /// does not. A failed put is tried again at the next beat.
 class worker_heartbeat {
 public:
-    worker_heartbeat(communicator& comm, std::string process, spdlog::logger& log);
+    worker_heartbeat(communicator& comm, const std::string& process, spdlog::logger& log);
     worker_heartbeat(const worker_heartbeat&) = delete;
     worker_heartbeat& operator=(const worker_heartbeat&) = delete;
     ~worker_heartbeat();

@@ -40,8 +40,7 @@ void stop_watchdog::stand_down() {
 }
 
 void stop_watchdog::watch() {
-    using clock_type = std::chrono::steady_clock;
-    std::optional<clock_type::time_point> deadline;
+    std::optional<std::chrono::steady_clock::time_point> deadline;
     std::unique_lock lock(mutex_);
     while (!done_) {
         wake_.wait_for(lock, std::chrono::milliseconds(50));
@@ -49,9 +48,10 @@ void stop_watchdog::watch() {
             return;
         }
         if (!deadline && (stopped_by_signal(control_, options_) || control_.stopping())) {
-            deadline = clock_type::now() + std::chrono::duration_cast<clock_type::duration>(grace_);
+            deadline = std::chrono::steady_clock::now() +
+                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(grace_);
         }
-        if (deadline && clock_type::now() >= *deadline) {
+        if (deadline && std::chrono::steady_clock::now() >= *deadline) {
             if (auto stuck = steps_under_way(tasks_); !stuck.empty()) {
                 end_the_process(stuck);  // with the lock held: stand_down() cannot return, so the run cannot go on
             }

@@ -20,12 +20,13 @@ TEST(determinism, shards_that_publish_full_fields_record_what_one_process_record
     const auto run = [&](const std::string& name, const json& c) {
         const auto out = dir.path() / name;
         const auto r =
-            run_maf({"run", dir.write_json(name + ".json", c).string(), "--duration", "2", "--out", out.string()});
+            run_maf({"run", dir.write_json(name + ".json", c).string(), "--duration", "1", "--out", out.string()});
         EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
         return read_file(out / "positions.csv");
     };
     const auto one = run("one", config);
-    ASSERT_GT(std::count(one.begin(), one.end(), '\n'), 40 * 19) << "every drone at every tick";
+    // 1 s: the probe's runs differed from t = 0.4 s on
+    ASSERT_GT(std::count(one.begin(), one.end(), '\n'), 40 * 9) << "every drone at every tick";
     config["communicators"] =
         json::array({{{"class_name", "RedisCommunicator"}, {"params", {{"config", {{"port", server.port()}}}}}}});
     config["agents"][0]["worker"] = "Process";
