@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "colour.hpp"
+#include "figure_files.hpp"
 
 namespace maf::record {
 
@@ -85,9 +86,7 @@ void write_field_png(const std::filesystem::path& file, std::span<const float> f
     cairo_show_text(c, subtitle.c_str());
     cairo_move_to(c, margin, 2 * margin + side + margin * 0.7);
     cairo_show_text(c, "x: BACK ... FRONT");
-    if (cairo_surface_write_to_png(surface.get(), file.c_str()) != CAIRO_STATUS_SUCCESS) {
-        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
-    }
+    write_png(surface.get(), file);
 }
 
 }  // namespace maf::record

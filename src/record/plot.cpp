@@ -1,6 +1,5 @@
 #include "record/plot.hpp"
 
-#include <cairo-svg.h>
 #include <cairo.h>
 
 #include <algorithm>
@@ -13,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "colour.hpp"
+#include "figure_files.hpp"
 #include "record/field_png.hpp"
 
 namespace maf::record {
@@ -234,12 +234,6 @@ void draw_trajectories(cairo_t* c, const recording& r, const trajectory_figure& 
     text(c, lx + 36, ly, "points of interest", 0, 0.4);
 }
 
-void check(cairo_status_t status, const std::filesystem::path& file) {
-    if (status != CAIRO_STATUS_SUCCESS) {
-        throw std::runtime_error(fmt::format("cannot write {}: {}", file.string(), cairo_status_to_string(status)));
-    }
-}
-
 /// A white image of w x h with `title` at (x, y) in dark sans-serif of `size` points; the font stays selected.
 struct page {
     surface_ptr surface;
@@ -299,7 +293,7 @@ void write_field_sheet(const field_record& f, const std::string& agent, const st
         cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
         text(c, x, y + tile + 20, fmt::format("t = {:.1f} s   {}", f.times[k], f.actions[k]), 0, 0.5);
     }
-    check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
+    write_png(p.surface.get(), file);
 }
 
 /// One panel of write_line_charts, in the rectangle (x0, y0, w, h).
@@ -404,14 +398,14 @@ void write_line_charts(const std::filesystem::path& file, const std::string& tit
         cairo_set_font_size(c, 13);
         text(c, width - margin, y0 + panel_h + 34, x_label, 1, 0.5);
     }
-    check(cairo_surface_write_to_png(p.surface.get(), file.c_str()), file);
+    write_png(p.surface.get(), file);
 }
 
 void write_trajectories_png(const recording& r, const trajectory_figure& fig, const std::filesystem::path& file) {
     const surface_ptr surface(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height), cairo_surface_destroy);
     const context_ptr c(cairo_create(surface.get()), cairo_destroy);
     draw_trajectories(c.get(), r, fig);
-    check(cairo_surface_write_to_png(surface.get(), file.c_str()), file);
+    write_png(surface.get(), file);
 }
 
 void write_trajectories(const recording& r, const std::filesystem::path& file) {
@@ -434,13 +428,12 @@ json plot_run(const recording& r, const std::filesystem::path& out) {
                                                   "shows them",
                                                   r.ids.size(), max_svg_agents)}});
     } else {
-        const surface_ptr surface(cairo_svg_surface_create(svg.c_str(), width, height), cairo_surface_destroy);
+        svg_file document(svg, width, height);
         {
-            const context_ptr c(cairo_create(surface.get()), cairo_destroy);
+            const context_ptr c(cairo_create(document.surface()), cairo_destroy);
             draw_trajectories(c.get(), r, fig);
         }
-        cairo_surface_finish(surface.get());
-        check(cairo_surface_status(surface.get()), svg);
+        document.write();
         files.push_back(svg.string());
     }
     for (const auto& [agent, f] : r.fields) {

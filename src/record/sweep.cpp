@@ -4,10 +4,12 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 
 #include "maf/config.hpp"
+#include "maf/record_file.hpp"
 #include "record/metrics.hpp"
 #include "record/plot.hpp"
 
@@ -252,7 +254,7 @@ json sweep_experiment(const sweep_spec& s, std::size_t k) {
 }
 
 void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, const std::vector<sweep_result>& results) {
-    std::ofstream out(file);
+    std::ostringstream out;
     out << "run";
     for (const auto& p : s.parameters) {
         out << ',' << p.path;
@@ -274,9 +276,7 @@ void write_sweep_csv(const std::filesystem::path& file, const sweep_spec& s, con
         }
         out << '\n';
     }
-    if (!out) {
-        throw std::runtime_error(fmt::format("cannot write {}", file.string()));
-    }
+    write_record(file, out.view());
 }
 
 void write_sweep_plot(const std::filesystem::path& file, const sweep_spec& s,

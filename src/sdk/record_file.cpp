@@ -37,9 +37,12 @@ int write_all(int fd, std::string_view bytes, std::uint64_t offset) {
 }  // namespace
 
 record_file::record_file(std::filesystem::path file) : path_(std::move(file)) {
-    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    // Never through a symbolic link at the name: one planted in an output folder would take the record to its
+    // target (maf plot --out wrote through one). Whole-file records replace the link itself (write_record).
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (fd_ < 0) {
-        fail("cannot create", errno);
+        const int error = errno;
+        fail(error == ELOOP ? "a symbolic link is in the way of" : "cannot create", error);
     }
 }
 

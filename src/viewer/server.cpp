@@ -1,5 +1,7 @@
 #include "viewer/server.hpp"
 
+#include <arpa/inet.h>
+
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -256,8 +258,9 @@ struct server::impl {
         if (is_loopback(options.host)) {
             const std::string p = std::to_string(port);
             bool known = false;
-            for (const char* name : {"127.0.0.1", "localhost", "[::1]"}) {
-                known = known || host == std::string(name) + ":" + p || (port == 80 && host == name);
+            for (const std::string& name :
+                 {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), url_host(options.host)}) {
+                known = known || host == name + ":" + p || (port == 80 && host == name);
             }
             if (!known) {
                 return refusal{421, "this viewer answers requests for 127.0.0.1:" + p + " or localhost:" + p +
@@ -438,13 +441,19 @@ int server::port() const noexcept {
 }
 
 bool is_loopback(const std::string& host) {
-    return host == "127.0.0.1" || host == "localhost" || host == "::1";
+    in_addr v4{};
+    return host == "localhost" || host == "::1" ||
+           (inet_pton(AF_INET, host.c_str(), &v4) == 1 && (ntohl(v4.s_addr) >> 24U) == 127);  // all of 127/8
+}
+
+std::string url_host(const std::string& host) {
+    return host.find(':') != std::string::npos ? "[" + host + "]" : host;  // an IPv6 address, bracketed
 }
 
 std::string server::url() const {
     const std::string& host = impl_->options.host;
     const bool any = host == "0.0.0.0" || host == "::";
-    return fmt::format("http://{}:{}/", any ? "127.0.0.1" : host, impl_->port);
+    return fmt::format("http://{}:{}/", any ? "127.0.0.1" : url_host(host), impl_->port);
 }
 
 void server::publish_frame(std::string frame, std::string ids, std::uint64_t ids_revision) {

@@ -41,6 +41,24 @@ TEST(plot, a_corrupt_npy_costs_its_own_figure_and_the_rest_are_drawn) {
         << "the file's bytes are shown escaped";
 }
 
+TEST(plot, figures_replace_symbolic_links_at_their_names_and_never_write_through_them) {
+    const test::temp_dir dir;
+    test::write_small_run(dir.path());
+    const auto out = dir.path() / "figures";
+    std::filesystem::create_directories(out);
+    const auto target = dir.path() / "precious.txt";
+    std::ofstream(target) << "keep me";
+    for (const auto* name : {"trajectories.png", "trajectories.svg"}) {  // cairo wrote through them to the target
+        std::filesystem::create_symlink(target, out / name);
+    }
+    static_cast<void>(plot_run(read_recording(dir.path()), out));
+    EXPECT_EQ(test::read_file(target), "keep me");
+    for (const auto* name : {"trajectories.png", "trajectories.svg"}) {
+        EXPECT_FALSE(std::filesystem::is_symlink(out / name)) << name;
+        EXPECT_GT(std::filesystem::file_size(out / name), 1000U) << name;
+    }
+}
+
 TEST(plot, a_swarm_past_10000_agents_gets_a_png_and_no_svg) {
     const test::temp_dir dir;
     std::ofstream csv(dir.path() / "positions.csv");

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "maf/record_file.hpp"
 #include "support.hpp"
 
@@ -43,6 +45,24 @@ TEST(record_file, write_record_leaves_the_whole_file_or_an_error) {
     write_record(dir.path() / "summary.json", "{}\n");
     EXPECT_EQ(read_file(dir.path() / "summary.json"), "{}\n");
     EXPECT_THROW(write_record(dir.path() / "missing" / "summary.json", "{}\n"), record_error);
+}
+
+TEST(record_file, a_symbolic_link_at_a_records_name_is_never_written_through) {
+    const temp_dir dir;
+    const auto target = dir.path() / "elsewhere.txt";
+    std::ofstream(target) << "keep me";
+    std::filesystem::create_symlink(target, dir.path() / "positions.csv");
+    try {
+        const record_file csv(dir.path() / "positions.csv");
+        ADD_FAILURE() << "a record was opened through a symbolic link";
+    } catch (const record_error& e) {
+        EXPECT_NE(std::string(e.what()).find("a symbolic link is in the way of"), std::string::npos) << e.what();
+    }
+    std::filesystem::create_symlink(target, dir.path() / "summary.json");
+    write_record(dir.path() / "summary.json", "{}\n");  // replaces the link, as the rename does
+    EXPECT_FALSE(std::filesystem::is_symlink(dir.path() / "summary.json"));
+    EXPECT_EQ(read_file(dir.path() / "summary.json"), "{}\n");
+    EXPECT_EQ(read_file(target), "keep me");
 }
 
 }  // namespace

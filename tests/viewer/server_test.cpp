@@ -110,6 +110,25 @@ bool eventually_ok(F&& ok) {
     return false;
 }
 
+TEST(viewer_server, every_loopback_address_keeps_the_host_check) {
+    EXPECT_TRUE(is_loopback("127.0.0.2"));
+    EXPECT_TRUE(is_loopback("127.255.0.1"));
+    EXPECT_FALSE(is_loopback("128.0.0.1"));
+    EXPECT_FALSE(is_loopback("10.0.0.1"));
+    EXPECT_EQ(url_host("::1"), "[::1]");
+    EXPECT_EQ(url_host("127.0.0.2"), "127.0.0.2");
+    // On 127.0.0.2 the Host was not checked: a name rebound to it reached the viewer.
+    server s({"127.0.0.2", 0, 32}, {});
+    EXPECT_EQ(s.url(), "http://127.0.0.2:" + std::to_string(s.port()) + "/");
+    httplib::Client c("127.0.0.2", s.port());
+    const auto own = c.Get("/api/info");
+    ASSERT_TRUE(own);
+    EXPECT_EQ(own->status, 200) << "the address it listens on";
+    const auto rebound = c.Get("/api/info", {{"Host", "evil.example:" + std::to_string(s.port())}});
+    ASSERT_TRUE(rebound);
+    EXPECT_EQ(rebound->status, 421);
+}
+
 /// A TCP connection to 127.0.0.1:port that sends `request` (nothing: an idle connection) and reads nothing.
 class raw_connection {
 public:

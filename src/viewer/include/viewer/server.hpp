@@ -70,8 +70,10 @@ private:
     std::unique_ptr<impl> impl_;
 };
 
-/// 127.0.0.1, localhost or ::1: an address only this machine reaches.
+/// An address of 127.0.0.0/8, localhost or ::1: one only this machine reaches.
 [[nodiscard]] bool is_loopback(const std::string& host);
+/// `host` as it stands in a URL: an IPv6 address in brackets ("[::1]"), anything else as it is.
+[[nodiscard]] std::string url_host(const std::string& host);
 
 /// The page (HTML with its script and style inline), built into maf.
 [[nodiscard]] const std::string& page();
