@@ -260,7 +260,7 @@ struct server::impl {
             bool known = false;
             for (const std::string& name :
                  {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), url_host(options.host)}) {
-                known = known || host == name + ":" + p || (port == 80 && host == name);
+                known = known || host == fmt::format("{}:{}", name, p) || (port == 80 && host == name);
             }
             if (!known) {
                 return refusal{421, "this viewer answers requests for 127.0.0.1:" + p + " or localhost:" + p +
