@@ -22,6 +22,7 @@ pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(httplib REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(libusb REQUIRED IMPORTED_TARGET libusb-1.0)
 find_package(Threads REQUIRED)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)  # the hosts' job signatures
 
 include(cmake/maf_targets.cmake)
 

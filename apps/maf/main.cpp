@@ -16,7 +16,7 @@
 namespace maf::cli {
 namespace {
 
-const std::vector<std::string> log_levels{"trace", "debug", "info", "warn", "error", "critical", "off"};
+const std::vector<std::string> log_level_names(maf::log_levels.begin(), maf::log_levels.end());
 
 /// The options of `run`; `validate`, `plugins` and `worker` use some of them.
 struct run_command_options {
@@ -50,7 +50,7 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
     auto* viewer_host = run->add_option("--viewer-host", o->viewer.host,
                                         "the viewer's address; other than loopback, anyone can connect");
     run->add_option("--log-level", o->run.log_level, "console log level")
-        ->check(CLI::IsMember(log_levels))
+        ->check(CLI::IsMember(log_level_names))
         ->capture_default_str();
     run->callback([=, &reg, &status] {
         if (*clock) {
@@ -134,7 +134,7 @@ void add_worker(CLI::App& app, registry& reg, int& status, const std::shared_ptr
     worker->add_option("--run-dir", w->run_dir)->required();
     worker->add_option("--process", w->process)->required();
     worker->add_option("--run-id", w->run_id)->required();
-    worker->add_option("--log-level", o->run.log_level)->check(CLI::IsMember(log_levels));
+    worker->add_option("--log-level", o->run.log_level)->check(CLI::IsMember(log_level_names));
     worker->callback([o, w, &reg, &status] {
         install_signal_handlers();
         status = run_child(w->run_dir, w->process, w->run_id, reg, o->run);
@@ -173,9 +173,14 @@ void add_host(CLI::App& app, registry& reg, int& status) {
     host->add_option("--namespace", *ns, "the key namespace of the runs (the communicator's namespace)")
         ->capture_default_str();
     host->add_option("--dir", o->dir, "where the runs' directories and logs go on this machine")->capture_default_str();
+    host->add_option("--job-key-env", o->job_key_env,
+                     "environment variable holding the key the roots sign jobs with (docs/security.md)")
+        ->capture_default_str();
+    host->add_option("--job-key-file", o->job_key_file,
+                     "a file (mode 600) holding that key instead; `openssl rand -hex 32 > FILE` makes one");
     host->add_option("--log-level", o->log_level, "on the terminal")
         ->capture_default_str()
-        ->check(CLI::IsMember(log_levels));
+        ->check(CLI::IsMember(log_level_names));
     host->footer("Ctrl-C ends the processes it runs (their runs fail, naming this host) and leaves.");
     host->callback([o, redis, password_env, db, ns, &reg, &status] {
         const auto colon = redis->rfind(':');

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -145,6 +146,8 @@ public:
     /// Sets `key` to `value` until `ttl` passes without another `put`.
     virtual void put(std::string_view key, std::string_view value, std::chrono::milliseconds ttl) = 0;
     [[nodiscard]] virtual bool contains(std::string_view key) = 0;
+    /// The value of `key`, or none when it is not set (ABI 10).
+    [[nodiscard]] virtual std::optional<std::string> get(std::string_view key) = 0;
     virtual void erase(std::string_view key) = 0;
     /// The keys that begin with `prefix`, without it.
     [[nodiscard]] virtual std::vector<std::string> keys_with(std::string_view prefix) = 0;

@@ -36,6 +36,13 @@ public:
         static_cast<void>(run({{"SET", at(key), std::string(value), "PX", std::to_string(ttl.count())}}));
     }
     bool contains(std::string_view key) override { return run({{"EXISTS", at(key)}})[0]->integer > 0; }
+    std::optional<std::string> get(std::string_view key) override {
+        auto r = run({{"GET", at(key)}});
+        if (r[0]->type != REDIS_REPLY_STRING) {
+            return std::nullopt;
+        }
+        return text_of(r[0].get());
+    }
     void erase(std::string_view key) override { static_cast<void>(run({{"DEL", at(key)}})); }
     std::vector<std::string> keys_with(std::string_view prefix) override {
         std::vector<std::string> out;

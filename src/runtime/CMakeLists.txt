@@ -3,5 +3,6 @@
 # is given.
 maf_library(runtime
   SOURCES child.cpp cohort.cpp common.cpp experiment.cpp hosts.cpp launch.cpp liveness.cpp local.cpp lockstep.cpp root.cpp scheduler.cpp
-          status.cpp supervisor.cpp watchdog.cpp
-  PUBLIC maf::sdk)
+          signing.cpp status.cpp supervisor.cpp watchdog.cpp
+  PUBLIC maf::sdk
+  PRIVATE OpenSSL::Crypto)

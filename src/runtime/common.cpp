@@ -2,6 +2,7 @@
 
 #include "maf/errors.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 #include <fmt/format.h>
@@ -59,6 +60,17 @@ std::vector<communicator*> pointers_of(const std::vector<std::unique_ptr<communi
         out.push_back(c.get());
     }
     return out;
+}
+
+std::filesystem::path path_under(const std::filesystem::path& base, const std::filesystem::path& relative) {
+    const auto root = std::filesystem::weakly_canonical(base);
+    const auto full = std::filesystem::weakly_canonical(root / relative);
+    const auto [r, f] = std::mismatch(root.begin(), root.end(), full.begin(), full.end());
+    if (relative.is_absolute() || r != root.end() || f == full.end()) {
+        throw std::runtime_error(
+            fmt::format("{} is not inside {}: refused", (root / relative).string(), root.string()));
+    }
+    return full;
 }
 
 unsigned pool_size(const run_settings& run) {

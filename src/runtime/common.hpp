@@ -36,6 +36,11 @@ namespace maf {
 /// The communicators `owned` holds, by index (null where it holds none).
 [[nodiscard]] std::vector<communicator*> pointers_of(const std::vector<std::unique_ptr<communicator>>& owned);
 
+/// `base / relative`, resolved (symbolic links too), when it lies inside `base`; throws std::runtime_error
+/// otherwise. For the paths a root or a host makes of names it was sent.
+[[nodiscard]] std::filesystem::path path_under(const std::filesystem::path& base,
+                                               const std::filesystem::path& relative);
+
 /// The size of the Thread workers' pool: `run.threads`, or one thread per core.
 [[nodiscard]] unsigned pool_size(const run_settings& run);
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,6 +15,7 @@
 
 #include "maf/csv.hpp"
 #include "maf/errors.hpp"
+#include "signing.hpp"
 
 namespace maf {
 
@@ -100,6 +102,17 @@ std::optional<class_ref> read_class_ref(config_reader& parent, std::string_view 
     return ref;
 }
 
+/// A file's stem as a plain name: what is not allowed in one becomes '_'.
+std::string plain_name_of(std::string stem) {
+    stem.resize(std::min<std::size_t>(stem.size(), 100));
+    for (std::size_t i = 0; i < stem.size(); ++i) {
+        const auto c = static_cast<unsigned char>(stem[i]);
+        const bool allowed = std::isalnum(c) != 0 || c == '_' || (i > 0 && (c == '.' || c == '-'));
+        stem[i] = allowed ? stem[i] : '_';
+    }
+    return stem.empty() ? "experiment" : stem;
+}
+
 run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     config_reader r = top.object("run");
     run_settings s;
@@ -114,8 +127,11 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
         s.duration_s = d;
     }
     s.seed = r.optional<std::uint64_t>("seed", 0);
-    s.name = r.optional<std::string>("name", source.stem().string());
-    r.check(!s.name.empty() && s.name.find('/') == std::string::npos, "name", "must be a non-empty name without '/'");
+    s.name = r.optional<std::string>("name", plain_name_of(source.stem().string()));
+    r.check(is_plain_name(s.name), "name",
+            fmt::format("must be 1 to 100 letters, digits, '.', '_' or '-', not beginning with '.' or '-' (it names "
+                        "directories), found \"{}\"",
+                        s.name));
     s.out = r.optional<std::string>("out", "");
     if (r.raw("out") != nullptr) {
         check_out(r, s.out);
@@ -129,10 +145,15 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.worker_timeout_s = r.positive("worker_timeout_s", 10.0);
     r.check(s.worker_timeout_s >= 2, "worker_timeout_s",
             fmt::format("must be at least 2 seconds (a heartbeat comes every second), found {:g}", s.worker_timeout_s));
+    s.job_key_file = r.optional<std::string>("job_key_file", "");
+    s.job_key_env = r.optional<std::string>("job_key_env", "MAF_JOB_KEY");
     s.folder = r.optional<std::string>(
         "folder", (source.empty() ? std::filesystem::current_path() : std::filesystem::absolute(source).parent_path())
                       .lexically_normal()
                       .string());
+    if (!s.job_key_file.empty() && s.job_key_file.is_relative()) {
+        s.job_key_file = s.folder / s.job_key_file;
+    }
     if (s.clock == clock_kind::virtual_time && !s.duration_s) {
         throw config_error("run.duration",
                            "the virtual clock needs a duration in simulated seconds (set run.duration or --duration)");
@@ -326,13 +347,10 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
         }
         const bool any = e.hosts == std::vector<std::string>{"*"};
         entry.check(any || (!e.hosts.empty() && std::none_of(e.hosts.begin(), e.hosts.end(),
-                                                             [](const auto& h) {
-                                                                 return h.empty() ||
-                                                                        h.find_first_of(" *?[]:") != std::string::npos;
-                                                             })),
+                                                             [](const auto& h) { return !is_plain_name(h); })),
                     "hosts",
                     "expected a host's name (`maf host --name`), a list of them, or \"*\" for every host that "
-                    "joined; names have no spaces, ':' or glob characters");
+                    "joined; a name is 1 to 100 letters, digits, '.', '_' or '-', not beginning with '.' or '-'");
     }
     entry.finish();
     const json& id = spec.config.value("agent_id", json());
@@ -612,7 +630,21 @@ experiment load_experiment(json document, const std::filesystem::path& source, c
         throw config_error("", "the experiment has no components: add agents, environments or log_handlers");
     }
     ex.memory = estimate_memory(ex, memory);
+    const bool on_hosts =
+        std::any_of(ex.processes.begin(), ex.processes.end(), [](const auto& p) { return !p.host.empty(); });
+    if (on_hosts && checks == component_checks::build_each) {
+        // The root signs its hosts' jobs: say now, not at the start, that it has no key.
+        static_cast<void>(load_job_key(ex.run));
+    }
     return ex;
+}
+
+bool is_plain_name(std::string_view name, std::size_t longest) noexcept {
+    const auto allowed = [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '.' || c == '-';
+    };
+    return !name.empty() && name.size() <= longest && name[0] != '.' && name[0] != '-' &&
+           std::all_of(name.begin(), name.end(), allowed);
 }
 
 std::string format_bytes(std::uint64_t bytes) {

@@ -23,6 +23,17 @@ using namespace std::chrono_literals;
 constexpr auto heartbeat_every = 500ms;
 constexpr auto heartbeat_ttl = 2000ms;  // a host or root silent this long is gone
 constexpr auto report_ttl = 60s;        // the hosts' reports and logs, until the root reads them
+// A job's text, at most: the experiment and its place in it (a 60 MB job took a host 1.18 GB to parse).
+constexpr std::size_t max_job_bytes = std::size_t{8} << 20;
+// How far a job's issue time may be from the host's clock: older ones are replays (or the clocks disagree).
+constexpr auto max_job_age = 300s;
+constexpr std::size_t job_id_bytes = 16;
+
+/// Seconds since the epoch, which a root and its hosts agree on (to the minute, at least).
+std::int64_t wall_seconds() {
+    return std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+}
 
 // Keys of the rendezvous of every run (where hosts meet roots) and of one run.
 std::string heartbeat_key(const std::string& host) {
@@ -58,6 +69,7 @@ remote_hosts::remote_hosts(const experiment& ex, const std::vector<communicator*
             continue;
         }
         if (!hosts_meet_) {
+            key_.emplace(load_job_key(ex_.run));
             // load_experiment saw to it that the communicator has a rendezvous.
             communicator& comm = *comms.at(p.components.front()->communicator);
             hosts_meet_ = comm.make_rendezvous(rendezvous_scope::every_run);
@@ -68,6 +80,26 @@ remote_hosts::remote_hosts(const experiment& ex, const std::vector<communicator*
 }
 
 remote_hosts::~remote_hosts() = default;
+
+bool remote_hosts::announced(const std::string& name) {
+    std::optional<std::string> beat;
+    if (is_plain_name(name)) {
+        beat = hosts_meet_->get(heartbeat_key(name));
+        if (!beat) {
+            return false;  // gone since the keys were listed
+        }
+        if (key_->open("host", name, *beat)) {
+            return true;
+        }
+    }
+    if (refused_.insert(name).second) {
+        log_.warn("ignoring the host announced as \"{}\": {}", name,
+                  beat ? "its heartbeat is not signed with this run's job key (the host has another key, or it is "
+                         "not a maf host)"
+                       : "that is not a host's name");
+    }
+    return false;
+}
 
 remote_hosts::host& remote_hosts::host_named(const std::string& name) {
     auto [at, fresh] = hosts_.try_emplace(name);
@@ -93,10 +125,11 @@ void remote_hosts::start(const std::string& log_level) {
     }
     const auto give_up = clock_type::now() + std::chrono::duration<double>(ex_.run.host_timeout_s);
     std::vector<std::string> joined;
+    run_meet_->put(root_key, "1", heartbeat_ttl);  // the hosts take jobs of live runs only
     for (;;) {
         joined.clear();
         for (auto& name : hosts_meet_->keys_with(heartbeat_key(""))) {
-            if (!name.ends_with(":jobs")) {
+            if (!name.ends_with(":jobs") && announced(name)) {
                 joined.push_back(std::move(name));
             }
         }
@@ -126,7 +159,7 @@ void remote_hosts::start(const std::string& log_level) {
     }
     std::filesystem::create_directories(dir_ / "hosts");
     for (auto& [name, h] : hosts_) {
-        h.log.open(dir_ / "hosts" / (name + ".log"), std::ios::app);
+        h.log.open(path_under(dir_ / "hosts", name + ".log"), std::ios::app);
         send(h);
     }
     next_poll_ = clock_type::now();
@@ -140,12 +173,17 @@ void remote_hosts::send(host& h) {
     }
     json config = ex_.document;  // as config.json has it: the run directory is the root's
     config["run"].erase("out");
-    const json job{{"run_id", run_id_},
-                   {"config", config},
-                   {"processes", names},
-                   {"log_level", log_level_},
-                   {"experiment", ex_.run.name}};
-    hosts_meet_->push(jobs_key(h.name), job.dump(), heartbeat_ttl * 5);
+    const json job{{"run_id", run_id_},       {"config", config},           {"processes", names},
+                   {"log_level", log_level_}, {"experiment", ex_.run.name}, {"job_id", random_hex(job_id_bytes)},
+                   {"issued", wall_seconds()}};
+    const std::string body = job.dump();
+    if (body.size() > max_job_bytes) {
+        throw std::runtime_error(
+            fmt::format("the job for host {} is {}, and a host takes at most {}: make the "
+                        "experiment smaller (entries with \"count\", not one per drone)",
+                        h.name, format_bytes(body.size()), format_bytes(max_job_bytes)));
+    }
+    hosts_meet_->push(jobs_key(h.name), key_->sign("job", h.name, body), heartbeat_ttl * 5);
     log_.info("host {} runs {}", h.name, describe(h.processes));
 }
 
@@ -180,7 +218,11 @@ void remote_hosts::handle_events() {
         if (!event.is_object() || !event.contains("host")) {
             continue;
         }
-        auto& h = host_named(event.value("host", ""));
+        const auto known = hosts_.find(event.value("host", ""));
+        if (known == hosts_.end()) {
+            continue;  // not a host of this run's
+        }
+        auto& h = known->second;
         if (event.value("kind", "") == "done") {
             h.done = true;
         } else if (!control_.stopping()) {
@@ -194,7 +236,7 @@ void remote_hosts::check_heartbeats() {
         if (h.done || h.silent || control_.stopping()) {
             continue;
         }
-        if (hosts_meet_->contains(heartbeat_key(name))) {
+        if (announced(name)) {
             continue;
         }
         h.silent = true;
@@ -277,7 +319,11 @@ struct host_job {
 
 class host_loop {
 public:
-    host_loop(const host_options& options, registry& reg) : options_(options), reg_(reg) {}
+    host_loop(const host_options& options, registry& reg)
+        : options_(options),
+          reg_(reg),
+          key_(job_key::load(options.job_key_file, options.job_key_env,
+                             options.job_key_file.empty() ? "--job-key-env" : "--job-key-file")) {}
 
     int run() {
         log_ = make_logger("host " + options_.name, options_.dir / "host.log", options_.log_level);
@@ -289,9 +335,12 @@ public:
             try {
                 if (clock_type::now() >= next_beat) {
                     next_beat = clock_type::now() + heartbeat_every;
-                    const json info{
-                        {"pid", getpid()}, {"cores", std::thread::hardware_concurrency()}, {"jobs", jobs_.size()}};
-                    meet_->put(heartbeat_key(options_.name), info.dump(), heartbeat_ttl);
+                    const json info{{"pid", getpid()},
+                                    {"cores", std::thread::hardware_concurrency()},
+                                    {"jobs", jobs_.size()},
+                                    {"time", wall_seconds()}};
+                    meet_->put(heartbeat_key(options_.name), key_.sign("host", options_.name, info.dump()),
+                               heartbeat_ttl);
                 }
                 // Waits for a job at most 100 ms, so that heartbeats and the jobs' supervision keep their pace.
                 for (const auto& job : meet_->pop(jobs_key(options_.name), 1, 100ms)) {
@@ -334,17 +383,30 @@ private:
         return {std::move(comm), std::move(meet)};
     }
 
-    /// Starts the processes of a job; a job this host cannot run is reported to its root as a failure.
+    /// Starts the processes of a job; a job this host cannot run is reported to its root as a failure, and one
+    /// that is not a job of a live run signed with the key is refused and logged.
     void take(const std::string& text) {
-        const json job = json::parse(text, nullptr, false);
-        if (!job.is_object() || !job.contains("config") || !job.contains("run_id") || !job["run_id"].is_string()) {
-            log_->warn("ignoring a job that is not maf's ({} bytes)", text.size());
+        json job;
+        try {
+            job = accepted(text);
+        } catch (const std::runtime_error& e) {
+            log_->warn("refused a job of {}: {}", format_bytes(text.size()), e.what());
             return;
         }
         auto j = std::make_unique<host_job>();
         j->run_id = job["run_id"].get<std::string>();
         try {
             std::tie(j->comm, j->meet) = meeting(j->run_id, rendezvous_scope::run);
+            if (!j->meet->contains(root_key)) {
+                log_->warn("refused a job of run {}: the run is not live (its root has no heartbeat)", j->run_id);
+                return;
+            }
+            j->dir = path_under(options_.dir, std::filesystem::path(job["experiment"].get<std::string>()) / j->run_id);
+            if (!first_sight(j->dir, job["job_id"].get<std::string>())) {
+                log_->warn("refused a job of run {}: job {} was taken already (a replay)", j->run_id,
+                           job["job_id"].get<std::string>());
+                return;
+            }
             start(job, *j);
             jobs_.push_back(std::move(j));
         } catch (const std::exception& e) {  // a config this machine cannot load: a plugin missing, say
@@ -355,15 +417,76 @@ private:
         }
     }
 
+    /// The job in `text` when it is one this host may take: no larger than the cap, signed with the key for this
+    /// host, of the shape the root sends, and issued within max_job_age. Throws std::runtime_error saying why not.
+    [[nodiscard]] json accepted(const std::string& text) const {
+        if (text.size() > max_job_bytes) {
+            throw std::runtime_error(fmt::format("larger than the {} a job may be", format_bytes(max_job_bytes)));
+        }
+        const auto body = key_.open("job", options_.name, text);
+        if (!body) {
+            throw std::runtime_error(
+                fmt::format("it is not signed with this host's job key for host {} (a root "
+                            "with another key, or not a root)",
+                            options_.name));
+        }
+        json job;
+        try {
+            job = parse_json_text(std::string(*body), "the job");
+        } catch (const config_error& e) {
+            throw std::runtime_error(e.what());
+        }
+        const auto text_at = [&](const char* field) {
+            return job.contains(field) && job[field].is_string() ? job[field].get<std::string>() : std::string();
+        };
+        const json* processes = job.is_object() && job.contains("processes") ? &job["processes"] : nullptr;
+        const bool shaped =
+            job.is_object() && job.contains("config") && job["config"].is_object() && processes != nullptr &&
+            processes->is_array() && !processes->empty() &&
+            std::all_of(processes->begin(), processes->end(), [](const json& p) { return p.is_string(); }) &&
+            job.contains("issued") && job["issued"].is_number_integer() &&
+            text_at("job_id").size() == 2 * job_id_bytes && is_log_level(text_at("log_level"));
+        if (!shaped) {
+            throw std::runtime_error("it is not a job of maf's (a field is missing or of the wrong type)");
+        }
+        if (!is_plain_name(text_at("experiment")) || !is_plain_name(text_at("run_id"), 2 * 100)) {
+            throw std::runtime_error(fmt::format("its experiment \"{}\" or run \"{}\" is not a plain name",
+                                                 text_at("experiment"), text_at("run_id")));
+        }
+        const auto age = std::chrono::seconds(wall_seconds() - job["issued"].get<std::int64_t>());
+        if (age > max_job_age || age < -max_job_age) {
+            throw std::runtime_error(
+                fmt::format("it was issued {} s from now (a replay, or this machine's clock is "
+                            "off by more than {} s)",
+                            -age.count(), max_job_age.count()));
+        }
+        return job;
+    }
+
+    /// Whether job `id` is new to run directory `dir`: the ids taken are kept there, so that a replay is refused
+    /// even by a host started again.
+    static bool first_sight(const std::filesystem::path& dir, const std::string& id) {
+        const auto seen = dir / "jobs-taken";
+        std::ifstream in(seen);
+        std::string taken;
+        for (std::string line; std::getline(in, line);) {
+            if (line == id) {
+                return false;
+            }
+            taken += line + '\n';
+        }
+        std::filesystem::create_directories(dir);
+        write_record(seen, taken + id + '\n');
+        return true;
+    }
+
     void start(const json& job, host_job& j) {
-        j.dir = options_.dir / job.value("experiment", "run") / j.run_id;
-        std::filesystem::create_directories(j.dir);
         const auto config_file = j.dir / "config.json";
         write_record(config_file, job["config"].dump(2) + '\n');
         j.ex = load_experiment(job["config"], config_file, {}, reg_, component_checks::layout_only);
         j.log = make_logger("host " + options_.name, j.dir / "maf.log", options_.log_level);
-        j.workers = std::make_unique<supervisor>(options_.executable, j.dir, j.run_id, job.value("log_level", "info"),
-                                                 *j.log, j.control);
+        j.workers = std::make_unique<supervisor>(options_.executable, j.dir, j.run_id,
+                                                 job["log_level"].get<std::string>(), *j.log, j.control);
         for (const auto& name : job["processes"]) {
             const auto p = std::find_if(j.ex.processes.begin(), j.ex.processes.end(),
                                         [&](const auto& s) { return s.name == name.get<std::string>(); });
@@ -439,6 +562,7 @@ private:
 
     const host_options& options_;
     registry& reg_;
+    job_key key_;
     std::shared_ptr<spdlog::logger> log_;
     std::unique_ptr<communicator> meet_comm_;
     std::unique_ptr<rendezvous> meet_;
@@ -448,8 +572,8 @@ private:
 }  // namespace
 
 int run_host(const host_options& options, registry& reg) {
+    host_loop loop(options, reg);  // its key first: a host without one makes nothing
     std::filesystem::create_directories(options.dir);
-    host_loop loop(options, reg);
     return loop.run();
 }
 

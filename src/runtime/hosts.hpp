@@ -7,6 +7,8 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -15,6 +17,7 @@
 #include "runtime/experiment.hpp"
 #include "runtime/runtime.hpp"
 #include "runtime/scheduler.hpp"
+#include "signing.hpp"
 
 namespace maf {
 
@@ -52,8 +55,12 @@ private:
     void handle_events();
     void check_heartbeats();
     [[nodiscard]] host& host_named(const std::string& name);
+    /// Whether host `name` has a heartbeat signed with the job key (a name that is not plain never has).
+    [[nodiscard]] bool announced(const std::string& name);
 
     const experiment& ex_;
+    std::optional<job_key> key_;     ///< signs the jobs, checks the hosts' heartbeats
+    std::set<std::string> refused_;  ///< announcements already warned about
     std::string run_id_;
     std::filesystem::path dir_;
     spdlog::logger& log_;

@@ -37,6 +37,25 @@ TEST(cli, a_usage_error_exits_2) {
     EXPECT_EQ(run_maf({"run", "experiments/hello_world.json", "--clock", "sundial"}, source_dir()).exit_code, 2);
 }
 
+TEST(cli, a_host_without_a_job_key_of_its_own_starts_nothing) {
+    const temp_dir dir;
+    const auto no_key = run_maf({"host", "--redis", "127.0.0.1:1", "--job-key-env", "MAF_TEST_UNSET_KEY", "--dir",
+                                 (dir.path() / "h").string()});
+    EXPECT_EQ(no_key.exit_code, 2) << no_key.err;
+    EXPECT_NE(no_key.err.find("--job-key-env: hosts run only jobs signed with a job key, and environment variable "
+                              "MAF_TEST_UNSET_KEY holds none: make one with `openssl rand -hex 32`"),
+              std::string::npos)
+        << no_key.err;
+    const auto file = dir.path() / "key";
+    std::ofstream(file) << "0123456789abcdef0123456789abcdef\n";
+    std::filesystem::permissions(file, std::filesystem::perms::owner_read | std::filesystem::perms::others_read);
+    const auto shared = run_maf(
+        {"host", "--redis", "127.0.0.1:1", "--job-key-file", file.string(), "--dir", (dir.path() / "h").string()});
+    EXPECT_EQ(shared.exit_code, 2) << shared.err;
+    EXPECT_NE(shared.err.find("can be read by other users: `chmod 600"), std::string::npos) << shared.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "h")) << "a host without a key made its directory";
+}
+
 TEST(cli, out_must_be_a_new_or_empty_directory) {
     const temp_dir dir;
     const auto config = dir.write_json("hello.json", hello_config());

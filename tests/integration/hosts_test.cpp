@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
@@ -116,6 +117,34 @@ std::set<std::string> drones_in(const std::filesystem::path& run) {
     return ids;
 }
 
+constexpr std::string_view job_key = "lab-job-key-0123456789abcdef";
+
+/// `body` signed with `key` for `purpose` and `host`, as docs/security.md says, by OpenSSL's own command line:
+/// a job or a heartbeat that a root or host with the key would send.
+std::string signed_by_openssl(const temp_dir& dir, std::string_view key, const std::string& purpose,
+                              const std::string& host, const std::string& body) {
+    const auto file = dir.path() / "to-sign";
+    std::ofstream(file, std::ios::binary) << purpose << '\n' << host << '\n' << body;
+    const auto r = run_command({"openssl", "dgst", "-sha256", "-hmac", std::string(key), "-r", file.string()});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return "maf-signed-1 " + r.out.substr(0, 64) + "\n" + body;
+}
+
+/// A job as the root sends one, for `host` (fields replaced by `changes`).
+json a_job(const json& changes = json::object()) {
+    json job{
+        {"run_id", "hosts-0123456789abcdef"},
+        {"config", across_hosts(2)},
+        {"processes", {"agents[0] shard 1 of 4"}},
+        {"log_level", "info"},
+        {"experiment", "hosts"},
+        {"job_id", "00112233445566778899aabbccddeeff"},
+        {"issued", std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch())
+                       .count()}};
+    job.update(changes);
+    return job;
+}
+
 /// The lab with Redis in "r" and `maf host` in "b" and "c"; skips the test where namespaces are not permitted.
 class hosts : public ::testing::Test {
 protected:
@@ -124,8 +153,10 @@ protected:
             GTEST_SKIP() << "network namespaces are not permitted here (needs root and `ip netns`): hosts tests "
                             "skipped";
         }
-        // Bound to the lab's network and with a password, as docs/distributed.md says to run it.
+        // Bound to the lab's network and with a password, as docs/distributed.md says to run it; the root and
+        // the hosts share a job key.
         setenv("MAF_TEST_REDIS_PASSWORD", "lab-secret", 1);
+        setenv("MAF_JOB_KEY", std::string(job_key).c_str(), 1);
         redis_ = std::make_unique<child_process>(
             lab_.exec("r", {"redis-server", "--port", "6400", "--bind", "10.77.0.1", "--requirepass", "lab-secret",
                             "--save", "", "--appendonly", "no"}));
@@ -139,6 +170,38 @@ protected:
                 lab_.exec(n, {maf_binary().string(), "host", "--redis", "10.77.0.1:6400", "--password-env",
                               "MAF_TEST_REDIS_PASSWORD", "--name", n, "--dir", (dir_.path() / n).string()})));
         }
+    }
+
+    /// redis-cli on the lab's server, in "r"; its output.
+    std::string redis(std::vector<std::string> args) {
+        args.insert(args.begin(),
+                    {"redis-cli", "-h", "10.77.0.1", "-p", "6400", "-a", "lab-secret", "--no-auth-warning", "--raw"});
+        const auto r = run_command(lab_.exec("r", args));
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        return r.out;
+    }
+    /// Pushes `text`, byte for byte, onto the job queue of host `name`, as anyone who can write to Redis can.
+    void push_job(const std::string& name, const std::string& text) {
+        const auto file = dir_.path() / "job";
+        std::ofstream(file, std::ios::binary) << text;
+        const auto r = run_command(lab_.exec(
+            "r", {"sh", "-c",
+                  "redis-cli -h 10.77.0.1 -p 6400 -a lab-secret --no-auth-warning -x RPUSH maf:hosts:" + name +
+                      ":jobs < " + file.string()}));
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    /// The log of host `name` (in its --dir).
+    [[nodiscard]] std::string host_log(const std::string& name) const {
+        return read_file(dir_.path() / name / "host.log");
+    }
+    /// How many jobs host `name` has refused.
+    [[nodiscard]] std::size_t refusals(const std::string& name) const {
+        const auto log = host_log(name);
+        std::size_t n = 0;
+        for (auto at = log.find("refused a job"); at != std::string::npos; at = log.find("refused a job", at + 1)) {
+            ++n;
+        }
+        return n;
     }
 
     /// The root, in "r".
@@ -285,6 +348,127 @@ TEST_F(hosts, a_host_that_never_joins_is_named_after_the_timeout) {
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 1);
     EXPECT_NE(p->err().find("these hosts did not join: nowhere within 1 s"), std::string::npos) << p->err();
+}
+
+TEST_F(hosts, a_job_pushed_by_hand_runs_nothing_and_the_host_serves_on) {
+    // The probe's job: a PythonController that is subprocess.Popen, run by whoever can write to Redis.
+    const auto marker = dir_.path() / "ran";
+    json config = across_hosts(2);
+    config["agents"][0]["params"]["controller"] = {
+        {"class_name", "PythonController"},
+        {"params", {{"module", "subprocess"}, {"class", "Popen"}, {"args", {"sh", "-c", "id > " + marker.string()}}}}};
+    const std::string body = a_job({{"config", config}}).dump();
+    push_job("b", body);                                                                 // not signed
+    push_job("b", signed_by_openssl(dir_, "another-key-0123456789", "job", "b", body));  // another key
+    push_job("b", signed_by_openssl(dir_, job_key, "job", "c", body));                   // signed for host c
+    ASSERT_TRUE(eventually([&] { return refusals("b") == 3U; }, 10s)) << host_log("b");
+    EXPECT_NE(host_log("b").find("it is not signed with this host's job key for host b"), std::string::npos)
+        << host_log("b");
+    std::this_thread::sleep_for(1s);
+    EXPECT_FALSE(std::filesystem::exists(marker)) << "the forged job ran";
+    EXPECT_FALSE(std::filesystem::exists(dir_.path() / "b" / "hosts")) << "a forged job made a run directory";
+    auto p = root(across_hosts(10), {"--duration", std::to_string(2 * time_scale())});
+    const int status = p->wait(60s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "the host serves a real run after refusing the forged ones: " << p->err();
+}
+
+TEST_F(hosts, signed_jobs_of_the_wrong_shape_or_names_write_nothing_outside_the_host_directory) {
+    // Signed with the key, as the probe's messages: names that escape --dir, a run id of the wrong type, no
+    // processes, a stale issue time, a log level that is not one.
+    const std::vector<json> bad{{{"experiment", "../../ESCAPED"}},
+                                {{"experiment", (dir_.path() / "ESCAPED").string()}, {"run_id", ""}},
+                                {{"run_id", 5}},
+                                {{"run_id", "../x"}},
+                                {{"processes", json::array()}},
+                                {{"issued", 1}},
+                                {{"log_level", "loud"}}};
+    for (const auto& changes : bad) {
+        push_job("b", signed_by_openssl(dir_, job_key, "job", "b", a_job(changes).dump()));
+    }
+    push_job("b", signed_by_openssl(dir_, job_key, "job", "b", "{\"run_id\": [[[[[[[[[[[[[[[[[[[[[[[["));
+    ASSERT_TRUE(eventually([&] { return refusals("b") == bad.size() + 1; }, 10s)) << host_log("b");
+    EXPECT_NE(host_log("b").find("is not a plain name"), std::string::npos) << host_log("b");
+    EXPECT_NE(host_log("b").find("(a replay, or this machine's clock is off"), std::string::npos) << host_log("b");
+    EXPECT_NE(host_log("b").find("a field is missing or of the wrong type"), std::string::npos) << host_log("b");
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(dir_.path())) {
+        EXPECT_EQ(entry.path().filename().string().find("ESCAPED"), std::string::npos) << entry.path();
+    }
+    EXPECT_EQ(redis({"EXISTS", "maf:hosts:b"}), "1\n") << "host b beats on";
+    EXPECT_TRUE(hosts_[0]->running()) << hosts_[0]->err();
+}
+
+TEST_F(hosts, a_job_over_the_cap_is_refused_before_it_is_parsed) {
+    const std::string huge = signed_by_openssl(dir_, job_key, "job", "b",
+                                               a_job({{"padding", std::string(std::size_t{60} << 20, 'x')}}).dump());
+    push_job("b", huge);
+    ASSERT_TRUE(eventually([&] { return refusals("b") == 1U; }, 20s)) << host_log("b");
+    EXPECT_NE(host_log("b").find("larger than the 8 MiB a job may be"), std::string::npos) << host_log("b");
+    // The probe's 60 MB job took 1.18 GB; read and refused, it takes the host about its size once.
+    std::ifstream status("/proc/" + std::to_string(hosts_[0]->pid()) + "/status");
+    std::string line;
+    while (std::getline(status, line) && !line.starts_with("VmHWM:")) {
+    }
+    std::cerr << "host b's peak memory after a 60 MiB job: " << line << '\n';
+    ASSERT_TRUE(line.starts_with("VmHWM:")) << "the host's status has no VmHWM";
+    EXPECT_LT(std::stol(line.substr(6)), 400L << 10) << "kB";
+    EXPECT_EQ(redis({"EXISTS", "maf:hosts:b"}), "1\n") << "host b beats on";
+}
+
+TEST_F(hosts, a_replayed_job_is_refused_during_its_run_and_after) {
+    // Host "d" is announced by hand (its heartbeat signed with the key) so that the root's job can be copied from
+    // its queue before a real `maf host --name d` takes it.
+    json config = across_hosts(4);
+    config["agents"][0]["processes"] = 1;
+    config["agents"][0]["hosts"] = "d";
+    auto p = root(config);
+    const auto now =
+        std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+    const json beat{{"pid", 1}, {"cores", 1}, {"jobs", 0}, {"time", now}};
+    redis({"SET", "maf:hosts:d", signed_by_openssl(dir_, job_key, "host", "d", beat.dump()), "PX", "10000"});
+    ASSERT_TRUE(eventually([&] { return redis({"EXISTS", "maf:hosts:d:jobs"}) == "1\n"; }, 20s)) << p->err();
+    std::string job = redis({"LINDEX", "maf:hosts:d:jobs", "0"});
+    ASSERT_FALSE(job.empty());
+    job.pop_back();  // redis-cli's newline
+    child_process d(lab_.exec("b", {maf_binary().string(), "host", "--redis", "10.77.0.1:6400", "--password-env",
+                                    "MAF_TEST_REDIS_PASSWORD", "--name", "d", "--dir", (dir_.path() / "d").string()}));
+    ASSERT_TRUE(eventually([&] { return children_of(d.pid()).size() == 1U; }, 20s)) << host_log("d");
+    push_job("d", job);
+    ASSERT_TRUE(eventually([&] { return refusals("d") == 1U; }, 10s)) << host_log("d");
+    EXPECT_NE(host_log("d").find("was taken already (a replay)"), std::string::npos) << host_log("d");
+    EXPECT_EQ(children_of(d.pid()).size(), 1U) << "the replay started no process";
+    p->signal(SIGINT);
+    const int status = p->wait(30s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << p->err();
+    push_job("d", job);
+    ASSERT_TRUE(eventually([&] { return refusals("d") == 2U; }, 10s)) << host_log("d");
+    EXPECT_NE(host_log("d").find("the run is not live"), std::string::npos) << host_log("d");
+    EXPECT_TRUE(eventually([&] { return children_of(d.pid()).empty(); }, 10s));
+}
+
+TEST_F(hosts, forged_announcements_get_no_shard_and_no_file) {
+    // The probe's heartbeat key escapes the run directory; "fake" has a heartbeat no key signed.
+    const auto escaped = dir_.path() / "x";
+    redis({"SET", "maf:hosts:../../../../../../../../.." + escaped.string(), "attacker's text", "PX", "60000"});
+    redis({"SET", "maf:hosts:fake", "{\"pid\": 1}", "PX", "60000"});
+    json config = across_hosts(40);
+    config["agents"][0]["hosts"] = "*";
+    auto p = root(config, {"--duration", std::to_string(2 * time_scale())});
+    const int status = p->wait(60s);
+    ASSERT_TRUE(WIFEXITED(status));
+    ASSERT_EQ(WEXITSTATUS(status), 0) << p->err();
+    EXPECT_FALSE(std::filesystem::exists(escaped.string() + ".log"));
+    EXPECT_EQ(p->err().find("host fake runs"), std::string::npos) << p->err();
+    EXPECT_NE(p->err().find("ignoring the host announced as \"fake\": its heartbeat is not signed"), std::string::npos)
+        << p->err();
+    EXPECT_NE(p->err().find("that is not a host's name"), std::string::npos) << p->err();
+    EXPECT_EQ(drones_in(out()).size(), 40U) << "every shard ran on b and c";
+    std::set<std::string> logs;
+    for (const auto& entry : std::filesystem::directory_iterator(out() / "hosts")) {
+        logs.insert(entry.path().filename().string());
+    }
+    EXPECT_EQ(logs, (std::set<std::string>{"b.log", "c.log"}));
 }
 
 }  // namespace

@@ -97,6 +97,53 @@ TEST(load_experiment, without_communicators_uses_memory) {
     EXPECT_EQ(ex.communicators[0].class_name, "MemoryCommunicator");
 }
 
+TEST(load_experiment_errors, names_that_are_paths_or_options_are_refused) {
+    for (const std::string& bad :
+         std::vector<std::string>{"..", ".hidden", "-rf", "a/b", "a b", "", std::string(101, 'x')}) {
+        json doc = hello();
+        doc["run"]["name"] = bad;
+        const auto e = error_of(doc);
+        EXPECT_EQ(e.path(), "run.name") << bad;
+        EXPECT_NE(std::string(e.what()).find("letters, digits, '.', '_' or '-'"), std::string::npos) << e.what();
+    }
+    json doc = hello({{"class_name", "RedisCommunicator"}});
+    doc["agents"][0]["worker"] = "Process";
+    doc["agents"][0]["hosts"] = "../../x";
+    EXPECT_EQ(error_of(doc).path(), "agents[0].hosts");
+    // A file name that is not a plain name gives one.
+    registry reg;
+    register_builtins(reg);
+    EXPECT_EQ(load_experiment(hello(), "my first/.my run (2).json", {}, reg).run.name, "_my_run__2_");
+    EXPECT_TRUE(is_plain_name("swarm_20.v2-b"));
+}
+
+TEST(load_experiment_errors, shards_on_hosts_need_a_job_key_of_sixteen_bytes_or_more) {
+    json doc = hello({{"class_name", "RedisCommunicator"}});
+    doc["agents"][0]["worker"] = "Process";
+    doc["agents"][0]["hosts"] = "lab-pc-2";
+    doc["run"]["job_key_env"] = "MAF_TEST_NO_SUCH_KEY";
+    unsetenv("MAF_TEST_NO_SUCH_KEY");
+    auto e = error_of(doc);
+    EXPECT_EQ(e.path(), "run.job_key_env");
+    EXPECT_NE(std::string(e.what()).find("openssl rand -hex 32"), std::string::npos) << e.what();
+    setenv("MAF_TEST_NO_SUCH_KEY", "short", 1);
+    EXPECT_NE(std::string(error_of(doc).what()).find("the job key is 5 bytes; it must be at least 16"),
+              std::string::npos);
+    const test::temp_dir dir;
+    const auto file = dir.path() / "job.key";
+    std::ofstream(file) << "0123456789abcdef0123\n";
+    doc["run"]["job_key_file"] = file.string();
+    std::filesystem::permissions(file, std::filesystem::perms::owner_read | std::filesystem::perms::group_read);
+    e = error_of(doc);
+    EXPECT_EQ(e.path(), "run.job_key_file");
+    EXPECT_NE(std::string(e.what()).find("can be read by other users: `chmod 600"), std::string::npos) << e.what();
+    std::filesystem::permissions(file, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    registry reg;
+    register_builtins(reg);
+    EXPECT_NO_THROW(static_cast<void>(load_experiment(doc, "x.json", {}, reg)));
+    unsetenv("MAF_TEST_NO_SUCH_KEY");
+}
+
 TEST(load_experiment_errors, unknown_class_lists_the_known_ones) {
     json doc = hello();
     doc["agents"][0]["class_name"] = "HelloWorldAgnt";

@@ -30,6 +30,10 @@ struct run_settings {
     double grace_s = 5.0;            ///< how long stopping components get before they are killed
     double host_timeout_s = 10.0;    ///< how long the root waits for the hosts an experiment names
     double worker_timeout_s = 10.0;  ///< how long a worker process may go unheard before the run fails
+    /// Where the root finds the key that signs the jobs it sends to hosts (docs/security.md): a file, else an
+    /// environment variable.
+    std::filesystem::path job_key_file;
+    std::string job_key_env = "MAF_JOB_KEY";
     /// Where files that components' configs name are found (Python modules): the experiment file's folder,
     /// written into the resolved config so that Process workers find the same files.
     std::filesystem::path folder;
@@ -127,6 +131,11 @@ struct experiment {
 
 /// The most components an experiment may have, in all: a million drones took all 23 GB of a 24 GB machine.
 inline constexpr unsigned max_components = 200'000;
+
+/// Whether `name` may name an experiment, a run or a host: 1 to `longest` letters, digits, '.', '_' and '-', not
+/// beginning with '.' or '-' (so never "..", a path or an option). Hosts and the root make directories and files
+/// of such names.
+[[nodiscard]] bool is_plain_name(std::string_view name, std::size_t longest = 100) noexcept;
 
 /// Throws config_error when `ex.memory` exceeds what this machine has available (MemAvailable of
 /// /proc/meminfo; no check where it cannot be read), saying what needs the memory.

@@ -2,9 +2,12 @@
 // Runs a loaded experiment: the root process with its Thread components and supervised Process children,
 // and the child side of a Process worker.
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "runtime/experiment.hpp"
 
@@ -32,6 +35,13 @@ struct run_options {
 [[nodiscard]] int run_child(const std::filesystem::path& run_dir, const std::string& process_name,
                             const std::string& run_id, registry& reg, const run_options& options);
 
+/// The levels of `--log-level` (spdlog's).
+inline constexpr std::array<std::string_view, 7> log_levels{"trace", "debug",    "info", "warn",
+                                                            "error", "critical", "off"};
+[[nodiscard]] constexpr bool is_log_level(std::string_view level) noexcept {
+    return std::find(log_levels.begin(), log_levels.end(), level) != log_levels.end();
+}
+
 /// `maf host`: a machine that joins runs through a Redis server and hosts the worker processes they place on it.
 struct host_options {
     /// The communicator it meets roots through (as an experiment's `communicators` entry gives one): its
@@ -39,6 +49,9 @@ struct host_options {
     communicator_spec meet;
     std::string name;                        ///< how experiments name it (`"hosts"`)
     std::filesystem::path dir = "maf-host";  ///< where the runs' directories are made on this machine
+    /// The key the roots sign their jobs with (docs/security.md): from this file, else this environment variable.
+    std::filesystem::path job_key_file;
+    std::string job_key_env = "MAF_JOB_KEY";
     std::string log_level = "info";
     std::filesystem::path executable;          ///< this binary, for the worker processes
     const std::atomic<int>* signal = nullptr;  ///< set by the SIGINT/SIGTERM handler
