@@ -157,6 +157,7 @@ void add_host(CLI::App& app, registry& reg, int& status) {
     auto o = std::make_shared<host_options>();
     auto redis = std::make_shared<std::string>();
     auto password_env = std::make_shared<std::string>();
+    auto user = std::make_shared<std::string>();
     auto db = std::make_shared<int>(0);
     auto ns = std::make_shared<std::string>("maf");
     o->executable = std::filesystem::read_symlink("/proc/self/exe");
@@ -169,6 +170,7 @@ void add_host(CLI::App& app, registry& reg, int& status) {
     host->add_option("--redis", *redis, "HOST:PORT of the run's redis-server, as this machine reaches it")->required();
     host->add_option("--name", o->name, "how experiments name this host (in \"hosts\")")->capture_default_str();
     host->add_option("--password-env", *password_env, "environment variable holding the server's password");
+    host->add_option("--user", *user, "the Redis ACL user of that password (docs/security.md); default: the default user");
     host->add_option("--db", *db, "Redis database")->capture_default_str();
     host->add_option("--namespace", *ns, "the key namespace of the runs (the communicator's namespace)")
         ->capture_default_str();
@@ -182,7 +184,7 @@ void add_host(CLI::App& app, registry& reg, int& status) {
         ->capture_default_str()
         ->check(CLI::IsMember(log_level_names));
     host->footer("Ctrl-C ends the processes it runs (their runs fail, naming this host) and leaves.");
-    host->callback([o, redis, password_env, db, ns, &reg, &status] {
+    host->callback([o, redis, password_env, user, db, ns, &reg, &status] {
         const auto colon = redis->rfind(':');
         if (colon == std::string::npos || colon + 1 == redis->size()) {
             throw CLI::ValidationError("--redis", "expected HOST:PORT, found " + *redis);
@@ -193,6 +195,9 @@ void add_host(CLI::App& app, registry& reg, int& status) {
                     {"namespace", *ns}};
         if (!password_env->empty()) {
             config["password_env"] = *password_env;
+        }
+        if (!user->empty()) {
+            config["user"] = *user;
         }
         o->meet = {"RedisCommunicator", config, "--redis"};
         install_signal_handlers();

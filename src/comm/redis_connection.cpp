@@ -67,7 +67,9 @@ redisContext* connect_redis(const redis_address& address, std::string& why) {
         const char* password = std::getenv(address.password_env.c_str());
         if (password == nullptr) {
             why = fmt::format("environment variable {} (password_env) is not set", address.password_env);
-        } else if (why = command(context, {"AUTH", password}); !why.empty()) {
+        } else if (why = address.user.empty() ? command(context, {"AUTH", password})
+                                              : command(context, {"AUTH", address.user, password});
+                   !why.empty()) {
             why = "authentication failed: " + why;
         }
     }

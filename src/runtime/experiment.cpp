@@ -652,7 +652,10 @@ std::string format_bytes(std::uint64_t bytes) {
     if (b >= 0x1p30) {
         return fmt::format("{:.1f} GiB", b / 0x1p30);
     }
-    return b >= 0x1p20 ? fmt::format("{:.0f} MiB", b / 0x1p20) : fmt::format("{:.0f} KiB", b / 0x1p10);
+    if (b >= 0x1p20) {
+        return fmt::format("{:.0f} MiB", b / 0x1p20);
+    }
+    return b >= 0x1p10 ? fmt::format("{:.0f} KiB", b / 0x1p10) : fmt::format("{} bytes", bytes);
 }
 
 void check_memory(const experiment& ex) {

@@ -80,11 +80,13 @@ json across_hosts(unsigned drones = 1000) {
     const json area = {{"x_min", -12}, {"x_max", 12}, {"y_min", -12}, {"y_max", 12}};
     return {
         {"run", {{"name", "hosts"}, {"seed", 3}, {"host_timeout_s", 20}}},
-        {"communicators",
-         json::array(
-             {{{"class_name", "RedisCommunicator"},
-               {"params",
-                {{"config", {{"host", "10.77.0.1"}, {"port", 6400}, {"password_env", "MAF_TEST_REDIS_PASSWORD"}}}}}}})},
+        {"communicators", json::array({{{"class_name", "RedisCommunicator"},
+                                        {"params",
+                                         {{"config",
+                                           {{"host", "10.77.0.1"},
+                                            {"port", 6400},
+                                            {"user", "maf"},
+                                            {"password_env", "MAF_TEST_REDIS_PASSWORD"}}}}}}})},
         {"environments",
          json::array({{{"class_name", "FieldModulationEnvironment"},
                        {"params",
@@ -153,29 +155,45 @@ protected:
             GTEST_SKIP() << "network namespaces are not permitted here (needs root and `ip netns`): hosts tests "
                             "skipped";
         }
-        // Bound to the lab's network and with a password, as docs/distributed.md says to run it; the root and
-        // the hosts share a job key.
+        // Bound to the lab's network, and logged in to as the ACL user of docs/security.md: the root and the
+        // hosts share a job key.
         setenv("MAF_TEST_REDIS_PASSWORD", "lab-secret", 1);
         setenv("MAF_JOB_KEY", std::string(job_key).c_str(), 1);
-        redis_ = std::make_unique<child_process>(
-            lab_.exec("r", {"redis-server", "--port", "6400", "--bind", "10.77.0.1", "--requirepass", "lab-secret",
-                            "--save", "", "--appendonly", "no"}));
+        std::vector<std::string> server{"redis-server", "--port", "6400",         "--bind", "10.77.0.1",
+                                        "--save",       "",       "--appendonly", "no"};
+        for (auto& option : redis_acl_options("lab-secret")) {
+            server.push_back(std::move(option));
+        }
+        redis_ = std::make_unique<child_process>(lab_.exec("r", server));
         ASSERT_TRUE(eventually([&] {
-            return run_command(lab_.exec("r", {"redis-cli", "-h", "10.77.0.1", "-p", "6400", "-a", "lab-secret",
-                                               "--no-auth-warning", "ping"}))
+            return run_command(lab_.exec("r", {"redis-cli", "-h", "10.77.0.1", "-p", "6400", "--user", "maf", "--pass",
+                                               "lab-secret", "--no-auth-warning", "ping"}))
                        .out == "PONG\n";
         })) << redis_->err();
         for (const char* n : {"b", "c"}) {
-            hosts_.push_back(std::make_unique<child_process>(
-                lab_.exec(n, {maf_binary().string(), "host", "--redis", "10.77.0.1:6400", "--password-env",
-                              "MAF_TEST_REDIS_PASSWORD", "--name", n, "--dir", (dir_.path() / n).string()})));
+            hosts_.push_back(std::make_unique<child_process>(lab_.exec(n, host_command(n))));
         }
     }
 
-    /// redis-cli on the lab's server, in "r"; its output.
+    /// `maf host` for host `name`, as docs/security.md says to run it.
+    [[nodiscard]] std::vector<std::string> host_command(const std::string& name) const {
+        return {maf_binary().string(),
+                "host",
+                "--redis",
+                "10.77.0.1:6400",
+                "--user",
+                "maf",
+                "--password-env",
+                "MAF_TEST_REDIS_PASSWORD",
+                "--name",
+                name,
+                "--dir",
+                (dir_.path() / name).string()};
+    }
+    /// redis-cli on the lab's server as the ACL user, in "r"; its output.
     std::string redis(std::vector<std::string> args) {
-        args.insert(args.begin(),
-                    {"redis-cli", "-h", "10.77.0.1", "-p", "6400", "-a", "lab-secret", "--no-auth-warning", "--raw"});
+        args.insert(args.begin(), {"redis-cli", "-h", "10.77.0.1", "-p", "6400", "--user", "maf", "--pass",
+                                   "lab-secret", "--no-auth-warning", "--raw"});
         const auto r = run_command(lab_.exec("r", args));
         EXPECT_EQ(r.exit_code, 0) << r.err;
         return r.out;
@@ -186,8 +204,8 @@ protected:
         std::ofstream(file, std::ios::binary) << text;
         const auto r = run_command(lab_.exec(
             "r", {"sh", "-c",
-                  "redis-cli -h 10.77.0.1 -p 6400 -a lab-secret --no-auth-warning -x RPUSH maf:hosts:" + name +
-                      ":jobs < " + file.string()}));
+                  "redis-cli -h 10.77.0.1 -p 6400 --user maf --pass lab-secret --no-auth-warning -x RPUSH maf:hosts:" +
+                      name + ":jobs < " + file.string()}));
         ASSERT_EQ(r.exit_code, 0) << r.err;
     }
     /// The log of host `name` (in its --dir).
@@ -416,8 +434,8 @@ TEST_F(hosts, a_job_over_the_cap_is_refused_before_it_is_parsed) {
 }
 
 TEST_F(hosts, a_replayed_job_is_refused_during_its_run_and_after) {
-    // Host "d" is announced by hand (its heartbeat signed with the key) so that the root's job can be copied from
-    // its queue before a real `maf host --name d` takes it.
+    // Host "d" is announced by hand (its heartbeat signed with the key) so that the root's job can be taken off
+    // its queue, as anyone who can write to Redis can, and then pushed for a real `maf host --name d`, twice.
     json config = across_hosts(4);
     config["agents"][0]["processes"] = 1;
     config["agents"][0]["hosts"] = "d";
@@ -427,11 +445,11 @@ TEST_F(hosts, a_replayed_job_is_refused_during_its_run_and_after) {
     const json beat{{"pid", 1}, {"cores", 1}, {"jobs", 0}, {"time", now}};
     redis({"SET", "maf:hosts:d", signed_by_openssl(dir_, job_key, "host", "d", beat.dump()), "PX", "10000"});
     ASSERT_TRUE(eventually([&] { return redis({"EXISTS", "maf:hosts:d:jobs"}) == "1\n"; }, 20s)) << p->err();
-    std::string job = redis({"LINDEX", "maf:hosts:d:jobs", "0"});
-    ASSERT_FALSE(job.empty());
+    std::string job = redis({"LPOP", "maf:hosts:d:jobs"});
+    ASSERT_TRUE(job.starts_with("maf-signed-1 ")) << job;
     job.pop_back();  // redis-cli's newline
-    child_process d(lab_.exec("b", {maf_binary().string(), "host", "--redis", "10.77.0.1:6400", "--password-env",
-                                    "MAF_TEST_REDIS_PASSWORD", "--name", "d", "--dir", (dir_.path() / "d").string()}));
+    child_process d(lab_.exec("b", host_command("d")));
+    push_job("d", job);
     ASSERT_TRUE(eventually([&] { return children_of(d.pid()).size() == 1U; }, 20s)) << host_log("d");
     push_job("d", job);
     ASSERT_TRUE(eventually([&] { return refusals("d") == 1U; }, 10s)) << host_log("d");

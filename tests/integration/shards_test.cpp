@@ -175,6 +175,36 @@ TEST(shards, under_the_virtual_clock_shards_record_what_one_process_records_byte
     EXPECT_EQ(server.key_count(), 0);
 }
 
+TEST(shards, a_redis_acl_user_limited_to_maf_keys_runs_shards_as_the_default_user_does) {
+    redis_server server(0, redis_acl_options("acl-secret"));
+    setenv("MAF_TEST_ACL_PASSWORD", "acl-secret", 1);
+    temp_dir dir;
+    const auto as_maf = [&](unsigned processes) {
+        json config = swarm(9, server.port(), processes);
+        config["communicators"][0]["params"]["config"].update(
+            {{"user", "maf"}, {"password_env", "MAF_TEST_ACL_PASSWORD"}});
+        return config;
+    };
+    const auto run = [&](const std::string& name, const json& config, const std::string& clock) {
+        const auto out = dir.path() / name;
+        const auto r = run_maf({"run", dir.write_json(name + ".json", config).string(), "--clock", clock, "--duration",
+                                "2", "--out", out.string()});
+        EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
+        return out;
+    };
+    const auto one = records_of(run("one", swarm(9, std::nullopt), "virtual"));
+    EXPECT_EQ(records_of(run("virtual", as_maf(3), "virtual")), one) << "shards as the ACL user record the same";
+    EXPECT_EQ(rows_per_agent(run("realtime", as_maf(2), "realtime")).size(), 9U);
+    const auto denied = run_command({"redis-cli", "-p", std::to_string(server.port()), "--user", "maf", "--pass",
+                                     "acl-secret", "--no-auth-warning", "SET", "elsewhere", "1"});
+    EXPECT_NE(denied.out.find("NOPERM"), std::string::npos) << "the user reaches a key outside maf: " << denied.out;
+    json nobody = swarm(9, server.port(), 3);
+    const auto refused = run_maf({"run", dir.write_json("nobody.json", nobody).string(), "--clock", "virtual",
+                                  "--duration", "2", "--out", (dir.path() / "nobody").string()});
+    EXPECT_EQ(refused.exit_code, 1) << refused.err;
+    EXPECT_NE(refused.err.find("NOAUTH"), std::string::npos) << "the default user is off: " << refused.err;
+}
+
 TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang) {
     redis_server server;
     temp_dir dir;

@@ -206,7 +206,8 @@ bool redis_answers(int port) {
     bool ok = false;
     if (c != nullptr && c->err == 0) {
         auto* r = static_cast<redisReply*>(redisCommand(c, "PING"));
-        ok = r != nullptr && r->type == REDIS_REPLY_STATUS;
+        // An error (NOAUTH, where the default user is off) is an answer too.
+        ok = r != nullptr && (r->type == REDIS_REPLY_STATUS || r->type == REDIS_REPLY_ERROR);
         if (r != nullptr) {
             freeReplyObject(r);
         }
@@ -219,13 +220,15 @@ bool redis_answers(int port) {
 
 }  // namespace
 
-redis_server::redis_server(int port) : port_(port == 0 ? free_port() : port) {
+redis_server::redis_server(int port, const std::vector<std::string>& options) : port_(port == 0 ? free_port() : port) {
     if (redis_answers(port_)) {
         throw std::runtime_error("a Redis server already listens on port " + std::to_string(port_) +
                                  "; stop it before running this test");
     }
-    process_ = std::make_unique<child_process>(std::vector<std::string>{
-        "redis-server", "--port", std::to_string(port_), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"});
+    std::vector<std::string> args{"redis-server", "--port", std::to_string(port_), "--bind", "127.0.0.1",
+                                  "--save",       "",       "--appendonly",        "no"};
+    args.insert(args.end(), options.begin(), options.end());
+    process_ = std::make_unique<child_process>(args);
     if (!eventually([&] { return redis_answers(port_); }, std::chrono::seconds(10))) {
         throw std::runtime_error("redis-server did not start on port " + std::to_string(port_) + ": " +
                                  process_->out() + process_->err());
@@ -233,6 +236,23 @@ redis_server::redis_server(int port) : port_(port == 0 ? free_port() : port) {
 }
 
 redis_server::~redis_server() = default;
+
+std::vector<std::string> redis_acl_options(const std::string& password) {
+    std::ifstream page(source_dir() / "docs" / "security.md");
+    std::string acl;
+    while (std::getline(page, acl) && !acl.starts_with("  user maf on ")) {
+    }
+    if (!acl.starts_with("  user maf on ") || acl.find(" >CHANGE-ME ") == std::string::npos) {
+        throw std::runtime_error("docs/security.md has no ACL line `user maf on >CHANGE-ME ...`");
+    }
+    std::vector<std::string> options{"--user"};
+    std::istringstream words(acl.substr(acl.find("maf")));  // the directive's arguments, after "user"
+    for (std::string w; words >> w;) {
+        options.push_back(w == ">CHANGE-ME" ? ">" + password : w);
+    }
+    options.insert(options.end(), {"--user", "default", "off"});
+    return options;
+}
 
 void redis_server::kill() {
     process_->signal(SIGKILL);

@@ -92,10 +92,10 @@ bool eventually(F&& condition, std::chrono::milliseconds timeout = std::chrono::
 /// A free TCP port on 127.0.0.1.
 [[nodiscard]] int free_port();
 
-/// A real redis-server on 127.0.0.1, stopped at the end of the test.
+/// A real redis-server on 127.0.0.1 (with more of its command-line `options`), stopped at the end of the test.
 class redis_server {
 public:
-    explicit redis_server(int port = 0);
+    explicit redis_server(int port = 0, const std::vector<std::string>& options = {});
     redis_server(const redis_server&) = delete;
     redis_server& operator=(const redis_server&) = delete;
     ~redis_server();
@@ -109,6 +109,10 @@ private:
     int port_;
     std::unique_ptr<child_process> process_;
 };
+
+/// redis-server's options for the ACL user "maf" that docs/security.md gives (its line, read from the page), with
+/// `password`, and the default user off.
+[[nodiscard]] std::vector<std::string> redis_acl_options(const std::string& password);
 
 /// The `n` maf worker processes of the root `root`, once all run the worker command (between fork and exec
 /// a child still shows the root's command line); empty after 10 s without them.

@@ -24,6 +24,7 @@ struct redis_address {
     int port = 6400;
     int db = 0;
     std::string password_env;  ///< the environment variable holding the password; empty: no AUTH
+    std::string user;          ///< the ACL user the password is of (Redis 6 and later); empty: the default user
     std::chrono::milliseconds timeout{2000};
 
     [[nodiscard]] std::string describe() const;  ///< "host:port"
