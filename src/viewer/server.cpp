@@ -1,6 +1,10 @@
 #include "viewer/server.hpp"
 
 #include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -92,6 +96,169 @@ private:
 
 /// Connections served at once: idle ones, streams and pages together.
 constexpr std::size_t max_connections = 1024;
+/// Connections one client address may hold, so that one client (a slowloris) cannot take every thread.
+constexpr std::size_t max_connections_per_address = 256;
+/// How long a request may take to arrive whole, head and body: a client sending a byte every 2 s kept its
+/// thread for ever (each read came within the read timeout).
+constexpr auto request_deadline = 10s;
+constexpr auto read_timeout = 5s;
+constexpr auto write_timeout = 5s;
+constexpr auto idle_timeout = 5s;  // between requests on a kept-alive connection
+
+using steady = std::chrono::steady_clock;
+
+/// "a.b.c.d" or an IPv6 address, and the port, of `sock`'s peer (or its own end).
+std::pair<std::string, int> address_of(socket_t sock, bool peer) {
+    sockaddr_storage a{};
+    socklen_t length = sizeof a;
+    auto* at = reinterpret_cast<sockaddr*>(&a);
+    if ((peer ? ::getpeername(sock, at, &length) : ::getsockname(sock, at, &length)) != 0) {
+        return {"", 0};
+    }
+    std::array<char, INET6_ADDRSTRLEN> text{};
+    if (a.ss_family == AF_INET6) {
+        const auto& v6 = reinterpret_cast<const sockaddr_in6&>(a);
+        ::inet_ntop(AF_INET6, &v6.sin6_addr, text.data(), text.size());
+        return {text.data(), ntohs(v6.sin6_port)};
+    }
+    const auto& v4 = reinterpret_cast<const sockaddr_in&>(a);
+    ::inet_ntop(AF_INET, &v4.sin_addr, text.data(), text.size());
+    return {text.data(), ntohs(v4.sin_port)};
+}
+
+}  // namespace
+
+// Not in the anonymous namespace: server::impl holds a guarded_http.
+namespace guard {
+
+/// A connection as httplib reads and writes it, with a deadline for each request to arrive whole (httplib's
+/// own stream only times each read out).
+class deadline_stream final : public httplib::Stream {
+public:
+    explicit deadline_stream(socket_t sock) : sock_(sock) {}
+
+    /// Waits for a request to begin; false after `wait` without one (an idle connection).
+    [[nodiscard]] bool wait_for_request(std::chrono::milliseconds wait) const {
+        return begin_ < end_ || ready(POLLIN, wait);
+    }
+    /// The request that begins now must have arrived by `deadline`.
+    void start_request(steady::time_point deadline) noexcept { deadline_ = deadline; }
+
+    bool is_readable() const override {
+        if (begin_ < end_) {
+            return true;
+        }
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline_ - steady::now());
+        return left.count() > 0 && ready(POLLIN, std::min<std::chrono::milliseconds>(left, read_timeout));
+    }
+    bool is_writable() const override { return ready(POLLOUT, write_timeout); }
+
+    ssize_t read(char* ptr, size_t size) override {
+        if (begin_ == end_) {  // httplib reads a request's head a byte at a time: buffer it
+            if (!is_readable()) {
+                return -1;
+            }
+            ssize_t n = 0;
+            do {
+                n = ::recv(sock_, buffer_.data(), buffer_.size(), 0);
+            } while (n < 0 && errno == EINTR);
+            if (n <= 0) {
+                return n;
+            }
+            begin_ = 0;
+            end_ = static_cast<std::size_t>(n);
+        }
+        const std::size_t n = std::min(size, end_ - begin_);
+        std::copy_n(buffer_.begin() + static_cast<std::ptrdiff_t>(begin_), n, ptr);
+        begin_ += n;
+        return static_cast<ssize_t>(n);
+    }
+    ssize_t write(const char* ptr, size_t size) override {
+        if (!is_writable()) {
+            return -1;
+        }
+        return ::send(sock_, ptr, size, MSG_NOSIGNAL);
+    }
+    void get_remote_ip_and_port(std::string& ip, int& port) const override {
+        std::tie(ip, port) = address_of(sock_, true);
+    }
+    void get_local_ip_and_port(std::string& ip, int& port) const override {
+        std::tie(ip, port) = address_of(sock_, false);
+    }
+    socket_t socket() const override { return sock_; }
+
+private:
+    [[nodiscard]] bool ready(short events, std::chrono::milliseconds wait) const {
+        pollfd p{sock_, events, 0};
+        int n = 0;
+        do {
+            n = ::poll(&p, 1, static_cast<int>(wait.count()));
+        } while (n < 0 && errno == EINTR);
+        return n > 0;
+    }
+
+    socket_t sock_;
+    steady::time_point deadline_{};
+    std::array<char, 4096> buffer_{};
+    std::size_t begin_ = 0;
+    std::size_t end_ = 0;
+};
+
+/// httplib's server, serving each connection through a deadline_stream, and at most
+/// max_connections_per_address connections of one client address at once (503 beyond).
+class guarded_http final : public httplib::Server {
+private:
+    bool process_and_close_socket(socket_t sock) override {
+        bool ok = false;
+        const std::string address = address_of(sock, true).first;
+        if (admit(address)) {
+            deadline_stream stream(sock);
+            for (std::size_t left = keep_alive_max_count_; left > 0 && svr_sock_ != INVALID_SOCKET; --left) {
+                if (!stream.wait_for_request(idle_timeout)) {
+                    break;
+                }
+                stream.start_request(steady::now() + request_deadline);
+                bool closed = false;
+                ok = process_request(stream, left == 1, closed, {});
+                if (!ok || closed) {
+                    break;
+                }
+            }
+            leave(address);
+        } else {
+            constexpr std::string_view busy =
+                "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\nContent-Length: 52\r\n"
+                "Connection: close\r\n\r\n{\"error\": \"too many connections from this address\"}";
+            static_cast<void>(::send(sock, busy.data(), busy.size(), MSG_NOSIGNAL));
+        }
+        ::shutdown(sock, SHUT_RDWR);
+        ::close(sock);
+        return ok;
+    }
+
+    bool admit(const std::string& address) {
+        const std::lock_guard lock(mutex_);
+        auto& n = per_address_[address];
+        if (n >= max_connections_per_address) {
+            return false;
+        }
+        ++n;
+        return true;
+    }
+    void leave(const std::string& address) {
+        const std::lock_guard lock(mutex_);
+        if (--per_address_[address] == 0) {
+            per_address_.erase(address);
+        }
+    }
+
+    std::mutex mutex_;
+    std::map<std::string, std::size_t> per_address_;
+};
+
+}  // namespace guard
+
+namespace {
 /// Replays sent at once: each holds a connection thread while a slow client reads hundreds of megabytes.
 constexpr std::size_t max_replays = 4;
 constexpr std::size_t replay_chunk = std::size_t{1} << 16U;
@@ -101,10 +268,11 @@ constexpr std::size_t replay_chunk = std::size_t{1} << 16U;
 struct server::impl {
     server_options options;
     routes r;
-    httplib::Server http;
+    guard::guarded_http http;
     std::thread thread;
     int port = 0;
     socket_t listening = INVALID_SOCKET;
+    socket_t reserved = INVALID_SOCKET;  ///< the port on the other loopback family, held
 
     mutable std::mutex mutex;
     std::condition_variable changed;
@@ -121,6 +289,46 @@ struct server::impl {
         std::size_t watchers = 0;
     };
     std::map<std::string, field_slot, std::less<>> fields;
+
+    /// Holds the port on the loopback address of the other family (::1 beside 127.0.0.1, and the reverse), bound
+    /// without SO_REUSEADDR and not listening: a second run could otherwise serve the same port there, and
+    /// `localhost:PORT` reach either. Throws when another socket has it; a machine without IPv6 has nothing to hold.
+    void reserve_other_loopback() {
+        sockaddr_storage bound{};
+        socklen_t length = sizeof bound;
+        ::getsockname(listening, reinterpret_cast<sockaddr*>(&bound), &length);
+        const bool v6 = bound.ss_family == AF_INET6;
+        sockaddr_storage other{};
+        if (v6) {
+            auto& a = reinterpret_cast<sockaddr_in&>(other);
+            a.sin_family = AF_INET;
+            a.sin_port = htons(static_cast<std::uint16_t>(port));
+            a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        } else {
+            auto& a = reinterpret_cast<sockaddr_in6&>(other);
+            a.sin6_family = AF_INET6;
+            a.sin6_port = htons(static_cast<std::uint16_t>(port));
+            a.sin6_addr = in6addr_loopback;
+        }
+        reserved = ::socket(other.ss_family, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        if (reserved == INVALID_SOCKET) {
+            return;  // no IPv6 here
+        }
+        const socklen_t size = v6 ? sizeof(sockaddr_in) : sizeof(sockaddr_in6);
+        if (::bind(reserved, reinterpret_cast<const sockaddr*>(&other), size) != 0) {
+            const int error = errno;
+            ::close(reserved);
+            reserved = INVALID_SOCKET;
+            if (error == EADDRINUSE) {
+                ::close(listening);  // bound, not listening: httplib would not close it
+                throw std::runtime_error(
+                    fmt::format("cannot listen on {}:{}: the port is taken on {} (by another run's viewer, say), so "
+                                "localhost:{} would reach either; choose another port in the viewer's config or with "
+                                "--viewer-port",
+                                options.host, port, v6 ? "127.0.0.1" : "::1", port));
+            }
+        }
+    }
 
     /// Takes a stream slot, or answers 503; the slot is given back when the stream ends.
     bool open_stream(httplib::Response& res) {
@@ -282,8 +490,8 @@ struct server::impl {
     void install() {
         http.new_task_queue = [] { return new connection_threads(max_connections); };
         http.set_payload_max_length(max_body_bytes);
-        http.set_read_timeout(5s);
-        http.set_write_timeout(5s);
+        http.set_read_timeout(read_timeout);
+        http.set_write_timeout(write_timeout);
         http.set_keep_alive_max_count(100);
         http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
             if (req.path.find("..") != std::string::npos || req.path.size() > 256) {
@@ -406,6 +614,9 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
                         "in the viewer's config or with --viewer-port",
                         o.host, o.port));
     }
+    if (is_loopback(o.host)) {
+        impl_->reserve_other_loopback();
+    }
     // httplib listens with a backlog of 5: a burst of connections (a browser opening its spares, many
     // viewers) overflowed it, and each connection dropped waited a second for its SYN to be resent. Listening
     // again on the bound socket sets a longer backlog.
@@ -420,6 +631,9 @@ server::server(server_options options, routes r) : impl_(std::make_unique<impl>(
 
 server::~server() {
     stop();
+    if (impl_->reserved != INVALID_SOCKET) {
+        ::close(impl_->reserved);
+    }
 }
 
 void server::stop() {

@@ -8,6 +8,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -26,6 +27,8 @@
 namespace maf::viewer {
 namespace {
 
+using namespace std::chrono_literals;
+
 TEST(viewer_server, a_second_server_on_a_taken_port_is_refused) {
     const server first({"127.0.0.1", 0, 32}, {});
     try {
@@ -34,6 +37,38 @@ TEST(viewer_server, a_second_server_on_a_taken_port_is_refused) {
     } catch (const std::runtime_error& e) {
         EXPECT_NE(std::string(e.what()).find("is the port taken"), std::string::npos) << e.what();
     }
+}
+
+TEST(viewer_server, a_port_held_on_the_other_loopback_family_is_refused) {
+    // localhost:P reached whichever of two runs serving 127.0.0.1:P and [::1]:P the browser tried first.
+    for (const auto& [first_host, second_host] :
+         {std::pair<std::string, std::string>{"127.0.0.1", "::1"}, {"::1", "127.0.0.1"}}) {
+        const server first({first_host, 0, 32}, {});
+        try {
+            const server second({second_host, first.port(), 32}, {});
+            ADD_FAILURE() << "a second server listens on " << second.url() << " beside " << first.url();
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find("taken"), std::string::npos) << e.what();
+        }
+    }
+    const server v6({"::1", 0, 32}, {});
+    EXPECT_EQ(v6.url(), fmt::format("http://[::1]:{}/", v6.port()));
+    // A socket of another program on ::1 keeps a viewer off 127.0.0.1 at that port.
+    const int other = ::socket(AF_INET6, SOCK_STREAM, 0);
+    sockaddr_in6 a{};
+    a.sin6_family = AF_INET6;
+    a.sin6_addr = in6addr_loopback;
+    ASSERT_EQ(::bind(other, reinterpret_cast<const sockaddr*>(&a), sizeof a), 0);
+    socklen_t length = sizeof a;
+    ::getsockname(other, reinterpret_cast<sockaddr*>(&a), &length);
+    const int port = ntohs(a.sin6_port);
+    try {
+        const server blocked({"127.0.0.1", port, 32}, {});
+        ADD_FAILURE() << "a viewer listens on 127.0.0.1:" << port << " while ::1:" << port << " is taken";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("the port is taken on ::1"), std::string::npos) << e.what();
+    }
+    ::close(other);
 }
 
 TEST(viewer_server, a_server_stopped_right_after_it_starts_stops) {
@@ -132,13 +167,38 @@ TEST(viewer_server, every_loopback_address_keeps_the_host_check) {
 /// A TCP connection to 127.0.0.1:port that sends `request` (nothing: an idle connection) and reads nothing.
 class raw_connection {
 public:
-    raw_connection(int port, const std::string& request) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    /// Connects to 127.0.0.1:`port` from address `from` and sends `request`.
+    raw_connection(int port, const std::string& request, const char* from = "127.0.0.1")
+        : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+        sockaddr_in source{};
+        source.sin_family = AF_INET;
+        ::inet_pton(AF_INET, from, &source.sin_addr);
         sockaddr_in a{};
         a.sin_family = AF_INET;
         a.sin_port = htons(static_cast<std::uint16_t>(port));
         a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-        connected_ = ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0 &&
-                     ::send(fd_, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size());
+        connected_ = ::bind(fd_, reinterpret_cast<const sockaddr*>(&source), sizeof source) == 0 &&
+                     ::connect(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0 && send(request);
+    }
+    /// Sends `bytes`; false once the server has closed the connection.
+    bool send(const std::string& bytes) const {
+        return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
+    }
+    /// True once the server has closed the connection (after whatever it sent), within `wait`.
+    [[nodiscard]] bool closed_within(std::chrono::milliseconds wait) const {
+        const auto until = std::chrono::steady_clock::now() + wait;
+        for (;;) {
+            const auto left =
+                std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+            pollfd p{fd_, POLLIN, 0};
+            if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+                return false;
+            }
+            std::array<char, 512> buffer{};
+            if (::recv(fd_, buffer.data(), buffer.size(), 0) <= 0) {
+                return true;
+            }
+        }
     }
     raw_connection(const raw_connection&) = delete;
     raw_connection& operator=(const raw_connection&) = delete;
@@ -201,6 +261,59 @@ TEST(viewer_server, idle_connections_and_open_streams_leave_the_page_and_the_api
     const auto more = c.Get("/api/stream");
     ASSERT_TRUE(more);
     EXPECT_EQ(more->status, 503) << "the 33rd stream is refused, not left waiting";
+}
+
+TEST(viewer_server, a_slowloris_from_one_address_is_cut_off_and_other_addresses_are_served) {
+    // The probe's attack: 1,030 connections, each sending a byte of its request every 2 s, kept /api/info
+    // unanswered for 30 s.
+    rlimit files{};
+    getrlimit(RLIMIT_NOFILE, &files);
+    files.rlim_cur = std::max<rlim_t>(files.rlim_cur, std::min<rlim_t>(files.rlim_max, 4096));
+    setrlimit(RLIMIT_NOFILE, &files);
+    ASSERT_GE(files.rlim_cur, 2048U) << "this test needs 2,048 open files";
+    key_server k;
+    const int port = k.s.port();
+    const std::string request = "GET /api/info HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) + "\r\n\r\n";
+    std::vector<std::unique_ptr<raw_connection>> slow;
+    for (int i = 0; i < 1030; ++i) {
+        slow.push_back(std::make_unique<raw_connection>(port, request.substr(0, 1)));
+        ASSERT_TRUE(slow.back()->connected()) << i;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::atomic<bool> done{false};
+    std::thread drip([&] {  // a byte every 2 s on each connection, as long as the server keeps it
+        for (std::size_t sent = 1; !done && sent < request.size(); ++sent) {
+            for (int i = 0; i < 20 && !done; ++i) {
+                std::this_thread::sleep_for(100ms);
+            }
+            for (auto& c : slow) {
+                c->send(request.substr(sent, 1));
+            }
+        }
+    });
+    // Another address is answered at once; the connections past 256 of one address are refused at once.
+    std::this_thread::sleep_for(500ms);
+    raw_connection other(port, request, "127.0.0.2");
+    ASSERT_TRUE(other.connected());
+    EXPECT_TRUE(other.receives("\"mode\":\"live\"", 2s)) << "/api/info from 127.0.0.2 beside 1,030 slow connections";
+    std::size_t refused = 0;
+    for (auto& c : slow) {
+        refused += c->receives("too many connections from this address", 10ms) ? 1 : 0;
+    }
+    EXPECT_EQ(refused, 1030U - 256U);
+    // The 256 are cut 10 s after their first byte, before their request (of some 40 bytes) has arrived.
+    std::size_t cut = 0;
+    for (auto& c : slow) {
+        cut += c->closed_within(15s) ? 1 : 0;
+    }
+    done = true;
+    drip.join();
+    std::cout << "all 1,030 slow connections closed "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+              << " s after their first byte\n";
+    EXPECT_EQ(cut, 1030U);
+    raw_connection again(port, request);
+    EXPECT_TRUE(again.receives("\"mode\":\"live\"", 2s)) << "127.0.0.1 is served again";
 }
 
 TEST(viewer_server, a_replay_is_sent_from_one_buffer_to_four_clients_at_once_and_one_range_each) {
