@@ -5,9 +5,15 @@
 #include <unistd.h>
 
 #include <array>
+#include <cstdio>
+#include <cstdlib>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/lsan_interface.h>
+#endif
 
 #include "builtins.hpp"
 #include "commands.hpp"
@@ -170,7 +176,8 @@ void add_host(CLI::App& app, registry& reg, int& status) {
     host->add_option("--redis", *redis, "HOST:PORT of the run's redis-server, as this machine reaches it")->required();
     host->add_option("--name", o->name, "how experiments name this host (in \"hosts\")")->capture_default_str();
     host->add_option("--password-env", *password_env, "environment variable holding the server's password");
-    host->add_option("--user", *user, "the Redis ACL user of that password (docs/security.md); default: the default user");
+    host->add_option("--user", *user,
+                     "the Redis ACL user of that password (docs/security.md); default: the default user");
     host->add_option("--db", *db, "Redis database")->capture_default_str();
     host->add_option("--namespace", *ns, "the key namespace of the runs (the communicator's namespace)")
         ->capture_default_str();
@@ -477,6 +484,18 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
     });
 }
 
+/// Ends the process with `status` once what it printed is written, skipping the exit handlers: libtorch's
+/// OpenMP workers spun in them for 5 to 50 s after `maf eval`, and held back its piped output. Every file a
+/// command writes is closed when the command returns.
+[[noreturn]] void exit_now(int status) {
+    spdlog::shutdown();
+    std::fflush(nullptr);
+#if defined(__SANITIZE_ADDRESS__)
+    __lsan_do_leak_check();  // what the skipped exit handlers would have done
+#endif
+    std::_Exit(status);
+}
+
 }  // namespace
 }  // namespace maf::cli
 
@@ -507,14 +526,14 @@ int main(int argc, char** argv) {
             app.parse(argc, argv);
         } catch (const CLI::ParseError& e) {
             const int code = app.exit(e);
-            return code == 0 ? 0 : maf::exit_config_error;
+            maf::cli::exit_now(code == 0 ? 0 : maf::exit_config_error);
         }
-        return status;
+        maf::cli::exit_now(status);
     } catch (const maf::config_error& e) {
         fmt::print(stderr, "maf: config error: {}\n", e.what());
-        return maf::exit_config_error;
+        maf::cli::exit_now(maf::exit_config_error);
     } catch (const std::exception& e) {
         fmt::print(stderr, "maf: error: {}\n", e.what());
-        return maf::exit_failure;
+        maf::cli::exit_now(maf::exit_failure);
     }
 }

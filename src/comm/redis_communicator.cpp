@@ -14,8 +14,10 @@ namespace maf {
 namespace {
 
 redis_address address_from(config_reader& config) {
-    return {config.optional<std::string>("host", "localhost"), config.optional<int>("port", 6400),
-            config.optional<int>("db", 0), config.optional<std::string>("password_env", ""),
+    return {config.optional<std::string>("host", "localhost"),
+            config.optional<int>("port", 6400),
+            config.optional<int>("db", 0),
+            config.optional<std::string>("password_env", ""),
             config.optional<std::string>("user", ""),
             std::chrono::milliseconds(static_cast<long>(config.positive("command_timeout_ms", 2000.0)))};
 }

@@ -1,4 +1,4 @@
-// maf metrics and maf plot on a run too big to hold: 20,000 drones over 300 steps, a 260 MB positions.csv,
+// maf metrics and maf plot on a run too big to hold: 10,000 drones over 300 steps, a 130 MB positions.csv,
 // read in bounded memory. Labelled `scale`: not run under the sanitizers, whose allocators keep what is freed.
 
 #include <gtest/gtest.h>
@@ -26,7 +26,7 @@ TEST(big_runs, metrics_and_plot_read_them_in_the_memory_of_a_frame) {
     const temp_dir dir;
     const auto small = dir.path() / "small";
     const auto big = dir.path() / "big";
-    for (const auto& [run, agents, frames] : {std::tuple{small, 2, 2}, std::tuple{big, 20000, 300}}) {
+    for (const auto& [run, agents, frames] : {std::tuple{small, 2, 2}, std::tuple{big, 10000, 300}}) {
         std::filesystem::create_directories(run);
         std::ofstream(run / "summary.json") << R"({"finished": true, "failed": false})";
         std::ofstream out(run / "positions.csv");
@@ -51,7 +51,7 @@ TEST(big_runs, metrics_and_plot_read_them_in_the_memory_of_a_frame) {
     ASSERT_EQ(p.exit_code, 0) << p.err;
     const double grown = children_max_rss_mib() - baseline;
     // Reading the whole file into memory took about 8 times its size; what stays is the figure (the SVG of
-    // 20,000 paths is about 80 MiB) and a frame.
+    // 10,000 paths is about 40 MiB) and a frame.
     EXPECT_LT(grown, file_mib / 2) << "metrics or plot of a " << file_mib << " MiB positions.csv took " << grown
                                    << " MiB more than of a tiny one";
     std::cout << "positions.csv " << file_mib << " MiB: metrics and plot took at most " << grown

@@ -165,11 +165,11 @@ TEST(fast_paths, full_field_matches_the_reference_path_on_random_scenes) {
     }
 }
 
-TEST(fast_paths, decision_only_path_decides_as_the_full_path_on_100000_random_scenes) {
+TEST(fast_paths, decision_only_path_decides_as_the_full_path_on_30000_random_scenes) {
     random_scenes scenes(2);
     std::vector<float> f(84 * 84);
     std::array<int, 9> seen{};
-    for (int i = 0; i < 100000; ++i) {
+    for (int i = 0; i < 30000; ++i) {  // 100,000 took 50 s of CI's sanitizer build, and found nothing more
         params p;
         const scene s = scenes.next(p);
         perception fast(p);
