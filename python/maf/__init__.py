@@ -45,7 +45,6 @@ def _registry() -> _maf.Registry:
 
 
 _MAX_NESTING = 64  # as for experiment files: deeper, the C++ parser would overflow its stack
-_LOG_LEVELS = ("trace", "debug", "info", "warn", "error", "critical", "off")
 
 
 def _check_mapping(config: Mapping) -> None:
@@ -108,8 +107,6 @@ def run(config: Config, clock: Optional[str] = None, duration: Optional[float] =
     the run failed, and KeyboardInterrupt after a Ctrl-C has stopped the run (its records are complete)."""
     text, source = _document(config)
     seed = _check_seed(seed)
-    if log_level not in _LOG_LEVELS:
-        raise ConfigError(f"log_level: one of {', '.join(_LOG_LEVELS)}, not {log_level!r}")
     try:
         directory, interrupted = _maf.run(_registry(), text, source, clock, duration, seed,
                                           None if out is None else os.fspath(out), threads, log_level)

@@ -64,7 +64,7 @@ std::vector<communicator*> pointers_of(const std::vector<std::unique_ptr<communi
 
 std::filesystem::path path_under(const std::filesystem::path& base, const std::filesystem::path& relative) {
     const auto root = std::filesystem::weakly_canonical(base);
-    const auto full = std::filesystem::weakly_canonical(root / relative);
+    auto full = std::filesystem::weakly_canonical(root / relative);
     const auto [r, f] = std::mismatch(root.begin(), root.end(), full.begin(), full.end());
     if (relative.is_absolute() || r != root.end() || f == full.end()) {
         throw std::runtime_error(

@@ -28,6 +28,7 @@ constexpr std::size_t max_job_bytes = std::size_t{8} << 20;
 // How far a job's issue time may be from the host's clock: older ones are replays (or the clocks disagree).
 constexpr auto max_job_age = 300s;
 constexpr std::size_t job_id_bytes = 16;
+constexpr std::size_t longest_run_id = 100 + 17;  // the experiment's name, '-' and 16 hex digits (root.cpp)
 
 /// Seconds since the epoch, which a root and its hosts agree on (to the minute, at least).
 std::int64_t wall_seconds() {
@@ -449,16 +450,16 @@ private:
         if (!shaped) {
             throw std::runtime_error("it is not a job of maf's (a field is missing or of the wrong type)");
         }
-        if (!is_plain_name(text_at("experiment")) || !is_plain_name(text_at("run_id"), 2 * 100)) {
+        if (!is_plain_name(text_at("experiment")) || !is_plain_name(text_at("run_id"), longest_run_id)) {
             throw std::runtime_error(fmt::format("its experiment \"{}\" or run \"{}\" is not a plain name",
                                                  text_at("experiment"), text_at("run_id")));
         }
         const auto age = std::chrono::seconds(wall_seconds() - job["issued"].get<std::int64_t>());
         if (age > max_job_age || age < -max_job_age) {
-            throw std::runtime_error(
-                fmt::format("it was issued {} s from now (a replay, or this machine's clock is "
-                            "off by more than {} s)",
-                            -age.count(), max_job_age.count()));
+            throw std::runtime_error(fmt::format(
+                "it was issued {} (a replay, or this machine's clock is off by more than {} s)",
+                age.count() > 0 ? fmt::format("{} s ago", age.count()) : fmt::format("{} s ahead", -age.count()),
+                max_job_age.count()));
         }
         return job;
     }

@@ -8,6 +8,7 @@
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "common.hpp"
 #include "hosts.hpp"
@@ -392,6 +393,10 @@ std::filesystem::path make_run_dir(const run_settings& run) {
 }
 
 int run_root(const experiment& ex, const registry& reg, const run_options& options) {
+    if (!is_log_level(options.log_level)) {  // before the run directory is made
+        throw config_error("log_level",
+                           fmt::format("one of {}, not \"{}\"", fmt::join(log_levels, ", "), options.log_level));
+    }
     root_run root(ex, reg, options);
     if (options.run_dir != nullptr) {
         *options.run_dir = root.dir();

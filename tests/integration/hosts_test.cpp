@@ -132,17 +132,21 @@ std::string signed_by_openssl(const temp_dir& dir, std::string_view key, const s
     return "maf-signed-1 " + r.out.substr(0, 64) + "\n" + body;
 }
 
+/// Seconds since the epoch, as a job's or a heartbeat's time.
+std::int64_t now_s() {
+    return std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+}
+
 /// A job as the root sends one, for `host` (fields replaced by `changes`).
 json a_job(const json& changes = json::object()) {
-    json job{
-        {"run_id", "hosts-0123456789abcdef"},
-        {"config", across_hosts(2)},
-        {"processes", {"agents[0] shard 1 of 4"}},
-        {"log_level", "info"},
-        {"experiment", "hosts"},
-        {"job_id", "00112233445566778899aabbccddeeff"},
-        {"issued", std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch())
-                       .count()}};
+    json job{{"run_id", "hosts-0123456789abcdef"},
+             {"config", across_hosts(2)},
+             {"processes", {"agents[0] shard 1 of 4"}},
+             {"log_level", "info"},
+             {"experiment", "hosts"},
+             {"job_id", "00112233445566778899aabbccddeeff"},
+             {"issued", now_s()}};
     job.update(changes);
     return job;
 }
@@ -440,9 +444,7 @@ TEST_F(hosts, a_replayed_job_is_refused_during_its_run_and_after) {
     config["agents"][0]["processes"] = 1;
     config["agents"][0]["hosts"] = "d";
     auto p = root(config);
-    const auto now =
-        std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
-    const json beat{{"pid", 1}, {"cores", 1}, {"jobs", 0}, {"time", now}};
+    const json beat{{"pid", 1}, {"cores", 1}, {"jobs", 0}, {"time", now_s()}};
     redis({"SET", "maf:hosts:d", signed_by_openssl(dir_, job_key, "host", "d", beat.dump()), "PX", "10000"});
     ASSERT_TRUE(eventually([&] { return redis({"EXISTS", "maf:hosts:d:jobs"}) == "1\n"; }, 20s)) << p->err();
     std::string job = redis({"LPOP", "maf:hosts:d:jobs"});

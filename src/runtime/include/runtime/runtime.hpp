@@ -28,6 +28,7 @@ struct run_options {
 };
 
 /// The root of a run. Creates the run directory, starts everything, stops everything, returns the exit status.
+/// Throws config_error, having made nothing, when `options.log_level` is not one of `log_levels`.
 [[nodiscard]] int run_root(const experiment& ex, const registry& reg, const run_options& options);
 
 /// The child side of a Process worker: runs the worker process `process_name` (process_spec::name) of the run
