@@ -33,7 +33,7 @@ std::vector<swarm::vec2> read_points(config_reader& r, std::string_view key) {
 swarm::vec2 read_center(config_reader& r) {
     const json* p = r.raw("center");
     if (p == nullptr) {
-        throw config_error(r.path_of("center"), "required key is missing");
+        r.missing("center");
     }
     if (!p->is_array() || p->size() != 2 || !(*p)[0].is_number() || !(*p)[1].is_number()) {
         throw config_error(r.path_of("center"), "expected [x, y], found " + describe(*p));

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -29,6 +30,7 @@ struct run_command_options {
     std::string config_file;
     std::string clock;
     double duration = 0;
+    double speed = 0;
     std::uint64_t seed = 0;
     std::string out;
     unsigned threads = 0;
@@ -47,6 +49,9 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
     auto* duration =
         run->add_option("--duration", o->duration, "stop after this many seconds (simulated under --clock virtual)")
             ->check(CLI::PositiveNumber);
+    auto* speed = run->add_option("--speed", o->speed,
+                                  "under --clock virtual, simulated seconds per second (1: real time), to watch a run")
+                      ->check(CLI::PositiveNumber);
     auto* seed = run->add_option("--seed", o->seed, "seed of every random choice in the run");
     auto* out = run->add_option("--out", o->out, "write the run exactly in this directory");
     auto* threads = run->add_option("--threads", o->threads, "threads for Thread workers (default: one per core)");
@@ -68,6 +73,9 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
         if (*seed) {
             o->overrides.seed = o->seed;
         }
+        if (*speed) {
+            o->overrides.speed = o->speed;
+        }
         if (*out) {
             o->overrides.out = o->out;
         }
@@ -76,6 +84,13 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
         }
         o->viewer.wanted = o->viewer.wanted || *viewer_port || *viewer_host;
         const auto ex = load(o->config_file, o->overrides, reg, o->viewer);
+        const bool watched = std::any_of(ex.components.begin(), ex.components.end(),
+                                         [](const component_spec& c) { return c.class_name == "WebViewer"; });
+        if (watched && ex.run.clock == clock_kind::virtual_time && !ex.run.speed) {
+            fmt::print(stderr,
+                       "maf run: the virtual clock runs as fast as it can, and the viewer's page will show "
+                       "the end; add --speed 1 to watch it in real time\n");
+        }
         install_signal_handlers();
         status = run_root(ex, reg, o->run);
     });
@@ -402,13 +417,16 @@ void add_learning_commands(CLI::App& app, registry& reg, learning_library& learn
     eval->add_option("--epsilon", o->eval.epsilon, "the model's exploration (1: a random policy)")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 1.0));
-    eval->add_option("--out", o->eval.out, "where both runs' records go (default: runs/eval/<experiment>)");
+    eval->add_option("--out", o->eval.out, "where both runs' records go (default: runs/eval/<experiment>/<timestamp>)");
     eval->add_option("--reward", o->reward, "the reward's weights as JSON, e.g. '{\"outside\": 5}'");
     eval->add_option("--threads", o->eval.threads, "threads")->capture_default_str()->check(CLI::Range(1U, 256U));
     eval->add_flag("--json", o->json, "print both sides' figures as JSON");
     eval->callback([o, &reg, &learning, &status] {
-        if (o->eval.out.empty()) {
-            o->eval.out = std::filesystem::path("runs") / "eval" / o->experiment.stem();
+        if (o->eval.out.empty()) {  // timestamped, as maf run's: a second eval does not meet the first
+            run_settings where;
+            where.name = o->experiment.stem().string();
+            where.runs_root = std::filesystem::path("runs") / "eval";
+            o->eval.out = make_run_dir(where);
         }
         if (!o->reward.empty()) {
             try {

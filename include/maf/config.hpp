@@ -55,10 +55,14 @@ public:
     [[nodiscard]] T required(std::string_view key) {
         const json* value = lookup(key);
         if (value == nullptr) {
-            throw config_error(path_of(key), "required key is missing");
+            missing(key);
         }
         return convert<T>(*value, key);
     }
+
+    /// Throws the config_error of a required `key` that is absent: "required key is missing", or, when the
+    /// object has a key nobody asked for that is a likely typo of it, that key as unknown with "did you mean".
+    [[noreturn]] void missing(std::string_view key) const;
 
     template <class T>
     [[nodiscard]] T optional(std::string_view key, T fallback) {

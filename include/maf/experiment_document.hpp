@@ -24,6 +24,8 @@ public:
     experiment_document& set_duration(double seconds);
     experiment_document& set_seed(std::uint64_t seed);
     experiment_document& set_threads(unsigned threads);
+    /// Under the virtual clock: simulated seconds per second of wall time (1: as fast as real time).
+    experiment_document& set_speed(double speed);
     experiment_document& set_out(const std::filesystem::path& dir);
     experiment_document& clear_out();
 

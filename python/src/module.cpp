@@ -216,7 +216,7 @@ PYBIND11_MODULE(_maf, m) {
         [](registry& reg, const std::string& document, const std::filesystem::path& source,
            std::optional<std::string> clock, std::optional<double> duration, std::optional<std::uint64_t> seed,
            std::optional<std::filesystem::path> out, std::optional<unsigned> threads, const std::string& log_level) {
-            return run(reg, document, source, {std::move(clock), duration, seed, std::move(out), threads, {}},
+            return run(reg, document, source, {std::move(clock), duration, seed, std::move(out), threads, {}, {}},
                        log_level);
         },
         py::arg("registry"), py::arg("document"), py::arg("source"), py::arg("clock"), py::arg("duration"),

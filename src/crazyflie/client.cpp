@@ -135,8 +135,12 @@ packet client::request(const packet& p, const std::function<bool(const packet&)>
             }
         }
     }
-    throw link_error(fmt::format("{}: no answer to {} after {} tries of {} ms; is the drone on and in range?",
-                                 link_->uri(), what, options_.tries, options_.timeout.count()));
+    // A udp:// drone is a simulated one: most often, nothing simulates it yet.
+    const bool simulated = link_->uri().starts_with("udp://");
+    throw link_error(fmt::format("{}: no answer to {} after {} tries of {} ms; {}", link_->uri(), what, options_.tries,
+                                 options_.timeout.count(),
+                                 simulated ? "is a simulator listening there? `maf crazyflie-sim --port PORT` runs one"
+                                           : "is the drone on and in range?"));
 }
 
 client::toc client::fetch_toc(std::uint8_t port) {

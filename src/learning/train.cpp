@@ -35,6 +35,12 @@ json train(const std::filesystem::path& training_file, const train_options& opti
     if (o.out.empty()) {
         o.out = training_file.parent_path() / (training_file.stem().string() + "-out");
     }
+    // Old and new models, checkpoints and train.csv rows would mix, as maf run refuses to mix runs.
+    if (std::filesystem::is_directory(o.out) && !std::filesystem::is_empty(o.out)) {
+        throw config_error("--out", fmt::format("{} already holds files (an earlier training?): choose another --out, "
+                                                "or remove it",
+                                                o.out.string()));
+    }
     std::filesystem::create_directories(o.out);
     torch::set_num_threads(static_cast<int>(std::max(1U, o.threads)));
     json summary = method == "imitation" ? train_imitation(top, c, o) : train_dqn(top, c, o, reg);

@@ -19,6 +19,14 @@ using nlohmann::json;
 
 csv_reader::csv_reader(const std::filesystem::path& file, std::string_view header) : file_(file), in_(file) {
     if (!in_) {
+        const auto name = file.filename().string();
+        if (std::filesystem::exists(file.parent_path() / "summary.json") &&
+            (name == "positions.csv" || name == "points_of_interest.csv")) {
+            throw std::runtime_error(fmt::format(
+                "{} has no {}: the run recorded no positions. Add {{\"class_name\": \"PositionLogger\"}} to the "
+                "experiment's log_handlers and run it again",
+                file.parent_path().string(), name));
+        }
         throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
     }
     std::getline(in_, line_);

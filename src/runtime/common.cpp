@@ -26,13 +26,21 @@ std::shared_ptr<spdlog::logger> make_logger(const std::string& name, const std::
                                             const std::string& level) {
     auto console = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
     console->set_level(spdlog::level::from_str(level));
-    auto disk = std::make_shared<spdlog::sinks::basic_file_sink_mt>(file.string(), false);
-    disk->set_level(spdlog::level::debug);
-    auto log = std::make_shared<spdlog::logger>(name, spdlog::sinks_init_list{console, disk});
+    auto log = std::make_shared<spdlog::logger>(name, console);
     log->set_level(spdlog::level::debug);
     log->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");
     log->flush_on(spdlog::level::info);
+    if (!file.empty()) {
+        add_log_file(*log, file);
+    }
     return log;
+}
+
+void add_log_file(spdlog::logger& log, const std::filesystem::path& file) {
+    auto disk = std::make_shared<spdlog::sinks::basic_file_sink_mt>(file.string(), false);
+    disk->set_level(spdlog::level::debug);
+    disk->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
+    log.sinks().push_back(std::move(disk));
 }
 
 component_identity identity_of(const experiment& ex, const component_spec& spec) {

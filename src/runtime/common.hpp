@@ -19,9 +19,11 @@
 
 namespace maf {
 
-/// A logger to stderr (at `level`) and to `file` (everything from debug on).
+/// A logger to stderr (at `level`) and to `file` (everything from debug on; none when it is empty).
 [[nodiscard]] std::shared_ptr<spdlog::logger> make_logger(const std::string& name, const std::filesystem::path& file,
                                                           const std::string& level);
+/// Adds `file` to `log`'s sinks, as make_logger does. Only while no other thread logs through it.
+void add_log_file(spdlog::logger& log, const std::filesystem::path& file);
 
 /// The identity a component's context gets: its id, name, period, the experiment and its own seed (from
 /// the run's seed and the component's place in the config, so the same in whichever process it runs).

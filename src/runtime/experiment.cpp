@@ -140,6 +140,12 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.threads = r.optional<unsigned>("threads", 0);
     r.check(s.threads <= max_threads, "threads",
             fmt::format("must be at most {} (0: one per core), found {}", max_threads, s.threads));
+    if (auto speed = r.maybe<double>("speed")) {
+        r.check(*speed > 0, "speed", fmt::format("must be greater than 0 (1: real time), found {}", *speed));
+        r.check(s.clock == clock_kind::virtual_time, "speed",
+                "paces the virtual clock; a realtime run runs in real time already (remove it, or --clock virtual)");
+        s.speed = speed;
+    }
     s.grace_s = r.positive("grace_s", 5.0);
     s.host_timeout_s = r.positive("host_timeout_s", 10.0);
     s.worker_timeout_s = r.positive("worker_timeout_s", 10.0);
@@ -177,6 +183,9 @@ json apply_overrides(json doc, const run_overrides& o) {
     }
     if (o.threads) {
         edit.set_threads(*o.threads);
+    }
+    if (o.speed) {
+        edit.set_speed(*o.speed);
     }
     for (const auto& handler : o.log_handlers) {
         edit.add_log_handler(handler);

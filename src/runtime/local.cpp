@@ -132,7 +132,8 @@ std::function<void()> tick_commit(local_components& locals, tick_barrier* barrie
 }
 
 void run_virtual_clock(const experiment& ex, local_components& locals, tick_barrier* barrier, run_control& control,
-                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting) {
+                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting,
+                       std::optional<double> speed) {
     std::vector<task*> tasks = locals.tasks();
     std::vector<task> everyone;  // without a component: when the components of the other processes are due
     if (barrier != nullptr) {
@@ -149,7 +150,7 @@ void run_virtual_clock(const experiment& ex, local_components& locals, tick_barr
     }
     run_virtual(tasks, pool_size(ex.run), control,
                 std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(*ex.run.duration_s)),
-                tick_commit(locals, barrier, control, keep_waiting), interrupted);
+                tick_commit(locals, barrier, control, keep_waiting), interrupted, speed);
 }
 
 }  // namespace maf

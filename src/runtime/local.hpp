@@ -80,8 +80,10 @@ private:
 
 /// Runs `locals` under the virtual clock until the duration, a stop, or `interrupted()` (checked before each
 /// tick). With `barrier`, in lock step with the run's other processes: every process ticks whenever any
-/// component of the experiment is due, and each tick ends with `tick_commit`.
+/// component of the experiment is due, and each tick ends with `tick_commit`. With a `speed`, paced (the
+/// root's: the other processes keep its pace through the barrier).
 void run_virtual_clock(const experiment& ex, local_components& locals, tick_barrier* barrier, run_control& control,
-                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting);
+                       const std::function<bool()>& interrupted, const std::function<bool()>& keep_waiting,
+                       std::optional<double> speed = std::nullopt);
 
 }  // namespace maf

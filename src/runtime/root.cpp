@@ -27,30 +27,44 @@ namespace {
 
 using clock_type = std::chrono::steady_clock;
 
+/// What a run needs before its directory is made: its id, its log (on the terminal until then) and its
+/// communicators, open. A backend that cannot be reached is a start-up error: no run directory is made.
+struct run_start {
+    std::string run_id;
+    std::shared_ptr<spdlog::logger> log;
+    std::vector<std::unique_ptr<communicator>> comms;
+};
+
 class root_run {
 public:
-    root_run(const experiment& ex, const registry& reg, const run_options& options)
+    root_run(const experiment& ex, const registry& reg, const run_options& options, run_start start)
         : ex_(ex),
           reg_(reg),
           options_(options),
           dir_(make_run_dir(ex.run)),
           virtual_clock_(ex.run.clock == clock_kind::virtual_time),
-          summary_(dir_ / "summary.json") {
+          summary_(dir_ / "summary.json"),
+          log_(std::move(start.log)),
+          run_id_(std::move(start.run_id)),
+          comms_(std::move(start.comms)) {
         write_config();
         reserve_summary();
-        log_ = make_logger("maf", dir_ / "maf.log", options.log_level);
-        std::random_device entropy;
-        run_id_ = fmt::format("{}-{:08x}{:08x}", ex.run.name, entropy(), entropy());
+        add_log_file(*log_, dir_ / "maf.log");
+        for (const auto& c : comms_) {
+            if (c->crosses_processes()) {
+                shared_.push_back(c.get());
+            }
+        }
         log_->info("experiment {}: {} components, {} clock, records in {}", ex.run.name, ex.components.size(),
                    virtual_clock_ ? "virtual" : "realtime", dir_.string());
+        if (!ex.run.duration_s) {
+            log_->info("no duration: it runs until Ctrl-C, or until a component stops it (--duration S sets one)");
+        }
     }
 
     [[nodiscard]] const std::filesystem::path& dir() const noexcept { return dir_; }
 
     int run() {
-        if (!open_communicators()) {
-            return exit_failure;
-        }
         supervisor children(options_.executable, dir_, run_id_, options_.log_level, *log_, control_);
         for (const auto& p : ex_.processes) {
             if (p.host.empty()) {
@@ -127,21 +141,6 @@ private:
         summary_.append(unfinished.dump(2) + '\n');
         constexpr std::uint64_t per_component = 256;  // a component's statistics take about 150 bytes
         summary_.reserve(4096 + per_component * ex_.components.size());
-    }
-
-    bool open_communicators() {
-        try {
-            comms_ = maf::open_communicators(ex_, reg_, {run_id_, log_});
-        } catch (const communicator_error& e) {
-            log_->error("{}", e.what());
-            return false;
-        }
-        for (const auto& c : comms_) {
-            if (c->crosses_processes()) {
-                shared_.push_back(c.get());
-            }
-        }
-        return true;
     }
 
     [[nodiscard]] local_components::settings local_settings() {
@@ -274,7 +273,7 @@ private:
                 }
                 return dead();
             },
-            [&] { return !dead(); });
+            [&] { return !dead(); }, ex_.run.speed);
         if (barrier) {
             try {
                 barrier->abandon();  // workers still waiting for this process stop waiting
@@ -397,7 +396,17 @@ int run_root(const experiment& ex, const registry& reg, const run_options& optio
         throw config_error("log_level",
                            fmt::format("one of {}, not \"{}\"", fmt::join(log_levels, ", "), options.log_level));
     }
-    root_run root(ex, reg, options);
+    run_start start;
+    std::random_device entropy;
+    start.run_id = fmt::format("{}-{:08x}{:08x}", ex.run.name, entropy(), entropy());
+    start.log = make_logger("maf", {}, options.log_level);
+    try {
+        start.comms = open_communicators(ex, reg, {start.run_id, start.log});
+    } catch (const communicator_error& e) {
+        start.log->error("{}; nothing was started", e.what());
+        return exit_config_error;
+    }
+    root_run root(ex, reg, options, std::move(start));
     if (options.run_dir != nullptr) {
         *options.run_dir = root.dir();
     }

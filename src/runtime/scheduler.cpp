@@ -371,9 +371,27 @@ bool virtual_clock::advance() {
 }
 
 void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& control, nanoseconds duration,
-                 const std::function<void()>& commit, const std::function<bool()>& interrupted) {
+                 const std::function<void()>& commit, const std::function<bool()>& interrupted,
+                 std::optional<double> speed) {
     virtual_clock clock(std::move(tasks), threads, control, duration, commit);
-    while (!interrupted() && clock.advance()) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto paced = [&] {  // false once interrupted while waiting for the next tick's wall time
+        if (!speed) {
+            return true;
+        }
+        const auto due =
+            start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>(static_cast<double>(clock.next().count()) / 1e9 / *speed));
+        for (auto now = std::chrono::steady_clock::now(); now < due; now = std::chrono::steady_clock::now()) {
+            std::this_thread::sleep_for(
+                std::min<std::chrono::steady_clock::duration>(due - now, std::chrono::milliseconds(50)));
+            if (interrupted()) {
+                return false;
+            }
+        }
+        return true;
+    };
+    while (!interrupted() && paced() && clock.advance()) {
     }
 }
 

@@ -271,6 +271,23 @@ config_reader config_reader::object(std::string_view key) {
     return config_reader(tree_, &child);
 }
 
+void config_reader::missing(std::string_view key) const {
+    std::vector<std::string> unasked;
+    if (node_->value->is_object()) {
+        for (const auto& [k, unused] : node_->value->items()) {
+            if (!node_->known.contains(k)) {
+                unasked.push_back(k);
+            }
+        }
+    }
+    const std::string typo = closest_match(key, unasked);
+    if (!typo.empty()) {
+        throw config_error(path_of(typo),
+                           fmt::format("unknown key \"{}\"; did you mean \"{}\"? (a required key)", typo, key));
+    }
+    throw config_error(path_of(key), "required key is missing");
+}
+
 void config_reader::finish() const {
     for (const node& n : tree_->nodes) {
         if (!n.value->is_object()) {

@@ -53,6 +53,10 @@ experiment_document& experiment_document::set_threads(unsigned threads) {
     return set_run("threads", threads);
 }
 
+experiment_document& experiment_document::set_speed(double speed) {
+    return set_run("speed", speed);
+}
+
 experiment_document& experiment_document::set_out(const std::filesystem::path& dir) {
     return set_run("out", dir.string());
 }

@@ -18,7 +18,9 @@ hill_climbing::hill_climbing(config_reader& config) {
 
 go_to_point::go_to_point(config_reader& config)
     : target_(read_point(config, "target_position", {0, 0})), tolerance_(config.positive("tolerance", 0.1)) {
-    config.check(config.raw("target_position") != nullptr, "target_position", "required key is missing");
+    if (config.raw("target_position") == nullptr) {
+        config.missing("target_position");
+    }
 }
 
 action go_to_point::predict(const drone_observation& o) {

@@ -68,6 +68,9 @@ TEST(crazyflie_client, a_silent_drone_is_a_clear_error) {
     } catch (const link_error& e) {
         EXPECT_NE(std::string(e.what()).find("no answer to the protocol version after 2 tries"), std::string::npos)
             << e.what();
+        EXPECT_NE(std::string(e.what()).find("is a simulator listening there? `maf crazyflie-sim --port PORT`"),
+                  std::string::npos)
+            << "a udp:// drone is a simulated one: " << e.what();
     }
 }
 

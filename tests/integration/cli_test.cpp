@@ -56,6 +56,22 @@ TEST(cli, a_host_without_a_job_key_of_its_own_starts_nothing) {
     EXPECT_FALSE(std::filesystem::exists(dir.path() / "h")) << "a host without a key made its directory";
 }
 
+TEST(cli, the_readers_of_a_run_without_positions_say_which_logger_records_them) {
+    const temp_dir dir;
+    const auto run = dir.path() / "run";
+    const auto r = run_maf({"run", (source_dir() / "experiments" / "hello_world.json").string(), "--clock", "virtual",
+                            "--duration", "1", "--out", run.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const char* command : {"metrics", "plot", "view"}) {
+        const auto read = run_maf({command, run.string()}, {}, std::chrono::seconds(20));
+        EXPECT_EQ(read.exit_code, 1) << command << ": " << read.err;
+        EXPECT_NE(read.err.find("has no positions.csv: the run recorded no positions. Add {\"class_name\": "
+                                "\"PositionLogger\"} to the experiment's log_handlers"),
+                  std::string::npos)
+            << command << ": " << read.err;
+    }
+}
+
 TEST(cli, out_must_be_a_new_or_empty_directory) {
     const temp_dir dir;
     const auto config = dir.write_json("hello.json", hello_config());
@@ -109,8 +125,16 @@ TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
         if (!e.is_regular_file()) {
             continue;  // models/ and training/ hold what some experiments use, not experiments
         }
-        // From the repository's root, as the README runs them: DQNController's model paths start there.
-        const auto r = run_maf({"validate", e.path().string()}, source_dir());
+        // From the repository's root, as the README runs them: DQNController's model paths start there. The
+        // example plugin is where this build made it, not where the release build does.
+        auto file = e.path();
+        const temp_dir dir;
+        if (json doc = json::parse(read_file(file)); doc.contains("plugins")) {
+            doc["plugins"] = json::array({example_plugin().string()});
+            doc["run"]["folder"] = (source_dir() / "experiments").string();
+            file = dir.write_json(e.path().filename().string(), doc);
+        }
+        const auto r = run_maf({"validate", file.string()}, source_dir());
         EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.err;
         ++shipped;
     }
@@ -277,6 +301,17 @@ TEST(cli, field_reproduces_the_golden_cases_with_both_paths) {
             EXPECT_LE(worst, 1e-5) << i;
         }
     }
+}
+
+TEST(cli, the_shipped_scenario_runs_as_the_readme_shows) {
+    const temp_dir dir;
+    const auto png = dir.path() / "field.png";
+    const auto r = run_maf({"field", (source_dir() / "experiments" / "scenarios" / "two_neighbours.json").string(),
+                            "--png", png.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    // Two neighbours on its left (+y) push it right, and the point of interest at -y pulls it right too.
+    EXPECT_EQ(json::parse(r.out)["action"], "RIGHT") << r.out;
+    EXPECT_GT(std::filesystem::file_size(png), 1000U);
 }
 
 TEST(cli, field_reads_one_scenario_and_reports_its_errors_by_path) {

@@ -59,6 +59,29 @@ TEST(hello_world, same_config_and_seed_give_byte_identical_records_on_any_thread
     EXPECT_EQ(records[1], records[2]);
 }
 
+TEST(hello_world, a_paced_virtual_run_takes_its_simulated_time_and_records_the_same) {
+    // --speed is for watching: 4 simulated seconds at speed 2 take 2 s (the last tick is due at 3 s, so at
+    // least 1.5 s), and the records are those of the unpaced run.
+    temp_dir dir;
+    const auto start = std::chrono::steady_clock::now();
+    const auto paced = run_maf({"run", experiment, "--clock", "virtual", "--duration", "4", "--speed", "2", "--out",
+                                (dir.path() / "paced").string()});
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_EQ(paced.exit_code, 0) << paced.err;
+    EXPECT_GE(took, 1.5) << "the paced run did not wait for its ticks";
+    const auto fast =
+        run_maf({"run", experiment, "--clock", "virtual", "--duration", "4", "--out", (dir.path() / "fast").string()});
+    ASSERT_EQ(fast.exit_code, 0) << fast.err;
+    EXPECT_EQ(read_file(dir.path() / "paced" / "hello_world.csv"), read_file(dir.path() / "fast" / "hello_world.csv"));
+    const auto realtime = run_maf({"run", experiment, "--speed", "1", "--out", (dir.path() / "rt").string()});
+    EXPECT_EQ(realtime.exit_code, 2);
+    EXPECT_NE(realtime.err.find("run.speed: paces the virtual clock"), std::string::npos) << realtime.err;
+    const auto hint = run_maf({"run", experiment, "--clock", "virtual", "--duration", "1", "--viewer-port", "0",
+                               "--out", (dir.path() / "watched").string()});
+    EXPECT_EQ(hint.exit_code, 0) << hint.err;
+    EXPECT_NE(hint.err.find("add --speed 1 to watch it in real time"), std::string::npos) << hint.err;
+}
+
 TEST(hello_world, realtime_run_writes_a_complete_run_directory) {
     temp_dir dir;
     const auto r = run_maf({"run", experiment, "--duration", "2.5"}, dir.path());

@@ -426,14 +426,15 @@ TEST_F(hosts, a_job_over_the_cap_is_refused_before_it_is_parsed) {
     push_job("b", huge);
     ASSERT_TRUE(eventually([&] { return refusals("b") == 1U; }, 20s)) << host_log("b");
     EXPECT_NE(host_log("b").find("larger than the 8 MiB a job may be"), std::string::npos) << host_log("b");
-    // The probe's 60 MB job took 1.18 GB; read and refused, it takes the host about its size once.
+    // The probe's 60 MB job took 1.18 GB, 20 times its size, to parse; read and refused, it takes the host a few
+    // times its size (194 MiB here, 468 MiB under AddressSanitizer, which keeps freed memory in quarantine).
     std::ifstream status("/proc/" + std::to_string(hosts_[0]->pid()) + "/status");
     std::string line;
     while (std::getline(status, line) && !line.starts_with("VmHWM:")) {
     }
     std::cerr << "host b's peak memory after a 60 MiB job: " << line << '\n';
     ASSERT_TRUE(line.starts_with("VmHWM:")) << "the host's status has no VmHWM";
-    EXPECT_LT(std::stol(line.substr(6)), 400L << 10) << "kB";
+    EXPECT_LT(std::stol(line.substr(6)), 10 * 60L << 10) << "kB: more than 10 times the job";
     EXPECT_EQ(redis({"EXISTS", "maf:hosts:b"}), "1\n") << "host b beats on";
 }
 

@@ -45,6 +45,25 @@ TEST(plugin_drone_controller, flies_virtual_drones_home) {
         << "a flies the diagonal, b flies along y, both stop";
 }
 
+TEST(plugin_drone_controller, the_shipped_homing_experiment_brings_every_drone_home) {
+    // experiments/homing_plugin.json as written, but for where this build put the plugin.
+    const temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "homing_plugin.json"));
+    ASSERT_EQ(config["plugins"], json::array({"../build/release/examples/plugin/libmaf_example_plugin.so"}));
+    config["plugins"][0] = example_plugin().string();
+    const auto run = dir.path() / "run";
+    const auto r = run_maf({"run", dir.write_json("homing_plugin.json", config).string(), "--out", run.string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::map<std::string, std::pair<double, double>> last;
+    for (const auto& row : csv_rows(run / "positions.csv", "time_s,agent_id,x,y,z,action")) {
+        last[row[1]] = {std::stod(row[2]), std::stod(row[3])};
+    }
+    ASSERT_EQ(last.size(), 5U);
+    for (const auto& [id, at] : last) {  // at most 4.3 m from home at 0.35 m/s: home well within its 20 s
+        EXPECT_LT(std::hypot(at.first - 1.0, at.second + 1.0), 0.05) << id;
+    }
+}
+
 // The test plugin's MinimalCommunicator implements only what docs/plugins.md asks (publish, read, the stop):
 // the runtime stages the virtual clock's ticks, so the run records what it records on MemoryCommunicator.
 TEST(plugin_communicator, records_what_the_memory_communicator_records_under_the_virtual_clock) {

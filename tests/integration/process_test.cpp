@@ -206,7 +206,8 @@ TEST(process_workers, redis_unreachable_at_start_names_host_port_and_the_fix) {
     const int port = free_port();
     const auto config = reference_on(dir, port);
     const auto r = run_maf({"run", config.string(), "--out", (dir.path() / "r").string()}, {}, 20s);
-    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_EQ(r.exit_code, 2) << "a start-up error, as the exit statuses say: " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path() / "r")) << "no run directory for a run that never started";
     EXPECT_NE(r.err.find("localhost:" + std::to_string(port)), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("redis-server --port " + std::to_string(port)), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("started as process"), std::string::npos) << "nothing was started";

@@ -10,6 +10,8 @@
 
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "support.hpp"
 
 namespace maf::test {
@@ -201,8 +203,57 @@ TEST(shards, a_redis_acl_user_limited_to_maf_keys_runs_shards_as_the_default_use
     json nobody = swarm(9, server.port(), 3);
     const auto refused = run_maf({"run", dir.write_json("nobody.json", nobody).string(), "--clock", "virtual",
                                   "--duration", "2", "--out", (dir.path() / "nobody").string()});
-    EXPECT_EQ(refused.exit_code, 1) << refused.err;
+    EXPECT_EQ(refused.exit_code, 2) << refused.err;
     EXPECT_NE(refused.err.find("NOAUTH"), std::string::npos) << "the default user is off: " << refused.err;
+}
+
+TEST(shards, shards_reach_redis_through_stunnel_as_docs_security_says_and_the_wire_is_tls) {
+    // hiredis 0.14 has no TLS: the connections go through stunnel, a server end beside Redis and a client end
+    // on each machine that verifies the server's certificate, configured as docs/security.md says.
+    redis_server server(0, redis_acl_options("tls-secret"));
+    setenv("MAF_TEST_TLS_PASSWORD", "tls-secret", 1);
+    temp_dir dir;
+    const auto cert = dir.path() / "cert.pem";
+    const auto key = dir.path() / "key.pem";
+    const auto made =
+        run_command({"openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=127.0.0.1",
+                     "-addext", "subjectAltName=IP:127.0.0.1", "-keyout", key.string(), "-out", cert.string()});
+    ASSERT_EQ(made.exit_code, 0) << made.err;
+    const int tls_port = free_port();
+    int local_port = free_port();
+    while (local_port == tls_port) {
+        local_port = free_port();
+    }
+    const auto server_conf = dir.path() / "server.conf";
+    std::ofstream(server_conf) << fmt::format(
+        "foreground = yes\npid =\n[redis]\naccept = 127.0.0.1:{}\nconnect = 127.0.0.1:{}\ncert = {}\nkey = {}\n",
+        tls_port, server.port(), cert.string(), key.string());
+    const auto client_conf = dir.path() / "client.conf";
+    std::ofstream(client_conf) << fmt::format(
+        "foreground = yes\npid =\n[redis]\nclient = yes\naccept = 127.0.0.1:{}\nconnect = 127.0.0.1:{}\n"
+        "verifyChain = yes\nCAfile = {}\ncheckIP = 127.0.0.1\n",
+        local_port, tls_port, cert.string());
+    child_process server_end({"stunnel", server_conf.string()});
+    child_process client_end({"stunnel", client_conf.string()});
+    const auto ping = [&](int port) {
+        return run_command({"redis-cli", "-p", std::to_string(port), "--user", "maf", "--pass", "tls-secret",
+                            "--no-auth-warning", "PING"},
+                           {}, 5s)
+            .out;
+    };
+    ASSERT_TRUE(eventually([&] { return ping(local_port) == "PONG\n"; }, 10s)) << server_end.err() << client_end.err();
+    EXPECT_NE(ping(tls_port), "PONG\n") << "the server end speaks TLS only";
+    json config = swarm(9, local_port, 3);
+    config["communicators"][0]["params"]["config"].update({{"user", "maf"}, {"password_env", "MAF_TEST_TLS_PASSWORD"}});
+    const auto run = [&](const std::string& name, const json& c) {
+        const auto out = dir.path() / name;
+        const auto r = run_maf({"run", dir.write_json(name + ".json", c).string(), "--clock", "virtual", "--duration",
+                                "2", "--out", out.string()});
+        EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
+        return records_of(out);
+    };
+    EXPECT_EQ(run("tunnelled", config), run("one", swarm(9, std::nullopt)))
+        << "shards through the tunnel record what one process records";
 }
 
 TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang) {

@@ -209,6 +209,36 @@ std::filesystem::path write_field_run(const std::filesystem::path& dir, std::siz
     return dir;
 }
 
+TEST(train, an_out_folder_that_holds_files_is_refused_before_training) {
+    temp_dir dir;
+    const auto out = dir.path() / "out";
+    std::filesystem::create_directories(out);
+    std::ofstream(out / "notes.txt") << "mine\n";
+    const auto r = run_maf({"train", dqn_training(dir, 1).string(), "--out", out.string()}, {}, 60s);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("--out: " + out.string() + " already holds files"), std::string::npos) << r.err;
+    EXPECT_EQ(read_file(out / "notes.txt"), "mine\n");
+    EXPECT_FALSE(std::filesystem::exists(out / "train.csv"));
+}
+
+TEST(train, a_second_eval_with_the_default_folder_keeps_the_first) {
+    temp_dir dir;
+    const auto model = test_data() / "models" / "pytorch_pooled.pt";
+    for (int i = 0; i < 2; ++i) {
+        const auto r =
+            run_maf({"eval", model.string(), experiment_file("circle_around_center.json").string(), "--duration", "2"},
+                    dir.path(), 120s);
+        ASSERT_EQ(r.exit_code, 0) << "eval " << i + 1 << ": " << r.err;
+    }
+    std::size_t runs = 0;
+    for (const auto& entry :
+         std::filesystem::directory_iterator(dir.path() / "runs" / "eval" / "circle_around_center")) {
+        EXPECT_TRUE(std::filesystem::exists(entry.path() / "dqn" / "positions.csv")) << entry.path();
+        ++runs;
+    }
+    EXPECT_EQ(runs, 2U);
+}
+
 TEST(train, mistakes_in_what_training_reads_are_config_errors_naming_the_file) {
     temp_dir dir;
     const auto imitate = [&](const std::filesystem::path& run) {

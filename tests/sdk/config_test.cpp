@@ -63,6 +63,32 @@ TEST(config_reader, finish_rejects_unknown_keys_in_nested_objects_with_a_suggest
     }
 }
 
+TEST(config_reader, a_misspelt_required_key_is_named_as_unknown_with_the_right_one) {
+    // "required key is missing" sent users looking for a key they had written, misspelt.
+    const json j = {{"target_positon", {{"x", 1}, {"y", 2}}}, {"tolerance", 0.2}};
+    config_reader r(j, "agents[0].params.controller.params");
+    static_cast<void>(r.positive("tolerance", 0.1));
+    try {
+        static_cast<void>(r.required<double>("target_position"));
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_EQ(e.path(), "agents[0].params.controller.params.target_positon");
+        EXPECT_NE(std::string(e.what()).find("unknown key \"target_positon\"; did you mean \"target_position\"?"),
+                  std::string::npos)
+            << e.what();
+    }
+    // A key that is asked for is not taken for a typo, and without a close one the key is missing.
+    const json far = {{"tolerance", 0.2}, {"speed", 1}};
+    config_reader f(far, "c");
+    static_cast<void>(f.optional<double>("speed", 1));
+    try {
+        static_cast<void>(f.required<double>("speeds"));
+        FAIL() << "no error";
+    } catch (const config_error& e) {
+        EXPECT_STREQ(e.what(), "c.speeds: required key is missing");
+    }
+}
+
 TEST(config_reader, an_object_read_twice_knows_the_keys_of_both_reads) {
     const json j = {{"initial_position", {{"x", 1}, {"z", 2}}}};
     config_reader r(j, "");

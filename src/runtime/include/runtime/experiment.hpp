@@ -26,7 +26,10 @@ struct run_settings {
     std::string name;           ///< the experiment's name; default: the config file's stem
     std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
     std::filesystem::path runs_root = "runs";
-    unsigned threads = 0;            ///< Thread-worker pool size; 0: one per core
+    unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
+    /// Under the virtual clock, simulated seconds per wall second, for watching a run (1: real time); none: as
+    /// fast as the CPU allows. The records are the same either way.
+    std::optional<double> speed;
     double grace_s = 5.0;            ///< how long stopping components get before they are killed
     double host_timeout_s = 10.0;    ///< how long the root waits for the hosts an experiment names
     double worker_timeout_s = 10.0;  ///< how long a worker process may go unheard before the run fails
@@ -46,6 +49,7 @@ struct run_overrides {
     std::optional<std::uint64_t> seed;
     std::optional<std::filesystem::path> out;
     std::optional<unsigned> threads;
+    std::optional<double> speed;
     std::vector<json> log_handlers;  ///< added unless the experiment has one of the same class (`--viewer`)
 };
 

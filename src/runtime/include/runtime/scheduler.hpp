@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -145,7 +146,10 @@ private:
 };
 
 /// Runs a virtual clock until `duration`, a stop, or `interrupted()`.
+/// With a `speed` (> 0), tick t runs no earlier than t / speed of wall time after the start, so that a run can be
+/// watched; `interrupted` is asked at least every 50 ms meanwhile.
 void run_virtual(std::vector<task*> tasks, unsigned threads, run_control& control, std::chrono::nanoseconds duration,
-                 const std::function<void()>& commit, const std::function<bool()>& interrupted);
+                 const std::function<void()>& commit, const std::function<bool()>& interrupted,
+                 std::optional<double> speed = std::nullopt);
 
 }  // namespace maf
