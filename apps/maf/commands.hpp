@@ -104,6 +104,9 @@ struct crazyflie_sim_options {
     std::vector<std::size_t> unsettled;
     std::vector<std::size_t> needs_arming;
     unsigned protocol = 12;  ///< the firmware's CRTP protocol version
+    /// Where the drones start, "X,Y" each (as an experiment's CFDrone2D agents expect them); none: a row along +x,
+    /// half a metre apart.
+    std::vector<std::string> positions;
 };
 /// `maf crazyflie-sim --port P [--count N] [--out DIR] [faults]`: virtual Crazyflies until SIGINT.
 int crazyflie_sim_command(const crazyflie_sim_options& options);

@@ -481,7 +481,11 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
     sim->add_option("--port", o->port, "the first drone's port; the others follow")
         ->capture_default_str()
         ->check(CLI::Range(1, 65535));
-    sim->add_option("--count", o->count, "number of drones")->capture_default_str()->check(CLI::Range(1U, 100U));
+    auto* count =
+        sim->add_option("--count", o->count, "number of drones")->capture_default_str()->check(CLI::Range(1U, 100U));
+    auto* positions = sim->add_option("--positions", o->positions,
+                                      "where the drones start, X,Y in metres each, as the experiment's drones "
+                                      "expect them (default: a row along +x, 0.5 m apart)");
     sim->add_option("--out", o->out, "where crazyflie_sim.csv goes")->capture_default_str();
     sim->add_option("--loss", o->loss, "probability that a datagram is lost, either way")->check(CLI::Range(0.0, 0.99));
     sim->add_option("--latency-ms", o->latency_ms, "delay of every reply")->check(CLI::NonNegativeNumber);
@@ -492,7 +496,10 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
                     "the firmware's CRTP protocol version: 12 today, 8 or less before 2025.02 (hover as type 5)")
         ->capture_default_str()
         ->check(CLI::Range(1U, 255U));
-    sim->callback([o, &status] {
+    sim->callback([o, count, positions, &status] {
+        if (*positions && !*count) {
+            o->count = static_cast<unsigned>(o->positions.size());
+        }
         if (o->port + static_cast<int>(o->count) - 1 > 65535) {  // the last drone's port would not exist
             throw CLI::ValidationError("--port",
                                        fmt::format("{} drones from port {} end past port 65535", o->count, o->port));

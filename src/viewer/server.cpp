@@ -532,6 +532,10 @@ struct server::impl {
             res.set_content((r.info ? r.info() : json::object()).dump(), "application/json");
         });
         http.Get("/api/state", [this](const httplib::Request&, httplib::Response& res) {
+            if (r.replay) {  // nothing is live: it answered {}
+                answer_error(res, 404, "a replay has no live state: its frames are in /api/replay");
+                return;
+            }
             res.set_content(owner_frame(), "application/json");
         });
         http.Get("/api/stream", [this](const httplib::Request&, httplib::Response& res) { frames(res); });

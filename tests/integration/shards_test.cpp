@@ -256,6 +256,29 @@ TEST(shards, shards_reach_redis_through_stunnel_as_docs_security_says_and_the_wi
         << "shards through the tunnel record what one process records";
 }
 
+TEST(shards, the_shipped_shards_experiment_records_what_one_process_records) {
+    // experiments/swarm_shards.json as docs/distributed.md shows it, on this test's server, for 3 s.
+    redis_server server;
+    temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "swarm_shards.json"));
+    ASSERT_EQ(config["agents"][0]["processes"], 4);
+    config["communicators"][0]["params"]["config"]["port"] = server.port();
+    json alone = config;
+    alone.erase("communicators");
+    alone["agents"][0].erase("worker");
+    alone["agents"][0].erase("processes");
+    const auto run = [&](const std::string& name, const json& c) {
+        const auto out = dir.path() / name;
+        const auto r =
+            run_maf({"run", dir.write_json(name + ".json", c).string(), "--duration", "3", "--out", out.string()});
+        EXPECT_EQ(r.exit_code, 0) << name << ": " << r.err;
+        return out;
+    };
+    const auto sharded = run("shards", config);
+    EXPECT_EQ(rows_per_agent(sharded).size(), 200U);
+    EXPECT_TRUE(read_file(sharded / "positions.csv") == read_file(run("alone", alone) / "positions.csv"));
+}
+
 TEST(shards, under_the_virtual_clock_a_killed_shard_ends_the_run_without_a_hang) {
     redis_server server;
     temp_dir dir;

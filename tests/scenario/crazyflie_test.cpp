@@ -117,6 +117,36 @@ TEST(crazyflies, five_take_off_fly_apart_and_land_on_sigint) {
     EXPECT_LT(t["mean"]["rmse_m"].get<double>(), 0.05) << "reported positions follow the true ones: " << t.dump(2);
 }
 
+TEST(crazyflies, the_udp_experiment_flies_a_standalone_crazyflie_sim_started_at_its_positions) {
+    // experiments/circle_around_center_udp.json against `maf crazyflie-sim --positions`, as the README runs them,
+    // on free ports.
+    temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / "circle_around_center_udp.json"));
+    ASSERT_EQ(config["environments"].size(), 1U) << "the simulator is not part of the experiment";
+    int port = free_port();
+    while (port + 5 > 65535 || port < 1024) {
+        port = free_port();
+    }
+    for (std::size_t i = 0; i < config["agents"].size(); ++i) {
+        auto& c = config["agents"][i]["params"]["config"];
+        ASSERT_EQ(c["agent_id"], "udp://127.0.0.1:" + std::to_string(19850 + i));
+        c["agent_id"] = "udp://127.0.0.1:" + std::to_string(port + static_cast<int>(i));
+        c["kalman_settle_s"] = 0.2;
+    }
+    config["log_handlers"][1]["params"]["config"]["agent_id"] = config["agents"][4]["params"]["config"]["agent_id"];
+    child_process sim({maf_binary().string(), "crazyflie-sim", "--port", std::to_string(port), "--out",
+                       (dir.path() / "sim").string(), "--positions", "-1,1", "0,1", "0,0", "-1,0", "-0.5,0.5"});
+    ASSERT_TRUE(eventually([&] { return sim.out().find("Ctrl-C stops") != std::string::npos; })) << sim.err();
+    EXPECT_NE(sim.out().find("udp://127.0.0.1:" + std::to_string(port + 4)), std::string::npos) << sim.out();
+    const auto r = run_maf({"run", dir.write_json("udp.json", config).string(), "--duration", "12", "--out",
+                            (dir.path() / "run").string()},
+                           {}, 60s);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    sim.signal(SIGINT);
+    EXPECT_EQ(sim.wait(20s), 0) << sim.err();
+    expect_all_flew_and_landed(sim_rows(dir.path() / "sim" / "crazyflie_sim.csv"), 5);
+}
+
 TEST(crazyflies, a_dqn_driven_swarm_flies_and_lands_on_sigint) {
     temp_dir dir;
     std::string err;

@@ -337,6 +337,10 @@ TEST(viewer_server, a_replay_is_sent_from_one_buffer_to_four_clients_at_once_and
     ASSERT_TRUE(fifth);
     EXPECT_EQ(fifth->status, 503) << "a fifth replay waits for one of the four";
     EXPECT_NE(fifth->body.find("at most 4 replays"), std::string::npos) << fifth->body;
+    const auto state = c.Get("/api/state");
+    ASSERT_TRUE(state);
+    EXPECT_EQ(state->status, 404) << "a replay has no live state (it answered {}): " << state->body;
+    EXPECT_NE(state->body.find("its frames are in /api/replay"), std::string::npos) << state->body;
     slow.clear();  // the four end
     ASSERT_TRUE(eventually_ok([&] {
         const auto one = c.Get("/api/replay", {{"Range", "bytes=2-5"}});
