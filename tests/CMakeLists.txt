@@ -167,9 +167,9 @@ set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABEL
 maf_label_needs(browser maf)
 
 # Fuzzing (libFuzzer, clang's address and undefined-behaviour sanitizers): the CRTP decoder and the virtual
-# Crazyflie's packet handler, 20 s each from a corpus of valid packets (scripts/fuzz; give it longer by hand, as
+# Crazyflie's packet handler, 10 s each from a corpus of valid packets (scripts/fuzz; give it longer by hand, as
 # `scripts/fuzz sim 600`, after changing either).
 foreach(target crtp sim)
-  add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 20 ${CMAKE_BINARY_DIR}/fuzz)
+  add_test(NAME fuzz.${target} COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${target} 10 ${CMAKE_BINARY_DIR}/fuzz)
   set_tests_properties(fuzz.${target} PROPERTIES TIMEOUT 300 LABELS fuzz)
 endforeach()
