@@ -183,7 +183,7 @@ int sweep_command(const std::filesystem::path& file, std::optional<std::filesyst
             const auto run_dir = dir / "runs" / run.name;
             json experiment = record::sweep_experiment(spec, run.combination);
             experiment["run"]["folder"] = experiment["run"].value("folder", folder);
-            experiment["run"]["name"] = experiment["run"].value("name", spec.experiment.stem().string());
+            experiment["run"]["name"] = experiment["run"].value("name", plain_name_of(spec.experiment.stem().string()));
             const auto config = dir / "runs" / (run.name + ".json");
             write_record(config, experiment.dump(2) + '\n');
             std::vector<std::string> args{

@@ -102,7 +102,8 @@ std::optional<class_ref> read_class_ref(config_reader& parent, std::string_view 
     return ref;
 }
 
-/// A file's stem as a plain name: what is not allowed in one becomes '_'.
+}  // namespace
+
 std::string plain_name_of(std::string stem) {
     stem.resize(std::min<std::size_t>(stem.size(), 100));
     for (std::size_t i = 0; i < stem.size(); ++i) {
@@ -112,6 +113,8 @@ std::string plain_name_of(std::string stem) {
     }
     return stem.empty() ? "experiment" : stem;
 }
+
+namespace {
 
 run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     config_reader r = top.object("run");

@@ -140,6 +140,8 @@ inline constexpr unsigned max_components = 200'000;
 /// beginning with '.' or '-' (so never "..", a path or an option). Hosts and the root make directories and files
 /// of such names.
 [[nodiscard]] bool is_plain_name(std::string_view name, std::size_t longest = 100) noexcept;
+/// `text` (a file's stem) made a plain name: what is not allowed in one becomes '_' (an experiment's default name).
+[[nodiscard]] std::string plain_name_of(std::string text);
 
 /// Throws config_error when `ex.memory` exceeds what this machine has available (MemAvailable of
 /// /proc/meminfo; no check where it cannot be read), saying what needs the memory.
