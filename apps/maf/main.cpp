@@ -498,6 +498,9 @@ void add_crazyflie_sim_command(CLI::App& app, int& status) {
         ->check(CLI::Range(1U, 255U));
     sim->callback([o, count, positions, &status] {
         if (*positions && !*count) {
+            if (o->positions.size() > 100) {
+                throw CLI::ValidationError("--positions", "at most 100 drones, as --count");
+            }
             o->count = static_cast<unsigned>(o->positions.size());
         }
         if (o->port + static_cast<int>(o->count) - 1 > 65535) {  // the last drone's port would not exist
