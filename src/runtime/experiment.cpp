@@ -21,6 +21,9 @@ namespace maf {
 
 namespace {
 
+/// What is_plain_name accepts, for messages.
+constexpr std::string_view plain_name_rule = "1 to 100 letters, digits, '.', '_' or '-', not beginning with '.' or '-'";
+
 constexpr std::array<std::pair<std::string_view, kind>, 3> component_sections{
     {{"environments", kind::environment}, {"agents", kind::agent}, {"log_handlers", kind::log_handler}}};
 
@@ -132,9 +135,7 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.seed = r.optional<std::uint64_t>("seed", 0);
     s.name = r.optional<std::string>("name", plain_name_of(source.stem().string()));
     r.check(is_plain_name(s.name), "name",
-            fmt::format("must be 1 to 100 letters, digits, '.', '_' or '-', not beginning with '.' or '-' (it names "
-                        "directories), found \"{}\"",
-                        s.name));
+            fmt::format("must be {} (it names directories), found \"{}\"", plain_name_rule, s.name));
     s.out = r.optional<std::string>("out", "");
     if (r.raw("out") != nullptr) {
         check_out(r, s.out);
@@ -361,8 +362,9 @@ entry_spec read_entry(const json& node, kind what, const std::string& path, cons
         entry.check(any || (!e.hosts.empty() && std::none_of(e.hosts.begin(), e.hosts.end(),
                                                              [](const auto& h) { return !is_plain_name(h); })),
                     "hosts",
-                    "expected a host's name (`maf host --name`), a list of them, or \"*\" for every host that "
-                    "joined; a name is 1 to 100 letters, digits, '.', '_' or '-', not beginning with '.' or '-'");
+                    fmt::format("expected a host's name (`maf host --name`), a list of them, or \"*\" for every host "
+                                "that joined; a name is {}",
+                                plain_name_rule));
     }
     entry.finish();
     const json& id = spec.config.value("agent_id", json());

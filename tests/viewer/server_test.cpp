@@ -187,16 +187,11 @@ public:
     /// True once the server has closed the connection (after whatever it sent), within `wait`.
     [[nodiscard]] bool closed_within(std::chrono::milliseconds wait) const {
         const auto until = std::chrono::steady_clock::now() + wait;
+        std::string got;
         for (;;) {
-            const auto left =
-                std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
-            pollfd p{fd_, POLLIN, 0};
-            if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
-                return false;
-            }
-            std::array<char, 512> buffer{};
-            if (::recv(fd_, buffer.data(), buffer.size(), 0) <= 0) {
-                return true;
+            const auto n = read_some(until, got);
+            if (n <= 0) {
+                return n == 0;
             }
         }
     }
@@ -209,23 +204,31 @@ public:
         std::string got;
         const auto until = std::chrono::steady_clock::now() + wait;
         while (got.find(text) == std::string::npos) {
-            const auto left =
-                std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
-            pollfd p{fd_, POLLIN, 0};
-            if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+            if (read_some(until, got) <= 0) {
                 return false;
             }
-            std::array<char, 512> buffer{};
-            const auto n = ::recv(fd_, buffer.data(), buffer.size(), 0);
-            if (n <= 0) {
-                return false;
-            }
-            got.append(buffer.data(), static_cast<std::size_t>(n));
         }
         return true;
     }
 
 private:
+    /// Waits until `until` for bytes and appends them to `got`: how many came, 0 once the server closed the
+    /// connection, -1 at the deadline.
+    ssize_t read_some(std::chrono::steady_clock::time_point until, std::string& got) const {
+        const auto left =
+            std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now());
+        pollfd p{fd_, POLLIN, 0};
+        if (left.count() <= 0 || ::poll(&p, 1, static_cast<int>(left.count())) <= 0) {
+            return -1;
+        }
+        std::array<char, 512> buffer{};
+        const auto n = ::recv(fd_, buffer.data(), buffer.size(), 0);
+        if (n > 0) {
+            got.append(buffer.data(), static_cast<std::size_t>(n));
+        }
+        return n < 0 ? 0 : n;  // an error (a reset) ends the connection as a close does
+    }
+
     int fd_;
     bool connected_ = false;
 };
