@@ -11,6 +11,15 @@ set_property(CACHE MAF_SANITIZE PROPERTY STRINGS "" address thread)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 include(GNUInstallDirs)
+# The Python whose numpy, pandas and pytest maf uses, and for which the `maf` package is built.
+set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python whose numpy, pandas and pytest maf uses")
+find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module Development.Embed)
+# Where `cmake --install` puts the `maf` Python package, relative to the prefix: Debian's python3 searches
+# lib/python3.X/dist-packages of /usr and of /usr/local, so `import maf` works there without PYTHONPATH.
+set(MAF_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages"
+    CACHE STRING "The Python package's folder, below the prefix")
+file(RELATIVE_PATH MAF_PYTHON_TO_LIBDIR "/${MAF_PYTHON_INSTALL_DIR}/maf" "/${CMAKE_INSTALL_LIBDIR}")
+file(RELATIVE_PATH MAF_PYTHON_TO_BINDIR "/${MAF_PYTHON_INSTALL_DIR}/maf" "/${CMAKE_INSTALL_BINDIR}")
 
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(fmt REQUIRED)

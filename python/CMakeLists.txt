@@ -2,8 +2,6 @@
 # maf_python, which the maf command opens on first use and which embeds the interpreter, and into the _maf
 # extension, which runs in the interpreter that imported it (Debian's python3 has libpython built in, so
 # the extension must not link it).
-set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python whose numpy, pandas and pytest maf uses")
-find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module Development.Embed)
 set(PYBIND11_FINDPYTHON ON)
 find_package(pybind11 2.10 CONFIG REQUIRED)
 
@@ -26,12 +24,16 @@ install(TARGETS maf_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 if(MAF_SANITIZE STREQUAL "")
   pybind11_add_module(_maf MODULE NO_EXTRAS src/module.cpp src/env.cpp)
   target_link_libraries(_maf PRIVATE maf_python_controller maf_builtins maf::runtime maf::swarm maf_warnings)
-  target_compile_definitions(_maf PRIVATE MAF_VERSION="${PROJECT_VERSION}" MAF_BUILT_EXECUTABLE="$<TARGET_FILE:maf>")
-  set_target_properties(_maf PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/maf)
+  target_compile_definitions(_maf PRIVATE MAF_VERSION="${PROJECT_VERSION}" MAF_BUILT_EXECUTABLE="$<TARGET_FILE:maf>"
+                                           MAF_PYTHON_TO_BINDIR="${MAF_PYTHON_TO_BINDIR}")
+  set_target_properties(_maf PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/maf
+                                        INSTALL_RPATH "$ORIGIN/${MAF_PYTHON_TO_LIBDIR}")
   add_dependencies(_maf maf)
   file(GLOB package_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/maf/*.py)
   foreach(f IN LISTS package_files)
     get_filename_component(name ${f} NAME)
     configure_file(${f} ${CMAKE_BINARY_DIR}/python/maf/${name} COPYONLY)
   endforeach()
+  install(TARGETS _maf LIBRARY DESTINATION ${MAF_PYTHON_INSTALL_DIR}/maf)
+  install(FILES ${package_files} DESTINATION ${MAF_PYTHON_INSTALL_DIR}/maf)
 endif()

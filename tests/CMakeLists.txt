@@ -157,6 +157,24 @@ add_test(NAME install.find_package
 set_tests_properties(install.find_package PROPERTIES LABELS integration TIMEOUT 300)
 maf_label_needs(integration maf maf_example_plugin)
 
+# scripts/setup on a system whose packages it does not know (a bind-mounted /etc/os-release): refused, with
+# the list of packages.
+add_test(NAME install.setup_refuses_an_unknown_system
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/setup_os_test.sh ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR}/setup-os-test)
+set_tests_properties(install.setup_refuses_an_unknown_system PROPERTIES LABELS integration TIMEOUT 60)
+
+# The .deb (cpack) unpacked into a scratch root and the /usr/local install, each laid over the machine's in a
+# mount namespace of its own: maf, a DQN experiment and `import maf` without PYTHONPATH (needs root).
+if(MAF_SANITIZE STREQUAL "")
+  add_test(NAME install.package
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/package_test.sh ${CMAKE_BINARY_DIR}
+                   ${CMAKE_BINARY_DIR}/package-test)
+  set_tests_properties(install.package PROPERTIES LABELS integration TIMEOUT 600
+                                                  ENVIRONMENT "MAF_VERSION=${PROJECT_VERSION}")
+  maf_label_needs(integration _maf maf_learning)
+endif()
+
 # The web viewer in a real headless Chromium (Debian's chromium, driven by playwright-core from npm;
 # scripts/setup installs both). Screenshots and plots land in test-artefacts/.
 find_program(MAF_NODE node REQUIRED)

@@ -362,6 +362,7 @@ int bench_python(registry& reg, int repetitions) {
             throw std::runtime_error(name + " is not registered");
         }
         config_reader c(config, "bench", dir);
+        c.declare(r->keys, r->name);
         auto made = std::get<controller_factory>(r->factory)(c, shared);
         if (dynamic_cast<swarm::drone_controller*>(made.get()) == nullptr) {
             throw std::runtime_error(name + " is not a drone controller");

@@ -30,6 +30,9 @@ struct viewer_request {
 
 /// `maf plugins`: every class of `reg` by kind, with its description and origin.
 int print_plugins(const registry& reg);
+/// `maf plugins --details [CLASS]`: the config keys of one class (by name, of any kind), or of every class
+/// without a name; 2 when no class has that name.
+int print_class_details(const registry& reg, const std::optional<std::string>& name);
 
 /// `maf field SCENARIO.json [--reference] [--png FILE]`: the field, its 3x3 pooling and the action, as JSON
 /// on stdout; with `png`, also a heatmap (for a file of cases, FILE gets the case number before .png).

@@ -131,14 +131,22 @@ void add_plugins(CLI::App& app, registry& reg, int& status, const std::shared_pt
     plugins->add_option("--plugin", *files, "also load this plugin library (repeatable)");
     plugins->add_option("--config", o->config_file, "also load the plugins this experiment lists")
         ->check(CLI::ExistingFile);
-    plugins->callback([o, files, &reg, &status] {
+    auto details = std::make_shared<std::string>();
+    auto* details_option =
+        plugins
+            ->add_option("--details", *details,
+                         "the config keys of this class (type, default, meaning), or without a name of every class")
+            ->expected(0, 1);
+    plugins->callback([o, files, details, details_option, &reg, &status] {
         for (const auto& p : *files) {
             reg.load_plugin(p);
         }
         if (!o->config_file.empty()) {
             static_cast<void>(load(o->config_file, {}, reg));
         }
-        status = print_plugins(reg);
+        status = details_option->count() != 0U
+                     ? print_class_details(reg, details->empty() ? std::nullopt : std::optional(*details))
+                     : print_plugins(reg);
     });
 }
 

@@ -35,4 +35,44 @@ int print_plugins(const registry& reg) {
     return 0;
 }
 
+namespace {
+
+void print_details(const registration& r) {
+    fmt::print("{} ({}{}): {}\n", r.name, to_string(r.what), r.origin == "built-in" ? "" : ", " + r.origin,
+               r.description);
+    if (r.keys == nullptr) {
+        fmt::print("  declares no config keys: its documentation says which it reads\n");
+        return;
+    }
+    if (r.keys->empty()) {
+        fmt::print("  no config keys\n");
+    }
+    for (const auto& k : *r.keys) {
+        fmt::print("  {}  {}, {}\n      {}\n", k.name, k.type,
+                   k.shown == "required" ? std::string("required") : "default " + k.shown, k.doc);
+    }
+}
+
+}  // namespace
+
+int print_class_details(const registry& reg, const std::optional<std::string>& name) {
+    std::vector<std::string> names;
+    bool first = true;
+    for (const auto* r : reg.all()) {
+        names.push_back(r->name);
+        if (!name || r->name == *name) {
+            fmt::print("{}", first ? "" : "\n");
+            print_details(*r);
+            first = false;
+        }
+    }
+    if (first) {
+        const std::string near = closest_match(*name, names);
+        fmt::print(stderr, "maf plugins: no class is named \"{}\"{}; `maf plugins` lists them\n", *name,
+                   near.empty() ? "" : fmt::format(" (did you mean \"{}\"?)", near));
+        return 2;
+    }
+    return 0;
+}
+
 }  // namespace maf::cli

@@ -33,6 +33,12 @@ public:
         : increment_(config.optional<std::int64_t>("increment", 1)),
           limit_(config.optional<std::int64_t>("limit", INT64_MAX)) {}
 
+    /// What `maf plugins --details CounterController` lists; the reader checks the reads above against it.
+    [[nodiscard]] static maf::config_keys config_keys() {
+        return {maf::key_of<std::int64_t>("increment", 1, "how much to add each step"),
+                maf::key_of<std::int64_t>("limit", INT64_MAX, "add nothing once the value reaches this")};
+    }
+
     [[nodiscard]] std::int64_t predict(const counter_state& s) override { return s.value >= limit_ ? 0 : increment_; }
 
 private:
@@ -46,6 +52,11 @@ public:
         : controller_(args.take_controller<maf::controller_of<counter_state, std::int64_t>>("CounterController")),
           id_(args.config.required<std::string>("agent_id")),
           state_{args.config.optional<std::int64_t>("start", 0)} {}
+
+    [[nodiscard]] static maf::config_keys config_keys() {
+        return {maf::required_key<std::string>("agent_id", "the agent's id; its records are counter_<id>.csv"),
+                maf::key_of<std::int64_t>("start", 0, "the value it starts from")};
+    }
 
     void init(maf::context& ctx) override {
         out_.open(ctx.run_dir() / fmt::format("counter_{}.csv", id_));

@@ -21,6 +21,14 @@ public:
         home_ = {home.required<double>("x"), home.required<double>("y")};
     }
 
+    [[nodiscard]] static maf::config_keys config_keys() {
+        return {maf::key_of<double>("step_m", 0.035, "how far the drone moves in a step (m): max_vel times delay"),
+                maf::key_of<double>("tolerance", 0.05, "STOP nearer home than this (m)"),
+                maf::described_key("home", "{x, y}", "required", "where to fly"),
+                maf::required_key<double>("home.x", "home's x (m)"),
+                maf::required_key<double>("home.y", "home's y (m)")};
+    }
+
     [[nodiscard]] maf::swarm::action predict(const maf::swarm::drone_observation& o) override {
         if (std::hypot(home_.x - o.position.x, home_.y - o.position.y) < tolerance_) {
             return maf::swarm::action::stop;

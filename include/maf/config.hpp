@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -42,6 +43,61 @@ private:
 /// The closest of `candidates` to `word` if it is close enough to be a likely typo, else empty.
 [[nodiscard]] std::string closest_match(std::string_view word, const std::vector<std::string>& candidates);
 
+/// The wording of a config value's type in errors and in `maf plugins --details`: "a number", "a string" ...
+template <class T>
+[[nodiscard]] constexpr std::string_view config_type_name() {
+    if constexpr (std::is_same_v<T, bool>) {
+        return "a boolean";
+    } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
+        return "a non-negative integer";
+    } else if constexpr (std::is_integral_v<T>) {
+        return "an integer";
+    } else if constexpr (std::is_floating_point_v<T>) {
+        return "a number";
+    } else if constexpr (std::is_same_v<T, std::string>) {
+        return "a string";
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+        return "an array of strings";
+    } else {
+        return "a JSON value";
+    }
+}
+
+/// One key of a class's config, declared once. The reader of a class that declares its keys checks every read
+/// against them (a read of an undeclared key, or with another type or default, is a std::logic_error: a bug
+/// of the class), and `maf plugins --details` lists them, so the two cannot drift apart.
+struct config_key {
+    std::string name;   ///< dotted below nested objects: "initial_position.uniform.seed"
+    std::string type;   ///< as config errors word it: "a number", or free text for an object or a list
+    json fallback;      ///< the default the reads must use; null: none that is a constant
+    std::string shown;  ///< the default as listed: "0.35", "required", "the run's seed", "none"
+    std::string doc;    ///< one line
+};
+
+/// The keys a class declares, in the order `maf plugins --details` lists them (`static config_keys
+/// config_keys();` on the class, which the registry picks up).
+using config_keys = std::vector<config_key>;
+
+/// A default as `maf plugins --details` shows it: strings bare, 100.0 as 100.
+[[nodiscard]] std::string shown_default(const json& value);
+
+/// A key with a constant default.
+template <class T>
+[[nodiscard]] config_key key_of(std::string name, const T& fallback, std::string doc) {
+    json value = fallback;
+    std::string shown = shown_default(value);
+    return {std::move(name), std::string(config_type_name<T>()), std::move(value), std::move(shown), std::move(doc)};
+}
+
+/// A key without which the config is an error.
+template <class T>
+[[nodiscard]] config_key required_key(std::string name, std::string doc) {
+    return {std::move(name), std::string(config_type_name<T>()), nullptr, "required", std::move(doc)};
+}
+
+/// A key whose type or default words cannot hold: an object, a list, a default that depends on the run.
+[[nodiscard]] config_key described_key(std::string name, std::string type, std::string shown, std::string doc);
+
 /// Reads one JSON object. Every key a component asks for (present or not) becomes a known key;
 /// `finish()` then rejects the keys nobody asked for, suggesting the closest known one.
 /// Child readers made by `object()` are finished together with their root.
@@ -51,8 +107,13 @@ public:
     /// experiment file the config came from (empty: the document had no file).
     config_reader(const json& node, std::string path, std::filesystem::path directory = {});
 
+    /// Checks every later read of this reader and its children against `keys`, the declaration of `owner`
+    /// (null: `owner` declares none, and reads are not checked).
+    void declare(std::shared_ptr<const config_keys> keys, std::string owner);
+
     template <class T>
     [[nodiscard]] T required(std::string_view key) {
+        check_declared(key, config_type_name<T>(), nullptr);
         const json* value = lookup(key);
         if (value == nullptr) {
             missing(key);
@@ -66,12 +127,17 @@ public:
 
     template <class T>
     [[nodiscard]] T optional(std::string_view key, T fallback) {
+        if (tree_declares()) {
+            const json fallback_json = fallback;
+            check_declared(key, config_type_name<T>(), &fallback_json);
+        }
         const json* value = lookup(key);
         return value == nullptr ? fallback : convert<T>(*value, key);
     }
 
     template <class T>
     [[nodiscard]] std::optional<T> maybe(std::string_view key) {
+        check_declared(key, config_type_name<T>(), nullptr, false);
         const json* value = lookup(key);
         if (value == nullptr) {
             return std::nullopt;
@@ -89,7 +155,10 @@ public:
     void check(bool condition, std::string_view key, const std::string& message) const;
 
     /// Marks `key` as known and returns it raw (nullptr when absent).
-    [[nodiscard]] const json* raw(std::string_view key) { return lookup(key); }
+    [[nodiscard]] const json* raw(std::string_view key) {
+        check_declared(key, {}, nullptr, false);
+        return lookup(key);
+    }
     /// Every key of this object present in the file, sorted; listing them makes none of them known.
     [[nodiscard]] std::vector<std::string> keys() const;
     /// The folder of the experiment file (where files its config names are looked for); empty: none.
@@ -107,10 +176,14 @@ private:
     config_reader(std::shared_ptr<tree> tree, node* n);
 
     const json* lookup(std::string_view key);
+    [[nodiscard]] bool tree_declares() const noexcept;
+    /// Against the declaration, if any: `type` (empty: any), the default `fallback` (nullptr: a read without
+    /// one, which must be `required` unless `required` is false).
+    void check_declared(std::string_view key, std::string_view type, const json* fallback, bool required = true) const;
 
     template <class T>
     T convert(const json& value, std::string_view key) const {
-        check_type(value, key, type_name<T>(), accepts<T>(value));
+        check_type(value, key, config_type_name<T>(), accepts<T>(value));
         if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
             // 1e30 or 3e19 as a seed would otherwise wrap to one value, silently.
             check_integer_range(value, key, static_cast<long double>(std::numeric_limits<T>::min()),
@@ -119,25 +192,6 @@ private:
             check_magnitude(value, key);
         }
         return value.get<T>();
-    }
-
-    template <class T>
-    static constexpr std::string_view type_name() {
-        if constexpr (std::is_same_v<T, bool>) {
-            return "a boolean";
-        } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
-            return "a non-negative integer";
-        } else if constexpr (std::is_integral_v<T>) {
-            return "an integer";
-        } else if constexpr (std::is_floating_point_v<T>) {
-            return "a number";
-        } else if constexpr (std::is_same_v<T, std::string>) {
-            return "a string";
-        } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
-            return "an array of strings";
-        } else {
-            return "a JSON value";
-        }
     }
 
     template <class T>

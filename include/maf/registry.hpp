@@ -39,6 +39,9 @@ struct registration {
     std::string origin;       ///< "built-in" or the plugin's path
     std::variant<component_factory, controller_factory, communicator_factory> factory;
     double default_delay_ms = 1000;  ///< the period when the config gives no `delay` (T::default_delay_ms)
+    /// The config keys it declares (T::config_keys(), with a component's `delay` first), which its config reader
+    /// checks its reads against; null: it declares none, and its reads are not checked.
+    std::shared_ptr<const config_keys> keys;
 };
 
 /// Classes by name. Owned by a runtime (not a process-wide singleton); a plugin's classes stay
@@ -54,14 +57,20 @@ public:
     /// from `component_args&`, controllers from `config_reader&` (or `(config_reader&, shared_values&)`, for
     /// those that share what they load, such as a model, with the other copies), communicators from
     /// `(config_reader&, const communicator_options&)`. A component's period defaults to
-    /// `T::default_delay_ms` when it declares one, else 1000 ms. A name already taken is an error.
+    /// `T::default_delay_ms` when it declares one, else 1000 ms. Its config keys are `T::config_keys()` when it
+    /// declares them (maf/config.hpp). A name already taken is an error.
     template <class T>
     void add(std::string name, std::string description) {
+        std::shared_ptr<const config_keys> keys;
+        if constexpr (requires { T::config_keys(); }) {
+            keys = std::make_shared<const config_keys>(T::config_keys());
+        }
         if constexpr (std::is_base_of_v<communicator, T>) {
             add(kind::communicator, std::move(name), std::move(description),
                 communicator_factory([](config_reader& c, const communicator_options& o) {
                     return std::unique_ptr<communicator>(std::make_unique<T>(c, o));
-                }));
+                }),
+                1000, std::move(keys));
         } else if constexpr (std::is_base_of_v<controller, T>) {
             add(kind::controller, std::move(name), std::move(description),
                 controller_factory([](config_reader& c, [[maybe_unused]] shared_values& shared) {
@@ -70,7 +79,8 @@ public:
                     } else {
                         return std::unique_ptr<controller>(std::make_unique<T>(c));
                     }
-                }));
+                }),
+                1000, std::move(keys));
         } else {
             static_assert(std::is_base_of_v<component, T>, "T must derive from a maf base class");
             constexpr kind k = std::is_base_of_v<agent, T>         ? kind::agent
@@ -85,13 +95,13 @@ public:
             }
             add(k, std::move(name), std::move(description),
                 component_factory([](component_args& a) { return std::unique_ptr<component>(std::make_unique<T>(a)); }),
-                delay_ms);
+                delay_ms, std::move(keys));
         }
     }
 
     void add(kind what, std::string name, std::string description,
              std::variant<component_factory, controller_factory, communicator_factory> factory,
-             double default_delay_ms = 1000);
+             double default_delay_ms = 1000, std::shared_ptr<const config_keys> keys = nullptr);
 
     /// Loads a plugin: a shared library exporting `maf_plugin_abi` and `maf_register_plugin`
     /// (write them with MAF_PLUGIN, maf/plugin.hpp). Throws std::runtime_error saying what went wrong.

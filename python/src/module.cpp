@@ -1,6 +1,8 @@
 // _maf: the extension module behind the `maf` Python package (python/maf). It links maf's libraries, not
 // the command's internals, and runs Python controllers in the interpreter that imported it.
 
+#include <dlfcn.h>
+
 #include <csignal>
 #include <fstream>
 
@@ -62,9 +64,18 @@ private:
     struct sigaction old_term_ {};
 };
 
+/// The maf command that Process workers run: MAF_EXECUTABLE, else the installed one beside this package, else
+/// the build tree's.
 std::filesystem::path maf_executable() {
     if (const char* e = std::getenv("MAF_EXECUTABLE")) {
         return e;
+    }
+    Dl_info info{};
+    if (dladdr(reinterpret_cast<const void*>(&maf_executable), &info) != 0 && info.dli_fname != nullptr) {
+        const auto installed = (std::filesystem::path(info.dli_fname).parent_path() / MAF_PYTHON_TO_BINDIR / "maf");
+        if (std::filesystem::exists(installed)) {
+            return installed.lexically_normal();
+        }
     }
     return MAF_BUILT_EXECUTABLE;
 }

@@ -14,5 +14,6 @@ target_compile_definitions(maf_builtins PRIVATE
   MAF_LEARNING_LIBRARY_NAME="$<TARGET_SONAME_FILE_NAME:maf_learning>"
   MAF_PYTHON_LIBRARY_BUILT="$<TARGET_FILE:maf_python>"
   MAF_PYTHON_LIBRARY_NAME="$<TARGET_SONAME_FILE_NAME:maf_python>"
-  MAF_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
+  MAF_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}"
+  MAF_PYTHON_TO_LIBDIR="${MAF_PYTHON_TO_LIBDIR}")
 add_dependencies(maf_builtins maf_learning maf_python)

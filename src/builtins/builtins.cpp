@@ -31,17 +31,33 @@ extern "C" int __lsan_is_turned_off() {  // NOLINT(bugprone-reserved-identifier)
 
 namespace maf {
 
+namespace {
+
+/// The folder of the binary this code is linked into: the maf command, or the Python extension.
+std::filesystem::path own_folder() {
+    Dl_info info{};
+    if (dladdr(reinterpret_cast<const void*>(&own_folder), &info) == 0 || info.dli_fname == nullptr) {
+        return {};
+    }
+    std::error_code ec;
+    const auto file = std::filesystem::canonical(info.dli_fname, ec);
+    return ec ? std::filesystem::path() : file.parent_path();
+}
+
+}  // namespace
+
 optional_library::optional_library(std::string what, std::filesystem::path built, std::string file_name,
                                    std::string symbol)
     : what_(std::move(what)), built_(std::move(built)), file_name_(std::move(file_name)), symbol_(std::move(symbol)) {}
 
 const void* optional_library::table() {
     std::call_once(opened_, [this] {
-        // Installed: in the lib folder beside the maf binary's bin; in the build tree: where CMake built it.
-        const auto exe = std::filesystem::read_symlink("/proc/self/exe");
-        const auto installed = exe.parent_path().parent_path() / MAF_INSTALL_LIBDIR / file_name_;
+        // Installed: in the lib folder beside the maf command's bin, or the one the Python package's folder is
+        // below; in the build tree: where CMake built it.
+        const auto here = own_folder();
         std::string errors;
-        for (const auto& file : {installed, built_}) {
+        for (const auto& file : {here.parent_path() / MAF_INSTALL_LIBDIR / file_name_,
+                                 (here / MAF_PYTHON_TO_LIBDIR / file_name_).lexically_normal(), built_}) {
             void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);  // never closed: its objects outlive calls
             if (handle == nullptr) {
                 errors += std::string("\n  ") + dlerror();
@@ -87,7 +103,8 @@ void register_builtins(registry& r, const optional_libraries& libraries) {
     r.add(kind::controller, "DQNController", "flies a drone with a TorchScript Q-network (pooled values or fields)",
           controller_factory([learning = libraries.learning](config_reader& c, shared_values& s) {
               return learning->api().make_dqn_controller(c, s);
-          }));
+          }),
+          1000, std::make_shared<const config_keys>(learning::dqn_controller_keys()));
     if (libraries.python) {
         r.add(kind::controller, "PythonController", python::controller_description,
               controller_factory([python = libraries.python](config_reader& c, shared_values& s) {

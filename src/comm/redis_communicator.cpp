@@ -24,6 +24,21 @@ redis_address address_from(config_reader& config) {
 
 }  // namespace
 
+maf::config_keys redis_communicator::config_keys() {
+    return {
+        key_of<std::string>("host", "localhost", "the Redis server every process reaches"),
+        key_of<int>("port", 6400, "its port"),
+        key_of<int>("db", 0, "the database number"),
+        key_of<std::string>("password_env", "", "the environment variable holding the password (empty: none)"),
+        key_of<std::string>("user", "", "the ACL user of the password (docs/security.md)"),
+        key_of<double>("command_timeout_ms", 2000.0, "a command that takes longer fails (ms)"),
+        key_of<double>("reconnect_timeout_s", 10.0, "how long a lost server is retried before the run fails (s)"),
+        key_of<double>("key_ttl_s", 60.0, "the run's keys expire this long after their last write (s, >= 1)"),
+        key_of<std::string>("encoding", "json", "json, or msgpack (smaller, faster to decode); either is read"),
+        key_of<std::string>("namespace", "maf", "prefix of the run's keys"),
+    };
+}
+
 redis_communicator::redis_communicator(config_reader& config, const communicator_options& options)
     : address_(address_from(config)),
       reconnect_timeout_(static_cast<long>(config.positive("reconnect_timeout_s", 10.0) * 1000)),

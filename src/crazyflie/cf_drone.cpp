@@ -21,6 +21,29 @@ std::size_t index_of(const std::vector<std::string>& names, const std::string& n
 
 }  // namespace
 
+maf::config_keys cf_drone::config_keys() {
+    maf::config_keys keys{
+        required_key<std::string>("agent_id", "the drone's URI: radio://0/80/2M/E7E7E7E7E7 or udp://HOST:PORT"),
+        key_of<double>("max_vel", 0.35, "speed of every move (m/s, at most 1)"),
+        key_of<double>("default_height", 0.55, "the height it takes off to and flies at (m)"),
+        key_of<double>("total_time", 600.0, "it lands after this many seconds"),
+        key_of<std::vector<std::string>>("log_variables",
+                                         {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"},
+                                         "the position variables it logs (at most 6 floats; x and y needed)"),
+        key_of<double>("log_interval_ms", 100.0, "period of the position log (ms)"),
+        key_of<std::string>("required_deck", "deck.bcLighthouse4", "refuse to fly without this deck (empty: none)"),
+        key_of<double>("kalman_settle_s", 0.0,
+                       "an extra wait after the Kalman reset (s; 2 on firmware without variances)"),
+        key_of<double>("estimate_timeout_s", 10.0,
+                       "fail the run when the position estimate takes longer to settle (s)"),
+        key_of<double>("start_tolerance_m", 0.5, "refuse to take off farther than this from initial_position (m)"),
+        described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
+    };
+    const auto senses = swarm::drone_senses::config_keys();
+    keys.insert(keys.end(), senses.begin(), senses.end());
+    return keys;
+}
+
 cf_drone::cf_drone(component_args& args)
     : controller_(args.take_controller<swarm::drone_controller>("a drone controller such as HillClimbingController")),
       uri_(args.config.required<std::string>("agent_id")),

@@ -53,6 +53,26 @@ void sim_recorder::write() {
     rows_.clear();
 }
 
+maf::config_keys virtual_crazyflies::config_keys() {
+    return {
+        key_of<int>("port", 19850, "UDP port of the first drone; the others take the next ones"),
+        key_of<unsigned>("count", 5U, "how many drones, 1 to 100"),
+        described_key("initial_positions", "an array of {x, y}", "all at the origin", "one start per drone"),
+        key_of<double>("loss", 0.0, "probability that a packet is lost, in [0, 1)"),
+        key_of<double>("latency_ms", 0.0, "delay of every packet (ms)"),
+        key_of<unsigned>("protocol", unsigned{current_protocol},
+                         "the firmware's CRTP version (8 rehearses firmware before 2025.02)"),
+        described_key("without_deck", "an array of drone indices", "none", "drones without a Lighthouse deck"),
+        described_key("unsettled", "an array of drone indices", "none", "drones whose estimate never settles"),
+        described_key("needs_arming", "an array of drone indices", "none",
+                      "drones whose motors wait to be armed (Bolts, 2.1 Brushless)"),
+        described_key("drop_link", "an array of {drone, at_s, for_s}", "none",
+                      "links that drop at a time, for a while"),
+        key_of<std::string>("radio", "",
+                            "a URI such as radio://0/80/2M/E7E7E7E7E7: the drones on a virtual Crazyradio"),
+    };
+}
+
 virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config.optional<int>("port", 19850)) {
     auto& c = args.config;
     const auto count = c.optional<unsigned>("count", 5);

@@ -24,6 +24,10 @@ std::string controller::predict(const state& input) {
     return fmt::format("[HelloWorldController says hello {}]", ++counter_);
 }
 
+maf::config_keys agent::config_keys() {
+    return {required_key<std::string>("agent_id", "the agent's id, unique in the run")};
+}
+
 agent::agent(component_args& args)
     : controller_(args.take_controller<controller_of<state, std::string>>("a controller of HelloWorldState, such as "
                                                                           "HelloWorldController")),
@@ -52,6 +56,11 @@ void environment::step(context& ctx, const tick& t) {
     }
     state_.message = fmt::format("{}[HelloWorldEnvironment says hello {}]", message, state_.counter);
     ctx.comm().publish(environments_channel, ctx.id(), state_);
+}
+
+maf::config_keys logger::config_keys() {
+    return {
+        key_of<std::string>("experiment_dir", "", "accepted for the reference's files; the run directory is maf's")};
 }
 
 logger::logger(component_args& args) {

@@ -21,6 +21,18 @@ record_file open_csv(const std::filesystem::path& file, std::string_view header)
 
 }  // namespace
 
+namespace {
+
+config_key reference_dir_key() {
+    return key_of<std::string>("experiment_dir", "", "accepted for the reference's files; the run directory is maf's");
+}
+
+}  // namespace
+
+maf::config_keys position_logger::config_keys() {
+    return {reference_dir_key()};
+}
+
 position_logger::position_logger(component_args& args) {
     static_cast<void>(args.config.optional<std::string>("experiment_dir", ""));  // the reference's key
 }
@@ -46,6 +58,10 @@ void position_logger::step(context& ctx, const tick& t) {
         }
     }
     points_->append(rows);
+}
+
+maf::config_keys field_state_logger::config_keys() {
+    return {required_key<std::string>("agent_id", "the agent whose fields it records"), reference_dir_key()};
 }
 
 field_state_logger::field_state_logger(component_args& args)

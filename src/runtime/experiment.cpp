@@ -575,6 +575,7 @@ std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, 
                                                  const communicator_options& options) {
     const auto& r = find_class(reg, kind::communicator, spec.class_name, spec.path + ".class_name");
     config_reader config(spec.config, spec.path);
+    config.declare(r.keys, r.name);
     auto c = std::get<communicator_factory>(r.factory)(config, options);
     config.finish();
     return c;
@@ -590,10 +591,12 @@ std::unique_ptr<component> build_component(const component_spec& spec, const reg
     if (!spec.controller_class.empty()) {
         const auto& cr = find_class(reg, kind::controller, spec.controller_class, controller_path + ".class_name");
         config_reader cc(spec.controller_config, controller_path + ".params.config", spec.folder);
+        cc.declare(cr.keys, cr.name);
         ctrl = std::get<controller_factory>(cr.factory)(cc, shared);
         cc.finish();
     }
     config_reader config(spec.config, at + ".params.config", spec.folder);
+    config.declare(r.keys, r.name);
     // Read by the runtime, known to every component: from 10 us (finer is not a period the clock can keep) to a day.
     const double delay_ms = config.positive("delay", r.default_delay_ms);
     config.check(delay_ms >= min_delay_ms && delay_ms <= max_delay_ms, "delay",

@@ -160,16 +160,85 @@ std::string closest_match(std::string_view word, const std::vector<std::string>&
     return best;
 }
 
+namespace {
+
+bool is_whole_number(double d) {
+    return std::isfinite(d) && std::floor(d) == d && std::abs(d) < 1e15;
+}
+
+/// `key` below the dotted path `parent`.
+std::string dotted(const std::string& parent, std::string_view key) {
+    return parent.empty() ? std::string(key) : parent + "." + std::string(key);
+}
+
+}  // namespace
+
+std::string shown_default(const json& value) {
+    if (value.is_string()) {
+        return value.get<std::string>();
+    }
+    if (value.is_number_float() && is_whole_number(value.get<double>())) {
+        return fmt::format("{:.0f}", value.get<double>());
+    }
+    return value.dump();
+}
+
+config_key described_key(std::string name, std::string type, std::string shown, std::string doc) {
+    return {std::move(name), std::move(type), nullptr, std::move(shown), std::move(doc)};
+}
+
 struct config_reader::node {
     const json* value;
     std::string path;
     std::set<std::string, std::less<>> known;
+    std::string relative;  ///< dotted from the root reader, as declarations name keys
 };
 
 struct config_reader::tree {
     std::list<node> nodes;  // a list keeps node addresses stable
     std::filesystem::path directory;
+    std::shared_ptr<const config_keys> keys;
+    std::string owner;
 };
+
+void config_reader::declare(std::shared_ptr<const config_keys> keys, std::string owner) {
+    tree_->keys = std::move(keys);
+    tree_->owner = std::move(owner);
+}
+
+bool config_reader::tree_declares() const noexcept {
+    return tree_->keys != nullptr;
+}
+
+void config_reader::check_declared(std::string_view key, std::string_view type, const json* fallback,
+                                   bool required) const {
+    if (!tree_declares()) {
+        return;
+    }
+    const std::string name = dotted(node_->relative, key);
+    const auto& keys = *tree_->keys;
+    const auto it = std::find_if(keys.begin(), keys.end(), [&](const config_key& k) { return k.name == name; });
+    const auto bug = [&](const std::string& what) {
+        return std::logic_error(fmt::format("{} reads its config key \"{}\" {}; declare it in its config_keys()",
+                                            tree_->owner, name, what));
+    };
+    if (it == keys.end()) {
+        throw bug("without declaring it");
+    }
+    // A generic read ("a JSON value") takes any declared type; "an integer" matches "an integer, or [n, n]".
+    if (!type.empty() && type != config_type_name<json>() && !it->type.starts_with(type)) {
+        throw bug(fmt::format("as {}, declared as {}", type, it->type));
+    }
+    if (fallback != nullptr && !it->fallback.is_null() && *fallback != it->fallback) {
+        throw bug(fmt::format("with the default {}, declared as {}", fallback->dump(), it->fallback.dump()));
+    }
+    if (fallback == nullptr && required && it->shown != "required") {
+        throw bug(fmt::format("as required, declared with the default {}", it->shown));
+    }
+    if (fallback != nullptr && it->shown == "required") {
+        throw bug("with a default, declared as required");
+    }
+}
 
 config_reader::config_reader(const json& n, std::string path, std::filesystem::path directory)
     : tree_(std::make_shared<tree>()) {
@@ -177,7 +246,7 @@ config_reader::config_reader(const json& n, std::string path, std::filesystem::p
     if (!n.is_null() && !n.is_object()) {
         throw config_error(path, "expected an object, found " + describe(n));
     }
-    node_ = &tree_->nodes.emplace_back(node{&n, std::move(path), {}});
+    node_ = &tree_->nodes.emplace_back(node{&n, std::move(path), {}, {}});
 }
 
 config_reader::config_reader(std::shared_ptr<tree> t, node* n) : tree_(std::move(t)), node_(n) {}
@@ -201,7 +270,7 @@ const std::string& config_reader::path() const noexcept {
 }
 
 std::string config_reader::path_of(std::string_view key) const {
-    return node_->path.empty() ? std::string(key) : node_->path + "." + std::string(key);
+    return dotted(node_->path, key);
 }
 
 const json* config_reader::lookup(std::string_view key) {
@@ -257,6 +326,7 @@ double config_reader::positive(std::string_view key, double fallback) {
 
 config_reader config_reader::object(std::string_view key) {
     static const json empty = json::object();
+    check_declared(key, {}, nullptr, false);
     const json* value = lookup(key);
     if (value != nullptr && !value->is_object()) {
         throw config_error(path_of(key), "expected an object, found " + describe(*value));
@@ -267,7 +337,8 @@ config_reader config_reader::object(std::string_view key) {
             return config_reader(tree_, &existing);
         }
     }
-    node& child = tree_->nodes.emplace_back(node{value == nullptr ? &empty : value, path, {}});
+    node& child =
+        tree_->nodes.emplace_back(node{value == nullptr ? &empty : value, path, {}, dotted(node_->relative, key)});
     return config_reader(tree_, &child);
 }
 
@@ -305,7 +376,10 @@ void config_reader::finish() const {
             if (suggestion.empty() && !known.empty()) {
                 message += fmt::format(" (known keys: {})", fmt::join(known, ", "));
             }
-            throw config_error(n.path.empty() ? key : n.path + "." + key, message);
+            if (tree_declares()) {
+                message += fmt::format("; `maf plugins --details {}` lists every key", tree_->owner);
+            }
+            throw config_error(dotted(n.path, key), message);
         }
     }
 }

@@ -45,14 +45,23 @@ registry::~registry() {
 
 void registry::add(kind what, std::string name, std::string description,
                    std::variant<component_factory, controller_factory, communicator_factory> factory,
-                   double default_delay_ms) {
+                   double default_delay_ms, std::shared_ptr<const config_keys> keys) {
     for (const auto& e : entries_) {
         if (e.name == name) {
             throw std::runtime_error(
                 fmt::format("class name \"{}\" registered by {} is already registered by {}", name, origin_, e.origin));
         }
     }
-    entries_.push_back({what, std::move(name), std::move(description), origin_, std::move(factory), default_delay_ms});
+    if (keys != nullptr && what != kind::controller && what != kind::communicator) {
+        // Read by the runtime for every component, so declared for each.
+        auto with_delay = std::make_shared<config_keys>();
+        with_delay->push_back(
+            key_of<double>("delay", default_delay_ms, "the period in ms, from 0.01 to 86,400,000 (a day)"));
+        with_delay->insert(with_delay->end(), keys->begin(), keys->end());
+        keys = std::move(with_delay);
+    }
+    entries_.push_back({what, std::move(name), std::move(description), origin_, std::move(factory), default_delay_ms,
+                        std::move(keys)});
 }
 
 void registry::load_plugin(const std::filesystem::path& path) {

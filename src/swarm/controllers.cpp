@@ -8,12 +8,26 @@
 
 namespace maf::swarm {
 
+maf::config_keys hill_climbing::config_keys() {
+    return {key_of<std::string>("pooling_function", "sum",
+                                "how a pooled cell sums its block of the field: sum, avg, min or max")};
+}
+
 hill_climbing::hill_climbing(config_reader& config) {
     const auto name = config.optional<std::string>("pooling_function", "sum");
     const auto r = parse_reward(name);
     config.check(r.has_value(), "pooling_function",
                  fmt::format("expected \"sum\", \"avg\", \"min\" or \"max\", found \"{}\"", name));
     pooling_ = *r;
+}
+
+maf::config_keys go_to_point::config_keys() {
+    return {
+        described_key("target_position", "{x, y}", "required", "where to go"),
+        key_of<double>("target_position.x", 0.0, "the target's x (m)"),
+        key_of<double>("target_position.y", 0.0, "the target's y (m)"),
+        key_of<double>("tolerance", 0.1, "STOP when nearer than this along both axes (m)"),
+    };
 }
 
 go_to_point::go_to_point(config_reader& config)

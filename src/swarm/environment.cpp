@@ -10,6 +10,31 @@
 
 namespace maf::swarm {
 
+maf::config_keys field_environment::config_keys() {
+    const limits walls;
+    maf::config_keys keys{
+        described_key("space_limit", "{x_min, x_max, y_min, y_max}", "the paper's arena", "the arena's walls (m)"),
+        key_of<double>("space_limit.x_min", walls.x_min, "the wall at the smallest x"),
+        key_of<double>("space_limit.x_max", walls.x_max, "the wall at the largest x"),
+        key_of<double>("space_limit.y_min", walls.y_min, "the wall at the smallest y"),
+        key_of<double>("space_limit.y_max", walls.y_max, "the wall at the largest y"),
+        described_key("modulations", "an array of {x, y}, or {\"uniform\": {...}}", "none", "the points of interest"),
+        described_key("modulations.uniform", "{count, x_min, x_max, y_min, y_max, seed}", "none",
+                      "count points drawn uniformly over the area"),
+        required_key<unsigned>("modulations.uniform.count", "how many points of interest"),
+        key_of<std::uint64_t>("modulations.uniform.seed", 0, "seed of the draw"),
+        described_key("rotation_center", "{x, y}", "{0, 0}", "the points of interest turn around this point"),
+        key_of<double>("rotation_center.x", 0.0, "its x (m)"),
+        key_of<double>("rotation_center.y", 0.0, "its y (m)"),
+        key_of<double>("theta", 0.0, "degrees the points turn each step, counter-clockwise"),
+    };
+    for (const char* side : {"x_min", "x_max", "y_min", "y_max"}) {
+        keys.push_back(
+            required_key<double>(fmt::format("modulations.uniform.{}", side), fmt::format("{} of the area (m)", side)));
+    }
+    return keys;
+}
+
 field_environment::field_environment(component_args& args)
     : world_{read_rect(args.config.object("space_limit"), limits{}), {}},
       center_(read_point(args.config, "rotation_center", {0, 0})),

@@ -20,6 +20,14 @@ void from_json(const json& j, keyboard_command& c) {
     j.at("sequence").get_to(c.sequence);
 }
 
+maf::config_keys keyboard::config_keys() {
+    return {
+        required_key<std::string>("agent_id", "the agent it drives, as the viewer names it"),
+        key_of<bool>("hold_to_move", false,
+                     "move only while a key is held (false: an action sticks until the next key)"),
+    };
+}
+
 keyboard::keyboard(config_reader& config)
     : binding_{config.required<std::string>("agent_id"), config.optional<bool>("hold_to_move", false)} {}
 

@@ -35,6 +35,24 @@ vec2 read_xy(config_reader& config, std::string_view key, vec2 fallback) {
 
 }  // namespace
 
+config_keys perception_keys() {
+    const field::params p;
+    return {
+        described_key("vicinity_limit", "{x, y} or [x, y]", "{0.5, 0.5}",
+                      "half-widths in m of the square the drone perceives around itself"),
+        key_of<double>("vicinity_limit.x", p.vicinity.x, "half-width of the perceived square along x (m)"),
+        key_of<double>("vicinity_limit.y", p.vicinity.y, "half-width of the perceived square along y (m)"),
+        key_of<int>("field_size", p.size, "cells per side of the field (or [n, n]); at least 3"),
+        key_of<double>("clip_size_factor", p.clip_size_factor,
+                       "the field is computed this many times larger, then clipped (>= 1)"),
+        key_of<double>("sigma", p.sigma, "width of each gaussian, in cells"),
+        key_of<double>("neighbour_amplitude", p.neighbour_amplitude,
+                       "height of a neighbour's gaussian (negative: repels)"),
+        key_of<double>("poi_amplitude", p.poi_amplitude, "height of a point of interest's gaussian"),
+        key_of<double>("wall_value", p.wall_value, "value of the field beyond the arena's walls"),
+    };
+}
+
 field::params read_perception(config_reader& config) {
     field::params p;
     p.vicinity = read_xy(config, "vicinity_limit", p.vicinity);

@@ -50,6 +50,17 @@ std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view
     return index;
 }
 
+maf::config_keys drone_senses::config_keys() {
+    maf::config_keys keys{
+        key_of<bool>("record_field", true, "keep the full field each step (false: the 9 pooled values only, faster)"),
+        key_of<bool>("publish_field", true, "publish the field with the state, for the viewer and FieldStateLogger"),
+    };
+    for (auto& k : perception_keys()) {
+        keys.push_back(std::move(k));
+    }
+    return keys;
+}
+
 drone_senses::drone_senses(component_args& args, const drone_controller& controller)
     : record_field_(args.config.optional<bool>("record_field", true)),
       publish_field_(args.config.optional<bool>("publish_field", true)),

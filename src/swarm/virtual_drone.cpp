@@ -6,6 +6,20 @@
 
 namespace maf::swarm {
 
+maf::config_keys virtual_drone::config_keys() {
+    maf::config_keys keys{
+        required_key<std::string>("agent_id", "the drone's id, unique in the run; with `count` it needs {i}"),
+        key_of<double>("max_vel", 0.35, "speed of every move (m/s)"),
+        key_of<double>("default_height", 0.55, "the height it flies at (m)"),
+        key_of<double>("total_time", 600.0, "it holds its position after this many seconds"),
+        key_of<bool>("normalise_diagonals", false, "diagonal moves at max_vel (false: sqrt(2) faster, as the paper's)"),
+    };
+    for (auto part : {placement_keys(), drone_senses::config_keys()}) {
+        keys.insert(keys.end(), part.begin(), part.end());
+    }
+    return keys;
+}
+
 virtual_drone::virtual_drone(component_args& args)
     : controller_(args.take_controller<drone_controller>(
           "a drone controller such as HillClimbingController or GoToPointController")),

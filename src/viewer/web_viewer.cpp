@@ -12,6 +12,14 @@
 
 namespace maf::viewer {
 
+maf::config_keys web_viewer::config_keys() {
+    return {
+        key_of<std::string>("host", "127.0.0.1", "the address it serves on; other than loopback, anyone can connect"),
+        key_of<int>("port", 8080, "its port (0: any free one, printed at start)"),
+        described_key("field_agent_id", "a string", "the first drone", "the agent whose field the page shows"),
+    };
+}
+
 web_viewer::web_viewer(component_args& args) {
     auto& c = args.config;
     options_.host = c.optional<std::string>("host", "127.0.0.1");

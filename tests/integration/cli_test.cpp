@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 
 #include "support.hpp"
 
@@ -117,6 +120,71 @@ TEST(cli, plugins_lists_builtins_and_plugin_classes_with_descriptions) {
     const auto bad = run_maf({"plugins", "--plugin", "/nonexistent.so"});
     EXPECT_EQ(bad.exit_code, 1);
     EXPECT_NE(bad.err.find("/nonexistent.so does not exist"), std::string::npos);
+}
+
+TEST(cli, plugins_details_lists_a_classes_keys_from_its_declaration) {
+    const auto drone = run_maf({"plugins", "--details", "VirtualDrone2D"});
+    EXPECT_EQ(drone.exit_code, 0) << drone.err;
+    for (const char* line : {"VirtualDrone2D (agent)", "  delay  a number, default 100",
+                             "  max_vel  a number, default 0.35", "  agent_id  a string, required",
+                             "  initial_position.uniform.min_separation  a number, "
+                             "default 0.3",
+                             "  vicinity_limit.x  a number, default 0.5"}) {
+        EXPECT_NE(drone.out.find(line), std::string::npos) << line << "\n" << drone.out;
+    }
+    EXPECT_EQ(drone.out.find("CFDrone2D"), std::string::npos);
+    // The example plugin's required `home`, which only its source told before.
+    const auto plugin = run_maf({"plugins", "--plugin", example_plugin().string(), "--details", "HomingController"});
+    EXPECT_EQ(plugin.exit_code, 0) << plugin.err;
+    EXPECT_NE(plugin.out.find("  home.x  a number, required"), std::string::npos) << plugin.out;
+    EXPECT_NE(plugin.out.find(example_plugin().string()), std::string::npos) << plugin.out;
+    const auto every = run_maf({"plugins", "--details"});
+    EXPECT_EQ(every.exit_code, 0) << every.err;
+    for (const char* name : {"RedisCommunicator (communicator)", "WebViewer (log handler)", "GoToPointController"}) {
+        EXPECT_NE(every.out.find(name), std::string::npos) << name;
+    }
+    const auto typo = run_maf({"plugins", "--details", "VirtualDrone"});
+    EXPECT_EQ(typo.exit_code, 2);
+    EXPECT_NE(typo.err.find("did you mean \"VirtualDrone2D\""), std::string::npos) << typo.err;
+}
+
+TEST(cli, configuration_md_names_every_key_the_built_in_classes_declare) {
+    // docs/configuration.md's table of built-in classes and the classes' declarations must not drift apart.
+    std::ifstream page(source_dir() / "docs" / "configuration.md");
+    std::map<std::string, std::string> rows;
+    for (std::string line; std::getline(page, line);) {
+        if (line.starts_with("| `") && line.find("` | ") != std::string::npos) {
+            rows[line.substr(3, line.find('`', 3) - 3)] = line;
+        }
+    }
+    // Each class as `maf plugins --details` prints it: "Name (kind): ...", then "  key  type, default" lines.
+    const auto every = run_maf({"plugins", "--details"});
+    ASSERT_EQ(every.exit_code, 0) << every.err;
+    std::map<std::string, std::set<std::string>> declared;
+    std::string current;
+    std::istringstream lines(every.out);
+    for (std::string line; std::getline(lines, line);) {
+        if (!line.empty() && line[0] != ' ') {
+            current = line.substr(0, line.find(' '));
+        } else if (line.starts_with("  ") && !line.starts_with("   ") && line.find("  ", 2) != std::string::npos) {
+            const std::string key = line.substr(2, line.find("  ", 2) - 2);
+            declared[current].insert(key.substr(0, key.find('.')));
+        }
+    }
+    int checked = 0;
+    for (const auto& [name, keys] : declared) {
+        ASSERT_TRUE(rows.contains(name)) << name << " has no row in docs/configuration.md";
+        for (const auto& top : keys) {
+            const bool perception = top == "vicinity_limit" || top == "field_size" || top == "clip_size_factor" ||
+                                    top == "sigma" || top.ends_with("_amplitude") || top == "wall_value";
+            if (!perception) {  // the rows point to docs/perception.md for those
+                EXPECT_NE(rows[name].find("`" + top + "`"), std::string::npos)
+                    << name << "'s row in docs/configuration.md does not name `" << top << "`";
+            }
+        }
+        ++checked;
+    }
+    EXPECT_GE(checked, 15) << every.out;
 }
 
 TEST(cli, validate_accepts_the_shipped_and_the_reference_experiments) {
@@ -390,6 +458,8 @@ TEST(cli, validate_says_what_worker_processes_publish_and_warns_when_fields_cros
     const temp_dir dir;
     json config = json::parse(read_file(source_dir() / "experiments" / "swarm_20.json"));
     config["agents"][0]["count"] = 200;
+    config["agents"][0]["params"]["config"]["initial_position"]["uniform"] = {
+        {"x_min", -5}, {"x_max", 5}, {"y_min", -5}, {"y_max", 5}};  // room for 200 drones 0.3 m apart
     config["agents"][0]["worker"] = "Process";
     config["agents"][0]["processes"] = 4;
     config["communicators"] = json::array({{{"class_name", "RedisCommunicator"}}});

@@ -105,6 +105,67 @@ TEST(config_reader, rejects_a_non_object) {
     EXPECT_THROW(static_cast<void>(r.object("pos")), config_error);
 }
 
+TEST(config_reader, a_declared_reader_takes_reads_that_match_their_declaration_and_refuses_others) {
+    const auto keys = std::make_shared<const config_keys>(config_keys{
+        key_of<double>("max_vel", 0.35, "speed"),
+        required_key<std::string>("agent_id", "id"),
+        described_key("home", "{x, y}", "required", "where"),
+        required_key<double>("home.x", "x"),
+        described_key("seed", "a non-negative integer", "the run's", "seed"),
+    });
+    const json j = {{"agent_id", "a"}, {"home", {{"x", 1}}}, {"max_vel", 0.5}};
+    const auto declared = [&] {
+        auto r = std::make_unique<config_reader>(j, "agents[0].params.config");
+        r->declare(keys, "Drone");
+        return r;
+    };
+    auto ok = declared();
+    EXPECT_EQ(ok->optional<double>("max_vel", 0.35), 0.5);
+    EXPECT_EQ(ok->required<std::string>("agent_id"), "a");
+    EXPECT_EQ(ok->object("home").required<double>("x"), 1);
+    EXPECT_EQ(ok->optional<std::uint64_t>("seed", 7), 7U);  // a default the declaration only describes
+    ok->finish();
+    const auto refused = [&](const auto& read, const std::string& says) {
+        auto r = declared();
+        try {
+            read(*r);
+            ADD_FAILURE() << "accepted a read that " << says;
+        } catch (const std::logic_error& e) {
+            EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("Drone"), std::string::npos) << e.what();
+        }
+    };
+    refused([](config_reader& r) { static_cast<void>(r.optional<double>("max_vell", 0.35)); }, "without declaring");
+    refused([](config_reader& r) { static_cast<void>(r.optional<double>("max_vel", 0.4)); }, "with the default 0.4");
+    refused([](config_reader& r) { static_cast<void>(r.optional<int>("max_vel", 0)); }, "as an integer");
+    refused([](config_reader& r) { static_cast<void>(r.required<double>("max_vel")); }, "as required");
+    refused([](config_reader& r) { static_cast<void>(r.optional<std::string>("agent_id", "")); },
+            "declared as required");
+    refused([](config_reader& r) { static_cast<void>(r.object("home").required<double>("y")); }, "\"home.y\"");
+    // An unknown key in the file is the user's mistake, a config_error that says where all keys are listed.
+    const json typo = {{"agent_id", "a"}, {"max_vl", 1}};
+    config_reader r(typo, "agents[0].params.config");
+    r.declare(keys, "Drone");
+    static_cast<void>(r.required<std::string>("agent_id"));
+    static_cast<void>(r.optional<double>("max_vel", 0.35));
+    try {
+        r.finish();
+        ADD_FAILURE() << "max_vl accepted";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("did you mean \"max_vel\""), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("maf plugins --details Drone"), std::string::npos) << e.what();
+    }
+}
+
+TEST(config_key, shows_defaults_as_a_reader_would_write_them) {
+    EXPECT_EQ(key_of<double>("a", 100.0, "").shown, "100");
+    EXPECT_EQ(key_of<double>("a", 0.35, "").shown, "0.35");
+    EXPECT_EQ(key_of<std::string>("a", "sum", "").shown, "sum");
+    EXPECT_EQ(key_of<bool>("a", false, "").shown, "false");
+    EXPECT_EQ(key_of<unsigned>("a", 5U, "").type, "a non-negative integer");
+    EXPECT_EQ(required_key<std::string>("a", "").shown, "required");
+}
+
 TEST(describe, says_type_and_value) {
     EXPECT_EQ(describe(json("a")), "string \"a\"");
     EXPECT_EQ(describe(json(3)), "number 3");

@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
+#include <string>
 
 namespace maf::swarm {
 namespace {
@@ -58,7 +61,7 @@ TEST(placement, uniform_copies_take_the_shared_sampler_in_order) {
     const limits area{-1, 1, 2, 3};
     const json rule = {{"x_min", -1}, {"x_max", 1}, {"y_min", 2}, {"y_max", 3}, {"seed", 9}};
     const json config = {{"initial_position", {{"uniform", rule}}}};
-    const auto expected = uniform_points(area, 5, 9);
+    const auto expected = separated_points(area, 5, 9, 0.3);
     for (std::size_t k = 0; k < 5; ++k) {
         const auto p = start_of(config, k, 5, shared);
         EXPECT_EQ(p.x, expected[k].x) << k;
@@ -83,6 +86,68 @@ TEST(placement, uniform_points_stay_in_the_area_and_follow_their_seed) {
     }
     EXPECT_EQ(uniform_points(area, 200, 1)[199].x, a[199].x);
     EXPECT_NE(uniform_points(area, 200, 2)[0].x, a[0].x);
+}
+
+TEST(placement, separated_points_keep_their_distance_and_without_one_are_the_uniform_points) {
+    const limits area{-2, 2, -2, 2};
+    const auto apart = separated_points(area, 60, 4, 0.3);
+    ASSERT_EQ(apart.size(), 60U);
+    double closest = 1e9;
+    for (std::size_t i = 0; i < apart.size(); ++i) {
+        EXPECT_GE(apart[i].x, -2);
+        EXPECT_LT(apart[i].y, 2);
+        for (std::size_t j = i + 1; j < apart.size(); ++j) {
+            closest = std::min(closest, std::hypot(apart[i].x - apart[j].x, apart[i].y - apart[j].y));
+        }
+    }
+    EXPECT_GE(closest, 0.3);
+    // Uniformly drawn, 60 points in 4 x 4 m come closer than 0.3 m: the separation did something.
+    const auto plain = uniform_points(area, 60, 4);
+    double plain_closest = 1e9;
+    for (std::size_t i = 0; i < plain.size(); ++i) {
+        for (std::size_t j = i + 1; j < plain.size(); ++j) {
+            plain_closest = std::min(plain_closest, std::hypot(plain[i].x - plain[j].x, plain[i].y - plain[j].y));
+        }
+    }
+    EXPECT_LT(plain_closest, 0.3);
+    // The first candidate is always kept, so both start alike; 0 keeps every candidate.
+    EXPECT_EQ(apart[0].x, plain[0].x);
+    const auto none = separated_points(area, 60, 4, 0);
+    for (std::size_t i = 0; i < plain.size(); ++i) {
+        EXPECT_EQ(none[i].x, plain[i].x);
+        EXPECT_EQ(none[i].y, plain[i].y);
+    }
+}
+
+TEST(placement, an_impossible_separation_is_a_config_error_that_says_how_many_fit) {
+    shared_values shared;
+    const json unit = {{"x_min", 0}, {"x_max", 1}, {"y_min", 0}, {"y_max", 1}};
+    // Disks of 0.3 m over 1.3 x 1.3 m, hexagonally packed: 0.9069 * 1.69 / (pi * 0.15^2) = 21.7.
+    EXPECT_EQ(max_packed({0, 1, 0, 1}, 0.3), 21U);
+    try {
+        static_cast<void>(start_of({{"initial_position", {{"uniform", unit}}}}, 0, 40, shared));
+        FAIL() << "40 drones 0.3 m apart fitted in 1 m^2";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("agents[0].params.config.initial_position.uniform.min_separation"),
+                  std::string::npos)
+            << e.what();
+        EXPECT_NE(std::string(e.what()).find("at most about 21 fit"), std::string::npos) << e.what();
+    }
+    // Possible in principle, beyond what random placement reaches: it says how far it got.
+    try {
+        static_cast<void>(start_of({{"initial_position", {{"uniform", unit}}}}, 0, 17, shared));
+        FAIL() << "17 drones 0.3 m apart placed at random in 1 m^2";
+    } catch (const config_error& e) {
+        EXPECT_NE(std::string(e.what()).find("random placement fitted only"), std::string::npos) << e.what();
+    }
+    json negative = unit;
+    negative["min_separation"] = -1;
+    EXPECT_THROW(static_cast<void>(start_of({{"initial_position", {{"uniform", negative}}}}, 0, 2, shared)),
+                 config_error);
+    json touching = unit;
+    touching["min_separation"] = 0;
+    EXPECT_EQ(start_of({{"initial_position", {{"uniform", touching}}}}, 39, 40, shared).x,
+              uniform_points({0, 1, 0, 1}, 40, 0)[39].x);
 }
 
 TEST(placement, a_rule_with_an_empty_area_or_an_unknown_key_is_a_config_error) {

@@ -20,6 +20,7 @@ namespace maf {
 class memory_communicator final : public communicator {
 public:
     memory_communicator(config_reader& config, const communicator_options& options);
+    [[nodiscard]] static maf::config_keys config_keys() { return {}; }
 
     void request_stop(std::string_view reason) override;
     [[nodiscard]] bool stop_requested() override { return stopped_.load(std::memory_order_acquire); }

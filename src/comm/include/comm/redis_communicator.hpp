@@ -29,6 +29,7 @@ namespace maf {
 class redis_communicator final : public communicator {
 public:
     redis_communicator(config_reader& config, const communicator_options& options);
+    [[nodiscard]] static maf::config_keys config_keys();
     ~redis_communicator() override;
 
     void open() override;

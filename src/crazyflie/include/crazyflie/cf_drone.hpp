@@ -50,6 +50,7 @@ public:
 
     static constexpr double default_delay_ms = 100;
     explicit cf_drone(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     ~cf_drone() override;
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;

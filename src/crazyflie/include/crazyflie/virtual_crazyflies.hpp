@@ -68,6 +68,7 @@ class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
     explicit virtual_crazyflies(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
 

@@ -28,6 +28,7 @@ inline constexpr std::string_view environments_channel = "environments";
 class controller final : public controller_of<state, std::string> {
 public:
     explicit controller(config_reader& config);
+    [[nodiscard]] static maf::config_keys config_keys() { return {}; }
     [[nodiscard]] std::string predict(const state& input) override;
 
 private:
@@ -38,6 +39,7 @@ private:
 class agent final : public maf::agent {
 public:
     explicit agent(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void step(context& ctx, const tick& t) override;
 
 private:
@@ -50,6 +52,7 @@ private:
 class environment final : public maf::environment {
 public:
     explicit environment(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys() { return {}; }
     void step(context& ctx, const tick& t) override;
 
 private:
@@ -60,6 +63,7 @@ private:
 class logger final : public log_handler {
 public:
     explicit logger(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     void shutdown(context& ctx) override;

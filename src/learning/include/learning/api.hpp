@@ -17,6 +17,18 @@
 
 namespace maf::learning {
 
+/// DQNController's config keys (its input's as read_input_spec reads them), declared here so that the registry
+/// has them without opening the library.
+[[nodiscard]] inline config_keys dqn_controller_keys() {
+    return {
+        required_key<std::string>(
+            "model", "the TorchScript Q-network (model.pt of maf train), relative to the working directory"),
+        key_of<double>("epsilon", 0.0, "probability of a uniformly random action each step, 0 to 1"),
+        key_of<std::string>("input", "pooled", "what the network sees: pooled (9 values) or field (the full field)"),
+        key_of<int>("frames", 1, "with input field: this many latest fields stacked, 1 to 64"),
+    };
+}
+
 /// What the library offers, as plain function pointers (the same compiler builds both sides).
 struct api {
     /// Builds a DQNController (the registry's factory for it).

@@ -18,6 +18,7 @@ class position_logger final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
     explicit position_logger(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
 
@@ -32,6 +33,7 @@ class field_state_logger final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
     explicit field_state_logger(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     void shutdown(context& ctx) override;

@@ -12,6 +12,7 @@ namespace maf::swarm {
 class hill_climbing final : public drone_controller, public pooling_controller {
 public:
     explicit hill_climbing(config_reader& config);
+    [[nodiscard]] static maf::config_keys config_keys();
     [[nodiscard]] action predict(const drone_observation& o) override { return field::decide(o.pooled); }
     [[nodiscard]] reward pooling() const noexcept override { return pooling_; }
 
@@ -23,6 +24,7 @@ private:
 class go_to_point final : public drone_controller {
 public:
     explicit go_to_point(config_reader& config);
+    [[nodiscard]] static maf::config_keys config_keys();
     [[nodiscard]] action predict(const drone_observation& o) override;
 
 private:

@@ -13,6 +13,7 @@ class field_environment final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
     explicit field_environment(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void step(context& ctx, const tick& t) override;
 
 private:

@@ -39,6 +39,7 @@ void from_json(const json& j, keyboard_command& c);
 class keyboard final : public drone_controller {
 public:
     explicit keyboard(config_reader& config);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     [[nodiscard]] action predict(const drone_observation& o) override;
 

@@ -15,6 +15,8 @@ namespace maf::swarm {
 /// The rectangle `{x_min, x_max, y_min, y_max}` that `r` reads (walls, the area of a placement rule): each
 /// key falls back to `fallback`'s, or is required without one; min < max is checked.
 [[nodiscard]] limits read_rect(config_reader r, std::optional<limits> fallback = std::nullopt);
+/// The keys read_perception reads.
+[[nodiscard]] config_keys perception_keys();
 /// The perception parameters of a drone's config, with the defaults of docs/perception.md.
 [[nodiscard]] field::params read_perception(config_reader& config);
 

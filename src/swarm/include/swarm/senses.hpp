@@ -39,6 +39,8 @@ struct world_index {
 class drone_senses {
 public:
     drone_senses(component_args& args, const drone_controller& controller);
+    /// The keys it reads: `record_field`, `publish_field` and the perception parameters.
+    [[nodiscard]] static maf::config_keys config_keys();
     /// Before the first step: where to publish, and buffers.
     void init(context& ctx, const std::string& id);
     /// The field at `at` from the others' latest positions and the environment; `self` is where this drone

@@ -20,6 +20,7 @@ class virtual_drone final : public agent {
 public:
     static constexpr double default_delay_ms = 100;
     explicit virtual_drone(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     [[nodiscard]] std::size_t published_bytes() const override { return senses_.published_bytes(); }

@@ -22,6 +22,7 @@ class web_viewer final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
     explicit web_viewer(component_args& args);
+    [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
     void shutdown(context& ctx) override;
