@@ -157,6 +157,15 @@ add_test(NAME install.find_package
 set_tests_properties(install.find_package PROPERTIES LABELS integration TIMEOUT 300)
 maf_label_needs(integration maf maf_example_plugin)
 
+# docs/tutorial.md run as a reader would: its files written, its commands run, their output checked.
+if(MAF_SANITIZE STREQUAL "")
+  add_test(NAME tutorial.runs_as_written
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scenario/tutorial_test.py ${CMAKE_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/tutorial-test)
+  set_tests_properties(tutorial.runs_as_written PROPERTIES LABELS scenario TIMEOUT 300)
+  maf_label_needs(scenario maf _maf)
+endif()
+
 # scripts/setup on a system whose packages it does not know (a bind-mounted /etc/os-release): refused, with
 # the list of packages.
 add_test(NAME install.setup_refuses_an_unknown_system
@@ -170,9 +179,9 @@ if(MAF_SANITIZE STREQUAL "")
   add_test(NAME install.package
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/package_test.sh ${CMAKE_BINARY_DIR}
                    ${CMAKE_BINARY_DIR}/package-test)
-  set_tests_properties(install.package PROPERTIES LABELS integration TIMEOUT 600
+  set_tests_properties(install.package PROPERTIES LABELS install TIMEOUT 600
                                                   ENVIRONMENT "MAF_VERSION=${PROJECT_VERSION}")
-  maf_label_needs(integration _maf maf_learning)
+  maf_label_needs(install maf _maf maf_learning maf_python)
 endif()
 
 # The web viewer in a real headless Chromium (Debian's chromium, driven by playwright-core from npm;
