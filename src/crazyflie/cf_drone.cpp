@@ -134,8 +134,9 @@ void cf_drone::init(context& ctx) {
                 uri_, required_deck_));
         }
     }
-    if (client_->protocol_version() >= first_protocol_with_supervisor) {
-        // A Bolt or a 2.1 Brushless spins its motors only once armed; a brushed Crazyflie says yes anyway.
+    if (client_->protocol_version() >= first_protocol_with_arming) {
+        // A Bolt or a 2.1 Brushless spins its motors only once armed (from firmware 2023.06, through the platform
+        // port before protocol 12); a brushed Crazyflie says yes anyway.
         const auto armed = client_->arm(true);
         if (!armed.success || !armed.armed) {
             throw std::runtime_error(fmt::format(
@@ -230,8 +231,9 @@ void cf_drone::pilot() {
                     client_->send(notify_setpoint_stop(0));
                     break;
                 case pilot_order::kind::landed:
-                    if (client_->protocol_version() >= first_protocol_with_supervisor) {
-                        client_->send(arming_request(false));  // disarmed on the ground, no answer awaited
+                    if (client_->protocol_version() >= first_protocol_with_arming) {
+                        // disarmed on the ground, no answer awaited
+                        client_->send(arming_request(false, client_->protocol_version()));
                     }
                     changed_.notify_all();
                     return;

@@ -274,7 +274,7 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
 
 arming_reply client::arm(bool on) {
     return *decode_arming_reply(request(
-        arming_request(on), [](const packet& r) { return decode_arming_reply(r).has_value(); },
+        arming_request(on, protocol_version()), [](const packet& r) { return decode_arming_reply(r).has_value(); },
         on ? "arming" : "disarming"));
 }
 

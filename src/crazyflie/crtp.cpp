@@ -551,12 +551,15 @@ packet name_reply(const std::string& name) {
     return {ports::link, 1, bytes};
 }
 
-packet arming_request(bool arm) {
-    return writer().u8(1).u8(arm ? 1 : 0).to(ports::supervisor, 1);
+packet arming_request(bool arm, std::uint8_t protocol) {
+    return protocol >= first_protocol_with_supervisor ? writer().u8(1).u8(arm ? 1 : 0).to(ports::supervisor, 1)
+                                                      : writer().u8(1).u8(arm ? 1 : 0).to(ports::platform, 0);
 }
 
 std::optional<arming_reply> decode_arming_reply(const packet& p) {
-    if (!p.is(ports::supervisor, 1) || p.payload.size() < 3 || p.payload[0] != 0x81) {
+    const bool supervisor = p.is(ports::supervisor, 1) && p.payload.size() >= 3 && p.payload[0] == 0x81;
+    const bool platform = p.is(ports::platform, 0) && p.payload.size() >= 3 && p.payload[0] == 0x01;
+    if (!supervisor && !platform) {
         return std::nullopt;
     }
     return arming_reply{p.payload[1] != 0, p.payload[2] != 0};

@@ -228,7 +228,14 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                 if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 0) {
                     return {protocol_version_reply(protocol_)};
                 }
-                return {};
+                if (p.channel == 0 && p.payload.size() == 2 && p.payload[0] == 1 &&
+                    protocol_ >= first_protocol_with_arming) {  // armSystem, deprecated but still served
+                    armed_ = p.payload[1] != 0;
+                    return {writer().u8(1).u8(1).u8(armed_ ? 1 : 0).to(ports::platform, 0)};
+                }
+                // platformCommandProcess answers every command with the packet as it leaves it: before
+                // protocol 6, an arming request comes back unchanged.
+                return p.channel == 0 ? std::vector<packet>{p} : std::vector<packet>{};
             case ports::memory:
                 if (p.channel == 0 && !p.payload.empty() && p.payload[0] == 1) {
                     return {writer().u8(1).u8(0).to(ports::memory, 0)};
@@ -296,7 +303,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     double yaw_rate = 0;
     bool motors = false;
     if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s &&
-        (armed_ || !needs_arming_)) {
+        (armed_ || !needs_arming_ || protocol_ < first_protocol_with_arming)) {
         motors = true;
         if (age <= level_out_s) {
             if (setpoint_.type == setpoint_type::hover || setpoint_.type == setpoint_type::hover_legacy) {

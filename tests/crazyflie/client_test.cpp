@@ -201,6 +201,37 @@ TEST(crazyflie_model, a_bolt_spins_its_motors_only_once_armed_through_the_superv
     EXPECT_TRUE(crazyflie_model({}, true, 8).handle(arming_request(true), 0).empty()) << "no supervisor before 12";
 }
 
+TEST(crazyflie_model, a_bolt_before_protocol_12_is_armed_through_the_platform_port) {
+    const auto climb = [](crazyflie_model& m, std::uint8_t protocol) {
+        for (double t = 0; t < 1.5; t += 0.02) {
+            static_cast<void>(m.handle(encode(hover_setpoint(protocol, 0, 0, 0, 0.5F)), t));
+            static_cast<void>(m.advance(t));
+        }
+        return m.state().z;
+    };
+    // cflib's fallback and platformservice.c: port 13 channel 0 `01, arm`, answered `01, success, is_armed`.
+    EXPECT_EQ(arming_request(true, 8).port, ports::platform);
+    EXPECT_EQ(arming_request(true, 8).channel, 0);
+    EXPECT_EQ(arming_request(true, 12).port, ports::supervisor);
+    crazyflie_model bolt({}, true, 8, true, true);
+    EXPECT_EQ(climb(bolt, 8), 0) << "protocol 8 with CONFIG_MOTORS_REQUIRE_ARMING: not armed, the motors stay off";
+    const auto replies = bolt.handle(arming_request(true, 8), 2);
+    ASSERT_EQ(replies.size(), 1U);
+    const auto reply = decode_arming_reply(replies[0]);
+    ASSERT_TRUE(reply.has_value());
+    EXPECT_TRUE(reply->success);
+    EXPECT_TRUE(reply->armed);
+    crazyflie_model armed({}, true, 8, true, true);
+    static_cast<void>(armed.handle(arming_request(true, 8), 0));
+    EXPECT_NEAR(climb(armed, 8), 0.5, 0.05);
+    // Before protocol 6 there is no arming: the command comes back as it went, which is no reply.
+    crazyflie_model old({}, true, 5, true, true);
+    const auto echo = old.handle(arming_request(true, 5), 0);
+    ASSERT_EQ(echo.size(), 1U);
+    EXPECT_FALSE(decode_arming_reply(echo[0]).has_value());
+    EXPECT_NEAR(climb(old, 5), 0.5, 0.05) << "firmware before 2023.06 does not wait to be armed";
+}
+
 TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
     crazyflie_model m({0.25, 0, 0, 0}, true);
     const auto reply = [&](const log_request& r) { return decode_log_reply(m.handle(encode(r), 0).at(0)); };

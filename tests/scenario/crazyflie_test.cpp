@@ -231,6 +231,19 @@ TEST(crazyflies, bolts_are_armed_before_they_take_off) {
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
+TEST(crazyflies, bolts_on_firmware_before_protocol_12_are_armed_through_the_platform_port) {
+    // Firmware 2023.06 to 2026.03 (protocols 6 to 11) arms through the platform port: armed only through the
+    // supervisor, which that firmware lacks, these Bolts never spun their motors.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
+        c["environments"][1]["params"]["config"]["protocol"] = 8;
+    });
+    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+}
+
 TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     // Protocol 8 firmware reads the hover setpoint type 10 as a zero setpoint: with it nothing took off.
     temp_dir dir;

@@ -239,17 +239,21 @@ struct high_level {
 [[nodiscard]] packet name_request();                       ///< port 15 channel 1 `00`
 [[nodiscard]] packet name_reply(const std::string& name);  ///< zero-padded to 30 bytes
 [[nodiscard]] packet protocol_version_request();           ///< port 13 channel 1 `00`
-/// The supervisor's arming request (port 9 channel 1 `01, arm`), protocol 12 and later: the Bolt and the 2.1
-/// Brushless spin their motors only once armed; a brushed Crazyflie arms itself and says yes.
-[[nodiscard]] packet arming_request(bool arm);
+/// The first protocol version with the supervisor port.
+inline constexpr std::uint8_t first_protocol_with_supervisor = 12;
+/// The first protocol version that arms (firmware 2023.06): through the platform port until the supervisor port.
+inline constexpr std::uint8_t first_protocol_with_arming = 6;
+/// The arming request for firmware of `protocol`: the supervisor's (port 9 channel 1 `01, arm`) from protocol 12,
+/// before it the platform command (port 13 channel 0 `01, arm`; platformservice.c `armSystem`), as cflib falls
+/// back. The Bolt and the 2.1 Brushless spin their motors only once armed; a brushed Crazyflie says yes.
+[[nodiscard]] packet arming_request(bool arm, std::uint8_t protocol = first_protocol_with_supervisor);
 struct arming_reply {
     bool success = false;
     bool armed = false;
 };
-/// `0x81, success, is_armed`; nullopt for another packet.
+/// The supervisor's `0x81, success, is_armed` or the platform port's `01, success, is_armed`; nullopt for
+/// another packet (firmware before protocol 6 echoes the platform command unchanged, two bytes).
 [[nodiscard]] std::optional<arming_reply> decode_arming_reply(const packet& p);
-/// The first protocol version with the supervisor port.
-inline constexpr std::uint8_t first_protocol_with_supervisor = 12;
 
 /// As the firmware answers: `00`, then the version as a 4-byte little-endian int.
 [[nodiscard]] packet protocol_version_reply(std::uint8_t version);

@@ -36,7 +36,8 @@ class crazyflie_model {
 public:
     /// `settles`: the position variances (log kalman.varPX/Y/Z) settle after a Kalman reset; false for a drone
     /// without a position fix, whose variances keep changing.
-    /// `needs_arming`: a Bolt or 2.1 Brushless, whose motors spin only once armed through the supervisor.
+    /// `needs_arming`: a Bolt or 2.1 Brushless, whose motors spin only once armed: through the supervisor port
+    /// from protocol 12, the platform port from 6 (firmware 2023.06); firmware before that has no arming.
     explicit crazyflie_model(true_state start, bool lighthouse_deck = true, std::uint8_t protocol = current_protocol,
                              bool settles = true, bool needs_arming = false);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
