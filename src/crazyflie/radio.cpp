@@ -193,6 +193,7 @@ public:
         bool safe = false;
         std::chrono::steady_clock::time_point acked = std::chrono::steady_clock::now();  // the last ack
         std::optional<std::vector<std::uint8_t>> in_flight;                              // resent until acked
+        bool in_flight_stamped = false;  // made under safelink: its ack flips the up bit, a raw packet's does not
     };
 
     dongle(unsigned index, std::shared_ptr<crazyradio_usb> usb) : usb_(std::move(usb)) {
@@ -270,6 +271,7 @@ private:
                 p.outbox.pop_front();
             }
             p.in_flight = p.safe ? p.bits.stamp(next) : next.bytes();
+            p.in_flight_stamped = p.safe;
         }
         const auto bytes = *p.in_flight;
         lock.unlock();
@@ -284,7 +286,10 @@ private:
             return;  // the same bytes go again next time
         }
         p.acked = std::chrono::steady_clock::now();
-        if (p.safe) {
+        // Only a stamped packet counts: a raw poll made before safelink turned on carries both bits set (cflib's
+        // header), which the Crazyflie, its counters just reset to 1, takes as a repeat. Flipping for it made the
+        // next stamped packet (the protocol-version request) a repeat too: dropped, and resent 250 ms later.
+        if (p.in_flight_stamped) {
             p.bits.acked();
         }
         p.in_flight.reset();

@@ -40,6 +40,8 @@ std::vector<std::uint8_t> esb_radio::receive(std::span<const std::uint8_t> bytes
             // the firmware passes it on, and the STM32 drops it
         }
         curr_up_ = !curr_up_;
+    } else if (bytes.size() > 1) {
+        ++repeats_;  // a packet with a payload that will not be taken; a poll (header only) costs nothing
     }
     // The down bit says whether the last ack payload arrived: then the next one, else the same again.
     if (!has_safelink_ || ((bytes[0] & 0x04U) != 0) != curr_down_) {
@@ -159,6 +161,11 @@ bool radio_crazyflie::safelink() const {
 std::uint64_t radio_crazyflie::dropped() const {
     const std::lock_guard lock(mutex_);
     return dropped_;
+}
+
+std::uint64_t radio_crazyflie::repeats() const {
+    const std::lock_guard lock(mutex_);
+    return radio_.repeats();
 }
 
 void radio_crazyflie::run() {

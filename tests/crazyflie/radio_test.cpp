@@ -46,7 +46,7 @@ TEST(esb_radio, takes_a_resent_packet_once_and_resends_a_downlink_packet_until_i
 
 /// Virtual Crazyflies on radio://0/80/2M/E7E7E7E7E7, E8, ... and the pool that reaches them.
 struct radio_rig {
-    explicit radio_rig(std::size_t count, radio_faults air = {}) {
+    explicit radio_rig(std::size_t count, radio_faults on_air = {}) : air(on_air) {
         std::vector<std::shared_ptr<radio_crazyflie>> list;
         for (std::size_t i = 0; i < count; ++i) {
             radio_address a = parse_radio_uri(uri(i));
@@ -56,6 +56,7 @@ struct radio_rig {
         radios.provide(0, dongle);
     }
     static std::string uri(std::size_t i) { return fmt::format("radio://0/80/2M/E7E7E7E7{:02X}", 0xE7 + i); }
+    radio_faults air;
     std::vector<std::shared_ptr<radio_crazyflie>> drones;
     std::shared_ptr<virtual_crazyradio> dongle;
     radio_pool radios;
@@ -66,9 +67,15 @@ struct radio_rig {
 double connect_log_and_fly(radio_rig& rig, std::size_t i, const std::filesystem::path& cache, bool fly = true) {
     client c(open_link(radio_rig::uri(i), rig.radios), {250ms, 20, cache});
     const auto start = std::chrono::steady_clock::now();
+    const auto repeats_before = rig.drones[i]->repeats();
     c.connect();
     const double connect_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     EXPECT_TRUE(rig.drones[i]->safelink());
+    if (rig.air.loss == 0 && rig.air.dropout_from_s < 0) {
+        // Without loss nothing is resent, so the Crazyflie takes no packet for a repeat: the raw poll in flight
+        // when safelink turned on made the protocol-version request one, dropped and resent after 250 ms.
+        EXPECT_EQ(rig.drones[i]->repeats(), repeats_before) << "uplink packets the Crazyflie took for repeats";
+    }
     EXPECT_EQ(c.read_param("deck.bcLighthouse4"), 1);
     const position_log log(c);
     EXPECT_TRUE(test::eventually([&] { return log.frames() > 20; }, 3s)) << log.frames() << " log packets";

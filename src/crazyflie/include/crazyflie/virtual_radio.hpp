@@ -33,12 +33,16 @@ public:
     /// Queues a downlink packet; false when the queue is full (the packet is dropped).
     bool queue(const packet& p);
     [[nodiscard]] bool safelink() const noexcept { return has_safelink_; }
+    /// Uplink packets with a payload acked but not taken, as repeats of the last one taken (under safelink);
+    /// without loss there are none, since nothing is resent.
+    [[nodiscard]] std::uint64_t repeats() const noexcept { return repeats_; }
 
 private:
     enum class sent { ack, service, queued };
     void setup_tx(bool retry);
 
     bool has_safelink_ = false;
+    std::uint64_t repeats_ = 0;
     bool curr_up_ = true;
     bool curr_down_ = true;
     std::deque<std::vector<std::uint8_t>> tx_;
@@ -74,6 +78,8 @@ public:
     [[nodiscard]] bool safelink() const;
     /// Downlink packets dropped because the radio's queue was full.
     [[nodiscard]] std::uint64_t dropped() const;
+    /// Uplink packets its radio took for repeats (esb_radio::repeats).
+    [[nodiscard]] std::uint64_t repeats() const;
 
 private:
     void run();
