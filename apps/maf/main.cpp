@@ -272,7 +272,7 @@ void add_research_commands(CLI::App& app, int& status) {
     struct options {
         std::filesystem::path a;
         std::filesystem::path b;
-        double max_offset_s = 5;
+        double max_offset_s = 10;  // a Crazyflie waits about 5 s on the ground for its estimate to settle
         std::filesystem::path plot;
         std::vector<std::string> pairs;
         bool json = false;

@@ -36,6 +36,8 @@ maf::config_keys cf_drone::config_keys() {
                        "an extra wait after the Kalman reset (s; 2 on firmware without variances)"),
         key_of<double>("estimate_timeout_s", 10.0,
                        "fail the run when the position estimate takes longer to settle (s)"),
+        key_of<double>("max_position_variance", 0.001,
+                       "the largest kalman.varPX/Y/Z taken for a position fix (m^2; raise it for UWB positioning)"),
         key_of<double>("start_tolerance_m", 0.5, "refuse to take off farther than this from initial_position (m)"),
         described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
     };
@@ -54,6 +56,7 @@ cf_drone::cf_drone(component_args& args)
           "log_variables", {"stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"})),
       log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
+      max_position_variance_(args.config.positive("max_position_variance", 0.001)),
       senses_(args, *controller_),
       flight_(pilot_settings{uri_, default_height_, args.config.optional<double>("kalman_settle_s", 0.0),
                              args.config.positive("estimate_timeout_s", 10.0), std::nullopt,
@@ -127,40 +130,41 @@ void cf_drone::init(context& ctx) {
     client_ = std::make_unique<client>(open_link(uri_, *radios_), options);
     client_->connect();
     if (!required_deck_.empty()) {
-        if (!client_->has_param(required_deck_) || client_->read_param(required_deck_) != 1) {
+        if (!deck_present(required_deck_)) {
             throw std::runtime_error(fmt::format(
                 "drone {}: {} is not 1, so the deck is missing and the drone cannot know where it is; refusing to "
                 "take off (attach the deck, or set required_deck to another deck or to \"\")",
                 uri_, required_deck_));
         }
     }
-    if (client_->protocol_version() >= first_protocol_with_arming) {
-        // A Bolt or a 2.1 Brushless spins its motors only once armed (from firmware 2023.06, through the platform
-        // port before protocol 12); a brushed Crazyflie says yes anyway.
-        const auto armed = client_->arm(true);
-        if (!armed.success || !armed.armed) {
-            throw std::runtime_error(fmt::format(
-                "drone {}: the supervisor refused to arm the motors (a Bolt or 2.1 Brushless needs it): check the "
-                "battery, that the drone is level and not tumbled, and its console; not taking off",
-                uri_));
-        }
-    }
+    flight_.arm_before_take_off(client_->protocol_version() >= first_protocol_with_arming);
     client_->write_param("kalman.resetEstimation", 1);
     std::this_thread::sleep_for(100ms);
     client_->write_param("kalman.resetEstimation", 0);
-    // The estimate has settled when the position variances have stopped moving (cflib's examples): the
-    // pilot waits for that before it takes off.
-    const std::vector<std::string> variances{"kalman.varPX", "kalman.varPY", "kalman.varPZ"};
+    // The pilot takes off once the estimate has settled (estimate_watch): the variances, and with a Lighthouse
+    // deck its status, logged together; with them the supervisor's state, which says when an armed drone can fly.
+    std::vector<std::string> variances{"kalman.varPX", "kalman.varPY", "kalman.varPZ"};
     variances_logged_ =
         std::all_of(variances.begin(), variances.end(), [&](const auto& v) { return client_->has_log(v); });
     if (variances_logged_) {
-        client_->start_log(variances, variance_period_ms, [this](std::uint32_t, const std::vector<double>& v) {
-            const std::lock_guard lock(mutex_);
-            variances_.push_back({v[0], v[1], v[2]});
-            if (variances_.size() > variance_samples) {
-                variances_.pop_front();
-            }
-        });
+        const bool lighthouse = client_->has_log("lighthouse.status") && deck_present("deck.bcLighthouse4");
+        if (lighthouse) {
+            variances.emplace_back("lighthouse.status");
+        }
+        const bool supervised = client_->has_log("supervisor.info");
+        if (supervised) {
+            variances.emplace_back("supervisor.info");
+        }
+        estimate_ = estimate_watch(max_position_variance_, lighthouse);
+        client_->start_log(variances, variance_period_ms,
+                           [this, lighthouse, supervised](std::uint32_t, const std::vector<double>& v) {
+                               const std::lock_guard lock(mutex_);
+                               estimate_.add({v[0], v[1], v[2]},
+                                             lighthouse ? static_cast<std::uint8_t>(v[3]) : lighthouse_to_estimator);
+                               if (supervised) {
+                                   supervisor_ = static_cast<std::uint16_t>(v.back());
+                               }
+                           });
     }
     client_->start_log(log_variables_, log_interval_ms_, [this](std::uint32_t, const std::vector<double>& v) {
         const std::lock_guard lock(mutex_);
@@ -182,18 +186,20 @@ void cf_drone::init(context& ctx) {
     pilot_ = std::thread([this] { pilot(); });
 }
 
-bool cf_drone::estimate_settled() const {
-    if (variances_.size() < variance_samples) {
-        return false;
+void cf_drone::arm() {
+    // A Bolt or a 2.1 Brushless spins its motors only once armed (from firmware 2023.06, through the platform port
+    // before protocol 12); a brushed Crazyflie says yes anyway.
+    const auto armed = client_->arm(true);
+    if (!armed.success || !armed.armed) {
+        throw std::runtime_error(fmt::format(
+            "drone {}: the supervisor refused to arm the motors (a Bolt or 2.1 Brushless needs it): check the "
+            "battery, that the drone is level and not tumbled, and its console; not taking off",
+            uri_));
     }
-    for (std::size_t axis = 0; axis < 3; ++axis) {
-        const auto [lo, hi] = std::minmax_element(variances_.begin(), variances_.end(),
-                                                  [&](const auto& a, const auto& b) { return a[axis] < b[axis]; });
-        if ((*hi)[axis] - (*lo)[axis] >= settled_spread) {
-            return false;
-        }
-    }
-    return true;
+}
+
+bool cf_drone::deck_present(const std::string& deck) {
+    return client_->has_param(deck) && client_->read_param(deck) == 1;
 }
 
 void cf_drone::pilot() {
@@ -210,9 +216,22 @@ void cf_drone::pilot() {
             pilot_order order;
             {
                 const std::lock_guard lock(mutex_);
-                const telemetry now{x_,          y_,         z_, yaw_deg_, client_->last_heard(), estimate_settled(),
-                                    command_vx_, command_vy_};
+                const telemetry now{x_,
+                                    y_,
+                                    z_,
+                                    yaw_deg_,
+                                    client_->last_heard(),
+                                    variances_logged_ ? estimate_.problem() : std::string{},
+                                    supervisor_,
+                                    command_vx_,
+                                    command_vy_};
                 order = flight_.tick(std::chrono::steady_clock::now(), now);
+            }
+            if (!client_->revive_logs().empty() && log_) {
+                log_->warn(
+                    "drone {}: no log data for over {} ms (the firmware deletes its log blocks after a second "
+                    "without a packet): created them again",
+                    uri_, client::log_silence.count());
             }
             for (const auto& [level, text] : order.notes) {
                 if (log_) {
@@ -221,6 +240,9 @@ void cf_drone::pilot() {
             }
             switch (order.what) {
                 case pilot_order::kind::nothing:
+                    break;
+                case pilot_order::kind::arm:
+                    arm();
                     break;
                 case pilot_order::kind::hover:
                     client_->send(encode(

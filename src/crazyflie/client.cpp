@@ -73,6 +73,11 @@ void client::receive_loop() {
         }
         std::unique_lock lock(mutex_);
         last_heard_ = std::chrono::steady_clock::now();
+        if (p->is(ports::log, 1) && p->payload.size() >= 2) {
+            if (const auto b = blocks_.find(p->payload[1]); b != blocks_.end() && b->second.reviving) {
+                continue;  // the answer to revive_logs, which waits for data instead
+            }
+        }
         if (p->is(ports::log, 2)) {
             try {
                 const auto d = decode_log_data(*p);
@@ -82,15 +87,17 @@ void client::receive_loop() {
                 }
                 std::vector<double> values;
                 std::size_t at = 0;
-                for (const auto type : b->second.first) {
-                    const auto size = log_type_size(type);
+                for (const auto& e : b->second.entries) {
+                    const auto size = log_type_size(e.type);
                     if (at + size > d.values.size()) {
                         throw crtp_error("log data: shorter than its block");
                     }
-                    values.push_back(decode_value(type, std::span(d.values).subspan(at, size), false));
+                    values.push_back(decode_value(e.type, std::span(d.values).subspan(at, size), false));
                     at += size;
                 }
-                const auto callback = b->second.second;
+                b->second.heard = last_heard_;
+                b->second.reviving = false;
+                const auto callback = b->second.on_data;
                 lock.unlock();
                 callback(d.timestamp_ms, values);
             } catch (const crtp_error&) {
@@ -242,18 +249,16 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
         const std::lock_guard lock(mutex_);
         create.block = blocks_.empty() ? 1 : static_cast<std::uint8_t>(blocks_.rbegin()->first + 1);
     }
-    std::vector<std::uint8_t> types;
     for (const auto& v : variables) {
         const auto it = logs_.find(v);
         if (it == logs_.end()) {
             throw link_error(fmt::format("{}: the drone has no log variable {}", uri(), v));
         }
         create.entries.push_back({it->second.type, it->second.id});
-        types.push_back(it->second.type);
     }
     {
         const std::lock_guard lock(mutex_);
-        blocks_[create.block] = {types, std::move(on_data)};
+        blocks_[create.block] = {create.entries, period_ms, std::move(on_data), std::chrono::steady_clock::now()};
     }
     const auto reply_to = [](std::uint8_t command) {
         return
@@ -276,6 +281,31 @@ arming_reply client::arm(bool on) {
     return *decode_arming_reply(request(
         arming_request(on, protocol_version()), [](const packet& r) { return decode_arming_reply(r).has_value(); },
         on ? "arming" : "disarming"));
+}
+
+std::vector<std::uint8_t> client::revive_logs() {
+    std::vector<packet> again;
+    std::vector<std::uint8_t> ids;
+    {
+        const std::lock_guard lock(mutex_);
+        const auto now = std::chrono::steady_clock::now();
+        for (auto& [id, b] : blocks_) {
+            const auto silence =
+                std::max<std::chrono::steady_clock::duration>(log_silence, 3 * std::chrono::milliseconds(b.period_ms));
+            if (now - b.heard > silence && now - b.revived > log_silence) {
+                b.revived = now;
+                b.reviving = true;
+                // A create for a block that still exists is refused (EEXIST) and the start restarts it.
+                again.push_back(encode(log_request{log_command::create_v2, id, b.entries, 0}));
+                again.push_back(encode(log_request{log_command::start_v2, id, {}, b.period_ms}));
+                ids.push_back(id);
+            }
+        }
+    }
+    for (const auto& p : again) {
+        send(p);
+    }
+    return ids;
 }
 
 void client::send(const packet& p) {

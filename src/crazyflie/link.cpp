@@ -6,7 +6,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <regex>
 
@@ -47,10 +49,18 @@ public:
         const auto bytes = p.bytes();
         // A refused datagram (nothing listens yet) is a lost packet: the client's timeouts handle it.
         static_cast<void>(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL));
+        sent_at_ = std::chrono::steady_clock::now().time_since_epoch().count();
     }
 
     std::optional<packet> receive(std::chrono::milliseconds timeout) override {
-        const auto end = std::chrono::steady_clock::now() + timeout;
+        const auto now = std::chrono::steady_clock::now();
+        if (now - std::chrono::steady_clock::time_point(std::chrono::steady_clock::duration(sent_at_)) >
+            keepalive_after) {
+            // A Crazyradio polls a drone it has nothing for; this link does the same with the null packet, or the
+            // firmware, silent for 1 s, deletes every log block (log.c).
+            send(packet{ports::link, 3, {}});
+        }
+        const auto end = now + timeout;
         for (;;) {
             const auto left =
                 std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
@@ -76,8 +86,10 @@ public:
     const std::string& uri() const noexcept override { return uri_; }
 
 private:
+    static constexpr std::chrono::milliseconds keepalive_after{100};
     std::string uri_;
     int fd_ = -1;
+    std::atomic<std::chrono::steady_clock::rep> sent_at_{0};  ///< when the last datagram went (send and receive)
 };
 
 }  // namespace

@@ -32,6 +32,53 @@ long long ms(clock_type::duration d) {
 
 }  // namespace
 
+void estimate_watch::add(const std::array<double, 3>& variances, std::uint8_t lighthouse_status) {
+    samples_.push_back({variances, lighthouse_status});
+    if (samples_.size() > variance_samples) {
+        samples_.pop_front();
+    }
+}
+
+std::string estimate_watch::problem() const {
+    const auto too_few = [&] {
+        return fmt::format("{} of {} variance samples so far", samples_.size(), variance_samples);
+    };
+    if (samples_.empty()) {
+        return too_few();
+    }
+    // What the newest sample says first: it names a missing fix however few samples there are.
+    const sample& last = samples_.back();
+    if (lighthouse_ && last.lighthouse_status != lighthouse_to_estimator) {
+        return fmt::format("lighthouse.status is {} ({}, not {}: sweeps sent to the estimator)", last.lighthouse_status,
+                           last.lighthouse_status == 0
+                               ? "no base station received"
+                               : "base stations received, their geometry or calibration missing",
+                           lighthouse_to_estimator);
+    }
+    constexpr const char* names[] = {"kalman.varPX", "kalman.varPY", "kalman.varPZ"};
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+        if (const double v = last.variances[axis]; v >= kalman_variance_ceiling) {
+            return fmt::format("{} is {:g}, the filter's ceiling: no position measurement reaches the estimator",
+                               names[axis], v);
+        } else if (!(v <= max_variance_)) {
+            return fmt::format("{} is {:g}, above max_position_variance {:g} m^2", names[axis], v, max_variance_);
+        }
+    }
+    if (samples_.size() < variance_samples) {
+        return too_few();
+    }
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+        const auto [lo, hi] = std::minmax_element(samples_.begin(), samples_.end(), [&](const auto& a, const auto& b) {
+            return a.variances[axis] < b.variances[axis];
+        });
+        if (const double moved = hi->variances[axis] - lo->variances[axis]; !(moved < settled_spread)) {
+            return fmt::format("{} moved by {:g} over the last {} samples (settled: less than {:g})", names[axis],
+                               moved, variance_samples, settled_spread);
+        }
+    }
+    return {};
+}
+
 void pilot_machine::start(clock_type::time_point now, bool variances_logged) {
     variances_logged_ = variances_logged;
     take_off_at_ = after(now, variances_logged ? s_.kalman_settle_s : std::max(s_.kalman_settle_s, 2.0));
@@ -44,7 +91,7 @@ bool pilot_machine::land() {
         phase_ = flight_phase::landing;
         return true;
     }
-    return false;
+    return false;  // on the ground: the next tick ends the flight (and disarms an armed drone)
 }
 
 pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) {
@@ -54,13 +101,12 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             out.what = pilot_order::kind::never_flew;
             return out;
         }
-        if (now < take_off_at_ || (variances_logged_ && !t.estimate_settled)) {
+        if (now < take_off_at_ || (variances_logged_ && !t.estimate_problem.empty())) {
             if (now > give_up_at_) {
                 throw std::runtime_error(fmt::format(
-                    "drone {}: the position estimate did not settle within {} s (kalman.varPX/Y/Z moved by {} or more "
-                    "over the last {} samples): check the positioning system (the Lighthouse base stations and deck); "
-                    "not taking off",
-                    s_.uri, s_.estimate_timeout_s, settled_spread, variance_samples));
+                    "drone {}: the position estimate did not settle within {} s ({}): check the positioning system "
+                    "(the Lighthouse base stations and deck); not taking off",
+                    s_.uri, s_.estimate_timeout_s, t.estimate_problem));
             }
             return out;
         }
@@ -73,6 +119,30 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
                 "more than start_tolerance_m {} m: not taking off (is it the drone you meant, placed where the "
                 "experiment says?)",
                 s_.uri, t.x, t.y, off, s_.initial_position->x, s_.initial_position->y, s_.start_tolerance_m));
+        }
+        if (s_.arm) {
+            phase_ = flight_phase::arming;
+            spun_up_by_ = after(now, spin_up_timeout_s);
+            out.what = pilot_order::kind::arm;
+            return out;
+        }
+        phase_ = flight_phase::taking_off;
+    }
+    if (phase_ == flight_phase::arming) {
+        if (stay_down_) {
+            phase_ = flight_phase::landed;
+            out.what = pilot_order::kind::landed;  // disarmed on the ground
+            return out;
+        }
+        if (t.supervisor && (*t.supervisor & supervisor_info::can_fly) == 0) {
+            if (now > spun_up_by_) {
+                throw std::runtime_error(fmt::format(
+                    "drone {}: armed, but its supervisor did not say it can fly within {} s (supervisor.info "
+                    "{:#06x}{}): check the propellers, the motors and the battery; not taking off",
+                    s_.uri, spin_up_timeout_s, *t.supervisor,
+                    (*t.supervisor & supervisor_info::is_armed) == 0 ? ", disarmed" : ""));
+            }
+            return out;
         }
         phase_ = flight_phase::taking_off;
     }

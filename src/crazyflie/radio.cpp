@@ -223,6 +223,21 @@ public:
     dongle& operator=(const dongle&) = delete;
 
     std::shared_ptr<peer> attach(const radio_address& a) {
+        if (const auto version = usb_->firmware(); version >= first_crazyradio_2_firmware) {
+            // Its firmware transmits nothing on channels above 100 or at 250K (legacy_usb.c): no packet would
+            // ever be acked, and the drone would look off or out of range.
+            const auto name = fmt::format("a Crazyradio 2.0 (firmware {:x}.{:x})", version >> 8U, version & 0xFFU);
+            if (a.channel > max_crazyradio_2_channel) {
+                throw link_error(
+                    fmt::format("{} transmits only on channels 0 to {}, not {}: give the drone a "
+                                "channel of at most {} (cfclient, Connect > Configure 2.x) and its URI too",
+                                name, max_crazyradio_2_channel, a.channel, max_crazyradio_2_channel));
+            }
+            if (a.rate == 0) {
+                throw link_error(
+                    fmt::format("{} does not transmit at 250K: give the drone and its URI 1M or 2M", name));
+            }
+        }
         auto p = std::make_shared<peer>();
         p->address = a;
         const std::lock_guard lock(mutex_);

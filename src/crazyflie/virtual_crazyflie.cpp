@@ -23,22 +23,29 @@ namespace maf::crazyflie {
 
 namespace {
 
-// The minimum TOC of docs/crazyflie-protocol.md (four log variables, two parameters) and the Kalman filter's
-// position variances, which clients wait on before take-off.
+// The minimum TOC of docs/crazyflie-protocol.md (four log variables, two parameters), and the Kalman filter's
+// position variances and the Lighthouse system's status, which clients wait on before take-off.
 struct toc_entry {
     std::uint8_t type;
     const char* group;
     const char* name;
 };
-constexpr toc_entry log_toc[] = {{7, "stateEstimate", "x"},   {7, "stateEstimate", "y"}, {7, "stateEstimate", "z"},
-                                 {7, "stateEstimate", "yaw"}, {7, "kalman", "varPX"},    {7, "kalman", "varPY"},
-                                 {7, "kalman", "varPZ"}};
-constexpr double settle_tau_s = 0.1;  // the position variances fall by e this fast after a reset
+constexpr toc_entry log_toc[] = {{7, "stateEstimate", "x"},   {7, "stateEstimate", "y"},   {7, "stateEstimate", "z"},
+                                 {7, "stateEstimate", "yaw"}, {7, "kalman", "varPX"},      {7, "kalman", "varPY"},
+                                 {7, "kalman", "varPZ"},      {1, "lighthouse", "status"}, {2, "supervisor", "info"}};
+constexpr std::uint16_t lighthouse_status_id = 7;
+constexpr std::uint16_t supervisor_info_id = 8;
+constexpr double spin_up_s = 0.5;           // the motors of an armed Bolt spin up (ARMING_SPINUP_TIMEOUT_MS: 2 s)
+constexpr double preflight_timeout_s = 30;  // PREFLIGHT_TIMEOUT_MS: armed, not flown by then, disarmed
+constexpr std::uint8_t first_protocol_with_preflight_timeout = 9;  // firmware 2025.02
+constexpr double settle_tau_s = 0.05;  // the position variances fall by e this fast after a reset
+constexpr double settled_variance = 1e-5;
 constexpr toc_entry param_toc[] = {{0x08 | param_read_only, "deck", "bcLighthouse4"},
                                    {0x08, "kalman", "resetEstimation"}};
 constexpr double tau_s = 0.15;       // the first-order response of velocity and height
 constexpr double level_out_s = 0.5;  // the firmware's setpoint watchdog
 constexpr double lock_s = 2.0;
+constexpr double link_timeout_s = 1.0;   // RADIO_ACTIVITY_TIMEOUT_MS: silent this long, the drone is not connected
 constexpr double peer_quiet_s = lock_s;  // by then a Crazyflie left alone has locked: the link is free
 constexpr std::uint8_t enoent = 2;
 constexpr std::uint8_t eexist = 17;
@@ -120,11 +127,47 @@ double crazyflie_model::log_value(std::uint16_t id) const {
             return state_.z;
         case 3:
             return state_.yaw_deg;
-        default: {  // kalman.varPX/Y/Z: high after a reset, then settling; or never, without a position fix
+        case lighthouse_status_id:  // sweeps to the estimator (2), or no base station received (0)
+            return deck_ && settles_ ? lighthouse_to_estimator : 0;
+        case supervisor_info_id: {
+            namespace bit = supervisor_info;
+            const bool self_armed = !needs_arming_ || protocol_ < first_protocol_with_arming;
+            const auto when = [](bool on, std::uint16_t b) { return on ? b : 0U; };
+            return when(!armed_ && !state_.flying && !state_.locked, bit::can_arm) |
+                   when(armed_ || self_armed, bit::is_armed) | when(self_armed, bit::auto_arm) |
+                   when(can_fly(), bit::can_fly) | when(state_.flying, bit::is_flying) |
+                   when(state_.locked, bit::is_locked);
+        }
+        default: {  // kalman.varPX/Y/Z: at the ceiling after a reset, then falling with the measurements; or flat at
+                    // the ceiling without any, as kalman_core.c clamps them (MAX_COVARIANCE)
             const double since = now_s_ - reset_s_;
-            return settles_ ? 1e-5 + 0.1 * std::exp(-since / settle_tau_s) : 0.01 * (1.5 + std::sin(7 * now_s_ + id));
+            return settles_ ? settled_variance +
+                                  (kalman_variance_ceiling - settled_variance) * std::exp(-since / settle_tau_s)
+                            : kalman_variance_ceiling;
         }
     }
+}
+
+bool crazyflie_model::request_arming(bool arm, double now_s) {
+    // supervisor.c supervisorRequestArming: arming is taken only in the pre-flight-checks-passed state, on the
+    // ground and not locked.
+    if (arm == armed_) {
+        return true;
+    }
+    if (arm && (state_.flying || state_.locked)) {
+        return false;
+    }
+    armed_ = arm;
+    armed_s_ = now_s;
+    flown_since_armed_ = false;
+    return true;
+}
+
+bool crazyflie_model::can_fly() const {
+    if (!needs_arming_ || protocol_ < first_protocol_with_arming) {
+        return !state_.locked;  // armed by itself
+    }
+    return armed_ && now_s_ - armed_s_ >= spin_up_s && !state_.locked;
 }
 
 std::vector<packet> crazyflie_model::handle_log_settings(const packet& p) {
@@ -214,6 +257,7 @@ std::vector<packet> crazyflie_model::handle_param(const packet& p) {
 }
 
 std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
+    heard(now_s);  // any packet, as radiolink.c's lastPacketTick
     try {
         if (p.is_null()) {
             return {packet{ports::link, 3, {}}};
@@ -230,8 +274,8 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                 }
                 if (p.channel == 0 && p.payload.size() == 2 && p.payload[0] == 1 &&
                     protocol_ >= first_protocol_with_arming) {  // armSystem, deprecated but still served
-                    armed_ = p.payload[1] != 0;
-                    return {writer().u8(1).u8(1).u8(armed_ ? 1 : 0).to(ports::platform, 0)};
+                    const bool ok = request_arming(p.payload[1] != 0, now_s);
+                    return {writer().u8(1).u8(ok ? 1 : 0).u8(armed_ ? 1 : 0).to(ports::platform, 0)};
                 }
                 // platformCommandProcess answers every command with the packet as it leaves it: before
                 // protocol 6, an arming request comes back unchanged.
@@ -278,8 +322,8 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
             case ports::supervisor:
                 if (protocol_ >= first_protocol_with_supervisor && p.channel == 1 && p.payload.size() == 2 &&
                     p.payload[0] == 1) {
-                    armed_ = p.payload[1] != 0;
-                    return {writer().u8(0x81).u8(1).u8(armed_ ? 1 : 0).to(ports::supervisor, 1)};
+                    const bool ok = request_arming(p.payload[1] != 0, now_s);
+                    return {writer().u8(0x81).u8(ok ? 1 : 0).u8(armed_ ? 1 : 0).to(ports::supervisor, 1)};
                 }
                 return {};
             default:
@@ -294,6 +338,10 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     const double dt = std::max(0.0, now_s - now_s_);
     now_s_ = now_s;
     auto& s = state_;
+    if (armed_ && needs_arming_ && protocol_ >= first_protocol_with_preflight_timeout && !flown_since_armed_ &&
+        now_s - armed_s_ > preflight_timeout_s) {
+        armed_ = false;  // supervisor.c: ready to fly for 30 s without flying, disarmed
+    }
     const double age = setpoint_s_ < 0 ? INFINITY : now_s - setpoint_s_;
     if (!s.locked && s.flying && age > lock_s) {
         s.locked = true;  // free fall; locked until reboot
@@ -302,8 +350,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     double target_vy = 0;
     double yaw_rate = 0;
     bool motors = false;
-    if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s &&
-        (armed_ || !needs_arming_ || protocol_ < first_protocol_with_arming)) {
+    if (!s.locked && setpoint_s_ >= 0 && setpoint_.type != setpoint_type::stop && age <= lock_s && can_fly()) {
         motors = true;
         if (age <= level_out_s) {
             if (setpoint_.type == setpoint_type::hover || setpoint_.type == setpoint_type::hover_legacy) {
@@ -327,6 +374,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
         s.z += (std::max(0.0, target_z_) - s.z) * k;
         s.yaw_deg = std::remainder(s.yaw_deg + yaw_rate * dt, 360.0);
         s.flying = s.z > 0.02;
+        flown_since_armed_ = flown_since_armed_ || s.flying;
     } else {
         vx_ = vy_ = 0;
         s.z = std::max(0.0, s.z - 2.0 * dt);  // motors off: down, fast
@@ -337,6 +385,12 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
         s.y += vy_ * dt;
     }
     std::vector<packet> out;
+    if (std::any_of(blocks_.begin(), blocks_.end(),
+                    [&](const auto& b) { return b.second.period_s > 0 && now_s >= b.second.next_s; }) &&
+        now_s - heard_s_ >= link_timeout_s) {
+        blocks_.clear();  // log.c: a block due while not connected resets the log subsystem
+        return out;
+    }
     for (auto& [id, b] : blocks_) {
         if (b.period_s > 0 && now_s >= b.next_s) {
             b.next_s += b.period_s * std::max(1.0, std::ceil((now_s - b.next_s) / b.period_s));

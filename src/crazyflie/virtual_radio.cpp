@@ -136,10 +136,13 @@ std::optional<std::vector<std::uint8_t>> radio_crazyflie::air(std::span<const st
     const double t = now_s();
     for (const auto& p : taken) {
         if (p.is_null()) {
-            continue;  // a poll: the radio answers it, the STM32 never sees it
+            model_.heard(t);  // a poll: the radio answers it, and the link is alive
+        } else {
+            send_down(model_.handle(p, t));
         }
-        for (const auto& reply : model_.handle(p, t)) {
-            dropped_ += radio_.queue(reply) ? 0 : 1;
+        // The STM32 hands the radio one packet for each it received (radiolink.c), if the radio has room.
+        if (!crtp_.empty() && radio_.queue(crtp_.front())) {
+            crtp_.pop_front();
         }
     }
     if (lost()) {
@@ -156,6 +159,16 @@ true_state radio_crazyflie::state() const {
 bool radio_crazyflie::safelink() const {
     const std::lock_guard lock(mutex_);
     return radio_.safelink();
+}
+
+void radio_crazyflie::send_down(std::vector<packet> packets) {
+    for (auto& p : packets) {
+        if (crtp_.size() < crtp_queue_length) {
+            crtp_.push_back(std::move(p));
+        } else {
+            ++dropped_;  // crtpSendPacket does not block: a full queue drops the packet
+        }
+    }
 }
 
 std::uint64_t radio_crazyflie::dropped() const {
@@ -177,9 +190,7 @@ void radio_crazyflie::run() {
             break;
         }
         const double t = now_s();
-        for (const auto& p : model_.advance(t)) {
-            dropped_ += radio_.queue(p) ? 0 : 1;
-        }
+        send_down(model_.advance(t));
         if (record_ && t >= next_record) {
             next_record = t + 0.05;
             record_(uri_, t, model_.state());
@@ -192,6 +203,22 @@ void radio_crazyflie::run() {
 }
 
 // ---- virtual_crazyradio -------------------------------------------------------------------------------
+
+namespace {
+
+/// Whether an ack with `payload` bytes arrives within the retransmit delay `ard` at `rate` (0 250K, 1 1M, 2 2M).
+bool ack_heard(std::size_t payload, std::uint16_t ard, unsigned rate) {
+    if (ard >= 0x80) {
+        return payload <= static_cast<std::size_t>(ard - 0x80U);  // the dongle waits for this long a payload
+    }
+    // nRF24: the ack (preamble, 5 address bytes, 9 control bits, the payload, 2 CRC bytes) must be in before
+    // the retransmit delay ends, after 130 us of turnaround; at 2M a 32-byte payload needs 500 us.
+    const double bits_per_us = rate == 2 ? 2 : rate == 1 ? 1 : 0.25;
+    const double ack_us = 130 + static_cast<double>((1 + 5 + 2 + payload + 2) * 8) / bits_per_us;
+    return ack_us <= (ard + 1) * 250.0;
+}
+
+}  // namespace
 
 virtual_crazyradio::virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones, std::uint16_t firmware)
     : drones_(std::move(drones)), firmware_(firmware) {}
@@ -219,10 +246,27 @@ void virtual_crazyradio::control(std::uint8_t request, std::uint16_t value, std:
             std::copy(data.begin(), data.end(), tuned_.address.begin());
             break;
         case radio_request::set_arc:
-            arc_ = value & 0x0FU;
+            if (value > 15) {
+                throw link_error(fmt::format("Crazyradio: ARC {} is beyond 15", value));
+            }
+            arc_ = value;
+            break;
+        case radio_request::set_ard:
+            if (value > 0x0F && (value < 0x80 || value > 0x80 + 32)) {
+                throw link_error(fmt::format("Crazyradio: ARD {:#x} is neither 0 to 0x0F nor 0x80 to 0xA0", value));
+            }
+            ard_ = value;
+            break;
+        case radio_request::set_power:
+            if (value > 3) {
+                throw link_error(fmt::format("Crazyradio: power {} is beyond 3 (0 dBm)", value));
+            }
+            break;
+        case radio_request::ack_enable:
+            acks_ = value != 0;
             break;
         default:
-            break;  // power, ARD, acks, carrier: nothing the model needs
+            break;  // the carrier: nothing the model needs
     }
 }
 
@@ -230,9 +274,19 @@ std::vector<std::uint8_t> virtual_crazyradio::transfer(std::span<const std::uint
     std::this_thread::sleep_for(transfer_time);
     std::shared_ptr<radio_crazyflie> drone;
     unsigned arc = 0;
+    bool acks = true;
+    std::uint16_t ard = 0;
+    unsigned rate = 0;
     {
         const std::lock_guard lock(mutex_);
         arc = arc_;
+        acks = acks_;
+        ard = ard_;
+        rate = tuned_.rate;
+        if (firmware_ >= first_crazyradio_2_firmware &&
+            (tuned_.channel > max_crazyradio_2_channel || tuned_.rate == 0)) {
+            return {0x00};  // a Crazyradio 2.0 sends nothing there (legacy_usb.c): never acked
+        }
         for (const auto& d : drones_) {
             const auto& a = d->address();
             if (a.channel == tuned_.channel && a.rate == tuned_.rate && a.address == tuned_.address) {
@@ -242,7 +296,11 @@ std::vector<std::uint8_t> virtual_crazyradio::transfer(std::span<const std::uint
     }
     if (drone != nullptr && !bytes.empty() && bytes.size() <= 32) {
         for (unsigned attempt = 0; attempt <= arc; ++attempt) {  // the packet, then up to ARC retries
-            if (auto ack = drone->air(bytes)) {
+            auto ack = drone->air(bytes);
+            if (!acks) {
+                return {0x00};  // sent once, no ack awaited
+            }
+            if (ack && ack_heard(ack->size(), ard, rate)) {
                 std::vector<std::uint8_t> reply{static_cast<std::uint8_t>(0x01U | attempt << 4U)};
                 reply.insert(reply.end(), ack->begin(), ack->end());
                 return reply;

@@ -2,11 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <deque>
 #include <map>
 
 #include <thread>
 
 #include "crazyflie/client.hpp"
+#include "crazyflie/pilot.hpp"
 #include "crazyflie/radio.hpp"
 #include "crazyflie/virtual_crazyflie.hpp"
 #include "position_log.hpp"
@@ -201,6 +204,50 @@ TEST(crazyflie_model, a_bolt_spins_its_motors_only_once_armed_through_the_superv
     EXPECT_TRUE(crazyflie_model({}, true, 8).handle(arming_request(true), 0).empty()) << "no supervisor before 12";
 }
 
+TEST(crazyflie_model, a_bolt_arms_only_on_the_ground_spins_up_and_disarms_unflown_after_30_s) {
+    namespace bit = supervisor_info;
+    const auto supervisor = [](crazyflie_model& m, double t) {
+        static_cast<void>(m.handle(encode(log_request{log_command::create_v2, 9, {{2, 8}}, 0}), t));
+        static_cast<void>(m.handle(encode(log_request{log_command::start_v2, 9, {}, 10}), t));
+        std::uint16_t last = 0xFFFF;
+        for (const auto& p : m.advance(t)) {
+            if (const auto d = decode_log_data(p); d.block == 9) {
+                last = static_cast<std::uint16_t>(d.values.at(0) | d.values.at(1) << 8U);
+            }
+        }
+        return last;
+    };
+    crazyflie_model bolt({}, true, 12, true, true);
+    EXPECT_EQ(supervisor(bolt, 0), bit::can_arm);
+    ASSERT_TRUE(decode_arming_reply(bolt.handle(arming_request(true), 1).at(0))->success);
+    EXPECT_EQ(supervisor(bolt, 1.2), bit::is_armed) << "spinning up";
+    EXPECT_EQ(supervisor(bolt, 1.6), bit::is_armed | bit::can_fly);
+    for (double t = 1.6; t < 31.5; t += 0.5) {
+        bolt.heard(t);
+        static_cast<void>(bolt.advance(t));
+    }
+    EXPECT_EQ(supervisor(bolt, 31.5), bit::can_arm) << "30 s armed without flying: disarmed";
+    static_cast<void>(bolt.handle(encode(hover_setpoint(12, 0, 0, 0, 0.5F)), 31.6));
+    static_cast<void>(bolt.advance(32.5));
+    EXPECT_EQ(bolt.state().z, 0) << "the motors stay off";
+
+    crazyflie_model flying({}, true, 12, true, true);
+    static_cast<void>(flying.handle(arming_request(true), 0));
+    for (double t = 0; t < 2; t += 0.02) {
+        static_cast<void>(flying.handle(encode(hover_setpoint(12, 0, 0, 0, 0.5F)), t));
+        static_cast<void>(flying.advance(t));
+    }
+    ASSERT_TRUE(flying.state().flying);
+    EXPECT_EQ(supervisor(flying, 2), bit::is_armed | bit::can_fly | bit::is_flying);
+    ASSERT_TRUE(decode_arming_reply(flying.handle(arming_request(false), 2).at(0))->success);
+    const auto refused = decode_arming_reply(flying.handle(arming_request(true), 2.02).at(0));
+    EXPECT_FALSE(refused->success) << "no arming in the air";
+    EXPECT_FALSE(refused->armed);
+    crazyflie_model brushed({}, true, 12);
+    EXPECT_EQ(supervisor(brushed, 0) & (bit::auto_arm | bit::can_fly), bit::auto_arm | bit::can_fly)
+        << "a brushed Crazyflie arms itself";
+}
+
 TEST(crazyflie_model, a_bolt_before_protocol_12_is_armed_through_the_platform_port) {
     const auto climb = [](crazyflie_model& m, std::uint8_t protocol) {
         for (double t = 0; t < 1.5; t += 0.02) {
@@ -283,6 +330,82 @@ TEST(crazyflie_model, sends_each_log_variable_in_the_type_it_was_asked_for) {
     const std::vector<std::uint8_t> want{1,    0xFE, 0xFF, 1,    0,    0,    0,    0x00, 0x00,
                                          0x10, 0xC0, 0x00, 0x3E, 0xFE, 0xFF, 0xFF, 0xFF};
     EXPECT_EQ(last[2], want);
+}
+
+/// When (s after a Kalman reset at 1 s) a drone modelled with `settles` satisfies an estimate_watch fed from its
+/// kalman.varPX/Y/Z and lighthouse.status log every 500 ms, as CFDrone2D logs them; -1 within 20 s. `spread_only`
+/// gets whether the spread alone, as it was judged before, passed.
+double settles_after(bool settles, std::string& problem, bool& spread_only) {
+    crazyflie_model m({}, true, current_protocol, settles);
+    const std::vector<log_entry> entries{{7, 4}, {7, 5}, {7, 6}, {1, 7}};
+    EXPECT_EQ(decode_log_reply(m.handle(encode(log_request{log_command::create_v2, 1, entries, 0}), 0).at(0)).error, 0);
+    static_cast<void>(m.handle(param_write_request(1, std::vector<std::uint8_t>{1}), 1.0));
+    static_cast<void>(m.handle(param_write_request(1, std::vector<std::uint8_t>{0}), 1.1));
+    EXPECT_EQ(
+        decode_log_reply(m.handle(encode(log_request{log_command::start_v2, 1, {}, variance_period_ms}), 1.1).at(0))
+            .error,
+        0);
+    estimate_watch watch(0.001, true);
+    std::deque<double> px;
+    for (double t = 1.1; t < 21; t += 0.05) {
+        m.heard(t);  // the radio's polls
+        for (const auto& p : m.advance(t)) {
+            const auto d = decode_log_data(p);
+            reader r(d.values, "log data");
+            const double x = read_value(r, value_kind::f32), y = read_value(r, value_kind::f32),
+                         z = read_value(r, value_kind::f32);
+            watch.add({x, y, z}, static_cast<std::uint8_t>(read_value(r, value_kind::u8)));
+            px.push_back(x);
+            if (px.size() > variance_samples) {
+                px.pop_front();
+            }
+            spread_only =
+                px.size() == variance_samples &&
+                *std::max_element(px.begin(), px.end()) - *std::min_element(px.begin(), px.end()) < settled_spread;
+            problem = watch.problem();
+            if (problem.empty()) {
+                return t - 1.0;
+            }
+        }
+    }
+    return -1;
+}
+
+TEST(crazyflie_model, without_a_fix_its_variances_sit_flat_at_the_ceiling_which_the_spread_alone_took_for_settled) {
+    std::string problem;
+    bool spread_only = false;
+    const double after = settles_after(true, problem, spread_only);
+    EXPECT_GE(after, 4.5) << "10 samples 500 ms apart";
+    EXPECT_LE(after, 6.0) << "the variances fall from 100 below 0.001 within a second";
+    EXPECT_EQ(settles_after(false, problem, spread_only), -1);
+    EXPECT_TRUE(spread_only) << "flat at 100: a spread of 0";
+    EXPECT_EQ(problem, "lighthouse.status is 0 (no base station received, not 2: sweeps sent to the estimator)");
+}
+
+TEST(crazyflie_model, deletes_every_log_block_when_one_is_due_a_second_after_the_last_packet) {
+    // log.c resets the log subsystem when a block runs while radiolink.c has heard nothing for 1 s.
+    const auto run = [](bool polled) {
+        crazyflie_model m({}, true);
+        for (const std::uint8_t block : {std::uint8_t{1}, std::uint8_t{2}}) {
+            static_cast<void>(m.handle(encode(log_request{log_command::create_v2, block, {{7, 0}}, 0}), 0));
+            static_cast<void>(m.handle(encode(log_request{log_command::start_v2, block, {}, 100}), 0));
+        }
+        int packets = 0;
+        for (double t = 0; t < 3; t += 0.01) {
+            if (polled) {
+                m.heard(t);
+            }
+            packets += static_cast<int>(m.advance(t).size());
+        }
+        const auto restart = m.handle(encode(log_request{log_command::start_v2, 1, {}, 100}), 3);
+        return std::pair{packets, decode_log_reply(restart.at(0)).error};
+    };
+    const auto [polled, polled_restart] = run(true);
+    EXPECT_NEAR(polled, 60, 2) << "two blocks at 10 Hz for 3 s";
+    EXPECT_EQ(polled_restart, 0);
+    const auto [silent, silent_restart] = run(false);
+    EXPECT_NEAR(silent, 20, 2) << "until the first block due after 1 s of silence";
+    EXPECT_EQ(silent_restart, 2) << "ENOENT: the blocks are gone and must be created again";
 }
 
 TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refused) {

@@ -21,7 +21,6 @@ struct flight {
         : pilot(std::move(s)) {
         pilot.start(now, variances);
         drone.last_heard = now;
-        drone.estimate_settled = true;
     }
     /// One tick, the drone heard from just before unless `silent`.
     pilot_order tick(bool silent = false) {
@@ -51,11 +50,11 @@ struct flight {
 
 TEST(pilot_machine, waits_for_a_settled_estimate_climbs_at_20_cm_per_s_and_flies_the_command_in_the_body_frame) {
     flight f;
-    f.drone.estimate_settled = false;
+    f.drone.estimate_problem = "kalman.varPX moved";
     for (int i = 0; i < 20; ++i) {
         EXPECT_EQ(f.tick().what, kind::nothing) << "on the ground while the estimate moves";
     }
-    f.drone.estimate_settled = true;
+    f.drone.estimate_problem.clear();
     auto order = f.tick();
     ASSERT_EQ(order.what, kind::hover);
     EXPECT_FLOAT_EQ(order.z, 0.01F) << "0.2 m/s for 50 ms";
@@ -75,7 +74,7 @@ TEST(pilot_machine, waits_for_a_settled_estimate_climbs_at_20_cm_per_s_and_flies
 
 TEST(pilot_machine, without_variances_waits_two_seconds_and_never_past_the_settle_time) {
     flight f({"udp://drone", 0.5, 0, 10, std::nullopt, 0.5}, false);
-    f.drone.estimate_settled = false;  // not judged without variances
+    f.drone.estimate_problem = "not judged without variances";
     EXPECT_EQ(f.ticks_while(kind::nothing), 39) << "2 s of 50 ms ticks";
     flight g({"udp://drone", 0.5, 3, 10, std::nullopt, 0.5});
     EXPECT_EQ(g.ticks_while(kind::nothing), 59) << "kalman_settle_s 3";
@@ -83,13 +82,14 @@ TEST(pilot_machine, without_variances_waits_two_seconds_and_never_past_the_settl
 
 TEST(pilot_machine, refuses_to_take_off_on_an_estimate_that_never_settles_or_far_from_its_start) {
     flight f({"udp://drone-7", 0.5, 0, 1, std::nullopt, 0.5});
-    f.drone.estimate_settled = false;
+    f.drone.estimate_problem = "kalman.varPX is 100, the filter's ceiling";
     EXPECT_EQ(f.ticks_while(kind::nothing, 20), 20);
     try {
         static_cast<void>(f.tick());
         FAIL() << "took off";
     } catch (const std::runtime_error& e) {
-        EXPECT_NE(std::string(e.what()).find("udp://drone-7: the position estimate did not settle within 1 s"),
+        EXPECT_NE(std::string(e.what()).find("udp://drone-7: the position estimate did not settle within 1 s "
+                                             "(kalman.varPX is 100, the filter's ceiling)"),
                   std::string::npos)
             << e.what();
     }
@@ -104,6 +104,103 @@ TEST(pilot_machine, refuses_to_take_off_on_an_estimate_that_never_settles_or_far
     }
     far.drone.x = 1.3;  // 0.42 m
     EXPECT_EQ(far.tick().what, kind::hover);
+}
+
+TEST(pilot_machine, arms_only_once_the_estimate_has_settled_and_climbs_once_the_supervisor_says_it_can_fly) {
+    // Armed on connecting, a Bolt waited out the estimate (and a fleet's connects) armed: the firmware disarms
+    // one that has not flown 30 s after arming.
+    flight f;
+    f.pilot.arm_before_take_off(true);
+    f.drone.estimate_problem = "3 of 10 variance samples so far";
+    f.drone.supervisor = supervisor_info::can_arm;
+    EXPECT_EQ(f.ticks_while(kind::nothing, 40), 40) << "not armed while the estimate settles";
+    f.drone.estimate_problem.clear();
+    EXPECT_EQ(f.tick().what, kind::arm);
+    EXPECT_EQ(f.pilot.phase(), flight_phase::arming);
+    f.drone.supervisor = supervisor_info::is_armed;  // spinning up
+    EXPECT_EQ(f.ticks_while(kind::nothing, 10), 10) << "no setpoint before it can fly";
+    f.drone.supervisor = supervisor_info::is_armed | supervisor_info::can_fly;
+    EXPECT_EQ(f.tick().what, kind::hover);
+    EXPECT_EQ(f.pilot.phase(), flight_phase::taking_off);
+
+    flight stuck;
+    stuck.pilot.arm_before_take_off(true);
+    stuck.drone.supervisor = supervisor_info::can_arm;
+    EXPECT_EQ(stuck.tick().what, kind::arm);
+    EXPECT_EQ(stuck.ticks_while(kind::nothing, 60), 60) << "3 s for the spin-up";
+    try {
+        static_cast<void>(stuck.tick());
+        FAIL() << "took off unable to fly";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("udp://drone: armed, but its supervisor did not say it can fly within 3 s "
+                                             "(supervisor.info 0x0001, disarmed)"),
+                  std::string::npos)
+            << e.what();
+    }
+
+    flight told_to_land;
+    told_to_land.pilot.arm_before_take_off(true);
+    told_to_land.drone.supervisor = supervisor_info::is_armed;
+    EXPECT_EQ(told_to_land.tick().what, kind::arm);
+    EXPECT_FALSE(told_to_land.pilot.land());
+    EXPECT_EQ(told_to_land.tick().what, kind::landed) << "disarmed on the ground";
+}
+
+/// `n` samples of the variances `v` (all three axes) and the Lighthouse status.
+void feed(estimate_watch& w, std::size_t n, double v, std::uint8_t status = lighthouse_to_estimator) {
+    for (std::size_t i = 0; i < n; ++i) {
+        w.add({v, v, v}, status);
+    }
+}
+
+TEST(estimate_watch, wants_ten_samples_of_still_small_variances_as_cflib_and_refuses_the_flat_ceiling) {
+    estimate_watch w(0.001, false);
+    feed(w, 9, 1e-5);
+    EXPECT_EQ(w.problem(), "9 of 10 variance samples so far");
+    feed(w, 1, 1e-5);
+    EXPECT_EQ(w.problem(), "");
+    EXPECT_EQ(variance_period_ms * variance_samples, 5000) << "cflib's reset_estimator: 10 samples at 500 ms";
+
+    estimate_watch blind(0.001, false);
+    feed(blind, 10, kalman_variance_ceiling);  // no measurement: flat, so the spread alone says settled
+    EXPECT_EQ(blind.problem(),
+              "kalman.varPX is 100, the filter's ceiling: no position measurement reaches the estimator");
+
+    estimate_watch loose(0.001, false);
+    feed(loose, 10, 0.004);
+    EXPECT_EQ(loose.problem(), "kalman.varPX is 0.004, above max_position_variance 0.001 m^2");
+    estimate_watch uwb(0.01, false);
+    feed(uwb, 10, 0.004);
+    EXPECT_EQ(uwb.problem(), "") << "a larger max_position_variance accepts it";
+
+    estimate_watch moving(0.01, false);
+    feed(moving, 9, 0.004);
+    moving.add({0.004, 0.0052, 0.004});
+    EXPECT_EQ(moving.problem(), "kalman.varPY moved by 0.0012 over the last 10 samples (settled: less than 0.001)");
+    feed(moving, 9, 0.004);
+    EXPECT_EQ(moving.problem(), "kalman.varPY moved by 0.0012 over the last 10 samples (settled: less than 0.001)")
+        << "still in the window";
+    feed(moving, 1, 0.004);
+    EXPECT_EQ(moving.problem(), "");
+
+    estimate_watch nan(0.001, false);
+    feed(nan, 10, std::nan(""));
+    EXPECT_NE(nan.problem(), "") << "a NaN variance is no fix";
+}
+
+TEST(estimate_watch, with_a_lighthouse_deck_wants_its_sweeps_sent_to_the_estimator) {
+    estimate_watch w(0.001, true);
+    feed(w, 10, 1e-5, 0);
+    EXPECT_EQ(w.problem(), "lighthouse.status is 0 (no base station received, not 2: sweeps sent to the estimator)");
+    feed(w, 1, 1e-5, 1);
+    EXPECT_EQ(w.problem(),
+              "lighthouse.status is 1 (base stations received, their geometry or calibration missing, "
+              "not 2: sweeps sent to the estimator)");
+    feed(w, 1, 1e-5, 2);
+    EXPECT_EQ(w.problem(), "");
+    estimate_watch without_deck(0.001, false);
+    feed(without_deck, 10, 1e-5, 0);
+    EXPECT_EQ(without_deck.problem(), "") << "the status is not judged without the deck (a motion-capture fix)";
 }
 
 TEST(pilot_machine, lands_cuts_the_motors_until_the_drone_is_down_and_never_flies_if_told_first) {

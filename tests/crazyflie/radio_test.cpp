@@ -120,6 +120,116 @@ TEST(virtual_crazyradio, a_firmware_0_3_dongle_gets_only_the_requests_it_knows_a
     EXPECT_EQ(std::count(r.begin(), r.end(), radio_request::set_arc), 0) << "cflib's init for 0.3";
 }
 
+TEST(virtual_crazyradio, a_crazyradio_2_refuses_channels_above_100_and_250k_with_a_clear_message) {
+    // Its firmware never transmits there, so every packet went unacked and the drone seemed off or out of range.
+    const auto open_on = [](std::uint16_t firmware, const std::string& uri) {
+        radio_address a = parse_radio_uri(uri);
+        auto drone = std::make_shared<radio_crazyflie>(a, true_state{}, faults{}, radio_faults{}, 1);
+        auto dongle = std::make_shared<virtual_crazyradio>(std::vector{drone}, firmware);
+        radio_pool radios;
+        radios.provide(0, dongle);
+        client c(open_link(uri, radios), {100ms, 3, {}});
+        c.connect();
+        return c.protocol_version();
+    };
+    for (const auto& [uri, why] : {std::pair{"radio://0/110/2M/E7E7E7E7E7",
+                                             "a Crazyradio 2.0 (firmware 5.2) transmits only on channels 0 to 100, "
+                                             "not 110: give the drone a channel of at most 100"},
+                                   std::pair{"radio://0/80/250K/E7E7E7E7E7",
+                                             "a Crazyradio 2.0 (firmware 5.2) does not transmit at 250K: give the "
+                                             "drone and its URI 1M or 2M"}}) {
+        try {
+            static_cast<void>(open_on(0x0502, uri));
+            FAIL() << uri << " connected";
+        } catch (const link_error& e) {
+            EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+        }
+        // The virtual Crazyradio 2.0 sends nothing there either, as its firmware: without the check the connect
+        // failed with no answer.
+        radio_address a = parse_radio_uri(uri);
+        auto drone = std::make_shared<radio_crazyflie>(a, true_state{}, faults{}, radio_faults{}, 1);
+        virtual_crazyradio dongle({drone}, 0x0502);
+        dongle.control(radio_request::set_channel, static_cast<std::uint16_t>(a.channel), {});
+        dongle.control(radio_request::set_data_rate, static_cast<std::uint16_t>(a.rate), {});
+        dongle.control(radio_request::set_address, 0, a.address);
+        EXPECT_EQ(dongle.transfer(std::vector<std::uint8_t>{0xFF}), std::vector<std::uint8_t>{0x00}) << uri;
+        virtual_crazyradio pa({drone}, 0x0053);
+        pa.control(radio_request::set_channel, static_cast<std::uint16_t>(a.channel), {});
+        pa.control(radio_request::set_data_rate, static_cast<std::uint16_t>(a.rate), {});
+        pa.control(radio_request::set_address, 0, a.address);
+        EXPECT_EQ(pa.transfer(std::vector<std::uint8_t>{0xFF}).at(0) & 0x01U, 0x01U) << "a PA reaches it: " << uri;
+    }
+    EXPECT_EQ(open_on(0x0502, "radio://0/100/2M/E7E7E7E7E7"), current_protocol) << "channel 100 at 2M works";
+}
+
+/// A virtual Crazyradio tuned by hand to a drone at `uri`, as the radio link would, with `ard`.
+void tune(virtual_crazyradio& dongle, const std::string& uri, std::uint16_t ard) {
+    const radio_address a = parse_radio_uri(uri);
+    dongle.control(radio_request::set_channel, static_cast<std::uint16_t>(a.channel), {});
+    dongle.control(radio_request::set_data_rate, static_cast<std::uint16_t>(a.rate), {});
+    dongle.control(radio_request::set_address, 0, a.address);
+    dongle.control(radio_request::set_ard, ard, {});
+}
+
+TEST(virtual_crazyradio, checks_its_settings_and_misses_an_ack_payload_too_long_for_the_retransmit_delay) {
+    // The model ignored ack enable, ARD and power: a dongle set up as no hardware would work still flew.
+    const std::string uri = "radio://0/80/2M/E7E7E7E7E7";
+    auto drone = std::make_shared<radio_crazyflie>(parse_radio_uri(uri), true_state{}, faults{}, radio_faults{}, 1);
+    virtual_crazyradio dongle({drone});
+    EXPECT_THROW(dongle.control(radio_request::set_power, 4, {}), link_error);
+    EXPECT_THROW(dongle.control(radio_request::set_arc, 16, {}), link_error);
+    EXPECT_THROW(dongle.control(radio_request::set_ard, 0x40, {}), link_error);
+    const bytes name_request = packet{ports::link, 1, {0}}.bytes();  // answered with "Bitcraze Crazyflie"
+    const bytes poll{0xFF};
+    const auto is_name = [](const bytes& reply) {
+        return reply.size() > 10 && std::string(reply.begin() + 2, reply.end()).find("Bitcraze") != std::string::npos;
+    };
+    // 250 us: at 2M an ack of 15 payload bytes fits, the name's 20 do not; the retry's empty ack is heard.
+    tune(dongle, uri, 0x00);
+    ASSERT_EQ(dongle.transfer(name_request).at(0) & 0x01U, 0x01U);
+    const auto missed = dongle.transfer(poll);
+    EXPECT_EQ(missed.at(0), 0x11U) << "acked at the first retry";
+    EXPECT_FALSE(is_name(missed));
+    // 500 us, or the ack-payload mode the radio link sets (0x80 + 32): the name comes back with the first ack.
+    for (const std::uint16_t ard : {std::uint16_t{0x01}, std::uint16_t{0xA0}}) {
+        tune(dongle, uri, ard);
+        ASSERT_EQ(dongle.transfer(name_request).at(0) & 0x01U, 0x01U);
+        const auto heard = dongle.transfer(poll);
+        EXPECT_EQ(heard.at(0), 0x01U) << ard;
+        EXPECT_TRUE(is_name(heard)) << ard;
+    }
+    // Acks off: the packet goes out once and nothing comes back, though the drone took it.
+    dongle.control(radio_request::ack_enable, 0, {});
+    EXPECT_EQ(dongle.transfer(name_request), bytes{0x00});
+    dongle.control(radio_request::ack_enable, 1, {});
+    EXPECT_TRUE(is_name(dongle.transfer(poll))) << "its answer waited for the next uplink";
+}
+
+TEST(radio_crazyflie, keeps_what_it_sends_in_the_firmware_queue_and_hands_the_radio_one_packet_per_uplink) {
+    // The model queued its packets straight into the radio's 8: a burst of logs between two polls was dropped.
+    const std::string uri = "radio://0/80/2M/E7E7E7E7E7";
+    radio_crazyflie drone(parse_radio_uri(uri), true_state{}, faults{}, radio_faults{}, 1);
+    const auto air = [&](const packet& p) { return drone.air(p.bytes()).value_or(bytes{}); };
+    for (const std::uint8_t block : {std::uint8_t{1}, std::uint8_t{2}}) {
+        static_cast<void>(air(encode(log_request{log_command::create_v2, block, {{7, 0}}, 0})));
+        static_cast<void>(air(encode(log_request{log_command::start_v2, block, {}, 10})));
+    }
+    const packet null{ports::link, 3, {}};
+    for (int i = 0; i < 8; ++i) {
+        static_cast<void>(air(null));  // the four answers and what came since
+    }
+    std::this_thread::sleep_for(150ms);  // two blocks at 100 Hz: about 30 packets, no poll meanwhile
+    EXPECT_EQ(drone.dropped(), 0U) << "the CRTP queue holds 200";
+    int logs = 0;
+    int acks = 0;
+    for (; acks < 60 && logs < 25; ++acks) {
+        const auto ack = air(null);
+        logs += ack.size() > 1 && (ack[0] >> 4U) == ports::log ? 1 : 0;
+    }
+    EXPECT_GE(logs, 25) << "every log packet comes, one per poll";
+    EXPECT_GE(acks, 25);
+}
+
 TEST(virtual_crazyradio, twenty_percent_loss_each_way_is_absorbed_by_retries_and_safelink) {
     radio_rig rig(1, {0.2});
     const test::temp_dir cache;

@@ -175,8 +175,9 @@ TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
         c["environments"][1]["params"]["config"]["loss"] = 0.2;
         c["environments"][1]["params"]["config"]["latency_ms"] = 50;
     });
-    // The drones connect one after the other, each in 1 to 4 s at this loss, then wait for a settled estimate.
-    ASSERT_EQ(fly(dir, file, 18s, &err), 0) << err;
+    // The drones connect one after the other, each in 1 to 4 s at this loss, then wait 5 s or more for a
+    // settled estimate.
+    ASSERT_EQ(fly(dir, file, 22s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -204,20 +205,36 @@ TEST(crazyflies, five_fly_circle_around_center_over_the_radio_and_land) {
     EXPECT_TRUE(drones.contains("radio://0/80/2M/E7E7E7E7E7"));
 }
 
-TEST(crazyflies, a_radio_dropout_of_0_8_s_mid_flight_still_ends_landed_and_the_log_says_so) {
+TEST(crazyflies, radio_dropouts_of_0_8_and_1_5_s_mid_flight_end_landed_and_the_longer_one_brings_its_logs_back) {
     // 100 exchanges without an ack (0.3 s alone on a dongle, 0.5 s among five) ended the link for good: the pilot
-    // stopped without landing and the firmware dropped the drone at 2 s.
+    // stopped without landing and the firmware dropped the drone at 2 s. After 1 s without a packet the firmware
+    // deletes every log block: the second drone then landed blind, its position frozen in the records.
     temp_dir dir;
     std::string err;
     const auto file = radio_experiment(dir, [](json& c) {
         c["environments"][1]["params"]["config"]["drop_link"] =
-            json::array({{{"drone", 0}, {"at_s", 5}, {"for_s", 0.8}}});
+            json::array({{{"drone", 0}, {"at_s", 8.5}, {"for_s", 0.8}}, {{"drone", 1}, {"at_s", 8.5}, {"for_s", 1.5}}});
     });
-    ASSERT_EQ(fly(dir, file, 10s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
     const auto log = read_file(dir.path() / "run" / "maf.log");
     EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E7: no packet for"), std::string::npos) << log;
     EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E7: packets again after"), std::string::npos) << log;
+    EXPECT_EQ(log.find("drone radio://0/80/2M/E7E7E7E7E7: no log data"), std::string::npos) << "0.8 s: kept\n" << log;
+    EXPECT_NE(log.find("drone radio://0/80/2M/E7E7E7E7E8: no log data for over 1000 ms (the firmware deletes its log "
+                       "blocks after a second without a packet): created them again"),
+              std::string::npos)
+        << log;
+    double highest = 0;
+    double last = -1;
+    for (const auto& r : csv_rows(dir.path() / "run" / "positions.csv", "time_s,agent_id,x,y,z,action")) {
+        if (r[1] == "radio://0/80/2M/E7E7E7E7E8") {
+            last = std::stod(r[4]);
+            highest = std::max(highest, last);
+        }
+    }
+    EXPECT_GT(highest, 0.4) << "it flew";
+    EXPECT_LT(last, 0.1) << "its records end with its landing, not frozen in the air";
 }
 
 TEST(crazyflies, bolts_are_armed_before_they_take_off) {
@@ -227,7 +244,7 @@ TEST(crazyflies, bolts_are_armed_before_they_take_off) {
     const auto file = experiment(dir, [](json& c) {
         c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
     });
-    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -240,7 +257,7 @@ TEST(crazyflies, bolts_on_firmware_before_protocol_12_are_armed_through_the_plat
         c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
         c["environments"][1]["params"]["config"]["protocol"] = 8;
     });
-    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -249,7 +266,7 @@ TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     temp_dir dir;
     std::string err;
     const auto file = experiment(dir, [](json& c) { c["environments"][1]["params"]["config"]["protocol"] = 8; });
-    ASSERT_EQ(fly(dir, file, 8s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -273,11 +290,17 @@ TEST(crazyflies, a_drone_whose_estimate_never_settles_never_takes_off_and_the_ru
     temp_dir dir;
     std::string err;
     const auto file = experiment(dir, [](json& c) {
+        // Without a deck to ask about, the variances flat at the Kalman filter's ceiling give it away.
         c["environments"][1]["params"]["config"]["unsettled"] = {1};
+        c["environments"][1]["params"]["config"]["without_deck"] = {1};
+        c["agents"][1]["params"]["config"]["required_deck"] = "";
         c["agents"][1]["params"]["config"]["estimate_timeout_s"] = 3;
     });
     EXPECT_EQ(fly(dir, file, 8s, &err), 1);
-    EXPECT_NE(err.find("the position estimate did not settle within 3 s"), std::string::npos) << err;
+    EXPECT_NE(err.find("the position estimate did not settle within 3 s (kalman.varPX is 100, the filter's "
+                       "ceiling: no position measurement reaches the estimator)"),
+              std::string::npos)
+        << err;
     expect_grounded(file, dir.path() / "run", 1, err);
 }
 
@@ -310,7 +333,7 @@ TEST(crazyflies, a_controller_that_dies_mid_flight_still_lands_its_drone) {
     const auto file = experiment(dir, [](json& c) {
         c["plugins"] = json::array({MAF_TEST_COMPONENTS});
         c["agents"][0]["params"]["controller"] = {{"class_name", "FailingController"},
-                                                  {"params", {{"config", {{"fail_at", 70}}}}}};
+                                                  {"params", {{"config", {{"fail_at", 110}}}}}};  // in the air: 11 s
     });
     EXPECT_EQ(fly(dir, file, 20s, &err), 1);
     EXPECT_NE(err.find("controller crashed"), std::string::npos) << err;

@@ -63,8 +63,10 @@ public:
 private:
     void pilot();
     void land();
-    /// Under mutex_: the last kalman.varPX/Y/Z samples have stopped moving.
-    [[nodiscard]] bool estimate_settled() const;
+    /// Arms the motors, or throws when the supervisor refuses.
+    void arm();
+    /// The parameter `deck` (deck.bc*) is 1: the deck is attached.
+    [[nodiscard]] bool deck_present(const std::string& deck);
 
     std::unique_ptr<swarm::drone_controller> controller_;
     std::string uri_;
@@ -74,6 +76,7 @@ private:
     std::vector<std::string> log_variables_;
     std::uint16_t log_interval_ms_;
     std::string required_deck_;
+    double max_position_variance_;
     swarm::drone_senses senses_;
     std::unique_ptr<client> client_;
     std::size_t x_at_ = 0, y_at_ = 0, z_at_ = 0, yaw_at_ = 0;  // indices in log_variables_
@@ -83,7 +86,8 @@ private:
     std::condition_variable changed_;
     bool estimated_ = false;
     bool variances_logged_ = false;
-    std::deque<std::array<double, 3>> variances_;  ///< the last kalman.varPX/Y/Z samples, newest last
+    estimate_watch estimate_{0, false};        ///< from the variance log, once it starts
+    std::optional<std::uint16_t> supervisor_;  ///< supervisor.info, logged beside the variances
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
     double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
     pilot_machine flight_;                    ///< under mutex_

@@ -48,6 +48,11 @@ public:
     /// Creates and starts a log block of `variables` (group.name), the next block number; `on_data` runs on the
     /// receive thread.
     void start_log(const std::vector<std::string>& variables, std::uint16_t period_ms, log_callback on_data);
+    /// Creates and starts again, without waiting for answers, every log block whose data stopped for longer than
+    /// `log_silence` or three of its periods (at most once per `log_silence`): after 1 s without a packet the
+    /// firmware deletes every log block (log.c). Returns the blocks it sent again. Throws as send does.
+    std::vector<std::uint8_t> revive_logs();
+    static constexpr std::chrono::milliseconds log_silence{1000};
     /// Sends without waiting for an answer (setpoints). Throws what the link's thread raised, if anything.
     void send(const packet& p);
     /// When the last packet of any kind arrived.
@@ -70,7 +75,15 @@ private:
     mutable std::mutex mutex_;
     std::condition_variable arrived_;
     std::deque<packet> inbox_;
-    std::map<std::uint8_t, std::pair<std::vector<std::uint8_t>, log_callback>> blocks_;  // types, callback
+    struct log_block {
+        std::vector<log_entry> entries;
+        std::uint16_t period_ms;
+        log_callback on_data;
+        std::chrono::steady_clock::time_point heard;  ///< its last data, or when it was started
+        std::chrono::steady_clock::time_point revived{};
+        bool reviving = false;  ///< sent again, no data since: the answers are nobody's to wait for
+    };
+    std::map<std::uint8_t, log_block> blocks_;
     std::chrono::steady_clock::time_point last_heard_;
     std::exception_ptr error_;  ///< raised by the link while receiving; rethrown to the caller
     bool quit_ = false;

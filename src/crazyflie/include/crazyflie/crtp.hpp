@@ -239,6 +239,22 @@ struct high_level {
 [[nodiscard]] packet name_request();                       ///< port 15 channel 1 `00`
 [[nodiscard]] packet name_reply(const std::string& name);  ///< zero-padded to 30 bytes
 [[nodiscard]] packet protocol_version_request();           ///< port 13 channel 1 `00`
+/// The Kalman filter's position variances (log kalman.varPX/Y/Z, m^2) never exceed this: without measurements
+/// they sit flat at it (MAX_COVARIANCE, clamped every step in the firmware's kalman_core.c).
+inline constexpr double kalman_variance_ceiling = 100;
+/// lighthouse.status (log, uint8) once the base stations' sweeps reach the estimator; 0: no base station
+/// received, 1: received but their geometry or calibration missing (lighthouse_core.c).
+inline constexpr std::uint8_t lighthouse_to_estimator = 2;
+/// The bits of the log variable supervisor.info (uint16, firmware 2023.06 and later; supervisor.c).
+namespace supervisor_info {
+inline constexpr std::uint16_t can_arm = 0x0001;
+inline constexpr std::uint16_t is_armed = 0x0002;
+inline constexpr std::uint16_t auto_arm = 0x0004;  ///< a brushed Crazyflie, armed by itself
+inline constexpr std::uint16_t can_fly = 0x0008;   ///< armed and spun up: ready to fly (or flying)
+inline constexpr std::uint16_t is_flying = 0x0010;
+inline constexpr std::uint16_t is_tumbled = 0x0020;
+inline constexpr std::uint16_t is_locked = 0x0040;
+}  // namespace supervisor_info
 /// The first protocol version with the supervisor port.
 inline constexpr std::uint8_t first_protocol_with_supervisor = 12;
 /// The first protocol version that arms (firmware 2023.06): through the platform port until the supervisor port.

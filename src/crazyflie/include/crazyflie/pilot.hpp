@@ -1,10 +1,12 @@
 #pragma once
 // The pilot of a CFDrone2D as a state machine, without threads or sockets: from what the drone reports at each
-// tick of 50 ms, what to send it (settle on the ground, take off, fly the controller's command, notice radio
+// tick of 50 ms, what to send it (settle on the ground, arm, take off, fly the controller's command, notice radio
 // gaps, land, cut the motors). CFDrone2D's pilot thread feeds it and sends what it says.
 
+#include <array>
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
 #include <utility>
@@ -12,17 +14,42 @@
 
 #include <spdlog/common.h>
 
+#include "crazyflie/crtp.hpp"
 #include "maf/swarm/geometry.hpp"
 
 namespace maf::crazyflie {
 
-enum class flight_phase { grounded, taking_off, flying, landing, landed };
+enum class flight_phase { grounded, arming, taking_off, flying, landing, landed };
 
-/// The estimate has settled when, over the last `variance_samples` samples of kalman.varPX/Y/Z, each moved less
-/// than `settled_spread` (cflib's examples log them every 500 ms; every 100 ms settles a fleet sooner).
-inline constexpr std::uint16_t variance_period_ms = 100;
+/// The estimate has settled when, over the last `variance_samples` samples of kalman.varPX/Y/Z taken every
+/// `variance_period_ms` (as cflib's reset_estimator does), each moved less than `settled_spread`, each is at most
+/// the drone's `max_position_variance`, and, with a Lighthouse deck, lighthouse.status says the base stations'
+/// sweeps reach the estimator. Without measurements the filter holds its variances flat at its ceiling
+/// (kalman_variance_ceiling), which the spread alone takes for settled.
+inline constexpr std::uint16_t variance_period_ms = 500;
 inline constexpr std::size_t variance_samples = 10;
 inline constexpr double settled_spread = 0.001;
+
+/// Whether a drone's position estimate can be flown on, from the samples its variance log delivers.
+class estimate_watch {
+public:
+    /// `max_variance`: the largest variance (m^2) taken for a fix; `lighthouse`: a Lighthouse deck is present,
+    /// and its status is logged beside the variances.
+    estimate_watch(double max_variance, bool lighthouse) : max_variance_(max_variance), lighthouse_(lighthouse) {}
+    /// One sample: the three variances and, with a Lighthouse deck, lighthouse.status.
+    void add(const std::array<double, 3>& variances, std::uint8_t lighthouse_status = lighthouse_to_estimator);
+    /// Empty once the estimate has settled; otherwise what is not yet right, for the log.
+    [[nodiscard]] std::string problem() const;
+
+private:
+    struct sample {
+        std::array<double, 3> variances;
+        std::uint8_t lighthouse_status;
+    };
+    double max_variance_;
+    bool lighthouse_;
+    std::deque<sample> samples_;  ///< the last variance_samples, newest last
+};
 
 /// How a CFDrone2D flies (its config).
 struct pilot_settings {
@@ -32,7 +59,13 @@ struct pilot_settings {
     double estimate_timeout_s = 10;  ///< an estimate not settled by then: no take-off, an error
     std::optional<swarm::vec2> initial_position;
     double start_tolerance_m = 0.5;  ///< how far from `initial_position` the drone may estimate it is
+    bool arm = false;                ///< arm just before take-off (firmware from 2023.06, protocol 6)
 };
+
+/// After an arming request the motors spin up (ARMING_SPINUP_TIMEOUT_MS, 2 s, in the firmware): the pilot waits
+/// this long for supervisor.info to say the drone can fly. It arms only once the estimate has settled, as the
+/// firmware disarms a drone that has not flown 30 s after arming (PREFLIGHT_TIMEOUT_MS, from 2025.02).
+inline constexpr double spin_up_timeout_s = 3;
 
 /// What the drone reported by a tick.
 struct telemetry {
@@ -41,7 +74,8 @@ struct telemetry {
     double z = 0;
     double yaw_deg = 0;
     std::chrono::steady_clock::time_point last_heard;  ///< its last packet
-    bool estimate_settled = false;                     ///< its variances stopped moving (when they are logged)
+    std::string estimate_problem;                      ///< estimate_watch::problem(): empty once settled
+    std::optional<std::uint16_t> supervisor;           ///< supervisor.info, where the drone logs it
     double command_vx = 0;                             ///< the controller's velocity, world frame (m/s)
     double command_vy = 0;
 };
@@ -50,6 +84,7 @@ struct telemetry {
 struct pilot_order {
     enum class kind {
         nothing,     ///< waiting on the ground
+        arm,         ///< send the arming request (and wait for its answer), then keep ticking
         hover,       ///< a hover setpoint of the fields below
         motors_off,  ///< the stop setpoint, until the drone reports it is down
         landed,      ///< down: disarm, and the pilot is done
@@ -72,10 +107,13 @@ public:
 
     /// The drone must start within `start_tolerance_m` of `start`.
     void expect_at(swarm::vec2 start) { s_.initial_position = start; }
+    /// Whether the drone is armed before it takes off (pilot_settings::arm), once its firmware is known.
+    void arm_before_take_off(bool arm) { s_.arm = arm; }
     /// The pilot starts at `now`; without variances to judge the estimate by, it waits at least 2 s.
     void start(std::chrono::steady_clock::time_point now, bool variances_logged);
     /// The order for the tick at `now`. Throws std::runtime_error, saying why, when the drone must not take off
-    /// (its estimate did not settle in time, or it is too far from its initial position).
+    /// (its estimate did not settle in time, it is too far from its initial position, or it cannot fly once
+    /// armed).
     [[nodiscard]] pilot_order tick(std::chrono::steady_clock::time_point now, const telemetry& t);
     /// Lands a drone in the air, or keeps one on the ground from taking off; true when a landing began.
     bool land();
@@ -90,6 +128,7 @@ private:
     double z_target_ = 0;
     std::chrono::steady_clock::time_point take_off_at_{};
     std::chrono::steady_clock::time_point give_up_at_{};
+    std::chrono::steady_clock::time_point spun_up_by_{};
     std::optional<std::chrono::steady_clock::time_point> landed_at_;
     bool variances_logged_ = true;
     bool in_gap_ = false;  ///< a silence the log mentioned, since the last packet before it

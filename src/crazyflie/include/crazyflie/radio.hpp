@@ -61,6 +61,11 @@ inline constexpr std::uint8_t ack_enable = 0x10;
 inline constexpr std::uint8_t set_cont_carrier = 0x20;
 }  // namespace radio_request
 
+/// A Crazyradio 2.0 reports a bcdDevice of 0x0300 or more (the PA's firmware is 0.x); it transmits only on
+/// channels up to 100 and not at 250K (crazyradio2-firmware legacy_usb.c), which the radio link refuses.
+inline constexpr std::uint16_t first_crazyradio_2_firmware = 0x0300;
+inline constexpr unsigned max_crazyradio_2_channel = 100;
+
 /// The USB side of a Crazyradio, all the radio link needs of it (spec section 3): the real dongle through
 /// libusb, or a model of one for tests (crazyflie/virtual_radio.hpp).
 class crazyradio_usb {

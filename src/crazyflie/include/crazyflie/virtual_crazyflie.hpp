@@ -29,8 +29,10 @@ struct true_state {
 inline constexpr std::uint8_t current_protocol = 12;
 
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
-/// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s. `protocol`
-/// is the firmware's version: before 9 there are no types 8 and 10, and a setpoint of a type the firmware
+/// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s, deletes every
+/// log block when one is due 1 s after the last packet received (log.c, radiolink.c). A Bolt (`needs_arming`) is
+/// armed only on the ground and unlocked, spins up for 0.5 s, and from protocol 9 disarms after 30 s unflown.
+/// `protocol` is the firmware's version: before 9 there are no types 8 and 10, and a setpoint of a type the firmware
 /// lacks is a zero setpoint (motors off), as in the firmware; hover comes as type 5 with the yaw rate negated.
 class crazyflie_model {
 public:
@@ -42,6 +44,8 @@ public:
                              bool settles = true, bool needs_arming = false);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
     [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
+    /// A packet arrived at `now_s` that needs no answer from the model (a radio's poll): the link is alive.
+    void heard(double now_s) noexcept { heard_s_ = now_s; }
     /// Advances the flight model to `now_s` and returns the log packets due by then.
     [[nodiscard]] std::vector<packet> advance(double now_s);
     [[nodiscard]] const true_state& state() const noexcept { return state_; }
@@ -56,6 +60,10 @@ private:
     [[nodiscard]] std::vector<packet> handle_log_settings(const packet& p);
     [[nodiscard]] std::vector<packet> handle_param(const packet& p);
     [[nodiscard]] double log_value(std::uint16_t id) const;
+    /// The supervisor's answer to an arming request at `now_s` (success): taken only on the ground, unlocked.
+    bool request_arming(bool arm, double now_s);
+    /// Whether setpoints spin the motors: armed (a Bolt) and spun up, or armed by itself, and not locked.
+    [[nodiscard]] bool can_fly() const;
 
     true_state state_;
     bool deck_;
@@ -63,8 +71,11 @@ private:
     bool settles_;
     bool needs_arming_;
     bool armed_ = false;
+    double armed_s_ = 0;              ///< when it was last armed or disarmed
+    bool flown_since_armed_ = false;  ///< the pre-flight timeout disarms only a drone that has not flown
     double now_s_ = 0;
     double reset_s_ = 0;  ///< the last Kalman reset
+    double heard_s_ = 0;  ///< the last packet received: 1 s after it the firmware deletes every log block
     std::map<std::uint8_t, block> blocks_;
     setpoint setpoint_{};
     double setpoint_s_ = -1;  ///< when the last low-level setpoint arrived; < 0: none yet

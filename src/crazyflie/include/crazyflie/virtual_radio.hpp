@@ -60,7 +60,9 @@ struct radio_faults {
 };
 
 /// A virtual Crazyflie on the radio: the firmware's model (crazyflie_model) behind an esb_radio, on a
-/// channel, rate and address, flown by a thread of its own every 2 ms.
+/// channel, rate and address, flown by a thread of its own every 2 ms. What the model sends waits in the
+/// firmware's CRTP queue (200 deep, crtp.c) and goes on to the radio one packet per uplink packet received
+/// (radiolink.c: "if a radio packet is received, one can be sent"), so the downlink keeps the pace of the polls.
 class radio_crazyflie {
 public:
     radio_crazyflie(const radio_address& address, true_state start, faults firmware, radio_faults air,
@@ -76,7 +78,8 @@ public:
     [[nodiscard]] true_state state() const;
     /// Whether a client turned safelink on.
     [[nodiscard]] bool safelink() const;
-    /// Downlink packets dropped because the radio's queue was full.
+    static constexpr std::size_t crtp_queue_length = 200;  // CRTP_TX_QUEUE_SIZE
+    /// Downlink packets dropped because the firmware's CRTP queue was full.
     [[nodiscard]] std::uint64_t dropped() const;
     /// Uplink packets its radio took for repeats (esb_radio::repeats).
     [[nodiscard]] std::uint64_t repeats() const;
@@ -84,7 +87,8 @@ public:
 private:
     void run();
     [[nodiscard]] double now_s() const;
-    [[nodiscard]] bool lost();  // under mutex_
+    [[nodiscard]] bool lost();                    // under mutex_
+    void send_down(std::vector<packet> packets);  // under mutex_: into the CRTP queue
     radio_address address_;
     radio_faults air_;
     virtual_crazyflie::recorder record_;
@@ -94,18 +98,21 @@ private:
     std::mt19937_64 rng_;
     crazyflie_model model_;
     esb_radio radio_;
+    std::deque<packet> crtp_;  ///< waiting for the radio
     std::uint64_t dropped_ = 0;
     bool quit_ = false;
     std::thread thread_;
 };
 
-/// A Crazyradio as its USB requests see it: vendor requests tune it, a bulk
+/// A Crazyradio as its USB requests see it: vendor requests tune it (values out of range are refused), a bulk
 /// transfer sends one packet with up to ARC retries and answers with the status byte (bit 0 ack, bits 7-4
-/// the retransmissions) and the ack payload, or 0x00 when no ack came. Each transfer takes about a
-/// millisecond, as over USB. The requests it got are kept, in order, for tests.
+/// the retransmissions) and the ack payload, or 0x00 when no ack came: with acks disabled, always; with an
+/// ARD in microseconds too short for the ack's payload (nRF24 timing), the ack is missed and the packet resent. Each
+/// transfer takes about a millisecond, as over USB. The requests it got are kept, in order, for tests.
 class virtual_crazyradio final : public crazyradio_usb {
 public:
-    /// `firmware`: bcdDevice, 0x0053 for the Crazyradio PA's 0.53.
+    /// `firmware`: bcdDevice, 0x0053 for the Crazyradio PA's 0.53; from 0x0300 a Crazyradio 2.0, which sends
+    /// nothing on channels above 100 or at 250K.
     explicit virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones, std::uint16_t firmware = 0x0053);
     [[nodiscard]] std::uint16_t firmware() const override { return firmware_; }
     void control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) override;
@@ -119,6 +126,8 @@ private:
     mutable std::mutex mutex_;
     radio_address tuned_;
     unsigned arc_ = 3;
+    bool acks_ = true;          ///< ack enable
+    std::uint16_t ard_ = 0xA0;  ///< auto retransmit delay: (n + 1) x 250 us, or 0x80 + the ack payload length
     std::vector<std::uint8_t> requests_;
 };
 
