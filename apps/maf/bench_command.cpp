@@ -116,13 +116,17 @@ json swarm_config(unsigned agents, double duration_s, bool decision_only, unsign
         .take();
 }
 
-std::filesystem::path temp_dir() {
+}  // namespace
+
+std::filesystem::path bench_temp_dir() {
     std::string pattern = (std::filesystem::temp_directory_path() / "maf-bench-XXXXXX").string();
     if (mkdtemp(pattern.data()) == nullptr) {
         throw std::runtime_error("cannot make a temporary directory for the benchmark run");
     }
     return pattern;
 }
+
+namespace {
 
 /// Runs `config` in `dir`/run and returns its figures: under the virtual clock ticks/s for its `ticks`; in
 /// real time (where `ticks` is unused) the steps, the share of the components' periods skipped, and the CPU
@@ -135,16 +139,28 @@ double children_cpu_s() {
            static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
 }
 
-json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
+}  // namespace
+
+int run_in_process(registry& reg, const json& config, const std::filesystem::path& out, run_settings* loaded) {
     run_overrides o;
-    o.out = dir / "run";
-    const auto setup_start = std::chrono::steady_clock::now();
-    const auto ex = load_experiment(config, "bench_swarm.json", o, reg);
+    o.out = out;
+    const auto ex = load_experiment(config, "bench.json", o, reg);
+    if (loaded != nullptr) {
+        *loaded = ex.run;
+    }
     run_options options;
     options.log_level = "warn";
     options.executable = std::filesystem::read_symlink("/proc/self/exe");
+    return run_root(ex, reg, options);
+}
+
+namespace {
+
+json timed_run(registry& reg, const json& config, const std::filesystem::path& dir, unsigned agents, unsigned ticks) {
+    const auto setup_start = std::chrono::steady_clock::now();
     const double children_start = children_cpu_s();
-    const int status = run_root(ex, reg, options);
+    run_settings run;
+    const int status = run_in_process(reg, config, dir / "run", &run);
     const double workers_cpu = children_cpu_s() - children_start;
     const double total_s = seconds_since(setup_start);
     const json summary = json::parse(std::ifstream(dir / "run" / "summary.json"));
@@ -154,10 +170,10 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
     }
     const double wall = summary["wall_s"].get<double>();
     json out{{"agents", agents},
-             {"threads", ex.run.threads == 0 ? std::thread::hardware_concurrency() : ex.run.threads},
+             {"threads", run.threads == 0 ? std::thread::hardware_concurrency() : run.threads},
              {"wall_s", wall},
              {"setup_s", total_s - wall}};
-    if (ex.run.clock == clock_kind::virtual_time) {
+    if (run.clock == clock_kind::virtual_time) {
         out["ticks"] = ticks;
         out["ticks_per_s"] = ticks / wall;
         out["agent_steps_per_s"] = static_cast<double>(agents) * ticks / wall;
@@ -190,7 +206,7 @@ json timed_run(registry& reg, const json& config, const std::filesystem::path& d
 }  // namespace
 
 int bench_swarm(registry& reg, const swarm_bench& b) {
-    const auto dir = temp_dir();
+    const auto dir = bench_temp_dir();
     const bool realtime = b.clock == "realtime";
     const double duration_s = realtime ? b.seconds : b.ticks * 0.1;
     json out = timed_run(reg,
@@ -303,7 +319,7 @@ int bench_distributed(registry& reg, const distributed_bench& b) {
                       {"params", {{"config", {{"host", host}, {"port", port}, {"encoding", b.encoding}}}}}})
                  .scale_agents(0, b.agents, true, b.reference_layout ? 0 : std::min(b.processes, b.agents))
                  .take();
-    const auto dir = temp_dir();
+    const auto dir = bench_temp_dir();
     const double redis_start = own ? process_cpu_s(own->pid()) : -1;
     json out = timed_run(reg, config, dir, b.agents, 0);
     std::filesystem::remove_all(dir);
@@ -323,7 +339,7 @@ int bench_distributed(registry& reg, const distributed_bench& b) {
 int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
     const unsigned t = threads == 0 ? std::thread::hardware_concurrency() : threads;
     json out{{"networks", learning.api().bench_networks(t)}};
-    const auto dir = temp_dir();
+    const auto dir = bench_temp_dir();
     json swarms = json::array();
     // The targets: 1,000 pooled DQN drones and 100 field DQN drones at >= 10 ticks/s.
     for (const bool field : {false, true}) {
@@ -346,7 +362,7 @@ int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
 }
 
 int bench_python(registry& reg, int repetitions) {
-    const auto dir = temp_dir();
+    const auto dir = bench_temp_dir();
     // A trivial policy shows the crossing into Python; a greedy one (numpy's argmax) what a real one adds.
     std::ofstream(dir / "maf_bench_policies.py") << "import numpy as np\n"
                                                     "class Stop:\n"

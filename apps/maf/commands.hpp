@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "builtins.hpp"
 #include "learning/train.hpp"
 #include "maf/registry.hpp"
@@ -77,6 +79,24 @@ struct distributed_bench {
     unsigned threads = 0;  ///< per process
 };
 int bench_distributed(registry& reg, const distributed_bench& b);
+
+/// A fresh directory under the system's temporary one, for a benchmark's runs.
+[[nodiscard]] std::filesystem::path bench_temp_dir();
+/// Runs the experiment `config` in this process, its records in `out`, its log at warnings; its exit status.
+/// `loaded`, if given, receives its run settings as loaded.
+int run_in_process(registry& reg, const nlohmann::json& config, const std::filesystem::path& out,
+                   run_settings* loaded = nullptr);
+
+/// `maf bench crazyflies`: CFDrone2D hill climbers against virtual Crazyflies on virtual Crazyradios, in real time:
+/// how long until all are airborne (with the tables of contents cached and not), their setpoints' rate and age
+/// and their position logs' rate in the air, how long they take to land, and the same with one radio unplugged.
+struct crazyflie_bench {
+    unsigned drones = 49;
+    unsigned radios = 3;
+    double loss = 0;
+    double seconds = 20;  ///< of flight, from the start of each run
+};
+int bench_crazyflies(registry& reg, const crazyflie_bench& b);
 
 /// `maf bench dqn [--threads K]`: DQN updates/s, batched inference, and DQN swarms' ticks/s, as JSON.
 int bench_dqn(registry& reg, learning_library& learning, unsigned threads);

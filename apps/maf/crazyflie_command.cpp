@@ -1,15 +1,184 @@
-// `maf crazyflie-sim`: virtual Crazyflies on UDP ports until Ctrl-C.
+// `maf crazyflie-sim`: virtual Crazyflies on UDP ports until Ctrl-C; `maf bench crazyflies`: a swarm of them on
+// virtual Crazyradios, flown by CFDrone2D in real time, and what its links achieved.
 
+#include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <limits>
+#include <map>
 #include <sstream>
 
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "crazyflie/cf_drone.hpp"
 #include "crazyflie/virtual_crazyflies.hpp"
 #include "maf/config.hpp"
+#include "record/recording.hpp"
 
 namespace maf::cli {
+
+using nlohmann::json;
+
+namespace {
+
+/// Channel of virtual radio `r` of the benchmark: 80, 90, 100 ... (each radio on its own, as in a lab).
+unsigned bench_channel(unsigned r) {
+    return 80 + 10 * (r % 3) + r / 3;
+}
+
+/// `b.drones` CFDrone2D hill climbers in a grid 0.5 m apart, on `b.radios` virtual Crazyradios; `unplug` radio 1
+/// half way through.
+json crazyflie_swarm(const crazyflie_bench& b, bool unplug) {
+    const auto side = static_cast<unsigned>(std::ceil(std::sqrt(static_cast<double>(b.drones))));
+    const double half = 0.25 * (side - 1);
+    const unsigned per = (b.drones + b.radios - 1) / b.radios;
+    json starts = json::array();
+    json agents = json::array();
+    json radios = json::array();
+    for (unsigned r = 0; r < b.radios; ++r) {
+        radios.push_back(fmt::format("radio://{}/{}/2M/E7E7E7E7E7", r, bench_channel(r)));
+    }
+    for (unsigned i = 0; i < b.drones; ++i) {
+        const json at{{"x", -half + 0.5 * (i % side)}, {"y", -half + 0.5 * (i / side)}};
+        starts.push_back(at);
+        const unsigned r = i / per;
+        agents.push_back(
+            {{"class_name", "CFDrone2D"},
+             {"params",
+              {{"config",
+                {{"agent_id", fmt::format("radio://{}/{}/2M/E7E7E7E7{:02X}", r, bench_channel(r), 0xE7 + i % per)},
+                 {"initial_position", at}}},
+               {"controller", {{"class_name", "HillClimbingController"}}}}}});
+    }
+    json sims{{"count", b.drones}, {"initial_positions", starts}, {"radios", radios}, {"loss", b.loss}};
+    if (unplug) {
+        sims["unplug"] = json::array({{{"radio", 1}, {"at_s", b.seconds / 2}}});
+    }
+    const json area{{"x_min", -half - 1}, {"x_max", half + 1}, {"y_min", -half - 1}, {"y_max", half + 1}};
+    return {
+        {"run", {{"name", "bench_crazyflies"}, {"duration", b.seconds}}},
+        {"environments",
+         json::array(
+             {{{"class_name", "FieldModulationEnvironment"},
+               {"params", {{"config", {{"space_limit", area}, {"modulations", json::array({{{"x", 0}, {"y", 0}}})}}}}}},
+              {{"class_name", "VirtualCrazyflies"}, {"params", {{"config", sims}}}}})},
+        {"agents", agents}};
+}
+
+/// The median and the worst (smallest, or with `largest` the largest) of `v`.
+json spread(std::vector<double> v, bool largest) {
+    if (v.empty()) {
+        return nullptr;
+    }
+    std::sort(v.begin(), v.end());
+    return {{"median", v[v.size() / 2]}, {"worst", largest ? v.back() : v.front()}};
+}
+
+/// Column `name` of every row of `file` (a CSV with `header`), by the row's first field.
+std::map<std::string, double> column(const std::filesystem::path& file, std::string_view header, std::size_t at) {
+    std::map<std::string, double> out;
+    record::csv_reader in(file, header);
+    std::vector<std::string_view> row;
+    while (in.next(row)) {
+        if (!row[at].empty()) {
+            out[std::string(row[0])] = in.number(row[at], "value");
+        }
+    }
+    return out;
+}
+
+/// What one run of the benchmark achieved, from its records.
+json crazyflie_figures(const std::filesystem::path& run, int status, bool unplugged) {
+    struct drone {
+        double airborne = -1;  ///< first time in the air (s since the virtual Crazyflies started)
+        bool flying = false, locked = false;
+        double z = 0;
+    };
+    std::map<std::string, drone> drones;
+    record::csv_reader sim(run / "crazyflie_sim.csv", "time_s,uri,x,y,z,yaw,flying,locked");
+    std::vector<std::string_view> row;
+    while (sim.next(row)) {
+        auto& d = drones[std::string(row[1])];
+        const double t = sim.time(row[0]);
+        d.flying = row[6] == "1";
+        d.locked = row[7] == "1";
+        d.z = sim.number(row[4], "z");
+        if (d.flying && d.airborne < 0) {
+            d.airborne = t;
+        }
+    }
+    std::vector<double> airborne;
+    unsigned landed = 0;
+    unsigned never = 0;
+    for (const auto& [uri, d] : drones) {
+        if (d.airborne < 0) {
+            ++never;
+        } else {
+            airborne.push_back(d.airborne);
+        }
+        landed += !d.flying && !d.locked && d.z < 0.05 ? 1 : 0;
+    }
+    const std::string sim_header = "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets";
+    const auto rates = column(run / "crazyflie_sim_links.csv", sim_header, 2);
+    const auto ages = column(run / "crazyflie_sim_links.csv", sim_header, 4);
+    const auto links = run / "crazyflie_links.csv";
+    const std::string header(crazyflie::cf_drone::fleet::links_header);
+    const auto connected = column(links, header, 1);
+    const auto landing = column(links, header, 3);
+    const auto down = column(links, header, 4);
+    const auto logs = column(links, header, 5);
+    const auto values = [](const std::map<std::string, double>& m) {
+        std::vector<double> v;
+        for (const auto& [k, x] : m) {
+            v.push_back(x);
+        }
+        return v;
+    };
+    // From the first drone told to land to the last one down, of those that landed (an unplugged radio's fall).
+    double first_landing = std::numeric_limits<double>::infinity();
+    double last_down = 0;
+    for (const auto& [uri, t] : down) {
+        last_down = std::max(last_down, t);
+        first_landing = std::min(first_landing, landing.contains(uri) ? landing.at(uri) : t);
+    }
+    const json summary = json::parse(std::ifstream(run / "summary.json"), nullptr, false);
+    json out{{"exit_status", status},
+             {"never_airborne", never},
+             {"all_airborne_s",
+              airborne.empty() ? json(nullptr) : json(*std::max_element(airborne.begin(), airborne.end()))},
+             {"connected_s", spread(values(connected), true)},
+             {"setpoints_per_s", spread(values(rates), false)},
+             {"setpoint_age_p99_ms", spread(values(ages), true)},
+             {"position_logs_per_s", spread(values(logs), false)},
+             {"landed", landed},
+             {"landing_s", down.empty() ? json(nullptr) : json(last_down - first_landing)}};
+    if (unplugged) {
+        out["reason"] = summary.is_object() ? summary.value("reason", std::string()) : std::string();
+    }
+    return out;
+}
+
+}  // namespace
+
+int bench_crazyflies(registry& reg, const crazyflie_bench& b) {
+    const auto dir = bench_temp_dir();
+    json out{{"drones", b.drones}, {"radios", b.radios}, {"loss", b.loss}, {"seconds", b.seconds}};
+    // The runs share dir/.toc-cache (beside their run directories): the first downloads the tables of contents.
+    for (const auto& [name, unplug] : {std::pair{"uncached", false}, {"cached", false}, {"radio_1_unplugged", true}}) {
+        if (unplug && b.radios < 2) {
+            continue;
+        }
+        fmt::print(stderr, "maf bench crazyflies: {} drones on {} radios, {} run ({} s)\n", b.drones, b.radios, name,
+                   b.seconds);
+        const auto run = dir / "runs" / name;
+        const int status = run_in_process(reg, crazyflie_swarm(b, unplug), run);
+        out[name] = crazyflie_figures(run, status, unplug);
+    }
+    std::filesystem::remove_all(dir);
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
 
 int crazyflie_sim_command(const crazyflie_sim_options& o) {
     std::filesystem::create_directories(o.out);
@@ -34,7 +203,7 @@ int crazyflie_sim_command(const crazyflie_sim_options& o) {
     const auto drones = crazyflie::start_virtual_crazyflies(
         o.port, starts,
         crazyflie::drone_faults({o.loss, o.latency_ms, true, static_cast<std::uint8_t>(o.protocol)}, starts.size(),
-                                {o.without_deck, o.unsettled, o.needs_arming}),
+                                {o.without_deck, o.unsettled, o.needs_arming, {}}),
         0, std::make_shared<crazyflie::sim_recorder>(o.out / "crazyflie_sim.csv"));
     for (std::size_t i = 0; i < drones.size(); ++i) {
         const bool deck = std::find(o.without_deck.begin(), o.without_deck.end(), i) == o.without_deck.end();

@@ -308,7 +308,7 @@ void add_research_commands(CLI::App& app, int& status) {
     });
 }
 
-/// `maf bench perception`, `swarm`, `distributed`, `dqn` and `python`.
+/// `maf bench perception`, `swarm`, `distributed`, `crazyflies`, `dqn` and `python`.
 void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning, int& status) {
     struct options {
         int repetitions = 15;
@@ -368,6 +368,27 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         ->check(CLI::IsMember({"json", "msgpack"}));
     distributed->add_option("--threads", db->threads, "threads per process (default: one per core)");
     distributed->callback([db, &reg, &status] { status = bench_distributed(reg, *db); });
+
+    auto cb = std::make_shared<crazyflie_bench>();
+    auto* crazyflies = bench->add_subcommand(
+        "crazyflies",
+        "fly CFDrone2D hill climbers against virtual Crazyflies on virtual Crazyradios in real time, three runs "
+        "(tables "
+        "of contents not cached, cached, one radio unplugged half way): when all are airborne, setpoint rate and age, "
+        "position log rate, landing; as JSON");
+    crazyflies->add_option("--drones", cb->drones, "number of drones")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 100U));
+    crazyflies->add_option("--radios", cb->radios, "number of virtual Crazyradios, the drones split over them")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 8U));
+    crazyflies->add_option("--loss", cb->loss, "probability that a radio packet or its ack is lost")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 0.5));
+    crazyflies->add_option("--seconds", cb->seconds, "length of each run, from its start")
+        ->capture_default_str()
+        ->check(CLI::Range(5.0, 600.0));
+    crazyflies->callback([cb, &reg, &status] { status = bench_crazyflies(reg, *cb); });
 
     auto* dqn = bench->add_subcommand(
         "dqn", "DQN updates/s, batched inference per agent-step, and ticks/s of DQN swarms, as JSON");

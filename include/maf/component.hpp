@@ -14,6 +14,7 @@
 #include <string_view>
 #include <typeindex>
 #include <utility>
+#include <vector>
 
 #include <spdlog/logger.h>
 
@@ -120,6 +121,11 @@ public:
     [[nodiscard]] run_services& services() const noexcept { return *services_; }
     /// Ends the whole experiment (e.g. an agent whose `total_time` is over).
     void request_stop(std::string_view reason) const { stop_(reason); }
+    /// Says what the component did and why, where it matters after the run (a drone that landed on a low
+    /// battery): a warning in the log, and a line under the component in summary.json's `notes`. Thread-safe.
+    void note(std::string_view text) const;
+    /// The notes so far, in order.
+    [[nodiscard]] std::vector<std::string> notes() const;
     /// Writes one line to standard output, whole even when other components print at once.
     static void print(std::string_view line);
 
@@ -130,6 +136,8 @@ private:
     component_identity who_;
     run_services* services_;
     stop_function stop_;
+    mutable std::mutex notes_mutex_;
+    mutable std::vector<std::string> notes_;
 };
 
 /// Lifecycle of everything the runtime steps.

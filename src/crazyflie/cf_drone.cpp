@@ -39,6 +39,10 @@ maf::config_keys cf_drone::config_keys() {
         key_of<double>("max_position_variance", 0.001,
                        "the largest kalman.varPX/Y/Z taken for a position fix (m^2; raise it for UWB positioning)"),
         key_of<double>("start_tolerance_m", 0.5, "refuse to take off farther than this from initial_position (m)"),
+        key_of<double>("takeoff_battery_v", 3.7, "refuse to take off below this battery voltage (pm.vbat, V)"),
+        described_key("geofence", "{x_min, x_max, y_min, y_max}", "the environment's space_limit",
+                      "land when the estimate leaves it by more than geofence_margin_m"),
+        key_of<double>("geofence_margin_m", 0.3, "how far past the geofence the estimate may go (m)"),
         described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
     };
     const auto senses = swarm::drone_senses::config_keys();
@@ -72,6 +76,20 @@ cf_drone::cf_drone(component_args& args)
     yaw_at_ = index_of(log_variables_, "stateEstimate.yaw");
     args.config.check(x_at_ < log_variables_.size() && y_at_ < log_variables_.size(), "log_variables",
                       "must include stateEstimate.x and stateEstimate.y (the position the controller needs)");
+    pilot_settings& ps = flight_.settings();
+    ps.takeoff_battery_v = args.config.optional<double>("takeoff_battery_v", 3.7);
+    ps.geofence_margin_m = args.config.optional<double>("geofence_margin_m", 0.3);
+    args.config.check(ps.geofence_margin_m >= 0, "geofence_margin_m", "expected a distance of 0 m or more");
+    if (const json* fence = args.config.raw("geofence")) {
+        config_reader g(*fence, args.config.path_of("geofence"));
+        swarm::limits l{g.required<double>("x_min"), g.required<double>("x_max"), g.required<double>("y_min"),
+                        g.required<double>("y_max")};
+        g.finish();
+        args.config.check(l.x_min < l.x_max && l.y_min < l.y_max, "geofence",
+                          "expected x_min < x_max and y_min < y_max");
+        ps.geofence = l;
+        geofence_set_ = true;
+    }
     if (const json* start = args.config.raw("initial_position")) {
         config_reader p(*start, args.config.path_of("initial_position"));
         flight_.expect_at(swarm::vec2{p.required<double>("x"), p.required<double>("y")});
@@ -86,6 +104,26 @@ cf_drone::cf_drone(component_args& args)
         bytes += 4;  // floats: stateEstimate.*
     }
     args.config.check(bytes <= 26, "log_variables", "at most 6 float variables fit in one log block");
+}
+
+cf_drone::fleet::fleet(const std::filesystem::path& run_dir)
+    : links_(run_dir / "crazyflie_links.csv"), rows_(std::string(links_header) + "\n") {}
+
+cf_drone::fleet::~fleet() {
+    try {
+        links_.replace(rows_);
+    } catch (const record_error& e) {
+        fmt::print(stderr, "maf: {}\n", e.what());  // nobody is left to stop: say it
+    }
+}
+
+double cf_drone::fleet::since_start() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+}
+
+void cf_drone::fleet::report(std::string row) {
+    const std::lock_guard lock(mutex_);
+    rows_ += row;
 }
 
 void cf_drone::fleet::add(cf_drone* d) {
@@ -119,15 +157,23 @@ cf_drone::~cf_drone() {
 }
 
 void cf_drone::init(context& ctx) {
+    ctx_ = &ctx;
     log_ = ctx.log_ptr();
-    fleet_ = ctx.services().get<fleet>("crazyflie.fleet", [] { return std::make_shared<fleet>(); });
+    fleet_ = ctx.services().get<fleet>("crazyflie.fleet", [&] { return std::make_shared<fleet>(ctx.run_dir()); });
     radios_ = ctx.services().get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); });
     fleet_->add(this);
     controller_->init(ctx);
     senses_.init(ctx, uri_);
     client_options options;
-    options.toc_cache = ctx.run_dir().parent_path().parent_path() / ".toc-cache";
+    options.tocs = ctx.services().get<toc_store>("crazyflie.tocs", [&] {
+        return std::make_shared<toc_store>(ctx.run_dir().parent_path().parent_path() / ".toc-cache");
+    });
     client_ = std::make_unique<client>(open_link(uri_, *radios_), options);
+    // The drones of a run connect at once, each in its pilot's thread: a fleet is up in the time of one drone.
+    pilot_ = std::thread([this] { pilot(); });
+}
+
+void cf_drone::prepare() {
     client_->connect();
     if (!required_deck_.empty()) {
         if (!deck_present(required_deck_)) {
@@ -151,18 +197,31 @@ void cf_drone::init(context& ctx) {
         if (lighthouse) {
             variances.emplace_back("lighthouse.status");
         }
-        const bool supervised = client_->has_log("supervisor.info");
-        if (supervised) {
-            variances.emplace_back("supervisor.info");
-        }
+        // Where each optional variable sits in the block (0: not logged).
+        const auto add = [&](const char* name) {
+            if (!client_->has_log(name)) {
+                return std::size_t{0};
+            }
+            variances.emplace_back(name);
+            return variances.size() - 1;
+        };
+        const std::size_t supervised = add("supervisor.info");
+        const std::size_t vbat = add("pm.vbat");
+        const std::size_t power = add("pm.state");
         estimate_ = estimate_watch(max_position_variance_, lighthouse);
         client_->start_log(variances, variance_period_ms,
-                           [this, lighthouse, supervised](std::uint32_t, const std::vector<double>& v) {
+                           [this, lighthouse, supervised, vbat, power](std::uint32_t, const std::vector<double>& v) {
                                const std::lock_guard lock(mutex_);
                                estimate_.add({v[0], v[1], v[2]},
                                              lighthouse ? static_cast<std::uint8_t>(v[3]) : lighthouse_to_estimator);
-                               if (supervised) {
-                                   supervisor_ = static_cast<std::uint16_t>(v.back());
+                               if (supervised != 0) {
+                                   supervisor_ = static_cast<std::uint16_t>(v[supervised]);
+                               }
+                               if (vbat != 0) {
+                                   battery_v_ = v[vbat];
+                               }
+                               if (power != 0) {
+                                   power_state_ = static_cast<int>(v[power]);
                                }
                            });
     }
@@ -172,6 +231,11 @@ void cf_drone::init(context& ctx) {
         y_ = v[y_at_];
         z_ = has_z_ ? v[z_at_] : z_;
         yaw_deg_ = has_yaw_ ? v[yaw_at_] : yaw_deg_;
+        last_log_ = std::chrono::steady_clock::now();
+        if (position_logs_++ == 0) {
+            first_log_ = last_log_;
+            connected_s_ = fleet_->since_start();
+        }
         estimated_ = true;
         changed_.notify_all();
     });
@@ -181,9 +245,8 @@ void cf_drone::init(context& ctx) {
             throw link_error(fmt::format("drone {}: no position logged within 3 s of starting the log", uri_));
         }
     }
-    ctx.log().info("drone {}: Kalman estimate reset; taking off to {} m once it has settled{}", uri_, default_height_,
-                   variances_logged_ ? "" : " (no kalman.varP* to log: after a fixed 2 s)");
-    pilot_ = std::thread([this] { pilot(); });
+    log_->info("drone {}: Kalman estimate reset; taking off to {} m once it has settled{}", uri_, default_height_,
+               variances_logged_ ? "" : " (no kalman.varP* to log: after a fixed 2 s)");
 }
 
 void cf_drone::arm() {
@@ -204,10 +267,12 @@ bool cf_drone::deck_present(const std::string& deck) {
 
 void cf_drone::pilot() {
     try {
+        prepare();
         auto next = std::chrono::steady_clock::now();
         {
             // The estimate settles on the ground (in the pilot's thread, so that a fleet settles at once).
             const std::lock_guard lock(mutex_);
+            prepared_ = true;
             flight_.start(next, variances_logged_);
         }
         for (;;) {
@@ -223,15 +288,27 @@ void cf_drone::pilot() {
                                     client_->last_heard(),
                                     variances_logged_ ? estimate_.problem() : std::string{},
                                     supervisor_,
+                                    battery_v_,
+                                    power_state_,
                                     command_vx_,
                                     command_vy_};
                 order = flight_.tick(std::chrono::steady_clock::now(), now);
+                if (landing_s_ < 0 &&
+                    (flight_.phase() == flight_phase::landing || order.what == pilot_order::kind::landed)) {
+                    landing_s_ = fleet_->since_start();
+                }
+                if (order.what == pilot_order::kind::landed) {
+                    landed_s_ = fleet_->since_start();
+                }
             }
             if (!client_->revive_logs().empty() && log_) {
                 log_->warn(
                     "drone {}: no log data for over {} ms (the firmware deletes its log blocks after a second "
                     "without a packet): created them again",
                     uri_, client::log_silence.count());
+            }
+            for (const auto& text : order.safety) {
+                ctx_->note(text);  // the log and the run's summary
             }
             for (const auto& [level, text] : order.notes) {
                 if (log_) {
@@ -245,6 +322,10 @@ void cf_drone::pilot() {
                     arm();
                     break;
                 case pilot_order::kind::hover:
+                    if (airborne_s_ < 0) {
+                        const std::lock_guard lock(mutex_);
+                        airborne_s_ = fleet_->since_start();
+                    }
                     client_->send(encode(
                         hover_setpoint(client_->protocol_version(), order.vx, order.vy, order.yaw_rate, order.z)));
                     break;
@@ -267,7 +348,9 @@ void cf_drone::pilot() {
         // Carried to the agent's next step, which fails the run; the drone is no longer commanded, so the
         // firmware's watchdog levels it out and then stops it.
         const std::lock_guard lock(mutex_);
-        pilot_error_ = std::current_exception();
+        if (!cancelled_) {  // a connect the run's end cut short is no error
+            pilot_error_ = std::current_exception();
+        }
         flight_.abandon();
         changed_.notify_all();
     }
@@ -275,6 +358,10 @@ void cf_drone::pilot() {
 
 void cf_drone::land() {
     const std::lock_guard lock(mutex_);
+    if (!prepared_ && client_) {
+        cancelled_ = true;  // still connecting: stop at once rather than wait for the requests to time out
+        client_->cancel();
+    }
     if (flight_.land() && log_) {
         log_->info("drone {}: landing", uri_);
     }
@@ -284,10 +371,16 @@ void cf_drone::step(context& ctx, const tick& t) {
     double x = 0;
     double y = 0;
     double z = 0;
+    bool located = false;
     {
         const std::lock_guard lock(mutex_);
         if (pilot_error_) {
             std::rethrow_exception(pilot_error_);
+        }
+        located = estimated_;
+        if (!geofence_set_ && std::isfinite(senses_.arena().x_min) && std::isfinite(senses_.arena().x_max) &&
+            std::isfinite(senses_.arena().y_min) && std::isfinite(senses_.arena().y_max)) {
+            flight_.settings().geofence = senses_.arena();  // the environment's walls, as last perceived
         }
         x = x_;
         y = y_;
@@ -295,6 +388,9 @@ void cf_drone::step(context& ctx, const tick& t) {
     }
     if (t.seconds() >= total_time_s_) {
         land();
+    }
+    if (!located) {
+        return;  // still connecting: not in the swarm yet, nothing to perceive or publish
     }
     try {
         senses_.perceive(ctx, {x, y}, published_at_.value_or(swarm::vec2{NAN, NAN}));
@@ -325,8 +421,16 @@ void cf_drone::shutdown(context& ctx) {
     if (pilot_.joinable()) {
         pilot_.join();
     }
-    const std::lock_guard lock(mutex_);
-    ctx.log().info("drone {}: {}", uri_, pilot_error_ ? "stopped after an error" : "landed, motors off");
+    std::string row;
+    {
+        const std::lock_guard lock(mutex_);
+        ctx.log().info("drone {}: {}", uri_, pilot_error_ ? "stopped after an error" : "landed, motors off");
+        const double logging_s = std::chrono::duration<double>(last_log_ - first_log_).count();
+        const auto when = [](double s) { return s < 0 ? std::string() : fmt::format("{:.2f}", s); };
+        row = fmt::format("{},{},{},{},{},{:.2f}\n", uri_, when(connected_s_), when(airborne_s_), when(landing_s_),
+                          when(landed_s_), logging_s > 0 ? static_cast<double>(position_logs_ - 1) / logging_s : 0.0);
+    }
+    fleet_->report(std::move(row));  // outside mutex_: land_all takes the fleet's lock, then each drone's
 }
 
 void register_classes(registry& r) {

@@ -37,9 +37,85 @@ std::vector<std::uint8_t> encode_param(std::uint8_t type, double v) {
 
 }  // namespace
 
+toc_store::toc toc_store::get(const std::string& kind, std::uint32_t crc, std::uint16_t count,
+                              const std::function<toc()>& download) {
+    const key k{kind, crc};
+    std::unique_lock lock(mutex_);
+    changed_.wait(lock, [&] { return known_.contains(k) || !fetching_.contains(k); });
+    if (const auto it = known_.find(k); it != known_.end()) {
+        return it->second;
+    }
+    fetching_.insert(k);
+    lock.unlock();
+    toc t;
+    try {
+        if (auto stored = read(k, count)) {
+            t = std::move(*stored);
+        } else {
+            t = download();
+            write(k, t);
+            const std::lock_guard counted(mutex_);
+            ++downloads_;
+        }
+    } catch (...) {
+        lock.lock();
+        fetching_.erase(k);
+        changed_.notify_all();  // another client may try
+        throw;
+    }
+    lock.lock();
+    fetching_.erase(k);
+    known_[k] = t;
+    changed_.notify_all();
+    return t;
+}
+
+std::size_t toc_store::downloads() const {
+    const std::lock_guard lock(mutex_);
+    return downloads_;
+}
+
+std::optional<toc_store::toc> toc_store::read(const key& k, std::uint16_t count) const {
+    const auto file = dir_ / fmt::format("{}_{:08x}.json", k.first, k.second);
+    if (dir_.empty() || !std::filesystem::exists(file)) {
+        return std::nullopt;
+    }
+    const json j = json::parse(std::ifstream(file), nullptr, false);
+    if (!j.is_array() || j.size() != count) {
+        return std::nullopt;  // damaged or another TOC: fetched again
+    }
+    toc out;
+    for (const auto& e : j) {
+        toc_item item{e.at("id"), e.at("type"), e.at("group"), e.at("name")};
+        out.emplace(item.full_name(), item);
+    }
+    return out;
+}
+
+void toc_store::write(const key& k, const toc& t) const {
+    if (dir_.empty()) {
+        return;
+    }
+    json saved = json::array();
+    for (const auto& [name, item] : t) {
+        saved.push_back({{"id", item.id}, {"type", item.type}, {"group", item.group}, {"name", item.name}});
+    }
+    std::filesystem::create_directories(dir_);
+    std::ofstream(dir_ / fmt::format("{}_{:08x}.json", k.first, k.second)) << saved.dump() << '\n';
+}
+
 client::client(std::unique_ptr<link> l, client_options options)
     : link_(std::move(l)), options_(std::move(options)), last_heard_(std::chrono::steady_clock::now()) {
+    if (!options_.tocs) {
+        options_.tocs = std::make_shared<toc_store>(options_.toc_cache);
+    }
     receiver_ = std::thread([this] { receive_loop(); });
+}
+
+void client::cancel() {
+    const std::lock_guard lock(mutex_);
+    cancelled_ = true;
+    arrived_.notify_all();
 }
 
 client::~client() {
@@ -137,6 +213,9 @@ packet client::request(const packet& p, const std::function<bool(const packet&)>
             if (error_) {
                 std::rethrow_exception(error_);
             }
+            if (cancelled_) {
+                throw link_error(fmt::format("{}: {} cancelled: the run is stopping", link_->uri(), what));
+            }
             if (arrived_.wait_until(lock, until) == std::cv_status::timeout) {
                 break;
             }
@@ -156,38 +235,22 @@ client::toc client::fetch_toc(std::uint8_t port) {
         toc_info_request(port),
         [port](const packet& r) { return r.is(port, 0) && !r.payload.empty() && r.payload[0] == toc_info_v2; },
         fmt::format("the {} TOC info", kind)));
-    const auto cache = options_.toc_cache.empty() ? std::filesystem::path()
-                                                  : options_.toc_cache / fmt::format("{}_{:08x}.json", kind, info.crc);
-    toc out;
-    if (!cache.empty() && std::filesystem::exists(cache)) {
-        const json j = json::parse(std::ifstream(cache), nullptr, false);
-        if (j.is_array() && j.size() == info.count) {
-            for (const auto& e : j) {
-                toc_item item{e.at("id"), e.at("type"), e.at("group"), e.at("name")};
-                out.emplace(item.full_name(), item);
+    return options_.tocs->get(kind, info.crc, info.count, [&] {
+        toc out;
+        for (std::uint16_t id = 0; id < info.count; ++id) {
+            const auto item = decode_toc_item(request(
+                toc_item_request(port, id),
+                [port, id](const packet& r) {
+                    return r.is(port, 0) && r.payload.size() >= 3 && r.payload[0] == toc_item_v2 &&
+                           (r.payload[1] | r.payload[2] << 8U) == id;
+                },
+                fmt::format("{} TOC item {}", kind, id)));
+            if (item) {
+                out.emplace(item->full_name(), *item);
             }
-            return out;
         }
-    }
-    json saved = json::array();
-    for (std::uint16_t id = 0; id < info.count; ++id) {
-        const auto item = decode_toc_item(request(
-            toc_item_request(port, id),
-            [port, id](const packet& r) {
-                return r.is(port, 0) && r.payload.size() >= 3 && r.payload[0] == toc_item_v2 &&
-                       (r.payload[1] | r.payload[2] << 8U) == id;
-            },
-            fmt::format("{} TOC item {}", kind, id)));
-        if (item) {
-            out.emplace(item->full_name(), *item);
-            saved.push_back({{"id", item->id}, {"type", item->type}, {"group", item->group}, {"name", item->name}});
-        }
-    }
-    if (!cache.empty()) {
-        std::filesystem::create_directories(options_.toc_cache);
-        std::ofstream(cache) << saved.dump() << '\n';
-    }
-    return out;
+        return out;
+    });
 }
 
 void client::connect() {

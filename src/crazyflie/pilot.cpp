@@ -110,6 +110,12 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             }
             return out;
         }
+        if (t.battery_v && *t.battery_v < s_.takeoff_battery_v) {
+            throw std::runtime_error(fmt::format(
+                "drone {}: its battery is at {:.2f} V, below takeoff_battery_v {:.2f} V: charge or swap it; not taking "
+                "off",
+                s_.uri, *t.battery_v, s_.takeoff_battery_v));
+        }
         if (const double off =
                 s_.initial_position ? std::hypot(t.x - s_.initial_position->x, t.y - s_.initial_position->y) : 0;
             off > s_.start_tolerance_m) {
@@ -169,6 +175,21 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
         out.notes.emplace_back(spdlog::level::info, fmt::format("drone {}: packets again after {} ms of silence",
                                                                 s_.uri, ms(t.last_heard - gap_from_)));
         in_gap_ = false;
+    }
+    if (phase_ == flight_phase::taking_off || phase_ == flight_phase::flying) {
+        if (t.power_state == power_low) {
+            out.safety.push_back(fmt::format("drone {}: battery low (pm.state {}, {:.2f} V): landing", s_.uri,
+                                             power_low, t.battery_v.value_or(NAN)));
+            phase_ = flight_phase::landing;
+        } else if (const auto& g = s_.geofence;
+                   g && (t.x < g->x_min - s_.geofence_margin_m || t.x > g->x_max + s_.geofence_margin_m ||
+                         t.y < g->y_min - s_.geofence_margin_m || t.y > g->y_max + s_.geofence_margin_m)) {
+            out.safety.push_back(
+                fmt::format("drone {}: its estimate ({:.2f}, {:.2f}) left the arena (x {} to {}, y {} "
+                            "to {}) by more than geofence_margin_m {} m: landing",
+                            s_.uri, t.x, t.y, g->x_min, g->x_max, g->y_min, g->y_max, s_.geofence_margin_m));
+            phase_ = flight_phase::landing;
+        }
     }
     if (phase_ != flight_phase::landing && silent > link_patience) {
         out.notes.emplace_back(spdlog::level::warn, fmt::format("drone {}: no packet for {} ms: the link degraded, "

@@ -152,12 +152,19 @@ public:
 
     [[nodiscard]] std::vector<std::uint8_t> transfer(std::span<const std::uint8_t> bytes) override {
         int moved = 0;
-        if (libusb_bulk_transfer(handle_, 0x01, const_cast<std::uint8_t*>(bytes.data()), static_cast<int>(bytes.size()),
-                                 &moved, 100) != 0) {
+        // A dongle pulled out fails every transfer with NO_DEVICE: its drones are lost at once, not 5 s later.
+        const auto failed = [](int r) {
+            if (r == LIBUSB_ERROR_NO_DEVICE) {
+                throw link_error(crazyradio_gone);
+            }
+            return r != 0;
+        };
+        if (failed(libusb_bulk_transfer(handle_, 0x01, const_cast<std::uint8_t*>(bytes.data()),
+                                        static_cast<int>(bytes.size()), &moved, 100))) {
             return {};
         }
         std::vector<std::uint8_t> reply(64);
-        if (libusb_bulk_transfer(handle_, 0x81, reply.data(), static_cast<int>(reply.size()), &moved, 100) != 0) {
+        if (failed(libusb_bulk_transfer(handle_, 0x81, reply.data(), static_cast<int>(reply.size()), &moved, 100))) {
             return {};
         }
         reply.resize(static_cast<std::size_t>(moved));

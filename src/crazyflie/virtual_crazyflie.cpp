@@ -32,9 +32,14 @@ struct toc_entry {
 };
 constexpr toc_entry log_toc[] = {{7, "stateEstimate", "x"},   {7, "stateEstimate", "y"},   {7, "stateEstimate", "z"},
                                  {7, "stateEstimate", "yaw"}, {7, "kalman", "varPX"},      {7, "kalman", "varPY"},
-                                 {7, "kalman", "varPZ"},      {1, "lighthouse", "status"}, {2, "supervisor", "info"}};
+                                 {7, "kalman", "varPZ"},      {1, "lighthouse", "status"}, {2, "supervisor", "info"},
+                                 {7, "pm", "vbat"},           {4, "pm", "state"}};
 constexpr std::uint16_t lighthouse_status_id = 7;
 constexpr std::uint16_t supervisor_info_id = 8;
+constexpr std::uint16_t vbat_id = 9;
+constexpr std::uint16_t power_state_id = 10;
+constexpr double charged_v = 4.1;           // a charged battery at rest
+constexpr double low_v = 3.2;               // pm.c's low-power state, under load
 constexpr double spin_up_s = 0.5;           // the motors of an armed Bolt spin up (ARMING_SPINUP_TIMEOUT_MS: 2 s)
 constexpr double preflight_timeout_s = 30;  // PREFLIGHT_TIMEOUT_MS: armed, not flown by then, disarmed
 constexpr std::uint8_t first_protocol_with_preflight_timeout = 9;  // firmware 2025.02
@@ -117,6 +122,10 @@ crazyflie_model::crazyflie_model(true_state start, bool lighthouse_deck, std::ui
                                  bool needs_arming)
     : state_(start), deck_(lighthouse_deck), protocol_(protocol), settles_(settles), needs_arming_(needs_arming) {}
 
+void crazyflie_model::low_battery_from(double at_s) noexcept {
+    low_battery_at_s_ = at_s;
+}
+
 double crazyflie_model::log_value(std::uint16_t id) const {
     switch (id) {
         case 0:
@@ -129,6 +138,10 @@ double crazyflie_model::log_value(std::uint16_t id) const {
             return state_.yaw_deg;
         case lighthouse_status_id:  // sweeps to the estimator (2), or no base station received (0)
             return deck_ && settles_ ? lighthouse_to_estimator : 0;
+        case vbat_id:
+            return now_s_ >= low_battery_at_s_ ? low_v : charged_v;
+        case power_state_id:  // pm.h: 0 battery, 3 low power
+            return now_s_ >= low_battery_at_s_ ? 3 : 0;
         case supervisor_info_id: {
             namespace bit = supervisor_info;
             const bool self_armed = !needs_arming_ || protocol_ < first_protocol_with_arming;
@@ -146,6 +159,26 @@ double crazyflie_model::log_value(std::uint16_t id) const {
                             : kalman_variance_ceiling;
         }
     }
+}
+
+link_figures crazyflie_model::figures() const {
+    link_figures f{flying_s_, setpoints_flying_, 0, 0, log_packets_};
+    std::uint64_t total = 0;
+    for (const auto n : setpoint_ages_ms_) {
+        total += n;
+    }
+    std::uint64_t seen = 0;
+    for (std::size_t ms = 0; ms < setpoint_ages_ms_.size() && total > 0; ++ms) {
+        const auto before = seen;
+        seen += setpoint_ages_ms_[ms];
+        if (before < total / 2 && seen >= total / 2) {
+            f.setpoint_age_p50_ms = static_cast<double>(ms);
+        }
+        if (before < total * 99 / 100 && seen >= total * 99 / 100) {
+            f.setpoint_age_p99_ms = static_cast<double>(ms);
+        }
+    }
+    return f;
 }
 
 bool crazyflie_model::request_arming(bool arm, double now_s) {
@@ -303,6 +336,7 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
                     }
                     setpoint_ = sp;
                     setpoint_s_ = now_s;
+                    setpoints_flying_ += state_.flying ? 1 : 0;
                 }
                 return {};
             case ports::high_level: {
@@ -384,6 +418,12 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
         s.x += vx_ * dt;
         s.y += vy_ * dt;
     }
+    if (s.flying) {
+        flying_s_ += dt;
+        setpoint_ages_ms_.resize(2001);
+        const double age_ms = std::min(2000.0, std::max(0.0, (now_s - setpoint_s_) * 1000));
+        ++setpoint_ages_ms_[static_cast<std::size_t>(age_ms)];
+    }
     std::vector<packet> out;
     if (std::any_of(blocks_.begin(), blocks_.end(),
                     [&](const auto& b) { return b.second.period_s > 0 && now_s >= b.second.next_s; }) &&
@@ -400,6 +440,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
             }
             const auto payload = values.to(0, 0).payload;
             out.push_back(encode(log_data{id, static_cast<std::uint32_t>(now_s * 1000), payload}));
+            ++log_packets_;
         }
     }
     return out;
@@ -413,6 +454,7 @@ virtual_crazyflie::virtual_crazyflie(int port, true_state start, faults f, std::
       record_(std::move(record)),
       rng_(seed),
       model_(start, f.lighthouse_deck, f.protocol, f.estimate_settles, f.needs_arming) {
+    model_.low_battery_from(f.low_battery_at_s);
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     sockaddr_in address{};
     address.sin_family = AF_INET;
@@ -446,6 +488,11 @@ true_state virtual_crazyflie::state() const {
 
 void virtual_crazyflie::drop_link() {
     dropped_ = true;
+}
+
+link_figures virtual_crazyflie::figures() const {
+    const std::lock_guard lock(mutex_);
+    return model_.figures();
 }
 
 int virtual_crazyflie::kalman_resets_for_test() const {

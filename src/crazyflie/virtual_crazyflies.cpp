@@ -70,6 +70,12 @@ maf::config_keys virtual_crazyflies::config_keys() {
                       "links that drop at a time, for a while"),
         key_of<std::string>("radio", "",
                             "a URI such as radio://0/80/2M/E7E7E7E7E7: the drones on a virtual Crazyradio"),
+        key_of<std::vector<std::string>>("radios", {},
+                                         "URIs of several virtual Crazyradios (radio://0/..., radio://1/...): the "
+                                         "drones split over them in equal blocks"),
+        described_key("unplug", "an array of {radio, at_s}", "none", "virtual Crazyradios unplugged at a time"),
+        described_key("low_battery", "an array of {drone, at_s}", "none",
+                      "batteries low from a time on (pm.vbat 3.2 V, pm.state 3; at_s 0: from the start)"),
     };
 }
 
@@ -107,16 +113,48 @@ virtual_crazyflies::virtual_crazyflies(component_args& args) : port_(args.config
             d.finish();
         }
     }
+    auto uris = c.optional<std::vector<std::string>>("radios", {});
     if (const auto radio = c.optional<std::string>("radio", ""); !radio.empty()) {
-        try {
-            radio_ = parse_radio_uri(radio);
-        } catch (const link_error& e) {
-            throw config_error(c.path_of("radio"), e.what());
-        }
-        c.check(radio_->address[4] + count <= 256, "radio",
-                "the drones' addresses (the first + 0, 1, ...) must end "
-                "within one byte");
+        c.check(uris.empty(), "radio", "give either radio or radios, not both");
+        uris.push_back(radio);
     }
+    const char* key = c.raw("radios") != nullptr ? "radios" : "radio";
+    for (const auto& uri : uris) {
+        try {
+            radios_.push_back(parse_radio_uri(uri));
+        } catch (const link_error& e) {
+            throw config_error(c.path_of(key), e.what());
+        }
+        c.check(std::count_if(radios_.begin(), radios_.end(),
+                              [&](const radio_address& r) { return r.dongle == radios_.back().dongle; }) == 1,
+                key, fmt::format("two radios are dongle {}: give each its own number", radios_.back().dongle));
+    }
+    for (const auto& r : radios_) {
+        c.check(r.address[4] + per_radio(count) <= 256, key,
+                "the drones' addresses (the first + 0, 1, ...) must end within one byte");
+    }
+    if (const json* low = c.raw("low_battery")) {
+        c.check(low->is_array(), "low_battery", "expected [{\"drone\": index, \"at_s\": seconds}]");
+        for (std::size_t i = 0; i < low->size(); ++i) {
+            config_reader l((*low)[i], c.path_of("low_battery") + fmt::format("[{}]", i));
+            lists_.low_battery.emplace_back(l.required<std::size_t>("drone"), l.required<double>("at_s"));
+            l.finish();
+        }
+    }
+    if (const json* unplugs = c.raw("unplug")) {
+        c.check(unplugs->is_array(), "unplug", "expected [{\"radio\": index, \"at_s\": seconds}]");
+        for (std::size_t i = 0; i < unplugs->size(); ++i) {
+            config_reader u((*unplugs)[i], c.path_of("unplug") + fmt::format("[{}]", i));
+            unplugs_.push_back({u.required<std::size_t>("radio"), u.required<double>("at_s")});
+            u.finish();
+            c.check(unplugs_.back().radio < radios_.size(), "unplug",
+                    fmt::format("radio {} of {} radios", unplugs_.back().radio, radios_.size()));
+        }
+    }
+}
+
+std::size_t virtual_crazyflies::per_radio(std::size_t count) const {
+    return radios_.empty() ? count : (count + radios_.size() - 1) / radios_.size();
 }
 
 std::vector<std::unique_ptr<virtual_crazyflie>> start_virtual_crazyflies(
@@ -140,45 +178,85 @@ std::vector<faults> drone_faults(const faults& all, std::size_t count, const dro
         out[i].lighthouse_deck = !in(lists.without_deck, i);
         out[i].estimate_settles = !in(lists.unsettled, i);
         out[i].needs_arming = in(lists.needs_arming, i);
+        for (const auto& [drone, at_s] : lists.low_battery) {
+            out[i].low_battery_at_s = drone == i ? at_s : out[i].low_battery_at_s;
+        }
     }
     return out;
 }
 
+virtual_crazyflies::~virtual_crazyflies() {
+    if (!links_) {
+        return;
+    }
+    std::string rows = "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets\n";
+    const auto row = [&](const std::string& uri, const link_figures& f) {
+        rows += fmt::format("{},{:.2f},{:.2f},{:.0f},{:.0f},{}\n", uri, f.flying_s,
+                            f.flying_s > 0 ? static_cast<double>(f.setpoints) / f.flying_s : 0.0, f.setpoint_age_p50_ms,
+                            f.setpoint_age_p99_ms, f.log_packets);
+    };
+    for (const auto& d : drones_) {
+        row(d->uri(), d->figures());
+    }
+    for (const auto& d : radio_drones_) {
+        row(d->uri(), d->figures());
+    }
+    try {
+        links_->replace(rows);
+    } catch (const record_error& e) {
+        fmt::print(stderr, "maf: {}\n", e.what());  // nobody is left to stop: say it
+    }
+}
+
 void virtual_crazyflies::init(context& ctx) {
     recorder_ = std::make_shared<sim_recorder>(ctx.run_dir() / "crazyflie_sim.csv");
+    links_.emplace(ctx.run_dir() / "crazyflie_sim_links.csv");
     const auto per_drone = drone_faults(faults_, starts_.size(), lists_);
-    if (!radio_) {
+    if (radios_.empty()) {
         drones_ = start_virtual_crazyflies(port_, starts_, per_drone, ctx.seed(), recorder_);
         ctx.log().info("virtual Crazyflies on udp://127.0.0.1:{} to {}", port_,
                        port_ + static_cast<int>(starts_.size()) - 1);
         return;
     }
-    // On the radio: a virtual Crazyradio in the run's radio pool, through which CFDrone2D's radio:// links go.
-    std::vector<std::shared_ptr<radio_crazyflie>> drones;
-    for (std::size_t i = 0; i < starts_.size(); ++i) {
-        radio_address a = *radio_;
-        a.address[4] = static_cast<std::uint8_t>(a.address[4] + i);
-        radio_faults air{faults_.loss};
-        for (const auto& d : drops_) {
-            if (d.drone == i) {
-                air.dropout_from_s = d.at_s;
-                air.dropout_to_s = d.at_s + d.for_s;
+    // On the radio: virtual Crazyradios in the run's radio pool, through which CFDrone2D's radio:// links go; drone
+    // i on radio i / per, at that radio's first address + i % per.
+    const std::size_t per = per_radio(starts_.size());
+    auto pool = ctx.services().get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); });
+    for (std::size_t r = 0; r < radios_.size(); ++r) {
+        std::vector<std::shared_ptr<radio_crazyflie>> drones;
+        for (std::size_t i = r * per; i < std::min(starts_.size(), (r + 1) * per); ++i) {
+            radio_address a = radios_[r];
+            a.address[4] = static_cast<std::uint8_t>(a.address[4] + i % per);
+            radio_faults air{faults_.loss};
+            for (const auto& d : drops_) {
+                if (d.drone == i) {
+                    air.dropout_from_s = d.at_s;
+                    air.dropout_to_s = d.at_s + d.for_s;
+                }
             }
+            drones.push_back(std::make_shared<radio_crazyflie>(a, true_state{starts_[i].x, starts_[i].y, 0, 0},
+                                                               per_drone[i], air, ctx.seed() + i,
+                                                               recorder_of(recorder_)));
         }
-        drones.push_back(std::make_shared<radio_crazyflie>(a, true_state{starts_[i].x, starts_[i].y, 0, 0},
-                                                           per_drone[i], air, ctx.seed() + i, recorder_of(recorder_)));
+        radio_drones_.insert(radio_drones_.end(), drones.begin(), drones.end());
+        const std::size_t on_it = drones.size();
+        dongles_.push_back(std::make_shared<virtual_crazyradio>(std::move(drones)));
+        pool->provide(radios_[r].dongle, dongles_.back());
+        ctx.log().info("virtual Crazyflies on a virtual Crazyradio {}, channel {}, {} addresses from {:02X}",
+                       radios_[r].dongle, radios_[r].channel, on_it, fmt::join(radios_[r].address, ""));
     }
-    radio_drones_ = drones;
-    ctx.services()
-        .get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); })
-        ->provide(radio_->dongle, std::make_shared<virtual_crazyradio>(std::move(drones)));
-    ctx.log().info("virtual Crazyflies on a virtual Crazyradio {}, channel {}, {} addresses from {:02X}",
-                   radio_->dongle, radio_->channel, starts_.size(), fmt::join(radio_->address, ""));
 }
 
 void virtual_crazyflies::step(context& ctx, const tick& t) {
     if (const auto error = recorder_->error()) {
         throw record_error(*error);
+    }
+    for (auto& u : unplugs_) {
+        if (!u.done && t.seconds() >= u.at_s) {
+            dongles_.at(u.radio)->unplug();
+            u.done = true;
+            ctx.log().warn("virtual Crazyradio {} unplugged (fault injection)", radios_[u.radio].dongle);
+        }
     }
     for (auto& d : drops_) {  // on the radio the drones drop their links themselves, for `for_s`
         if (!d.done && t.seconds() >= d.at_s && d.drone < drones_.size()) {

@@ -12,7 +12,9 @@ namespace {
 
 using namespace std::chrono_literals;
 
-constexpr auto transfer_time = 1ms;  // a bulk OUT and IN of the dongle over USB full speed
+// One exchange (bulk OUT, then IN with the ack) takes 2 ms: "this protocol permits to transfer about 500 packets per
+// second" (Bitcraze, the Crazyradio USB and radio protocol, wiki.bitcraze.io doc:crazyradio:usb).
+constexpr auto transfer_time = 2ms;
 constexpr auto flight_step = 2ms;
 
 }  // namespace
@@ -97,6 +99,7 @@ radio_crazyflie::radio_crazyflie(const radio_address& address, true_state start,
       boot_(std::chrono::steady_clock::now()),
       rng_(seed),
       model_(start, firmware.lighthouse_deck, firmware.protocol, firmware.estimate_settles, firmware.needs_arming) {
+    model_.low_battery_from(firmware.low_battery_at_s);
     std::string hex;
     for (const auto b : address.address) {
         hex += fmt::format("{:02X}", b);
@@ -176,6 +179,11 @@ std::uint64_t radio_crazyflie::dropped() const {
     return dropped_;
 }
 
+link_figures radio_crazyflie::figures() const {
+    const std::lock_guard lock(mutex_);
+    return model_.figures();
+}
+
 std::uint64_t radio_crazyflie::repeats() const {
     const std::lock_guard lock(mutex_);
     return radio_.repeats();
@@ -223,8 +231,16 @@ bool ack_heard(std::size_t payload, std::uint16_t ard, unsigned rate) {
 virtual_crazyradio::virtual_crazyradio(std::vector<std::shared_ptr<radio_crazyflie>> drones, std::uint16_t firmware)
     : drones_(std::move(drones)), firmware_(firmware) {}
 
+void virtual_crazyradio::unplug() {
+    const std::lock_guard lock(mutex_);
+    unplugged_ = true;
+}
+
 void virtual_crazyradio::control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) {
     const std::lock_guard lock(mutex_);
+    if (unplugged_) {
+        throw link_error(crazyradio_gone);
+    }
     requests_.push_back(request);
     switch (request) {
         case radio_request::set_channel:
@@ -279,6 +295,9 @@ std::vector<std::uint8_t> virtual_crazyradio::transfer(std::span<const std::uint
     unsigned rate = 0;
     {
         const std::lock_guard lock(mutex_);
+        if (unplugged_) {
+            throw link_error(crazyradio_gone);
+        }
         arc = arc_;
         acks = acks_;
         ard = ard_;

@@ -19,6 +19,9 @@ void to_json(json& j, const component_stats& s) {
              {"overruns", s.overruns},
              {"skipped", s.skipped},
              {"longest_step_ms", s.longest_step_ms}};
+    if (!s.notes.empty()) {
+        j["notes"] = s.notes;
+    }
 }
 
 void from_json(const json& j, component_stats& s) {
@@ -26,6 +29,7 @@ void from_json(const json& j, component_stats& s) {
     j.at("steps").get_to(s.steps);
     j.at("overruns").get_to(s.overruns);
     j.at("skipped").get_to(s.skipped);
+    s.notes = j.value("notes", std::vector<std::string>{});
     j.at("longest_step_ms").get_to(s.longest_step_ms);
 }
 
@@ -38,8 +42,12 @@ void from_json(const json& j, start_signal& s) {
 }
 
 component_stats stats_of(const task& t) {
-    return {t.ctx->name(), t.steps, t.overruns, t.skipped,
-            std::chrono::duration<double, std::milli>(t.longest_step).count()};
+    return {t.ctx->name(),
+            t.steps,
+            t.overruns,
+            t.skipped,
+            std::chrono::duration<double, std::milli>(t.longest_step).count(),
+            t.ctx->notes()};
 }
 
 void log_stats(spdlog::logger& log, const std::vector<component_stats>& stats) {
@@ -51,7 +59,8 @@ void log_stats(spdlog::logger& log, const std::vector<component_stats>& stats) {
         }
         return;
     }
-    component_stats all{fmt::format("{} components", stats.size())};
+    component_stats all;
+    all.component = fmt::format("{} components", stats.size());
     for (const auto& s : stats) {
         all.steps += s.steps;
         all.overruns += s.overruns;

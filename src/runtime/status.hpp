@@ -22,6 +22,7 @@ struct component_stats {
     std::uint64_t overruns = 0;
     std::uint64_t skipped = 0;
     double longest_step_ms = 0;
+    std::vector<std::string> notes;  ///< context::note, in order
 };
 void to_json(json& j, const component_stats& s);
 void from_json(const json& j, component_stats& s);

@@ -14,6 +14,17 @@ context::context(communicator& comm, std::filesystem::path run_dir, std::shared_
       services_(&services),
       stop_(std::move(stop)) {}
 
+void context::note(std::string_view text) const {
+    log_->warn("{}", text);
+    const std::lock_guard lock(notes_mutex_);
+    notes_.emplace_back(text);
+}
+
+std::vector<std::string> context::notes() const {
+    const std::lock_guard lock(notes_mutex_);
+    return notes_;
+}
+
 void context::print(std::string_view line) {
     // One fwrite per line keeps lines whole; stdout is flushed so a piped or killed run shows every line.
     std::string buffer(line);

@@ -95,6 +95,7 @@ void drone_senses::perceive(context& ctx, vec2 at, vec2 self) {
     });
     points_.clear();
     world->grid.query(lo, hi, [&](std::size_t, const vec2& p) { points_.push_back(p); });
+    arena_ = world->space_limit;
     const field::scene s{at, neighbours_, points_, world->space_limit};
     pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
 }

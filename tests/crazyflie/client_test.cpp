@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <deque>
 #include <map>
 
@@ -406,6 +407,36 @@ TEST(crazyflie_model, deletes_every_log_block_when_one_is_due_a_second_after_the
     const auto [silent, silent_restart] = run(false);
     EXPECT_NEAR(silent, 20, 2) << "until the first block due after 1 s of silence";
     EXPECT_EQ(silent_restart, 2) << "ENOENT: the blocks are gone and must be created again";
+}
+
+TEST(toc_store, drones_of_one_firmware_share_one_download_and_a_failed_one_is_tried_again) {
+    const test::temp_dir dir;
+    toc_store store(dir.path());
+    std::atomic<int> downloads{0};
+    const auto download = [&] {
+        ++downloads;
+        std::this_thread::sleep_for(50ms);  // long enough for the others to ask meanwhile
+        return toc_store::toc{{"kalman.varPX", toc_item{4, 7, "kalman", "varPX"}}};
+    };
+    std::vector<std::thread> clients;
+    std::vector<std::size_t> sizes(8);
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+        clients.emplace_back([&, i] { sizes[i] = store.get("log", 0xABCD, 1, download).size(); });
+    }
+    for (auto& t : clients) {
+        t.join();
+    }
+    EXPECT_EQ(downloads, 1) << "one download for eight drones";
+    EXPECT_EQ(store.downloads(), 1U);
+    EXPECT_EQ(sizes, std::vector<std::size_t>(8, 1U));
+    toc_store next_run(dir.path());
+    EXPECT_EQ(next_run.get("log", 0xABCD, 1, download).at("kalman.varPX").id, 4) << "read back from disk";
+    EXPECT_EQ(next_run.downloads(), 0U);
+
+    toc_store fresh;
+    EXPECT_THROW(static_cast<void>(fresh.get("param", 1, 1, []() -> toc_store::toc { throw link_error("lost"); })),
+                 link_error);
+    EXPECT_EQ(fresh.get("param", 1, 1, download).size(), 1U) << "the next client fetches it";
 }
 
 TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refused) {

@@ -146,6 +146,44 @@ TEST(pilot_machine, arms_only_once_the_estimate_has_settled_and_climbs_once_the_
     EXPECT_EQ(told_to_land.tick().what, kind::landed) << "disarmed on the ground";
 }
 
+TEST(pilot_machine, refuses_to_take_off_on_a_flat_battery_and_lands_on_a_low_one_or_outside_the_geofence) {
+    flight flat;
+    flat.drone.battery_v = 3.52;
+    try {
+        static_cast<void>(flat.tick());
+        FAIL() << "took off on 3.52 V";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("udp://drone: its battery is at 3.52 V, below takeoff_battery_v 3.70 V"),
+                  std::string::npos)
+            << e.what();
+    }
+
+    flight low;
+    low.drone.battery_v = 4.0;
+    EXPECT_EQ(low.ticks_while(kind::hover, 100), 100);
+    ASSERT_EQ(low.pilot.phase(), flight_phase::flying);
+    low.drone.battery_v = 3.1;
+    low.drone.power_state = power_low;
+    const auto order = low.tick();
+    ASSERT_EQ(order.safety.size(), 1U);
+    EXPECT_EQ(order.safety[0], "drone udp://drone: battery low (pm.state 3, 3.10 V): landing");
+    EXPECT_EQ(low.pilot.phase(), flight_phase::landing);
+    EXPECT_TRUE(low.tick().safety.empty()) << "said once";
+
+    flight fenced;
+    fenced.pilot.settings().geofence = swarm::limits{-1, 1, -1, 1};
+    EXPECT_EQ(fenced.ticks_while(kind::hover, 100), 100);
+    fenced.drone.x = 1.25;  // within the 0.3 m margin
+    EXPECT_TRUE(fenced.tick().safety.empty());
+    fenced.drone.x = 1.35;
+    const auto out = fenced.tick();
+    ASSERT_EQ(out.safety.size(), 1U);
+    EXPECT_EQ(out.safety[0],
+              "drone udp://drone: its estimate (1.35, 0.00) left the arena (x -1 to 1, y -1 to 1) by "
+              "more than geofence_margin_m 0.3 m: landing");
+    EXPECT_EQ(fenced.pilot.phase(), flight_phase::landing);
+}
+
 /// `n` samples of the variances `v` (all three axes) and the Lighthouse status.
 void feed(estimate_watch& w, std::size_t n, double v, std::uint8_t status = lighthouse_to_estimator) {
     for (std::size_t i = 0; i < n; ++i) {

@@ -230,6 +230,29 @@ TEST(radio_crazyflie, keeps_what_it_sends_in_the_firmware_queue_and_hands_the_ra
     EXPECT_GE(acks, 25);
 }
 
+TEST(virtual_crazyradio, five_clients_connect_at_once_on_one_dongle_and_download_the_tables_of_contents_once) {
+    // Each client downloaded both tables of contents itself, one after the other on the air.
+    radio_rig rig(5);
+    const auto tocs = std::make_shared<toc_store>();
+    std::vector<std::unique_ptr<client>> clients;
+    for (std::size_t i = 0; i < 5; ++i) {
+        clients.push_back(
+            std::make_unique<client>(open_link(radio_rig::uri(i), rig.radios), client_options{250ms, 20, {}, tocs}));
+    }
+    std::vector<std::thread> threads;
+    for (auto& c : clients) {
+        threads.emplace_back([&c] { c->connect(); });
+    }
+    for (auto& t : threads) {
+        t.join();
+    }
+    for (const auto& c : clients) {
+        EXPECT_TRUE(c->has_log("stateEstimate.x"));
+        EXPECT_EQ(c->read_param("deck.bcLighthouse4"), 1);
+    }
+    EXPECT_EQ(tocs->downloads(), 2U) << "the log and the parameter TOC, once each for the five";
+}
+
 TEST(virtual_crazyradio, twenty_percent_loss_each_way_is_absorbed_by_retries_and_safelink) {
     radio_rig rig(1, {0.2});
     const test::temp_dir cache;

@@ -23,7 +23,8 @@ def crazyflie_experiment():
 
 
 def test_a_crazyflie_swarm_steps_at_its_period_and_lands_on_close(tmp_path):
-    env = maf.ParallelEnv(crazyflie_experiment(), realtime=True, duration=6, out=tmp_path)
+    # 11 s: each drone waits about 5 s on the ground for its estimate, then climbs for 2.75 s
+    env = maf.ParallelEnv(crazyflie_experiment(), realtime=True, duration=11, out=tmp_path)
     assert len(env.possible_agents) == 5 and env.period == 0.1
     obs, _ = env.reset(seed=0)
     start = time.monotonic()
@@ -32,7 +33,7 @@ def test_a_crazyflie_swarm_steps_at_its_period_and_lands_on_close(tmp_path):
         obs, rewards, terminations, truncations, _ = env.step({a: int(np.argmax(obs[a])) for a in env.agents})
         steps += 1
     elapsed = time.monotonic() - start
-    assert steps == round(6 / env.period) - 2
+    assert steps == round(11 / env.period) - 2
     # paced: the steps took their periods of real time (a late step is counted, not asserted on)
     assert elapsed >= (steps - 1) * env.period
     flown = env.state().copy()

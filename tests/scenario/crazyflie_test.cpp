@@ -195,14 +195,113 @@ std::filesystem::path radio_experiment(const temp_dir& dir, const std::function<
     });
 }
 
-TEST(crazyflies, five_fly_circle_around_center_over_the_radio_and_land) {
-    // Through the radio link's own code: the dongle's requests, safelink, acks and retries, one dongle for all.
+/// The experiment with its drones on two virtual Crazyradios: radio://0/80/2M/E7E7E7E7E7 to E9 and
+/// radio://1/90/2M/E7E7E7E7E7 and E8.
+std::filesystem::path two_radio_experiment(const temp_dir& dir, const std::function<void(json&)>& edit = {}) {
+    return experiment(dir, [&](json& c) {
+        c["environments"][1]["params"]["config"]["radios"] = {"radio://0/80/2M/E7E7E7E7E7",
+                                                              "radio://1/90/2M/E7E7E7E7E7"};
+        for (std::size_t i = 0; i < c["agents"].size(); ++i) {
+            c["agents"][i]["params"]["config"]["agent_id"] =
+                i < 3 ? fmt::format("radio://0/80/2M/E7E7E7E7{:02X}", 0xE7 + i)
+                      : fmt::format("radio://1/90/2M/E7E7E7E7{:02X}", 0xE7 + i - 3);
+        }
+        c["log_handlers"][1]["params"]["config"]["agent_id"] = c["agents"][4]["params"]["config"]["agent_id"];
+        if (edit) {
+            edit(c);
+        }
+    });
+}
+
+TEST(crazyflies, five_fly_circle_around_center_on_two_radios_at_once_and_land) {
+    // Through the radio link's own code: the dongles' requests, safelink, acks and retries, two dongles at once.
     temp_dir dir;
     std::string err;
-    ASSERT_EQ(fly(dir, radio_experiment(dir), 10s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, two_radio_experiment(dir), 10s, &err), 0) << err;
     const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
     expect_all_flew_and_landed(drones, 5);
-    EXPECT_TRUE(drones.contains("radio://0/80/2M/E7E7E7E7E7"));
+    EXPECT_TRUE(drones.contains("radio://0/80/2M/E7E7E7E7E9"));
+    EXPECT_TRUE(drones.contains("radio://1/90/2M/E7E7E7E7E8"));
+    // Both ends of each link wrote what it carried: the drones connected, took off and logged their positions,
+    // and the virtual drones got setpoints in the air (20 Hz sent).
+    const auto links = csv_rows(dir.path() / "run" / "crazyflie_links.csv",
+                                "uri,connected_s,airborne_s,landing_s,landed_s,position_logs_per_s");
+    ASSERT_EQ(links.size(), 5U);
+    for (const auto& l : links) {
+        EXPECT_FALSE(l[1].empty()) << l[0] << " never connected";
+        EXPECT_FALSE(l[2].empty()) << l[0] << " never took off";
+        EXPECT_GT(std::stod(l[3]), 5) << l[0] << ": position logs per second (10 asked)";
+    }
+    const auto sims = csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
+                               "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets");
+    ASSERT_EQ(sims.size(), 5U);
+    for (const auto& l : sims) {
+        EXPECT_GT(std::stod(l[1]), 1) << l[0] << ": seconds in the air";
+        EXPECT_GT(std::stod(l[2]), 10) << l[0] << ": setpoints per second in the air";
+        EXPECT_LT(std::stod(l[4]), 500) << l[0]
+                                        << ": the age of the last setpoint (p99, ms) stayed below the "
+                                           "firmware's level-out";
+    }
+}
+
+TEST(crazyflies, a_low_battery_or_a_drone_leaving_its_geofence_lands_that_drone_and_the_summary_says_why) {
+    // Nothing watched the battery or the arena: a drone flew on at low power, or wherever its estimate went.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["low_battery"] = json::array({{{"drone", 1}, {"at_s", 8.5}}});
+        const json start = c["environments"][1]["params"]["config"]["initial_positions"][2];
+        const double x = start["x"].get<double>();
+        const double y = start["y"].get<double>();
+        c["agents"][2]["params"]["config"]["geofence"] = {
+            {"x_min", x - 0.01}, {"x_max", x + 0.01}, {"y_min", y - 0.01}, {"y_max", y + 0.01}};
+        c["agents"][2]["params"]["config"]["geofence_margin_m"] = 0.05;
+    });
+    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
+    const json summary = json::parse(read_file(dir.path() / "run" / "summary.json"));
+    std::string notes;
+    for (const auto& c : summary["components"]) {
+        for (const auto& n : c.value("notes", json::array())) {
+            notes += c["component"].get<std::string>() + ": " + n.get<std::string>() + "\n";
+        }
+    }
+    const json flown = json::parse(read_file(file));
+    const std::string second = flown["agents"][1]["params"]["config"]["agent_id"];
+    const std::string third = flown["agents"][2]["params"]["config"]["agent_id"];
+    EXPECT_NE(notes.find("drone " + second + ": battery low (pm.state 3, 3.20 V): landing"), std::string::npos)
+        << notes;
+    EXPECT_NE(notes.find("drone " + third + ": its estimate ("), std::string::npos) << notes;
+    EXPECT_NE(notes.find("by more than geofence_margin_m 0.05 m: landing"), std::string::npos) << notes;
+    const auto log = read_file(dir.path() / "run" / "maf.log");
+    EXPECT_NE(log.find("battery low"), std::string::npos) << "in the log too";
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    for (const auto& uri : {second, third}) {
+        const auto& rows = drones.at(uri);
+        const auto last_flying = std::find_if(rows.rbegin(), rows.rend(), [](const sim_row& r) { return r.flying; });
+        ASSERT_NE(last_flying, rows.rend()) << uri << " never flew";
+        EXPECT_LT(last_flying->t, rows.back().t - 1) << uri << " landed well before the others";
+        EXPECT_FALSE(rows.back().locked) << uri;
+    }
+}
+
+TEST(crazyflies, a_radio_unplugged_mid_flight_is_reported_with_its_drones_and_the_others_land) {
+    temp_dir dir;
+    std::string err;
+    const auto file = two_radio_experiment(dir, [](json& c) {
+        c["environments"][1]["params"]["config"]["unplug"] = json::array({{{"radio", 1}, {"at_s", 8.5}}});
+    });
+    EXPECT_EQ(fly(dir, file, 12s, &err), 1);
+    EXPECT_NE(err.find("the Crazyradio is gone (LIBUSB_ERROR_NO_DEVICE): was it unplugged?"), std::string::npos) << err;
+    EXPECT_NE(err.find("radio://1/90/2M/"), std::string::npos) << "names a drone of that radio: " << err;
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    for (const auto& [uri, rows] : drones) {
+        ASSERT_FALSE(rows.empty());
+        EXPECT_TRUE(std::any_of(rows.begin(), rows.end(), [](const sim_row& r) { return r.flying; })) << uri;
+        if (uri.starts_with("radio://0/")) {
+            EXPECT_FALSE(rows.back().flying) << uri << " still flying";
+            EXPECT_FALSE(rows.back().locked) << uri << " fell rather than landed";
+        }
+    }
 }
 
 TEST(crazyflies, radio_dropouts_of_0_8_and_1_5_s_mid_flight_end_landed_and_the_longer_one_brings_its_logs_back) {

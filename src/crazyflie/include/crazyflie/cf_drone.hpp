@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -36,16 +37,30 @@ namespace maf::crazyflie {
 class cf_drone final : public agent {
 public:
     /// The CFDrone2Ds of a process (a run service): the first to shut down lands them all at once, so that
-    /// none keeps flying its last command while the others land one after the other.
+    /// none keeps flying its last command while the others land one after the other. Each drone's link figures
+    /// go to crazyflie_links.csv in the run directory, written when the fleet ends with the run.
     class fleet {
     public:
+        static constexpr std::string_view links_header =
+            "uri,connected_s,airborne_s,landing_s,landed_s,position_logs_per_s";
+        explicit fleet(const std::filesystem::path& run_dir);
+        fleet(const fleet&) = delete;
+        fleet& operator=(const fleet&) = delete;
+        ~fleet();
         void add(cf_drone* d);
         void remove(cf_drone* d);
         void land_all();
+        /// Seconds since the fleet began (the first drone's init, about the run's start).
+        [[nodiscard]] double since_start() const;
+        /// One drone's line of crazyflie_links.csv.
+        void report(std::string row);
 
     private:
         std::mutex mutex_;
         std::vector<cf_drone*> drones_;
+        std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+        record_file links_;
+        std::string rows_;
     };
 
     static constexpr double default_delay_ms = 100;
@@ -61,6 +76,8 @@ public:
     }
 
 private:
+    /// In the pilot's thread: connect, check the deck, reset the estimate, start the logs, wait for a position.
+    void prepare();
     void pilot();
     void land();
     /// Arms the motors, or throws when the supervisor refuses.
@@ -85,9 +102,21 @@ private:
     std::mutex mutex_;
     std::condition_variable changed_;
     bool estimated_ = false;
+    double connected_s_ = -1;  ///< fleet::since_start when the first position came; < 0: not yet
+    double airborne_s_ = -1;   ///< when it began to climb
+    double landing_s_ = -1;    ///< when it began to land
+    double landed_s_ = -1;     ///< when it was down, motors off
+    std::uint64_t position_logs_ = 0;
+    std::chrono::steady_clock::time_point first_log_{}, last_log_{};
+    bool prepared_ = false;   ///< connected, logging, settling: land() no longer cancels the connect
+    bool cancelled_ = false;  ///< the connect was cut short by the run's end
     bool variances_logged_ = false;
     estimate_watch estimate_{0, false};        ///< from the variance log, once it starts
     std::optional<std::uint16_t> supervisor_;  ///< supervisor.info, logged beside the variances
+    std::optional<double> battery_v_;          ///< pm.vbat, likewise
+    std::optional<int> power_state_;           ///< pm.state
+    bool geofence_set_ = false;                ///< in the config; else the environment's space_limit
+    const context* ctx_ = nullptr;             ///< from init on (it outlives the component's shutdown)
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
     double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
     pilot_machine flight_;                    ///< under mutex_

@@ -1,5 +1,5 @@
 #pragma once
-// A Crazyflie client over any link: the connect sequence, tables of contents (cached on disk by CRC),
+// A Crazyflie client over any link: the connect sequence, tables of contents (shared by CRC, cached on disk),
 // parameters, log blocks and setpoints, with a timeout on every request.
 
 #include <chrono>
@@ -11,6 +11,8 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -20,10 +22,38 @@
 
 namespace maf::crazyflie {
 
+/// The tables of contents a run's clients have read, by kind and CRC, so that drones of one firmware share one
+/// download: the first client to need a TOC fetches it while the others wait for it, and each TOC is kept on
+/// disk too when `dir` is set (read back by the next run).
+class toc_store {
+public:
+    using toc = std::map<std::string, toc_item>;
+    explicit toc_store(std::filesystem::path dir = {}) : dir_(std::move(dir)) {}
+    /// The TOC `kind` ("log" or "param") with `crc` and `count` items: known, on disk, or fetched by `download`
+    /// (outside the lock; when it throws, the next client to ask fetches it).
+    [[nodiscard]] toc get(const std::string& kind, std::uint32_t crc, std::uint16_t count,
+                          const std::function<toc()>& download);
+    /// How many TOCs were fetched from a drone rather than from memory or disk.
+    [[nodiscard]] std::size_t downloads() const;
+
+private:
+    using key = std::pair<std::string, std::uint32_t>;
+    [[nodiscard]] std::optional<toc> read(const key& k, std::uint16_t count) const;
+    void write(const key& k, const toc& t) const;
+
+    std::filesystem::path dir_;
+    mutable std::mutex mutex_;
+    std::condition_variable changed_;
+    std::map<key, toc> known_;
+    std::set<key> fetching_;
+    std::size_t downloads_ = 0;
+};
+
 struct client_options {
     std::chrono::milliseconds timeout{250};  ///< per try of a request
     int tries = 8;                           ///< UDP resends nothing itself
     std::filesystem::path toc_cache;         ///< where TOCs are kept by CRC; empty: no cache
+    std::shared_ptr<toc_store> tocs{};       ///< shared by the clients of a run; null: one of its own on toc_cache
 };
 
 class client {
@@ -55,6 +85,9 @@ public:
     static constexpr std::chrono::milliseconds log_silence{1000};
     /// Sends without waiting for an answer (setpoints). Throws what the link's thread raised, if anything.
     void send(const packet& p);
+    /// Every request from now on, and one waiting, fails at once (link_error): a run that stops does not wait
+    /// for a connect to time out.
+    void cancel();
     /// When the last packet of any kind arrived.
     [[nodiscard]] std::chrono::steady_clock::time_point last_heard() const;
     [[nodiscard]] const std::string& uri() const noexcept { return link_->uri(); }
@@ -77,7 +110,7 @@ private:
     std::deque<packet> inbox_;
     struct log_block {
         std::vector<log_entry> entries;
-        std::uint16_t period_ms;
+        std::uint16_t period_ms = 0;
         log_callback on_data;
         std::chrono::steady_clock::time_point heard;  ///< its last data, or when it was started
         std::chrono::steady_clock::time_point revived{};
@@ -86,6 +119,7 @@ private:
     std::map<std::uint8_t, log_block> blocks_;
     std::chrono::steady_clock::time_point last_heard_;
     std::exception_ptr error_;  ///< raised by the link while receiving; rethrown to the caller
+    bool cancelled_ = false;
     bool quit_ = false;
     std::thread receiver_;
 };

@@ -58,9 +58,15 @@ struct pilot_settings {
     double kalman_settle_s = 0;      ///< at least this long on the ground before taking off
     double estimate_timeout_s = 10;  ///< an estimate not settled by then: no take-off, an error
     std::optional<swarm::vec2> initial_position;
-    double start_tolerance_m = 0.5;  ///< how far from `initial_position` the drone may estimate it is
-    bool arm = false;                ///< arm just before take-off (firmware from 2023.06, protocol 6)
+    double start_tolerance_m = 0.5;           ///< how far from `initial_position` the drone may estimate it is
+    bool arm = false;                         ///< arm just before take-off (firmware from 2023.06, protocol 6)
+    double takeoff_battery_v = 3.7;           ///< no take-off below this pm.vbat (V)
+    std::optional<swarm::limits> geofence{};  ///< the arena: a drone whose estimate leaves it lands
+    double geofence_margin_m = 0.3;           ///< by more than this
 };
+
+/// pm.state (the firmware's power state, pm.h) when the battery is low: the drone must land.
+inline constexpr int power_low = 3;
 
 /// After an arming request the motors spin up (ARMING_SPINUP_TIMEOUT_MS, 2 s, in the firmware): the pilot waits
 /// this long for supervisor.info to say the drone can fly. It arms only once the estimate has settled, as the
@@ -76,6 +82,8 @@ struct telemetry {
     std::chrono::steady_clock::time_point last_heard;  ///< its last packet
     std::string estimate_problem;                      ///< estimate_watch::problem(): empty once settled
     std::optional<std::uint16_t> supervisor;           ///< supervisor.info, where the drone logs it
+    std::optional<double> battery_v;                   ///< pm.vbat, where the drone logs it
+    std::optional<int> power_state;                    ///< pm.state
     double command_vx = 0;                             ///< the controller's velocity, world frame (m/s)
     double command_vy = 0;
 };
@@ -96,6 +104,7 @@ struct pilot_order {
     float yaw_rate = 0;                                                    ///< deg/s
     float z = 0;                                                           ///< m
     std::vector<std::pair<spdlog::level::level_enum, std::string>> notes;  ///< for the drone's log
+    std::vector<std::string> safety;  ///< what it did for safety, and why: for the log and the run's summary
 };
 
 /// The flight of one drone, tick by tick (`period` apart). Not thread-safe: its owner locks.
@@ -109,11 +118,14 @@ public:
     void expect_at(swarm::vec2 start) { s_.initial_position = start; }
     /// Whether the drone is armed before it takes off (pilot_settings::arm), once its firmware is known.
     void arm_before_take_off(bool arm) { s_.arm = arm; }
+    /// The settings, to change before the flight starts (or the geofence while it flies, under the owner's lock).
+    [[nodiscard]] pilot_settings& settings() noexcept { return s_; }
     /// The pilot starts at `now`; without variances to judge the estimate by, it waits at least 2 s.
     void start(std::chrono::steady_clock::time_point now, bool variances_logged);
     /// The order for the tick at `now`. Throws std::runtime_error, saying why, when the drone must not take off
-    /// (its estimate did not settle in time, it is too far from its initial position, or it cannot fly once
-    /// armed).
+    /// (its estimate did not settle in time, it is too far from its initial position, its battery is too low, or
+    /// it cannot fly once armed). In the air it lands, saying why in `safety`, on a low battery (pm.state) or
+    /// when its estimate leaves the geofence by more than the margin.
     [[nodiscard]] pilot_order tick(std::chrono::steady_clock::time_point now, const telemetry& t);
     /// Lands a drone in the air, or keeps one on the ground from taking off; true when a landing began.
     bool land();

@@ -66,6 +66,9 @@ inline constexpr std::uint8_t set_cont_carrier = 0x20;
 inline constexpr std::uint16_t first_crazyradio_2_firmware = 0x0300;
 inline constexpr unsigned max_crazyradio_2_channel = 100;
 
+/// What a transfer to a dongle that was pulled out says (libusb's LIBUSB_ERROR_NO_DEVICE).
+inline constexpr const char* crazyradio_gone = "the Crazyradio is gone (LIBUSB_ERROR_NO_DEVICE): was it unplugged?";
+
 /// The USB side of a Crazyradio, all the radio link needs of it (spec section 3): the real dongle through
 /// libusb, or a model of one for tests (crazyflie/virtual_radio.hpp).
 class crazyradio_usb {

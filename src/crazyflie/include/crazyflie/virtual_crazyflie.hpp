@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -28,6 +29,15 @@ struct true_state {
 /// The CRTP protocol version of today's firmware (2025.02 and later); 8 and older differ (spec section 8).
 inline constexpr std::uint8_t current_protocol = 12;
 
+/// A virtual drone's view of its link while it flew.
+struct link_figures {
+    double flying_s = 0;             ///< time in the air
+    std::uint64_t setpoints = 0;     ///< low-level setpoints received in the air
+    double setpoint_age_p50_ms = 0;  ///< the age of its last setpoint, sampled every step in the air
+    double setpoint_age_p99_ms = 0;
+    std::uint64_t log_packets = 0;  ///< log data packets it sent
+};
+
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
 /// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s, deletes every
 /// log block when one is due 1 s after the last packet received (log.c, radiolink.c). A Bolt (`needs_arming`) is
@@ -44,12 +54,16 @@ public:
                              bool settles = true, bool needs_arming = false);
     /// The replies to one packet received at `now_s` (seconds since boot); malformed packets are ignored.
     [[nodiscard]] std::vector<packet> handle(const packet& p, double now_s);
+    /// From `at_s` on its battery is low: pm.vbat 3.2 V and pm.state 3 (low power); 4.1 V and 0 before.
+    void low_battery_from(double at_s) noexcept;
     /// A packet arrived at `now_s` that needs no answer from the model (a radio's poll): the link is alive.
     void heard(double now_s) noexcept { heard_s_ = now_s; }
     /// Advances the flight model to `now_s` and returns the log packets due by then.
     [[nodiscard]] std::vector<packet> advance(double now_s);
     [[nodiscard]] const true_state& state() const noexcept { return state_; }
     [[nodiscard]] int kalman_resets() const noexcept { return kalman_resets_; }
+    /// What the drone saw of its link in the air (crazyflie_sim_links.csv, `maf bench crazyflies`).
+    [[nodiscard]] link_figures figures() const;
 
 private:
     struct block {
@@ -76,6 +90,7 @@ private:
     double now_s_ = 0;
     double reset_s_ = 0;  ///< the last Kalman reset
     double heard_s_ = 0;  ///< the last packet received: 1 s after it the firmware deletes every log block
+    double low_battery_at_s_ = INFINITY;
     std::map<std::uint8_t, block> blocks_;
     setpoint setpoint_{};
     double setpoint_s_ = -1;  ///< when the last low-level setpoint arrived; < 0: none yet
@@ -83,6 +98,10 @@ private:
     double target_z_ = 0;
     std::uint8_t kalman_reset_param_ = 0;
     int kalman_resets_ = 0;
+    double flying_s_ = 0;
+    std::uint64_t setpoints_flying_ = 0;
+    std::uint64_t log_packets_ = 0;
+    std::vector<std::uint64_t> setpoint_ages_ms_;  ///< a histogram of 1 ms bins, in the air
 };
 
 /// Faults a test can inject.
@@ -93,6 +112,7 @@ struct faults {
     std::uint8_t protocol = current_protocol;  ///< the firmware's protocol version, to rehearse older firmware
     bool estimate_settles = true;              ///< false: no position fix, the estimate never settles
     bool needs_arming = false;                 ///< a Bolt or 2.1 Brushless: the motors wait to be armed
+    double low_battery_at_s = INFINITY;        ///< its battery is low from then on (0: from the start)
 };
 
 /// One virtual Crazyflie serving `udp://127.0.0.1:PORT` from a thread of its own until destroyed. The first
@@ -114,6 +134,7 @@ public:
     /// Datagrams refused because they came from another sender than the peer, which keeps the link until it
     /// has been quiet for 2 s.
     [[nodiscard]] std::uint64_t refused() const noexcept { return refused_; }
+    [[nodiscard]] link_figures figures() const;
 
 private:
     void run();

@@ -49,9 +49,10 @@ private:
     const std::shared_ptr<sim_recorder>& recorder);
 /// Which drones (by index) differ from the others.
 struct drone_lists {
-    std::vector<std::size_t> without_deck;  ///< no Lighthouse deck
-    std::vector<std::size_t> unsettled;     ///< an estimate that never settles
-    std::vector<std::size_t> needs_arming;  ///< a Bolt or 2.1 Brushless
+    std::vector<std::size_t> without_deck;                    ///< no Lighthouse deck
+    std::vector<std::size_t> unsettled;                       ///< an estimate that never settles
+    std::vector<std::size_t> needs_arming;                    ///< a Bolt or 2.1 Brushless
+    std::vector<std::pair<std::size_t, double>> low_battery;  ///< drone, from when (s)
 };
 /// `all` for each of `count` drones, changed for those `lists` names.
 [[nodiscard]] std::vector<faults> drone_faults(const faults& all, std::size_t count, const drone_lists& lists);
@@ -61,13 +62,20 @@ struct drone_lists {
 /// [indices], `unsettled` [indices: no position fix], `needs_arming` [indices: Bolts], `drop_link` [{"drone", "at_s",
 /// "for_s"}]) and `radio`: virtual Crazyflies on udp://127.0.0.1:port, port+1, ... for the run, or with `radio` (a URI
 /// such as radio://0/80/2M/E7E7E7E7E7) on a virtual Crazyradio at that address and the next ones (E8, E9, ...), reached
-/// through the radio link itself; their true states are recorded in crazyflie_sim.csv. A dropped link stays dropped
+/// through the radio link itself, or with `radios` (URIs on distinct dongles) split in equal blocks over several
+/// virtual Crazyradios, of which `unplug` [{"radio", "at_s"}] unplugs some mid-run; their true states are recorded
+/// in crazyflie_sim.csv, and each one's link in the air (setpoints per second and the age of the last one, log
+/// packets) in crazyflie_sim_links.csv at the end. A dropped link stays dropped
 /// over UDP and lasts `for_s` on the radio. They live until the environment is destroyed, after every agent's shutdown,
 /// so the agents can land them.
 class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
     explicit virtual_crazyflies(component_args& args);
+    virtual_crazyflies(const virtual_crazyflies&) = delete;
+    virtual_crazyflies& operator=(const virtual_crazyflies&) = delete;
+    /// Writes crazyflie_sim_links.csv: each drone's view of its link in the air.
+    ~virtual_crazyflies() override;
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
@@ -84,8 +92,18 @@ private:
     faults faults_;
     drone_lists lists_;
     std::vector<drop> drops_;
-    std::optional<radio_address> radio_;  ///< on the radio from this address on; else on UDP
+    struct unplug {
+        std::size_t radio = 0;
+        double at_s = 0;
+        bool done = false;
+    };
+    /// Drones on each radio (the last may have fewer).
+    [[nodiscard]] std::size_t per_radio(std::size_t count) const;
+    std::vector<radio_address> radios_;  ///< on these radios, each from its address on; none: on UDP
+    std::vector<unplug> unplugs_;
+    std::vector<std::shared_ptr<virtual_crazyradio>> dongles_;
     std::shared_ptr<sim_recorder> recorder_;
+    std::optional<record_file> links_;  ///< crazyflie_sim_links.csv, written when the drones are done
     std::vector<std::unique_ptr<virtual_crazyflie>> drones_;
     std::vector<std::shared_ptr<radio_crazyflie>> radio_drones_;
 };

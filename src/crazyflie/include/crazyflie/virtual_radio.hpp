@@ -83,6 +83,8 @@ public:
     [[nodiscard]] std::uint64_t dropped() const;
     /// Uplink packets its radio took for repeats (esb_radio::repeats).
     [[nodiscard]] std::uint64_t repeats() const;
+    [[nodiscard]] link_figures figures() const;
+    [[nodiscard]] const std::string& uri() const noexcept { return uri_; }
 
 private:
     void run();
@@ -108,7 +110,8 @@ private:
 /// transfer sends one packet with up to ARC retries and answers with the status byte (bit 0 ack, bits 7-4
 /// the retransmissions) and the ack payload, or 0x00 when no ack came: with acks disabled, always; with an
 /// ARD in microseconds too short for the ack's payload (nRF24 timing), the ack is missed and the packet resent. Each
-/// transfer takes about a millisecond, as over USB. The requests it got are kept, in order, for tests.
+/// transfer takes 2 ms, as Bitcraze documents for the dongle (about 500 packets per second). The requests it got
+/// are kept, in order, for tests.
 class virtual_crazyradio final : public crazyradio_usb {
 public:
     /// `firmware`: bcdDevice, 0x0053 for the Crazyradio PA's 0.53; from 0x0300 a Crazyradio 2.0, which sends
@@ -117,6 +120,8 @@ public:
     [[nodiscard]] std::uint16_t firmware() const override { return firmware_; }
     void control(std::uint8_t request, std::uint16_t value, std::span<const std::uint8_t> data) override;
     [[nodiscard]] std::vector<std::uint8_t> transfer(std::span<const std::uint8_t> bytes) override;
+    /// From now on every request and transfer fails as libusb's do for a dongle pulled out of its port.
+    void unplug();
     /// The vendor requests so far (request numbers), in order.
     [[nodiscard]] std::vector<std::uint8_t> requests() const;
 
@@ -126,6 +131,7 @@ private:
     mutable std::mutex mutex_;
     radio_address tuned_;
     unsigned arc_ = 3;
+    bool unplugged_ = false;
     bool acks_ = true;          ///< ack enable
     std::uint16_t ard_ = 0xA0;  ///< auto retransmit delay: (n + 1) x 250 us, or 0x80 + the ack payload length
     std::vector<std::uint8_t> requests_;

@@ -47,6 +47,8 @@ public:
     /// was published last (so it is not its own neighbour).
     void perceive(context& ctx, vec2 at, vec2 self);
     [[nodiscard]] drone_observation observation(vec2 position) const { return {position, field_, pooled_}; }
+    /// The environment's walls at the last perception (infinite before an environment published them).
+    [[nodiscard]] const limits& arena() const noexcept { return arena_; }
     /// Publishes `state` (with the field when `publish_field`).
     void publish(context& ctx, const drone_state& state);
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
@@ -73,6 +75,7 @@ private:
     pooled pooled_{};
     std::vector<vec2> neighbours_;
     std::vector<vec2> points_;
+    limits arena_{-world_index::inf, world_index::inf, -world_index::inf, world_index::inf};
     state_buffers<drone_state> published_;
     std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
 };
