@@ -37,7 +37,7 @@ json crazyflie_swarm(const crazyflie_bench& b, bool unplug) {
     json agents = json::array();
     json radios = json::array();
     for (unsigned r = 0; r < b.radios; ++r) {
-        radios.push_back(fmt::format("radio://{}/{}/2M/E7E7E7E7E7", r, bench_channel(r)));
+        radios.push_back(fmt::format("radio://{}/{}/2M/E7E7E7E701", r, bench_channel(r)));  // room for 100
     }
     for (unsigned i = 0; i < b.drones; ++i) {
         const json at{{"x", -half + 0.5 * (i % side)}, {"y", -half + 0.5 * (i / side)}};
@@ -47,7 +47,7 @@ json crazyflie_swarm(const crazyflie_bench& b, bool unplug) {
             {{"class_name", "CFDrone2D"},
              {"params",
               {{"config",
-                {{"agent_id", fmt::format("radio://{}/{}/2M/E7E7E7E7{:02X}", r, bench_channel(r), 0xE7 + i % per)},
+                {{"agent_id", fmt::format("radio://{}/{}/2M/E7E7E7E7{:02X}", r, bench_channel(r), 1 + i % per)},
                  {"initial_position", at}}},
                {"controller", {{"class_name", "HillClimbingController"}}}}}});
     }
