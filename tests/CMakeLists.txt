@@ -104,6 +104,7 @@ maf_test(big_run_tests scale integration/big_run_test.cpp)
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/determinism_test.cpp)
 maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)
 maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
+maf_test(crazyflie_bench_tests scenario scenario/crazyflie_bench_test.cpp)
 
 # The Python package, tested in Python (pytest, Debian's python3 with numpy and pandas): one test per file.
 # Not in sanitizer builds, which do not build the extension.

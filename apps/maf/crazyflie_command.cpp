@@ -40,7 +40,9 @@ json crazyflie_swarm(const crazyflie_bench& b, bool unplug) {
         radios.push_back(fmt::format("radio://{}/{}/2M/E7E7E7E701", r, bench_channel(r)));  // room for 100
     }
     for (unsigned i = 0; i < b.drones; ++i) {
-        const json at{{"x", -half + 0.5 * (i % side)}, {"y", -half + 0.5 * (i / side)}};
+        const unsigned col = i % side;
+        const unsigned row = i / side;
+        const json at{{"x", -half + 0.5 * col}, {"y", -half + 0.5 * row}};
         starts.push_back(at);
         const unsigned r = i / per;
         agents.push_back(
@@ -130,6 +132,7 @@ json crazyflie_figures(const std::filesystem::path& run, int status, bool unplug
     const auto logs = column(links, header, 5);
     const auto values = [](const std::map<std::string, double>& m) {
         std::vector<double> v;
+        v.reserve(m.size());
         for (const auto& [k, x] : m) {
             v.push_back(x);
         }

@@ -121,7 +121,7 @@ double cf_drone::fleet::since_start() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
 }
 
-void cf_drone::fleet::report(std::string row) {
+void cf_drone::fleet::report(const std::string& row) {
     const std::lock_guard lock(mutex_);
     rows_ += row;
 }
@@ -430,7 +430,7 @@ void cf_drone::shutdown(context& ctx) {
         row = fmt::format("{},{},{},{},{},{:.2f}\n", uri_, when(connected_s_), when(airborne_s_), when(landing_s_),
                           when(landed_s_), logging_s > 0 ? static_cast<double>(position_logs_ - 1) / logging_s : 0.0);
     }
-    fleet_->report(std::move(row));  // outside mutex_: land_all takes the fleet's lock, then each drone's
+    fleet_->report(row);  // outside mutex_: land_all takes the fleet's lock, then each drone's
 }
 
 void register_classes(registry& r) {

@@ -53,7 +53,7 @@ public:
         /// Seconds since the fleet began (the first drone's init, about the run's start).
         [[nodiscard]] double since_start() const;
         /// One drone's line of crazyflie_links.csv.
-        void report(std::string row);
+        void report(const std::string& row);
 
     private:
         std::mutex mutex_;
