@@ -77,14 +77,18 @@ json spread(std::vector<double> v, bool largest) {
     return {{"median", v[v.size() / 2]}, {"worst", largest ? v.back() : v.front()}};
 }
 
-/// Column `name` of every row of `file` (a CSV with `header`), by the row's first field.
-std::map<std::string, double> column(const std::filesystem::path& file, std::string_view header, std::size_t at) {
-    std::map<std::string, double> out;
+/// Columns `at` of every row of `file` (a CSV with `header`), each by the row's first field; empty cells are left
+/// out. The file is read once for all of them.
+std::vector<std::map<std::string, double>> columns(const std::filesystem::path& file, std::string_view header,
+                                                   const std::vector<std::size_t>& at) {
+    std::vector<std::map<std::string, double>> out(at.size());
     record::csv_reader in(file, header);
     std::vector<std::string_view> row;
     while (in.next(row)) {
-        if (!row[at].empty()) {
-            out[std::string(row[0])] = in.number(row[at], "value");
+        for (std::size_t k = 0; k < at.size(); ++k) {
+            if (!row[at[k]].empty()) {
+                out[k][std::string(row[0])] = in.number(row[at[k]], "value");
+            }
         }
     }
     return out;
@@ -121,15 +125,15 @@ json crazyflie_figures(const std::filesystem::path& run, int status, bool unplug
         }
         landed += !d.flying && !d.locked && d.z < 0.05 ? 1 : 0;
     }
-    const std::string sim_header = "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets";
-    const auto rates = column(run / "crazyflie_sim_links.csv", sim_header, 2);
-    const auto ages = column(run / "crazyflie_sim_links.csv", sim_header, 4);
-    const auto links = run / "crazyflie_links.csv";
-    const std::string header(crazyflie::cf_drone::fleet::links_header);
-    const auto connected = column(links, header, 1);
-    const auto landing = column(links, header, 3);
-    const auto down = column(links, header, 4);
-    const auto logs = column(links, header, 5);
+    const auto sim_links =
+        columns(run / "crazyflie_sim_links.csv", crazyflie::virtual_crazyflies::links_header, {2, 4});
+    const auto& rates = sim_links[0];
+    const auto& ages = sim_links[1];
+    const auto links = columns(run / "crazyflie_links.csv", crazyflie::cf_drone::fleet::links_header, {1, 3, 4, 5});
+    const auto& connected = links[0];
+    const auto& landing = links[1];
+    const auto& down = links[2];
+    const auto& logs = links[3];
     const auto values = [](const std::map<std::string, double>& m) {
         std::vector<double> v;
         v.reserve(m.size());

@@ -75,8 +75,12 @@ std::size_t toc_store::downloads() const {
     return downloads_;
 }
 
+std::filesystem::path toc_store::file_of(const key& k) const {
+    return dir_ / fmt::format("{}_{:08x}.json", k.first, k.second);
+}
+
 std::optional<toc_store::toc> toc_store::read(const key& k, std::uint16_t count) const {
-    const auto file = dir_ / fmt::format("{}_{:08x}.json", k.first, k.second);
+    const auto file = file_of(k);
     if (dir_.empty() || !std::filesystem::exists(file)) {
         return std::nullopt;
     }
@@ -101,7 +105,7 @@ void toc_store::write(const key& k, const toc& t) const {
         saved.push_back({{"id", item.id}, {"type", item.type}, {"group", item.group}, {"name", item.name}});
     }
     std::filesystem::create_directories(dir_);
-    std::ofstream(dir_ / fmt::format("{}_{:08x}.json", k.first, k.second)) << saved.dump() << '\n';
+    std::ofstream(file_of(k)) << saved.dump() << '\n';
 }
 
 client::client(std::unique_ptr<link> l, client_options options)

@@ -189,7 +189,7 @@ virtual_crazyflies::~virtual_crazyflies() {
     if (!links_) {
         return;
     }
-    std::string rows = "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets\n";
+    std::string rows = std::string(links_header) + "\n";
     const auto row = [&](const std::string& uri, const link_figures& f) {
         rows += fmt::format("{},{:.2f},{:.2f},{:.0f},{:.0f},{}\n", uri, f.flying_s,
                             f.flying_s > 0 ? static_cast<double>(f.setpoints) / f.flying_s : 0.0, f.setpoint_age_p50_ms,

@@ -34,6 +34,15 @@ struct flight {
         }
         return order;
     }
+    /// The next tick refuses to fly: it throws, saying `why`.
+    void expect_refusal(const std::string& why) {
+        try {
+            static_cast<void>(tick());
+            ADD_FAILURE() << "flew on: expected \"" << why << "\"";
+        } catch (const std::runtime_error& e) {
+            EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+        }
+    }
     /// Ticks until the order is not `what` (at most `limit` ticks); how many there were.
     int ticks_while(kind what, int limit = 1000) {
         for (int n = 0; n < limit; ++n) {
@@ -84,24 +93,13 @@ TEST(pilot_machine, refuses_to_take_off_on_an_estimate_that_never_settles_or_far
     flight f({"udp://drone-7", 0.5, 0, 1, std::nullopt, 0.5});
     f.drone.estimate_problem = "kalman.varPX is 100, the filter's ceiling";
     EXPECT_EQ(f.ticks_while(kind::nothing, 20), 20);
-    try {
-        static_cast<void>(f.tick());
-        FAIL() << "took off";
-    } catch (const std::runtime_error& e) {
-        EXPECT_NE(std::string(e.what()).find("udp://drone-7: the position estimate did not settle within 1 s "
-                                             "(kalman.varPX is 100, the filter's ceiling)"),
-                  std::string::npos)
-            << e.what();
-    }
+    f.expect_refusal(
+        "udp://drone-7: the position estimate did not settle within 1 s "
+        "(kalman.varPX is 100, the filter's ceiling)");
     flight far({"udp://drone-8", 0.5, 0, 10, swarm::vec2{1, 1}, 0.5});
     far.drone.x = 1.4;
     far.drone.y = 1.4;
-    try {
-        static_cast<void>(far.tick());
-        FAIL() << "took off 0.57 m away";
-    } catch (const std::runtime_error& e) {
-        EXPECT_NE(std::string(e.what()).find("0.57 m from its initial_position"), std::string::npos) << e.what();
-    }
+    far.expect_refusal("0.57 m from its initial_position");
     far.drone.x = 1.3;  // 0.42 m
     EXPECT_EQ(far.tick().what, kind::hover);
 }
@@ -128,15 +126,9 @@ TEST(pilot_machine, arms_only_once_the_estimate_has_settled_and_climbs_once_the_
     stuck.drone.supervisor = supervisor_info::can_arm;
     EXPECT_EQ(stuck.tick().what, kind::arm);
     EXPECT_EQ(stuck.ticks_while(kind::nothing, 60), 60) << "3 s for the spin-up";
-    try {
-        static_cast<void>(stuck.tick());
-        FAIL() << "took off unable to fly";
-    } catch (const std::runtime_error& e) {
-        EXPECT_NE(std::string(e.what()).find("udp://drone: armed, but its supervisor did not say it can fly within 3 s "
-                                             "(supervisor.info 0x0001, disarmed)"),
-                  std::string::npos)
-            << e.what();
-    }
+    stuck.expect_refusal(
+        "udp://drone: armed, but its supervisor did not say it can fly within 3 s "
+        "(supervisor.info 0x0001, disarmed)");
 
     flight told_to_land;
     told_to_land.pilot.arm_before_take_off(true);
@@ -149,14 +141,7 @@ TEST(pilot_machine, arms_only_once_the_estimate_has_settled_and_climbs_once_the_
 TEST(pilot_machine, refuses_to_take_off_on_a_flat_battery_and_lands_on_a_low_one_or_outside_the_geofence) {
     flight flat;
     flat.drone.battery_v = 3.52;
-    try {
-        static_cast<void>(flat.tick());
-        FAIL() << "took off on 3.52 V";
-    } catch (const std::runtime_error& e) {
-        EXPECT_NE(std::string(e.what()).find("udp://drone: its battery is at 3.52 V, below takeoff_battery_v 3.70 V"),
-                  std::string::npos)
-            << e.what();
-    }
+    flat.expect_refusal("udp://drone: its battery is at 3.52 V, below takeoff_battery_v 3.70 V");
 
     flight low;
     low.drone.battery_v = 4.0;

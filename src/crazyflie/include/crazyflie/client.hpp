@@ -38,6 +38,7 @@ public:
 
 private:
     using key = std::pair<std::string, std::uint32_t>;
+    [[nodiscard]] std::filesystem::path file_of(const key& k) const;  ///< its file on disk: log_0123abcd.json
     [[nodiscard]] std::optional<toc> read(const key& k, std::uint16_t count) const;
     void write(const key& k, const toc& t) const;
 

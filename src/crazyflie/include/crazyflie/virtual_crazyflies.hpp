@@ -8,6 +8,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "crazyflie/radio.hpp"
@@ -71,6 +72,8 @@ struct drone_lists {
 class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
+    static constexpr std::string_view links_header =
+        "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets";
     explicit virtual_crazyflies(component_args& args);
     virtual_crazyflies(const virtual_crazyflies&) = delete;
     virtual_crazyflies& operator=(const virtual_crazyflies&) = delete;
