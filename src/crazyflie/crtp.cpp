@@ -521,6 +521,16 @@ packet encode(const high_level& h) {
     return w.to(ports::high_level, 0);
 }
 
+double planner_progress(double tau) noexcept {
+    const double t = std::clamp(tau, 0.0, 1.0);
+    const double t4 = t * t * t * t;
+    return t4 * (35 - 84 * t + 70 * t * t - 20 * t * t * t);
+}
+
+packet emergency_stop_request() {
+    return writer().u8(3).to(ports::localization, 1);
+}
+
 high_level decode_high_level(const packet& p) {
     expect(p, ports::high_level, 0, "high-level command");
     reader r(p.payload, "high-level command");

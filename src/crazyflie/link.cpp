@@ -19,6 +19,10 @@
 
 namespace maf::crazyflie {
 
+void link::broadcast(const packet& /*p*/) {
+    throw link_error(fmt::format("{}: this link cannot broadcast", uri()));
+}
+
 namespace {
 
 /// One CRTP packet per datagram, on a connected socket (replies from elsewhere are dropped by the kernel).

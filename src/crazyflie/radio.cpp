@@ -24,6 +24,7 @@ constexpr std::uint16_t product_id = 0x7777;
 // No ack for this long and the link is lost. A brief dropout must not end it: 100 exchanges without an ack
 // (0.3 s) did, and the pilot stopped without landing. By 5 s the firmware has cut the motors (at 2 s).
 constexpr auto lost_after = 5s;
+constexpr std::array<std::string_view, 3> rate_names{"250K", "1M", "2M"};  // radio_address::rate
 constexpr std::string_view permissions_hint =
     "check that lsusb lists 1915:7777 (a Crazyradio PA or 2.0) and that you may use it: a udev rule such as "
     "SUBSYSTEM==\"usb\", ATTRS{idVendor}==\"1915\", ATTRS{idProduct}==\"7777\", MODE=\"0664\", GROUP=\"plugdev\" "
@@ -50,7 +51,7 @@ radio_address parse_radio_uri(const std::string& uri) {
     if (a.channel > 125) {
         throw link_error(fmt::format("{}: channel {} is beyond 125", uri, a.channel));
     }
-    a.rate = m[3] == "250K" ? 0 : m[3] == "1M" ? 1 : 2;
+    a.rate = m[3].str() == rate_names[0] ? 0 : m[3].str() == rate_names[1] ? 1 : 2;
     if (!m[4].matched) {
         return a;
     }
@@ -255,6 +256,11 @@ public:
         const std::lock_guard lock(mutex_);
         std::erase(peers_, p);
     }
+    /// Queues `p` for every Crazyflie on `a`'s channel and rate; the thread sends it before it next serves a peer.
+    void broadcast(const radio_address& a, const packet& p) {
+        const std::lock_guard lock(mutex_);
+        broadcasts_.push_back({{a.dongle, a.channel, a.rate, broadcast_address}, p.bytes()});
+    }
 
 private:
     void control(std::uint8_t r, std::uint16_t value, std::span<const std::uint8_t> data = {}) {
@@ -327,12 +333,32 @@ private:
             }
         }
     }
+    /// Sends the broadcasts waiting: to the broadcast address, acks off (no Crazyflie acks it, and the dongle would
+    /// only retry), broadcast_repeats times each.
+    void send_broadcasts(std::deque<std::pair<radio_address, std::vector<std::uint8_t>>> waiting) {
+        for (const auto& [to, bytes] : waiting) {
+            tune(to);
+            control(radio_request::ack_enable, 0);
+            for (int copy = 0; copy < broadcast_repeats; ++copy) {
+                static_cast<void>(usb_->transfer(bytes));  // its reply says nothing: no ack comes
+            }
+            control(radio_request::ack_enable, 1);
+        }
+    }
     void run() {
         while (!quit_) {
             std::vector<std::shared_ptr<peer>> peers;
+            std::deque<std::pair<radio_address, std::vector<std::uint8_t>>> waiting;
             {
                 const std::lock_guard lock(mutex_);
                 peers = peers_;
+                waiting.swap(broadcasts_);
+            }
+            try {
+                send_broadcasts(std::move(waiting));
+            } catch (const link_error&) {
+                // Best effort by nature; a dongle that fails here fails the next exchange too, which says so to
+                // every link on it.
             }
             if (peers.empty()) {
                 std::this_thread::sleep_for(10ms);
@@ -357,6 +383,7 @@ private:
     std::array<std::uint8_t, 5> address_{};
     std::mutex mutex_;
     std::vector<std::shared_ptr<peer>> peers_;
+    std::deque<std::pair<radio_address, std::vector<std::uint8_t>>> broadcasts_;
     std::atomic<bool> quit_{false};
     std::thread thread_;
 };
@@ -391,6 +418,17 @@ public:
         return p;
     }
     const std::string& uri() const noexcept override { return uri_; }
+    std::string broadcast_domain() const override {
+        const auto& a = peer_->address;
+        return fmt::format("radio://{}/{}/{}", a.dongle, a.channel, rate_names[a.rate]);
+    }
+    void broadcast(const packet& p) override {
+        {
+            const std::lock_guard lock(peer_->mutex);
+            check();
+        }
+        dongle_->broadcast(peer_->address, p);
+    }
 
 private:
     void check() const {

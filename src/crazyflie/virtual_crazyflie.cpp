@@ -46,7 +46,10 @@ constexpr std::uint8_t first_protocol_with_preflight_timeout = 9;  // firmware 2
 constexpr double settle_tau_s = 0.05;  // the position variances fall by e this fast after a reset
 constexpr double settled_variance = 1e-5;
 constexpr toc_entry param_toc[] = {{0x08 | param_read_only, "deck", "bcLighthouse4"},
-                                   {0x08, "kalman", "resetEstimation"}};
+                                   {0x08, "kalman", "resetEstimation"},
+                                   {0x08, "hlCommander", "groupmask"}};
+constexpr std::uint16_t kalman_reset_id = 1;
+constexpr std::uint16_t group_mask_id = 2;
 constexpr double tau_s = 0.15;       // the first-order response of velocity and height
 constexpr double level_out_s = 0.5;  // the firmware's setpoint watchdog
 constexpr double lock_s = 2.0;
@@ -56,6 +59,7 @@ constexpr std::uint8_t enoent = 2;
 constexpr std::uint8_t eexist = 17;
 constexpr std::uint8_t enomem = 12;
 constexpr std::uint8_t e2big = 7;
+constexpr std::uint8_t ebusy = 16;
 
 std::size_t block_bytes(const std::vector<log_entry>& entries) {
     std::size_t bytes = 0;
@@ -268,7 +272,9 @@ std::vector<packet> crazyflie_model::handle_param(const packet& p) {
         if (id >= std::size(param_toc)) {
             return {encode_param_read_reply({id, enoent, {}})};
         }
-        const std::uint8_t value = id == 0 ? (deck_ ? 1 : 0) : kalman_reset_param_;
+        const std::uint8_t value = id == 0                 ? (deck_ ? 1 : 0)
+                                   : id == kalman_reset_id ? kalman_reset_param_
+                                                           : group_mask_;
         return {encode_param_read_reply({id, 0, {value}})};
     }
     if (p.channel == 2) {
@@ -279,11 +285,15 @@ std::vector<packet> crazyflie_model::handle_param(const packet& p) {
         if ((param_toc[w.id].type & param_read_only) != 0 || w.value.size() != 1) {
             return {};  // the firmware does not answer writes to read-only parameters
         }
-        if (kalman_reset_param_ == 0 && w.value[0] == 1) {
-            ++kalman_resets_;
-            reset_s_ = now_s_;
+        if (w.id == group_mask_id) {
+            group_mask_ = w.value[0];
+        } else {
+            if (kalman_reset_param_ == 0 && w.value[0] == 1) {
+                ++kalman_resets_;
+                reset_s_ = now_s_;
+            }
+            kalman_reset_param_ = w.value[0];
         }
-        kalman_reset_param_ = w.value[0];
         return {param_write_request(w.id, w.value)};
     }
     return {};
@@ -326,33 +336,45 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
             case ports::param:
                 return handle_param(p);
             case ports::setpoint:
+                if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 0) {
+                    low_level_ = false;  // notify_setpoint_stop: the high-level commander has the priority again
+                    return {};
+                }
                 if (p.channel == 0 && !p.payload.empty() && !knows_setpoint_type(p.payload[0], protocol_)) {
                     setpoint_ = {};  // crtp_commander_generic.c: an unknown type is a zero setpoint
-                    setpoint_s_ = now_s;
                 } else if (p.channel == 0) {
                     const auto sp = decode_setpoint(p);
                     if (!sane(sp.a, 10) || !sane(sp.b, 10) || !sane(sp.c, 1000) || !sane(sp.d, 10)) {
                         return {};  // NaN, infinity or beyond what a Crazyflie flies: dropped (found by fuzzing)
                     }
                     setpoint_ = sp;
-                    setpoint_s_ = now_s;
                     setpoints_flying_ += state_.flying ? 1 : 0;
+                } else {
+                    return {};
                 }
+                setpoint_s_ = now_s;
+                // commander.c: a low-level setpoint outranks the high-level commander, whose planner stops.
+                low_level_ = true;
+                plan_.what = plan::phase::idle;
                 return {};
             case ports::high_level: {
                 const auto h = decode_high_level(p);
-                if (state_.locked || !sane(h.height, 10) || !sane(h.duration_s, 3600) || !sane(h.yaw, 1000)) {
+                if (!sane(h.height, 10) || !sane(h.duration_s, 3600) || !sane(h.yaw, 1000)) {
                     return {};
                 }
-                if (h.command == high_level_command::takeoff_2 || h.command == high_level_command::land_2) {
-                    setpoint_ = {setpoint_type::hover, 0, 0, 0, h.height};
-                    setpoint_s_ = now_s + std::max(0.0F, h.duration_s);  // holds the target for its duration
-                } else {
-                    setpoint_ = {};
-                    setpoint_s_ = now_s;
-                }
-                return {writer().u8(h.command).u8(0).u8(0).u8(0).to(ports::high_level, 0)};
+                // The commander's task answers every command, broadcasts too: the command, then its result.
+                return {writer()
+                            .u8(h.command)
+                            .u8(h.group_mask)
+                            .u8(0)
+                            .u8(command_high_level(h, now_s))
+                            .to(ports::high_level, 0)};
             }
+            case ports::localization:
+                if (p.channel == 1 && !p.payload.empty() && p.payload[0] == 3) {
+                    state_.locked = true;  // the emergency stop: motors off, locked until reboot
+                }
+                return {};
             case ports::supervisor:
                 if (protocol_ >= first_protocol_with_supervisor && p.channel == 1 && p.payload.size() == 2 &&
                     p.payload[0] == 1) {
@@ -368,6 +390,29 @@ std::vector<packet> crazyflie_model::handle(const packet& p, double now_s) {
     }
 }
 
+std::uint8_t crazyflie_model::command_high_level(const high_level& h, double now_s) {
+    // crtpCommanderBlock: the supervisor blocks take-offs and landings of a drone that may not fly.
+    const bool blocked = state_.locked || !can_fly();
+    const bool takeoff = h.command == high_level_command::takeoff_2;
+    if (takeoff || h.command == high_level_command::land_2) {
+        if (blocked) {
+            return ebusy;
+        }
+        if (!in_group(h.group_mask, group_mask_)) {
+            return 0;
+        }
+        const auto wanted = takeoff ? plan::phase::flying : plan::phase::landing;
+        // planner.c: a take-off only from idle, a landing unless one is under way
+        if ((takeoff && plan_.what != plan::phase::idle) || (!takeoff && plan_.what == plan::phase::landing)) {
+            return 1;
+        }
+        plan_ = {wanted, state_.z, h.height, now_s, std::max(0.0F, h.duration_s)};
+    } else if (in_group(h.group_mask, group_mask_)) {
+        plan_.what = plan::phase::idle;  // stop: the motors go off
+    }
+    return 0;
+}
+
 std::vector<packet> crazyflie_model::advance(double now_s) {
     const double dt = std::max(0.0, now_s - now_s_);
     now_s_ = now_s;
@@ -375,6 +420,21 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
     if (armed_ && needs_arming_ && protocol_ >= first_protocol_with_preflight_timeout && !flown_since_armed_ &&
         now_s - armed_s_ > preflight_timeout_s) {
         armed_ = false;  // supervisor.c: ready to fly for 30 s without flying, disarmed
+    }
+    if (!low_level_ && !s.locked && can_fly()) {
+        // stabilizer.c: each step, the high-level commander's setpoint, where no low-level one outranks it. Idle, it
+        // asks for the motors off; on a take-off or landing, the planner's height at this time.
+        if (plan_.what == plan::phase::idle) {
+            setpoint_ = {};
+        } else {
+            const double tau = plan_.duration_s > 0 ? (now_s - plan_.start_s) / plan_.duration_s : 1;
+            setpoint_ = {setpoint_type::hover, 0, 0, 0,
+                         static_cast<float>(plan_.from_z + (plan_.to_z - plan_.from_z) * planner_progress(tau))};
+            if (plan_.what == plan::phase::landing && tau >= 1) {
+                plan_.what = plan::phase::idle;  // plan_current_goal: a finished landing goes idle
+            }
+        }
+        setpoint_s_ = now_s;
     }
     const double age = setpoint_s_ < 0 ? INFINITY : now_s - setpoint_s_;
     if (!s.locked && s.flying && age > lock_s) {

@@ -154,6 +154,24 @@ std::optional<std::vector<std::uint8_t>> radio_crazyflie::air(std::span<const st
     return ack;
 }
 
+void radio_crazyflie::hear_broadcast(std::span<const std::uint8_t> bytes) {
+    const std::lock_guard lock(mutex_);
+    if (lost()) {
+        return;
+    }
+    const double t = now_s();
+    try {
+        const auto p = packet::parse(bytes);
+        model_.heard(t);
+        if (!p.is_null()) {
+            // radiolink.c: a broadcast is not acked, so nothing goes down for it now; the replies wait in the queue
+            send_down(model_.handle(p, t));
+        }
+    } catch (const crtp_error&) {
+        // not a CRTP packet: dropped, as the firmware drops it
+    }
+}
+
 true_state radio_crazyflie::state() const {
     const std::lock_guard lock(mutex_);
     return model_.state();
@@ -289,6 +307,8 @@ void virtual_crazyradio::control(std::uint8_t request, std::uint16_t value, std:
 std::vector<std::uint8_t> virtual_crazyradio::transfer(std::span<const std::uint8_t> bytes) {
     std::this_thread::sleep_for(transfer_time);
     std::shared_ptr<radio_crazyflie> drone;
+    std::vector<std::shared_ptr<radio_crazyflie>> listeners;
+    bool tuned_address_is_broadcast = false;
     unsigned arc = 0;
     bool acks = true;
     std::uint16_t ard = 0;
@@ -302,16 +322,28 @@ std::vector<std::uint8_t> virtual_crazyradio::transfer(std::span<const std::uint
         acks = acks_;
         ard = ard_;
         rate = tuned_.rate;
+        tuned_address_is_broadcast = tuned_.address == broadcast_address;
         if (firmware_ >= first_crazyradio_2_firmware &&
             (tuned_.channel > max_crazyradio_2_channel || tuned_.rate == 0)) {
             return {0x00};  // a Crazyradio 2.0 sends nothing there (legacy_usb.c): never acked
         }
         for (const auto& d : drones_) {
             const auto& a = d->address();
-            if (a.channel == tuned_.channel && a.rate == tuned_.rate && a.address == tuned_.address) {
+            if (a.channel == tuned_.channel && a.rate == tuned_.rate &&
+                (a.address == tuned_.address || tuned_.address == broadcast_address)) {
                 drone = d;
+                listeners.push_back(d);
             }
         }
+    }
+    if (tuned_address_is_broadcast) {
+        // No Crazyflie acks the broadcast address: with acks on the dongle sends it ARC more times for nothing.
+        for (unsigned copy = 0; copy <= (acks ? arc : 0U) && !bytes.empty() && bytes.size() <= 32; ++copy) {
+            for (const auto& d : listeners) {
+                d->hear_broadcast(bytes);
+            }
+        }
+        return {0x00};
     }
     if (drone != nullptr && !bytes.empty() && bytes.size() <= 32) {
         for (unsigned attempt = 0; attempt <= arc; ++attempt) {  // the packet, then up to ARC retries

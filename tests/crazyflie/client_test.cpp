@@ -280,6 +280,81 @@ TEST(crazyflie_model, a_bolt_before_protocol_12_is_armed_through_the_platform_po
     EXPECT_NEAR(climb(old, 5), 0.5, 0.05) << "firmware before 2023.06 does not wait to be armed";
 }
 
+/// Advances `m` from `from_s` to `to_s` in 20 ms steps, sending each step what `each` returns (nullopt: nothing).
+template <class F>
+void fly(crazyflie_model& m, double from_s, double to_s, F&& each) {
+    for (double t = from_s; t < to_s; t += 0.02) {
+        if (const std::optional<packet> p = each(t)) {
+            static_cast<void>(m.handle(*p, t));
+        }
+        m.heard(t);
+        static_cast<void>(m.advance(t));
+    }
+}
+const auto nothing = [](double) { return std::optional<packet>{}; };
+
+TEST(crazyflie_model, the_high_level_commander_takes_off_and_lands_its_group_where_no_low_level_setpoint_outranks_it) {
+    crazyflie_model m({});
+    const auto answer = m.handle(encode(high_level{high_level_command::takeoff_2, all_groups, 0.5F, 0, true, 2}), 0);
+    ASSERT_EQ(answer.size(), 1U);
+    EXPECT_EQ(answer[0].payload, (std::vector<std::uint8_t>{high_level_command::takeoff_2, 0, 0, 0}));
+    fly(m, 0, 1, nothing);
+    EXPECT_GT(m.state().z, 0.15) << "half way by the planner's polynomial, and the height lags behind";
+    EXPECT_LT(m.state().z, 0.35);
+    fly(m, 1, 3, nothing);
+    EXPECT_NEAR(m.state().z, 0.5, 0.01);
+    const auto again = m.handle(encode(high_level{high_level_command::takeoff_2, all_groups, 0.5F, 0, true, 2}), 3);
+    EXPECT_EQ(again.at(0).payload.at(3), 1) << "planner.c: a take-off only from idle";
+
+    // A low-level setpoint outranks it and stops its planner; a landing it is sent then waits for notify_setpoint_stop.
+    fly(m, 3, 4, [](double) { return std::optional<packet>{encode(hover_setpoint(12, 0, 0, 0, 0.8F))}; });
+    EXPECT_NEAR(m.state().z, 0.8, 0.02);
+    static_cast<void>(m.handle(encode(high_level{high_level_command::land_2, all_groups, 0.05F, 0, true, 1}), 4));
+    fly(m, 4, 4.4, nothing);
+    EXPECT_NEAR(m.state().z, 0.8, 0.02) << "the last low-level setpoint still holds it";
+    static_cast<void>(m.handle(notify_setpoint_stop(0), 4.4));
+    fly(m, 4.4, 6, nothing);
+    EXPECT_LT(m.state().z, 0.03) << "landed, then idle: the motors went off";
+    EXPECT_FALSE(m.state().flying);
+    EXPECT_FALSE(m.state().locked);
+
+    // hlCommander.groupmask (parameter 2 of the model's table) keeps it out of other groups' commands.
+    crazyflie_model grouped({});
+    static_cast<void>(grouped.handle(param_write_request(2, std::vector<std::uint8_t>{0b0100}), 0));
+    static_cast<void>(grouped.handle(encode(high_level{high_level_command::takeoff_2, 0b0011, 0.5F, 0, true, 1}), 0));
+    fly(grouped, 0, 2, nothing);
+    EXPECT_EQ(grouped.state().z, 0) << "groups 1 and 2 only";
+    static_cast<void>(grouped.handle(encode(high_level{high_level_command::takeoff_2, 0b0110, 0.5F, 0, true, 1}), 2));
+    fly(grouped, 2, 4, nothing);
+    EXPECT_NEAR(grouped.state().z, 0.5, 0.01) << "group 3 among them";
+
+    crazyflie_model bolt({}, true, 12, true, true);
+    const auto busy = bolt.handle(encode(high_level{high_level_command::takeoff_2, all_groups, 0.5F, 0, true, 1}), 0);
+    EXPECT_EQ(busy.at(0).payload.at(3), 16) << "EBUSY: the supervisor blocks a drone that may not fly";
+}
+
+TEST(crazyflie_model, the_localization_emergency_stop_cuts_the_motors_and_locks_it) {
+    crazyflie_model m({});
+    fly(m, 0, 2, [](double) { return std::optional<packet>{encode(hover_setpoint(12, 0, 0, 0, 0.5F))}; });
+    ASSERT_TRUE(m.state().flying);
+    EXPECT_TRUE(m.handle(emergency_stop_request(), 2).empty()) << "unanswered";
+    fly(m, 2, 3, [](double) { return std::optional<packet>{encode(hover_setpoint(12, 0, 0, 0, 0.5F))}; });
+    EXPECT_EQ(m.state().z, 0) << "setpoints no longer spin the motors";
+    EXPECT_TRUE(m.state().locked);
+    EXPECT_EQ(emergency_stop_request().bytes(), (std::vector<std::uint8_t>{0x6D, 3}));
+}
+
+TEST(crtp, the_planners_take_off_and_landing_profile) {
+    EXPECT_EQ(planner_progress(-1), 0);
+    EXPECT_DOUBLE_EQ(planner_progress(0.5), 0.5);
+    EXPECT_NEAR(planner_progress(0.4), 0.29, 0.005);
+    EXPECT_DOUBLE_EQ(planner_progress(1), 1);
+    EXPECT_EQ(planner_progress(2), 1);
+    for (double t = 0; t < 1; t += 0.01) {
+        EXPECT_LE(planner_progress(t), planner_progress(t + 0.01)) << "never back";
+    }
+}
+
 TEST(crazyflie_model, starts_blocks_as_cflib_does_and_appends_to_them) {
     crazyflie_model m({0.25, 0, 0, 0}, true);
     const auto reply = [&](const log_request& r) { return decode_log_reply(m.handle(encode(r), 0).at(0)); };

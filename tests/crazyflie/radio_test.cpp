@@ -205,6 +205,35 @@ TEST(virtual_crazyradio, checks_its_settings_and_misses_an_ack_payload_too_long_
     EXPECT_TRUE(is_name(dongle.transfer(poll))) << "its answer waited for the next uplink";
 }
 
+TEST(virtual_crazyradio, a_broadcast_reaches_every_drone_on_its_channel_and_rate_unacked_and_no_other) {
+    std::vector<std::shared_ptr<radio_crazyflie>> drones;
+    for (const char* uri : {"radio://0/80/2M/E7E7E7E7E7", "radio://0/80/2M/E7E7E7E7E8", "radio://0/90/2M/E7E7E7E7E9",
+                            "radio://0/80/1M/E7E7E7E7EA"}) {
+        drones.push_back(
+            std::make_shared<radio_crazyflie>(parse_radio_uri(uri), true_state{}, faults{}, radio_faults{}, 1));
+    }
+    auto dongle = std::make_shared<virtual_crazyradio>(drones);
+    radio_pool radios;
+    radios.provide(0, dongle);
+    const auto l = open_link("radio://0/80/2M/E7E7E7E7E7", radios);
+    EXPECT_EQ(l->broadcast_domain(), "radio://0/80/2M");
+    const auto before = dongle->requests().size();
+    l->broadcast(encode(high_level{high_level_command::takeoff_2, all_groups, 0.4F, 0, true, 1}));
+    EXPECT_TRUE(test::eventually([&] { return drones[1]->state().z > 0.35; }, 3s))
+        << "a drone without a link of its own";
+    EXPECT_GT(drones[0]->state().z, 0.35);
+    EXPECT_EQ(drones[2]->state().z, 0) << "another channel";
+    EXPECT_EQ(drones[3]->state().z, 0) << "another rate";
+    const auto r = dongle->requests();
+    const bytes since(r.begin() + static_cast<std::ptrdiff_t>(before), r.end());
+    EXPECT_EQ(std::count(since.begin(), since.end(), radio_request::ack_enable), 2)
+        << "acks off for the broadcast, then on again";
+    EXPECT_EQ(std::count(since.begin(), since.end(), radio_request::set_address), 2)
+        << "to the broadcast address, then back to the drone's";
+    EXPECT_THROW(open_link("udp://127.0.0.1:9", radios)->broadcast(emergency_stop_request()), link_error)
+        << "UDP links cannot broadcast";
+}
+
 TEST(radio_crazyflie, keeps_what_it_sends_in_the_firmware_queue_and_hands_the_radio_one_packet_per_uplink) {
     // The model queued its packets straight into the radio's 8: a burst of logs between two polls was dropped.
     const std::string uri = "radio://0/80/2M/E7E7E7E7E7";

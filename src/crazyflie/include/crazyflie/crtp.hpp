@@ -24,6 +24,7 @@ inline constexpr std::uint8_t param = 2;
 inline constexpr std::uint8_t commander = 3;
 inline constexpr std::uint8_t memory = 4;
 inline constexpr std::uint8_t log = 5;
+inline constexpr std::uint8_t localization = 6;
 inline constexpr std::uint8_t setpoint = 7;
 inline constexpr std::uint8_t high_level = 8;
 inline constexpr std::uint8_t supervisor = 9;
@@ -234,6 +235,20 @@ struct high_level {
 };
 [[nodiscard]] packet encode(const high_level& h);
 [[nodiscard]] high_level decode_high_level(const packet& p);
+/// The group mask of a command for every drone, whatever its groups.
+inline constexpr std::uint8_t all_groups = 0;
+/// Whether a drone whose parameter hlCommander.groupmask is `drone_mask` follows a command sent to `command_mask`
+/// (crtp_commander_high_level.c isInGroup): every drone follows all_groups, else those sharing a bit.
+[[nodiscard]] constexpr bool in_group(std::uint8_t command_mask, std::uint8_t drone_mask) noexcept {
+    return command_mask == all_groups || (command_mask & drone_mask) != 0;
+}
+/// How far along a take-off or landing of the high-level commander is at `tau`, the fraction of its duration gone
+/// (clamped to 0..1): the planner's 7th-order polynomial with no velocity, acceleration or jerk at either end
+/// (planner.c, piecewise_plan_7th_order_no_jerk): 0.5 at half time, about 0.29 at 0.4.
+[[nodiscard]] double planner_progress(double tau) noexcept;
+/// The localization service's emergency stop (port 6 channel 1, `03`; crtp_localization_service.c): the supervisor
+/// cuts the motors and locks the drone until it is rebooted. Unanswered.
+[[nodiscard]] packet emergency_stop_request();
 
 // ---- Connecting (link, platform, memory) -----------------------------------------------------------
 [[nodiscard]] packet name_request();                       ///< port 15 channel 1 `00`

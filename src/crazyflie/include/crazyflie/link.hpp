@@ -28,6 +28,13 @@ public:
     /// The next packet, or nullopt after `timeout`. Datagrams that are not CRTP packets are skipped.
     [[nodiscard]] virtual std::optional<packet> receive(std::chrono::milliseconds timeout) = 0;
     [[nodiscard]] virtual const std::string& uri() const noexcept = 0;
+    /// What one broadcast of this link reaches ("radio://0/80/2M": every Crazyflie on that dongle, channel and
+    /// rate); empty for a link that cannot broadcast (UDP).
+    [[nodiscard]] virtual std::string broadcast_domain() const { return {}; }
+    /// Sends `p` to every Crazyflie of broadcast_domain(), unacked, without safelink and repeated (radio.hpp), as
+    /// soon as the link's thread can; packets already waiting on the same dongle may go before or after it.
+    /// Throws link_error on a link that cannot broadcast.
+    virtual void broadcast(const packet& p);
 };
 
 class radio_pool;

@@ -15,6 +15,13 @@
 
 namespace maf::crazyflie {
 
+/// The address every Crazyflie's radio listens on beside its own (esb.c, local address 1): what a dongle sends
+/// there reaches every Crazyflie on its channel and rate, which takes it without acking it or checking safelink.
+inline constexpr std::array<std::uint8_t, 5> broadcast_address{0xFF, 0xE7, 0xE7, 0xE7, 0xE7};
+/// How many times a broadcast goes out: unacked, each copy may be lost, and a Crazyflie takes every copy it hears,
+/// so broadcasts carry commands that a repeat leaves unchanged (a landing under way is not planned again).
+inline constexpr int broadcast_repeats = 5;
+
 /// What a `radio://N/CH/RATE/ADDRESS` URI says.
 struct radio_address {
     unsigned dongle = 0;

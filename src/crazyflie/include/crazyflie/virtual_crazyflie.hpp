@@ -40,7 +40,9 @@ struct link_figures {
 
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
 /// with a first-order response, levels out after 500 ms without a setpoint and locks after 2 s, deletes every
-/// log block when one is due 1 s after the last packet received (log.c, radiolink.c). A Bolt (`needs_arming`) is
+/// log block when one is due 1 s after the last packet received (log.c, radiolink.c). The high-level commander
+/// takes off and lands (to its group mask, hlCommander.groupmask) where no low-level setpoint outranks it, and
+/// the localization service's emergency stop locks the drone. A Bolt (`needs_arming`) is
 /// armed only on the ground and unlocked, spins up for 0.5 s, and from protocol 9 disarms after 30 s unflown.
 /// `protocol` is the firmware's version: before 9 there are no types 8 and 10, and a setpoint of a type the firmware
 /// lacks is a zero setpoint (motors off), as in the firmware; hover comes as type 5 with the yaw rate negated.
@@ -78,6 +80,18 @@ private:
     bool request_arming(bool arm, double now_s);
     /// Whether setpoints spin the motors: armed (a Bolt) and spun up, or armed by itself, and not locked.
     [[nodiscard]] bool can_fly() const;
+    /// The high-level commander's planner (planner.c): idle, when it asks for the motors off, or flying a take-off
+    /// or landing from `from_z` to `to_z` over `duration_s` from `start_s`; a landing that ends goes idle.
+    struct plan {
+        enum class phase { idle, flying, landing } what = phase::idle;
+        double from_z = 0;
+        double to_z = 0;
+        double start_s = 0;
+        double duration_s = 0;
+    };
+    /// A take-off, landing or stop at `now_s`; returns what the firmware answers: 0, 1 (refused by the planner),
+    /// or EBUSY (the supervisor blocks it).
+    [[nodiscard]] std::uint8_t command_high_level(const high_level& h, double now_s);
 
     true_state state_;
     bool deck_;
@@ -97,6 +111,11 @@ private:
     double vx_ = 0, vy_ = 0;
     double target_z_ = 0;
     std::uint8_t kalman_reset_param_ = 0;
+    std::uint8_t group_mask_ = 0;  ///< hlCommander.groupmask
+    plan plan_;
+    /// commander.c's priority: a low-level setpoint takes it from the high-level commander until
+    /// notify_setpoint_stop gives it back.
+    bool low_level_ = false;
     int kalman_resets_ = 0;
     double flying_s_ = 0;
     std::uint64_t setpoints_flying_ = 0;

@@ -75,6 +75,9 @@ public:
     /// One transmission from a dongle tuned to this drone: the ack's bytes, or nullopt when the packet or
     /// its ack was lost.
     [[nodiscard]] std::optional<std::vector<std::uint8_t>> air(std::span<const std::uint8_t> bytes);
+    /// One transmission to the broadcast address on its channel and rate: taken unless lost, never acked, and
+    /// outside safelink.
+    void hear_broadcast(std::span<const std::uint8_t> bytes);
     [[nodiscard]] true_state state() const;
     /// Whether a client turned safelink on.
     [[nodiscard]] bool safelink() const;
@@ -108,7 +111,8 @@ private:
 
 /// A Crazyradio as its USB requests see it: vendor requests tune it (values out of range are refused), a bulk
 /// transfer sends one packet with up to ARC retries and answers with the status byte (bit 0 ack, bits 7-4
-/// the retransmissions) and the ack payload, or 0x00 when no ack came: with acks disabled, always; with an
+/// the retransmissions) and the ack payload, or 0x00 when no ack came: with acks disabled, always; to the
+/// broadcast address, always, every drone on the channel and rate hearing each copy sent; with an
 /// ARD in microseconds too short for the ack's payload (nRF24 timing), the ack is missed and the packet resent. Each
 /// transfer takes 2 ms, as Bitcraze documents for the dongle (about 500 packets per second). The requests it got
 /// are kept, in order, for tests.
