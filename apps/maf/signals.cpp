@@ -1,4 +1,4 @@
-// SIGINT and SIGTERM: recorded for the run loops and the commands that serve until stopped.
+// SIGINT, SIGTERM and SIGQUIT: recorded for the run loops and the commands that serve until stopped.
 
 #include <csignal>
 #include <thread>
@@ -23,6 +23,7 @@ void install_signal_handlers() {
     sigemptyset(&action.sa_mask);
     sigaction(SIGINT, &action, nullptr);
     sigaction(SIGTERM, &action, nullptr);
+    sigaction(SIGQUIT, &action, nullptr);  // the emergency stop of `maf run`; elsewhere a stop like the others
 }
 
 const std::atomic<int>& received_signal() {

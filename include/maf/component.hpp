@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -83,6 +84,28 @@ private:
     keyed_store<const void> store_;
 };
 
+/// The emergency stop of one run in one process (run_services::emergency): SIGQUIT, the viewer's stop button or a
+/// component pulls it. What moves hardware listens and cuts it at once (CFDrone2D: every motor off), then the run
+/// fails, saying why. Thread-safe; listeners run on the puller's thread.
+class emergency_stop {
+public:
+    using listener = std::function<void(const std::string& why)>;
+    /// Runs `l` when the stop is pulled, or at once when it was.
+    void listen(listener l);
+    /// Pulls it: the listeners run in the order they came, then what the runtime set with `on_pull`. Only the first
+    /// pull counts.
+    void pull(const std::string& why);
+    [[nodiscard]] bool pulled() const;
+    /// What ends the run after the listeners (set by the runtime).
+    void on_pull(listener end_run);
+
+private:
+    mutable std::mutex mutex_;
+    std::vector<listener> listeners_;
+    listener end_run_;
+    std::optional<std::string> why_;
+};
+
 /// Mutable objects that live for one run of one process and serve several components (the Crazyradio
 /// dongles, the fleet that lands every Crazyflie at once). Reached from `init` on through the context;
 /// each service is thread-safe itself, since components call it concurrently.
@@ -92,9 +115,12 @@ public:
     [[nodiscard]] std::shared_ptr<T> get(const std::string& key, F&& make) {
         return store_.get<T>(key, std::forward<F>(make));
     }
+    /// The run's emergency stop in this process.
+    [[nodiscard]] emergency_stop& emergency() noexcept { return emergency_; }
 
 private:
     keyed_store<void> store_;
+    emergency_stop emergency_;
 };
 
 /// What the runtime gives a component from `init` on: its communicator, run directory, log, identity and

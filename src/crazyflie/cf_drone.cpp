@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <set>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -43,6 +45,9 @@ maf::config_keys cf_drone::config_keys() {
         described_key("geofence", "{x_min, x_max, y_min, y_max}", "the environment's space_limit",
                       "land when the estimate leaves it by more than geofence_margin_m"),
         key_of<double>("geofence_margin_m", 0.3, "how far past the geofence the estimate may go (m)"),
+        key_of<int>("group", 0,
+                    "the high-level commander's group, 1 to 8, so that broadcasts on a shared channel reach only the "
+                    "run's drones (0: none, all broadcasts)"),
         described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
     };
     const auto senses = swarm::drone_senses::config_keys();
@@ -61,6 +66,7 @@ cf_drone::cf_drone(component_args& args)
       log_interval_ms_(static_cast<std::uint16_t>(args.config.positive("log_interval_ms", 100))),
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
       max_position_variance_(args.config.positive("max_position_variance", 0.001)),
+      group_(args.config.optional<int>("group", 0)),
       senses_(args, *controller_),
       flight_(pilot_settings{uri_, default_height_, args.config.optional<double>("kalman_settle_s", 0.0),
                              args.config.positive("estimate_timeout_s", 10.0), std::nullopt,
@@ -76,7 +82,10 @@ cf_drone::cf_drone(component_args& args)
     yaw_at_ = index_of(log_variables_, "stateEstimate.yaw");
     args.config.check(x_at_ < log_variables_.size() && y_at_ < log_variables_.size(), "log_variables",
                       "must include stateEstimate.x and stateEstimate.y (the position the controller needs)");
+    args.config.check(group_ >= 0 && group_ <= 8, "group", fmt::format("expected 0 to 8, found {}", group_));
     pilot_settings& ps = flight_.settings();
+    ps.take_off_together = true;
+    high_level_s_ = high_level_duration_s(ps);
     ps.takeoff_battery_v = args.config.optional<double>("takeoff_battery_v", 3.7);
     ps.geofence_margin_m = args.config.optional<double>("geofence_margin_m", 0.3);
     args.config.check(ps.geofence_margin_m >= 0, "geofence_margin_m", "expected a distance of 0 m or more");
@@ -106,8 +115,8 @@ cf_drone::cf_drone(component_args& args)
     args.config.check(bytes <= 26, "log_variables", "at most 6 float variables fit in one log block");
 }
 
-cf_drone::fleet::fleet(const std::filesystem::path& run_dir)
-    : links_(run_dir / "crazyflie_links.csv"), rows_(std::string(links_header) + "\n") {}
+cf_drone::fleet::fleet(const std::filesystem::path& run_dir, std::shared_ptr<spdlog::logger> log)
+    : log_(std::move(log)), links_(run_dir / "crazyflie_links.csv"), rows_(std::string(links_header) + "\n") {}
 
 cf_drone::fleet::~fleet() {
     try {
@@ -136,10 +145,96 @@ void cf_drone::fleet::remove(cf_drone* d) {
     drones_.erase(std::remove(drones_.begin(), drones_.end(), d), drones_.end());
 }
 
+void cf_drone::fleet::broadcast(const std::vector<cf_drone*>& drones, const char* what,
+                                const std::function<packet(const cf_drone&, std::uint8_t)>& command) {
+    struct channel {
+        std::vector<cf_drone*> drones;
+        std::uint8_t mask = 0;
+        bool grouped = true;
+    };
+    std::map<std::string, channel> channels;
+    std::size_t alone = 0;
+    for (auto* d : drones) {
+        const std::string domain = d->client_ ? d->client_->broadcast_domain() : std::string();
+        if (domain.empty()) {
+            ++alone;  // a UDP link: its pilot's unicast only
+            continue;
+        }
+        auto& c = channels[domain];
+        c.drones.push_back(d);
+        c.grouped = c.grouped && d->group_ > 0;
+        c.mask = static_cast<std::uint8_t>(c.mask | (d->group_ > 0 ? 1U << (d->group_ - 1) : 0U));
+    }
+    std::vector<std::string> said;
+    for (auto& [domain, c] : channels) {
+        // One packet per command: drones of one channel flying to other heights get theirs.
+        std::set<std::vector<std::uint8_t>> sent;
+        for (auto* d : c.drones) {
+            const packet p = command(*d, c.grouped ? c.mask : all_groups);
+            if (!sent.insert(p.bytes()).second) {
+                continue;
+            }
+            try {
+                d->client_->broadcast(p);
+            } catch (const link_error& e) {
+                log_->warn("{}: {}; its drones get the {} by unicast only", domain, e.what(), what);
+            }
+        }
+        said.push_back(fmt::format("{} ({} drones{})", domain, c.drones.size(),
+                                   c.grouped ? fmt::format(", group mask {:#04x}", c.mask) : ""));
+    }
+    log_->info("{} of {} drones: broadcast on {}{}", what, drones.size(), said.empty() ? "no radio" : "",
+               fmt::join(said, ", "));
+    if (alone > 0) {
+        log_->info("{} of {} drones on links without broadcast: by unicast", what, alone);
+    }
+}
+
+void cf_drone::fleet::ready() {
+    const std::lock_guard lock(mutex_);
+    if (took_off_) {
+        return;
+    }
+    for (auto* d : drones_) {
+        const std::lock_guard drone(d->mutex_);
+        if (d->flight_.phase() != flight_phase::ready) {
+            return;  // the last to be ready starts the take-off
+        }
+    }
+    took_off_ = true;
+    broadcast(drones_, "take-off", [](const cf_drone& d, std::uint8_t mask) {
+        return encode(high_level{high_level_command::takeoff_2, mask, static_cast<float>(d.default_height_), 0, true,
+                                 static_cast<float>(d.high_level_s_)});
+    });
+    const auto now = std::chrono::steady_clock::now();
+    for (auto* d : drones_) {
+        const std::lock_guard drone(d->mutex_);
+        static_cast<void>(d->flight_.take_off(now));  // its pilot sends the take-off by unicast too
+    }
+}
+
 void cf_drone::fleet::land_all() {
     const std::lock_guard lock(mutex_);
+    const auto now = std::chrono::steady_clock::now();
+    std::vector<cf_drone*> airborne;
     for (auto* d : drones_) {
-        d->land();
+        if (d->land(now)) {
+            airborne.push_back(d);  // its pilot stops its setpoints and sends the landing by unicast too
+        }
+    }
+    if (!airborne.empty()) {
+        broadcast(airborne, "landing", [](const cf_drone& d, std::uint8_t mask) {
+            return encode(high_level{high_level_command::land_2, mask, static_cast<float>(landing_height), 0, true,
+                                     static_cast<float>(d.high_level_s_)});
+        });
+    }
+}
+
+void cf_drone::fleet::emergency_stop(const std::string& why) {
+    const std::lock_guard lock(mutex_);
+    broadcast(drones_, "emergency stop", [](const cf_drone&, std::uint8_t) { return emergency_stop_request(); });
+    for (auto* d : drones_) {
+        d->cut_motors(why);
     }
 }
 
@@ -159,7 +254,15 @@ cf_drone::~cf_drone() {
 void cf_drone::init(context& ctx) {
     ctx_ = &ctx;
     log_ = ctx.log_ptr();
-    fleet_ = ctx.services().get<fleet>("crazyflie.fleet", [&] { return std::make_shared<fleet>(ctx.run_dir()); });
+    fleet_ = ctx.services().get<fleet>("crazyflie.fleet", [&] {
+        auto f = std::make_shared<fleet>(ctx.run_dir(), ctx.log_ptr());
+        ctx.services().emergency().listen([w = std::weak_ptr<fleet>(f)](const std::string& why) {
+            if (const auto alive = w.lock()) {
+                alive->emergency_stop(why);
+            }
+        });
+        return f;
+    });
     radios_ = ctx.services().get<radio_pool>("crazyflie.radios", [] { return std::make_shared<radio_pool>(); });
     fleet_->add(this);
     controller_->init(ctx);
@@ -184,6 +287,15 @@ void cf_drone::prepare() {
         }
     }
     flight_.arm_before_take_off(client_->protocol_version() >= first_protocol_with_arming);
+    if (group_ > 0) {
+        if (!client_->has_param("hlCommander.groupmask")) {
+            throw std::runtime_error(fmt::format(
+                "drone {}: its firmware has no parameter hlCommander.groupmask (firmware 2024.2 and later): update "
+                "it, or leave out group",
+                uri_));
+        }
+        client_->write_param("hlCommander.groupmask", 1U << (group_ - 1));
+    }
     client_->write_param("kalman.resetEstimation", 1);
     std::this_thread::sleep_for(100ms);
     client_->write_param("kalman.resetEstimation", 0);
@@ -261,6 +373,28 @@ void cf_drone::arm() {
     }
 }
 
+bool cf_drone::command_high_level(std::uint8_t command, double height) {
+    std::string refused;
+    try {
+        // 1: the broadcast got there first (a take-off under way, a landing planned)
+        if (const auto r = client_->command(high_level{command, all_groups, static_cast<float>(height), 0, true,
+                                                       static_cast<float>(high_level_s_)});
+            r > 1) {
+            refused = fmt::format("it answered {}{}", r, r == 16 ? " (EBUSY: its supervisor blocks it)" : "");
+        }
+    } catch (const link_error& e) {
+        refused = e.what();
+    }
+    if (refused.empty()) {
+        return true;
+    }
+    const std::lock_guard lock(mutex_);
+    flight_.high_level_refused();
+    log_->warn("drone {}: the high-level {} did not take ({}): flying it by setpoints", uri_,
+               command == high_level_command::takeoff_2 ? "take-off" : "landing", refused);
+    return false;
+}
+
 bool cf_drone::deck_present(const std::string& deck) {
     return client_->has_param(deck) && client_->read_param(deck) == 1;
 }
@@ -321,6 +455,27 @@ void cf_drone::pilot() {
                 case pilot_order::kind::arm:
                     arm();
                     break;
+                case pilot_order::kind::ready:
+                    client_->send(notify_setpoint_stop(0));  // the high-level commander's priority, for the take-off
+                    fleet_->ready();
+                    break;
+                case pilot_order::kind::take_off:
+                    if (airborne_s_ < 0) {
+                        const std::lock_guard lock(mutex_);
+                        airborne_s_ = fleet_->since_start();
+                    }
+                    static_cast<void>(command_high_level(high_level_command::takeoff_2, default_height_));
+                    break;
+                case pilot_order::kind::land:
+                    // The landing first, the priority once it is under way: between them the last setpoint still
+                    // holds the drone, where the other way round the idle commander would cut the motors.
+                    if (command_high_level(high_level_command::land_2, landing_height)) {
+                        client_->send(notify_setpoint_stop(0));
+                    }
+                    break;
+                case pilot_order::kind::hand_over:
+                    client_->send(notify_setpoint_stop(0));
+                    break;
                 case pilot_order::kind::hover:
                     if (airborne_s_ < 0) {
                         const std::lock_guard lock(mutex_);
@@ -356,15 +511,38 @@ void cf_drone::pilot() {
     }
 }
 
-void cf_drone::land() {
+bool cf_drone::land(std::optional<std::chrono::steady_clock::time_point> high_level_from) {
     const std::lock_guard lock(mutex_);
     if (!prepared_ && client_) {
         cancelled_ = true;  // still connecting: stop at once rather than wait for the requests to time out
         client_->cancel();
     }
-    if (flight_.land() && log_) {
+    const bool began = flight_.land(high_level_from);
+    if (began && log_) {
         log_->info("drone {}: landing", uri_);
     }
+    return began;
+}
+
+void cf_drone::cut_motors(const std::string& why) {
+    {
+        const std::lock_guard lock(mutex_);
+        if (!prepared_ && client_) {
+            cancelled_ = true;
+            client_->cancel();
+        }
+        flight_.abandon();
+    }
+    try {
+        if (client_) {
+            client_->send(emergency_stop_request());
+        }
+    } catch (const std::exception& e) {
+        if (log_) {
+            log_->warn("drone {}: the emergency stop by unicast failed ({}); the broadcast went", uri_, e.what());
+        }
+    }
+    ctx_->note(fmt::format("drone {}: emergency stop ({}): motors cut, locked until it is rebooted", uri_, why));
 }
 
 void cf_drone::step(context& ctx, const tick& t) {

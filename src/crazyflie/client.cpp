@@ -195,11 +195,14 @@ void client::receive_loop() {
     }
 }
 
-packet client::request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what) {
-    for (int attempt = 0; attempt < options_.tries; ++attempt) {
+packet client::request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what,
+                       int tries, std::chrono::milliseconds timeout) {
+    tries = tries > 0 ? tries : options_.tries;
+    timeout = timeout.count() > 0 ? timeout : options_.timeout;
+    for (int attempt = 0; attempt < tries; ++attempt) {
         send(p);
         std::unique_lock lock(mutex_);
-        const auto until = std::chrono::steady_clock::now() + options_.timeout;
+        const auto until = std::chrono::steady_clock::now() + timeout;
         for (;;) {
             for (auto it = inbox_.begin(); it != inbox_.end(); ++it) {
                 bool taken = false;
@@ -227,8 +230,8 @@ packet client::request(const packet& p, const std::function<bool(const packet&)>
     }
     // A udp:// drone is a simulated one: most often, nothing simulates it yet.
     const bool simulated = link_->uri().starts_with("udp://");
-    throw link_error(fmt::format("{}: no answer to {} after {} tries of {} ms; {}", link_->uri(), what, options_.tries,
-                                 options_.timeout.count(),
+    throw link_error(fmt::format("{}: no answer to {} after {} tries of {} ms; {}", link_->uri(), what, tries,
+                                 timeout.count(),
                                  simulated ? "is a simulator listening there? `maf crazyflie-sim --port PORT` runs one"
                                            : "is the drone on and in range?"));
 }
@@ -342,6 +345,18 @@ void client::start_log(const std::vector<std::string>& variables, std::uint16_t 
     if (started.error != 0) {
         throw link_error(fmt::format("{}: starting the log block failed with error {}", uri(), started.error));
     }
+}
+
+std::uint8_t client::command(const high_level& h) {
+    // The commander answers every command with its first bytes and the result (crtp_commander_high_level.c); the
+    // answer to a broadcast of the same command counts as well.
+    const packet answer = request(
+        encode(h),
+        [&](const packet& r) {
+            return r.is(ports::high_level, 0) && r.payload.size() == 4 && r.payload[0] == h.command;
+        },
+        "high-level command", command_tries, command_timeout);
+    return answer.payload[3];
 }
 
 arming_reply client::arm(bool on) {

@@ -14,13 +14,14 @@ namespace {
 using namespace std::chrono_literals;
 using clock_type = std::chrono::steady_clock;
 
-constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
-constexpr double landed_height = 0.05;  // below this a landing cuts the motors
-constexpr double down_height = 0.02;    // the drone reports it is down
-constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
-constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
-constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
-constexpr auto motors_off_for = 1s;     // the stop setpoint is resent until the drone is down, this long at most
+constexpr double climb_rate = 0.2;          // m/s, up and down, as the reference's motion commander
+constexpr double landed_height = 0.05;      // below this a landing cuts the motors
+constexpr double down_height = 0.02;        // the drone reports it is down
+constexpr double yaw_rate_limit = 5;        // deg/s toward +-180, as the reference
+constexpr auto link_patience = 1000ms;      // no packet for this long: the link has degraded
+constexpr auto gap_noted = 500ms;           // a silence the log mentions: by then the firmware levels the drone out
+constexpr auto motors_off_for = 1s;         // the stop setpoint is resent until the drone is down, this long at most
+constexpr double high_level_slack_m = 0.1;  // a landing by the high-level commander ends this close to its height
 
 clock_type::time_point after(clock_type::time_point t, double s) {
     return t + std::chrono::duration_cast<clock_type::duration>(std::chrono::duration<double>(s));
@@ -79,19 +80,44 @@ std::string estimate_watch::problem() const {
     return {};
 }
 
+double high_level_duration_s(const pilot_settings& s) noexcept {
+    return std::max(1.0, s.default_height / climb_rate);
+}
+
 void pilot_machine::start(clock_type::time_point now, bool variances_logged) {
     variances_logged_ = variances_logged;
     take_off_at_ = after(now, variances_logged ? s_.kalman_settle_s : std::max(s_.kalman_settle_s, 2.0));
     give_up_at_ = after(now, s_.estimate_timeout_s);
 }
 
-bool pilot_machine::land() {
+bool pilot_machine::take_off(clock_type::time_point now) {
+    if (phase_ != flight_phase::ready || stay_down_) {
+        return false;
+    }
+    phase_ = flight_phase::taking_off;
+    high_level_until_ = after(now, high_level_duration_s(s_));
+    high_level_to_send_ = true;
+    return true;
+}
+
+bool pilot_machine::land(std::optional<clock_type::time_point> high_level_from) {
     stay_down_ = true;
     if (phase_ == flight_phase::taking_off || phase_ == flight_phase::flying) {
         phase_ = flight_phase::landing;
+        high_level_until_.reset();
+        if (high_level_from) {
+            high_level_until_ = after(*high_level_from, high_level_duration_s(s_));
+        }
+        high_level_to_send_ = high_level_from.has_value();
         return true;
     }
     return false;  // on the ground: the next tick ends the flight (and disarms an armed drone)
+}
+
+void pilot_machine::land_by_setpoints() {
+    phase_ = flight_phase::landing;
+    high_level_until_.reset();  // a low-level setpoint outranks the high-level commander and stops its planner
+    high_level_to_send_ = false;
 }
 
 pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) {
@@ -132,7 +158,10 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             out.what = pilot_order::kind::arm;
             return out;
         }
-        phase_ = flight_phase::taking_off;
+        if (become_ready()) {
+            out.what = pilot_order::kind::ready;
+            return out;
+        }
     }
     if (phase_ == flight_phase::arming) {
         if (stay_down_) {
@@ -150,7 +179,17 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             }
             return out;
         }
-        phase_ = flight_phase::taking_off;
+        if (become_ready()) {
+            out.what = pilot_order::kind::ready;
+            return out;
+        }
+    }
+    if (phase_ == flight_phase::ready) {
+        if (stay_down_) {
+            phase_ = flight_phase::landed;
+            out.what = pilot_order::kind::landed;  // disarmed on the ground
+        }
+        return out;  // until the fleet takes off
     }
     if (phase_ == flight_phase::landed) {
         // Motors off, resent until the drone reports it is down (a lost packet must not leave it hovering at 5 cm
@@ -180,7 +219,7 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
         if (t.power_state == power_low) {
             out.safety.push_back(fmt::format("drone {}: battery low (pm.state {}, {:.2f} V): landing", s_.uri,
                                              power_low, t.battery_v.value_or(NAN)));
-            phase_ = flight_phase::landing;
+            land_by_setpoints();
         } else if (const auto& g = s_.geofence;
                    g && (t.x < g->x_min - s_.geofence_margin_m || t.x > g->x_max + s_.geofence_margin_m ||
                          t.y < g->y_min - s_.geofence_margin_m || t.y > g->y_max + s_.geofence_margin_m)) {
@@ -188,14 +227,43 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
                 fmt::format("drone {}: its estimate ({:.2f}, {:.2f}) left the arena (x {} to {}, y {} "
                             "to {}) by more than geofence_margin_m {} m: landing",
                             s_.uri, t.x, t.y, g->x_min, g->x_max, g->y_min, g->y_max, s_.geofence_margin_m));
-            phase_ = flight_phase::landing;
+            land_by_setpoints();
         }
     }
     if (phase_ != flight_phase::landing && silent > link_patience) {
         out.notes.emplace_back(spdlog::level::warn, fmt::format("drone {}: no packet for {} ms: the link degraded, "
                                                                 "landing",
                                                                 s_.uri, link_patience.count()));
-        phase_ = flight_phase::landing;
+        land_by_setpoints();
+    }
+    if (high_level_until_) {
+        z_target_ = t.z;  // where setpoints take over, should they
+        if (high_level_to_send_) {
+            high_level_to_send_ = false;
+            out.what = phase_ == flight_phase::taking_off ? pilot_order::kind::take_off : pilot_order::kind::land;
+            return out;
+        }
+        if (now < *high_level_until_) {
+            // The commander flies it: no setpoint, which would outrank it. A lost notify_setpoint_stop would leave
+            // the last setpoint in charge, so it goes again each tick of a landing.
+            out.what = phase_ == flight_phase::landing ? pilot_order::kind::hand_over : pilot_order::kind::nothing;
+            return out;
+        }
+        high_level_until_.reset();
+        if (phase_ == flight_phase::taking_off && t.z >= s_.default_height / 2) {
+            phase_ = flight_phase::flying;
+            z_target_ = s_.default_height;
+        } else if (phase_ == flight_phase::landing && t.z <= landing_height + high_level_slack_m) {
+            phase_ = flight_phase::landed;
+            landed_at_ = now;
+            out.what = pilot_order::kind::motors_off;
+            return out;
+        } else {
+            out.notes.emplace_back(
+                spdlog::level::warn,
+                fmt::format("drone {}: at {:.2f} m after the high-level {}: going on by setpoints", s_.uri, t.z,
+                            phase_ == flight_phase::taking_off ? "take-off" : "landing"));
+        }
     }
     const double dt = std::chrono::duration<double>(period).count();
     if (phase_ == flight_phase::taking_off) {

@@ -166,7 +166,7 @@ double crazyflie_model::log_value(std::uint16_t id) const {
 }
 
 link_figures crazyflie_model::figures() const {
-    link_figures f{flying_s_, setpoints_flying_, 0, 0, log_packets_};
+    link_figures f{flying_s_, setpoints_flying_, 0, 0, log_packets_, streamed_s_};
     std::uint64_t total = 0;
     for (const auto n : setpoint_ages_ms_) {
         total += n;
@@ -478,8 +478,9 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
         s.x += vx_ * dt;
         s.y += vy_ * dt;
     }
-    if (s.flying) {
-        flying_s_ += dt;
+    flying_s_ += s.flying ? dt : 0;
+    if (s.flying && low_level_) {
+        streamed_s_ += dt;
         setpoint_ages_ms_.resize(2001);
         const double age_ms = std::min(2000.0, std::max(0.0, (now_s - setpoint_s_) * 1000));
         ++setpoint_ages_ms_[static_cast<std::size_t>(age_ms)];

@@ -191,9 +191,9 @@ virtual_crazyflies::~virtual_crazyflies() {
     }
     std::string rows = std::string(links_header) + "\n";
     const auto row = [&](const std::string& uri, const link_figures& f) {
-        rows += fmt::format("{},{:.2f},{:.2f},{:.0f},{:.0f},{}\n", uri, f.flying_s,
-                            f.flying_s > 0 ? static_cast<double>(f.setpoints) / f.flying_s : 0.0, f.setpoint_age_p50_ms,
-                            f.setpoint_age_p99_ms, f.log_packets);
+        rows += fmt::format("{},{:.2f},{:.2f},{:.0f},{:.0f},{},{}\n", uri, f.flying_s,
+                            f.streamed_s > 0 ? static_cast<double>(f.setpoints) / f.streamed_s : 0.0,
+                            f.setpoint_age_p50_ms, f.setpoint_age_p99_ms, f.log_packets, f.broadcasts);
     };
     for (const auto& d : drones_) {
         row(d->uri(), d->figures());

@@ -163,6 +163,7 @@ void radio_crazyflie::hear_broadcast(std::span<const std::uint8_t> bytes) {
     try {
         const auto p = packet::parse(bytes);
         model_.heard(t);
+        ++broadcasts_;
         if (!p.is_null()) {
             // radiolink.c: a broadcast is not acked, so nothing goes down for it now; the replies wait in the queue
             send_down(model_.handle(p, t));
@@ -199,7 +200,9 @@ std::uint64_t radio_crazyflie::dropped() const {
 
 link_figures radio_crazyflie::figures() const {
     const std::lock_guard lock(mutex_);
-    return model_.figures();
+    link_figures f = model_.figures();
+    f.broadcasts = broadcasts_;
+    return f;
 }
 
 std::uint64_t radio_crazyflie::repeats() const {

@@ -3,6 +3,7 @@
 #include "maf/errors.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cstring>
 
 #include <fmt/format.h>
@@ -87,7 +88,9 @@ unsigned pool_size(const run_settings& run) {
 
 bool stopped_by_signal(run_control& control, const run_options& options) {
     const int sig = options.signal != nullptr ? options.signal->load() : 0;
-    if (sig != 0) {
+    if (sig == SIGQUIT) {
+        control.emergency("SIGQUIT");  // Ctrl-\ in a terminal: every motor off at once
+    } else if (sig != 0) {
         control.request_stop(fmt::format("stop requested by {}", signal_text(sig)));
     }
     return sig != 0;

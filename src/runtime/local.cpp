@@ -34,9 +34,14 @@ local_components::local_components(const settings& s)
     if (s.prepare) {
         s.prepare(services_);
     }
+    // The run's emergency stop and the components' are one: whichever is pulled pulls the other, once.
+    control_.on_emergency([this](const std::string& why) { services_.emergency().pull(why); });
+    services_.emergency().on_pull([this](const std::string& why) { control_.emergency(why); });
 }
 
-local_components::~local_components() = default;
+local_components::~local_components() {
+    control_.on_emergency({});
+}
 
 void local_components::init() {
     for (auto& l : locals_) {

@@ -36,6 +36,39 @@ void run_control::fail(std::string component, std::string message) {
     request_stop("");
 }
 
+void run_control::emergency(const std::string& why) {
+    std::function<void(const std::string&)> first;
+    {
+        const std::lock_guard lock(mutex_);
+        if (emergency_) {
+            return;
+        }
+        emergency_ = true;
+        first = on_emergency_;
+    }
+    if (first) {
+        first(why);
+    }
+    {
+        const std::lock_guard lock(mutex_);
+        if (!failed_) {
+            failed_ = true;
+            reason_ = fmt::format("emergency stop ({})", why);
+        }
+    }
+    request_stop("");
+}
+
+void run_control::on_emergency(std::function<void(const std::string&)> first) {
+    const std::lock_guard lock(mutex_);
+    on_emergency_ = std::move(first);
+}
+
+bool run_control::emergency_stopped() const {
+    const std::lock_guard lock(mutex_);
+    return emergency_;
+}
+
 bool run_control::failed() const {
     const std::lock_guard lock(mutex_);
     return failed_;

@@ -76,7 +76,8 @@ void supervisor::stop(std::chrono::duration<double> grace) {
     const auto give_up = clock_type::now() + grace;
     for (const auto& c : children_) {
         if (c.pid > 0) {
-            kill(c.pid, SIGTERM);  // sooner than its next look at the stop key
+            // sooner than its next look at the stop key; an emergency stop is passed on as one
+            kill(c.pid, control_.emergency_stopped() ? SIGQUIT : SIGTERM);
         }
     }
     for (auto& c : children_) {
@@ -85,7 +86,8 @@ void supervisor::stop(std::chrono::duration<double> grace) {
             if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
                 // A child still starting (a restart, say) has no handler yet, and the SIGTERM sent above ends it:
                 // that is the stop asked for, not a failure.
-                const bool terminated = WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM;
+                const bool terminated =
+                    WIFSIGNALED(status) && (WTERMSIG(status) == SIGTERM || WTERMSIG(status) == SIGQUIT);
                 if (abnormal(status) && !terminated) {
                     fail(c, c.pid, status);
                 }

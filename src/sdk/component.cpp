@@ -14,6 +14,49 @@ context::context(communicator& comm, std::filesystem::path run_dir, std::shared_
       services_(&services),
       stop_(std::move(stop)) {}
 
+void emergency_stop::listen(listener l) {
+    std::optional<std::string> why;
+    {
+        const std::lock_guard lock(mutex_);
+        why = why_;
+        if (!why) {
+            listeners_.push_back(std::move(l));
+            return;
+        }
+    }
+    l(*why);
+}
+
+void emergency_stop::pull(const std::string& why) {
+    std::vector<listener> listeners;
+    listener end_run;
+    {
+        const std::lock_guard lock(mutex_);
+        if (why_) {
+            return;
+        }
+        why_ = why;
+        listeners = listeners_;
+        end_run = end_run_;
+    }
+    for (const auto& l : listeners) {
+        l(why);
+    }
+    if (end_run) {
+        end_run(why);
+    }
+}
+
+bool emergency_stop::pulled() const {
+    const std::lock_guard lock(mutex_);
+    return why_.has_value();
+}
+
+void emergency_stop::on_pull(listener end_run) {
+    const std::lock_guard lock(mutex_);
+    end_run_ = std::move(end_run);
+}
+
 void context::note(std::string_view text) const {
     log_->warn("{}", text);
     const std::lock_guard lock(notes_mutex_);

@@ -251,6 +251,82 @@ TEST(pilot_machine, lands_cuts_the_motors_until_the_drone_is_down_and_never_flie
     EXPECT_EQ(stuck.ticks_while(kind::motors_off), 19) << "for a second at most";
 }
 
+/// A flight whose pilot waits for the fleet's take-off.
+flight together() {
+    pilot_settings s{"udp://drone", 0.5, 0, 10, std::nullopt, 0.5};
+    s.take_off_together = true;
+    return flight(s);
+}
+
+TEST(pilot_machine, takes_off_and_lands_with_the_fleet_by_the_high_level_commander_sending_no_setpoint_meanwhile) {
+    flight f = together();
+    EXPECT_EQ(f.tick().what, kind::ready) << "once";
+    EXPECT_EQ(f.pilot.phase(), flight_phase::ready);
+    EXPECT_EQ(f.ticks_while(kind::nothing, 100), 100) << "waits for the others";
+    EXPECT_TRUE(f.pilot.take_off(f.now));
+    EXPECT_FALSE(f.pilot.take_off(f.now)) << "once";
+    EXPECT_EQ(f.tick().what, kind::take_off);
+    EXPECT_DOUBLE_EQ(high_level_duration_s(pilot_settings{"", 0.5, 0, 10, std::nullopt, 0.5}), 2.5)
+        << "0.5 m at 0.2 m/s";
+    // 2.5 s of 50 ms ticks, the first spent on the command: no setpoint, which would outrank the commander.
+    f.drone.z = 0.5;
+    EXPECT_EQ(f.ticks_while(kind::nothing), 48);
+    EXPECT_EQ(f.pilot.phase(), flight_phase::flying);
+
+    EXPECT_TRUE(f.pilot.land(f.now));
+    EXPECT_EQ(f.tick().what, kind::land);
+    EXPECT_EQ(f.ticks_while(kind::hand_over), 48) << "the priority handed over each tick while it descends";
+    EXPECT_EQ(f.pilot.phase(), flight_phase::landing) << "still at 0.5 m: not landed";
+    f.drone.z = 0.04;
+    EXPECT_EQ(f.ticks_while(kind::hover), 0);
+}
+
+TEST(pilot_machine, goes_on_by_setpoints_from_where_the_drone_is_when_the_high_level_commander_does_not_take) {
+    flight climb = together();
+    static_cast<void>(climb.tick());
+    ASSERT_TRUE(climb.pilot.take_off(climb.now));
+    climb.drone.z = 0.12;
+    EXPECT_EQ(climb.tick().what, kind::take_off);
+    climb.pilot.high_level_refused();  // it answered EBUSY, or never
+    const auto order = climb.tick();
+    ASSERT_EQ(order.what, kind::hover);
+    EXPECT_FLOAT_EQ(order.z, 0.13F) << "climbing from its height, not from the ground";
+
+    flight unmoved = together();
+    static_cast<void>(unmoved.tick());
+    ASSERT_TRUE(unmoved.pilot.take_off(unmoved.now));
+    EXPECT_EQ(unmoved.tick().what, kind::take_off);
+    EXPECT_EQ(unmoved.ticks_while(kind::nothing), 48);  // 2.5 s, and still on the ground
+    EXPECT_EQ(unmoved.pilot.phase(), flight_phase::taking_off) << "on by setpoints";
+
+    flight stays = together();
+    static_cast<void>(stays.tick());
+    ASSERT_TRUE(stays.pilot.take_off(stays.now));
+    stays.drone.z = 0.5;
+    static_cast<void>(stays.ticks_while(kind::nothing));
+    ASSERT_TRUE(stays.pilot.land(stays.now));
+    EXPECT_EQ(stays.tick().what, kind::land);
+    stays.pilot.high_level_refused();
+    const auto down = stays.tick();
+    ASSERT_EQ(down.what, kind::hover);
+    EXPECT_FLOAT_EQ(down.z, 0.49F) << "descending from its height";
+
+    flight low = together();
+    static_cast<void>(low.tick());
+    ASSERT_TRUE(low.pilot.take_off(low.now));
+    low.drone.z = 0.5;
+    static_cast<void>(low.ticks_while(kind::nothing));
+    low.drone.power_state = power_low;
+    const auto landing = low.tick();
+    EXPECT_EQ(landing.what, kind::hover) << "a landing of its own: by setpoints";
+    EXPECT_EQ(landing.safety.size(), 1U);
+
+    flight told = together();
+    static_cast<void>(told.tick());
+    EXPECT_FALSE(told.pilot.land());
+    EXPECT_EQ(told.tick().what, kind::landed) << "never took off: disarmed on the ground";
+}
+
 TEST(pilot_machine, notes_radio_gaps_and_lands_when_the_link_is_silent_for_a_second) {
     flight f;
     f.ticks_while(kind::hover, 100);

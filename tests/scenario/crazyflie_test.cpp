@@ -232,8 +232,9 @@ TEST(crazyflies, five_fly_circle_around_center_on_two_radios_at_once_and_land) {
         EXPECT_FALSE(l[2].empty()) << l[0] << " never took off";
         EXPECT_GT(std::stod(l[3]), 5) << l[0] << ": position logs per second (10 asked)";
     }
-    const auto sims = csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
-                               "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets");
+    const auto sims =
+        csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
+                 "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,broadcasts");
     ASSERT_EQ(sims.size(), 5U);
     for (const auto& l : sims) {
         EXPECT_GT(std::stod(l[1]), 1) << l[0] << ": seconds in the air";
@@ -242,6 +243,88 @@ TEST(crazyflies, five_fly_circle_around_center_on_two_radios_at_once_and_land) {
                                         << ": the age of the last setpoint (p99, ms) stayed below the "
                                            "firmware's level-out";
     }
+}
+
+/// two_radio_experiment with a sixth virtual Crazyflie, radio://1/90/2M/E7E7E7E7E9, which no agent flies; the
+/// agents in the high-level commander's `group` (0: none).
+std::filesystem::path with_a_bystander(const temp_dir& dir, int group) {
+    return two_radio_experiment(dir, [&](json& c) {
+        auto& sims = c["environments"][1]["params"]["config"];
+        sims["count"] = 6;
+        sims["initial_positions"].push_back({{"x", 1.0}, {"y", 1.0}});
+        for (auto& a : c["agents"]) {
+            a["params"]["config"]["group"] = group;
+        }
+    });
+}
+
+TEST(crazyflies, the_fleet_takes_off_and_lands_by_broadcast_which_reaches_every_drone_of_a_channel_but_other_groups) {
+    // Take-off and landing went to each drone by unicast, one after the other over each radio.
+    temp_dir dir;
+    std::string err;
+    ASSERT_EQ(fly(dir, with_a_bystander(dir, 0), 12s, &err), 0) << err;
+    EXPECT_NE(err.find("take-off of 5 drones: broadcast on radio://0/80/2M (3 drones), radio://1/90/2M (2 drones)"),
+              std::string::npos)
+        << err;
+    EXPECT_NE(err.find("landing of 5 drones: broadcast on"), std::string::npos) << err;
+    auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    const std::string bystander = "radio://1/90/2M/E7E7E7E7E9";
+    ASSERT_TRUE(drones.contains(bystander));
+    EXPECT_TRUE(std::any_of(drones[bystander].begin(), drones[bystander].end(), [](const sim_row& r) {
+        return r.flying;
+    })) << "a broadcast to all groups reaches a drone no agent flies: it took off, and landed with the others";
+    expect_all_flew_and_landed(drones, 6);
+    // Every drone of the fleet began to climb, and to descend, at the same moment.
+    const auto links = csv_rows(dir.path() / "run" / "crazyflie_links.csv",
+                                "uri,connected_s,airborne_s,landing_s,landed_s,position_logs_per_s");
+    ASSERT_EQ(links.size(), 5U);
+    for (const auto& l : links) {
+        EXPECT_NEAR(std::stod(l[2]), std::stod(links[0][2]), 0.11) << l[0] << " took off apart from the others";
+        EXPECT_NEAR(std::stod(l[3]), std::stod(links[0][3]), 0.11) << l[0] << " began to land apart from the others";
+    }
+    for (const auto& l : csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
+                                  "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,"
+                                  "broadcasts")) {
+        EXPECT_GE(std::stoi(l[6]), 2 * 5) << l[0] << ": the take-off and the landing, five copies each";
+    }
+
+    // In a group of their own, the drones of the run leave the bystander alone.
+    temp_dir grouped;
+    ASSERT_EQ(fly(grouped, with_a_bystander(grouped, 3), 12s, &err), 0) << err;
+    EXPECT_NE(err.find("radio://1/90/2M (2 drones, group mask 0x04)"), std::string::npos) << err;
+    drones = sim_rows(grouped.path() / "run" / "crazyflie_sim.csv");
+    EXPECT_TRUE(
+        std::none_of(drones[bystander].begin(), drones[bystander].end(), [](const sim_row& r) { return r.flying; }));
+    drones.erase(bystander);
+    expect_all_flew_and_landed(drones, 5);
+}
+
+TEST(crazyflies, sigquit_cuts_every_motor_at_once_and_the_run_fails_saying_so) {
+    temp_dir dir;
+    child_process run(
+        {maf_binary().string(), "run", two_radio_experiment(dir).string(), "--out", (dir.path() / "run").string()});
+    std::this_thread::sleep_for(11s);  // in the air by then (flown for 2 s): see the checks below
+    run.signal(SIGQUIT);
+    const int status = run.wait(30s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1) << run.err();
+    EXPECT_NE(run.err().find("emergency stop (SIGQUIT)"), std::string::npos) << run.err();
+    EXPECT_NE(run.err().find("emergency stop of 5 drones: broadcast on radio://0/80/2M (3 drones), radio://1/90/2M"),
+              std::string::npos)
+        << run.err();
+    for (const auto& [uri, rows] : sim_rows(dir.path() / "run" / "crazyflie_sim.csv")) {
+        EXPECT_TRUE(rows.back().locked) << uri << ": locked until rebooted";
+        EXPECT_EQ(rows.back().z, 0) << uri;
+        // Motors off within a tenth of a second: from 0.55 m the drone is down (2 m/s in the model) 0.4 s after.
+        const auto fell = std::find_if(rows.begin(), rows.end(), [](const sim_row& r) { return r.locked; });
+        ASSERT_NE(fell, rows.end());
+        EXPECT_TRUE(std::any_of(rows.begin(), fell, [](const sim_row& r) { return r.z > 0.4; }))
+            << uri << " never flew";
+        EXPECT_GT(fell->z, 0.2) << uri << ": locked while still high, not after a landing";
+    }
+    const json summary = json::parse(read_file(dir.path() / "run" / "summary.json"));
+    EXPECT_TRUE(summary["failed"].get<bool>());
+    EXPECT_NE(summary.dump().find("motors cut, locked until it is rebooted"), std::string::npos) << summary.dump(2);
 }
 
 TEST(crazyflies, a_low_battery_or_a_drone_leaving_its_geofence_lands_that_drone_and_the_summary_says_why) {
@@ -343,7 +426,7 @@ TEST(crazyflies, bolts_are_armed_before_they_take_off) {
     const auto file = experiment(dir, [](json& c) {
         c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
     });
-    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 12s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -356,7 +439,7 @@ TEST(crazyflies, bolts_on_firmware_before_protocol_12_are_armed_through_the_plat
         c["environments"][1]["params"]["config"]["needs_arming"] = {0, 1, 2, 3, 4};
         c["environments"][1]["params"]["config"]["protocol"] = 8;
     });
-    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 12s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 
@@ -365,7 +448,7 @@ TEST(crazyflies, firmware_before_2025_flies_on_type_5_hover_setpoints) {
     temp_dir dir;
     std::string err;
     const auto file = experiment(dir, [](json& c) { c["environments"][1]["params"]["config"]["protocol"] = 8; });
-    ASSERT_EQ(fly(dir, file, 11s, &err), 0) << err;
+    ASSERT_EQ(fly(dir, file, 12s, &err), 0) << err;
     expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
 }
 

@@ -8,6 +8,7 @@
 #include <deque>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -31,33 +32,48 @@ namespace maf::crazyflie {
 
 /// CFDrone2D (the reference's keys: `agent_id` = the drone's URI, `delay`, `default_height`, `max_vel`,
 /// `log_variables`, `log_interval_ms`, `total_time`; plus `required_deck`, "deck.bcLighthouse4" or "" for
-/// none, and the perception parameters of VirtualDrone2D). In init it connects, refuses to fly without the
-/// deck, resets the Kalman estimate and starts taking off; a pilot thread streams hover setpoints at 20 Hz
-/// whatever the controller's period. It lands on stop, at `total_time`, on an error, and when the link
-/// degrades (no packet for 1 s).
+/// none, and the perception parameters of VirtualDrone2D). In init it starts a pilot thread, which connects,
+/// refuses to fly without the deck, resets the Kalman estimate and waits for it to settle; the drones of a
+/// process take off together by the high-level commander (fleet), then the pilot streams hover setpoints at
+/// 20 Hz whatever the controller's period. The fleet lands them together at the stop; a drone lands alone, by
+/// setpoints, at `total_time`, on an error, a low battery, past the geofence and when the link degrades (no
+/// packet for 1 s). An emergency stop cuts every motor.
 class cf_drone final : public agent {
 public:
-    /// The CFDrone2Ds of a process (a run service): the first to shut down lands them all at once, so that
-    /// none keeps flying its last command while the others land one after the other. Each drone's link figures
-    /// go to crazyflie_links.csv in the run directory, written when the fleet ends with the run.
+    /// The CFDrone2Ds of a process (a run service). They take off together once every one is ready, and the
+    /// first to shut down lands them all at once, so that none keeps flying its last command while the others
+    /// land one after the other; the emergency stop (run_services::emergency) cuts every motor. Each command goes
+    /// as one broadcast per radio channel (to the drones' group mask), then by unicast from each drone, which
+    /// reaches a drone that missed every copy (and drones on UDP links). Each drone's link figures go to
+    /// crazyflie_links.csv in the run directory, written when the fleet ends with the run.
     class fleet {
     public:
         static constexpr std::string_view links_header =
             "uri,connected_s,airborne_s,landing_s,landed_s,position_logs_per_s";
-        explicit fleet(const std::filesystem::path& run_dir);
+        fleet(const std::filesystem::path& run_dir, std::shared_ptr<spdlog::logger> log);
         fleet(const fleet&) = delete;
         fleet& operator=(const fleet&) = delete;
         ~fleet();
         void add(cf_drone* d);
         void remove(cf_drone* d);
+        /// A drone is ready to take off: once all are, they take off together.
+        void ready();
         void land_all();
+        /// Every motor off at once: the localization service's emergency stop, broadcast and then by unicast.
+        void emergency_stop(const std::string& why);
         /// Seconds since the fleet began (the first drone's init, about the run's start).
         [[nodiscard]] double since_start() const;
         /// One drone's line of crazyflie_links.csv.
         void report(const std::string& row);
 
     private:
+        /// One broadcast per radio channel of `command(drone, group mask)` for `drones` (the mask: their groups
+        /// when every drone of the channel has one, else all); says in the log what went where.
+        void broadcast(const std::vector<cf_drone*>& drones, const char* what,
+                       const std::function<packet(const cf_drone&, std::uint8_t)>& command);
         std::mutex mutex_;
+        std::shared_ptr<spdlog::logger> log_;
+        bool took_off_ = false;
         std::vector<cf_drone*> drones_;
         std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
         record_file links_;
@@ -80,7 +96,14 @@ private:
     /// In the pilot's thread: connect, check the deck, reset the estimate, start the logs, wait for a position.
     void prepare();
     void pilot();
-    void land();
+    /// Lands it (by the high-level commander from `high_level_from`, when the fleet broadcast the landing then;
+    /// else by setpoints) or keeps it on the ground; true when a landing began.
+    bool land(std::optional<std::chrono::steady_clock::time_point> high_level_from = std::nullopt);
+    /// Sends the high-level `command` (take-off or landing to `height`) and waits for its answer; false, and the
+    /// pilot flies on by setpoints, when it does not take.
+    bool command_high_level(std::uint8_t command, double height);
+    /// The emergency stop: no more commands, and the stop by unicast.
+    void cut_motors(const std::string& why);
     /// Arms the motors, or throws when the supervisor refuses.
     void arm();
     /// The parameter `deck` (deck.bc*) is 1: the deck is attached.
@@ -95,6 +118,8 @@ private:
     std::uint16_t log_interval_ms_;
     std::string required_deck_;
     double max_position_variance_;
+    int group_ = 0;            ///< 1 to 8: the high-level commander's group (hlCommander.groupmask); 0: none
+    double high_level_s_ = 0;  ///< how long its take-off and landing by the high-level commander take
     swarm::drone_senses senses_;
     std::unique_ptr<client> client_;
     std::size_t x_at_ = 0, y_at_ = 0, z_at_ = 0, yaw_at_ = 0;  // indices in log_variables_

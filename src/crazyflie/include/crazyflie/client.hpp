@@ -72,6 +72,12 @@ public:
     [[nodiscard]] std::uint8_t protocol_version() const noexcept { return version_; }
     [[nodiscard]] bool has_param(const std::string& name) const { return params_.contains(name); }
     [[nodiscard]] bool has_log(const std::string& name) const { return logs_.contains(name); }
+    /// A take-off, landing or stop of the high-level commander; its answer (0 done, 1 refused by the planner, EBUSY
+    /// blocked by the supervisor), tried `command_tries` times `command_timeout` apart, as the drone waits meanwhile
+    /// on its last setpoint; link_error without one.
+    [[nodiscard]] std::uint8_t command(const high_level& h);
+    static constexpr int command_tries = 4;
+    static constexpr std::chrono::milliseconds command_timeout{100};
     /// Asks the supervisor to arm (or disarm) the motors and returns its answer; link_error without one.
     [[nodiscard]] arming_reply arm(bool on);
     [[nodiscard]] double read_param(const std::string& name);
@@ -86,6 +92,10 @@ public:
     static constexpr std::chrono::milliseconds log_silence{1000};
     /// Sends without waiting for an answer (setpoints). Throws what the link's thread raised, if anything.
     void send(const packet& p);
+    /// What one broadcast of its link reaches (link::broadcast_domain); empty when it cannot broadcast.
+    [[nodiscard]] std::string broadcast_domain() const { return link_->broadcast_domain(); }
+    /// Sends `p` to every Crazyflie of broadcast_domain() (link::broadcast).
+    void broadcast(const packet& p) { link_->broadcast(p); }
     /// Every request from now on, and one waiting, fails at once (link_error): a run that stops does not wait
     /// for a connect to time out.
     void cancel();
@@ -95,8 +105,10 @@ public:
 
 private:
     using toc = std::map<std::string, toc_item>;
-    /// Sends `p` until a packet `accept` takes arrives; throws link_error naming `what` after all tries.
-    packet request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what);
+    /// Sends `p` until a packet `accept` takes arrives; throws link_error naming `what` after all tries (the
+    /// options' tries and timeout where these are 0).
+    packet request(const packet& p, const std::function<bool(const packet&)>& accept, const std::string& what,
+                   int tries = 0, std::chrono::milliseconds timeout = {});
     toc fetch_toc(std::uint8_t port);
     void receive_loop();
     [[nodiscard]] const toc_item& param(const std::string& name) const;

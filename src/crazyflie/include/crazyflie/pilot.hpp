@@ -19,7 +19,8 @@
 
 namespace maf::crazyflie {
 
-enum class flight_phase { grounded, arming, taking_off, flying, landing, landed };
+/// `ready`: on the ground, armed if need be, waiting for the fleet's take-off (pilot_settings::take_off_together).
+enum class flight_phase { grounded, arming, ready, taking_off, flying, landing, landed };
 
 /// The estimate has settled when, over the last `variance_samples` samples of kalman.varPX/Y/Z taken every
 /// `variance_period_ms` (as cflib's reset_estimator does), each moved less than `settled_spread`, each is at most
@@ -63,7 +64,16 @@ struct pilot_settings {
     double takeoff_battery_v = 3.7;           ///< no take-off below this pm.vbat (V)
     std::optional<swarm::limits> geofence{};  ///< the arena: a drone whose estimate leaves it lands
     double geofence_margin_m = 0.3;           ///< by more than this
+    /// Once ready, wait for take_off(): the fleet takes its drones off together, by the high-level commander.
+    /// Otherwise climb at once, by setpoints.
+    bool take_off_together = false;
 };
+
+/// Take-offs and landings by the high-level commander take this long (s): the height at the 0.2 m/s of the
+/// setpoint climb, at least 1 s.
+[[nodiscard]] double high_level_duration_s(const pilot_settings& s) noexcept;
+/// The height a landing by the high-level commander ends at (m): then the planner goes idle, the motors off.
+inline constexpr double landing_height = 0.05;
 
 /// pm.state (the firmware's power state, pm.h) when the battery is low: the drone must land.
 inline constexpr int power_low = 3;
@@ -93,6 +103,10 @@ struct pilot_order {
     enum class kind {
         nothing,     ///< waiting on the ground
         arm,         ///< send the arming request (and wait for its answer), then keep ticking
+        ready,       ///< ready to take off: give the high-level commander the priority, tell the fleet
+        take_off,    ///< send the high-level take-off (the fleet broadcast it too), then nothing while it climbs
+        land,        ///< send the high-level landing; once it answers, hand_over, else high_level_refused()
+        hand_over,   ///< give the high-level commander the priority (notify_setpoint_stop), resent while it lands
         hover,       ///< a hover setpoint of the fields below
         motors_off,  ///< the stop setpoint, until the drone reports it is down
         landed,      ///< down: disarm, and the pilot is done
@@ -127,13 +141,28 @@ public:
     /// it cannot fly once armed). In the air it lands, saying why in `safety`, on a low battery (pm.state) or
     /// when its estimate leaves the geofence by more than the margin.
     [[nodiscard]] pilot_order tick(std::chrono::steady_clock::time_point now, const telemetry& t);
-    /// Lands a drone in the air, or keeps one on the ground from taking off; true when a landing began.
-    bool land();
+    /// Takes a `ready` drone off by the high-level commander, from `now` (the fleet broadcast the take-off);
+    /// false in another phase.
+    bool take_off(std::chrono::steady_clock::time_point now);
+    /// Lands a drone in the air, or keeps one on the ground from taking off; true when a landing began. By the
+    /// high-level commander from `high_level_from` (the fleet broadcast the landing then), else by setpoints.
+    bool land(std::optional<std::chrono::steady_clock::time_point> high_level_from = std::nullopt);
+    /// The drone did not take the high-level take-off or landing (no answer, or blocked): setpoints fly it on
+    /// from where it is.
+    void high_level_refused() noexcept { high_level_until_.reset(); }
     /// No longer flown (after an error): the firmware's watchdog levels it out and stops it.
     void abandon() noexcept { phase_ = flight_phase::landed; }
     [[nodiscard]] flight_phase phase() const noexcept { return phase_; }
 
 private:
+    /// Ready to take off: waits for the fleet's take-off (`ready`), or climbs at once (false).
+    [[nodiscard]] bool become_ready() {
+        phase_ = s_.take_off_together ? flight_phase::ready : flight_phase::taking_off;
+        return s_.take_off_together;
+    }
+    /// A landing of its own (a low battery, the geofence, a degraded link): by setpoints.
+    void land_by_setpoints();
+
     pilot_settings s_;
     flight_phase phase_ = flight_phase::grounded;
     bool stay_down_ = false;
@@ -144,6 +173,9 @@ private:
     std::optional<std::chrono::steady_clock::time_point> landed_at_;
     bool variances_logged_ = true;
     bool in_gap_ = false;  ///< a silence the log mentioned, since the last packet before it
+    /// While the high-level commander climbs or descends: until when, and whether its command is still to send.
+    std::optional<std::chrono::steady_clock::time_point> high_level_until_;
+    bool high_level_to_send_ = false;
     std::chrono::steady_clock::time_point gap_from_{};
 };
 

@@ -33,9 +33,11 @@ inline constexpr std::uint8_t current_protocol = 12;
 struct link_figures {
     double flying_s = 0;             ///< time in the air
     std::uint64_t setpoints = 0;     ///< low-level setpoints received in the air
-    double setpoint_age_p50_ms = 0;  ///< the age of its last setpoint, sampled every step in the air
+    double setpoint_age_p50_ms = 0;  ///< the age of its last low-level setpoint, sampled every step flown on them
     double setpoint_age_p99_ms = 0;
     std::uint64_t log_packets = 0;  ///< log data packets it sent
+    double streamed_s = 0;          ///< time in the air flown by low-level setpoints (not the high-level commander)
+    std::uint64_t broadcasts = 0;   ///< packets it took from the broadcast address (radio drones)
 };
 
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
@@ -118,6 +120,7 @@ private:
     bool low_level_ = false;
     int kalman_resets_ = 0;
     double flying_s_ = 0;
+    double streamed_s_ = 0;
     std::uint64_t setpoints_flying_ = 0;
     std::uint64_t log_packets_ = 0;
     std::vector<std::uint64_t> setpoint_ages_ms_;  ///< a histogram of 1 ms bins, in the air

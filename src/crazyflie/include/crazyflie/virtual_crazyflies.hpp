@@ -73,7 +73,7 @@ class virtual_crazyflies final : public environment {
 public:
     static constexpr double default_delay_ms = 100;
     static constexpr std::string_view links_header =
-        "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets";
+        "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,broadcasts";
     explicit virtual_crazyflies(component_args& args);
     virtual_crazyflies(const virtual_crazyflies&) = delete;
     virtual_crazyflies& operator=(const virtual_crazyflies&) = delete;

@@ -105,6 +105,7 @@ private:
     esb_radio radio_;
     std::deque<packet> crtp_;  ///< waiting for the radio
     std::uint64_t dropped_ = 0;
+    std::uint64_t broadcasts_ = 0;  ///< packets heard on the broadcast address
     bool quit_ = false;
     std::thread thread_;
 };

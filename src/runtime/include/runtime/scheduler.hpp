@@ -46,6 +46,12 @@ class run_control {
 public:
     void request_stop(std::string reason);
     void fail(std::string component, std::string message);
+    /// An emergency stop (SIGQUIT, the viewer's stop button): what `on_emergency` set runs first, then the run
+    /// fails with "emergency stop (`why`)". Only the first counts.
+    void emergency(const std::string& why);
+    /// What an emergency does first in this process (the components' emergency_stop); empty: nothing.
+    void on_emergency(std::function<void(const std::string&)> first);
+    [[nodiscard]] bool emergency_stopped() const;
     [[nodiscard]] bool stopping() const noexcept { return stop_.load(std::memory_order_acquire); }
     [[nodiscard]] bool failed() const;
     /// Why the run stopped ("duration reached", "agents[0] (...) failed: ...").
@@ -68,6 +74,8 @@ private:
     mutable std::mutex mutex_;
     std::string reason_;
     bool failed_ = false;
+    bool emergency_ = false;
+    std::function<void(const std::string&)> on_emergency_;
 };
 
 /// Runs `t`'s step, turning an exception into a run failure. Returns false when it failed.
