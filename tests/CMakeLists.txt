@@ -63,7 +63,7 @@ function(maf_test name labels)
 endfunction()
 
 # Unit tests, one program per library (the scheduler and the communicators apart: they are concurrent).
-maf_test(sdk_tests unit sdk/config_test.cpp sdk/experiment_document_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
+maf_test(sdk_tests unit sdk/component_test.cpp sdk/config_test.cpp sdk/experiment_document_test.cpp sdk/record_file_test.cpp sdk/registry_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(runtime_tests unit runtime/experiment_test.cpp runtime/lockstep_test.cpp LIBS maf_builtins maf::runtime)
 maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::runtime maf::comm)
 # The conformance suite also runs the runtime's staging (cohorts, read caches) on each communicator.
@@ -103,7 +103,7 @@ maf_test(big_run_tests scale integration/big_run_test.cpp)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/determinism_test.cpp)
 maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)
-maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp)
+maf_test(crazyflie_scenario_tests "scenario;sanitizer" scenario/crazyflie_test.cpp LIBS PkgConfig::httplib)
 maf_test(crazyflie_bench_tests scenario scenario/crazyflie_bench_test.cpp)
 
 # The Python package, tested in Python (pytest, Debian's python3 with numpy and pandas): one test per file.

@@ -478,7 +478,8 @@ struct server::impl {
         if (req.method == "POST") {
             const std::string origin = req.get_header_value("Origin");
             if (!origin.empty() && origin != "http://" + host) {
-                return refusal{403, "cross-origin request refused: only the viewer's own page may send keys"};
+                return refusal{
+                    403, "cross-origin request refused: only the viewer's own page may send keys or stop the run"};
             }
             if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
                 return refusal{415, "expected Content-Type: application/json"};
@@ -542,6 +543,17 @@ struct server::impl {
         http.Get("/api/field", [this](const httplib::Request& req, httplib::Response& res) { field(req, res); });
         if (r.key) {
             http.Post("/api/key", [this](const httplib::Request& req, httplib::Response& res) { key(req, res); });
+        }
+        if (r.stop) {
+            http.Post("/api/stop", [this](const httplib::Request& req, httplib::Response& res) {
+                const json body = json::parse(req.body, nullptr, false);
+                if (body.is_discarded() || !body.is_object() || !body.empty()) {
+                    answer_error(res, 400, "expected an empty JSON object, {}");
+                    return;
+                }
+                r.stop();
+                res.status = 204;
+            });
         }
         if (r.replay) {
             http.Get("/api/replay", [this](const httplib::Request&, httplib::Response& res) { send_replay(res); });

@@ -33,13 +33,14 @@ void web_viewer::init(context& ctx) {
     experiment_ = ctx.experiment();
     if (!is_loopback(options_.host)) {
         ctx.log().warn(
-            "WebViewer listens on {}: anyone who can reach this machine can watch the run and "
-            "drive its keyboard agents",
+            "WebViewer listens on {}: anyone who can reach this machine can watch the run, "
+            "drive its keyboard agents and stop it",
             options_.host);
     }
     routes r;
     r.info = [this] { return info(); };
     r.key = [this](const std::string& agent, const std::string& action) { return key(agent, action); };
+    r.stop = [&services = ctx.services()] { services.emergency().pull("the viewer's stop button"); };
     server_ = std::make_unique<server>(options_, std::move(r));
     ctx.log().info("WebViewer: open {} in a browser", server_->url());
     context::print(fmt::format("viewer: {}", server_->url()));

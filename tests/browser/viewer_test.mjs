@@ -181,6 +181,7 @@ try {
   rp.on("pageerror", (e) => { failed = true; console.error("replay page error:", e.message); });
   await rp.goto(replay.url);
   await waitFor(rp, "the replay's frames", () => window.mafViewer.frames > 100 && window.mafViewer.ids.length === 9);
+  assert(!(await rp.isVisible("#estop")), "no stop button in a replay");
   await rp.selectOption("#agent-select", "X");
   await waitFor(rp, "X's recorded field", () => window.mafViewer.field && window.mafViewer.field.agent === "X" && window.mafViewer.field.pooled);
   await rp.selectOption("#speed", "16");
@@ -190,6 +191,24 @@ try {
   await rp.close();
   replay.child.kill("SIGINT");
   assert.equal(await replay.child.exited, 0);
+
+  // The emergency stop: Esc, or the button, ends the run, which fails saying why (the drones' side is in the
+  // scenario tests).
+  for (const how of ["Escape", "button"]) {
+    const stopPort = await freePort();
+    const run = await startMaf(["run", experiment(60), "--out", path.join(work, `stop_${how}`), "--viewer-port", String(stopPort)], /viewer: (http:\S+)/);
+    const sp = await browser.newPage();
+    sp.on("pageerror", (e) => { failed = true; console.error("stop page error:", e.message); });
+    await sp.goto(run.url);
+    await waitFor(sp, "the live run", () => window.mafViewer.updates > 3);
+    assert(await sp.isVisible("#estop"), "the stop button shows in a live run");
+    if (how === "Escape") { await sp.locator("body").click({ position: { x: 5, y: 5 } }); await sp.keyboard.press("Escape"); }
+    else await sp.click("#estop");
+    assert.equal(await run.child.exited, 1, `${how}: the run did not fail:\n${run.child.output}`);
+    assert.match(run.child.output, /emergency stop \(the viewer's stop button\)/, how);
+    await waitFor(sp, `${how}: the page to say the stop was sent`, () => document.getElementById("estop").textContent === "Emergency stop sent");
+    await sp.close();
+  }
 
   // A large swarm: the page takes 5,000 agents, draws them (as squares in one path), and a click on the
   // arena selects the nearest one.

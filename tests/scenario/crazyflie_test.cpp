@@ -9,6 +9,7 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <httplib.h>
 
 #include "support.hpp"
 
@@ -299,23 +300,28 @@ TEST(crazyflies, the_fleet_takes_off_and_lands_by_broadcast_which_reaches_every_
     expect_all_flew_and_landed(drones, 5);
 }
 
-TEST(crazyflies, sigquit_cuts_every_motor_at_once_and_the_run_fails_saying_so) {
-    temp_dir dir;
-    child_process run(
-        {maf_binary().string(), "run", two_radio_experiment(dir).string(), "--out", (dir.path() / "run").string()});
-    std::this_thread::sleep_for(11s);  // in the air by then (flown for 2 s): see the checks below
-    run.signal(SIGQUIT);
+/// Flies two_radio_experiment for 11 s (2 s in the air), pulls the emergency stop with `pull`, and checks that every
+/// drone's motors went off at once, while it flew, and that the run failed saying `why`.
+void expect_emergency_stop(const temp_dir& dir, const std::vector<std::string>& extra,
+                           const std::function<void(child_process&)>& pull, const std::string& why) {
+    std::vector<std::string> args{maf_binary().string(), "run", two_radio_experiment(dir).string(), "--out",
+                                  (dir.path() / "run").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    child_process run(args);
+    std::this_thread::sleep_for(11s);  // in the air by then: see the checks below
+    pull(run);
     const int status = run.wait(30s);
     ASSERT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 1) << run.err();
-    EXPECT_NE(run.err().find("emergency stop (SIGQUIT)"), std::string::npos) << run.err();
+    EXPECT_NE(run.err().find("emergency stop (" + why + ")"), std::string::npos) << run.err();
     EXPECT_NE(run.err().find("emergency stop of 5 drones: broadcast on radio://0/80/2M (3 drones), radio://1/90/2M"),
               std::string::npos)
         << run.err();
     for (const auto& [uri, rows] : sim_rows(dir.path() / "run" / "crazyflie_sim.csv")) {
         EXPECT_TRUE(rows.back().locked) << uri << ": locked until rebooted";
         EXPECT_EQ(rows.back().z, 0) << uri;
-        // Motors off within a tenth of a second: from 0.55 m the drone is down (2 m/s in the model) 0.4 s after.
+        // From 0.55 m a drone whose motors stop is down (2 m/s in the model) 0.3 s later: locked while high, it was
+        // stopped, not landed first.
         const auto fell = std::find_if(rows.begin(), rows.end(), [](const sim_row& r) { return r.locked; });
         ASSERT_NE(fell, rows.end());
         EXPECT_TRUE(std::any_of(rows.begin(), fell, [](const sim_row& r) { return r.z > 0.4; }))
@@ -325,6 +331,55 @@ TEST(crazyflies, sigquit_cuts_every_motor_at_once_and_the_run_fails_saying_so) {
     const json summary = json::parse(read_file(dir.path() / "run" / "summary.json"));
     EXPECT_TRUE(summary["failed"].get<bool>());
     EXPECT_NE(summary.dump().find("motors cut, locked until it is rebooted"), std::string::npos) << summary.dump(2);
+}
+
+TEST(crazyflies, sigquit_cuts_every_motor_at_once_and_the_run_fails_saying_so) {
+    temp_dir dir;
+    expect_emergency_stop(
+        dir, {}, [](child_process& run) { run.signal(SIGQUIT); }, "SIGQUIT");
+}
+
+TEST(crazyflies, the_viewers_stop_button_cuts_every_motor_at_once) {
+    temp_dir dir;
+    const int port = free_port();
+    expect_emergency_stop(
+        dir, {"--viewer-port", std::to_string(port)},
+        [&](child_process&) {
+            httplib::Client viewer("127.0.0.1", port);
+            const auto res = viewer.Post("/api/stop", "{}", "application/json");  // what the page's button sends
+            ASSERT_TRUE(res);
+            EXPECT_EQ(res->status, 204);
+        },
+        "the viewer's stop button");
+}
+
+TEST(crazyflies, sigquit_reaches_drones_flown_from_worker_processes) {
+    // The root passes an emergency stop on to its workers as SIGQUIT, where SIGTERM would only land them.
+    redis_server redis;
+    temp_dir dir;
+    const auto file = experiment(dir, [&](json& c) {
+        c["communicators"][0] = {{"class_name", "RedisCommunicator"},
+                                 {"params", {{"config", {{"port", redis.port()}}}}}};
+        for (auto& a : c["agents"]) {
+            a["worker"] = "Process";
+        }
+    });
+    child_process run({maf_binary().string(), "run", file.string(), "--out", (dir.path() / "run").string()});
+    std::this_thread::sleep_for(12s);
+    run.signal(SIGQUIT);
+    const int status = run.wait(30s);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 1) << run.err();
+    EXPECT_NE(run.err().find("emergency stop (SIGQUIT)"), std::string::npos) << run.err();
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    ASSERT_EQ(drones.size(), 5U);
+    for (const auto& [uri, rows] : drones) {
+        const auto fell = std::find_if(rows.begin(), rows.end(), [](const sim_row& r) { return r.locked; });
+        ASSERT_NE(fell, rows.end()) << uri << " was not stopped";
+        EXPECT_TRUE(std::any_of(rows.begin(), fell, [](const sim_row& r) { return r.z > 0.4; }))
+            << uri << " never flew";
+        EXPECT_GT(fell->z, 0.2) << uri << ": locked while still high, not after a landing";
+    }
 }
 
 TEST(crazyflies, a_low_battery_or_a_drone_leaving_its_geofence_lands_that_drone_and_the_summary_says_why) {

@@ -88,9 +88,11 @@ struct key_server {
             ++keys;
             return std::nullopt;
         };
+        r.stop = [this] { ++stops; };
         return r;
     }
     std::atomic<int> keys{0};
+    std::atomic<int> stops{0};
     server s;
 };
 
@@ -110,6 +112,28 @@ TEST(viewer_server, keys_come_only_as_json_from_the_viewers_own_page) {
     EXPECT_EQ(post(port, {{"Origin", own}}, "text/plain"), 415) << "a simple request, which needs no preflight";
     EXPECT_EQ(post(port, {}, "application/x-www-form-urlencoded"), 415) << "a cross-site form";
     EXPECT_EQ(k.keys, 2);
+}
+
+TEST(viewer_server, the_emergency_stop_comes_only_as_an_empty_json_object_from_the_viewers_own_page) {
+    key_server k;
+    const int port = k.s.port();
+    const auto stop = [&](const httplib::Headers& headers, const std::string& body, const std::string& type) {
+        httplib::Client c("127.0.0.1", port);
+        const auto res = c.Post("/api/stop", headers, body, type);
+        return res ? res->status : -1;
+    };
+    const std::string own = "http://127.0.0.1:" + std::to_string(port);
+    EXPECT_EQ(stop({{"Origin", own}}, "{}", "application/json"), 204);
+    EXPECT_EQ(stop({{"Origin", "http://evil.example"}}, "{}", "application/json"), 403) << "another site";
+    EXPECT_EQ(stop({}, "{}", "text/plain"), 415) << "a simple request";
+    EXPECT_EQ(stop({}, R"({"why": "x"})", "application/json"), 400);
+    EXPECT_EQ(stop({}, "[]", "application/json"), 400);
+    EXPECT_EQ(k.stops, 1);
+    server replay({"127.0.0.1", 0, 32}, routes{});
+    httplib::Client c("127.0.0.1", replay.port());
+    const auto res = c.Post("/api/stop", "{}", "application/json");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 404) << "nothing to stop";
 }
 
 TEST(viewer_server, on_loopback_only_loopback_names_are_served) {

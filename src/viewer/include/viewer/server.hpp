@@ -28,6 +28,8 @@ struct routes {
     std::function<json()> info;  ///< GET /api/info: {"mode": "live"|"replay", "experiment": ..., ...}
     /// POST /api/key with {"agent", "action"}: nullopt when taken.
     std::function<std::optional<refusal>(const std::string& agent, const std::string& action)> key;
+    /// POST /api/stop with {}: the run's emergency stop.
+    std::function<void()> stop;
     /// GET /api/replay: the whole recording, as JSON text, made once and sent from this one buffer to every
     /// request (at most 4 at once; more get 503), whole or one byte range of it.
     std::shared_ptr<const std::string> replay;

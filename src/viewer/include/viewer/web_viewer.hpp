@@ -17,7 +17,8 @@ namespace maf::viewer {
 
 /// WebViewer (config `host` 127.0.0.1, `port` 8080, `delay` ms, optional `field_agent_id`): serves the
 /// page and, every step, pushes the agents, the points of interest, the run's status and the watched
-/// agents' fields to every browser; passes the browsers' keys on to KeyboardControllers.
+/// agents' fields to every browser; passes the browsers' keys on to KeyboardControllers, and its stop button (or
+/// Esc) to the run's emergency stop.
 class web_viewer final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
