@@ -90,7 +90,14 @@ std::optional<toc_store::toc> toc_store::read(const key& k, std::uint16_t count)
     }
     toc out;
     for (const auto& e : j) {
-        toc_item item{e.at("id"), e.at("type"), e.at("group"), e.at("name")};
+        const auto is = [&](const char* name, auto check) { return e.is_object() && e.contains(name) && check(e[name]); };
+        const auto id = [](const json& v) { return v.is_number_unsigned() && v.get<unsigned>() <= 0xFFFF; };
+        const auto type = [](const json& v) { return v.is_number_unsigned() && v.get<unsigned>() <= 0xFF; };
+        const auto text = [](const json& v) { return v.is_string(); };
+        if (!is("id", id) || !is("type", type) || !is("group", text) || !is("name", text)) {
+            return std::nullopt;  // an item damaged: the whole TOC is fetched again
+        }
+        toc_item item{e["id"].get<std::uint16_t>(), e["type"].get<std::uint8_t>(), e["group"], e["name"]};
         out.emplace(item.full_name(), item);
     }
     return out;

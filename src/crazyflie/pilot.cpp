@@ -14,13 +14,16 @@ namespace {
 using namespace std::chrono_literals;
 using clock_type = std::chrono::steady_clock;
 
-constexpr double climb_rate = 0.2;          // m/s, up and down, as the reference's motion commander
-constexpr double landed_height = 0.05;      // below this a landing cuts the motors
-constexpr double down_height = 0.02;        // the drone reports it is down
-constexpr double yaw_rate_limit = 5;        // deg/s toward +-180, as the reference
-constexpr auto link_patience = 1000ms;      // no packet for this long: the link has degraded
-constexpr auto gap_noted = 500ms;           // a silence the log mentions: by then the firmware levels the drone out
-constexpr auto motors_off_for = 1s;         // the stop setpoint is resent until the drone is down, this long at most
+constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
+constexpr double landed_height = 0.05;  // below this a landing cuts the motors
+constexpr double down_height = 0.02;    // the drone reports it is down
+constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
+constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
+constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
+constexpr auto motors_off_for = 1s;     // the stop setpoint is resent until the drone is down, this long at most
+// The high-level commander's take-offs and landings: on average 0.5 m/s, as cflib's and Crazyswarm's examples
+// (takeoff(1.0, 2.0)); its polynomial peaks at 35/16 of that midway and starts slowly (2 cm of 0.55 m takes 0.2 s).
+constexpr double high_level_rate = 0.5;
 constexpr double high_level_slack_m = 0.1;  // a landing by the high-level commander ends this close to its height
 
 clock_type::time_point after(clock_type::time_point t, double s) {
@@ -81,7 +84,7 @@ std::string estimate_watch::problem() const {
 }
 
 double high_level_duration_s(const pilot_settings& s) noexcept {
-    return std::max(1.0, s.default_height / climb_rate);
+    return std::max(1.0, s.default_height / high_level_rate);
 }
 
 void pilot_machine::start(clock_type::time_point now, bool variances_logged) {

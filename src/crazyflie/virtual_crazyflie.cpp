@@ -479,7 +479,7 @@ std::vector<packet> crazyflie_model::advance(double now_s) {
         s.y += vy_ * dt;
     }
     flying_s_ += s.flying ? dt : 0;
-    if (s.flying && low_level_) {
+    if (s.flying && low_level_ && plan_.what == plan::phase::idle) {  // not a landing that waits for the priority
         streamed_s_ += dt;
         setpoint_ages_ms_.resize(2001);
         const double age_ms = std::min(2000.0, std::max(0.0, (now_s - setpoint_s_) * 1000));

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <deque>
+#include <fstream>
 #include <map>
 
 #include <thread>
@@ -512,6 +513,20 @@ TEST(toc_store, drones_of_one_firmware_share_one_download_and_a_failed_one_is_tr
     EXPECT_THROW(static_cast<void>(fresh.get("param", 1, 1, []() -> toc_store::toc { throw link_error("lost"); })),
                  link_error);
     EXPECT_EQ(fresh.get("param", 1, 1, download).size(), 1U) << "the next client fetches it";
+
+    // A damaged cache file is fetched again, never an error: an item without its name, of the wrong type, too big.
+    for (const char* damaged : {R"([{"id": 4, "type": 7, "group": "kalman"}])",
+                                R"([{"id": "4", "type": 7, "group": "kalman", "name": "varPX"}])",
+                                R"([{"id": 70000, "type": 7, "group": "kalman", "name": "varPX"}])", R"([4])"}) {
+        std::filesystem::path file;
+        for (const auto& f : std::filesystem::directory_iterator(dir.path())) {
+            file = f.path();  // the one TOC cached above
+        }
+        std::ofstream(file) << damaged;
+        toc_store reread(dir.path());
+        EXPECT_EQ(reread.get("log", 0xABCD, 1, download).at("kalman.varPX").id, 4) << damaged;
+        EXPECT_EQ(reread.downloads(), 1U) << damaged;
+    }
 }
 
 TEST(virtual_crazyflie, the_first_peer_keeps_the_link_and_other_senders_are_refused) {

@@ -266,16 +266,16 @@ TEST(pilot_machine, takes_off_and_lands_with_the_fleet_by_the_high_level_command
     EXPECT_TRUE(f.pilot.take_off(f.now));
     EXPECT_FALSE(f.pilot.take_off(f.now)) << "once";
     EXPECT_EQ(f.tick().what, kind::take_off);
-    EXPECT_DOUBLE_EQ(high_level_duration_s(pilot_settings{"", 0.5, 0, 10, std::nullopt, 0.5}), 2.5)
-        << "0.5 m at 0.2 m/s";
-    // 2.5 s of 50 ms ticks, the first spent on the command: no setpoint, which would outrank the commander.
+    EXPECT_DOUBLE_EQ(high_level_duration_s(pilot_settings{"", 0.5, 0, 10, std::nullopt, 0.5}), 1) << "at least 1 s";
+    EXPECT_DOUBLE_EQ(high_level_duration_s(pilot_settings{"", 1.5, 0, 10, std::nullopt, 0.5}), 3) << "1.5 m at 0.5 m/s";
+    // 1 s of 50 ms ticks, the first spent on the command: no setpoint, which would outrank the commander.
     f.drone.z = 0.5;
-    EXPECT_EQ(f.ticks_while(kind::nothing), 48);
+    EXPECT_EQ(f.ticks_while(kind::nothing), 18);
     EXPECT_EQ(f.pilot.phase(), flight_phase::flying);
 
     EXPECT_TRUE(f.pilot.land(f.now));
     EXPECT_EQ(f.tick().what, kind::land);
-    EXPECT_EQ(f.ticks_while(kind::hand_over), 48) << "the priority handed over each tick while it descends";
+    EXPECT_EQ(f.ticks_while(kind::hand_over), 18) << "the priority handed over each tick while it descends";
     EXPECT_EQ(f.pilot.phase(), flight_phase::landing) << "still at 0.5 m: not landed";
     f.drone.z = 0.04;
     EXPECT_EQ(f.ticks_while(kind::hover), 0);
@@ -296,7 +296,7 @@ TEST(pilot_machine, goes_on_by_setpoints_from_where_the_drone_is_when_the_high_l
     static_cast<void>(unmoved.tick());
     ASSERT_TRUE(unmoved.pilot.take_off(unmoved.now));
     EXPECT_EQ(unmoved.tick().what, kind::take_off);
-    EXPECT_EQ(unmoved.ticks_while(kind::nothing), 48);  // 2.5 s, and still on the ground
+    EXPECT_EQ(unmoved.ticks_while(kind::nothing), 18);  // 1 s, and still on the ground
     EXPECT_EQ(unmoved.pilot.phase(), flight_phase::taking_off) << "on by setpoints";
 
     flight stays = together();

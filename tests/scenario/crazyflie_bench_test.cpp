@@ -26,7 +26,8 @@ TEST(bench_crazyflies, flies_its_three_runs_and_reports_each) {
         EXPECT_GT(r["all_airborne_s"].get<double>(), 4.5) << "the estimate's 5 s wait: " << r.dump(2);
         EXPECT_GT(r["setpoints_per_s"]["worst"].get<double>(), 10) << r.dump(2);
         EXPECT_GT(r["position_logs_per_s"]["worst"].get<double>(), 5) << r.dump(2);
-        EXPECT_GT(r["landing_s"].get<double>(), 2) << "0.55 m at 0.2 m/s: " << r.dump(2);
+        EXPECT_GT(r["landing_s"].get<double>(), 1.1) << "the high-level landing, 0.55 m at 0.5 m/s: " << r.dump(2);
+        EXPECT_LT(r["landing_s"].get<double>(), 4) << "all down within 4 s of the stop: " << r.dump(2);
     }
     const json& u = b.at("radio_1_unplugged");
     EXPECT_EQ(u["exit_status"], 1) << u.dump(2);

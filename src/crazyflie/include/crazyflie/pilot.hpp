@@ -69,8 +69,8 @@ struct pilot_settings {
     bool take_off_together = false;
 };
 
-/// Take-offs and landings by the high-level commander take this long (s): the height at the 0.2 m/s of the
-/// setpoint climb, at least 1 s.
+/// Take-offs and landings by the high-level commander take this long (s): the height at 0.5 m/s on average (as
+/// cflib's and Crazyswarm's examples), at least 1 s.
 [[nodiscard]] double high_level_duration_s(const pilot_settings& s) noexcept;
 /// The height a landing by the high-level commander ends at (m): then the planner goes idle, the motors off.
 inline constexpr double landing_height = 0.05;

@@ -36,8 +36,10 @@ struct link_figures {
     double setpoint_age_p50_ms = 0;  ///< the age of its last low-level setpoint, sampled every step flown on them
     double setpoint_age_p99_ms = 0;
     std::uint64_t log_packets = 0;  ///< log data packets it sent
-    double streamed_s = 0;          ///< time in the air flown by low-level setpoints (not the high-level commander)
-    std::uint64_t broadcasts = 0;   ///< packets it took from the broadcast address (radio drones)
+    /// Time in the air flown by low-level setpoints: not by the high-level commander, nor with a landing planned that
+    /// waits for the priority.
+    double streamed_s = 0;
+    std::uint64_t broadcasts = 0;  ///< packets it took from the broadcast address (radio drones)
 };
 
 /// What the firmware does with packets, without the network: replies to requests, follows setpoints
