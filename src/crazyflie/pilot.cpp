@@ -123,6 +123,36 @@ void pilot_machine::land_by_setpoints() {
     high_level_to_send_ = false;
 }
 
+bool pilot_machine::high_level_order(clock_type::time_point now, const telemetry& t, pilot_order& out) {
+    z_target_ = t.z;  // where setpoints take over, should they
+    if (high_level_to_send_) {
+        high_level_to_send_ = false;
+        out.what = phase_ == flight_phase::taking_off ? pilot_order::kind::take_off : pilot_order::kind::land;
+        return true;
+    }
+    if (now < *high_level_until_) {
+        // The commander flies it: no setpoint, which would outrank it. A lost notify_setpoint_stop would leave
+        // the last setpoint in charge, so it goes again each tick of a landing.
+        out.what = phase_ == flight_phase::landing ? pilot_order::kind::hand_over : pilot_order::kind::nothing;
+        return true;
+    }
+    high_level_until_.reset();
+    if (phase_ == flight_phase::taking_off && t.z >= s_.default_height / 2) {
+        phase_ = flight_phase::flying;
+        z_target_ = s_.default_height;
+    } else if (phase_ == flight_phase::landing && t.z <= landing_height + high_level_slack_m) {
+        phase_ = flight_phase::landed;
+        landed_at_ = now;
+        out.what = pilot_order::kind::motors_off;
+        return true;
+    } else {
+        out.notes.emplace_back(spdlog::level::warn,
+                               fmt::format("drone {}: at {:.2f} m after the high-level {}: going on by setpoints",
+                                           s_.uri, t.z, phase_ == flight_phase::taking_off ? "take-off" : "landing"));
+    }
+    return false;
+}
+
 pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) {
     pilot_order out;
     if (phase_ == flight_phase::grounded) {
@@ -239,34 +269,8 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
                                                                 s_.uri, link_patience.count()));
         land_by_setpoints();
     }
-    if (high_level_until_) {
-        z_target_ = t.z;  // where setpoints take over, should they
-        if (high_level_to_send_) {
-            high_level_to_send_ = false;
-            out.what = phase_ == flight_phase::taking_off ? pilot_order::kind::take_off : pilot_order::kind::land;
-            return out;
-        }
-        if (now < *high_level_until_) {
-            // The commander flies it: no setpoint, which would outrank it. A lost notify_setpoint_stop would leave
-            // the last setpoint in charge, so it goes again each tick of a landing.
-            out.what = phase_ == flight_phase::landing ? pilot_order::kind::hand_over : pilot_order::kind::nothing;
-            return out;
-        }
-        high_level_until_.reset();
-        if (phase_ == flight_phase::taking_off && t.z >= s_.default_height / 2) {
-            phase_ = flight_phase::flying;
-            z_target_ = s_.default_height;
-        } else if (phase_ == flight_phase::landing && t.z <= landing_height + high_level_slack_m) {
-            phase_ = flight_phase::landed;
-            landed_at_ = now;
-            out.what = pilot_order::kind::motors_off;
-            return out;
-        } else {
-            out.notes.emplace_back(
-                spdlog::level::warn,
-                fmt::format("drone {}: at {:.2f} m after the high-level {}: going on by setpoints", s_.uri, t.z,
-                            phase_ == flight_phase::taking_off ? "take-off" : "landing"));
-        }
+    if (high_level_until_ && high_level_order(now, t, out)) {
+        return out;
     }
     const double dt = std::chrono::duration<double>(period).count();
     if (phase_ == flight_phase::taking_off) {

@@ -335,7 +335,7 @@ private:
     }
     /// Sends the broadcasts waiting: to the broadcast address, acks off (no Crazyflie acks it, and the dongle would
     /// only retry), broadcast_repeats times each.
-    void send_broadcasts(std::deque<std::pair<radio_address, std::vector<std::uint8_t>>> waiting) {
+    void send_broadcasts(const std::deque<std::pair<radio_address, std::vector<std::uint8_t>>>& waiting) {
         for (const auto& [to, bytes] : waiting) {
             tune(to);
             control(radio_request::ack_enable, 0);
@@ -355,7 +355,7 @@ private:
                 waiting.swap(broadcasts_);
             }
             try {
-                send_broadcasts(std::move(waiting));
+                send_broadcasts(waiting);
             } catch (const link_error&) {
                 // Best effort by nature; a dongle that fails here fails the next exchange too, which says so to
                 // every link on it.

@@ -162,6 +162,9 @@ private:
     }
     /// A landing of its own (a low battery, the geofence, a degraded link): by setpoints.
     void land_by_setpoints();
+    /// While the high-level commander takes off or lands the drone: true when `out` is this tick's order; false once
+    /// its time is over and setpoints fly on (flying, or from where it is when it did not follow).
+    bool high_level_order(std::chrono::steady_clock::time_point now, const telemetry& t, pilot_order& out);
 
     pilot_settings s_;
     flight_phase phase_ = flight_phase::grounded;
