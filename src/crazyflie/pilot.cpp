@@ -196,12 +196,12 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             return out;
         }
     }
+    if ((phase_ == flight_phase::arming || phase_ == flight_phase::ready) && stay_down_) {
+        phase_ = flight_phase::landed;
+        out.what = pilot_order::kind::landed;  // disarmed on the ground
+        return out;
+    }
     if (phase_ == flight_phase::arming) {
-        if (stay_down_) {
-            phase_ = flight_phase::landed;
-            out.what = pilot_order::kind::landed;  // disarmed on the ground
-            return out;
-        }
         if (t.supervisor && (*t.supervisor & supervisor_info::can_fly) == 0) {
             if (now > spun_up_by_) {
                 throw std::runtime_error(fmt::format(
@@ -218,10 +218,6 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
         }
     }
     if (phase_ == flight_phase::ready) {
-        if (stay_down_) {
-            phase_ = flight_phase::landed;
-            out.what = pilot_order::kind::landed;  // disarmed on the ground
-        }
         return out;  // until the fleet takes off
     }
     if (phase_ == flight_phase::landed) {

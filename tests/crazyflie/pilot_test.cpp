@@ -258,6 +258,18 @@ flight together() {
     return flight(s);
 }
 
+/// together(), taken off with the fleet by the high-level commander, and now flown by setpoints at 0.5 m.
+flight flown_up_together() {
+    flight f = together();
+    static_cast<void>(f.tick());
+    EXPECT_TRUE(f.pilot.take_off(f.now));
+    EXPECT_EQ(f.tick().what, kind::take_off);
+    f.drone.z = 0.5;
+    static_cast<void>(f.ticks_while(kind::nothing));
+    EXPECT_EQ(f.pilot.phase(), flight_phase::flying);
+    return f;
+}
+
 TEST(pilot_machine, takes_off_and_lands_with_the_fleet_by_the_high_level_commander_sending_no_setpoint_meanwhile) {
     flight f = together();
     EXPECT_EQ(f.tick().what, kind::ready) << "once";
@@ -299,11 +311,7 @@ TEST(pilot_machine, goes_on_by_setpoints_from_where_the_drone_is_when_the_high_l
     EXPECT_EQ(unmoved.ticks_while(kind::nothing), 18);  // 1 s, and still on the ground
     EXPECT_EQ(unmoved.pilot.phase(), flight_phase::taking_off) << "on by setpoints";
 
-    flight stays = together();
-    static_cast<void>(stays.tick());
-    ASSERT_TRUE(stays.pilot.take_off(stays.now));
-    stays.drone.z = 0.5;
-    static_cast<void>(stays.ticks_while(kind::nothing));
+    flight stays = flown_up_together();
     ASSERT_TRUE(stays.pilot.land(stays.now));
     EXPECT_EQ(stays.tick().what, kind::land);
     stays.pilot.high_level_refused();
@@ -311,11 +319,7 @@ TEST(pilot_machine, goes_on_by_setpoints_from_where_the_drone_is_when_the_high_l
     ASSERT_EQ(down.what, kind::hover);
     EXPECT_FLOAT_EQ(down.z, 0.49F) << "descending from its height";
 
-    flight low = together();
-    static_cast<void>(low.tick());
-    ASSERT_TRUE(low.pilot.take_off(low.now));
-    low.drone.z = 0.5;
-    static_cast<void>(low.ticks_while(kind::nothing));
+    flight low = flown_up_together();
     low.drone.power_state = power_low;
     const auto landing = low.tick();
     EXPECT_EQ(landing.what, kind::hover) << "a landing of its own: by setpoints";
