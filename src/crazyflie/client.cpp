@@ -90,7 +90,9 @@ std::optional<toc_store::toc> toc_store::read(const key& k, std::uint16_t count)
     }
     toc out;
     for (const auto& e : j) {
-        const auto is = [&](const char* name, auto check) { return e.is_object() && e.contains(name) && check(e[name]); };
+        const auto is = [&](const char* name, auto check) {
+            return e.is_object() && e.contains(name) && check(e[name]);
+        };
         const auto id = [](const json& v) { return v.is_number_unsigned() && v.get<unsigned>() <= 0xFFFF; };
         const auto type = [](const json& v) { return v.is_number_unsigned() && v.get<unsigned>() <= 0xFF; };
         const auto text = [](const json& v) { return v.is_string(); };
