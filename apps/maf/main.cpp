@@ -63,6 +63,9 @@ void add_run(CLI::App& app, registry& reg, int& status, const std::shared_ptr<ru
     run->add_option("--log-level", o->run.log_level, "console log level")
         ->check(CLI::IsMember(log_level_names))
         ->capture_default_str();
+    run->footer(
+        "Ctrl-C or SIGTERM stops the run (Crazyflies land). Ctrl-\\ (SIGQUIT) is the emergency stop: every "
+        "Crazyflie's motors off at once, and the run fails (exit status 1).");
     run->callback([=, &reg, &status] {
         if (*clock) {
             o->overrides.clock = o->clock;

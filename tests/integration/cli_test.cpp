@@ -29,6 +29,7 @@ TEST(cli, version_and_help) {
     for (const auto* option : {"--clock", "--duration", "--seed", "--out", "--log-level"}) {
         EXPECT_NE(run_help.out.find(option), std::string::npos) << option;
     }
+    EXPECT_NE(run_help.out.find("Ctrl-\\ (SIGQUIT) is the emergency stop"), std::string::npos) << run_help.out;
     const auto top = run_maf({"--help"});
     EXPECT_NE(top.out.find("validate"), std::string::npos);
     EXPECT_EQ(top.out.find("worker"), std::string::npos) << "the internal worker command is hidden";
