@@ -203,8 +203,7 @@ void cf_drone::fleet::ready() {
     }
     took_off_ = true;
     broadcast(drones_, "take-off", [](const cf_drone& d, std::uint8_t mask) {
-        return encode(high_level{high_level_command::takeoff_2, mask, static_cast<float>(d.default_height_), 0, true,
-                                 static_cast<float>(d.high_level_s_)});
+        return encode(d.high_level_for(high_level_command::takeoff_2, mask));
     });
     const auto now = std::chrono::steady_clock::now();
     for (auto* d : drones_) {
@@ -224,8 +223,7 @@ void cf_drone::fleet::land_all() {
     }
     if (!airborne.empty()) {
         broadcast(airborne, "landing", [](const cf_drone& d, std::uint8_t mask) {
-            return encode(high_level{high_level_command::land_2, mask, static_cast<float>(landing_height), 0, true,
-                                     static_cast<float>(d.high_level_s_)});
+            return encode(d.high_level_for(high_level_command::land_2, mask));
         });
     }
 }
@@ -373,13 +371,16 @@ void cf_drone::arm() {
     }
 }
 
-bool cf_drone::command_high_level(std::uint8_t command, double height) {
+high_level cf_drone::high_level_for(std::uint8_t command, std::uint8_t mask) const {
+    const double height = command == high_level_command::takeoff_2 ? default_height_ : landing_height;
+    return high_level{command, mask, static_cast<float>(height), 0, true, static_cast<float>(high_level_s_)};
+}
+
+bool cf_drone::command_high_level(std::uint8_t command) {
     std::string refused;
     try {
         // 1: the broadcast got there first (a take-off under way, a landing planned)
-        if (const auto r = client_->command(high_level{command, all_groups, static_cast<float>(height), 0, true,
-                                                       static_cast<float>(high_level_s_)});
-            r > 1) {
+        if (const auto r = client_->command(high_level_for(command, all_groups)); r > 1) {
             refused = fmt::format("it answered {}{}", r, r == 16 ? " (EBUSY: its supervisor blocks it)" : "");
         }
     } catch (const link_error& e) {
@@ -460,16 +461,13 @@ void cf_drone::pilot() {
                     fleet_->ready();
                     break;
                 case pilot_order::kind::take_off:
-                    if (airborne_s_ < 0) {
-                        const std::lock_guard lock(mutex_);
-                        airborne_s_ = fleet_->since_start();
-                    }
-                    static_cast<void>(command_high_level(high_level_command::takeoff_2, default_height_));
+                    note_airborne();
+                    static_cast<void>(command_high_level(high_level_command::takeoff_2));
                     break;
                 case pilot_order::kind::land:
                     // The landing first, the priority once it is under way: between them the last setpoint still
                     // holds the drone, where the other way round the idle commander would cut the motors.
-                    if (command_high_level(high_level_command::land_2, landing_height)) {
+                    if (command_high_level(high_level_command::land_2)) {
                         client_->send(notify_setpoint_stop(0));
                     }
                     break;
@@ -477,10 +475,7 @@ void cf_drone::pilot() {
                     client_->send(notify_setpoint_stop(0));
                     break;
                 case pilot_order::kind::hover:
-                    if (airborne_s_ < 0) {
-                        const std::lock_guard lock(mutex_);
-                        airborne_s_ = fleet_->since_start();
-                    }
+                    note_airborne();
                     client_->send(encode(
                         hover_setpoint(client_->protocol_version(), order.vx, order.vy, order.yaw_rate, order.z)));
                     break;
@@ -511,12 +506,23 @@ void cf_drone::pilot() {
     }
 }
 
-bool cf_drone::land(std::optional<std::chrono::steady_clock::time_point> high_level_from) {
-    const std::lock_guard lock(mutex_);
+void cf_drone::cancel_connect() {
     if (!prepared_ && client_) {
         cancelled_ = true;  // still connecting: stop at once rather than wait for the requests to time out
         client_->cancel();
     }
+}
+
+void cf_drone::note_airborne() {
+    const std::lock_guard lock(mutex_);
+    if (airborne_s_ < 0) {
+        airborne_s_ = fleet_->since_start();
+    }
+}
+
+bool cf_drone::land(std::optional<std::chrono::steady_clock::time_point> high_level_from) {
+    const std::lock_guard lock(mutex_);
+    cancel_connect();
     const bool began = flight_.land(high_level_from);
     if (began && log_) {
         log_->info("drone {}: landing", uri_);
@@ -527,10 +533,7 @@ bool cf_drone::land(std::optional<std::chrono::steady_clock::time_point> high_le
 void cf_drone::cut_motors(const std::string& why) {
     {
         const std::lock_guard lock(mutex_);
-        if (!prepared_ && client_) {
-            cancelled_ = true;
-            client_->cancel();
-        }
+        cancel_connect();
         flight_.abandon();
     }
     try {

@@ -25,6 +25,10 @@ struct sim_row {
     bool locked;
 };
 
+/// The header of crazyflie_sim_links.csv: each virtual drone's view of its link.
+constexpr const char* sim_links_header =
+    "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,broadcasts";
+
 /// Each drone's rows of crazyflie_sim.csv, in time order.
 std::map<std::string, std::vector<sim_row>> sim_rows(const std::filesystem::path& file) {
     std::map<std::string, std::vector<sim_row>> out;
@@ -233,9 +237,7 @@ TEST(crazyflies, five_fly_circle_around_center_on_two_radios_at_once_and_land) {
         EXPECT_FALSE(l[2].empty()) << l[0] << " never took off";
         EXPECT_GT(std::stod(l[3]), 5) << l[0] << ": position logs per second (10 asked)";
     }
-    const auto sims =
-        csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
-                 "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,broadcasts");
+    const auto sims = csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv", sim_links_header);
     ASSERT_EQ(sims.size(), 5U);
     for (const auto& l : sims) {
         EXPECT_GT(std::stod(l[1]), 1) << l[0] << ": seconds in the air";
@@ -283,9 +285,7 @@ TEST(crazyflies, the_fleet_takes_off_and_lands_by_broadcast_which_reaches_every_
         EXPECT_NEAR(std::stod(l[2]), std::stod(links[0][2]), 0.11) << l[0] << " took off apart from the others";
         EXPECT_NEAR(std::stod(l[3]), std::stod(links[0][3]), 0.11) << l[0] << " began to land apart from the others";
     }
-    for (const auto& l : csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv",
-                                  "uri,flying_s,setpoints_per_s,setpoint_age_p50_ms,setpoint_age_p99_ms,log_packets,"
-                                  "broadcasts")) {
+    for (const auto& l : csv_rows(dir.path() / "run" / "crazyflie_sim_links.csv", sim_links_header)) {
         EXPECT_GE(std::stoi(l[6]), 2 * 5) << l[0] << ": the take-off and the landing, five copies each";
     }
 

@@ -99,9 +99,15 @@ private:
     /// Lands it (by the high-level commander from `high_level_from`, when the fleet broadcast the landing then;
     /// else by setpoints) or keeps it on the ground; true when a landing began.
     bool land(std::optional<std::chrono::steady_clock::time_point> high_level_from = std::nullopt);
-    /// Sends the high-level `command` (take-off or landing to `height`) and waits for its answer; false, and the
-    /// pilot flies on by setpoints, when it does not take.
-    bool command_high_level(std::uint8_t command, double height);
+    /// Its high-level take-off (to default_height) or landing (to landing_height), to `mask`.
+    [[nodiscard]] high_level high_level_for(std::uint8_t command, std::uint8_t mask) const;
+    /// Sends its high-level take-off or landing and waits for the answer; false, and the pilot flies on by
+    /// setpoints, when it does not take.
+    bool command_high_level(std::uint8_t command);
+    /// Under mutex_: a connect still under way fails at once (the run is ending).
+    void cancel_connect();
+    /// Its take-off time, the first time it is asked.
+    void note_airborne();
     /// The emergency stop: no more commands, and the stop by unicast.
     void cut_motors(const std::string& why);
     /// Arms the motors, or throws when the supervisor refuses.
