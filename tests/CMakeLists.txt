@@ -69,7 +69,7 @@ maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::r
 # The conformance suite also runs the runtime's staging (cohorts, read caches) on each communicator.
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
          LIBS maf::comm maf::runtime PkgConfig::hiredis)
-maf_test(swarm_tests unit swarm/field_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
+maf_test(swarm_tests unit swarm/field_test.cpp swarm/field_3d_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
                           swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
                           swarm/drone_state_test.cpp
          LIBS maf::swarm maf::runtime maf::comm)
@@ -100,6 +100,7 @@ maf_test(learning_integration_tests learning learning/training_test.cpp LIBS maf
 maf_test(hosts_tests integration integration/hosts_test.cpp SERIAL)
 # The readers of records on a run too big to hold in memory (not under the sanitizers, which keep what is freed).
 maf_test(big_run_tests scale integration/big_run_test.cpp)
+maf_test(perception_parity_tests scale swarm/field_3d_parity_test.cpp LIBS maf::swarm)
 # Scenario tests: small experiments judged by their outcome.
 maf_test(scenario_tests scenario scenario/hypotheses_test.cpp scenario/determinism_test.cpp)
 maf_test(realtime_scenario_tests scenario scenario/realtime_test.cpp SERIAL)

@@ -33,6 +33,7 @@
 #include "runtime/launch.hpp"
 #include "runtime/runtime.hpp"
 #include "swarm/field.hpp"
+#include "swarm/field_3d.hpp"
 
 namespace maf::cli {
 
@@ -54,7 +55,42 @@ double median_us(int repetitions, int batch, F&& f) {
 
 }  // namespace
 
-int bench_perception(int repetitions) {
+namespace {
+
+/// The 2D scene lifted into 3D: the same points spread over +-0.2 m about the drone's height, the floor and
+/// the wall at x = -2.5 in view.
+int bench_perception_3d(int repetitions) {
+    using namespace field;
+    const std::vector<vec3> neighbours{{-2.2, 0.9, 0.5}, {-1.9, 1.2, 0.7}, {-2.4, 0.6, 0.45}, {-2.0, 0.75, 0.6}};
+    const std::vector<vec3> points{
+        {-2.1, 1.0, 0.55}, {-2.3, 0.8, 0.4}, {-1.8, 0.7, 0.75}, {-2.05, 1.1, 0.5}, {-2.25, 0.95, 0.65}};
+    const scene_3d s{{-2.1, 0.9, 0.55}, neighbours, points, box{}};
+    const params_3d p;
+    perception_3d fast(p);
+    std::vector<float> f(static_cast<std::size_t>(p.size) * p.size * p.size);
+    volatile std::size_t sink = 0;
+    const double reference = median_us(std::max(3, repetitions / 5), 1, [&] {
+        sink = sink + decide_index(pool_3d<double>(reference_field_3d(s, p), p.size, p.pooling));
+    });
+    const double full = median_us(repetitions, 20, [&] { sink = sink + decide_index(fast.field(s, f)); });
+    const double decision = median_us(repetitions, 20000, [&] { sink = sink + decide_index(fast.pool_only(s)); });
+    const nlohmann::json out{
+        {"full_step_us", full},
+        {"decision_step_us", decision},
+        {"reference_step_us", reference},
+        {"speedup_full_vs_reference", reference / full},
+        {"repetitions", repetitions},
+        {"scene", "4 neighbours and 5 points of interest in view, the floor and a wall in view, 84^3"}};
+    std::cout << out.dump(2) << '\n';
+    return 0;
+}
+
+}  // namespace
+
+int bench_perception(int repetitions, bool three_d) {
+    if (three_d) {
+        return bench_perception_3d(repetitions);
+    }
     using namespace field;
     // The scene: 4 neighbours and 5 points of interest in view, a wall in view.
     const std::vector<vec2> neighbours{{-2.2, 0.9}, {-1.9, 1.2}, {-2.4, 0.6}, {-2.0, 0.75}};

@@ -50,8 +50,8 @@ int compare_command(const std::filesystem::path& a, const std::filesystem::path&
 /// `maf sweep SWEEP.json`: the runs of a sweep in parallel processes, then sweep.csv and sweep.png.
 int sweep_command(const std::filesystem::path& file, std::optional<std::filesystem::path> out, unsigned jobs);
 
-/// `maf bench perception [--repetitions N]`: medians of the perception step, as JSON.
-int bench_perception(int repetitions);
+/// `maf bench perception [--repetitions N] [--3d]`: medians of the 2D or 3D perception step, as JSON.
+int bench_perception(int repetitions, bool three_d);
 
 /// `maf bench swarm --agents N --ticks T [--decision-only] [--threads K]`: a swarm of hill climbers
 /// (2 agents and 1 point of interest per square metre) under the virtual clock, timed, as JSON.

@@ -316,6 +316,7 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
     struct options {
         int repetitions = 15;
         unsigned threads = 0;
+        bool three_d = false;
     };
     auto o = std::make_shared<options>();
     auto* bench = app.add_subcommand("bench", "measure speed");
@@ -324,7 +325,8 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
     perception->add_option("--repetitions", o->repetitions, "batches to take the median of")
         ->capture_default_str()
         ->check(CLI::Range(1, 1000));
-    perception->callback([o, &status] { status = bench_perception(o->repetitions); });
+    perception->add_flag("--3d", o->three_d, "the 3D perception (84^3 voxels, 27 pooled values)");
+    perception->callback([o, &status] { status = bench_perception(o->repetitions, o->three_d); });
 
     auto sb = std::make_shared<swarm_bench>();
     auto* swarm = bench->add_subcommand(

@@ -1,5 +1,7 @@
 #include "swarm/field.hpp"
 
+#include "field_kernels.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -10,11 +12,8 @@ namespace maf::field {
 
 namespace {
 
-/// Step 3: the cell of a coordinate; std::nearbyint rounds half to even in the default rounding mode.
-int cell(double coordinate, double low, double span, int n) {
-    const double index = std::nearbyint((coordinate - low) / span * (n - 1));
-    return static_cast<int>(std::clamp(index, 0.0, static_cast<double>(n - 1)));
-}
+using kernels::cell;
+using kernels::resize_source;
 
 bool in_view(const vec2& v, const vec2& center, const vec2& vicinity) {
     return center.x - vicinity.x <= v.x && v.x <= center.x + vicinity.x && center.y - vicinity.y <= v.y &&
@@ -33,16 +32,6 @@ struct mapping {
     double low_x, low_y, span_x, span_y;
     int n;
 };
-
-/// Input coordinate of output index o in an aligned-corners resize from `in` to `out` cells.
-std::pair<int, double> resize_source(int o, int in, int out) {
-    const double position = static_cast<double>(o) * (in - 1) / (out - 1);
-    const int lower = static_cast<int>(std::floor(position));
-    if (lower >= in - 1) {
-        return {in - 1, 0.0};
-    }
-    return {lower, position - lower};
-}
 
 void check(const params& p) {
     if (p.size < 3) {
@@ -146,18 +135,23 @@ pooled pool(std::span<const T> field, int size, reward r) {
 template pooled pool<float>(std::span<const float>, int, reward);
 template pooled pool<double>(std::span<const double>, int, reward);
 
-action decide(const pooled& g) noexcept {
+std::size_t decide_index(std::span<const double> g) noexcept {
     const double first = g[0];
     const bool flat =
         std::all_of(g.begin(), g.end(), [&](double v) { return std::abs(v - first) <= 1e-3 + 1e-5 * std::abs(first); });
     if (flat) {
-        return action::stop;
+        return g.size() / 2;
     }
     // The first maximum; values within a part in a million of it count as equal, so that a tie in exact
     // arithmetic goes to the first cell whether the field was summed in float or in double.
     const double best = *std::max_element(g.begin(), g.end());
     const double tie = 1e-6 * std::max(1.0, std::abs(best));
-    return static_cast<action>(std::find_if(g.begin(), g.end(), [&](double v) { return v >= best - tie; }) - g.begin());
+    return static_cast<std::size_t>(std::find_if(g.begin(), g.end(), [&](double v) { return v >= best - tie; }) -
+                                    g.begin());
+}
+
+action decide(const pooled& g) noexcept {
+    return static_cast<action>(decide_index(g));
 }
 
 perception_tables::perception_tables(params parameters)
@@ -238,22 +232,22 @@ void perception::look(const scene& s) {
     view_.walls = view_.q_lo > 0 || view_.q_hi < last || view_.r_lo > 0 || view_.r_hi < last;
 }
 
-pooled perception::pool_view() const {
-    const int c1 = t_->clip.size + 1;
-    // Block sums of a resized, masked vector are differences of prefix sums.
-    auto sums = [&](const double* prefix, int lo, int hi) {
-        std::array<double, 3> out{};
-        if (lo <= hi) {
-            for (int b = 0; b < 3; ++b) {
-                out[b] = prefix[b * c1 + hi + 1] - prefix[b * c1 + lo];
-            }
+std::array<double, 3> perception_tables::block_sums(const double* row, int lo, int hi) const {
+    const int c1 = clip.size + 1;
+    std::array<double, 3> out{};
+    if (lo <= hi) {
+        for (int b = 0; b < 3; ++b) {
+            out[b] = row[b * c1 + hi + 1] - row[b * c1 + lo];
         }
-        return out;
-    };
+    }
+    return out;
+}
+
+pooled perception::pool_view() const {
     pooled g{};
     for (const auto& pt : view_.points) {
-        const auto col = sums(t_->prefix.data() + static_cast<std::size_t>(pt.q) * 3 * c1, view_.q_lo, view_.q_hi);
-        const auto row = sums(t_->prefix.data() + static_cast<std::size_t>(pt.r) * 3 * c1, view_.r_lo, view_.r_hi);
+        const auto col = t_->block_sums(t_->prefix_of(pt.q), view_.q_lo, view_.q_hi);
+        const auto row = t_->block_sums(t_->prefix_of(pt.r), view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
                 g[pooled_index(i, j)] += pt.amplitude * row[i] * col[j];
@@ -262,8 +256,8 @@ pooled perception::pool_view() const {
     }
     if (view_.walls) {
         // Kept apart from the gaussians: wall * (1 - mask_x (x) mask_y) is exactly 0 inside the arena.
-        const auto col = sums(t_->mask_prefix.data(), view_.q_lo, view_.q_hi);
-        const auto row = sums(t_->mask_prefix.data(), view_.r_lo, view_.r_hi);
+        const auto col = t_->block_sums(t_->mask_prefix.data(), view_.q_lo, view_.q_hi);
+        const auto row = t_->block_sums(t_->mask_prefix.data(), view_.r_lo, view_.r_hi);
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
                 g[pooled_index(i, j)] += t_->p.wall_value * (t_->block * t_->block - row[i] * col[j]);
@@ -278,36 +272,36 @@ pooled perception::pool_view() const {
     return g;
 }
 
-void perception::gaussian_vector(int centre, int lo, int hi, float scale, float* out) const {
-    const int n = t_->p.size;
-    const float* unmasked = t_->gaussian_table.data() + static_cast<std::size_t>(centre) * n;
+void perception_tables::gaussian_vector(int centre, int lo, int hi, float scale, float* out) const {
+    const int n = p.size;
+    const float* unmasked = gaussian_table.data() + static_cast<std::size_t>(centre) * n;
     for (int o = 0; o < n; ++o) {
         out[o] = scale * unmasked[o];
     }
-    if (lo == 0 && hi == t_->clip.size - 1) {
+    if (lo == 0 && hi == clip.size - 1) {
         return;
     }
     for (int o = 0; o < n; ++o) {  // outputs that read a cell beyond a wall
-        const int lower = t_->resize_floor[o];
-        if (lower < lo || std::min(lower + 1, t_->clip.size - 1) > hi) {
-            out[o] = scale * static_cast<float>(t_->resized_gaussian(centre, o, lo, hi));
+        const int lower = resize_floor[o];
+        if (lower < lo || std::min(lower + 1, clip.size - 1) > hi) {
+            out[o] = scale * static_cast<float>(resized_gaussian(centre, o, lo, hi));
         }
     }
 }
 
-void perception::mask_vector(int lo, int hi, float* out) const {
-    for (int o = 0; o < t_->p.size; ++o) {
-        const int lower = t_->resize_floor[o];
-        const int upper = std::min(lower + 1, t_->clip.size - 1);
+void perception_tables::mask_vector(int lo, int hi, float* out) const {
+    for (int o = 0; o < p.size; ++o) {
+        const int lower = resize_floor[o];
+        const int upper = std::min(lower + 1, clip.size - 1);
         const double a = lower < lo || lower > hi ? 0.0 : 1.0;
         const double b = upper < lo || upper > hi ? 0.0 : 1.0;
-        out[o] = static_cast<float>(a * (1 - t_->resize_weight[o]) + b * t_->resize_weight[o]);
+        out[o] = static_cast<float>(a * (1 - resize_weight[o]) + b * resize_weight[o]);
     }
 }
 
 namespace {
-
 using float8 = float __attribute__((vector_size(32)));
+}  // namespace
 
 // AVX2 where the CPU has it, chosen at load time; ThreadSanitizer builds go without (the dispatcher runs
 // before the sanitizer starts and crashes the program).
@@ -317,12 +311,11 @@ using float8 = float __attribute__((vector_size(32)));
 #define MAF_AVX2_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 
-/// out[r][q] = wall * (1 - wall_rows[r] * wall_cols[q]) + sum_k rows[k][r] * cols[k][q]: the hot loop.
-/// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
-/// cancellation. Eight columns at a time stay in a register across all terms (`cols` and `wall_cols` have
-/// a stride of `padded`, a multiple of 8); compiled for AVX2 where the CPU has it.
-MAF_AVX2_CLONES void outer_products(float* out, const float* rows, const float* cols, int terms, int n, int padded,
-                                    float wall, const float* wall_rows, const float* wall_cols) {
+// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
+// cancellation. Eight columns at a time stay in a register across all terms; compiled for AVX2 where the CPU
+// has it.
+MAF_AVX2_CLONES void kernels::outer_products(float* out, const float* rows, const float* cols, int terms, int n,
+                                             int padded, float wall, const float* wall_rows, const float* wall_cols) {
     for (int r = 0; r < n; ++r) {
         float* row = out + static_cast<std::ptrdiff_t>(r) * n;
         for (int c = 0; c < padded; c += 8) {
@@ -345,8 +338,6 @@ MAF_AVX2_CLONES void outer_products(float* out, const float* rows, const float* 
     }
 }
 
-}  // namespace
-
 pooled perception::field(const scene& s, std::span<float> out) {
     const int n = t_->p.size;
     if (out.size() != static_cast<std::size_t>(n) * n) {
@@ -359,16 +350,16 @@ pooled perception::field(const scene& s, std::span<float> out) {
     rows_.resize(static_cast<std::size_t>(terms + 1) * n);
     float* wall_cols = cols_.data() + static_cast<std::size_t>(terms) * padded;
     float* wall_rows = rows_.data() + static_cast<std::size_t>(terms) * n;
-    mask_vector(view_.q_lo, view_.q_hi, wall_cols);
-    mask_vector(view_.r_lo, view_.r_hi, wall_rows);
+    t_->mask_vector(view_.q_lo, view_.q_hi, wall_cols);
+    t_->mask_vector(view_.r_lo, view_.r_hi, wall_rows);
     for (int k = 0; k < terms; ++k) {
         const auto& pt = view_.points[k];
-        gaussian_vector(pt.q, view_.q_lo, view_.q_hi, 1.0F, cols_.data() + static_cast<std::size_t>(k) * padded);
-        gaussian_vector(pt.r, view_.r_lo, view_.r_hi, static_cast<float>(pt.amplitude),
-                        rows_.data() + static_cast<std::size_t>(k) * n);
+        t_->gaussian_vector(pt.q, view_.q_lo, view_.q_hi, 1.0F, cols_.data() + static_cast<std::size_t>(k) * padded);
+        t_->gaussian_vector(pt.r, view_.r_lo, view_.r_hi, static_cast<float>(pt.amplitude),
+                            rows_.data() + static_cast<std::size_t>(k) * n);
     }
-    outer_products(out.data(), rows_.data(), cols_.data(), terms, n, padded, static_cast<float>(t_->p.wall_value),
-                   wall_rows, wall_cols);
+    kernels::outer_products(out.data(), rows_.data(), cols_.data(), terms, n, padded,
+                            static_cast<float>(t_->p.wall_value), wall_rows, wall_cols);
     const bool separable = t_->p.pooling == reward::sum || t_->p.pooling == reward::avg;
     return separable ? pool_view() : pool<float>(out, n, t_->p.pooling);
 }

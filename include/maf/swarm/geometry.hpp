@@ -23,6 +23,23 @@ struct limits {
     double y_max = 2.0;
 };
 
+/// A point or a direction in space (+z UP).
+struct vec3 {
+    double x = 0;
+    double y = 0;
+    double z = 0;
+};
+
+/// The arena of a 3D swarm: the walls of `limits` with a floor and a ceiling.
+struct box {
+    double x_min = -2.5;
+    double x_max = 1.5;
+    double y_min = -1.0;
+    double y_max = 2.0;
+    double z_min = 0.0;
+    double z_max = 2.0;
+};
+
 /// `{"x": .., "y": ..}`, as in experiment files and published states.
 inline void to_json(nlohmann::json& j, const vec2& v) {
     j = nlohmann::json{{"x", v.x}, {"y", v.y}};

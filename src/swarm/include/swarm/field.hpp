@@ -60,8 +60,11 @@ struct scene {
 template <class T>
 [[nodiscard]] pooled pool(std::span<const T> field, int size, reward r);
 
-/// Hill climbing: STOP when all nine values are close to the first (|g - g00| <= 1e-3 + 1e-5 |g00|), else
-/// the first maximum (values within 1e-6 relative of the maximum are ties).
+/// Hill climbing over any number of pooled values: the middle one (STOP) when all are close to the first
+/// (|g - g[0]| <= 1e-3 + 1e-5 |g[0]|), else the first maximum (values within 1e-6 relative of the maximum
+/// are ties).
+[[nodiscard]] std::size_t decide_index(std::span<const double> g) noexcept;
+/// The 2D rule: `decide_index` over the nine values, as an action.
 [[nodiscard]] action decide(const pooled& g) noexcept;
 
 /// The clipped size c and first kept index of step 6 (docs/perception.md), for any factor >= 1.
@@ -88,6 +91,18 @@ struct perception_tables {
 
     /// Output `o` of the resized gaussian of centre cell `c`, clip cells outside [lo, hi] zeroed.
     [[nodiscard]] double resized_gaussian(int c, int o, int lo, int hi) const;
+    /// The resized gaussian of centre cell `c` along one axis, clip cells outside [lo, hi] (the walls)
+    /// zeroed, times `scale`, into `out` (size values).
+    void gaussian_vector(int c, int lo, int hi, float scale, float* out) const;
+    /// The resized wall mask along one axis (1 for the clip cells [lo, hi] inside the walls), into `out`.
+    void mask_vector(int lo, int hi, float* out) const;
+    /// The three block sums along one axis of a resized vector whose clip cells outside [lo, hi] are
+    /// zeroed: differences of `prefix` (a row of `prefix` or `mask_prefix`).
+    [[nodiscard]] std::array<double, 3> block_sums(const double* prefix, int lo, int hi) const;
+    /// The row of `prefix` for centre cell `c`.
+    [[nodiscard]] const double* prefix_of(int c) const {
+        return prefix.data() + static_cast<std::size_t>(c) * 3 * (clip.size + 1);
+    }
 };
 
 /// The fast paths: shared tables and scratch buffers of its own (one per agent or thread).
@@ -121,10 +136,6 @@ private:
         bool walls = false;  // any clip cell beyond a wall
     };
     void look(const scene& s);
-    /// The resized, wall-masked gaussian of centre cell `c` along one axis, into `out` (size values).
-    void gaussian_vector(int c, int lo, int hi, float scale, float* out) const;
-    /// The resized wall mask along one axis (1 inside the walls), into `out` (size values).
-    void mask_vector(int lo, int hi, float* out) const;
     [[nodiscard]] pooled pool_view() const;
 
     std::shared_ptr<const perception_tables> t_;
