@@ -57,7 +57,7 @@ double median_us(int repetitions, int batch, F&& f) {
 
 namespace {
 
-/// The 2D scene lifted into 3D: the same points spread over +-0.2 m about the drone's height, the floor and
+/// The 2D scene lifted into 3D: the same points spread over 0.4 to 0.75 m about the drone's height (0.55 m),
 /// the wall at x = -2.5 in view.
 int bench_perception_3d(int repetitions) {
     using namespace field;
@@ -74,13 +74,12 @@ int bench_perception_3d(int repetitions) {
     });
     const double full = median_us(repetitions, 20, [&] { sink = sink + decide_index(fast.field(s, f)); });
     const double decision = median_us(repetitions, 20000, [&] { sink = sink + decide_index(fast.pool_only(s)); });
-    const nlohmann::json out{
-        {"full_step_us", full},
-        {"decision_step_us", decision},
-        {"reference_step_us", reference},
-        {"speedup_full_vs_reference", reference / full},
-        {"repetitions", repetitions},
-        {"scene", "4 neighbours and 5 points of interest in view, the floor and a wall in view, 84^3"}};
+    const nlohmann::json out{{"full_step_us", full},
+                             {"decision_step_us", decision},
+                             {"reference_step_us", reference},
+                             {"speedup_full_vs_reference", reference / full},
+                             {"repetitions", repetitions},
+                             {"scene", "4 neighbours and 5 points of interest in view, a wall in view, 84^3"}};
     std::cout << out.dump(2) << '\n';
     return 0;
 }

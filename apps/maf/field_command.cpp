@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <iostream>
 
 #include "commands.hpp"
@@ -7,55 +9,135 @@
 #include "record/field_png.hpp"
 #include "runtime/experiment.hpp"
 #include "swarm/field.hpp"
+#include "swarm/field_3d.hpp"
 #include "swarm/readers.hpp"
 
 namespace maf::cli {
 
 namespace {
 
-std::vector<swarm::vec2> read_points(config_reader& r, std::string_view key) {
-    std::vector<swarm::vec2> out;
+/// A list of coordinate tuples of `dims` numbers each (`[x, y]` or `[x, y, z]`).
+std::vector<std::array<double, 3>> read_tuples(config_reader& r, std::string_view key, std::size_t dims) {
+    std::vector<std::array<double, 3>> out;
     const json* list = r.raw(key);
     if (list == nullptr) {
         return out;
     }
-    r.check(list->is_array(), key, "expected an array of [x, y] pairs");
+    const char* shape = dims == 2 ? "[x, y]" : "[x, y, z]";
+    r.check(list->is_array(), key, fmt::format("expected an array of {} lists", shape));
     for (std::size_t i = 0; i < list->size(); ++i) {
         const json& p = (*list)[i];
-        if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number()) {
-            throw config_error(r.path_of(key) + fmt::format("[{}]", i), "expected [x, y], found " + describe(p));
+        if (!p.is_array() || p.size() != dims ||
+            !std::all_of(p.begin(), p.end(), [](const json& v) { return v.is_number(); })) {
+            throw config_error(r.path_of(key) + fmt::format("[{}]", i),
+                               fmt::format("expected {}, found {}", shape, describe(p)));
         }
-        out.push_back({p[0].get<double>(), p[1].get<double>()});
+        out.push_back({p[0].get<double>(), p[1].get<double>(), dims == 3 ? p[2].get<double>() : 0.0});
     }
     return out;
 }
 
-swarm::vec2 read_center(config_reader& r) {
-    const json* p = r.raw("center");
-    if (p == nullptr) {
-        r.missing("center");
+std::vector<swarm::vec2> planar_points(const std::vector<std::array<double, 3>>& tuples) {
+    std::vector<swarm::vec2> out;
+    for (const auto& t : tuples) {
+        out.push_back({t[0], t[1]});
     }
-    if (!p->is_array() || p->size() != 2 || !(*p)[0].is_number() || !(*p)[1].is_number()) {
-        throw config_error(r.path_of("center"), "expected [x, y], found " + describe(*p));
+    return out;
+}
+
+std::vector<swarm::vec3> spatial_points(const std::vector<std::array<double, 3>>& tuples) {
+    std::vector<swarm::vec3> out;
+    for (const auto& t : tuples) {
+        out.push_back({t[0], t[1], t[2]});
     }
-    return {(*p)[0].get<double>(), (*p)[1].get<double>()};
+    return out;
+}
+
+/// The scenario's pooling function and its name.
+std::pair<swarm::reward, std::string> read_pooling(config_reader& r) {
+    auto pooling = r.optional<std::string>("pooling", "sum");
+    const auto reward = swarm::parse_reward(pooling);
+    r.check(reward.has_value(), "pooling", "expected sum, avg, min or max");
+    return {*reward, std::move(pooling)};
+}
+
+/// A 3D scenario (its center has three coordinates, docs/perception-3d.md): the field as [s][r][q] (z, y, x),
+/// the 27 pooled values as [l][i][j] and the action's name.
+json evaluate_3d(config_reader& r, const std::array<double, 3>& center, bool reference) {
+    const auto neighbours = spatial_points(read_tuples(r, "neighbours", 3));
+    const auto points = spatial_points(read_tuples(r, "points_of_interest", 3));
+    field::params_3d p = swarm::read_perception_3d(r);
+    const auto [pooling, pooling_name] = read_pooling(r);
+    p.pooling = pooling;
+    const field::box space = swarm::read_box(r.object("space_limit"), field::box{});
+    const field::scene_3d s{{center[0], center[1], center[2]}, neighbours, points, space};
+    r.finish();
+
+    const auto n = static_cast<std::size_t>(p.size);
+    std::vector<float> values(n * n * n);
+    field::pooled_3d g{};
+    if (reference) {
+        const auto f = field::reference_field_3d(s, p);
+        std::copy(f.begin(), f.end(), values.begin());
+        g = field::pool_3d<double>(f, p.size, p.pooling);
+    } else {
+        field::perception_3d fast(p);
+        g = fast.field(s, values);
+    }
+    json planes = json::array();
+    for (std::size_t plane = 0; plane < n; ++plane) {
+        json rows = json::array();
+        for (std::size_t row = 0; row < n; ++row) {
+            const auto first = values.begin() + static_cast<std::ptrdiff_t>((plane * n + row) * n);
+            rows.push_back(std::vector<float>(first, first + static_cast<std::ptrdiff_t>(n)));
+        }
+        planes.push_back(std::move(rows));
+    }
+    json pooled = json::array();
+    for (int l = 0; l < 3; ++l) {
+        json level = json::array();
+        for (int i = 0; i < 3; ++i) {
+            level.push_back({g[field::pooled_index_3d(l, i, 0)], g[field::pooled_index_3d(l, i, 1)],
+                             g[field::pooled_index_3d(l, i, 2)]});
+        }
+        pooled.push_back(std::move(level));
+    }
+    return {{"field", planes},
+            {"pooled_" + pooling_name, pooled},
+            {"action", swarm::spatial_actions[field::decide_index(g)].name}};
 }
 
 /// One case of the golden file's schema, evaluated.
 json evaluate(const json& c, const std::string& path, bool reference, const std::filesystem::path& png) {
     config_reader r(c, path);
-    const auto neighbours = read_points(r, "neighbours");
-    const auto points = read_points(r, "points_of_interest");
-    field::params p = swarm::read_perception(r);
-    const auto pooling = r.optional<std::string>("pooling", "sum");
-    const auto reward = swarm::parse_reward(pooling);
-    r.check(reward.has_value(), "pooling", "expected sum, avg, min or max");
-    p.pooling = *reward;
-    const swarm::limits limits = swarm::read_rect(r.object("space_limit"), swarm::limits{});
-    const field::scene s{read_center(r), neighbours, points, limits};
     for (const auto* expected : {"field", "pooled_sum", "action"}) {
         static_cast<void>(r.raw(expected));  // a golden case carries its expected outputs: accepted, ignored
     }
+    const json* center = r.raw("center");
+    if (center == nullptr) {
+        r.missing("center");
+    }
+    const bool three_d = center->is_array() && center->size() == 3;
+    if (!center->is_array() ||
+        !std::all_of(center->begin(), center->end(), [](const json& v) { return v.is_number(); }) ||
+        (center->size() != 2 && !three_d)) {
+        throw config_error(r.path_of("center"), "expected [x, y] or [x, y, z], found " + describe(*center));
+    }
+    const std::array<double, 3> centre{(*center)[0].get<double>(), (*center)[1].get<double>(),
+                                       three_d ? (*center)[2].get<double>() : 0.0};
+    if (three_d) {
+        if (!png.empty()) {
+            throw config_error(r.path_of("center"), "--png draws 2D fields only; this scenario is 3D");
+        }
+        return evaluate_3d(r, centre, reference);
+    }
+    const auto neighbours = planar_points(read_tuples(r, "neighbours", 2));
+    const auto points = planar_points(read_tuples(r, "points_of_interest", 2));
+    field::params p = swarm::read_perception(r);
+    const auto [pooling, pooling_name] = read_pooling(r);
+    p.pooling = pooling;
+    const swarm::limits limits = swarm::read_rect(r.object("space_limit"), swarm::limits{});
+    const field::scene s{{centre[0], centre[1]}, neighbours, points, limits};
     r.finish();
 
     std::vector<float> values(static_cast<std::size_t>(p.size) * p.size);
@@ -82,7 +164,7 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     for (int i = 0; i < 3; ++i) {
         pooled.push_back({g[swarm::pooled_index(i, 0)], g[swarm::pooled_index(i, 1)], g[swarm::pooled_index(i, 2)]});
     }
-    return {{"field", rows}, {"pooled_" + pooling, pooled}, {"action", swarm::to_string(field::decide(g))}};
+    return {{"field", rows}, {"pooled_" + pooling_name, pooled}, {"action", swarm::to_string(field::decide(g))}};
 }
 
 }  // namespace

@@ -245,12 +245,16 @@ void add_field_command(CLI::App& app, int& status) {
         std::filesystem::path png;
     };
     auto o = std::make_shared<options>();
-    auto* field = app.add_subcommand("field", "what an agent perceives in a scenario: field, 3x3 pooling and action");
+    auto* field = app.add_subcommand(
+        "field", "what an agent perceives in a scenario: field, 3x3 (or 3x3x3) pooling and action, as JSON");
     field->add_option("scenario", o->scenario, "a scenario, or {\"cases\": [...]}, in the golden file's schema")
         ->required()
         ->check(CLI::ExistingFile);
     field->add_flag("--reference", o->reference, "use the plain reference implementation instead of the fast path");
-    field->add_option("--png", o->png, "also write a heatmap with the 3x3 grid and the chosen action");
+    field->add_option("--png", o->png, "also write a heatmap with the 3x3 grid and the chosen action (2D only)");
+    field->footer(
+        "A scenario whose center is [x, y, z] is 3D (docs/perception-3d.md): its points are [x, y, z], its\n"
+        "vicinity_limit {x, y, z}, its space_limit has z_min and z_max, and the field is [z][y][x].");
     field->callback([o, &status] { status = field_command(o->scenario, o->reference, o->png); });
 }
 

@@ -36,6 +36,30 @@ inline constexpr std::array<std::string_view, action_count> action_names{
     return std::nullopt;
 }
 
+/// One action of a drone family's action table: its name in records and in the viewer, and its direction
+/// (components -1, 0 or +1: FRONT +x, LEFT +y, UP +z; STOP is 0).
+struct named_action {
+    std::string_view name;
+    std::array<int, 3> direction;
+};
+
+/// The 3D family's 27 actions, numbered as the cells of the 3x3x3 pooling (k = 9 l + 3 i + j: l along z from
+/// DOWN to UP, i along y, j along x, docs/perception-3d.md). Names put z first, then x, then y
+/// ("UP_FRONT_LEFT"); the level l = 1 (k = 9 .. 17) holds the nine 2D actions, named as in 2D.
+inline constexpr std::array<named_action, 27> spatial_actions{{
+    // clang-format off
+    {"DOWN_BACK_RIGHT", {-1, -1, -1}}, {"DOWN_RIGHT", {0, -1, -1}}, {"DOWN_FRONT_RIGHT", {1, -1, -1}},
+    {"DOWN_BACK", {-1, 0, -1}}, {"DOWN", {0, 0, -1}}, {"DOWN_FRONT", {1, 0, -1}},
+    {"DOWN_BACK_LEFT", {-1, 1, -1}}, {"DOWN_LEFT", {0, 1, -1}}, {"DOWN_FRONT_LEFT", {1, 1, -1}},
+    {"BACK_RIGHT", {-1, -1, 0}}, {"RIGHT", {0, -1, 0}}, {"FRONT_RIGHT", {1, -1, 0}},
+    {"BACK", {-1, 0, 0}}, {"STOP", {0, 0, 0}}, {"FRONT", {1, 0, 0}},
+    {"BACK_LEFT", {-1, 1, 0}}, {"LEFT", {0, 1, 0}}, {"FRONT_LEFT", {1, 1, 0}},
+    {"UP_BACK_RIGHT", {-1, -1, 1}}, {"UP_RIGHT", {0, -1, 1}}, {"UP_FRONT_RIGHT", {1, -1, 1}},
+    {"UP_BACK", {-1, 0, 1}}, {"UP", {0, 0, 1}}, {"UP_FRONT", {1, 0, 1}},
+    {"UP_BACK_LEFT", {-1, 1, 1}}, {"UP_LEFT", {0, 1, 1}}, {"UP_FRONT_LEFT", {1, 1, 1}},
+    // clang-format on
+}};
+
 /// Unit direction of an action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
 [[nodiscard]] inline vec2 direction(action a, bool normalise_diagonals = false) noexcept {
     const auto k = static_cast<int>(a);
