@@ -421,12 +421,14 @@ int bench_python(registry& reg, int repetitions) {
         return std::unique_ptr<swarm::drone_controller>(static_cast<swarm::drone_controller*>(made.release()));
     };
     std::vector<float> field(std::size_t{84} * 84, 0.5F);
-    swarm::drone_observation decision_only{{0.1, 0.2}, {}, {1, 2, 3, 4, 5, 6, 7, 8, 9}};
+    const std::array<double, 9> pooled{1, 2, 3, 4, 5, 6, 7, 8, 9};
+    swarm::drone_observation decision_only{{0.1, 0.2, 0.55}, {}, pooled};
     swarm::drone_observation with_field = decision_only;
     with_field.field = field;
     volatile int sink = 0;
     const auto time = [&](swarm::drone_controller& c, const swarm::drone_observation& o) {
-        return median_us(repetitions, 2000, [&] { sink = sink + static_cast<int>(c.predict(o)); });
+        return median_us(repetitions, 2000,
+                         [&] { sink = sink + static_cast<int>(c.predict(o).in(swarm::planar_table)); });
     };
     auto hill = make("HillClimbingController", json::object());
     auto stop = make("PythonController", {{"module", "maf_bench_policies"}, {"class", "Stop"}});

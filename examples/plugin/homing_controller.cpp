@@ -29,23 +29,22 @@ public:
                 maf::required_key<double>("home.y", "home's y (m)")};
     }
 
-    [[nodiscard]] maf::swarm::action predict(const maf::swarm::drone_observation& o) override {
+    [[nodiscard]] maf::swarm::action_id predict(const maf::swarm::drone_observation& o) override {
         if (std::hypot(home_.x - o.position.x, home_.y - o.position.y) < tolerance_) {
             return maf::swarm::action::stop;
         }
-        auto best = maf::swarm::action::stop;
+        // The move of the drone's table (9 in 2D, 27 in 3D) that lands nearest home, at the drone's height.
+        std::size_t best = o.actions->stop();
         double nearest = std::numeric_limits<double>::infinity();
-        for (std::size_t k = 0; k < maf::swarm::action_count; ++k) {
-            const auto a = static_cast<maf::swarm::action>(k);
-            const maf::swarm::vec2 d = maf::swarm::direction(a);
-            const double distance =
-                std::hypot(home_.x - (o.position.x + d.x * step_m_), home_.y - (o.position.y + d.y * step_m_));
+        for (std::size_t k = 0; k < o.actions->size(); ++k) {
+            const maf::swarm::vec3 v = o.actions->velocity(k, step_m_);
+            const double distance = std::hypot(home_.x - (o.position.x + v.x), home_.y - (o.position.y + v.y), v.z);
             if (distance < nearest) {
                 nearest = distance;
-                best = a;
+                best = k;
             }
         }
-        return best;
+        return maf::swarm::action_id::at(best);
     }
 
 private:

@@ -26,7 +26,11 @@ std::size_t action_board::join(const std::string& id) {
 }
 
 void action_board::observe(std::size_t slot, const swarm::drone_observation& o) {
-    positions_[slot] = o.position;
+    if (o.actions->dimensions() != swarm::planar_table.dimensions()) {
+        throw std::runtime_error(
+            fmt::format("maf.ParallelEnv runs 2D drones (9 actions); this drone has {}", o.actions->size()));
+    }
+    positions_[slot] = {o.position.x, o.position.y};
     float* out = buffer_->data() + slot * size_;
     if (kind_ == observation_kind::pooled) {
         constexpr double cells = (field_side / 3.0) * (field_side / 3.0);  // a pooled block's cells
@@ -72,7 +76,7 @@ void env_controller::init(context& ctx) {
     slot_ = board_->join(ctx.id());
 }
 
-swarm::action env_controller::predict(const swarm::drone_observation& /*o*/) {
+swarm::action_id env_controller::predict(const swarm::drone_observation& /*o*/) {
     return board_->action(slot_);
 }
 

@@ -63,7 +63,7 @@ public:
     explicit env_controller(config_reader& config);
     void init(context& ctx) override;
     void observe(const swarm::drone_observation& o) override { board_->observe(slot_, o); }
-    [[nodiscard]] swarm::action predict(const swarm::drone_observation& o) override;
+    [[nodiscard]] swarm::action_id predict(const swarm::drone_observation& o) override;
     [[nodiscard]] swarm::reward pooling() const noexcept override { return swarm::reward::sum; }
 
 private:

@@ -208,7 +208,8 @@ PYBIND11_MODULE(_maf, m) {
     using namespace maf::python;
     m.doc() = "maf's runtime (use the maf package)";
     m.attr("version") = MAF_VERSION;
-    m.attr("action_names") = std::vector<std::string>(swarm::action_names.begin(), swarm::action_names.end());
+    const auto names = swarm::planar_table.names();
+    m.attr("action_names") = std::vector<std::string>(names.begin(), names.end());
     py::register_exception<config_error>(m, "ConfigError", PyExc_ValueError);
     py::class_<registry, std::shared_ptr<registry>>(m, "Registry", "maf's classes (built-in and plugins)")
         .def(py::init(&make_registry));

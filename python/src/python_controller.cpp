@@ -113,7 +113,7 @@ python_controller::~python_controller() {
     namespace_ = py::object();
 }
 
-swarm::action python_controller::predict(const swarm::drone_observation& o) {
+swarm::action_id python_controller::predict(const swarm::drone_observation& o) {
     thread_local std::optional<thread_state> kept;
     if (!kept && PyGILState_GetThisThreadState() == nullptr) {
         kept.emplace();
@@ -121,25 +121,31 @@ swarm::action python_controller::predict(const swarm::drone_observation& o) {
     const py::gil_scoped_acquire gil;
     py::object result;
     try {
+        const bool spatial = o.actions->dimensions() == 3;
         py::object field = py::none();
         if (!o.field.empty()) {
-            const auto side = static_cast<py::ssize_t>(std::lround(std::sqrt(static_cast<double>(o.field.size()))));
-            field = py::array_t<float>({side, side}, o.field.data());  // a copy: the drone reuses its buffer
+            const double cells = static_cast<double>(o.field.size());
+            const auto side = static_cast<py::ssize_t>(std::lround(spatial ? std::cbrt(cells) : std::sqrt(cells)));
+            // A copy: the drone reuses its buffer.
+            field = spatial ? py::array_t<float>({side, side, side}, o.field.data())
+                            : py::array_t<float>({side, side}, o.field.data());
         }
-        result = predict_(
-            namespace_(py::arg("position") = py::make_tuple(o.position.x, o.position.y),
-                       py::arg("pooled") = py::array_t<double>(py::ssize_t{swarm::action_count}, o.pooled.data()),
-                       py::arg("field") = field));
+        py::object position = spatial ? py::make_tuple(o.position.x, o.position.y, o.position.z)
+                                      : py::make_tuple(o.position.x, o.position.y);
+        result = predict_(namespace_(
+            py::arg("position") = position,
+            py::arg("pooled") = py::array_t<double>(static_cast<py::ssize_t>(o.pooled.size()), o.pooled.data()),
+            py::arg("field") = field));
     } catch (py::error_already_set& e) {
         throw std::runtime_error(fmt::format("{}.predict raised:\n{}", name_, format_exception(e)));
     }
     if (py::isinstance<py::str>(result)) {
         const auto name = result.cast<std::string>();
-        if (const auto a = swarm::parse_action(name)) {
-            return *a;
+        if (const auto k = o.actions->find(name)) {
+            return swarm::action_id::at(*k);
         }
         throw std::runtime_error(fmt::format("{}.predict returned \"{}\", which is no action: expected one of {}",
-                                             name_, name, fmt::join(swarm::action_names, ", ")));
+                                             name_, name, fmt::join(o.actions->names(), ", ")));
     }
     if (!py::isinstance<py::bool_>(result) && PyIndex_Check(result.ptr()) != 0) {  // int, numpy integers
         const auto index = py::reinterpret_steal<py::object>(PyNumber_Index(result.ptr()));
@@ -150,11 +156,11 @@ swarm::action python_controller::predict(const swarm::drone_observation& o) {
         }
         int overflow = 0;
         const long long value = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
-        if (overflow == 0 && value >= 0 && value < static_cast<long long>(swarm::action_count)) {
-            return static_cast<swarm::action>(value);
+        if (overflow == 0 && value >= 0 && value < static_cast<long long>(o.actions->size())) {
+            return swarm::action_id::at(static_cast<std::size_t>(value));
         }
         throw std::runtime_error(fmt::format("{}.predict returned {}: an action index is 0 to {}", name_,
-                                             py::str(index).cast<std::string>(), swarm::action_count - 1));
+                                             py::str(index).cast<std::string>(), o.actions->size() - 1));
     }
     throw std::runtime_error(fmt::format("{}.predict returned {}: expected an action name or index", name_,
                                          py::repr(result).cast<std::string>()));

@@ -27,7 +27,7 @@ public:
     python_controller(const python_controller&) = delete;
     python_controller& operator=(const python_controller&) = delete;
     ~python_controller() override;
-    [[nodiscard]] swarm::action predict(const swarm::drone_observation& o) override;
+    [[nodiscard]] swarm::action_id predict(const swarm::drone_observation& o) override;
 
 private:
     std::string name_;  // module.class, for messages

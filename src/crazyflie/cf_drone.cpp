@@ -575,20 +575,20 @@ void cf_drone::step(context& ctx, const tick& t) {
     }
     try {
         senses_.perceive(ctx, {x, y}, published_at_.value_or(swarm::vec2{NAN, NAN}));
-        const auto seen = senses_.observation({x, y});
+        const auto seen = senses_.observation({x, y, z});
         controller_->observe(seen);
-        const swarm::action a = controller_->predict(seen);
-        const swarm::vec2 d = swarm::direction(a, false);
+        const std::size_t k = swarm::chosen(*controller_, seen, swarm::planar_table);
+        const swarm::vec3 v = swarm::planar_table.velocity(k, max_vel_);
         {
             const std::lock_guard lock(mutex_);
-            command_vx_ = d.x * max_vel_;
-            command_vy_ = d.y * max_vel_;
+            command_vx_ = v.x;
+            command_vy_ = v.y;
         }
         swarm::drone_state state;
         state.x = x;
         state.y = y;
         state.z = z;
-        state.action = swarm::to_string(a);
+        state.action = swarm::planar_table[k].name;
         senses_.publish(ctx, state);
         published_at_ = swarm::vec2{x, y};
     } catch (...) {

@@ -45,7 +45,7 @@ void dqn_controller::observe(const swarm::drone_observation& o) {
     observed_ = true;
 }
 
-swarm::action dqn_controller::predict(const swarm::drone_observation& o) {
+swarm::action_id dqn_controller::predict(const swarm::drone_observation& o) {
     if (!observed_) {  // an agent that does not call observe()
         batch_->observe(slot_, o);
     }

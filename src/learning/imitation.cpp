@@ -92,7 +92,7 @@ std::vector<recorded_sequence> read_sequences(const std::vector<std::filesystem:
                         throw config_error(
                             "imitation.runs",
                             fmt::format("{} line {}: unknown action \"{}\" (expected one of {})", index.string(), k + 2,
-                                        record::printable(f.actions[k]), fmt::join(swarm::action_names, ", ")));
+                                        record::printable(f.actions[k]), fmt::join(swarm::planar_table.names(), ", ")));
                     }
                     seq.next_action[k - 1] = static_cast<int>(*a);
                 }

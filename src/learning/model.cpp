@@ -63,6 +63,12 @@ void encode_pooled(std::span<const float> field, int size, std::span<float> out)
 }
 
 void input_encoder::encode(const swarm::drone_observation& o, std::span<float> out) {
+    if (o.actions->dimensions() != swarm::planar_table.dimensions() || o.pooled.size() != swarm::action_count) {
+        throw std::runtime_error(
+            fmt::format("DQNController flies 2D drones (9 actions); this drone has {} and gave {} "
+                        "pooled values",
+                        o.actions->size(), o.pooled.size()));
+    }
     if (spec_.what == input_spec::kind::pooled) {
         const int block = spec_.size / 3;  // cells along a pooled block's side
         const double cells = static_cast<double>(block) * block;

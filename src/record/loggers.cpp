@@ -1,5 +1,6 @@
 #include "record/loggers.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -39,7 +40,14 @@ position_logger::position_logger(component_args& args) {
 
 void position_logger::init(context& ctx) {
     positions_.emplace(open_csv(ctx.run_dir() / "positions.csv", "time_s,agent_id,x,y,z,action"));
-    points_.emplace(open_csv(ctx.run_dir() / "points_of_interest.csv", "time_s,index,x,y"));
+    points_file_ = ctx.run_dir() / "points_of_interest.csv";
+}
+
+void position_logger::shutdown(context& ctx) {
+    static_cast<void>(ctx);
+    if (!points_) {  // no environment ever published: the file as a 2D world's, with its header only
+        points_.emplace(open_csv(points_file_, points_header));
+    }
 }
 
 void position_logger::step(context& ctx, const tick& t) {
@@ -52,12 +60,28 @@ void position_logger::step(context& ctx, const tick& t) {
     positions_->append(rows);
     rows.clear();
     std::size_t index = 0;
-    for (const auto& w : ctx.comm().read_all<swarm::world_state>(swarm::world_channel)) {
-        for (const auto& p : w.state->points_of_interest) {
-            rows += fmt::format("{:.3f},{},{:.6f},{:.6f}\n", t.seconds(), index++, p.x, p.y);
+    const auto worlds = ctx.comm().read_all<swarm::world_state>(swarm::world_channel);
+    if (!points_ && !worlds.empty()) {
+        // The first world seen says whether the points have heights: a 3D world's file has a z column.
+        spatial_ =
+            std::any_of(worlds.begin(), worlds.end(), [](const auto& w) { return w.state->heights.has_value(); });
+        points_.emplace(open_csv(points_file_, spatial_ ? points_header_3d : points_header));
+    }
+    for (const auto& w : worlds) {
+        const auto& heights = w.state->heights;
+        for (std::size_t k = 0; k < w.state->points_of_interest.size(); ++k) {
+            const auto& p = w.state->points_of_interest[k];
+            if (spatial_) {
+                const double z = heights && k < heights->points_z.size() ? heights->points_z[k] : 0.0;
+                rows += fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f}\n", t.seconds(), index++, p.x, p.y, z);
+            } else {
+                rows += fmt::format("{:.3f},{},{:.6f},{:.6f}\n", t.seconds(), index++, p.x, p.y);
+            }
         }
     }
-    points_->append(rows);
+    if (points_) {
+        points_->append(rows);
+    }
 }
 
 maf::config_keys field_state_logger::config_keys() {

@@ -1,6 +1,7 @@
 #include "record/recording.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -11,13 +12,15 @@
 #include <unordered_set>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 namespace maf::record {
 
 using nlohmann::json;
 
-csv_reader::csv_reader(const std::filesystem::path& file, std::string_view header) : file_(file), in_(file) {
+csv_reader::csv_reader(const std::filesystem::path& file, std::span<const std::string_view> headers)
+    : file_(file), in_(file) {
     if (!in_) {
         const auto name = file.filename().string();
         if (std::filesystem::exists(file.parent_path() / "summary.json") &&
@@ -30,11 +33,13 @@ csv_reader::csv_reader(const std::filesystem::path& file, std::string_view heade
         throw std::runtime_error(fmt::format("cannot read {}: is this the directory of a run?", file.string()));
     }
     std::getline(in_, line_);
-    if (line_ != header) {
-        throw std::runtime_error(
-            fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_), header));
+    const auto found = std::find(headers.begin(), headers.end(), line_);
+    if (found == headers.end()) {
+        throw std::runtime_error(fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_),
+                                             fmt::join(headers, "\" or \"")));
     }
-    columns_ = static_cast<std::size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+    header_index_ = static_cast<std::size_t>(found - headers.begin());
+    columns_ = static_cast<std::size_t>(std::count(found->begin(), found->end(), ',')) + 1;
 }
 
 bool csv_reader::next(std::vector<std::string_view>& fields) {
@@ -243,7 +248,8 @@ void for_each_frame(const recording& r, const std::function<void(const frame&)>&
 
 class points_reader::impl {
 public:
-    explicit impl(const std::filesystem::path& file) : in_(file, "time_s,index,x,y") {}
+    // A 3D world's points carry z (PositionLogger); the 2D readers of the records use x and y.
+    explicit impl(const std::filesystem::path& file) : in_(file, headers) {}
 
     std::optional<std::pair<double, std::vector<swarm::vec2>>> next() {
         std::optional<std::pair<double, std::vector<swarm::vec2>>> out;
@@ -268,6 +274,7 @@ public:
     }
 
 private:
+    static constexpr std::array<std::string_view, 2> headers{points_header, points_header_3d};
     csv_reader in_;
     std::optional<std::pair<double, swarm::vec2>> pending_;
 };

@@ -26,27 +26,36 @@ maf::config_keys go_to_point::config_keys() {
         described_key("target_position", "{x, y}", "required", "where to go"),
         key_of<double>("target_position.x", 0.0, "the target's x (m)"),
         key_of<double>("target_position.y", 0.0, "the target's y (m)"),
-        key_of<double>("tolerance", 0.1, "STOP when nearer than this along both axes (m)"),
+        key_of<double>("target_position.z", 0.0,
+                       "the target's z (m), for 3D drones; without it they keep their height"),
+        key_of<double>("tolerance", 0.1, "STOP when nearer than this along every axis (m)"),
     };
 }
 
 go_to_point::go_to_point(config_reader& config)
-    : target_(read_point(config, "target_position", {0, 0})), tolerance_(config.positive("tolerance", 0.1)) {
+    : has_z_(config.object("target_position").raw("z") != nullptr), tolerance_(config.positive("tolerance", 0.1)) {
     if (config.raw("target_position") == nullptr) {
         config.missing("target_position");
     }
+    const vec2 t = read_point(config, "target_position", {0, 0});
+    target_ = {t.x, t.y, has_z_ ? config.object("target_position").optional<double>("z", 0.0) : 0.0};
 }
 
-action go_to_point::predict(const drone_observation& o) {
-    const double dx = target_.x - o.position.x;
-    const double dy = target_.y - o.position.y;
-    if (std::abs(dx) < tolerance_ && std::abs(dy) < tolerance_) {
+action_id go_to_point::predict(const drone_observation& o) {
+    // The 2D rule of docs/perception.md, with z as a third axis where both the drone and the target have one.
+    const double d[3] = {target_.x - o.position.x, target_.y - o.position.y,
+                         has_z_ && o.actions->dimensions() == 3 ? target_.z - o.position.z : 0.0};
+    if (std::abs(d[0]) < tolerance_ && std::abs(d[1]) < tolerance_ && std::abs(d[2]) < tolerance_) {
         return action::stop;
     }
-    if (std::abs(dx) > std::abs(dy)) {
-        return dx > 0 ? action::front : action::back;
+    if (std::abs(d[2]) > std::max(std::abs(d[0]), std::abs(d[1]))) {
+        const auto k = o.actions->find(d[2] > 0 ? "UP" : "DOWN");
+        return action_id::at(*k);  // only a 3D table gives d[2] != 0
     }
-    return dy > 0 ? action::left : action::right;
+    if (std::abs(d[0]) > std::abs(d[1])) {
+        return d[0] > 0 ? action::front : action::back;
+    }
+    return d[1] > 0 ? action::left : action::right;
 }
 
 }  // namespace maf::swarm

@@ -42,8 +42,9 @@ struct mapping {
     int n;
 };
 
-/// The 2D parameters whose tables the 3D path shares: the size, the clip and sigma.
-params planar(const params_3d& p) {
+}  // namespace
+
+params planar_params(const params_3d& p) {
     params out;
     out.vicinity = {p.vicinity.x, p.vicinity.y};
     out.size = p.size;
@@ -51,8 +52,6 @@ params planar(const params_3d& p) {
     out.sigma = p.sigma;
     return out;
 }
-
-}  // namespace
 
 std::vector<double> reference_field_3d(const scene_3d& sc, const params_3d& p) {
     check(p);
@@ -168,7 +167,7 @@ template pooled_3d pool_3d<double>(std::span<const double>, int, reward);
 
 std::shared_ptr<const perception_tables> perception_3d::tables_for(const params_3d& p) {
     check(p);
-    return std::make_shared<const perception_tables>(planar(p));
+    return std::make_shared<const perception_tables>(planar_params(p));
 }
 
 perception_3d::perception_3d(params_3d p) : perception_3d(p, tables_for(p)) {}

@@ -36,15 +36,14 @@ void keyboard::init(context& ctx) {
     comm_->publish(keyboard_channel, binding_.agent_id, binding_);
 }
 
-action keyboard::predict(const drone_observation& o) {
-    static_cast<void>(o);
+action_id keyboard::predict(const drone_observation& o) {
     if (comm_ == nullptr) {
         throw std::logic_error("KeyboardController: its agent did not call init() on it");
     }
     if (const auto command = comm_->read<keyboard_command>(keys_channel, binding_.agent_id)) {
         // The viewer only sends valid actions; anything else (another publisher's) keeps the last one.
-        if (const auto a = parse_action(command->action)) {
-            last_ = *a;
+        if (const auto k = o.actions->find(command->action)) {
+            last_ = action_id::at(*k);
         }
     }
     return last_;

@@ -9,6 +9,12 @@ vec2 read_point(config_reader& parent, std::string_view key, vec2 fallback) {
     return {r.optional<double>("x", fallback.x), r.optional<double>("y", fallback.y)};
 }
 
+vec3 read_xyz_object(config_reader& parent, std::string_view key, vec3 fallback) {
+    config_reader r = parent.object(key);
+    return {r.optional<double>("x", fallback.x), r.optional<double>("y", fallback.y),
+            r.optional<double>("z", fallback.z)};
+}
+
 limits read_rect(config_reader r, std::optional<limits> fallback) {
     const auto side = [&](std::string_view key, double limits::*member) {
         return fallback ? r.optional<double>(key, (*fallback).*member) : r.required<double>(key);
@@ -43,9 +49,7 @@ vec3 read_xyz(config_reader& config, std::string_view key, vec3 fallback) {
                      "expected [x, y, z] or {\"x\": .., \"y\": .., \"z\": ..}, found " + describe(*v));
         return {(*v)[0].get<double>(), (*v)[1].get<double>(), (*v)[2].get<double>()};
     }
-    config_reader r = config.object(key);
-    return {r.optional<double>("x", fallback.x), r.optional<double>("y", fallback.y),
-            r.optional<double>("z", fallback.z)};
+    return read_xyz_object(config, key, fallback);
 }
 
 /// `{x, y}` as in experiment files, or `[x, y]` as in the golden cases.

@@ -1,5 +1,8 @@
 #include "swarm/senses.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "swarm/readers.hpp"
@@ -8,17 +11,30 @@ namespace maf::swarm {
 
 namespace {
 
-/// The drone's perception; its tables are shared by every drone of the run with the same parameters.
-field::perception drone_perception(component_args& args, const drone_controller* controller) {
+/// The pooling the drone's controller asks for (sum when it asks for none).
+reward pooling_of(const drone_controller& controller) {
+    const auto* pc = dynamic_cast<const pooling_controller*>(&controller);
+    return pc != nullptr ? pc->pooling() : reward::sum;
+}
+
+/// The 2D perception; its tables are shared by every drone of the run with the same parameters.
+field::perception planar_perception(component_args& args, const drone_controller& controller) {
     field::params p = read_perception(args.config);
-    if (const auto* pc = dynamic_cast<const pooling_controller*>(controller)) {
-        p.pooling = pc->pooling();
-    }
+    p.pooling = pooling_of(controller);
     const std::string key =
         fmt::format("field.tables {} {} {} {} {} {} {} {} {}", p.vicinity.x, p.vicinity.y, p.size, p.clip_size_factor,
                     p.sigma, p.neighbour_amplitude, p.poi_amplitude, p.wall_value, static_cast<int>(p.pooling));
     return field::perception(
         args.shared.get<field::perception_tables>(key, [&] { return std::make_shared<field::perception_tables>(p); }));
+}
+
+/// The 3D perception, sharing the tables of its size, clip and sigma (those are all they depend on).
+field::perception_3d spatial_perception(component_args& args, const drone_controller& controller) {
+    field::params_3d p = read_perception_3d(args.config);
+    p.pooling = pooling_of(controller);
+    const std::string key = fmt::format("field.tables.3d {} {} {}", p.size, p.clip_size_factor, p.sigma);
+    return {p, args.shared.get<field::perception_tables>(
+                   key, [&] { return std::make_shared<field::perception_tables>(field::planar_params(p)); })};
 }
 
 constexpr double grid_cell_m = 0.5;
@@ -32,6 +48,7 @@ std::shared_ptr<const drone_index> make_drone_index(const std::vector<entry_view
     for (const auto& d : drones) {
         index->ids.emplace_back(d.id);
         index->positions.push_back({d.state->x, d.state->y});
+        index->heights.push_back(d.state->z);
     }
     index->grid = spatial_grid(index->positions, grid_cell_m);
     return index;
@@ -41,30 +58,66 @@ std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view
     auto index = std::make_shared<world_index>();
     if (!worlds.empty()) {
         index->space_limit = worlds.front().state->space_limit;
+        if (const auto& h = worlds.front().state->heights) {
+            index->heights = world_heights{h->z_min, h->z_max, {}};
+        }
     }
     for (const auto& w : worlds) {
         index->points.insert(index->points.end(), w.state->points_of_interest.begin(),
                              w.state->points_of_interest.end());
+        if (index->heights) {
+            // A 2D world beside a 3D one: its points at every height (they carry none, so NaN: see perceive).
+            const auto& h = w.state->heights;
+            for (std::size_t k = 0; k < w.state->points_of_interest.size(); ++k) {
+                index->heights->points_z.push_back(h && k < h->points_z.size() ? h->points_z[k] : NAN);
+            }
+        }
     }
     index->grid = spatial_grid(index->points, grid_cell_m);
     return index;
 }
 
-maf::config_keys drone_senses::config_keys() {
+std::size_t chosen(drone_controller& controller, const drone_observation& o, const action_table& table) {
+    const std::size_t k = controller.predict(o).in(table);
+    if (k >= table.size()) {
+        throw std::runtime_error(fmt::format("the controller chose action {}, but this drone has {} actions (0 to {})",
+                                             k, table.size(), table.size() - 1));
+    }
+    return k;
+}
+
+maf::config_keys drone_senses::config_keys(bool spatial) {
     maf::config_keys keys{
-        key_of<bool>("record_field", true, "keep the full field each step (false: the 9 pooled values only, faster)"),
-        key_of<bool>("publish_field", true, "publish the field with the state, for the viewer and FieldStateLogger"),
+        spatial ? key_of<bool>("record_field", false,
+                               "keep the full 84^3 field each step (false: the 27 pooled values only)")
+                : key_of<bool>("record_field", true,
+                               "keep the full field each step (false: the 9 pooled values only, faster)"),
+        key_of<bool>("publish_field", !spatial,
+                     "publish the field with the state, for the viewer and FieldStateLogger"),
     };
+    if (spatial) {
+        keys.push_back(key_of<double>("vicinity_limit.z", 0.5, "half-height of the perceived box (m)"));
+    }
     for (auto& k : perception_keys()) {
         keys.push_back(std::move(k));
     }
     return keys;
 }
 
-drone_senses::drone_senses(component_args& args, const drone_controller& controller)
-    : record_field_(args.config.optional<bool>("record_field", true)),
-      publish_field_(args.config.optional<bool>("publish_field", true)),
-      perception_(drone_perception(args, &controller)) {}
+drone_senses::drone_senses(component_args& args, const drone_controller& controller, const action_table& table)
+    : table_(&table),
+      record_field_(args.config.optional<bool>("record_field", table.dimensions() == 2)),
+      publish_field_(args.config.optional<bool>("publish_field", table.dimensions() == 2)) {
+    if (table.dimensions() == 3) {
+        spatial_.emplace(spatial_perception(args, controller));
+        size_ = spatial_->parameters().size;
+    } else {
+        perception_.emplace(planar_perception(args, controller));
+        size_ = perception_->parameters().size;
+    }
+    args.config.check(!publish_field_ || record_field_, "publish_field",
+                      "a published field is a recorded one: set record_field to true as well");
+}
 
 void drone_senses::init(context& ctx, const std::string& id) {
     // What every step needs is made before the first tick: for 100,000 drones, making it in the first
@@ -83,7 +136,7 @@ void drone_senses::perceive(context& ctx, vec2 at, vec2 self) {
     // One index of the world and one of the drones per change of their channel, shared by every drone.
     const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
     const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
-    const vec2& v = perception_.parameters().vicinity;
+    const vec2& v = perception_->parameters().vicinity;
     const vec2 lo{at.x - v.x, at.y - v.y};
     const vec2 hi{at.x + v.x, at.y + v.y};
     neighbours_.clear();
@@ -97,7 +150,37 @@ void drone_senses::perceive(context& ctx, vec2 at, vec2 self) {
     world->grid.query(lo, hi, [&](std::size_t, const vec2& p) { points_.push_back(p); });
     arena_ = world->space_limit;
     const field::scene s{at, neighbours_, points_, world->space_limit};
-    pooled_ = record_field_ ? perception_.field(s, field_) : perception_.pool_only(s);
+    const pooled g = record_field_ ? perception_->field(s, field_) : perception_->pool_only(s);
+    std::copy(g.begin(), g.end(), pooled_.begin());
+}
+
+void drone_senses::perceive(context& ctx, vec3 at, vec3 self) {
+    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
+    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
+    const vec3& v = spatial_->parameters().vicinity;
+    const vec2 lo{at.x - v.x, at.y - v.y};
+    const vec2 hi{at.x + v.x, at.y + v.y};
+    // The grid indexes x and y; the perception keeps what is within the box's height.
+    neighbours_3d_.clear();
+    drones->grid.query(lo, hi, [&](std::size_t i, const vec2& p) {
+        const double z = drones->heights[i];
+        const bool is_self = p.x == self.x && p.y == self.y && z == self.z && drones->ids[i] == id_;
+        if (!is_self) {
+            neighbours_3d_.push_back({p.x, p.y, z});
+        }
+    });
+    points_3d_.clear();
+    world->grid.query(lo, hi, [&](std::size_t i, const vec2& p) {
+        const double z = world->heights ? world->heights->points_z[i] : NAN;
+        points_3d_.push_back({p.x, p.y, std::isnan(z) ? at.z : z});  // a 2D world's points: at every height
+    });
+    arena_ = world->space_limit;
+    floor_ceiling_ = world->heights ? std::pair(world->heights->z_min, world->heights->z_max)
+                                    : std::pair(-world_index::inf, world_index::inf);
+    const box space{arena_.x_min, arena_.x_max,         arena_.y_min,
+                    arena_.y_max, floor_ceiling_.first, floor_ceiling_.second};
+    const field::scene_3d s{at, neighbours_3d_, points_3d_, space};
+    pooled_ = record_field_ ? spatial_->field(s, field_) : spatial_->pool_only(s);
 }
 
 void drone_senses::publish(context& ctx, const drone_state& state) {

@@ -1,61 +1,103 @@
 #include "swarm/virtual_drone.hpp"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "swarm/placement.hpp"
 
 namespace maf::swarm {
 
-maf::config_keys virtual_drone::config_keys() {
+namespace {
+
+maf::config_keys drone_keys(bool spatial) {
     maf::config_keys keys{
         required_key<std::string>("agent_id", "the drone's id, unique in the run; with `count` it needs {i}"),
         key_of<double>("max_vel", 0.35, "speed of every move (m/s)"),
-        key_of<double>("default_height", 0.55, "the height it flies at (m)"),
+        key_of<double>(
+            "default_height", 0.55,
+            spatial ? "the height it starts at where initial_position has no z (m)" : "the height it flies at (m)"),
         key_of<double>("total_time", 600.0, "it holds its position after this many seconds"),
         key_of<bool>("normalise_diagonals", false, "diagonal moves at max_vel (false: sqrt(2) faster, as the paper's)"),
     };
-    for (auto part : {placement_keys(), drone_senses::config_keys()}) {
+    if (spatial) {
+        keys.push_back(described_key("altitude_band", "{min, max}", "{0.2, 2}", "the heights the drone keeps to (m)"));
+        keys.push_back(key_of<double>("altitude_band.min", 0.2, "the lowest it flies (m)"));
+        keys.push_back(key_of<double>("altitude_band.max", 2.0, "the highest it flies (m)"));
+    }
+    for (auto part : {placement_keys(), drone_senses::config_keys(spatial)}) {
         keys.insert(keys.end(), part.begin(), part.end());
     }
     return keys;
 }
 
-virtual_drone::virtual_drone(component_args& args)
-    : controller_(args.take_controller<drone_controller>(
+/// Whether `initial_position` gives a height (a point's z, or a rule's "z").
+bool start_has_height(config_reader& config) {
+    const json* start = config.raw("initial_position");
+    return start != nullptr && start->is_object() && start->contains("z");
+}
+
+}  // namespace
+
+maf::config_keys virtual_drone::config_keys() {
+    return drone_keys(false);
+}
+
+maf::config_keys virtual_drone_3d::config_keys() {
+    return drone_keys(true);
+}
+
+virtual_drone::virtual_drone(component_args& args, const action_table& table)
+    : table_(table),
+      controller_(args.take_controller<drone_controller>(
           "a drone controller such as HillClimbingController or GoToPointController")),
       id_(args.config.required<std::string>("agent_id")),
       max_vel_(args.config.optional<double>("max_vel", 0.35)),
       default_height_(args.config.optional<double>("default_height", 0.55)),
       total_time_s_(args.config.positive("total_time", 600)),
       normalise_diagonals_(args.config.optional<bool>("normalise_diagonals", false)),
-      senses_(args, *controller_) {
+      senses_(args, *controller_, table) {
     args.config.check(max_vel_ >= 0, "max_vel", fmt::format("must be >= 0, found {}", max_vel_));
+    const bool spatial = table.dimensions() == 3;
+    const bool has_height = spatial && start_has_height(args.config);
     const position3 start = start_position(args);
     state_.x = start.x;
     state_.y = start.y;
     state_.z = start.z;
+    if (spatial) {
+        config_reader band = args.config.object("altitude_band");
+        altitude_band_ = {band.optional<double>("min", 0.2), band.optional<double>("max", 2.0)};
+        band.check(altitude_band_.first <= altitude_band_.second, "max",
+                   fmt::format("must be at least min ({}), found {}", altitude_band_.first, altitude_band_.second));
+        state_.z = std::clamp(has_height ? start.z : default_height_, altitude_band_.first, altitude_band_.second);
+    }
 }
 
 void virtual_drone::init(context& ctx) {
     period_s_ = ctx.period_s();
     controller_->init(ctx);
     senses_.init(ctx, id_);
-    controller_->observe(senses_.observation({state_.x, state_.y}));
+    controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
 }
 
 void virtual_drone::step(context& ctx, const tick& t) {
     if (t.seconds() >= total_time_s_) {
         return;
     }
-    const vec2 seen{state_.x, state_.y};  // where the others see this drone now
-    const action a = controller_->predict(senses_.observation(seen));
-    const vec2 d = direction(a, normalise_diagonals_);
-    state_.x += d.x * max_vel_ * period_s_;
-    state_.y += d.y * max_vel_ * period_s_;
-    state_.z = default_height_;
-    state_.action = to_string(a);
-    senses_.perceive(ctx, {state_.x, state_.y}, seen);
-    controller_->observe(senses_.observation({state_.x, state_.y}));
+    const vec3 seen{state_.x, state_.y, state_.z};  // where the others see this drone now
+    const std::size_t k = chosen(*controller_, senses_.observation(seen), table_);
+    const vec3 v = table_.velocity(k, max_vel_, normalise_diagonals_);
+    state_.x += v.x * period_s_;
+    state_.y += v.y * period_s_;
+    state_.action = table_[k].name;
+    if (table_.dimensions() == 3) {
+        state_.z = std::clamp(state_.z + v.z * period_s_, altitude_band_.first, altitude_band_.second);
+        senses_.perceive(ctx, vec3{state_.x, state_.y, state_.z}, seen);
+    } else {
+        state_.z = default_height_;
+        senses_.perceive(ctx, vec2{state_.x, state_.y}, vec2{seen.x, seen.y});
+    }
+    controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
     senses_.publish(ctx, state_);
 }
 

@@ -56,8 +56,8 @@ char action_digit(std::string_view action) {
 
 json action_names() {
     json out = json::array();
-    for (int k = 0; k < 9; ++k) {
-        out.push_back(swarm::to_string(static_cast<swarm::action>(k)));
+    for (const auto name : swarm::planar_table.names()) {
+        out.push_back(name);
     }
     return out;
 }

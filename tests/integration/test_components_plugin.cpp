@@ -76,7 +76,7 @@ private:
 class failing_controller final : public maf::swarm::drone_controller {
 public:
     explicit failing_controller(maf::config_reader& config) : fail_at_(config.optional<unsigned>("fail_at", 30)) {}
-    maf::swarm::action predict(const maf::swarm::drone_observation&) override {
+    maf::swarm::action_id predict(const maf::swarm::drone_observation&) override {
         if (++predictions_ >= fail_at_) {
             throw std::runtime_error("controller crashed");
         }

@@ -166,10 +166,12 @@ TEST(q_model, missing_and_corrupt_files_are_named) {
 }
 
 TEST(input_encoder, pooled_input_is_the_block_means_and_field_frames_are_oldest_first) {
-    swarm::drone_observation o;
+    std::array<double, 9> pooled{};
     for (std::size_t k = 0; k < 9; ++k) {
-        o.pooled[k] = 784.0 * static_cast<double>(k);  // a block of 28 x 28 cells, each worth k
+        pooled[k] = 784.0 * static_cast<double>(k);  // a block of 28 x 28 cells, each worth k
     }
+    swarm::drone_observation o;
+    o.pooled = pooled;
     std::vector<float> out(9);
     learning::input_encoder(input_spec{}).encode(o, out);
     for (std::size_t k = 0; k < 9; ++k) {
@@ -217,10 +219,12 @@ TEST(q_batch, drones_observed_in_one_tick_are_evaluated_in_one_forward_pass) {
     const auto x = random_inputs(50 * 9, 4);
     for (int tick = 0; tick < 3; ++tick) {
         for (std::size_t i = 0; i < slots.size(); ++i) {
-            swarm::drone_observation o;
+            std::array<double, 9> pooled{};
             for (std::size_t k = 0; k < 9; ++k) {
-                o.pooled[k] = 784.0 * x[i * 9 + k] * (tick + 1);
+                pooled[k] = 784.0 * x[i * 9 + k] * (tick + 1);
             }
+            swarm::drone_observation o;
+            o.pooled = pooled;
             batch.observe(slots[i], o);
         }
         std::vector<float> inputs(x.size());
@@ -242,7 +246,8 @@ TEST(q_batch, epsilon_one_explores_every_action_from_the_drones_seed) {
         const auto slot = batch.join("a", seed, 1.0);
         std::vector<swarm::action> out;
         for (int i = 0; i < 200; ++i) {
-            batch.observe(slot, {});
+            const std::array<double, 9> flat{};
+            batch.observe(slot, {{}, {}, flat});
             out.push_back(batch.act(slot));
         }
         return out;

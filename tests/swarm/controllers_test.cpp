@@ -15,17 +15,22 @@ std::unique_ptr<C> make(const json& config) {
     return c;
 }
 
-drone_observation at(double x, double y, pooled g = {}) {
+/// The observation views `g`, a temporary that lives until the end of the full expression that calls this.
+drone_observation at(double x, double y, const pooled& g = {}) {
     return {{x, y}, {}, g};
 }
 
 TEST(hill_climbing, climbs_to_the_largest_pooled_cell_and_stops_on_a_flat_field) {
     auto c = make<hill_climbing>(json::object());
     EXPECT_EQ(c->pooling(), reward::sum);
-    EXPECT_EQ(c->predict(at(0, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0})), action::stop);
-    EXPECT_EQ(c->predict(at(0, 0, {0, 0, 0, 0, 0, 3, 0, 0, 0})), action::front);
-    EXPECT_EQ(c->predict(at(0, 0, {5, 0, 0, 0, 0, 3, 0, 0, 0})), action::back_right);
-    EXPECT_EQ(c->predict(at(0, 0, {-1, -1, -1, -1, -1, -1, -1, -1, 2})), action::front_left);
+    EXPECT_EQ(c->predict(at(0, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0})).in(swarm::planar_table),
+              swarm::index_of(swarm::action::stop));
+    EXPECT_EQ(c->predict(at(0, 0, {0, 0, 0, 0, 0, 3, 0, 0, 0})).in(swarm::planar_table),
+              swarm::index_of(swarm::action::front));
+    EXPECT_EQ(c->predict(at(0, 0, {5, 0, 0, 0, 0, 3, 0, 0, 0})).in(swarm::planar_table),
+              swarm::index_of(swarm::action::back_right));
+    EXPECT_EQ(c->predict(at(0, 0, {-1, -1, -1, -1, -1, -1, -1, -1, 2})).in(swarm::planar_table),
+              swarm::index_of(swarm::action::front_left));
 }
 
 TEST(hill_climbing, reads_its_pooling_function_and_refuses_others) {
@@ -42,13 +47,14 @@ TEST(hill_climbing, reads_its_pooling_function_and_refuses_others) {
 
 TEST(go_to_point, heads_along_the_axis_of_the_larger_distance_and_stops_near_the_target) {
     auto c = make<go_to_point>({{"target_position", {{"x", 1.0}, {"y", 0.5}}}});
-    EXPECT_EQ(c->predict(at(0, 0)), action::front);       // dx 1 > dy 0.5
-    EXPECT_EQ(c->predict(at(2, 0)), action::back);        // dx -1
-    EXPECT_EQ(c->predict(at(1, -1)), action::left);       // dy 1.5 > dx 0
-    EXPECT_EQ(c->predict(at(1, 2)), action::right);       // dy -1.5
-    EXPECT_EQ(c->predict(at(1.05, 0.45)), action::stop);  // within 0.1 on both axes
+    EXPECT_EQ(c->predict(at(0, 0)).in(swarm::planar_table), swarm::index_of(swarm::action::front));  // dx 1 > dy 0.5
+    EXPECT_EQ(c->predict(at(2, 0)).in(swarm::planar_table), swarm::index_of(swarm::action::back));   // dx -1
+    EXPECT_EQ(c->predict(at(1, -1)).in(swarm::planar_table), swarm::index_of(swarm::action::left));  // dy 1.5 > dx 0
+    EXPECT_EQ(c->predict(at(1, 2)).in(swarm::planar_table), swarm::index_of(swarm::action::right));  // dy -1.5
+    EXPECT_EQ(c->predict(at(1.05, 0.45)).in(swarm::planar_table),
+              swarm::index_of(swarm::action::stop));  // within 0.1 on both axes
     auto loose = make<go_to_point>({{"target_position", {{"x", 0.0}, {"y", 0.0}}}, {"tolerance", 0.5}});
-    EXPECT_EQ(loose->predict(at(0.4, -0.4)), action::stop);
+    EXPECT_EQ(loose->predict(at(0.4, -0.4)).in(swarm::planar_table), swarm::index_of(swarm::action::stop));
 }
 
 TEST(go_to_point, needs_a_target) {

@@ -36,20 +36,23 @@ TEST_F(keyboard_fixture, announces_its_agent_and_starts_stopped) {
     const auto binding = comm.read<keyboard_binding>(keyboard_channel, "X");
     ASSERT_NE(binding, nullptr);
     EXPECT_TRUE(binding->hold_to_move);
-    EXPECT_EQ(k->predict({}), swarm::action::stop);
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::stop));
 }
 
 TEST_F(keyboard_fixture, the_latest_command_sticks_and_garbage_changes_nothing) {
     auto k = make({{"agent_id", "X"}});
     comm.publish(keys_channel, "X", keyboard_command{"FRONT_LEFT", 1});
-    EXPECT_EQ(k->predict({}), swarm::action::front_left);
-    EXPECT_EQ(k->predict({}), swarm::action::front_left) << "sticks until the next command";
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::front_left));
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::front_left))
+        << "sticks until the next command";
     comm.publish(keys_channel, "Y", keyboard_command{"BACK", 2});
-    EXPECT_EQ(k->predict({}), swarm::action::front_left) << "another agent's keys";
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::front_left))
+        << "another agent's keys";
     comm.publish(keys_channel, "X", keyboard_command{"SIDEWAYS", 3});
-    EXPECT_EQ(k->predict({}), swarm::action::front_left) << "an unknown action";
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::front_left))
+        << "an unknown action";
     comm.publish(keys_channel, "X", keyboard_command{"STOP", 4});
-    EXPECT_EQ(k->predict({}), swarm::action::stop);
+    EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::stop));
 }
 
 TEST(keyboard, needs_the_agent_it_drives) {

@@ -1,47 +1,38 @@
 #pragma once
-// The nine discrete moves of a swarm drone, and the order every controller and record uses.
+// A drone family's discrete actions as data: the table of named actions with their directions, in the order of
+// the family's pooled values and of a learned controller's outputs. The 2D family has the paper's nine, the
+// 3D family 27 (docs/perception.md, docs/perception-3d.md); records, the viewer, Python's spaces and the
+// learning library read the table of the drone they serve.
 
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string_view>
+#include <vector>
 
 #include "maf/swarm/geometry.hpp"
 
 namespace maf::swarm {
 
-/// The actions, numbered as the cells of the 3x3 pooling (k = 3 i + j: row i along y from RIGHT to LEFT,
-/// column j along x from BACK to FRONT). This order is the order of `pooled` values and of a learned
-/// controller's nine outputs (docs/perception.md).
-enum class action : std::uint8_t { back_right, right, front_right, back, stop, front, back_left, left, front_left };
-
-inline constexpr std::size_t action_count = 9;
-
-/// The names in records and in the viewer, in action order: "BACK_RIGHT", ..., "FRONT_LEFT".
-inline constexpr std::array<std::string_view, action_count> action_names{
-    "BACK_RIGHT", "RIGHT", "FRONT_RIGHT", "BACK", "STOP", "FRONT", "BACK_LEFT", "LEFT", "FRONT_LEFT"};
-
-[[nodiscard]] constexpr std::string_view to_string(action a) noexcept {
-    return action_names[static_cast<std::size_t>(a)];
-}
-
-[[nodiscard]] constexpr std::optional<action> parse_action(std::string_view name) noexcept {
-    for (std::size_t k = 0; k < action_names.size(); ++k) {
-        if (action_names[k] == name) {
-            return static_cast<action>(k);
-        }
-    }
-    return std::nullopt;
-}
-
-/// One action of a drone family's action table: its name in records and in the viewer, and its direction
-/// (components -1, 0 or +1: FRONT +x, LEFT +y, UP +z; STOP is 0).
+/// One action of a drone family's table: its name in records and in the viewer, and its direction
+/// (components -1, 0 or +1 along x, y, z: FRONT +x, LEFT +y, UP +z; STOP is 0).
 struct named_action {
     std::string_view name;
     std::array<int, 3> direction;
 };
+
+/// The 2D family's nine actions, numbered as the cells of the 3x3 pooling (k = 3 i + j: row i along y from
+/// RIGHT to LEFT, column j along x from BACK to FRONT).
+inline constexpr std::array<named_action, 9> planar_actions{{
+    // clang-format off
+    {"BACK_RIGHT", {-1, -1, 0}}, {"RIGHT", {0, -1, 0}}, {"FRONT_RIGHT", {1, -1, 0}},
+    {"BACK", {-1, 0, 0}}, {"STOP", {0, 0, 0}}, {"FRONT", {1, 0, 0}},
+    {"BACK_LEFT", {-1, 1, 0}}, {"LEFT", {0, 1, 0}}, {"FRONT_LEFT", {1, 1, 0}},
+    // clang-format on
+}};
 
 /// The 3D family's 27 actions, numbered as the cells of the 3x3x3 pooling (k = 9 l + 3 i + j: l along z from
 /// DOWN to UP, i along y, j along x, docs/perception-3d.md). Names put z first, then x, then y
@@ -60,17 +51,101 @@ inline constexpr std::array<named_action, 27> spatial_actions{{
     // clang-format on
 }};
 
-/// Unit direction of an action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
-[[nodiscard]] inline vec2 direction(action a, bool normalise_diagonals = false) noexcept {
-    const auto k = static_cast<int>(a);
-    const int column = k % 3;  // j: BACK, -, FRONT along x
-    const int row = k / 3;     // i: RIGHT, -, LEFT along y
-    vec2 d{static_cast<double>(column - 1), static_cast<double>(row - 1)};
-    if (normalise_diagonals && d.x != 0 && d.y != 0) {
-        d.x /= std::sqrt(2.0);
-        d.y /= std::sqrt(2.0);
+/// A drone family's action space: its named actions, and whether it moves in 2 or 3 dimensions. Its centre
+/// action (size / 2) is STOP, as the centre cell of its pooling.
+class action_table {
+public:
+    constexpr action_table(std::span<const named_action> actions, int dimensions) noexcept
+        : actions_(actions), dimensions_(dimensions) {}
+
+    [[nodiscard]] constexpr std::size_t size() const noexcept { return actions_.size(); }
+    [[nodiscard]] constexpr int dimensions() const noexcept { return dimensions_; }
+    [[nodiscard]] constexpr std::span<const named_action> actions() const noexcept { return actions_; }
+    [[nodiscard]] constexpr const named_action& operator[](std::size_t k) const noexcept { return actions_[k]; }
+    [[nodiscard]] constexpr std::size_t stop() const noexcept { return actions_.size() / 2; }
+    /// The names, in table order.
+    [[nodiscard]] std::vector<std::string_view> names() const {
+        std::vector<std::string_view> out;
+        for (const auto& a : actions_) {
+            out.push_back(a.name);
+        }
+        return out;
     }
-    return d;
+    /// The index of the action called `name`, if the table has one.
+    [[nodiscard]] constexpr std::optional<std::size_t> find(std::string_view name) const noexcept {
+        for (std::size_t k = 0; k < actions_.size(); ++k) {
+            if (actions_[k].name == name) {
+                return k;
+            }
+        }
+        return std::nullopt;
+    }
+    /// The velocity of action k at `speed` (m/s): its direction times the speed, so that a diagonal is
+    /// sqrt(2) (or sqrt(3)) times faster, as the paper's; `normalise`: every move at `speed`.
+    [[nodiscard]] vec3 velocity(std::size_t k, double speed, bool normalise = false) const noexcept {
+        const auto& d = actions_[k].direction;
+        vec3 v{static_cast<double>(d[0]), static_cast<double>(d[1]), static_cast<double>(d[2])};
+        const int moved = std::abs(d[0]) + std::abs(d[1]) + std::abs(d[2]);
+        if (normalise && moved > 1) {
+            const double norm = std::sqrt(static_cast<double>(moved));
+            v.x /= norm;
+            v.y /= norm;
+            v.z /= norm;
+        }
+        return {v.x * speed, v.y * speed, v.z * speed};
+    }
+
+private:
+    std::span<const named_action> actions_;
+    int dimensions_;
+};
+
+inline constexpr action_table planar_table{planar_actions, 2};
+inline constexpr action_table spatial_table{spatial_actions, 3};
+
+/// The 2D family's actions by name, in table order; a 2D controller returns one of these.
+enum class action : std::uint8_t { back_right, right, front_right, back, stop, front, back_left, left, front_left };
+
+inline constexpr std::size_t action_count = planar_table.size();
+
+/// The 2D action's index in the 2D table.
+[[nodiscard]] constexpr std::size_t index_of(action a) noexcept {
+    return static_cast<std::size_t>(a);
+}
+
+[[nodiscard]] constexpr std::string_view to_string(action a) noexcept {
+    return planar_table[static_cast<std::size_t>(a)].name;
+}
+
+[[nodiscard]] constexpr std::optional<action> parse_action(std::string_view name) noexcept {
+    const auto k = planar_table.find(name);
+    return k ? std::optional(static_cast<action>(*k)) : std::nullopt;
+}
+
+/// What a drone controller chooses: one action of the drone's table. A 2D `action` converts to it; on a 3D
+/// drone it is the level move of the same name (2D action k is 3D action 9 + k), so a 2D controller flies a
+/// 3D drone at its height. A controller that knows the table returns `action_id::at(k)`.
+class action_id {
+public:
+    constexpr action_id(action a) noexcept  // NOLINT(google-explicit-constructor): 2D controllers return `action`
+        : index_(static_cast<std::uint8_t>(a)), planar_(true) {}
+    /// Action k of the drone's own table.
+    [[nodiscard]] static constexpr action_id at(std::size_t k) noexcept { return action_id(k); }
+    /// Its index in `table` (which a drone checks against the table's size: a controller may be wrong).
+    [[nodiscard]] constexpr std::size_t in(const action_table& table) const noexcept {
+        return planar_ && table.dimensions() == 3 ? table.size() / 3 + index_ : index_;
+    }
+
+private:
+    explicit constexpr action_id(std::size_t k) noexcept : index_(k), planar_(false) {}
+    std::size_t index_;
+    bool planar_;
+};
+
+/// Unit direction of a 2D action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.
+[[nodiscard]] inline vec2 direction(action a, bool normalise_diagonals = false) noexcept {
+    const vec3 v = planar_table.velocity(static_cast<std::size_t>(a), 1.0, normalise_diagonals);
+    return {v.x, v.y};
 }
 
 }  // namespace maf::swarm

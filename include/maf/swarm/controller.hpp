@@ -1,6 +1,7 @@
 #pragma once
-// Writing a drone controller: what VirtualDrone2D and CFDrone2D give their controller each step, and
-// what they expect back. A controller written against this header drives either drone unchanged:
+// Writing a drone controller: what VirtualDrone2D, VirtualDrone3D and CFDrone2D give their controller each
+// step, and what they expect back. A controller written against this header drives any of them unchanged
+// (one returning a 2D `action` flies a 3D drone level; `o.actions` is the drone's table):
 //
 //   #include <maf/plugin.hpp>
 //   #include <maf/swarm/controller.hpp>
@@ -55,16 +56,20 @@ enum class reward { sum, avg, min, max };
     return std::nullopt;
 }
 
-/// What a drone gives its controller: where it is and what it perceives there.
+/// What a drone gives its controller: where it is, what it perceives there, and its family's actions.
 struct drone_observation {
-    vec2 position;                 ///< metres, in the arena's frame
-    std::span<const float> field;  ///< row-major size x size (r along y, q along x); empty when decision-only
-    swarm::pooled pooled{};        ///< the field pooled 3x3 with the controller's pooling (sum by default)
+    vec3 position;                   ///< metres, in the arena's frame (a 2D drone's z is its height)
+    std::span<const float> field;    ///< row-major, 84x84 (2D: r along y, q along x) or 84^3 (3D: s along z
+                                     ///< first); empty when decision-only
+    std::span<const double> pooled;  ///< the field pooled 3x3 (or 3x3x3) with the controller's pooling (sum by
+                                     ///< default): one value per action, in table order
+    const action_table* actions = &planar_table;  ///< the drone's action table: 9 actions in 2D, 27 in 3D
 };
 
 /// The interface of every drone controller (HillClimbingController, GoToPointController,
-/// KeyboardController, plugins'): `predict(observation) -> action`.
-using drone_controller = controller_of<drone_observation, action>;
+/// KeyboardController, plugins'): `predict(observation) -> action_id`, an action of the observation's table
+/// (a 2D `action` converts to it).
+using drone_controller = controller_of<drone_observation, action_id>;
 
 /// A drone controller that decides on pooled values derives from this too to choose how the drone pools.
 class pooling_controller {

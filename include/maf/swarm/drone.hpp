@@ -1,6 +1,7 @@
 #pragma once
 // The states a field-modulation swarm publishes: drones on `drones_channel`, the world on `world_channel`.
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -62,11 +63,22 @@ class drone_state::reader final : public state_reader<drone_state> {
     unsigned seen_ = 0;
 };
 
-/// What an environment publishes (FieldModulationEnvironment): the walls and the points of interest.
+/// A 3D world's floor and ceiling, and the height of each point of interest (`points_z[k]` of
+/// `points_of_interest[k]`).
+struct world_heights {
+    double z_min = 0;
+    double z_max = 2;
+    std::vector<double> points_z;
+};
+
+/// What an environment publishes (FieldModulationEnvironment): the walls and the points of interest, and in a
+/// 3D world their heights. A 2D world (no `heights`) encodes as it always has; a 3D one adds `z_min` and
+/// `z_max` to `space_limit` and `z` to every point.
 struct world_state {
     static constexpr std::string_view type_name = "FieldModulationState";
     limits space_limit;
     std::vector<vec2> points_of_interest;
+    std::optional<world_heights> heights;
 };
 
 inline void to_json(json& j, const drone_state& s) {
@@ -87,12 +99,28 @@ inline void to_json(json& j, const world_state& s) {
                {"y_min", s.space_limit.y_min},
                {"y_max", s.space_limit.y_max}}},
              {"points_of_interest", s.points_of_interest}};
+    if (s.heights) {
+        j["space_limit"]["z_min"] = s.heights->z_min;
+        j["space_limit"]["z_max"] = s.heights->z_max;
+        auto& points = j["points_of_interest"];
+        for (std::size_t k = 0; k < points.size() && k < s.heights->points_z.size(); ++k) {
+            points[k]["z"] = s.heights->points_z[k];
+        }
+    }
 }
 inline void from_json(const json& j, world_state& s) {
     const auto& l = j.at("space_limit");
     s.space_limit = {l.at("x_min").get<double>(), l.at("x_max").get<double>(), l.at("y_min").get<double>(),
                      l.at("y_max").get<double>()};
     j.at("points_of_interest").get_to(s.points_of_interest);
+    s.heights.reset();
+    if (l.contains("z_min")) {
+        world_heights h{l.at("z_min").get<double>(), l.at("z_max").get<double>(), {}};
+        for (const auto& p : j.at("points_of_interest")) {
+            h.points_z.push_back(p.at("z").get<double>());
+        }
+        s.heights = std::move(h);
+    }
 }
 
 }  // namespace maf::swarm

@@ -24,7 +24,7 @@ public:
     ~dqn_controller() override;
     void init(context& ctx) override;
     void observe(const swarm::drone_observation& o) override;
-    [[nodiscard]] swarm::action predict(const swarm::drone_observation& o) override;
+    [[nodiscard]] swarm::action_id predict(const swarm::drone_observation& o) override;
     /// The `pooled` input is defined on sum pooling.
     [[nodiscard]] swarm::reward pooling() const noexcept override { return swarm::reward::sum; }
     [[nodiscard]] std::size_t memory_bytes() const override { return memory_bytes_; }

@@ -1,6 +1,7 @@
 #pragma once
 // Log handlers of the swarm experiments: positions and one agent's fields, for pandas and numpy.
 
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -13,7 +14,7 @@
 namespace maf::record {
 
 /// positions.csv (time_s,agent_id,x,y,z,action; a row per agent per step) and
-/// points_of_interest.csv (time_s,index,x,y).
+/// points_of_interest.csv (time_s,index,x,y; with z in a 3D world).
 class position_logger final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
@@ -21,10 +22,13 @@ public:
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
+    void shutdown(context& ctx) override;
 
 private:
     std::optional<record_file> positions_;
-    std::optional<record_file> points_;
+    std::optional<record_file> points_;  // opened at the first world seen, whose kind (2D or 3D) it takes
+    std::filesystem::path points_file_;
+    bool spatial_ = false;
 };
 
 /// fields/<agent_id>.npy (frames x size x size, float32) and fields/<agent_id>.csv (frame,time_s,action)

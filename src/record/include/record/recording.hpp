@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -77,11 +78,19 @@ private:
     std::unique_ptr<impl> impl_;
 };
 
+/// The headers of points_of_interest.csv: a 2D world's, and a 3D world's (its points' heights too).
+inline constexpr std::string_view points_header = "time_s,index,x,y";
+inline constexpr std::string_view points_header_3d = "time_s,index,x,y,z";
+
 /// A CSV record read a row at a time (RFC 4180 quoting), its header checked; errors name the file and line.
 class csv_reader {
 public:
     /// Opens `file`, whose first line must be `header`.
-    csv_reader(const std::filesystem::path& file, std::string_view header);
+    csv_reader(const std::filesystem::path& file, std::string_view header)
+        : csv_reader(file, std::span<const std::string_view>(&header, 1)) {}
+    /// Opens `file`, whose first line must be one of `headers` (`header_index()` says which).
+    csv_reader(const std::filesystem::path& file, std::span<const std::string_view> headers);
+    [[nodiscard]] std::size_t header_index() const noexcept { return header_index_; }
     /// The next row's fields, views valid until the next call; false at the end. A last line with another
     /// number of fields than the header (a killed run's) ends the file; such a line inside it is an error.
     bool next(std::vector<std::string_view>& fields);
@@ -101,6 +110,7 @@ private:
     std::vector<std::string> quoted_;
     std::size_t columns_ = 0;
     std::size_t number_ = 1;
+    std::size_t header_index_ = 0;
 };
 
 /// `text` from a file as it can be shown in a message: at most 40 characters, control and non-ASCII bytes

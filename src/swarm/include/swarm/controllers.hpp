@@ -13,22 +13,26 @@ class hill_climbing final : public drone_controller, public pooling_controller {
 public:
     explicit hill_climbing(config_reader& config);
     [[nodiscard]] static maf::config_keys config_keys();
-    [[nodiscard]] action predict(const drone_observation& o) override { return field::decide(o.pooled); }
+    [[nodiscard]] action_id predict(const drone_observation& o) override {
+        return action_id::at(field::decide_index(o.pooled));
+    }
     [[nodiscard]] reward pooling() const noexcept override { return pooling_; }
 
 private:
     reward pooling_;
 };
 
-/// Heads for `target_position` along the axis of the larger distance; STOP within `tolerance` (0.1 m).
+/// Heads for `target_position` along the axis of the largest distance; STOP within `tolerance` (0.1 m) on
+/// every axis. A target without z is a 2D one: a 3D drone goes to it at its height.
 class go_to_point final : public drone_controller {
 public:
     explicit go_to_point(config_reader& config);
     [[nodiscard]] static maf::config_keys config_keys();
-    [[nodiscard]] action predict(const drone_observation& o) override;
+    [[nodiscard]] action_id predict(const drone_observation& o) override;
 
 private:
-    vec2 target_;
+    vec3 target_;
+    bool has_z_;
     double tolerance_;
 };
 

@@ -50,6 +50,9 @@ using pooled_3d = std::array<double, 27>;
     return static_cast<std::size_t>(9 * l + 3 * i + j);
 }
 
+/// The 2D parameters whose tables the 3D fast path uses: the size, the clip and sigma (and x, y of the vicinity).
+[[nodiscard]] params planar_params(const params_3d& p);
+
 /// The steps of docs/perception-3d.md one by one: the size^3 field, `field[(s * size + r) * size + q]` (s along
 /// z, r along y, q along x).
 [[nodiscard]] std::vector<double> reference_field_3d(const scene_3d& s, const params_3d& p);

@@ -24,7 +24,7 @@ struct keyboard_binding {
 void to_json(json& j, const keyboard_binding& b);
 void from_json(const json& j, keyboard_binding& b);
 
-/// The latest keys a person pressed for one agent, as an action ("FRONT", "FRONT_LEFT", "STOP", ...).
+/// The latest keys a person pressed for one agent, as an action of its table ("FRONT", "UP_FRONT", "STOP", ...).
 struct keyboard_command {
     static constexpr std::string_view type_name = "maf.KeyboardCommand";
     std::string action = "STOP";
@@ -41,12 +41,12 @@ public:
     explicit keyboard(config_reader& config);
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
-    [[nodiscard]] action predict(const drone_observation& o) override;
+    [[nodiscard]] action_id predict(const drone_observation& o) override;
 
 private:
     keyboard_binding binding_;
     communicator* comm_ = nullptr;
-    action last_ = action::stop;
+    action_id last_ = action::stop;
 };
 
 }  // namespace maf::swarm

@@ -11,6 +11,8 @@
 
 namespace maf::swarm {
 
+/// `{x, y, z}` objects of a config.
+[[nodiscard]] vec3 read_xyz_object(config_reader& parent, std::string_view key, vec3 fallback);
 /// `{x, y}` objects of a config.
 [[nodiscard]] vec2 read_point(config_reader& parent, std::string_view key, vec2 fallback);
 /// The rectangle `{x_min, x_max, y_min, y_max}` that `r` reads (walls, the area of a placement rule): each

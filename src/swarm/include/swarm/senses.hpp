@@ -5,7 +5,9 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "maf/component.hpp"
@@ -13,6 +15,7 @@
 #include "maf/swarm/drone.hpp"
 #include "maf/swarm/spatial_grid.hpp"
 #include "swarm/field.hpp"
+#include "swarm/field_3d.hpp"
 
 namespace maf::swarm {
 
@@ -21,6 +24,7 @@ namespace maf::swarm {
 struct drone_index {
     std::vector<std::string> ids;  ///< in id order
     std::vector<vec2> positions;
+    std::vector<double> heights;  ///< each drone's z
     spatial_grid grid{{}, 1.0};
 };
 [[nodiscard]] std::shared_ptr<const drone_index> make_drone_index(const std::vector<entry_view<drone_state>>& drones);
@@ -30,25 +34,42 @@ struct world_index {
     static constexpr double inf = std::numeric_limits<double>::infinity();
     limits space_limit{-inf, inf, -inf, inf};  // no environment yet: no walls
     std::vector<vec2> points;
+    /// A 3D world's floor, ceiling and points' heights; a 2D world has none (its points are at every height).
+    std::optional<world_heights> heights;
     spatial_grid grid{{}, 1.0};
 };
 [[nodiscard]] std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds);
 
+/// The index in `table` of the action `controller` chooses for `o`; an index beyond the table (a plugin's
+/// or a Python controller's mistake) throws, naming both.
+[[nodiscard]] std::size_t chosen(drone_controller& controller, const drone_observation& o, const action_table& table);
+
 /// A drone's perception and publishing (config: the perception parameters, `record_field`,
-/// `publish_field`). Its lookup tables are shared by every drone of the run with the same parameters.
+/// `publish_field`), in 2D (docs/perception.md) or 3D (docs/perception-3d.md). Its lookup tables are shared by
+/// every drone of the run with the same parameters.
 class drone_senses {
 public:
-    drone_senses(component_args& args, const drone_controller& controller);
-    /// The keys it reads: `record_field`, `publish_field` and the perception parameters.
-    [[nodiscard]] static maf::config_keys config_keys();
+    /// `table`: the drone family's, planar_table or spatial_table. A 3D drone's field is recorded and
+    /// published only when its config asks (84^3 floats a step).
+    drone_senses(component_args& args, const drone_controller& controller, const action_table& table = planar_table);
+    /// The keys it reads: `record_field`, `publish_field` and the perception parameters; `spatial`: those of
+    /// a 3D drone (its field off by default).
+    [[nodiscard]] static maf::config_keys config_keys(bool spatial = false);
     /// Before the first step: where to publish, and buffers.
     void init(context& ctx, const std::string& id);
     /// The field at `at` from the others' latest positions and the environment; `self` is where this drone
     /// was published last (so it is not its own neighbour).
     void perceive(context& ctx, vec2 at, vec2 self);
-    [[nodiscard]] drone_observation observation(vec2 position) const { return {position, field_, pooled_}; }
+    /// The 3D field at `at`: drones and points of interest in the view box (a 2D world's points at every
+    /// height), the arena's floor and ceiling.
+    void perceive(context& ctx, vec3 at, vec3 self);
+    [[nodiscard]] drone_observation observation(vec3 position) const {
+        return {position, field_, std::span<const double>(pooled_.data(), table_->size()), table_};
+    }
     /// The environment's walls at the last perception (infinite before an environment published them).
     [[nodiscard]] const limits& arena() const noexcept { return arena_; }
+    /// The floor and the ceiling at the last 3D perception (infinite without them).
+    [[nodiscard]] std::pair<double, double> floor_and_ceiling() const noexcept { return floor_ceiling_; }
     /// Publishes `state` (with the field when `publish_field`).
     void publish(context& ctx, const drone_state& state);
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
@@ -64,18 +85,24 @@ public:
 
 private:
     [[nodiscard]] std::size_t field_values() const noexcept {
-        const auto n = static_cast<std::size_t>(perception_.parameters().size);
-        return n * n;
+        const auto n = static_cast<std::size_t>(size_);
+        return spatial_ ? n * n * n : n * n;
     }
     std::string id_;
+    const action_table* table_;
     bool record_field_;  ///< materialise the field (else decide from pooled values only)
     bool publish_field_;
-    field::perception perception_;
+    int size_;
+    std::optional<field::perception> perception_;  // 2D
+    std::optional<field::perception_3d> spatial_;  // 3D
     std::vector<float> field_;
-    pooled pooled_{};
+    std::array<double, 27> pooled_{};  // the first table_->size() of them
     std::vector<vec2> neighbours_;
     std::vector<vec2> points_;
+    std::vector<vec3> neighbours_3d_;
+    std::vector<vec3> points_3d_;
     limits arena_{-world_index::inf, world_index::inf, -world_index::inf, world_index::inf};
+    std::pair<double, double> floor_ceiling_{-world_index::inf, world_index::inf};
     state_buffers<drone_state> published_;
     std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
 };

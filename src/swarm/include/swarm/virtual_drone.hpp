@@ -3,6 +3,7 @@
 
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "maf/component.hpp"
 #include "maf/swarm/controller.hpp"
@@ -16,10 +17,10 @@ namespace maf::swarm {
 /// position from the others' latest positions and the environment, and publishes its state. It holds its
 /// position after `total_time` seconds. It starts at `initial_position` (a point, or a placement rule over
 /// the copies of its entry: swarm/placement.hpp).
-class virtual_drone final : public agent {
+class virtual_drone : public agent {
 public:
     static constexpr double default_delay_ms = 100;
-    explicit virtual_drone(component_args& args);
+    explicit virtual_drone(component_args& args) : virtual_drone(args, planar_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
@@ -28,7 +29,12 @@ public:
         return senses_.memory_bytes() + controller_->memory_bytes();
     }
 
+protected:
+    /// A drone of the family of `table`: planar_table (VirtualDrone2D) or spatial_table (VirtualDrone3D).
+    virtual_drone(component_args& args, const action_table& table);
+
 private:
+    const action_table& table_;
     std::unique_ptr<drone_controller> controller_;
     std::string id_;
     double period_s_ = 0;  // from the context, in init
@@ -36,8 +42,20 @@ private:
     double default_height_;
     double total_time_s_;
     bool normalise_diagonals_;
+    std::pair<double, double> altitude_band_{0, 0};  // 3D: the heights it keeps to
     drone_senses senses_;
     drone_state state_;
+};
+
+/// VirtualDrone3D (docs/perception-3d.md): VirtualDrone2D in 3D. Its field is the 84^3 cube, its controller
+/// chooses among the 27 actions (a 2D controller's actions fly it level), and it moves along z too, never
+/// leaving its `altitude_band` {min, max} (0.2 to 2 m). It starts at `initial_position`'s z, or at
+/// `default_height` where that has none. Its field is kept and published only when `record_field` and
+/// `publish_field` say so (84^3 floats a step).
+class virtual_drone_3d final : public virtual_drone {
+public:
+    explicit virtual_drone_3d(component_args& args) : virtual_drone(args, spatial_table) {}
+    [[nodiscard]] static maf::config_keys config_keys();
 };
 
 }  // namespace maf::swarm
