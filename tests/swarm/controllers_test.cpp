@@ -2,6 +2,8 @@
 
 #include "swarm/controllers.hpp"
 
+#include "swarm/senses.hpp"
+
 #include <gtest/gtest.h>
 
 namespace maf::swarm {
@@ -72,6 +74,45 @@ TEST(actions, names_and_directions_follow_the_order_of_the_pooled_cells) {
         EXPECT_EQ(d.y, static_cast<double>(k / 3) - 1) << to_string(a);  // row i: RIGHT, -, LEFT
     }
     EXPECT_FALSE(parse_action("UP").has_value());
+}
+
+TEST(go_to_point, climbs_to_a_target_with_z_and_keeps_its_height_for_one_without) {
+    auto c = make<go_to_point>({{"target_position", {{"x", 1}, {"y", 0.5}, {"z", 1.5}}}});
+    const std::array<double, 27> flat{};
+    const auto at3 = [&](double x, double y, double z) {
+        return drone_observation{{x, y, z}, {}, flat, &spatial_table};
+    };
+    EXPECT_EQ(spatial_table[c->predict(at3(1, 0.5, 0.5)).in(spatial_table)].name, "UP");
+    EXPECT_EQ(spatial_table[c->predict(at3(1, 0.5, 2.0)).in(spatial_table)].name, "DOWN");
+    EXPECT_EQ(spatial_table[c->predict(at3(0, 0.5, 1.0)).in(spatial_table)].name, "FRONT") << "dx 1 > dz 0.5";
+    EXPECT_EQ(c->predict(at3(1, 0.5, 1.45)).in(spatial_table), spatial_table.stop());
+    EXPECT_EQ(c->predict(at(0, 0.5)).in(planar_table), index_of(action::front)) << "a 2D drone ignores z";
+    auto flat_target = make<go_to_point>({{"target_position", {{"x", 1}, {"y", 0.5}}}});
+    EXPECT_EQ(flat_target->predict(at3(1, 0.5, 0.2)).in(spatial_table), spatial_table.stop()) << "no z: any height";
+}
+
+TEST(hill_climbing, climbs_the_27_pooled_values_of_a_3d_drone) {
+    auto c = make<hill_climbing>(json::object());
+    std::array<double, 27> g{};
+    g[22] = 1;  // the centre of the upper level
+    EXPECT_EQ(spatial_table[c->predict({{}, {}, g, &spatial_table}).in(spatial_table)].name, "UP");
+    g.fill(0);
+    EXPECT_EQ(c->predict({{}, {}, g, &spatial_table}).in(spatial_table), spatial_table.stop());
+}
+
+TEST(chosen, an_action_beyond_the_drones_table_is_an_error_naming_both) {
+    class beyond final : public drone_controller {
+    public:
+        action_id predict(const drone_observation&) override { return action_id::at(20); }
+    } c;
+    const std::array<double, 27> g{};
+    EXPECT_EQ(chosen(c, {{}, {}, g, &spatial_table}, spatial_table), 20U);
+    try {
+        static_cast<void>(chosen(c, at(0, 0), planar_table));
+        FAIL() << "a 2D drone took action 20";
+    } catch (const std::runtime_error& e) {
+        EXPECT_STREQ(e.what(), "the controller chose action 20, but this drone has 9 actions (0 to 8)");
+    }
 }
 
 }  // namespace

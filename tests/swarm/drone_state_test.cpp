@@ -84,5 +84,21 @@ TEST(drone_state_reader, leaves_to_from_json_whatever_it_does_not_read) {
     EXPECT_NE(c.decode_envelope(bytes), nullptr);
 }
 
+TEST(world_state, a_2d_world_encodes_as_before_and_a_3d_one_adds_heights) {
+    world_state flat{limits{}, {{1, 2}}, std::nullopt};
+    const json j = flat;
+    EXPECT_EQ(
+        j.dump(),
+        R"({"points_of_interest":[{"x":1.0,"y":2.0}],"space_limit":{"x_max":1.5,"x_min":-2.5,"y_max":2.0,"y_min":-1.0}})");
+    EXPECT_FALSE(j.get<world_state>().heights.has_value());
+    world_state spatial{limits{}, {{1, 2}, {3, 4}}, world_heights{0.1, 1.9, {0.5, 0.7}}};
+    const auto back = json(spatial).get<world_state>();
+    ASSERT_TRUE(back.heights.has_value());
+    EXPECT_EQ(back.heights->z_min, 0.1);
+    EXPECT_EQ(back.heights->z_max, 1.9);
+    EXPECT_EQ(back.heights->points_z, (std::vector<double>{0.5, 0.7}));
+    EXPECT_EQ(back.points_of_interest[1].x, 3);
+}
+
 }  // namespace
 }  // namespace maf::swarm

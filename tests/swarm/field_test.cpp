@@ -226,6 +226,49 @@ TEST(actions, names_and_directions_follow_the_paper) {
     EXPECT_EQ(direction(action::stop).x, 0);
 }
 
+TEST(action_tables, the_27_are_named_z_then_x_then_y_and_their_level_is_the_2d_table) {
+    ASSERT_EQ(swarm::spatial_table.size(), 27U);
+    ASSERT_EQ(swarm::planar_table.size(), 9U);
+    EXPECT_EQ(swarm::spatial_table.stop(), 13U);
+    EXPECT_EQ(swarm::spatial_table[13].name, "STOP");
+    const std::array<const char*, 3> z{"DOWN", "", "UP"};
+    for (std::size_t k = 0; k < 27; ++k) {
+        const auto& a = swarm::spatial_table[k];
+        const int j = static_cast<int>(k % 3);
+        const int i = static_cast<int>(k / 3 % 3);
+        const int l = static_cast<int>(k / 9);
+        EXPECT_EQ(a.direction, (std::array<int, 3>{j - 1, i - 1, l - 1})) << a.name;
+        const std::string_view planar = swarm::planar_table[3 * i + j].name;
+        std::string expected = z[l];
+        if (planar != "STOP") {
+            expected += expected.empty() ? std::string(planar) : "_" + std::string(planar);
+        } else if (expected.empty()) {
+            expected = "STOP";
+        }
+        EXPECT_EQ(a.name, expected);
+        EXPECT_EQ(swarm::spatial_table.find(a.name), k);
+    }
+    for (std::size_t k = 0; k < 9; ++k) {
+        const auto a = static_cast<action>(k);
+        EXPECT_EQ(swarm::spatial_table[swarm::action_id(a).in(swarm::spatial_table)].name, to_string(a))
+            << "a 2D action flies a 3D drone level";
+        EXPECT_EQ(swarm::action_id(a).in(swarm::planar_table), k);
+    }
+    EXPECT_EQ(swarm::action_id::at(20).in(swarm::spatial_table), 20U);
+}
+
+TEST(action_tables, velocities_are_the_paper_s_unless_normalised) {
+    const auto up_front_left = *swarm::spatial_table.find("UP_FRONT_LEFT");
+    const auto v = swarm::spatial_table.velocity(up_front_left, 0.35);
+    EXPECT_EQ(v.x, 0.35);
+    EXPECT_EQ(v.z, 0.35);
+    const auto n = swarm::spatial_table.velocity(up_front_left, 0.35, true);
+    EXPECT_NEAR(std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z), 0.35, 1e-15);
+    const auto d = swarm::planar_table.velocity(index_of(action::back_right), 1.0, true);
+    EXPECT_EQ(d.x, -1 / std::sqrt(2.0));
+    EXPECT_EQ(d.z, 0.0);
+}
+
 TEST(clip, generalises_to_any_factor) {
     EXPECT_EQ(clip_of(84, 2).size, 42);
     EXPECT_EQ(clip_of(84, 2).start, 21);

@@ -55,6 +55,17 @@ TEST_F(keyboard_fixture, the_latest_command_sticks_and_garbage_changes_nothing) 
     EXPECT_EQ(k->predict({}).in(swarm::planar_table), swarm::index_of(swarm::action::stop));
 }
 
+TEST_F(keyboard_fixture, a_3d_drone_takes_the_3d_tables_names) {
+    auto k = make({{"agent_id", "X"}});
+    drone_observation o;
+    o.actions = &spatial_table;
+    EXPECT_EQ(k->predict(o).in(spatial_table), spatial_table.stop()) << "STOP before any key";
+    comm.publish(keys_channel, "X", keyboard_command{"UP_FRONT", 1});
+    EXPECT_EQ(spatial_table[k->predict(o).in(spatial_table)].name, "UP_FRONT");
+    comm.publish(keys_channel, "X", keyboard_command{"DOWN", 2});
+    EXPECT_EQ(spatial_table[k->predict(o).in(spatial_table)].name, "DOWN");
+}
+
 TEST(keyboard, needs_the_agent_it_drives) {
     json config = json::object();
     config_reader r(config, "agents[4].params.controller.params.config");
