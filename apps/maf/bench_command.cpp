@@ -118,29 +118,41 @@ int bench_perception(int repetitions, bool three_d) {
 namespace {
 
 /// The swarm of `maf bench swarm`: 2 agents and 1 point of interest per square metre, every component at
-/// the default 100 ms period, for `duration_s` of virtual or real time.
+/// the default 100 ms period, for `duration_s` of virtual or real time. `spatial`: VirtualDrone3D starting at
+/// 0.9 m, the points of interest at heights from 0.3 to 1.5 m, floor and ceiling at 0 and 2 m.
 json swarm_config(unsigned agents, double duration_s, bool decision_only, unsigned threads, const json& controller,
-                  bool realtime = false) {
+                  bool realtime = false, bool spatial = false) {
     const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
     const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
     std::mt19937_64 rng(1);
     std::uniform_real_distribution<double> coordinate(-side / 2, side / 2);
+    std::uniform_real_distribution<double> height(0.3, 1.5);
     json points = json::array();
     for (auto i = static_cast<long>(side * side); i > 0; --i) {  // 1 point of interest per square metre
         points.push_back({{"x", coordinate(rng)}, {"y", coordinate(rng)}});
+        if (spatial) {
+            points.back()["z"] = height(rng);
+        }
     }
     json uniform = area;
     uniform["seed"] = 2;
+    json walls = area;
+    json start = {{"uniform", uniform}};
+    if (spatial) {
+        walls["z_min"] = 0.0;
+        walls["z_max"] = 2.0;
+        start["z"] = 0.9;
+    }
     json swarm = {
         {"run", {{"name", "bench_swarm"}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
-                                       {"params", {{"config", {{"space_limit", area}, {"modulations", points}}}}}}})},
-        {"agents", json::array({{{"class_name", "VirtualDrone2D"},
+                                       {"params", {{"config", {{"space_limit", walls}, {"modulations", points}}}}}}})},
+        {"agents", json::array({{{"class_name", spatial ? "VirtualDrone3D" : "VirtualDrone2D"},
                                  {"count", agents},
                                  {"params",
                                   {{"config",
                                     {{"agent_id", "d{i}"},
-                                     {"initial_position", {{"uniform", uniform}}},
+                                     {"initial_position", start},
                                      {"record_field", !decision_only},
                                      {"publish_field", false}}},
                                    {"controller", controller}}}}})}};
@@ -246,10 +258,11 @@ int bench_swarm(registry& reg, const swarm_bench& b) {
     const double duration_s = realtime ? b.seconds : b.ticks * 0.1;
     json out = timed_run(reg,
                          swarm_config(b.agents, duration_s, b.decision_only, b.threads,
-                                      {{"class_name", "HillClimbingController"}}, realtime),
+                                      {{"class_name", "HillClimbingController"}}, realtime, b.spatial),
                          dir, b.agents, b.ticks);
     std::filesystem::remove_all(dir);
     out["decision_only"] = b.decision_only;
+    out["drones"] = b.spatial ? "VirtualDrone3D" : "VirtualDrone2D";
     std::cout << out.dump(2) << '\n';
     return 0;
 }

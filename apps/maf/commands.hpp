@@ -63,6 +63,7 @@ struct swarm_bench {
     std::string clock = "virtual";
     bool decision_only = false;
     unsigned threads = 0;
+    bool spatial = false;  ///< VirtualDrone3D in a 3D world
 };
 int bench_swarm(registry& reg, const swarm_bench& b);
 

@@ -39,6 +39,7 @@ std::vector<std::array<double, 3>> read_tuples(config_reader& r, std::string_vie
 
 std::vector<swarm::vec2> planar_points(const std::vector<std::array<double, 3>>& tuples) {
     std::vector<swarm::vec2> out;
+    out.reserve(tuples.size());
     for (const auto& t : tuples) {
         out.push_back({t[0], t[1]});
     }
@@ -47,6 +48,7 @@ std::vector<swarm::vec2> planar_points(const std::vector<std::array<double, 3>>&
 
 std::vector<swarm::vec3> spatial_points(const std::vector<std::array<double, 3>>& tuples) {
     std::vector<swarm::vec3> out;
+    out.reserve(tuples.size());
     for (const auto& t : tuples) {
         out.push_back({t[0], t[1], t[2]});
     }

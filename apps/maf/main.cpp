@@ -350,6 +350,7 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
         ->capture_default_str()
         ->check(CLI::Range(0.5, 3600.0));
     swarm->add_flag("--decision-only", sb->decision_only, "decide from pooled values without building fields");
+    swarm->add_flag("--3d", sb->spatial, "VirtualDrone3D in a 3D world (84^3 fields, 27 actions)");
     swarm->add_option("--threads", sb->threads, "threads (default: one per core)");
     swarm->callback([sb, &reg, &status] { status = bench_swarm(reg, *sb); });
 

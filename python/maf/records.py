@@ -17,8 +17,9 @@ class Run:
     """What a run recorded (README, "Records").
 
     - `positions`: time_s, agent_id, x, y, z, action, a row per agent per step (PositionLogger)
-    - `points_of_interest`: time_s, index, x, y (PositionLogger), or None
-    - `fields`: per field file, frames x 84 x 84 float32, memory-mapped (FieldStateLogger); keyed by the
+    - `points_of_interest`: time_s, index, x, y (and z in a 3D world) (PositionLogger), or None
+    - `fields`: per field file, frames x 84 x 84 float32 (frames x 84 x 84 x 84, [z][y][x], for a 3D drone),
+      memory-mapped (FieldStateLogger); keyed by the
       file's stem, which is the agent id with characters other than letters, digits, '.', '-', '_' as '_'
     - `field_index`: per field file, its frame, time_s, action table
     - `config`: the resolved experiment; `summary`: why the run stopped and per-component counts

@@ -14,7 +14,8 @@ namespace maf::python {
 /// Config: `module` and `class` name a Python class, built with the config's other keys as keyword
 /// arguments; each step its `predict(observation)` returns an action by name ("FRONT", "STOP", ...) or by
 /// index (0-8, action order). The observation has `position` (x, y), `pooled` (9 numbers, numpy) and
-/// `field` (84x84 float32 numpy array, or None when the drone decides from pooled values only).
+/// `field` (84x84 float32 numpy array, or None when the drone decides from pooled values only); on a 3D
+/// drone (x, y, z), 27 numbers, 84x84x84, and the 27 actions' names or indices.
 ///
 /// Modules are found in the experiment's folder first, then on PYTHONPATH and Python's own path. A module or
 /// class that is missing, or a constructor that raises, is a config_error (so `maf validate` reports it); an

@@ -23,7 +23,9 @@ std::size_t index_of(const std::vector<std::string>& names, const std::string& n
 
 }  // namespace
 
-maf::config_keys cf_drone::config_keys() {
+namespace {
+
+maf::config_keys drone_keys(bool spatial) {
     maf::config_keys keys{
         required_key<std::string>("agent_id", "the drone's URI: radio://0/80/2M/E7E7E7E7E7 or udp://HOST:PORT"),
         key_of<double>("max_vel", 0.35, "speed of every move (m/s, at most 1)"),
@@ -50,13 +52,29 @@ maf::config_keys cf_drone::config_keys() {
                     "run's drones (0: none, all broadcasts)"),
         described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
     };
-    const auto senses = swarm::drone_senses::config_keys();
+    if (spatial) {
+        keys.push_back(described_key("altitude_band", "{min, max}", "{0.2, 2}", "the heights it flies in (m)"));
+        keys.push_back(key_of<double>("altitude_band.min", 0.2, "never below this while flying (m)"));
+        keys.push_back(key_of<double>("altitude_band.max", 2.0, "never above this (m)"));
+    }
+    const auto senses = swarm::drone_senses::config_keys(spatial);
     keys.insert(keys.end(), senses.begin(), senses.end());
     return keys;
 }
 
-cf_drone::cf_drone(component_args& args)
-    : controller_(args.take_controller<swarm::drone_controller>("a drone controller such as HillClimbingController")),
+}  // namespace
+
+maf::config_keys cf_drone::config_keys() {
+    return drone_keys(false);
+}
+
+maf::config_keys cf_drone_3d::config_keys() {
+    return drone_keys(true);
+}
+
+cf_drone::cf_drone(component_args& args, const swarm::action_table& table)
+    : table_(table),
+      controller_(args.take_controller<swarm::drone_controller>("a drone controller such as HillClimbingController")),
       uri_(args.config.required<std::string>("agent_id")),
       max_vel_(args.config.optional<double>("max_vel", 0.35)),
       default_height_(args.config.positive("default_height", 0.55)),
@@ -67,7 +85,7 @@ cf_drone::cf_drone(component_args& args)
       required_deck_(args.config.optional<std::string>("required_deck", "deck.bcLighthouse4")),
       max_position_variance_(args.config.positive("max_position_variance", 0.001)),
       group_(args.config.optional<int>("group", 0)),
-      senses_(args, *controller_),
+      senses_(args, *controller_, table),
       flight_(pilot_settings{uri_, default_height_, args.config.optional<double>("kalman_settle_s", 0.0),
                              args.config.positive("estimate_timeout_s", 10.0), std::nullopt,
                              args.config.positive("start_tolerance_m", 0.5)}) {
@@ -85,6 +103,15 @@ cf_drone::cf_drone(component_args& args)
     args.config.check(group_ >= 0 && group_ <= 8, "group", fmt::format("expected 0 to 8, found {}", group_));
     pilot_settings& ps = flight_.settings();
     ps.take_off_together = true;
+    if (table.dimensions() == 3) {
+        config_reader band = args.config.object("altitude_band");
+        ps.altitude_band = std::pair(band.optional<double>("min", 0.2), band.optional<double>("max", 2.0));
+        band.check(ps.altitude_band->first > 0 && ps.altitude_band->first <= default_height_ &&
+                       default_height_ <= ps.altitude_band->second,
+                   "max",
+                   fmt::format("expected 0 < min <= default_height ({} m) <= max, found {} to {}", default_height_,
+                               ps.altitude_band->first, ps.altitude_band->second));
+    }
     high_level_s_ = high_level_duration_s(ps);
     ps.takeoff_battery_v = args.config.optional<double>("takeoff_battery_v", 3.7);
     ps.geofence_margin_m = args.config.optional<double>("geofence_margin_m", 0.3);
@@ -284,6 +311,12 @@ void cf_drone::prepare() {
                 uri_, required_deck_));
         }
     }
+    if (table_.dimensions() == 3 && client_->protocol_version() < first_protocol_with_hover) {
+        throw std::runtime_error(fmt::format(
+            "drone {}: CFDrone3D flies by velocity-world setpoints, which its firmware (CRTP protocol {}) does not "
+            "decode: update it to 2025.02 or later (protocol {}), or fly it as a CFDrone2D",
+            uri_, client_->protocol_version(), first_protocol_with_hover));
+    }
     flight_.arm_before_take_off(client_->protocol_version() >= first_protocol_with_arming);
     if (group_ > 0) {
         if (!client_->has_param("hlCommander.groupmask")) {
@@ -426,7 +459,8 @@ void cf_drone::pilot() {
                                     battery_v_,
                                     power_state_,
                                     command_vx_,
-                                    command_vy_};
+                                    command_vy_,
+                                    command_vz_};
                 order = flight_.tick(std::chrono::steady_clock::now(), now);
                 if (landing_s_ < 0 &&
                     (flight_.phase() == flight_phase::landing || order.what == pilot_order::kind::landed)) {
@@ -478,6 +512,11 @@ void cf_drone::pilot() {
                     note_airborne();
                     client_->send(encode(
                         hover_setpoint(client_->protocol_version(), order.vx, order.vy, order.yaw_rate, order.z)));
+                    break;
+                case pilot_order::kind::velocity:
+                    note_airborne();
+                    client_->send(
+                        encode(setpoint{setpoint_type::velocity_world, order.vx, order.vy, order.vz, order.yaw_rate}));
                     break;
                 case pilot_order::kind::motors_off:
                     client_->send(encode(setpoint{}));
@@ -574,23 +613,29 @@ void cf_drone::step(context& ctx, const tick& t) {
         return;  // still connecting: not in the swarm yet, nothing to perceive or publish
     }
     try {
-        senses_.perceive(ctx, {x, y}, published_at_.value_or(swarm::vec2{NAN, NAN}));
+        const swarm::vec3 self = published_at_.value_or(swarm::vec3{NAN, NAN, NAN});
+        if (table_.dimensions() == 3) {
+            senses_.perceive(ctx, swarm::vec3{x, y, z}, self);
+        } else {
+            senses_.perceive(ctx, swarm::vec2{x, y}, swarm::vec2{self.x, self.y});
+        }
         const auto seen = senses_.observation({x, y, z});
         controller_->observe(seen);
-        const std::size_t k = swarm::chosen(*controller_, seen, swarm::planar_table);
-        const swarm::vec3 v = swarm::planar_table.velocity(k, max_vel_);
+        const std::size_t k = swarm::chosen(*controller_, seen, table_);
+        const swarm::vec3 v = table_.velocity(k, max_vel_);
         {
             const std::lock_guard lock(mutex_);
             command_vx_ = v.x;
             command_vy_ = v.y;
+            command_vz_ = v.z;
         }
         swarm::drone_state state;
         state.x = x;
         state.y = y;
         state.z = z;
-        state.action = swarm::planar_table[k].name;
+        state.action = table_[k].name;
         senses_.publish(ctx, state);
-        published_at_ = swarm::vec2{x, y};
+        published_at_ = swarm::vec3{x, y, z};
     } catch (...) {
         land();  // an error in the agent's own code: down first, then report it
         throw;
@@ -616,6 +661,7 @@ void cf_drone::shutdown(context& ctx) {
 
 void register_classes(registry& r) {
     r.add<cf_drone>("CFDrone2D", "a Crazyflie (radio:// or udp://) flown by a field-modulation controller");
+    r.add<cf_drone_3d>("CFDrone3D", "a Crazyflie flown in 3D (27 actions, velocity-world setpoints, an altitude band)");
     r.add<virtual_crazyflies>("VirtualCrazyflies", "virtual Crazyflies on UDP ports for the run, with faults");
 }
 

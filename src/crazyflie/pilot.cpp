@@ -14,13 +14,14 @@ namespace {
 using namespace std::chrono_literals;
 using clock_type = std::chrono::steady_clock;
 
-constexpr double climb_rate = 0.2;      // m/s, up and down, as the reference's motion commander
-constexpr double landed_height = 0.05;  // below this a landing cuts the motors
-constexpr double down_height = 0.02;    // the drone reports it is down
-constexpr double yaw_rate_limit = 5;    // deg/s toward +-180, as the reference
-constexpr auto link_patience = 1000ms;  // no packet for this long: the link has degraded
-constexpr auto gap_noted = 500ms;       // a silence the log mentions: by then the firmware levels the drone out
-constexpr auto motors_off_for = 1s;     // the stop setpoint is resent until the drone is down, this long at most
+constexpr double climb_rate = 0.2;       // m/s, up and down, as the reference's motion commander
+constexpr double landed_height = 0.05;   // below this a landing cuts the motors
+constexpr double down_height = 0.02;     // the drone reports it is down
+constexpr double yaw_rate_limit = 5;     // deg/s toward +-180, as the reference
+constexpr double band_approach_s = 0.5;  // a 3D drone's vz at most (distance to its band's edge) / this
+constexpr auto link_patience = 1000ms;   // no packet for this long: the link has degraded
+constexpr auto gap_noted = 500ms;        // a silence the log mentions: by then the firmware levels the drone out
+constexpr auto motors_off_for = 1s;      // the stop setpoint is resent until the drone is down, this long at most
 // The high-level commander's take-offs and landings: on average 0.5 m/s, as cflib's and Crazyswarm's examples
 // (takeoff(1.0, 2.0)); its polynomial peaks at 35/16 of that midway and starts slowly (2 cm of 0.55 m takes 0.2 s).
 constexpr double high_level_rate = 0.5;
@@ -153,6 +154,29 @@ bool pilot_machine::high_level_order(clock_type::time_point now, const telemetry
     return false;
 }
 
+void pilot_machine::land_if_unsafe(const telemetry& t, pilot_order& out) {
+    if (t.power_state == power_low) {
+        out.safety.push_back(fmt::format("drone {}: battery low (pm.state {}, {:.2f} V): landing", s_.uri, power_low,
+                                         t.battery_v.value_or(NAN)));
+        land_by_setpoints();
+    } else if (const auto& band = s_.altitude_band;
+               band && phase_ == flight_phase::flying && t.z > band->second + s_.geofence_margin_m) {
+        out.safety.push_back(
+            fmt::format("drone {}: its estimate's height {:.2f} m is above its altitude band (up to "
+                        "{} m) by more than geofence_margin_m {} m: landing",
+                        s_.uri, t.z, band->second, s_.geofence_margin_m));
+        land_by_setpoints();
+    } else if (const auto& g = s_.geofence;
+               g && (t.x < g->x_min - s_.geofence_margin_m || t.x > g->x_max + s_.geofence_margin_m ||
+                     t.y < g->y_min - s_.geofence_margin_m || t.y > g->y_max + s_.geofence_margin_m)) {
+        out.safety.push_back(
+            fmt::format("drone {}: its estimate ({:.2f}, {:.2f}) left the arena (x {} to {}, y {} "
+                        "to {}) by more than geofence_margin_m {} m: landing",
+                        s_.uri, t.x, t.y, g->x_min, g->x_max, g->y_min, g->y_max, s_.geofence_margin_m));
+        land_by_setpoints();
+    }
+}
+
 pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) {
     pilot_order out;
     if (phase_ == flight_phase::grounded) {
@@ -245,19 +269,7 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
         in_gap_ = false;
     }
     if (phase_ == flight_phase::taking_off || phase_ == flight_phase::flying) {
-        if (t.power_state == power_low) {
-            out.safety.push_back(fmt::format("drone {}: battery low (pm.state {}, {:.2f} V): landing", s_.uri,
-                                             power_low, t.battery_v.value_or(NAN)));
-            land_by_setpoints();
-        } else if (const auto& g = s_.geofence;
-                   g && (t.x < g->x_min - s_.geofence_margin_m || t.x > g->x_max + s_.geofence_margin_m ||
-                         t.y < g->y_min - s_.geofence_margin_m || t.y > g->y_max + s_.geofence_margin_m)) {
-            out.safety.push_back(
-                fmt::format("drone {}: its estimate ({:.2f}, {:.2f}) left the arena (x {} to {}, y {} "
-                            "to {}) by more than geofence_margin_m {} m: landing",
-                            s_.uri, t.x, t.y, g->x_min, g->x_max, g->y_min, g->y_max, s_.geofence_margin_m));
-            land_by_setpoints();
-        }
+        land_if_unsafe(t, out);
     }
     if (phase_ != flight_phase::landing && silent > link_patience) {
         out.notes.emplace_back(spdlog::level::warn, fmt::format("drone {}: no packet for {} ms: the link degraded, "
@@ -283,15 +295,27 @@ pilot_order pilot_machine::tick(clock_type::time_point now, const telemetry& t) 
             return out;
         }
     }
+    const double to_180 = std::remainder(180.0 - t.yaw_deg, 360.0);  // the reference's yaw hold
+    out.yaw_rate = static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit));
+    if (phase_ == flight_phase::flying && s_.altitude_band) {
+        // In 3D the controller's vz too, slowed near the band's edges so that the drone stops at them (and sent
+        // back when outside), in a velocity-world setpoint.
+        const auto [low, high] = *s_.altitude_band;
+        z_target_ = t.z;  // a landing by setpoints starts where the drone is
+        out.what = pilot_order::kind::velocity;
+        out.vx = static_cast<float>(t.command_vx);
+        out.vy = static_cast<float>(t.command_vy);
+        out.vz =
+            static_cast<float>(std::clamp(t.command_vz, (low - t.z) / band_approach_s, (high - t.z) / band_approach_s));
+        return out;
+    }
     // The controller's command is in the world frame; hover setpoints are in the body frame.
     const double yaw = t.yaw_deg * std::numbers::pi / 180;
     const double vx = phase_ == flight_phase::flying ? t.command_vx : 0;
     const double vy = phase_ == flight_phase::flying ? t.command_vy : 0;
-    const double to_180 = std::remainder(180.0 - t.yaw_deg, 360.0);  // the reference's yaw hold
     out.what = pilot_order::kind::hover;
     out.vx = static_cast<float>(std::cos(yaw) * vx + std::sin(yaw) * vy);
     out.vy = static_cast<float>(-std::sin(yaw) * vx + std::cos(yaw) * vy);
-    out.yaw_rate = static_cast<float>(std::clamp(to_180, -yaw_rate_limit, yaw_rate_limit));
     out.z = static_cast<float>(z_target_);
     return out;
 }

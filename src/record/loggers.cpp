@@ -105,9 +105,13 @@ void field_state_logger::step(context& ctx, const tick& t) {
         return;
     }
     if (!frames_) {
-        const auto n = static_cast<std::size_t>(std::lround(std::sqrt(static_cast<double>(s->field.size()))));
-        frames_ = std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (file_stem(agent_id_) + ".npy"),
-                                               std::vector<std::size_t>{n, n});
+        // A 2D drone's frames are n x n, a 3D drone's n x n x n ([z][y][x]).
+        const double cells = static_cast<double>(s->field.size());
+        const bool cube = s->field_dimensions == 3;
+        const auto n = static_cast<std::size_t>(std::lround(cube ? std::cbrt(cells) : std::sqrt(cells)));
+        frames_ =
+            std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (file_stem(agent_id_) + ".npy"),
+                                         cube ? std::vector<std::size_t>{n, n, n} : std::vector<std::size_t>{n, n});
     }
     const auto frame = frames_->frames();
     frames_->append(s->field);

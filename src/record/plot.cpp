@@ -253,6 +253,96 @@ page titled_page(int w, int h, const std::string& title, double size, double x, 
     return p;
 }
 
+/// The 3D paths of a run, in metres, by agent; empty when no agent ever changed height (a 2D run).
+std::vector<std::vector<swarm::vec3>> paths_3d(const recording& r) {
+    std::vector<std::vector<swarm::vec3>> paths(r.ids.size());
+    double low = std::numeric_limits<double>::infinity();
+    double high = -low;
+    // At most 200,000 points in all: every k-th frame, and the last.
+    const std::size_t every = std::max<std::size_t>(1, r.frame_count * r.ids.size() / 200000);
+    std::size_t n = 0;
+    for_each_frame(r, [&](const frame& f) {
+        const bool kept = n++ % every == 0 || n == r.frame_count;
+        for (const auto& s : f.samples) {
+            low = std::min(low, s.z);
+            high = std::max(high, s.z);
+            if (kept) {
+                paths[s.agent].push_back({s.position.x, s.position.y, s.z});
+            }
+        }
+    });
+    return high - low > 0.01 ? paths : std::vector<std::vector<swarm::vec3>>{};
+}
+
+/// One view of the 3D paths in the box (x0, y0, w, h): `project` maps metres to the view's plane (right, up),
+/// fitted with equal aspect.
+template <class Project>
+void draw_view(cairo_t* c, const std::vector<std::vector<swarm::vec3>>& paths, const std::string& title, double x0,
+               double y0, double w, double h, Project project) {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    double u0 = inf;
+    double u1 = -inf;
+    double v0 = inf;
+    double v1 = -inf;
+    for (const auto& path : paths) {
+        for (const auto& p : path) {
+            const auto [u, v] = project(p);
+            u0 = std::min(u0, u);
+            u1 = std::max(u1, u);
+            v0 = std::min(v0, v);
+            v1 = std::max(v1, v);
+        }
+    }
+    const double pad = 0.05 * std::max(u1 - u0, v1 - v0) + 1e-3;
+    const double scale = std::min((w - 20) / (u1 - u0 + 2 * pad), (h - 40) / (v1 - v0 + 2 * pad));
+    const double cx = x0 + w / 2 - scale * (u0 + u1) / 2;
+    const double cy = y0 + 30 + (h - 40) / 2 + scale * (v0 + v1) / 2;
+    cairo_set_source_rgb(c, 0.85, 0.85, 0.85);
+    cairo_set_line_width(c, 1);
+    cairo_rectangle(c, x0, y0, w, h);
+    cairo_stroke(c);
+    cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+    cairo_set_font_size(c, 15);
+    text(c, x0 + 10, y0 + 16, title, 0, 0.5);
+    for (std::size_t i = 0; i < paths.size(); ++i) {
+        if (paths[i].empty()) {
+            continue;
+        }
+        const rgb col = agent_colour(i);
+        cairo_set_source_rgb(c, col.r, col.g, col.b);
+        cairo_set_line_width(c, 1.5);
+        cairo_new_path(c);
+        for (const auto& p : paths[i]) {
+            const auto [u, v] = project(p);
+            cairo_line_to(c, cx + u * scale, cy - v * scale);
+        }
+        cairo_stroke(c);
+        const auto [u, v] = project(paths[i].back());
+        cairo_rectangle(c, cx + u * scale - 4, cy - v * scale - 4, 8, 8);  // where it ended
+        cairo_fill(c);
+    }
+}
+
+/// trajectories_3d.png: an isometric view and the three projections (top x-y, front x-z, side y-z).
+void write_trajectories_3d(const recording& r, const std::vector<std::vector<swarm::vec3>>& paths,
+                           const std::filesystem::path& file) {
+    const page p = titled_page(width, height, fmt::format("{}: 3D trajectories", r.experiment), 20, 30, 25);
+    cairo_t* c = p.context.get();
+    const double w = (width - 90) / 2.0;
+    const double h = (height - 90) / 2.0;
+    const double cos30 = std::sqrt(3.0) / 2;
+    using uv = std::pair<double, double>;
+    draw_view(c, paths, "isometric", 30, 50, w, h, [&](const swarm::vec3& q) {
+        return uv{(q.x - q.y) * cos30, (q.x + q.y) * 0.5 + q.z};
+    });
+    draw_view(c, paths, "top (x right, y up)", 60 + w, 50, w, h, [](const swarm::vec3& q) { return uv{q.x, q.y}; });
+    draw_view(c, paths, "front (x right, z up)", 30, 70 + h, w, h, [](const swarm::vec3& q) { return uv{q.x, q.z}; });
+    draw_view(c, paths, "side (y right, z up)", 60 + w, 70 + h, w, h, [](const swarm::vec3& q) {
+        return uv{q.y, q.z};
+    });
+    write_png(p.surface.get(), file);
+}
+
 /// Up to twelve of an agent's fields, evenly spread over the run, each with its time and action.
 void write_field_sheet(const field_record& f, const std::string& agent, const std::filesystem::path& file) {
     constexpr std::size_t most = 12;
@@ -418,6 +508,10 @@ json plot_run(const recording& r, const std::filesystem::path& out) {
     const trajectory_figure fig = gather_trajectories(r);
     write_trajectories_png(r, fig, out / "trajectories.png");
     files.push_back((out / "trajectories.png").string());
+    if (const auto paths = paths_3d(r); !paths.empty()) {  // a run whose drones changed height
+        write_trajectories_3d(r, paths, out / "trajectories_3d.png");
+        files.push_back((out / "trajectories_3d.png").string());
+    }
     json skipped = json::array();
     const auto svg = out / "trajectories.svg";
     if (r.ids.size() > max_svg_agents) {

@@ -127,11 +127,11 @@ constexpr std::string_view positions_header = "time_s,agent_id,x,y,z,action";
 struct position_row {
     double t = 0;
     swarm::vec2 p;
+    double z = 0;
 };
 
 position_row read_position(const csv_reader& in, const std::vector<std::string_view>& row) {
-    static_cast<void>(in.coordinate(row[4], "z"));
-    return {in.time(row[0]), {in.coordinate(row[2], "x"), in.coordinate(row[3], "y")}};
+    return {in.time(row[0]), {in.coordinate(row[2], "x"), in.coordinate(row[3], "y")}, in.coordinate(row[4], "z")};
 }
 
 }  // namespace
@@ -226,7 +226,7 @@ void for_each_frame(const recording& r, const std::function<void(const frame&)>&
     frame f{0, {}};
     std::size_t frames = 0;
     while (positions.next(row)) {
-        const auto [t, p] = read_position(positions, row);
+        const auto [t, p, z] = read_position(positions, row);
         if (!f.samples.empty() && t != f.t) {
             visit(f);
             f.samples.clear();
@@ -239,7 +239,7 @@ void for_each_frame(const recording& r, const std::function<void(const frame&)>&
         if (agent == index.end()) {
             positions.fail(fmt::format("agent \"{}\" is new since the file was indexed", printable(row[1])));
         }
-        f.samples.push_back({agent->second, p, std::string(row[5])});
+        f.samples.push_back({agent->second, p, std::string(row[5]), z});
     }
     if (!f.samples.empty()) {
         visit(f);
@@ -311,11 +311,13 @@ std::optional<std::string> unfinished_run(const std::filesystem::path& dir) {
 
 namespace {
 
-/// Where a FieldStateLogger .npy's frames are: their count, their side and the byte of the first.
+/// Where a FieldStateLogger .npy's frames are: their count, their side, the byte of the first, and whether they
+/// are a 3D drone's cubes (frames x n x n x n) rather than planes.
 struct npy_layout {
     std::size_t frames = 0;
     int n = 0;
     std::size_t data = 0;
+    bool cubes = false;
 };
 
 npy_layout read_npy_layout(std::ifstream& in, const std::filesystem::path& file) {
@@ -331,20 +333,23 @@ npy_layout read_npy_layout(std::ifstream& in, const std::filesystem::path& file)
         throw std::runtime_error(fmt::format("{}: the header is cut short", file.string()));
     }
     std::smatch m;
-    static const std::regex shape(R"('shape': \((\d{1,12}), (\d{1,5}), (\d{1,5})\))");
-    if (header.find("'<f4'") == std::string::npos || !std::regex_search(header, m, shape) || m[2] != m[3]) {
-        throw std::runtime_error(
-            fmt::format("{}: expected float32 frames of n x n, found \"{}\"", file.string(), printable(header)));
+    static const std::regex shape(R"('shape': \((\d{1,12}), (\d{1,5}), (\d{1,5})(, (\d{1,5}))?\))");
+    if (header.find("'<f4'") == std::string::npos || !std::regex_search(header, m, shape) || m[2] != m[3] ||
+        (m[5].matched && m[5] != m[3])) {
+        throw std::runtime_error(fmt::format("{}: expected float32 frames of n x n (or n x n x n), found \"{}\"",
+                                             file.string(), printable(header)));
     }
     l.frames = std::stoull(m[1]);
     l.n = std::stoi(m[2]);
-    const std::size_t count = static_cast<std::size_t>(l.n) * static_cast<std::size_t>(l.n);
+    l.cubes = m[5].matched;
+    const std::size_t count =
+        static_cast<std::size_t>(l.n) * static_cast<std::size_t>(l.n) * (l.cubes ? static_cast<std::size_t>(l.n) : 1);
     // The header is checked against the file's size before anything is allocated from it.
     const auto size = std::filesystem::file_size(file);
     l.data = 10 + header_len;
     if (l.n == 0 || (size - l.data) / sizeof(float) / count < l.frames) {
-        throw std::runtime_error(fmt::format("{}: the header says {} frames of {} x {}, the file holds {} bytes",
-                                             file.string(), l.frames, l.n, l.n, size));
+        throw std::runtime_error(fmt::format("{}: the header says {} frames of {} cells, the file holds {} bytes",
+                                             file.string(), l.frames, count, size));
     }
     return l;
 }
@@ -358,14 +363,17 @@ std::size_t npy_frame_count(const std::filesystem::path& file) {
 
 std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
     std::ifstream in(file, std::ios::binary);
-    const auto [frames, side, data] = read_npy_layout(in, file);
+    const auto [frames, side, data, cubes] = read_npy_layout(in, file);
     n = side;
     const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
     if (k >= frames) {
         throw std::out_of_range(fmt::format("{} has {} frames, asked for frame {}", file.string(), frames, k));
     }
     std::vector<float> out(count);
-    in.seekg(static_cast<std::streamoff>(data + k * count * sizeof(float)));
+    // A cube's frame is shown and plotted by its central plane (z = n / 2).
+    const std::size_t frame_cells = cubes ? count * static_cast<std::size_t>(n) : count;
+    const std::size_t offset = cubes ? static_cast<std::size_t>(n / 2) * count : 0;
+    in.seekg(static_cast<std::streamoff>(data + (k * frame_cells + offset) * sizeof(float)));
     if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(count * sizeof(float)))) {
         throw std::runtime_error(fmt::format("{}: frame {} is cut short", file.string(), k));
     }

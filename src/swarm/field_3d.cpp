@@ -252,7 +252,7 @@ pooled_3d perception_3d::field(const scene_3d& sc, std::span<float> out) {
     look(sc);
     const auto terms = static_cast<int>(view_.points.size());
     const int padded = (n + 7) / 8 * 8;
-    const auto vectors = static_cast<std::size_t>(terms + 1);  // the last ones hold the walls' masks
+    const auto vectors = view_.points.size() + 1;  // the last ones hold the walls' masks
     cols_.assign(vectors * padded, 0.0F);
     rows_.resize(vectors * n);
     slabs_.resize(vectors * n);

@@ -188,6 +188,7 @@ void drone_senses::publish(context& ctx, const drone_state& state) {
     *published = state;
     if (publish_field_) {
         published->field = field_;
+        published->field_dimensions = table_->dimensions();
     }
     ctx.comm().publish<drone_state>(*place_, published);
 }

@@ -1,6 +1,7 @@
 #include "viewer/encoding.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "maf/swarm/action.hpp"
@@ -49,14 +50,40 @@ json millimetres(std::span<const swarm::vec2> points) {
     return out;
 }
 
+namespace {
+
+// The nine 2D actions keep their digits '0' to '8'; the 3D table's others follow from '9' on.
+constexpr std::array<std::string_view, swarm::spatial_actions.size()> known_actions = [] {
+    std::array<std::string_view, swarm::spatial_actions.size()> out{};
+    std::size_t n = 0;
+    for (const auto& a : swarm::planar_actions) {
+        out[n++] = a.name;
+    }
+    for (const auto& a : swarm::spatial_actions) {
+        if (!swarm::planar_table.find(a.name)) {
+            out[n++] = a.name;
+        }
+    }
+    return out;
+}();
+
+}  // namespace
+
+std::span<const std::string_view> viewer_actions() noexcept {
+    return known_actions;
+}
+
 char action_digit(std::string_view action) {
-    const auto a = swarm::parse_action(action);
-    return static_cast<char>('0' + static_cast<int>(a.value_or(swarm::action::stop)));
+    const auto names = viewer_actions();
+    const auto found = std::find(names.begin(), names.end(), action);
+    const auto k =
+        found == names.end() ? swarm::index_of(swarm::action::stop) : static_cast<std::size_t>(found - names.begin());
+    return static_cast<char>('0' + k);
 }
 
 json action_names() {
     json out = json::array();
-    for (const auto name : swarm::planar_table.names()) {
+    for (const auto name : viewer_actions()) {
         out.push_back(name);
     }
     return out;

@@ -1,5 +1,6 @@
 #include "viewer/web_viewer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -55,7 +56,8 @@ json web_viewer::info() const {
 }
 
 std::optional<refusal> web_viewer::key(const std::string& agent, const std::string& action) {
-    if (!swarm::parse_action(action)) {
+    const auto known = viewer_actions();
+    if (std::find(known.begin(), known.end(), action) == known.end()) {
         return refusal{400, fmt::format("unknown action \"{}\"", action)};
     }
     const std::lock_guard lock(mutex_);
@@ -147,8 +149,15 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
     for (const auto& agent : server_->watched_fields()) {
         const auto d = comm.read<swarm::drone_state>(swarm::drones_channel, agent);
         if (d && !d->field.empty()) {
-            const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(d->field.size()))));
-            server_->publish_field(agent, field_frame(agent, t.seconds(), d->field, n, d->action));
+            // A 3D drone's field is shown by its central plane (z = n / 2) until the viewer has a 3D view.
+            const double cells = static_cast<double>(d->field.size());
+            const bool cube = d->field_dimensions == 3;
+            const int n = static_cast<int>(std::lround(cube ? std::cbrt(cells) : std::sqrt(cells)));
+            const auto plane = static_cast<std::size_t>(n) * n;
+            const std::span<const float> shown =
+                cube ? std::span<const float>(d->field).subspan(static_cast<std::size_t>(n / 2) * plane, plane)
+                     : std::span<const float>(d->field);
+            server_->publish_field(agent, field_frame(agent, t.seconds(), shown, n, d->action));
         } else {
             const char* why = d ? "this agent does not publish its field (publish_field is false)" : "no such agent";
             server_->publish_field(agent, json{{"agent", agent}, {"t", t.seconds()}, {"unavailable", why}}.dump());

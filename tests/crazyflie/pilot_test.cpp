@@ -293,6 +293,40 @@ TEST(pilot_machine, takes_off_and_lands_with_the_fleet_by_the_high_level_command
     EXPECT_EQ(f.ticks_while(kind::hover), 0);
 }
 
+TEST(pilot_machine, flies_a_3d_drone_by_velocity_world_setpoints_kept_in_its_altitude_band) {
+    pilot_settings s{"udp://drone", 0.5, 0, 10, std::nullopt, 0.5};
+    s.take_off_together = true;
+    s.altitude_band = std::pair(0.2, 1.0);
+    flight f(s);
+    static_cast<void>(f.tick());
+    EXPECT_TRUE(f.pilot.take_off(f.now));
+    EXPECT_EQ(f.tick().what, kind::take_off);
+    f.drone.z = 0.5;
+    static_cast<void>(f.ticks_while(kind::nothing));
+    ASSERT_EQ(f.pilot.phase(), flight_phase::flying);
+    f.drone.yaw_deg = 90;
+    f.drone.command_vx = 0.3;
+    f.drone.command_vz = 0.35;
+    auto order = f.tick();
+    ASSERT_EQ(order.what, kind::velocity);
+    EXPECT_FLOAT_EQ(order.vx, 0.3F) << "world frame: no turn by the yaw";
+    EXPECT_FLOAT_EQ(order.vz, 0.35F) << "0.5 m below the band's top: the command as it is";
+    f.drone.z = 0.9;
+    EXPECT_FLOAT_EQ(f.tick().vz, 0.2F) << "0.1 m below the top: slowed to reach it in 0.5 s";
+    f.drone.z = 1.05;
+    EXPECT_LT(f.tick().vz, 0.0F) << "above the band: sent back";
+    f.drone.z = 0.25;
+    f.drone.command_vz = -0.35;
+    EXPECT_FLOAT_EQ(f.tick().vz, -0.1F) << "near the bottom, going down: slowed";
+    f.drone.z = 1.4;  // past the top by more than the margin (0.3 m)
+    order = f.tick();
+    EXPECT_EQ(f.pilot.phase(), flight_phase::landing);
+    ASSERT_EQ(order.safety.size(), 1U);
+    EXPECT_NE(order.safety[0].find("above its altitude band"), std::string::npos) << order.safety[0];
+    EXPECT_EQ(order.what, kind::hover) << "it lands by setpoints, from where it is";
+    EXPECT_LE(order.z, 1.4F);
+}
+
 TEST(pilot_machine, goes_on_by_setpoints_from_where_the_drone_is_when_the_high_level_commander_does_not_take) {
     flight climb = together();
     static_cast<void>(climb.tick());

@@ -33,10 +33,14 @@ def min_pair_distance(positions):
     return best
 
 
-def test_circle_around_center_3d_holds_the_three_hypotheses_and_repeats_byte_for_byte(tmp_path):
-    doc = experiment("circle_around_center_3d")
+@pytest.mark.parametrize("name, followers, climbs", [("circle_around_center_3d", "ABCD", True),
+                                                     ("helix_3d", "ABCDEF", False)])
+def test_the_3d_experiments_hold_the_three_hypotheses_and_repeat_byte_for_byte(tmp_path, name, followers, climbs):
+    """circle_around_center_3d: points on a tilted circle, turning in its plane; helix_3d: six points on one turn
+    of a helix from 0.4 to 1.4 m, turning about its axis (so that the helix rises like a screw)."""
+    doc = experiment(name)
     positions, points = run(doc, tmp_path / "first", 150)
-    assert set(positions.agent_id) == {"A", "B", "C", "D", "X"} and positions.time_s.max() > 149
+    assert len(set(positions.agent_id)) == len(doc["agents"]) and positions.time_s.max() > 149
     assert list(points.columns) == ["time_s", "index", "x", "y", "z"], "a 3D world's points carry z"
     # Collision avoidance, in 3D.
     assert min_pair_distance(positions) >= 0.3
@@ -49,16 +53,18 @@ def test_circle_around_center_3d_holds_the_three_hypotheses_and_repeats_byte_for
     both = positions.merge(points, on="time_s", suffixes=("", "_poi"))
     both["d"] = np.sqrt((both.x - both.x_poi) ** 2 + (both.y - both.y_poi) ** 2 + (both.z - both.z_poi) ** 2)
     nearest = both.groupby(["time_s", "agent_id"]).d.min().groupby("agent_id").mean()
-    for agent in "ABCD":
+    for agent in followers:
         assert nearest[agent] <= 0.3, nearest
         mine = positions[positions.agent_id == agent]
-        assert mine.z.max() - mine.z.min() > 0.05, f"{agent} never changed height"
-    # The actions are the 3D table's names.
-    assert positions.action.str.startswith(("UP", "DOWN")).any()
+        if climbs:  # its point rises and sinks on the tilted circle, and it with the point
+            assert mine.z.max() - mine.z.min() > 0.05, f"{agent}'s height: {mine.z.min()} to {mine.z.max()}"
+    # The actions are the 3D table's names: those of a climber include UP and DOWN moves.
+    if climbs:
+        assert positions.action.str.startswith(("UP", "DOWN")).any()
     # Reproducible.
     run(doc, tmp_path / "second", 150)
-    for name in ("positions.csv", "points_of_interest.csv"):
-        assert (tmp_path / "first" / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
+    for record in ("positions.csv", "points_of_interest.csv"):
+        assert (tmp_path / "first" / record).read_bytes() == (tmp_path / "second" / record).read_bytes(), record
 
 
 def drone(cls, agent_id, start, controller):
@@ -89,3 +95,45 @@ def test_2d_and_3d_drones_share_a_run_and_a_3d_drone_keeps_to_its_altitude_band(
     first, last = three.iloc[0], three.iloc[-1]
     assert (three.action.iloc[:5] != "STOP").any(), "its first step is STOP (a zero field), its next ones not"
     assert np.hypot(last.x - 1.1, last.y + 0.5) > np.hypot(first.x - 1.1, first.y + 0.5) + 0.1
+
+
+def test_a_3d_drones_recorded_fields_are_cubes_that_numpy_reads_and_maf_plot_draws_the_run(tmp_path):
+    doc = experiment("circle_around_center_3d")
+    doc["agents"][4]["params"]["config"].update({"record_field": True, "publish_field": True})
+    doc["log_handlers"].append({"class_name": "FieldStateLogger", "params": {"config": {"agent_id": "X"}}})
+    out = tmp_path / "fields"
+    run(doc, out, 1)
+    cubes = np.load(out / "fields" / "X.npy")
+    assert cubes.shape[1:] == (84, 84, 84) and cubes.shape[0] >= 9 and cubes.dtype == np.float32
+    import maf  # the package reads the same records
+    loaded = maf.load_run(out)
+    assert loaded.fields["X"].shape == cubes.shape and "z" in loaded.points_of_interest.columns
+    index = pd.read_csv(out / "fields" / "X.csv")
+    assert len(index) == cubes.shape[0]
+    # X sits on the central point of interest: its field peaks in the cube's central block (28 to 55 on every
+    # axis), above the zero of empty space.
+    last = cubes[-1]
+    peak = np.unravel_index(np.argmax(last), last.shape)
+    assert all(28 <= i <= 55 for i in peak) and last.max() > 0.5, (peak, last.max())
+    plot = subprocess.run([MAF, "plot", str(out), "--out", str(tmp_path / "plots")], capture_output=True, text=True)
+    assert plot.returncode == 0, plot.stderr
+    assert (tmp_path / "plots" / "trajectories.png").stat().st_size > 1000
+    assert (tmp_path / "plots" / "fields_X.png").stat().st_size > 1000, "the central planes of X's cubes"
+
+
+def test_maf_plot_draws_a_3d_run_in_four_views_and_a_2d_run_as_before(tmp_path):
+    run(experiment("circle_around_center_3d"), tmp_path / "three", 20)
+    plots = subprocess.run([MAF, "plot", str(tmp_path / "three"), "--out", str(tmp_path / "p3")], capture_output=True,
+                           text=True, check=True)
+    assert "trajectories_3d.png" in plots.stdout
+    from matplotlib import image  # Debian's python3-matplotlib reads PNG
+    picture = image.imread(tmp_path / "p3" / "trajectories_3d.png")
+    assert picture.shape[:2] == (900, 1200)
+    # Four views with the drones' colours: far from a blank page in each quarter.
+    for rows in (slice(60, 440), slice(480, 880)):
+        for cols in (slice(40, 590), slice(620, 1180)):
+            quarter = picture[rows, cols, :3]
+            assert (quarter.std(axis=2) > 0.1).mean() > 0.001, "coloured paths in every view"
+    run(experiment("circle_around_center"), tmp_path / "flat", 5)
+    subprocess.run([MAF, "plot", str(tmp_path / "flat"), "--out", str(tmp_path / "p2")], check=True, capture_output=True)
+    assert not (tmp_path / "p2" / "trajectories_3d.png").exists()

@@ -45,5 +45,25 @@ TEST(npy, frames_round_trip_and_the_header_counts_them) {
     EXPECT_THROW(static_cast<void>(record::read_npy_frame(file, 3, n)), std::out_of_range);
 }
 
+TEST(npy, a_3d_drones_cubes_are_read_by_their_central_plane) {
+    const test::temp_dir dir;
+    const auto file = dir.path() / "cube.npy";
+    std::vector<float> cube(4 * 4 * 4);
+    {
+        npy_writer w(file, {4, 4, 4});
+        for (int k = 0; k < 2; ++k) {
+            std::iota(cube.begin(), cube.end(), static_cast<float>(1000 * k));
+            w.append(cube);
+        }
+    }
+    EXPECT_NE(test::read_file(file).substr(0, 128).find("'shape': (2, 4, 4, 4)"), std::string::npos);
+    EXPECT_EQ(record::npy_frame_count(file), 2U);
+    int n = 0;
+    std::vector<float> plane(16);
+    std::iota(plane.begin(), plane.end(), 1000.0F + 2 * 16);  // frame 1, plane z = 2
+    EXPECT_EQ(record::read_npy_frame(file, 1, n), plane);
+    EXPECT_EQ(n, 4);
+}
+
 }  // namespace
 }  // namespace maf

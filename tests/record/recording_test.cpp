@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "record/npy.hpp"
 #include "run_files.hpp"
 
@@ -42,6 +44,23 @@ TEST(recording, reads_positions_points_limits_and_the_experiment_name) {
     ASSERT_TRUE(r.limits.has_value());
     EXPECT_DOUBLE_EQ(r.limits->x_max, 1.5);
     EXPECT_TRUE(r.fields.empty());
+}
+
+TEST(recording, reads_the_points_of_a_3d_world_by_their_x_and_y) {
+    const test::temp_dir dir;
+    test::write_small_run(dir.path());
+    {
+        std::ofstream out(dir.path() / "points_of_interest.csv");
+        out << "time_s,index,x,y,z\n0.0,0,1,2,0.5\n0.1,0,1.5,2.5,0.7\n";
+    }
+    points_reader poi(read_recording(dir.path()));
+    const auto first = poi.next();
+    ASSERT_TRUE(first.has_value());
+    EXPECT_DOUBLE_EQ(first->second.at(0).y, 2);
+    const auto second = poi.next();
+    ASSERT_TRUE(second.has_value());
+    EXPECT_DOUBLE_EQ(second->second.at(0).x, 1.5);
+    EXPECT_FALSE(poi.next().has_value());
 }
 
 TEST(recording, keeps_a_last_line_cut_short_out_but_refuses_a_bad_line_inside) {

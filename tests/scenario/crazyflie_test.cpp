@@ -1,11 +1,12 @@
-// Five CFDrone2D agents flying five virtual Crazyflies over UDP: take-off, flight without collisions and
-// landing on SIGINT, also with packet loss and latency; a drone without its deck; a controller that dies
+// Five CFDrone2D (and CFDrone3D) agents flying five virtual Crazyflies over UDP: take-off, flight without collisions
+// and landing on SIGINT, also with packet loss and latency; a drone without its deck; a controller that dies
 // mid-flight; a dropped link. Judged by the virtual Crazyflies' true states (crazyflie_sim.csv).
 
 #include <gtest/gtest.h>
 
 #include <signal.h>
 
+#include <algorithm>
 #include <map>
 
 #include <fmt/format.h>
@@ -120,6 +121,39 @@ TEST(crazyflies, five_take_off_fly_apart_and_land_on_sigint) {
     const json t = json::parse(truth.out);
     EXPECT_EQ(t["agents"].size(), 5U);
     EXPECT_LT(t["mean"]["rmse_m"].get<double>(), 0.05) << "reported positions follow the true ones: " << t.dump(2);
+}
+
+TEST(crazyflies, five_cfdrone3d_climb_to_points_of_interest_above_them_within_their_band_and_land) {
+    // circle_around_center_cf in a 3D world: the points of interest at 0.9 m, above the take-off height (0.55 m)
+    // and within view (0.5 m), so that the hill climbers rise toward them by velocity-world setpoints.
+    temp_dir dir;
+    std::string err;
+    const auto file = experiment(dir, [](json& c) {
+        auto& env = c["environments"][0]["params"]["config"];
+        env["space_limit"]["z_min"] = 0.0;
+        env["space_limit"]["z_max"] = 2.0;
+        for (auto& p : env["modulations"]) {
+            p["z"] = 0.9;
+        }
+        for (auto& a : c["agents"]) {
+            a["class_name"] = "CFDrone3D";
+            a["params"]["config"]["altitude_band"] = {{"min", 0.3}, {"max", 1.0}};
+        }
+        c["log_handlers"].erase(1);  // X's FieldStateLogger: a 3D drone keeps its field to itself by default
+    });
+    ASSERT_EQ(fly(dir, file, 16s, &err), 0) << err;
+    const auto drones = sim_rows(dir.path() / "run" / "crazyflie_sim.csv");
+    expect_all_flew_and_landed(drones, 5);
+    int climbed = 0;
+    for (const auto& [uri, rows] : drones) {
+        const double top =
+            std::max_element(rows.begin(), rows.end(), [](const sim_row& a, const sim_row& b) { return a.z < b.z; })->z;
+        EXPECT_LE(top, 1.0 + 0.05) << uri << " flew above its altitude band";
+        climbed += top > 0.7 ? 1 : 0;
+    }
+    EXPECT_GE(climbed, 4) << "the drones rose toward the points of interest at 0.9 m";
+    const auto positions = read_file(dir.path() / "run" / "positions.csv");
+    EXPECT_NE(positions.find(",UP"), std::string::npos) << "the controllers chose UP moves of the 3D table";
 }
 
 TEST(crazyflies, the_udp_experiment_flies_a_standalone_crazyflie_sim_started_at_its_positions) {

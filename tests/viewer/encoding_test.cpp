@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <set>
 
 #include "swarm/field.hpp"
 #include "viewer/encoding.hpp"
@@ -37,6 +38,24 @@ TEST(viewer_encoding, positions_in_millimetres_and_actions_as_digits) {
     EXPECT_EQ(action_digit("FRONT_LEFT"), '8');
     EXPECT_EQ(action_digit("nonsense"), '4');
     EXPECT_EQ(action_names()[5], "FRONT");
+}
+
+TEST(viewer_encoding, the_3d_actions_follow_the_2d_ones_and_every_name_has_its_own_character) {
+    const auto names = action_names();
+    ASSERT_EQ(names.size(), 27U);
+    for (std::size_t k = 0; k < 9; ++k) {
+        EXPECT_EQ(names[k], swarm::planar_table[k].name) << "the 2D digits are as they were";
+    }
+    EXPECT_EQ(names[9], "DOWN_BACK_RIGHT");
+    EXPECT_EQ(names[26], "UP_FRONT_LEFT");
+    std::set<char> seen;
+    for (const auto& a : swarm::spatial_table.actions()) {
+        const char c = action_digit(a.name);
+        EXPECT_EQ(names[static_cast<std::size_t>(c - '0')], a.name);
+        seen.insert(c);
+    }
+    EXPECT_EQ(seen.size(), 27U);
+    EXPECT_EQ(action_digit("UP"), static_cast<char>('0' + 9 + 13));  // the 14th of the 18 3D-only names
 }
 
 TEST(viewer_encoding, a_field_frame_decodes_to_the_field) {

@@ -9,8 +9,8 @@
 //   class always_front final : public maf::swarm::drone_controller {
 //   public:
 //       explicit always_front(maf::config_reader& config) { static_cast<void>(config); }
-//       maf::swarm::action predict(const maf::swarm::drone_observation&) override {
-//           return maf::swarm::action::front;
+//       maf::swarm::action_id predict(const maf::swarm::drone_observation&) override {
+//           return maf::swarm::action::front;  // or action_id::at(k), action k of o.actions
 //       }
 //   };
 //   MAF_PLUGIN(registry) { registry.add<always_front>("AlwaysFront", "flies to +x, forever"); }

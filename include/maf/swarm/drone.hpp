@@ -22,7 +22,8 @@ struct drone_state {
     double y = 0;
     double z = 0;
     std::string action = "STOP";  ///< an action name (maf/swarm/action.hpp)
-    std::vector<float> field;     ///< row-major size x size (84 x 84 by default), or empty
+    std::vector<float> field;     ///< row-major size x size (84 x 84 by default), or size^3 (3D), or empty
+    int field_dimensions = 2;     ///< 3: `field` is a 3D drone's cube ([z][y][x]); encoded only then
 
     /// The fast path of its codec: a process of the reference's layout decodes every moving neighbour's state
     /// every period. Reads what from_json reads, tested against it.
@@ -31,6 +32,10 @@ struct drone_state {
 
 class drone_state::reader final : public state_reader<drone_state> {
     bool number(std::string_view key, double value) override {
+        if (key == "field_dimensions") {
+            state.field_dimensions = value == 3 ? 3 : 2;
+            return true;
+        }
         double* to = key == "x" ? &state.x : key == "y" ? &state.y : key == "z" ? &state.z : nullptr;
         if (to == nullptr) {
             return false;
@@ -83,6 +88,9 @@ struct world_state {
 
 inline void to_json(json& j, const drone_state& s) {
     j = json{{"x", s.x}, {"y", s.y}, {"z", s.z}, {"action", s.action}, {"field", s.field}};
+    if (s.field_dimensions == 3) {
+        j["field_dimensions"] = 3;
+    }
 }
 inline void from_json(const json& j, drone_state& s) {
     j.at("x").get_to(s.x);
@@ -90,6 +98,7 @@ inline void from_json(const json& j, drone_state& s) {
     j.at("z").get_to(s.z);
     j.at("action").get_to(s.action);
     j.at("field").get_to(s.field);
+    s.field_dimensions = j.value("field_dimensions", 2) == 3 ? 3 : 2;
 }
 
 inline void to_json(json& j, const world_state& s) {

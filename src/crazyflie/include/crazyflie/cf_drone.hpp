@@ -38,7 +38,7 @@ namespace maf::crazyflie {
 /// 20 Hz whatever the controller's period. The fleet lands them together at the stop; a drone lands alone, by
 /// setpoints, at `total_time`, on an error, a low battery, past the geofence and when the link degrades (no
 /// packet for 1 s). An emergency stop cuts every motor.
-class cf_drone final : public agent {
+class cf_drone : public agent {
 public:
     /// The CFDrone2Ds of a process (a run service). They take off together once every one is ready, and the
     /// first to shut down lands them all at once, so that none keeps flying its last command while the others
@@ -81,7 +81,7 @@ public:
     };
 
     static constexpr double default_delay_ms = 100;
-    explicit cf_drone(component_args& args);
+    explicit cf_drone(component_args& args) : cf_drone(args, swarm::planar_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
     ~cf_drone() override;
     void init(context& ctx) override;
@@ -91,6 +91,10 @@ public:
     [[nodiscard]] std::size_t memory_bytes() const override {
         return senses_.memory_bytes() + controller_->memory_bytes();
     }
+
+protected:
+    /// A drone of the family of `table`: planar_table (CFDrone2D) or spatial_table (CFDrone3D).
+    cf_drone(component_args& args, const swarm::action_table& table);
 
 private:
     /// In the pilot's thread: connect, check the deck, reset the estimate, start the logs, wait for a position.
@@ -115,6 +119,7 @@ private:
     /// The parameter `deck` (deck.bc*) is 1: the deck is attached.
     [[nodiscard]] bool deck_present(const std::string& deck);
 
+    const swarm::action_table& table_;
     std::unique_ptr<swarm::drone_controller> controller_;
     std::string uri_;
     double max_vel_;
@@ -150,17 +155,27 @@ private:
     bool geofence_set_ = false;                ///< in the config; else the environment's space_limit
     const context* ctx_ = nullptr;             ///< from init on (it outlives the component's shutdown)
     double x_ = 0, y_ = 0, z_ = 0, yaw_deg_ = 0;
-    double command_vx_ = 0, command_vy_ = 0;  // world frame, m/s
-    pilot_machine flight_;                    ///< under mutex_
+    double command_vx_ = 0, command_vy_ = 0, command_vz_ = 0;  // world frame, m/s
+    pilot_machine flight_;                                     ///< under mutex_
     std::exception_ptr pilot_error_;
     std::thread pilot_;
     std::shared_ptr<spdlog::logger> log_;
-    std::optional<swarm::vec2> published_at_;
+    std::optional<swarm::vec3> published_at_;
     std::shared_ptr<fleet> fleet_;  // run services, from init on
     std::shared_ptr<radio_pool> radios_;
 };
 
-/// Registers CFDrone2D and VirtualCrazyflies.
+/// CFDrone3D: CFDrone2D in 3D (docs/perception-3d.md). The same safety envelope, take-off and landing; flying,
+/// its controller chooses among 27 actions and the pilot streams velocity-world setpoints with their vz, kept in
+/// `altitude_band` {min, max} (0.2 to 2 m: never below 0.2 m while flying by default). It needs firmware that
+/// knows velocity-world setpoints (CRTP protocol 9, 2025.02 and later).
+class cf_drone_3d final : public cf_drone {
+public:
+    explicit cf_drone_3d(component_args& args) : cf_drone(args, swarm::spatial_table) {}
+    [[nodiscard]] static maf::config_keys config_keys();
+};
+
+/// Registers CFDrone2D, CFDrone3D and VirtualCrazyflies.
 void register_classes(registry& r);
 
 }  // namespace maf::crazyflie

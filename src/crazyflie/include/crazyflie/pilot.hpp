@@ -67,6 +67,9 @@ struct pilot_settings {
     /// Once ready, wait for take_off(): the fleet takes its drones off together, by the high-level commander.
     /// Otherwise climb at once, by setpoints.
     bool take_off_together = false;
+    /// A 3D drone's heights {min, max} (CFDrone3D): flying, it is commanded by velocity-world setpoints with the
+    /// controller's vz, slowed to stay in the band; an estimate above max by more than geofence_margin_m lands it.
+    std::optional<std::pair<double, double>> altitude_band{};
 };
 
 /// Take-offs and landings by the high-level commander take this long (s): the height at 0.5 m/s on average (as
@@ -96,6 +99,7 @@ struct telemetry {
     std::optional<int> power_state;                    ///< pm.state
     double command_vx = 0;                             ///< the controller's velocity, world frame (m/s)
     double command_vy = 0;
+    double command_vz = 0;  ///< a 3D drone's
 };
 
 /// What to send at a tick.
@@ -108,13 +112,15 @@ struct pilot_order {
         land,        ///< send the high-level landing; once it answers, hand_over, else high_level_refused()
         hand_over,   ///< give the high-level commander the priority (notify_setpoint_stop), resent while it lands
         hover,       ///< a hover setpoint of the fields below
+        velocity,    ///< a velocity-world setpoint (a 3D drone flying): world-frame vx, vy, vz and the yaw rate
         motors_off,  ///< the stop setpoint, until the drone reports it is down
         landed,      ///< down: disarm, and the pilot is done
         never_flew,  ///< asked to land before it took off: the pilot is done
     };
     kind what = kind::nothing;
-    float vx = 0;  ///< body frame, m/s
+    float vx = 0;  ///< body frame, m/s (velocity: world frame)
     float vy = 0;
+    float vz = 0;                                                          ///< velocity: world frame, m/s
     float yaw_rate = 0;                                                    ///< deg/s
     float z = 0;                                                           ///< m
     std::vector<std::pair<spdlog::level::level_enum, std::string>> notes;  ///< for the drone's log
@@ -162,6 +168,9 @@ private:
     }
     /// A landing of its own (a low battery, the geofence, a degraded link): by setpoints.
     void land_by_setpoints();
+    /// In the air: lands by setpoints, saying why in `out.safety`, on a low battery, past the geofence or above
+    /// the altitude band.
+    void land_if_unsafe(const telemetry& t, pilot_order& out);
     /// While the high-level commander takes off or lands the drone: true when `out` is this tick's order; false once
     /// its time is over and setpoints fly on (flying, or from where it is when it did not follow).
     bool high_level_order(std::chrono::steady_clock::time_point now, const telemetry& t, pilot_order& out);

@@ -11,10 +11,12 @@
 
 namespace maf::record {
 
-/// Writes trajectories.png and trajectories.svg (up to 10,000 agents; beyond, it is skipped) into `out` and, for each
-/// agent with recorded fields, fields_<file_stem(id)>.png; returns what it wrote: {"files": [...], "width", "height",
-/// "legend": [{"agent", "colour": "#rrggbb"}], "skipped": [{"file", "reason"}]}, the field records it could not read (a
-/// corrupt .npy costs its own figure only). Memory follows the figure, not the length of the run.
+/// Writes trajectories.png and trajectories.svg (up to 10,000 agents; beyond, it is skipped) into `out`, for a run
+/// whose drones changed height trajectories_3d.png (an isometric view and the three projections) and, for each
+/// agent with recorded fields, fields_<file_stem(id)>.png (a 3D drone's: their central planes); returns what it wrote:
+/// {"files": [...], "width", "height", "legend": [{"agent", "colour": "#rrggbb"}], "skipped": [{"file", "reason"}]},
+/// the field records it could not read (a corrupt .npy costs its own figure only). Memory follows the figure, not the
+/// length of the run.
 [[nodiscard]] nlohmann::json plot_run(const recording& r, const std::filesystem::path& out);
 
 /// Writes the trajectories of `r` (as in trajectories.png) to `file`.

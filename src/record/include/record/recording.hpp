@@ -23,6 +23,7 @@ struct sample {
     std::size_t agent;  ///< index into recording::ids
     swarm::vec2 position;
     std::string action;
+    double z = 0;  ///< the height positions.csv holds
 };
 
 /// The samples of one logger step.
@@ -121,9 +122,11 @@ private:
 /// runs, or was killed), or there is no summary; nullopt for a run that finished as planned.
 [[nodiscard]] std::optional<std::string> unfinished_run(const std::filesystem::path& dir);
 
-/// The frames of a float32 .npy of shape (frames, n, n), as its header says (checked against its size).
+/// The frames of a float32 .npy of shape (frames, n, n) or (frames, n, n, n), as its header says (checked
+/// against its size).
 [[nodiscard]] std::size_t npy_frame_count(const std::filesystem::path& file);
-/// Frame `k` of a float32 .npy of shape (frames, n, n), as written by FieldStateLogger.
+/// Frame `k` of a float32 .npy of shape (frames, n, n) as written by FieldStateLogger; of a 3D drone's
+/// (frames, n, n, n), the central plane z = n / 2 of frame `k`.
 [[nodiscard]] std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n);
 
 }  // namespace maf::record

@@ -47,7 +47,7 @@ using pooled_3d = std::array<double, 27>;
 /// Block l along z (0: DOWN), i along y (0: RIGHT), j along x (0: BACK), as docs/perception-3d.md numbers
 /// them; the central level l = 1 holds the 2D order.
 [[nodiscard]] constexpr std::size_t pooled_index_3d(int l, int i, int j) noexcept {
-    return static_cast<std::size_t>(9 * l + 3 * i + j);
+    return 9 * static_cast<std::size_t>(l) + 3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j);
 }
 
 /// The 2D parameters whose tables the 3D fast path uses: the size, the clip and sigma (and x, y of the vicinity).

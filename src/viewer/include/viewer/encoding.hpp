@@ -17,9 +17,13 @@ using json = nlohmann::json;
 
 /// [x0, y0, x1, y1, ...] in whole millimetres, clamped to +-swarm::max_coordinate_m (NaN as 0).
 [[nodiscard]] json millimetres(std::span<const swarm::vec2> points);
-/// One digit per agent: the action's number (k = 3 i + j of the spec), '4' (STOP) when unknown.
+/// The actions the viewer knows, by number: the 2D table's nine (k = 3 i + j of docs/perception.md), then the
+/// 3D table's 18 others (the DOWN and UP moves, in the 3D table's order).
+[[nodiscard]] std::span<const std::string_view> viewer_actions() noexcept;
+/// One character per agent: '0' + the action's number in viewer_actions() ('0' to '8' in 2D, up to 'J' in
+/// 3D), '4' (STOP) when unknown.
 [[nodiscard]] char action_digit(std::string_view action);
-/// The action names by number, for the page.
+/// viewer_actions(), for the page.
 [[nodiscard]] json action_names();
 [[nodiscard]] json limits_json(const swarm::limits& l);
 /// One field frame: {"agent", "t", "n", "min", "max", "data" (n*n bytes, base64, row-major, 0 = min,
