@@ -246,7 +246,7 @@ INSTANTIATE_TEST_SUITE_P(
         bad_config{"unknown_class",
                    [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
                    {"agents[0].class_name", "unknown agent class \"HelloAgent\"",
-                    "Known agent classes: CFDrone2D, HelloWorldAgent, VirtualDrone2D"}},
+                    "Known agent classes: CFDrone2D, CFDrone3D, HelloWorldAgent, VirtualDrone2D, VirtualDrone3D"}},
         bad_config{"misspelt_key",
                    [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
                    {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},

@@ -151,7 +151,9 @@ TEST(load_experiment_errors, unknown_class_lists_the_known_ones) {
     EXPECT_EQ(e.path(), "agents[0].class_name");
     const std::string what = e.what();
     EXPECT_NE(what.find("did you mean \"HelloWorldAgent\""), std::string::npos) << what;
-    EXPECT_NE(what.find("Known agent classes: CFDrone2D, HelloWorldAgent, VirtualDrone2D"), std::string::npos) << what;
+    EXPECT_NE(what.find("Known agent classes: CFDrone2D, CFDrone3D, HelloWorldAgent, VirtualDrone2D, VirtualDrone3D"),
+              std::string::npos)
+        << what;
 }
 
 TEST(load_experiment_errors, class_of_the_wrong_kind_says_what_it_is) {
