@@ -275,10 +275,11 @@ std::vector<std::vector<swarm::vec3>> paths_3d(const recording& r) {
 }
 
 /// One view of the 3D paths in the box (x0, y0, w, h): `project` maps metres to the view's plane (right, up),
-/// fitted with equal aspect.
+/// fitted with equal aspect. `axes` names the plane's axes ("x", "z"), to print their extent; empty: none.
 template <class Project>
-void draw_view(cairo_t* c, const std::vector<std::vector<swarm::vec3>>& paths, const std::string& title, double x0,
-               double y0, double w, double h, Project project) {
+void draw_view(cairo_t* c, const std::vector<std::vector<swarm::vec3>>& paths, const std::string& title,
+               const std::pair<std::string, std::string>& axes, double x0, double y0, double w, double h,
+               Project project) {
     constexpr double inf = std::numeric_limits<double>::infinity();
     double u0 = inf;
     double u1 = -inf;
@@ -304,6 +305,12 @@ void draw_view(cairo_t* c, const std::vector<std::vector<swarm::vec3>>& paths, c
     cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
     cairo_set_font_size(c, 15);
     text(c, x0 + 10, y0 + 16, title, 0, 0.5);
+    if (!axes.first.empty()) {
+        cairo_set_font_size(c, 13);
+        text(c, x0 + 10, y0 + h - 12,
+             fmt::format("{} {:.2f} to {:.2f} m, {} {:.2f} to {:.2f} m", axes.first, u0, u1, axes.second, v0, v1), 0,
+             0.5);
+    }
     for (std::size_t i = 0; i < paths.size(); ++i) {
         if (paths[i].empty()) {
             continue;
@@ -328,16 +335,32 @@ void write_trajectories_3d(const recording& r, const std::vector<std::vector<swa
                            const std::filesystem::path& file) {
     const page p = titled_page(width, height, fmt::format("{}: 3D trajectories", r.experiment), 20, 30, 25);
     cairo_t* c = p.context.get();
+    // The agents' colours along the top, as many as fit; a square marks where each ended.
+    cairo_set_font_size(c, 13);
+    double lx = width / 2.0;
+    for (std::size_t i = 0; i < r.ids.size() && lx < width - 80; ++i) {
+        const rgb col = agent_colour(i);
+        cairo_set_source_rgb(c, col.r, col.g, col.b);
+        cairo_rectangle(c, lx, 20, 18, 10);
+        cairo_fill(c);
+        cairo_set_source_rgb(c, 0.1, 0.1, 0.1);
+        text(c, lx + 22, 25, r.ids[i], 0, 0.5);
+        lx += 40 + 8.0 * static_cast<double>(r.ids[i].size());
+    }
     const double w = (width - 90) / 2.0;
     const double h = (height - 90) / 2.0;
     const double cos30 = std::sqrt(3.0) / 2;
     using uv = std::pair<double, double>;
-    draw_view(c, paths, "isometric", 30, 50, w, h, [&](const swarm::vec3& q) {
+    draw_view(c, paths, "isometric (squares: where each ended)", {}, 30, 50, w, h, [&](const swarm::vec3& q) {
         return uv{(q.x - q.y) * cos30, (q.x + q.y) * 0.5 + q.z};
     });
-    draw_view(c, paths, "top (x right, y up)", 60 + w, 50, w, h, [](const swarm::vec3& q) { return uv{q.x, q.y}; });
-    draw_view(c, paths, "front (x right, z up)", 30, 70 + h, w, h, [](const swarm::vec3& q) { return uv{q.x, q.z}; });
-    draw_view(c, paths, "side (y right, z up)", 60 + w, 70 + h, w, h, [](const swarm::vec3& q) {
+    draw_view(c, paths, "top (x right, y up)", {"x", "y"}, 60 + w, 50, w, h, [](const swarm::vec3& q) {
+        return uv{q.x, q.y};
+    });
+    draw_view(c, paths, "front (x right, z up)", {"x", "z"}, 30, 70 + h, w, h, [](const swarm::vec3& q) {
+        return uv{q.x, q.z};
+    });
+    draw_view(c, paths, "side (y right, z up)", {"y", "z"}, 60 + w, 70 + h, w, h, [](const swarm::vec3& q) {
         return uv{q.y, q.z};
     });
     write_png(p.surface.get(), file);

@@ -105,8 +105,8 @@ field_environment::field_environment(component_args& args)
         for (std::size_t i = 0; i < list->size(); ++i) {
             config_reader point((*list)[i], args.config.path_of("modulations") + fmt::format("[{}]", i));
             world_.points_of_interest.push_back({point.required<double>("x"), point.required<double>("y")});
-            if (spatial) {
-                heights.push_back(point.optional<double>("z", box{}.z_min));
+            if (spatial) {  // a 3D world's points each say their height
+                heights.push_back(point.required<double>("z"));
             }
             point.finish();
         }

@@ -115,8 +115,6 @@ drone_senses::drone_senses(component_args& args, const drone_controller& control
         perception_.emplace(planar_perception(args, controller));
         size_ = perception_->parameters().size;
     }
-    args.config.check(!publish_field_ || record_field_, "publish_field",
-                      "a published field is a recorded one: set record_field to true as well");
 }
 
 void drone_senses::init(context& ctx, const std::string& id) {
@@ -175,10 +173,11 @@ void drone_senses::perceive(context& ctx, vec3 at, vec3 self) {
         points_3d_.push_back({p.x, p.y, std::isnan(z) ? at.z : z});  // a 2D world's points: at every height
     });
     arena_ = world->space_limit;
-    floor_ceiling_ = world->heights ? std::pair(world->heights->z_min, world->heights->z_max)
-                                    : std::pair(-world_index::inf, world_index::inf);
-    const box space{arena_.x_min, arena_.x_max,         arena_.y_min,
-                    arena_.y_max, floor_ceiling_.first, floor_ceiling_.second};
+    box space{arena_.x_min, arena_.x_max, arena_.y_min, arena_.y_max, -world_index::inf, world_index::inf};
+    if (world->heights) {  // a 2D world has no floor and no ceiling
+        space.z_min = world->heights->z_min;
+        space.z_max = world->heights->z_max;
+    }
     const field::scene_3d s{at, neighbours_3d_, points_3d_, space};
     pooled_ = record_field_ ? spatial_->field(s, field_) : spatial_->pool_only(s);
 }

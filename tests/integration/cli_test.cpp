@@ -247,6 +247,17 @@ INSTANTIATE_TEST_SUITE_P(
                    [](json& c) { c["agents"][0]["class_name"] = "HelloAgent"; },
                    {"agents[0].class_name", "unknown agent class \"HelloAgent\"",
                     "Known agent classes: CFDrone2D, CFDrone3D, HelloWorldAgent, VirtualDrone2D, VirtualDrone3D"}},
+        bad_config{
+            "a_3d_world_point_without_z",
+            [](json& c) {
+                c["environments"][0] = {
+                    {"class_name", "FieldModulationEnvironment"},
+                    {"params",
+                     {{"config",
+                       {{"space_limit", {{"x_min", -1}, {"x_max", 1}, {"y_min", -1}, {"y_max", 1}, {"z_max", 2}}},
+                        {"modulations", json::array({{{"x", 0}, {"y", 0}, {"z", 1}}, {{"x", 0.5}, {"y", 0}}})}}}}}};
+            },
+            {"environments[0].params.config.modulations[1].z: required key is missing"}},
         bad_config{"misspelt_key",
                    [](json& c) { c["agents"][0]["params"]["config"]["dealy"] = 5; },
                    {"agents[0].params.config.dealy", "did you mean \"delay\"?"}},

@@ -7,7 +7,6 @@
 #include <optional>
 #include <span>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "maf/component.hpp"
@@ -68,8 +67,6 @@ public:
     }
     /// The environment's walls at the last perception (infinite before an environment published them).
     [[nodiscard]] const limits& arena() const noexcept { return arena_; }
-    /// The floor and the ceiling at the last 3D perception (infinite without them).
-    [[nodiscard]] std::pair<double, double> floor_and_ceiling() const noexcept { return floor_ceiling_; }
     /// Publishes `state` (with the field when `publish_field`).
     void publish(context& ctx, const drone_state& state);
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
@@ -102,7 +99,6 @@ private:
     std::vector<vec3> neighbours_3d_;
     std::vector<vec3> points_3d_;
     limits arena_{-world_index::inf, world_index::inf, -world_index::inf, world_index::inf};
-    std::pair<double, double> floor_ceiling_{-world_index::inf, world_index::inf};
     state_buffers<drone_state> published_;
     std::optional<communicator::place> place_;  // where it publishes, looked up once in init()
 };
