@@ -11,6 +11,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "swarm/readers.hpp"
+
 namespace maf::crazyflie {
 
 namespace {
@@ -53,9 +55,8 @@ maf::config_keys drone_keys(bool spatial) {
         described_key("initial_position", "{x, y}", "none", "where the drone should be before take-off"),
     };
     if (spatial) {
-        keys.push_back(described_key("altitude_band", "{min, max}", "{0.2, 2}", "the heights it flies in (m)"));
-        keys.push_back(key_of<double>("altitude_band.min", 0.2, "never below this while flying (m)"));
-        keys.push_back(key_of<double>("altitude_band.max", 2.0, "never above this (m)"));
+        const auto band = swarm::altitude_band_keys();
+        keys.insert(keys.end(), band.begin(), band.end());
     }
     const auto senses = swarm::drone_senses::config_keys(spatial);
     keys.insert(keys.end(), senses.begin(), senses.end());
@@ -104,13 +105,12 @@ cf_drone::cf_drone(component_args& args, const swarm::action_table& table)
     pilot_settings& ps = flight_.settings();
     ps.take_off_together = true;
     if (table.dimensions() == 3) {
-        config_reader band = args.config.object("altitude_band");
-        ps.altitude_band = std::pair(band.optional<double>("min", 0.2), band.optional<double>("max", 2.0));
-        band.check(ps.altitude_band->first > 0 && ps.altitude_band->first <= default_height_ &&
-                       default_height_ <= ps.altitude_band->second,
-                   "max",
-                   fmt::format("expected 0 < min <= default_height ({} m) <= max, found {} to {}", default_height_,
-                               ps.altitude_band->first, ps.altitude_band->second));
+        ps.altitude_band = swarm::read_altitude_band(args.config);
+        args.config.check(ps.altitude_band->first > 0 && ps.altitude_band->first <= default_height_ &&
+                              default_height_ <= ps.altitude_band->second,
+                          "altitude_band.max",
+                          fmt::format("expected 0 < min <= default_height ({} m) <= max, found {} to {}",
+                                      default_height_, ps.altitude_band->first, ps.altitude_band->second));
     }
     high_level_s_ = high_level_duration_s(ps);
     ps.takeoff_battery_v = args.config.optional<double>("takeoff_battery_v", 3.7);
@@ -613,12 +613,7 @@ void cf_drone::step(context& ctx, const tick& t) {
         return;  // still connecting: not in the swarm yet, nothing to perceive or publish
     }
     try {
-        const swarm::vec3 self = published_at_.value_or(swarm::vec3{NAN, NAN, NAN});
-        if (table_.dimensions() == 3) {
-            senses_.perceive(ctx, swarm::vec3{x, y, z}, self);
-        } else {
-            senses_.perceive(ctx, swarm::vec2{x, y}, swarm::vec2{self.x, self.y});
-        }
+        senses_.perceive(ctx, {x, y, z}, published_at_.value_or(swarm::vec3{NAN, NAN, NAN}));
         const auto seen = senses_.observation({x, y, z});
         controller_->observe(seen);
         const std::size_t k = swarm::chosen(*controller_, seen, table_);

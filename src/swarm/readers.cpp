@@ -86,6 +86,19 @@ field::params read_perception_rest(config_reader& config) {
 
 }  // namespace
 
+config_keys altitude_band_keys() {
+    return {described_key("altitude_band", "{min, max}", "{0.2, 2}", "the heights the drone keeps to while flying (m)"),
+            key_of<double>("altitude_band.min", 0.2, "never below this (m)"),
+            key_of<double>("altitude_band.max", 2.0, "never above this (m)")};
+}
+
+std::pair<double, double> read_altitude_band(config_reader& config) {
+    config_reader band = config.object("altitude_band");
+    const std::pair<double, double> b{band.optional<double>("min", 0.2), band.optional<double>("max", 2.0)};
+    band.check(b.first <= b.second, "max", fmt::format("must be at least min ({}), found {}", b.first, b.second));
+    return b;
+}
+
 config_keys perception_keys() {
     const field::params p;
     return {

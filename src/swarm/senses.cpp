@@ -130,7 +130,15 @@ void drone_senses::init(context& ctx, const std::string& id) {
     points_.reserve(16);
 }
 
-void drone_senses::perceive(context& ctx, vec2 at, vec2 self) {
+void drone_senses::perceive(context& ctx, vec3 at, vec3 self) {
+    if (spatial_) {
+        perceive_spatial(ctx, at, self);
+    } else {
+        perceive_planar(ctx, {at.x, at.y}, {self.x, self.y});
+    }
+}
+
+void drone_senses::perceive_planar(context& ctx, vec2 at, vec2 self) {
     // One index of the world and one of the drones per change of their channel, shared by every drone.
     const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
     const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
@@ -152,7 +160,7 @@ void drone_senses::perceive(context& ctx, vec2 at, vec2 self) {
     std::copy(g.begin(), g.end(), pooled_.begin());
 }
 
-void drone_senses::perceive(context& ctx, vec3 at, vec3 self) {
+void drone_senses::perceive_spatial(context& ctx, vec3 at, vec3 self) {
     const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
     const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
     const vec3& v = spatial_->parameters().vicinity;

@@ -21,9 +21,8 @@ maf::config_keys drone_keys(bool spatial) {
         key_of<bool>("normalise_diagonals", false, "diagonal moves at max_vel (false: sqrt(2) faster, as the paper's)"),
     };
     if (spatial) {
-        keys.push_back(described_key("altitude_band", "{min, max}", "{0.2, 2}", "the heights the drone keeps to (m)"));
-        keys.push_back(key_of<double>("altitude_band.min", 0.2, "the lowest it flies (m)"));
-        keys.push_back(key_of<double>("altitude_band.max", 2.0, "the highest it flies (m)"));
+        const auto band = altitude_band_keys();
+        keys.insert(keys.end(), band.begin(), band.end());
     }
     for (auto part : {placement_keys(), drone_senses::config_keys(spatial)}) {
         keys.insert(keys.end(), part.begin(), part.end());
@@ -65,10 +64,7 @@ virtual_drone::virtual_drone(component_args& args, const action_table& table)
     state_.y = start.y;
     state_.z = start.z;
     if (spatial) {
-        config_reader band = args.config.object("altitude_band");
-        altitude_band_ = {band.optional<double>("min", 0.2), band.optional<double>("max", 2.0)};
-        band.check(altitude_band_.first <= altitude_band_.second, "max",
-                   fmt::format("must be at least min ({}), found {}", altitude_band_.first, altitude_band_.second));
+        altitude_band_ = read_altitude_band(args.config);
         state_.z = std::clamp(has_height ? start.z : default_height_, altitude_band_.first, altitude_band_.second);
     }
 }
@@ -90,13 +86,10 @@ void virtual_drone::step(context& ctx, const tick& t) {
     state_.x += v.x * period_s_;
     state_.y += v.y * period_s_;
     state_.action = table_[k].name;
-    if (table_.dimensions() == 3) {
-        state_.z = std::clamp(state_.z + v.z * period_s_, altitude_band_.first, altitude_band_.second);
-        senses_.perceive(ctx, vec3{state_.x, state_.y, state_.z}, seen);
-    } else {
-        state_.z = default_height_;
-        senses_.perceive(ctx, vec2{state_.x, state_.y}, vec2{seen.x, seen.y});
-    }
+    state_.z = table_.dimensions() == 3
+                   ? std::clamp(state_.z + v.z * period_s_, altitude_band_.first, altitude_band_.second)
+                   : default_height_;
+    senses_.perceive(ctx, {state_.x, state_.y, state_.z}, seen);
     controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
     senses_.publish(ctx, state_);
 }

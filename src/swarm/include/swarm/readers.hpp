@@ -3,6 +3,7 @@
 
 #include <optional>
 #include <string_view>
+#include <utility>
 
 #include "maf/config.hpp"
 #include "maf/swarm/geometry.hpp"
@@ -20,6 +21,10 @@ namespace maf::swarm {
 [[nodiscard]] limits read_rect(config_reader r, std::optional<limits> fallback = std::nullopt);
 /// The box `{x_min, x_max, y_min, y_max, z_min, z_max}` of a 3D arena, read as `read_rect` reads a rectangle.
 [[nodiscard]] box read_box(config_reader r, std::optional<box> fallback = std::nullopt);
+/// The keys of a 3D drone's `altitude_band` {min, max} (0.2 to 2 m by default).
+[[nodiscard]] config_keys altitude_band_keys();
+/// A 3D drone's `altitude_band`: the heights it keeps to while flying, {min, max}; min <= max is checked.
+[[nodiscard]] std::pair<double, double> read_altitude_band(config_reader& config);
 /// The keys read_perception reads.
 [[nodiscard]] config_keys perception_keys();
 /// The perception parameters of a drone's config, with the defaults of docs/perception.md.

@@ -57,10 +57,9 @@ public:
     /// Before the first step: where to publish, and buffers.
     void init(context& ctx, const std::string& id);
     /// The field at `at` from the others' latest positions and the environment; `self` is where this drone
-    /// was published last (so it is not its own neighbour).
-    void perceive(context& ctx, vec2 at, vec2 self);
-    /// The 3D field at `at`: drones and points of interest in the view box (a 2D world's points at every
-    /// height), the arena's floor and ceiling.
+    /// was published last (so it is not its own neighbour). A 2D drone perceives in x and y (docs/perception.md);
+    /// a 3D drone the view box around it (docs/perception-3d.md; a 2D world's points at every height, the
+    /// arena's floor and ceiling).
     void perceive(context& ctx, vec3 at, vec3 self);
     [[nodiscard]] drone_observation observation(vec3 position) const {
         return {position, field_, std::span<const double>(pooled_.data(), table_->size()), table_};
@@ -81,6 +80,8 @@ public:
     }
 
 private:
+    void perceive_planar(context& ctx, vec2 at, vec2 self);
+    void perceive_spatial(context& ctx, vec3 at, vec3 self);
     [[nodiscard]] std::size_t field_values() const noexcept {
         const auto n = static_cast<std::size_t>(size_);
         return spatial_ ? n * n * n : n * n;
