@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <stdexcept>
 
 namespace maf::field {
@@ -118,15 +117,13 @@ pooled pool(std::span<const T> field, int size, reward r) {
     pooled g{};
     for (int i = 0; i < 3; ++i) {
         for (int j = 0; j < 3; ++j) {
-            constexpr double inf = std::numeric_limits<double>::infinity();
-            double acc = r == reward::min ? inf : r == reward::max ? -inf : 0.0;
+            kernels::block_reduction acc(r);
             for (int row = block * i; row < block * (i + 1); ++row) {
                 for (int col = block * j; col < block * (j + 1); ++col) {
-                    const double v = field[static_cast<std::size_t>(row) * size + col];
-                    acc = r == reward::min ? std::min(acc, v) : r == reward::max ? std::max(acc, v) : acc + v;
+                    acc.add(field[static_cast<std::size_t>(row) * size + col]);
                 }
             }
-            g[pooled_index(i, j)] = r == reward::avg ? acc / (block * block) : acc;
+            g[pooled_index(i, j)] = acc.result(block * block);
         }
     }
     return g;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
 #include "field_kernels.hpp"
@@ -145,17 +144,15 @@ pooled_3d pool_3d(std::span<const T> field, int size, reward rf) {
     for (int l = 0; l < 3; ++l) {
         for (int i = 0; i < 3; ++i) {
             for (int j = 0; j < 3; ++j) {
-                constexpr double inf = std::numeric_limits<double>::infinity();
-                double acc = rf == reward::min ? inf : rf == reward::max ? -inf : 0.0;
+                kernels::block_reduction acc(rf);
                 for (int s = block * l; s < block * (l + 1); ++s) {
                     for (int r = block * i; r < block * (i + 1); ++r) {
                         for (int q = block * j; q < block * (j + 1); ++q) {
-                            const double v = field[(s * n + r) * n + q];
-                            acc = rf == reward::min ? std::min(acc, v) : rf == reward::max ? std::max(acc, v) : acc + v;
+                            acc.add(field[(s * n + r) * n + q]);
                         }
                     }
                 }
-                g[pooled_index_3d(l, i, j)] = rf == reward::avg ? acc / (block * block * block) : acc;
+                g[pooled_index_3d(l, i, j)] = acc.result(block * block * block);
             }
         }
     }

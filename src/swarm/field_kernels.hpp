@@ -1,12 +1,36 @@
 #pragma once
 // The steps that the 2D and 3D perceptions share (docs/perception.md, docs/perception-3d.md): the cell of a
-// coordinate, the taps of the aligned-corners resize, and the outer-product kernel of the full field.
+// coordinate, the taps of the aligned-corners resize, the reward function over a pooled block, and the
+// outer-product kernel of the full field.
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
+#include "maf/swarm/controller.hpp"
+
 namespace maf::field::kernels {
+
+/// One pooled block reduced by the reward function, value by value in the order they come.
+class block_reduction {
+public:
+    explicit block_reduction(swarm::reward r) noexcept
+        : r_(r),
+          acc_(r == swarm::reward::min   ? inf
+               : r == swarm::reward::max ? -inf
+                                         : 0.0) {}
+    void add(double v) noexcept {
+        acc_ = r_ == swarm::reward::min ? std::min(acc_, v) : r_ == swarm::reward::max ? std::max(acc_, v) : acc_ + v;
+    }
+    /// The block's value; `cells` divides it for avg.
+    [[nodiscard]] double result(int cells) const noexcept { return r_ == swarm::reward::avg ? acc_ / cells : acc_; }
+
+private:
+    static constexpr double inf = std::numeric_limits<double>::infinity();
+    swarm::reward r_;
+    double acc_;
+};
 
 /// Step 3: the cell of a coordinate; std::nearbyint rounds half to even in the default rounding mode.
 [[nodiscard]] inline int cell(double coordinate, double low, double span, int n) {
