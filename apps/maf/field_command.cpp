@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <iostream>
+#include <optional>
+#include <span>
 
 #include "commands.hpp"
 #include "maf/config.hpp"
@@ -16,6 +18,15 @@ namespace maf::cli {
 
 namespace {
 
+/// `p` as a tuple of `dims` numbers (`[x, y]`, z 0, or `[x, y, z]`); nullopt when it is not such a list.
+std::optional<std::array<double, 3>> tuple_of(const json& p, std::size_t dims) {
+    if (!p.is_array() || p.size() != dims ||
+        !std::all_of(p.begin(), p.end(), [](const json& v) { return v.is_number(); })) {
+        return std::nullopt;
+    }
+    return std::array<double, 3>{p[0].get<double>(), p[1].get<double>(), dims == 3 ? p[2].get<double>() : 0.0};
+}
+
 /// A list of coordinate tuples of `dims` numbers each (`[x, y]` or `[x, y, z]`).
 std::vector<std::array<double, 3>> read_tuples(config_reader& r, std::string_view key, std::size_t dims) {
     std::vector<std::array<double, 3>> out;
@@ -26,13 +37,12 @@ std::vector<std::array<double, 3>> read_tuples(config_reader& r, std::string_vie
     const char* shape = dims == 2 ? "[x, y]" : "[x, y, z]";
     r.check(list->is_array(), key, fmt::format("expected an array of {} lists", shape));
     for (std::size_t i = 0; i < list->size(); ++i) {
-        const json& p = (*list)[i];
-        if (!p.is_array() || p.size() != dims ||
-            !std::all_of(p.begin(), p.end(), [](const json& v) { return v.is_number(); })) {
+        const auto t = tuple_of((*list)[i], dims);
+        if (!t) {
             throw config_error(r.path_of(key) + fmt::format("[{}]", i),
-                               fmt::format("expected {}, found {}", shape, describe(p)));
+                               fmt::format("expected {}, found {}", shape, describe((*list)[i])));
         }
-        out.push_back({p[0].get<double>(), p[1].get<double>(), dims == 3 ? p[2].get<double>() : 0.0});
+        out.push_back(*t);
     }
     return out;
 }
@@ -53,6 +63,27 @@ std::vector<swarm::vec3> spatial_points(const std::vector<std::array<double, 3>>
         out.push_back({t[0], t[1], t[2]});
     }
     return out;
+}
+
+/// `values` as a list of rows of `n` (row-major), as the golden file holds fields and pooled values.
+template <class T>
+json rows_of(std::span<const T> values, std::size_t n) {
+    json rows = json::array();
+    for (std::size_t row = 0; row * n < values.size(); ++row) {
+        rows.push_back(std::vector<T>(values.begin() + static_cast<std::ptrdiff_t>(row * n),
+                                      values.begin() + static_cast<std::ptrdiff_t>((row + 1) * n)));
+    }
+    return rows;
+}
+
+/// A cube of side `n` ([z][y][x]) as a list of planes of rows.
+template <class T>
+json planes_of(std::span<const T> values, std::size_t n) {
+    json planes = json::array();
+    for (std::size_t plane = 0; plane * n * n < values.size(); ++plane) {
+        planes.push_back(rows_of(values.subspan(plane * n * n, n * n), n));
+    }
+    return planes;
 }
 
 /// The scenario's pooling function and its name.
@@ -86,26 +117,8 @@ json evaluate_3d(config_reader& r, const std::array<double, 3>& center, bool ref
         field::perception_3d fast(p);
         g = fast.field(s, values);
     }
-    json planes = json::array();
-    for (std::size_t plane = 0; plane < n; ++plane) {
-        json rows = json::array();
-        for (std::size_t row = 0; row < n; ++row) {
-            const auto first = values.begin() + static_cast<std::ptrdiff_t>((plane * n + row) * n);
-            rows.push_back(std::vector<float>(first, first + static_cast<std::ptrdiff_t>(n)));
-        }
-        planes.push_back(std::move(rows));
-    }
-    json pooled = json::array();
-    for (int l = 0; l < 3; ++l) {
-        json level = json::array();
-        for (int i = 0; i < 3; ++i) {
-            level.push_back({g[field::pooled_index_3d(l, i, 0)], g[field::pooled_index_3d(l, i, 1)],
-                             g[field::pooled_index_3d(l, i, 2)]});
-        }
-        pooled.push_back(std::move(level));
-    }
-    return {{"field", planes},
-            {"pooled_" + pooling_name, pooled},
+    return {{"field", planes_of<float>(values, n)},
+            {"pooled_" + pooling_name, planes_of<double>(g, 3)},
             {"action", swarm::spatial_actions[field::decide_index(g)].name}};
 }
 
@@ -119,19 +132,16 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     if (center == nullptr) {
         r.missing("center");
     }
-    const bool three_d = center->is_array() && center->size() == 3;
-    if (!center->is_array() ||
-        !std::all_of(center->begin(), center->end(), [](const json& v) { return v.is_number(); }) ||
-        (center->size() != 2 && !three_d)) {
+    const auto spatial_centre = tuple_of(*center, 3);
+    const auto centre = spatial_centre ? spatial_centre : tuple_of(*center, 2);
+    if (!centre) {
         throw config_error(r.path_of("center"), "expected [x, y] or [x, y, z], found " + describe(*center));
     }
-    const std::array<double, 3> centre{(*center)[0].get<double>(), (*center)[1].get<double>(),
-                                       three_d ? (*center)[2].get<double>() : 0.0};
-    if (three_d) {
+    if (spatial_centre) {
         if (!png.empty()) {
             throw config_error(r.path_of("center"), "--png draws 2D fields only; this scenario is 3D");
         }
-        return evaluate_3d(r, centre, reference);
+        return evaluate_3d(r, *centre, reference);
     }
     const auto neighbours = planar_points(read_tuples(r, "neighbours", 2));
     const auto points = planar_points(read_tuples(r, "points_of_interest", 2));
@@ -139,7 +149,7 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
     const auto [pooling, pooling_name] = read_pooling(r);
     p.pooling = pooling;
     const swarm::limits limits = swarm::read_rect(r.object("space_limit"), swarm::limits{});
-    const field::scene s{{centre[0], centre[1]}, neighbours, points, limits};
+    const field::scene s{{(*centre)[0], (*centre)[1]}, neighbours, points, limits};
     r.finish();
 
     std::vector<float> values(static_cast<std::size_t>(p.size) * p.size);
@@ -157,16 +167,9 @@ json evaluate(const json& c, const std::string& path, bool reference, const std:
                                 fmt::format("field at ({:.3f}, {:.3f}), {} neighbours, {} points of interest",
                                             s.center.x, s.center.y, neighbours.size(), points.size()));
     }
-    json rows = json::array();
-    for (int row = 0; row < p.size; ++row) {
-        rows.push_back(std::vector<float>(values.begin() + static_cast<std::ptrdiff_t>(row) * p.size,
-                                          values.begin() + static_cast<std::ptrdiff_t>(row + 1) * p.size));
-    }
-    json pooled = json::array();
-    for (int i = 0; i < 3; ++i) {
-        pooled.push_back({g[swarm::pooled_index(i, 0)], g[swarm::pooled_index(i, 1)], g[swarm::pooled_index(i, 2)]});
-    }
-    return {{"field", rows}, {"pooled_" + pooling_name, pooled}, {"action", swarm::to_string(field::decide(g))}};
+    return {{"field", rows_of<float>(values, static_cast<std::size_t>(p.size))},
+            {"pooled_" + pooling_name, rows_of<double>(g, 3)},
+            {"action", swarm::to_string(field::decide(g))}};
 }
 
 }  // namespace
