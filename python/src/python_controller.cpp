@@ -7,6 +7,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "maf/swarm/drone.hpp"
+
 namespace py = pybind11;
 
 namespace maf::python {
@@ -124,8 +126,7 @@ swarm::action_id python_controller::predict(const swarm::drone_observation& o) {
         const bool spatial = o.actions->dimensions() == 3;
         py::object field = py::none();
         if (!o.field.empty()) {
-            const double cells = static_cast<double>(o.field.size());
-            const auto side = static_cast<py::ssize_t>(std::lround(spatial ? std::cbrt(cells) : std::sqrt(cells)));
+            const auto side = static_cast<py::ssize_t>(swarm::field_side(o.field.size(), o.actions->dimensions()));
             // A copy: the drone reuses its buffer.
             field = spatial ? py::array_t<float>({side, side, side}, o.field.data())
                             : py::array_t<float>({side, side}, o.field.data());

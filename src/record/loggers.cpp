@@ -1,7 +1,6 @@
 #include "record/loggers.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 #include <fmt/format.h>
 
@@ -106,9 +105,8 @@ void field_state_logger::step(context& ctx, const tick& t) {
     }
     if (!frames_) {
         // A 2D drone's frames are n x n, a 3D drone's n x n x n ([z][y][x]).
-        const double cells = static_cast<double>(s->field.size());
         const bool cube = s->field_dimensions == 3;
-        const auto n = static_cast<std::size_t>(std::lround(cube ? std::cbrt(cells) : std::sqrt(cells)));
+        const auto n = swarm::field_side(s->field.size(), s->field_dimensions);
         frames_ =
             std::make_unique<npy_writer>(ctx.run_dir() / "fields" / (file_stem(agent_id_) + ".npy"),
                                          cube ? std::vector<std::size_t>{n, n, n} : std::vector<std::size_t>{n, n});

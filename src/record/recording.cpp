@@ -38,7 +38,6 @@ csv_reader::csv_reader(const std::filesystem::path& file, std::span<const std::s
         throw std::runtime_error(fmt::format("{} starts with \"{}\", expected \"{}\"", file.string(), printable(line_),
                                              fmt::join(headers, "\" or \"")));
     }
-    header_index_ = static_cast<std::size_t>(found - headers.begin());
     columns_ = static_cast<std::size_t>(std::count(found->begin(), found->end(), ',')) + 1;
 }
 

@@ -1,7 +1,6 @@
 #include "viewer/web_viewer.hpp"
 
 #include <algorithm>
-#include <cmath>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -150,9 +149,8 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         const auto d = comm.read<swarm::drone_state>(swarm::drones_channel, agent);
         if (d && !d->field.empty()) {
             // A 3D drone's field is shown by its central plane (z = n / 2) until the viewer has a 3D view.
-            const double cells = static_cast<double>(d->field.size());
             const bool cube = d->field_dimensions == 3;
-            const int n = static_cast<int>(std::lround(cube ? std::cbrt(cells) : std::sqrt(cells)));
+            const int n = static_cast<int>(swarm::field_side(d->field.size(), d->field_dimensions));
             const auto plane = static_cast<std::size_t>(n) * n;
             const std::span<const float> shown =
                 cube ? std::span<const float>(d->field).subspan(static_cast<std::size_t>(n / 2) * plane, plane)

@@ -1,6 +1,8 @@
 #pragma once
 // The states a field-modulation swarm publishes: drones on `drones_channel`, the world on `world_channel`.
 
+#include <cmath>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -13,6 +15,12 @@ namespace maf::swarm {
 
 inline constexpr std::string_view drones_channel = "drones";
 inline constexpr std::string_view world_channel = "world";
+
+/// The cells a side of a field of `cells` values: a square's (2D) or a cube's (`dimensions` 3).
+[[nodiscard]] inline std::size_t field_side(std::size_t cells, int dimensions) {
+    const auto c = static_cast<double>(cells);
+    return static_cast<std::size_t>(std::lround(dimensions == 3 ? std::cbrt(c) : std::sqrt(c)));
+}
 
 /// A drone's published state (VirtualDrone2D, CFDrone2D): its position, its last action and, when it
 /// shares it, its field.

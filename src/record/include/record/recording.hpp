@@ -89,9 +89,8 @@ public:
     /// Opens `file`, whose first line must be `header`.
     csv_reader(const std::filesystem::path& file, std::string_view header)
         : csv_reader(file, std::span<const std::string_view>(&header, 1)) {}
-    /// Opens `file`, whose first line must be one of `headers` (`header_index()` says which).
+    /// Opens `file`, whose first line must be one of `headers`.
     csv_reader(const std::filesystem::path& file, std::span<const std::string_view> headers);
-    [[nodiscard]] std::size_t header_index() const noexcept { return header_index_; }
     /// The next row's fields, views valid until the next call; false at the end. A last line with another
     /// number of fields than the header (a killed run's) ends the file; such a line inside it is an error.
     bool next(std::vector<std::string_view>& fields);
@@ -111,7 +110,6 @@ private:
     std::vector<std::string> quoted_;
     std::size_t columns_ = 0;
     std::size_t number_ = 1;
-    std::size_t header_index_ = 0;
 };
 
 /// `text` from a file as it can be shown in a message: at most 40 characters, control and non-ASCII bytes
