@@ -61,6 +61,7 @@ struct trajectory_figure {
     }
     std::set<std::pair<long, long>> poi;          ///< page pixels
     std::vector<std::vector<swarm::vec2>> paths;  ///< by agent, in metres
+    double z_spread = 0;                          ///< the highest height recorded less the lowest (m)
 };
 
 constexpr std::size_t max_svg_agents = 10000;
@@ -81,11 +82,16 @@ trajectory_figure gather_trajectories(const recording& r) {
         grow({r.limits->x_min, r.limits->y_min});
         grow({r.limits->x_max, r.limits->y_max});
     }
+    double z_low = inf;
+    double z_high = -inf;
     for_each_frame(r, [&](const frame& f) {
         for (const auto& s : f.samples) {
             grow(s.position);
+            z_low = std::min(z_low, s.z);
+            z_high = std::max(z_high, s.z);
         }
     });
+    fig.z_spread = z_high > z_low ? z_high - z_low : 0.0;
     if (!std::isfinite(b.x_max - b.x_min) || !std::isfinite(b.y_max - b.y_min)) {
         b = {-1, 1, -1, 1};  // nothing visited, or an extent beyond doubles: the readers refuse what is not finite
     }
@@ -253,25 +259,22 @@ page titled_page(int w, int h, const std::string& title, double size, double x, 
     return p;
 }
 
-/// The 3D paths of a run, in metres, by agent; empty when no agent ever changed height (a 2D run).
+/// The 3D paths of a run, in metres, by agent.
 std::vector<std::vector<swarm::vec3>> paths_3d(const recording& r) {
     std::vector<std::vector<swarm::vec3>> paths(r.ids.size());
-    double low = std::numeric_limits<double>::infinity();
-    double high = -low;
     // At most 200,000 points in all: every k-th frame, and the last.
     const std::size_t every = std::max<std::size_t>(1, r.frame_count * r.ids.size() / 200000);
     std::size_t n = 0;
     for_each_frame(r, [&](const frame& f) {
         const bool kept = n++ % every == 0 || n == r.frame_count;
+        if (!kept) {
+            return;
+        }
         for (const auto& s : f.samples) {
-            low = std::min(low, s.z);
-            high = std::max(high, s.z);
-            if (kept) {
-                paths[s.agent].push_back({s.position.x, s.position.y, s.z});
-            }
+            paths[s.agent].push_back({s.position.x, s.position.y, s.z});
         }
     });
-    return high - low > 0.01 ? paths : std::vector<std::vector<swarm::vec3>>{};
+    return paths;
 }
 
 /// One view of the 3D paths in the box (x0, y0, w, h): `project` maps metres to the view's plane (right, up),
@@ -531,8 +534,8 @@ json plot_run(const recording& r, const std::filesystem::path& out) {
     const trajectory_figure fig = gather_trajectories(r);
     write_trajectories_png(r, fig, out / "trajectories.png");
     files.push_back((out / "trajectories.png").string());
-    if (const auto paths = paths_3d(r); !paths.empty()) {  // a run whose drones changed height
-        write_trajectories_3d(r, paths, out / "trajectories_3d.png");
+    if (fig.z_spread > 0.01) {  // a run whose drones changed height
+        write_trajectories_3d(r, paths_3d(r), out / "trajectories_3d.png");
         files.push_back((out / "trajectories_3d.png").string());
     }
     json skipped = json::array();
