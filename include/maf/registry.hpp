@@ -42,6 +42,9 @@ struct registration {
     /// The config keys it declares (T::config_keys(), with a component's `delay` first), which its config reader
     /// checks its reads against; null: it declares none, and its reads are not checked.
     std::shared_ptr<const config_keys> keys;
+    /// The space an agent moves in, for those that say (T::dimensions): 2 for VirtualDrone2D and CFDrone2D, 3
+    /// for VirtualDrone3D and CFDrone3D; 0 otherwise. Front ends that size spaces before a run read it.
+    int dimensions = 0;
 };
 
 /// Classes by name. Owned by a runtime (not a process-wide singleton); a plugin's classes stay
@@ -96,6 +99,9 @@ public:
             add(k, std::move(name), std::move(description),
                 component_factory([](component_args& a) { return std::unique_ptr<component>(std::make_unique<T>(a)); }),
                 delay_ms, std::move(keys));
+            if constexpr (requires { T::dimensions; }) {
+                entries_.back().dimensions = T::dimensions;
+            }
         }
     }
 

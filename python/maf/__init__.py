@@ -25,6 +25,7 @@ __version__: str = _maf.version
 
 #: The nine actions, in action order: an action's index is its position here.
 ACTIONS: tuple = tuple(_maf.action_names)
+ACTIONS_3D: tuple = tuple(_maf.action_names_3d)  # the 27 actions of 3D drones, STOP (index 13) in the middle
 
 Config = Union[str, os.PathLike, Mapping[str, Any]]
 
@@ -123,5 +124,5 @@ from . import spaces  # noqa: E402
 from .env import ParallelEnv  # noqa: E402
 from .records import Run, load_run  # noqa: E402
 
-__all__ = ["ACTIONS", "ConfigError", "ParallelEnv", "Run", "RunError", "__version__", "load_run", "run", "spaces",
+__all__ = ["ACTIONS", "ACTIONS_3D", "ConfigError", "ParallelEnv", "Run", "RunError", "__version__", "load_run", "run", "spaces",
            "validate"]

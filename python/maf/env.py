@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _maf, spaces
 
-STOP = 4  # the action of agents that are given none (see maf.ACTIONS)
+STOP = 4  # the action of 2D agents that are given none (see maf.ACTIONS); 3D agents' is 13 (maf.ACTIONS_3D)
 
 
 def _one_at_a_time(method):
@@ -32,7 +32,10 @@ class ParallelEnv:
     """The drones of an experiment, every one with a controller, take their actions from `step`.
 
     - `observation`: "pooled" (each drone's field as 3x3 block means, 9 float32 in action order, what the
-      hill climber decides on; the drones then skip building fields) or "field" (the 84x84 field).
+      hill climber decides on; the drones then skip building fields) or "field" (the 84x84 field). For 3D drones
+      (VirtualDrone3D, CFDrone3D) the pooled values are the 27 3x3x3 block means and the field is 84x84x84
+      ([z][y][x]); the actions are then Discrete(27), in the order of maf.ACTIONS_3D. The drones of one
+      environment all move in 2D or all in 3D.
     - `duration`: an episode's simulated seconds; every agent is truncated at the end.
     - `seed`: the first episode's seed; `reset()` without a seed takes the next one.
     - `realtime`: each step waits for the drones' period on the wall clock (CFDrone2D over real or virtual
@@ -66,11 +69,14 @@ class ParallelEnv:
         self.agents: list = []
         self._done = np.zeros(len(self.possible_agents), dtype=bool)
         self._observations: Optional[np.ndarray] = None
-        shape = (9,) if observation == "pooled" else (84, 84)
+        self.dimensions: int = self._core.dimensions
+        self.actions: tuple = tuple(self._core.action_names)
+        self._stop = self._core.stop
+        shape = (len(self.actions),) if observation == "pooled" else (84,) * self.dimensions
         self._observation_space = functools.lru_cache(maxsize=None)(
             lambda agent: spaces.box(-np.inf, np.inf, shape, np.float32))
-        self._action_space = functools.lru_cache(maxsize=None)(lambda agent: spaces.discrete(len(_maf.action_names)))
-        self.state_space = spaces.box(-np.inf, np.inf, (len(self.possible_agents), 2), np.float64)
+        self._action_space = functools.lru_cache(maxsize=None)(lambda agent: spaces.discrete(len(self.actions)))
+        self.state_space = spaces.box(-np.inf, np.inf, (len(self.possible_agents), self.dimensions), np.float64)
 
     # The Parallel API -----------------------------------------------------------------------------------
 
@@ -80,7 +86,8 @@ class ParallelEnv:
         return self._observation_space(agent)
 
     def action_space(self, agent: str) -> Any:
-        """Discrete(9): an action's index in maf.ACTIONS. The same object on every call for an agent."""
+        """Discrete(9), an action's index in maf.ACTIONS (3D drones: Discrete(27), maf.ACTIONS_3D). The same
+        object on every call for an agent."""
         self._check_agent(agent)
         return self._action_space(agent)
 
@@ -105,7 +112,7 @@ class ParallelEnv:
 
     @_one_at_a_time
     def step(self, actions: Union[Mapping[str, Any], Sequence[int], np.ndarray]) -> tuple:
-        """One step of every drone. With a dict of actions (agents without one STOP): dicts of the agents
+        """One step of every drone. With a dict of actions (agents without one hold: STOP): dicts of the agents
         that were live, and finished agents leave `agents`. With an array of one action per possible agent:
         arrays over all possible agents (observations, rewards, terminations, truncations) and an empty
         infos dict; the actions of finished agents are ignored."""
@@ -115,7 +122,7 @@ class ParallelEnv:
             raise RuntimeError("the episode is over (no live agents): call reset()")
         batched = not isinstance(actions, Mapping)
         chosen = self._batched_actions(actions) if batched else self._dict_actions(actions)
-        chosen[self._done] = STOP
+        chosen[self._done] = self._stop
         live = ~self._done
         observations, rewards, outside, truncated = self._core.step(chosen)
         self._observations = observations
@@ -137,19 +144,19 @@ class ParallelEnv:
 
     @_one_at_a_time
     def state(self) -> np.ndarray:
-        """Every possible agent's position (x, y) in metres, shape (agents, 2)."""
+        """Every possible agent's position (x, y) in metres, shape (agents, 2); in 3D (x, y, z), (agents, 3)."""
         return self._core.positions()
 
     @_one_at_a_time
     def render(self, size: int = 400) -> Optional[np.ndarray]:
         """The arena as an RGB array (size x size x 3, uint8): walls grey, points of interest red, live drones
-        blue, finished ones grey. None when render_mode is None."""
+        blue, finished ones grey; a 3D arena seen from above. None when render_mode is None."""
         if self.render_mode is None:
             return None
         image = np.full((size, size, 3), 255, dtype=np.uint8)
-        x_min, x_max, y_min, y_max = self._core.arena
-        positions = self._core.positions()
-        points = self._core.points()
+        x_min, x_max, y_min, y_max = self._core.arena[:4]
+        positions = self._core.positions()[:, :2]
+        points = self._core.points()[:, :2]
         if not np.all(np.isfinite([x_min, x_max, y_min, y_max])):  # no environment: frame the drones
             everything = np.vstack([positions, points]) if len(points) else positions
             x_min, y_min = everything.min(axis=0) - 0.5
@@ -232,20 +239,19 @@ class ParallelEnv:
         return chosen
 
     def _dict_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
-        chosen = np.full(len(self.possible_agents), STOP, dtype=np.int64)
+        chosen = np.full(len(self.possible_agents), self._stop, dtype=np.int64)
         for agent, action in actions.items():
             self._check_agent(agent)
-            chosen[self._index[agent]] = _action_index(action)
+            chosen[self._index[agent]] = self._action_index(action)
         return chosen
 
-
-def _action_index(action: Any) -> int:
-    """An action by index (int or numpy integer) or by name ("FRONT")."""
-    if isinstance(action, str):
-        try:
-            return _maf.action_names.index(action)
-        except ValueError:
-            raise ValueError(f"no action {action!r}: the actions are {', '.join(_maf.action_names)}") from None
-    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
-        raise TypeError(f"an action is an integer index or a name, not {action!r} ({type(action).__name__})")
-    return int(action)
+    def _action_index(self, action: Any) -> int:
+        """An action by index (int or numpy integer) or by name ("FRONT"; in 3D "UP_FRONT")."""
+        if isinstance(action, str):
+            try:
+                return self.actions.index(action)
+            except ValueError:
+                raise ValueError(f"no action {action!r}: the actions are {', '.join(self.actions)}") from None
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+            raise TypeError(f"an action is an integer index or a name, not {action!r} ({type(action).__name__})")
+        return int(action)

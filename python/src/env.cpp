@@ -3,6 +3,7 @@
 #include <stdlib.h>  // mkdtemp
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <stdexcept>
 
@@ -12,42 +13,44 @@
 
 namespace maf::python {
 
-action_board::action_board(observation_kind kind)
+action_board::action_board(observation_kind kind, const swarm::action_table& table)
     : kind_(kind),
-      size_(kind == observation_kind::pooled ? swarm::action_count
-                                             : static_cast<std::size_t>(field_side) * field_side) {}
+      table_(table),
+      size_(kind == observation_kind::pooled ? table.size()
+                                             : static_cast<std::size_t>(std::pow(field_side, table.dimensions()))) {}
 
 std::size_t action_board::join(const std::string& id) {
     ids_.push_back(id);
-    actions_.push_back(swarm::action::stop);
+    actions_.push_back(table_.stop());
     positions_.emplace_back();
     buffer_->resize(ids_.size() * size_);
     return ids_.size() - 1;
 }
 
 void action_board::observe(std::size_t slot, const swarm::drone_observation& o) {
-    if (o.actions->dimensions() != swarm::planar_table.dimensions()) {
-        throw std::runtime_error(
-            fmt::format("maf.ParallelEnv runs 2D drones (9 actions); this drone has {}", o.actions->size()));
+    if (o.actions->dimensions() != table_.dimensions()) {
+        throw std::runtime_error(fmt::format("{}: the environment's drones move in {}D, and this one has {} actions",
+                                             ids_[slot], table_.dimensions(), o.actions->size()));
     }
-    positions_[slot] = {o.position.x, o.position.y};
+    positions_[slot] = o.position;
     float* out = buffer_->data() + slot * size_;
     if (kind_ == observation_kind::pooled) {
-        constexpr double cells = (field_side / 3.0) * (field_side / 3.0);  // a pooled block's cells
-        for (std::size_t k = 0; k < swarm::action_count; ++k) {
+        // A pooled block's cells: (84 / 3)^2 in 2D, (84 / 3)^3 in 3D.
+        const double cells = std::pow(field_side / 3.0, table_.dimensions());
+        for (std::size_t k = 0; k < table_.size(); ++k) {
             out[k] = static_cast<float>(o.pooled[k] / cells);
         }
         return;
     }
     if (o.field.size() != size_) {
-        throw std::runtime_error(
-            fmt::format("{}: a field observation needs the drone's {}x{} field, and the drone gave {} values",
-                        ids_[slot], field_side, field_side, o.field.size()));
+        throw std::runtime_error(fmt::format(
+            "{}: a field observation needs the drone's {}-value field ({}^{}), and the drone gave {} values",
+            ids_[slot], size_, field_side, table_.dimensions(), o.field.size()));
     }
     std::copy(o.field.begin(), o.field.end(), out);
 }
 
-void action_board::set_actions(std::span<const swarm::action> actions) {
+void action_board::set_actions(std::span<const std::size_t> actions) {
     std::copy(actions.begin(), actions.end(), actions_.begin());
 }
 
@@ -72,12 +75,15 @@ env_controller::env_controller(config_reader& config)
     : kind_(parse_observation(config.optional<std::string>("observation", "pooled"), config.path_of("observation"))) {}
 
 void env_controller::init(context& ctx) {
-    board_ = ctx.services().get<action_board>(board_key, [&] { return std::make_shared<action_board>(kind_); });
+    // The environment makes the board before the run (env_core::reset); an experiment that names this controller
+    // itself gets a 2D one.
+    board_ = ctx.services().get<action_board>(
+        board_key, [&] { return std::make_shared<action_board>(kind_, swarm::planar_table); });
     slot_ = board_->join(ctx.id());
 }
 
 swarm::action_id env_controller::predict(const swarm::drone_observation& /*o*/) {
-    return board_->action(slot_);
+    return swarm::action_id::at(board_->action(slot_));
 }
 
 env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, const env_options& options, registry& reg)
@@ -92,12 +98,13 @@ env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, cons
     // first episode.
     const experiment ex = load_experiment(prepare(seed_), source_, {}, reg_);
     period_ = agents_period(ex, env_controller::class_name, "every drone of a ParallelEnv");
+    table_ = &swarm::table_for(agents_dimensions(ex, env_controller::class_name, "the drones of a ParallelEnv"));
     for (const auto& c : ex.components) {
         if (c.controller_class == env_controller::class_name) {
             agents_.push_back(c.id);
         }
     }
-    observation_size_ = action_board(options.observation).observation_size();
+    observation_size_ = action_board(options.observation, *table_).observation_size();
 }
 
 nlohmann::json env_core::prepare(std::uint64_t seed) const {
@@ -124,7 +131,7 @@ std::unique_ptr<std::vector<float>> env_core::reset(std::optional<std::uint64_t>
     close();
     seed_ = seed ? *seed : (episodes_ == 0 ? options_.seed : seed_ + 1);
     const experiment ex = load_experiment(prepare(seed_), source_, {}, reg_);
-    auto board = std::make_shared<action_board>(options_.observation);
+    auto board = std::make_shared<action_board>(options_.observation, *table_);
     lockstep_options lo;
     lo.run_dir = options_.out ? *options_.out / fmt::format("episode-{}", episodes_) : scratch_;
     lo.shared = &shared_;
@@ -149,7 +156,7 @@ std::unique_ptr<std::vector<float>> env_core::reset(std::optional<std::uint64_t>
     return board_->observations();
 }
 
-step_result env_core::step(std::span<const swarm::action> actions) {
+step_result env_core::step(std::span<const std::size_t> actions) {
     if (!run_) {
         throw std::logic_error("step() before reset(): call reset() to start an episode");
     }

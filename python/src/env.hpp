@@ -20,38 +20,40 @@
 namespace maf::python {
 
 enum class observation_kind {
-    pooled,  ///< the field's 3x3 block means (9 float32, action order): what the drones decide on
-    field,   ///< the 84x84 field (float32)
+    pooled,  ///< the field's block means, one per action (9 in 2D, 27 in 3D; float32): what the drones decide on
+    field,   ///< the 84x84 (or 84^3) field, float32
 };
 
 /// The run service through which the drones of an environment take the caller's actions and hand back
-/// what they observe: one slot per drone, in the order the drones start (the experiment's order).
+/// what they observe: one slot per drone, in the order the drones start (the experiment's order). Every drone
+/// of an environment moves in the same dimensions, and so has the same table of actions.
 class action_board {
 public:
     static constexpr int field_side = 84;
-    explicit action_board(observation_kind kind);
+    action_board(observation_kind kind, const swarm::action_table& table);
 
     [[nodiscard]] std::size_t join(const std::string& id);
     [[nodiscard]] std::size_t observation_size() const noexcept { return size_; }
     /// Called by drone `slot` after it moved (from any thread; slots are the drones' own).
     void observe(std::size_t slot, const swarm::drone_observation& o);
-    [[nodiscard]] swarm::action action(std::size_t slot) const noexcept { return actions_[slot]; }
+    [[nodiscard]] std::size_t action(std::size_t slot) const noexcept { return actions_[slot]; }
 
     [[nodiscard]] const std::vector<std::string>& ids() const noexcept { return ids_; }
     /// Where each drone was when it last observed.
-    [[nodiscard]] const std::vector<swarm::vec2>& positions() const noexcept { return positions_; }
-    /// The actions of the next tick, one per slot.
-    void set_actions(std::span<const swarm::action> actions);
+    [[nodiscard]] const std::vector<swarm::vec3>& positions() const noexcept { return positions_; }
+    /// The actions of the next tick, one per slot: indices into the table.
+    void set_actions(std::span<const std::size_t> actions);
     /// The observations of the last tick (slots x observation_size), handed over; the board goes on in a
     /// copy, so that a drone that does not observe again keeps its last observation.
     [[nodiscard]] std::unique_ptr<std::vector<float>> observations();
 
 private:
     observation_kind kind_;
+    const swarm::action_table& table_;
     std::size_t size_;
     std::vector<std::string> ids_;
-    std::vector<swarm::action> actions_;
-    std::vector<swarm::vec2> positions_;
+    std::vector<std::size_t> actions_;
+    std::vector<swarm::vec3> positions_;
     std::unique_ptr<std::vector<float>> buffer_ = std::make_unique<std::vector<float>>();
 };
 
@@ -105,16 +107,17 @@ public:
     /// A new episode (the last one is shut down), after two ticks in which every drone holds: the first
     /// observations.
     [[nodiscard]] std::unique_ptr<std::vector<float>> reset(std::optional<std::uint64_t> seed);
-    /// One step of every drone, each with its action.
-    [[nodiscard]] step_result step(std::span<const swarm::action> actions);
+    /// One step of every drone, each with its action (an index into `actions()`).
+    [[nodiscard]] step_result step(std::span<const std::size_t> actions);
     /// Ends the episode (records flushed; real drones land). Throws if a component's shutdown failed.
     void close();
 
     [[nodiscard]] const std::vector<std::string>& agents() const noexcept { return agents_; }
     [[nodiscard]] std::size_t observation_size() const noexcept { return observation_size_; }
-    [[nodiscard]] const std::vector<swarm::vec2>& positions() const noexcept { return rewards_.positions(); }
-    [[nodiscard]] const std::vector<swarm::vec2>& points() const noexcept { return rewards_.points(); }
-    [[nodiscard]] const swarm::limits& arena() const noexcept { return rewards_.arena(); }
+    /// The drones' table of actions: 9 in 2D, 27 in 3D.
+    [[nodiscard]] const swarm::action_table& actions() const noexcept { return *table_; }
+    [[nodiscard]] const std::vector<swarm::vec3>& positions() const noexcept { return rewards_.positions(); }
+    [[nodiscard]] const swarm::reward_world& world() const noexcept { return rewards_.world(); }
     [[nodiscard]] double period_s() const noexcept { return std::chrono::duration<double>(period_).count(); }
     [[nodiscard]] double now_s() const;
     [[nodiscard]] std::size_t late_ticks() const noexcept { return run_ ? run_->late_ticks() : 0; }
@@ -133,6 +136,7 @@ private:
     std::filesystem::path scratch_;  // run directory when nothing is recorded
     shared_values shared_;
     std::vector<std::string> agents_;
+    const swarm::action_table* table_ = &swarm::planar_table;
     std::size_t observation_size_ = 0;
     std::chrono::nanoseconds period_{};
     std::uint64_t seed_ = 0;

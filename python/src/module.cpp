@@ -116,13 +116,17 @@ py::array_t<T> to_numpy(std::unique_ptr<std::vector<T>> data, std::vector<py::ss
     return py::array_t<T>(shape, raw->data(), owner);
 }
 
-/// Points as an (n, 2) array of x, y.
-py::array_t<double> xy(const std::vector<swarm::vec2>& p) {
-    py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{2}});
+/// Points as an (n, 2) array of x, y, or in 3D an (n, 3) array of x, y, z.
+py::array_t<double> coordinates(const std::vector<swarm::vec3>& p, int dimensions) {
+    py::array_t<double> out({static_cast<py::ssize_t>(p.size()), py::ssize_t{dimensions}});
     auto v = out.mutable_unchecked<2>();
     for (std::size_t i = 0; i < p.size(); ++i) {
-        v(static_cast<py::ssize_t>(i), 0) = p[i].x;
-        v(static_cast<py::ssize_t>(i), 1) = p[i].y;
+        const auto row = static_cast<py::ssize_t>(i);
+        v(row, 0) = p[i].x;
+        v(row, 1) = p[i].y;
+        if (dimensions == 3) {
+            v(row, 2) = p[i].z;
+        }
     }
     return out;
 }
@@ -160,14 +164,14 @@ public:
         if (actions.ndim() != 1) {
             throw std::invalid_argument("actions: a one-dimensional array of action indices, one per agent");
         }
-        std::vector<swarm::action> a(static_cast<std::size_t>(actions.shape(0)));
+        std::vector<std::size_t> a(static_cast<std::size_t>(actions.shape(0)));
         const auto* in = actions.data();
+        const auto count = static_cast<std::int64_t>(core_->actions().size());
         for (std::size_t i = 0; i < a.size(); ++i) {
-            if (in[i] < 0 || in[i] >= static_cast<std::int64_t>(swarm::action_count)) {
-                throw std::invalid_argument(
-                    fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i], swarm::action_count - 1));
+            if (in[i] < 0 || in[i] >= count) {
+                throw std::invalid_argument(fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i], count - 1));
             }
-            a[i] = static_cast<swarm::action>(in[i]);
+            a[i] = static_cast<std::size_t>(in[i]);
         }
         step_result r;
         {
@@ -181,8 +185,9 @@ public:
                               r.truncated);
     }
 
-    [[nodiscard]] py::array_t<double> positions() const { return xy(core_->positions()); }
-    [[nodiscard]] py::array_t<double> points() const { return xy(core_->points()); }
+    [[nodiscard]] int dimensions() const { return core_->actions().dimensions(); }
+    [[nodiscard]] py::array_t<double> positions() const { return coordinates(core_->positions(), dimensions()); }
+    [[nodiscard]] py::array_t<double> points() const { return coordinates(core_->world().points, dimensions()); }
 
     env_core& core() { return *core_; }
 
@@ -190,10 +195,11 @@ private:
     py::array_t<float> observations(std::unique_ptr<std::vector<float>> obs) const {
         const auto n = static_cast<py::ssize_t>(core_->agents().size());
         if (kind_ == observation_kind::pooled) {
-            return to_numpy(std::move(obs), {n, static_cast<py::ssize_t>(swarm::action_count)});
+            return to_numpy(std::move(obs), {n, static_cast<py::ssize_t>(core_->actions().size())});
         }
         constexpr py::ssize_t side = action_board::field_side;
-        return to_numpy(std::move(obs), {n, side, side});
+        return dimensions() == 3 ? to_numpy(std::move(obs), {n, side, side, side})
+                                 : to_numpy(std::move(obs), {n, side, side});
     }
 
     std::unique_ptr<env_core> core_;
@@ -210,6 +216,8 @@ PYBIND11_MODULE(_maf, m) {
     m.attr("version") = MAF_VERSION;
     const auto names = swarm::planar_table.names();
     m.attr("action_names") = std::vector<std::string>(names.begin(), names.end());
+    const auto spatial = swarm::spatial_table.names();
+    m.attr("action_names_3d") = std::vector<std::string>(spatial.begin(), spatial.end());
     py::register_exception<config_error>(m, "ConfigError", PyExc_ValueError);
     py::class_<registry, std::shared_ptr<registry>>(m, "Registry", "maf's classes (built-in and plugins)")
         .def(py::init(&make_registry));
@@ -269,10 +277,19 @@ PYBIND11_MODULE(_maf, m) {
                  e.core().close();
              })
         .def_property_readonly("agents", [](env_binding& e) { return e.core().agents(); })
+        .def_property_readonly("dimensions", &env_binding::dimensions)
+        .def_property_readonly("action_names",
+                               [](env_binding& e) {
+                                   const auto table = e.core().actions().names();
+                                   return std::vector<std::string>(table.begin(), table.end());
+                               })
+        .def_property_readonly("stop", [](env_binding& e) { return e.core().actions().stop(); })
         .def_property_readonly("arena",
                                [](env_binding& e) {
-                                   const auto& a = e.core().arena();
-                                   return py::make_tuple(a.x_min, a.x_max, a.y_min, a.y_max);
+                                   const auto& a = e.core().world().arena;
+                                   return e.dimensions() == 3
+                                              ? py::make_tuple(a.x_min, a.x_max, a.y_min, a.y_max, a.z_min, a.z_max)
+                                              : py::make_tuple(a.x_min, a.x_max, a.y_min, a.y_max);
                                })
         .def_property_readonly("period_s", [](env_binding& e) { return e.core().period_s(); })
         .def_property_readonly("now_s", [](env_binding& e) { return e.core().now_s(); })

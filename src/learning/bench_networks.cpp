@@ -26,7 +26,7 @@ json bench_networks(unsigned threads) {
             for (auto& v : x) {
                 v = noise(rng);
             }
-            replay.add(x, static_cast<swarm::action>(i % 9), noise(rng), x, i % 50 == 0);
+            replay.add(x, static_cast<std::size_t>(i % 9), noise(rng), x, i % 50 == 0);
         }
         const int updates = input.what == input_spec::kind::pooled ? 200 : 10;
         const double update_s = median_seconds(5, [&] {

@@ -304,9 +304,14 @@ double ddqn_update(q_model::impl& online, q_model::impl& target, torch::optim::O
     return value;
 }
 
-json train_dqn(config_reader& top, const common_settings& c, const train_options& o, registry& reg) {
+json train_dqn(config_reader& top, common_settings& c, const train_options& o, registry& reg) {
     const auto s = read_dqn(top, c);
     top.finish();
+    session_settings ss;  // the drones that learn decide the network's dimensions
+    ss.model = o.out / "initial.pt";
+    ss.input = c.input;
+    settle_dimensions(c, learner_dimensions(s.experiment_doc, s.experiment, ss, reg),
+                      fmt::format("the drones of {}", s.experiment.string()));
     dqn_trainer trainer(s, c, o, reg);
     return trainer.run();
 }

@@ -21,12 +21,15 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
     const json doc = read_json_file(experiment_file);
     const json input_config{{"input", options.input}, {"frames", options.frames}};
     config_reader in(input_config, "");
-    const auto input = read_input_spec(in);
+    auto input = read_input_spec(in);
+    session_settings flown;
+    flown.model = std::filesystem::absolute(model);
+    input.dimensions = learner_dimensions(doc, experiment_file, flown, reg);
     json sides = json::object();
     for (const bool with_model : {false, true}) {
         session_settings ss;
         if (with_model) {
-            ss.model = std::filesystem::absolute(model);
+            ss.model = flown.model;
         }
         ss.input = input;
         ss.epsilon = options.epsilon;

@@ -1,6 +1,7 @@
 // `maf train` with `"method": "imitation"`: behaviour cloning of recorded runs (docs/learning.md). The settings,
 // the split of the labelled fields into training and held-out ones, the batches, the epochs.
 
+#include <cmath>
 #include <random>
 
 #include <fmt/format.h>
@@ -50,9 +51,11 @@ imitation_settings read_imitation(config_reader& top, const common_settings& c) 
 
 /// One agent's recorded fields: frames and the action its drone took after each.
 struct recorded_sequence {
-    std::vector<float> frames;     // n x size x size
-    std::vector<int> next_action;  // per frame; -1: none (the last frame)
+    std::vector<float> frames;     // n x size^dimensions
+    std::vector<int> next_action;  // per frame, an index into the drone's table; -1: none (the last frame)
     int size = 0;
+    int dimensions = 2;
+    std::filesystem::path file;
 };
 
 std::vector<recorded_sequence> read_sequences(const std::vector<std::filesystem::path>& runs) {
@@ -74,25 +77,26 @@ std::vector<recorded_sequence> read_sequences(const std::vector<std::filesystem:
                                                f.npy.string(), frames, index.string(), f.times.size()));
             }
             recorded_sequence seq;
+            seq.file = f.npy;
             for (std::size_t k = 0; k < f.times.size(); ++k) {
-                int n = 0;
                 std::vector<float> frame;
                 try {
-                    frame = record::read_npy_frame(f.npy, k, n);
+                    frame = record::read_npy_volume(f.npy, k, seq.size, seq.dimensions);
                 } catch (const std::out_of_range&) {
                     break;  // a stopped run: the index has a row more than the frames
                 }
-                seq.size = n;
                 seq.frames.insert(seq.frames.end(), frame.begin(), frame.end());
                 seq.next_action.push_back(-1);
                 if (k > 0) {
                     // The action in row k was chosen from the field of row k - 1.
-                    const auto a = swarm::parse_action(f.actions[k]);
+                    const auto& table = swarm::table_for(seq.dimensions);
+                    const auto a = table.find(f.actions[k]);
                     if (!a) {
                         throw config_error(
                             "imitation.runs",
-                            fmt::format("{} line {}: unknown action \"{}\" (expected one of {})", index.string(), k + 2,
-                                        record::printable(f.actions[k]), fmt::join(swarm::planar_table.names(), ", ")));
+                            fmt::format("{} line {}: unknown action \"{}\" of a {}D drone (expected one of {})",
+                                        index.string(), k + 2, record::printable(f.actions[k]), seq.dimensions,
+                                        fmt::join(table.names(), ", ")));
                     }
                     seq.next_action[k - 1] = static_cast<int>(*a);
                 }
@@ -118,19 +122,27 @@ struct labelled_fields {
 };
 
 /// Held out: the fields of `holdout_runs` (other situations than the training runs'), else a random `holdout`
-/// share of the training runs' fields.
-labelled_fields split(const imitation_settings& s, const common_settings& c, std::mt19937_64& rng) {
+/// share of the training runs' fields. The recorded fields decide the network's dimensions: all 2D or all 3D.
+labelled_fields split(const imitation_settings& s, common_settings& c, std::mt19937_64& rng) {
     labelled_fields out;
     out.sequences = read_sequences(s.runs);
     const std::size_t training_sequences = out.sequences.size();
     for (auto& seq : read_sequences(s.holdout_runs)) {
         out.sequences.push_back(std::move(seq));
     }
+    settle_dimensions(c, out.sequences.front().dimensions,
+                      fmt::format("the recorded fields of {}", out.sequences.front().file.string()));
     std::vector<sample_ref> samples;
     for (std::size_t q = 0; q < out.sequences.size(); ++q) {
         const auto& seq = out.sequences[q];
+        if (seq.dimensions != c.input.dimensions) {
+            throw config_error(
+                "imitation.runs",
+                fmt::format("{} holds {}D fields and {} {}D ones: one network learns one kind", seq.file.string(),
+                            seq.dimensions, out.sequences.front().file.string(), c.input.dimensions));
+        }
         if (seq.size != c.input.size) {
-            throw config_error("imitation.runs", fmt::format("recorded fields are {0}x{0}, the network takes {1}x{1}",
+            throw config_error("imitation.runs", fmt::format("recorded fields are {0} a side, the network takes {1}",
                                                              seq.size, c.input.size));
         }
         for (std::size_t k = 0; k < seq.next_action.size(); ++k) {
@@ -163,8 +175,8 @@ labelled_fields split(const imitation_settings& s, const common_settings& c, std
 /// The network's inputs `x` and the recorded actions `y` of `count` fields of `refs` from `from` on.
 void fill_batch(const labelled_fields& data, const input_spec& input, const std::vector<sample_ref>& refs,
                 std::size_t from, std::size_t count, std::vector<float>& x, std::vector<std::int64_t>& y) {
-    const std::size_t n = static_cast<std::size_t>(input.size) * input.size;
     const std::size_t values = input.values();
+    const auto n = static_cast<std::size_t>(std::pow(input.size, input.dimensions));  // a field's cells
     x.resize(count * values);
     y.resize(count);
     for (std::size_t b = 0; b < count; ++b) {
@@ -172,7 +184,7 @@ void fill_batch(const labelled_fields& data, const input_spec& input, const std:
         const auto& seq = data.sequences[ref.seq];
         float* dst = x.data() + b * values;
         if (input.what == input_spec::kind::pooled) {
-            encode_pooled(std::span<const float>(seq.frames).subspan(ref.frame * n, n), input.size,
+            encode_pooled(std::span<const float>(seq.frames).subspan(ref.frame * n, n), input,
                           std::span<float>(dst, values));
         } else {
             for (int f = 0; f < input.frames; ++f) {  // oldest first; the first frame repeats before the start
@@ -229,7 +241,7 @@ double epoch(q_model& model, torch::optim::Optimizer& optimiser, labelled_fields
 
 }  // namespace
 
-json train_imitation(config_reader& top, const common_settings& c, const train_options& o) {
+json train_imitation(config_reader& top, common_settings& c, const train_options& o) {
     const auto start = clock_type::now();
     const imitation_settings s = read_imitation(top, c);
     std::mt19937_64 rng(c.seed);

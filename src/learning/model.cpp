@@ -1,3 +1,4 @@
+#include <cmath>
 #include <fstream>
 #include <optional>
 #include <random>
@@ -12,20 +13,30 @@
 namespace maf::learning {
 
 std::size_t input_spec::values() const noexcept {
-    return what == kind::pooled ? swarm::action_count
-                                : static_cast<std::size_t>(frames) * static_cast<std::size_t>(size) * size;
+    if (what == kind::pooled) {
+        return actions().size();
+    }
+    std::size_t n = static_cast<std::size_t>(frames);
+    for (int d = 0; d < dimensions; ++d) {
+        n *= static_cast<std::size_t>(size);
+    }
+    return n;
 }
 
 std::vector<std::int64_t> input_spec::shape(std::int64_t batch) const {
     if (what == kind::pooled) {
-        return {batch, static_cast<std::int64_t>(swarm::action_count)};
+        return {batch, static_cast<std::int64_t>(actions().size())};
     }
-    return {batch, frames, size, size};
+    std::vector<std::int64_t> out{batch, frames};
+    out.insert(out.end(), static_cast<std::size_t>(dimensions), size);
+    return out;
 }
 
 std::string input_spec::describe() const {
-    return what == kind::pooled ? std::string("pooled")
-                                : fmt::format("field with {} frame{}", frames, frames == 1 ? "" : "s");
+    const std::string what_it_is = what == kind::pooled
+                                       ? std::string("pooled")
+                                       : fmt::format("field with {} frame{}", frames, frames == 1 ? "" : "s");
+    return dimensions == 3 ? "3D " + what_it_is : what_it_is;
 }
 
 input_spec read_input_spec(config_reader& config) {
@@ -38,6 +49,10 @@ input_spec read_input_spec(config_reader& config) {
     config.check(s.frames >= 1 && s.frames <= 64, "frames", fmt::format("must be 1 to 64, found {}", s.frames));
     config.check(s.what == input_spec::kind::field || s.frames == 1, "frames",
                  "frames are stacked fields: they need \"input\": \"field\"");
+    s.dimensions = config.optional<int>("dimensions", 2);
+    config.check(
+        s.dimensions == 2 || s.dimensions == 3, "dimensions",
+        fmt::format("expected 2 (VirtualDrone2D, CFDrone2D) or 3 (VirtualDrone3D, CFDrone3D), found {}", s.dimensions));
     return s;
 }
 
@@ -47,42 +62,62 @@ input_encoder::input_encoder(input_spec spec) : spec_(spec) {
     }
 }
 
-void encode_pooled(std::span<const float> field, int size, std::span<float> out) {
-    const int block = size / 3;
-    for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
-            double sum = 0;
-            for (int r = i * block; r < (i + 1) * block; ++r) {
-                for (int q = j * block; q < (j + 1) * block; ++q) {
-                    sum += field[static_cast<std::size_t>(r) * size + q];
+namespace {
+
+/// The cells of a pooled block: (size / 3)^dimensions.
+double block_cells(const input_spec& input) {
+    return std::pow(static_cast<double>(input.size / 3), input.dimensions);
+}
+
+}  // namespace
+
+void encode_pooled(std::span<const float> field, const input_spec& input, std::span<float> out) {
+    const int n = input.size;
+    const int block = n / 3;
+    const bool spatial = input.dimensions == 3;
+    const int layers = spatial ? 3 : 1;     // pooled blocks along z: k = 9 l + 3 i + j
+    const int depth = spatial ? block : 1;  // planes per block along z (a 2D field is one plane)
+    for (int l = 0; l < layers; ++l) {
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) {
+                double sum = 0;
+                for (int s = l * depth; s < (l + 1) * depth; ++s) {
+                    for (int r = i * block; r < (i + 1) * block; ++r) {
+                        for (int q = j * block; q < (j + 1) * block; ++q) {
+                            sum += field[(static_cast<std::size_t>(s) * n + r) * n + q];
+                        }
+                    }
                 }
+                out[9 * static_cast<std::size_t>(l) + swarm::pooled_index(i, j)] =
+                    static_cast<float>(sum / block_cells(input));
             }
-            out[swarm::pooled_index(i, j)] = static_cast<float>(sum / (block * block));
         }
     }
 }
 
 void input_encoder::encode(const swarm::drone_observation& o, std::span<float> out) {
-    if (o.actions->dimensions() != swarm::planar_table.dimensions() || o.pooled.size() != swarm::action_count) {
-        throw std::runtime_error(
-            fmt::format("DQNController flies 2D drones (9 actions); this drone has {} and gave {} "
-                        "pooled values",
-                        o.actions->size(), o.pooled.size()));
+    const auto& table = spec_.actions();
+    if (o.actions->dimensions() != table.dimensions() || o.pooled.size() != table.size()) {
+        throw std::runtime_error(fmt::format(
+            "this DQNController flies {}D drones ({} actions; its config's \"dimensions\" is {}), and the drone "
+            "has {} actions and gave {} pooled values: fly a {}D drone with a model trained for it, and set "
+            "\"dimensions\": {}",
+            table.dimensions(), table.size(), spec_.dimensions, o.actions->size(), o.pooled.size(),
+            o.actions->dimensions(), o.actions->dimensions()));
     }
     if (spec_.what == input_spec::kind::pooled) {
-        const int block = spec_.size / 3;  // cells along a pooled block's side
-        const double cells = static_cast<double>(block) * block;
-        for (std::size_t k = 0; k < swarm::action_count; ++k) {
+        const double cells = block_cells(spec_);
+        for (std::size_t k = 0; k < table.size(); ++k) {
             out[k] = static_cast<float>(o.pooled[k] / cells);
         }
         return;
     }
-    const std::size_t n = static_cast<std::size_t>(spec_.size) * spec_.size;
+    const std::size_t n = spec_.values() / static_cast<std::size_t>(spec_.frames);
     if (o.field.size() != n) {
         throw std::runtime_error(fmt::format(
-            "DQNController with \"input\": \"field\" needs the drone's {}x{} field, and the drone gave {} values "
+            "DQNController with \"input\": \"field\" needs the drone's {}^{} field, and the drone gave {} values "
             "(set the drone's record_field to true)",
-            spec_.size, spec_.size, o.field.size()));
+            spec_.size, spec_.dimensions, o.field.size()));
     }
     if (!seen_) {
         for (int k = 0; k < spec_.frames; ++k) {
@@ -163,13 +198,21 @@ std::vector<int> read_ints(const nlohmann::json& j, std::string_view key, std::v
     return out;
 }
 
-/// An MLP on the flattened input: hidden layers with ReLU, then nine Q-values.
+std::int64_t power(std::int64_t base, int exponent) {
+    std::int64_t out = 1;
+    for (int k = 0; k < exponent; ++k) {
+        out *= base;
+    }
+    return out;
+}
+
+/// An MLP on the flattened input: hidden layers with ReLU, then one Q-value per action.
 void define_mlp(torch::jit::Module& m, const input_spec& input, const std::vector<int>& hidden, std::mt19937_64& rng) {
     std::ostringstream code;
     code << "def forward(self, x):\n    h = torch.flatten(x, 1)\n";
     std::int64_t in = static_cast<std::int64_t>(input.values());
     std::vector<int> layers = hidden;
-    layers.push_back(static_cast<int>(swarm::action_count));
+    layers.push_back(static_cast<int>(input.actions().size()));
     for (std::size_t k = 0; k < layers.size(); ++k) {
         const std::int64_t out = layers[k];
         m.register_parameter(fmt::format("w{}", k), uniform({in, out}, in, rng), false);
@@ -184,9 +227,9 @@ void define_mlp(torch::jit::Module& m, const input_spec& input, const std::vecto
     m.define(code.str());
 }
 
-/// Convolutions over the stacked fields. `small`: two convolutions that tile the field (kernel = stride =
-/// size/12, then 4: a 3x3 map, the pooling grid), then one hidden layer. `nature`: Mnih et al. 2015's network
-/// (32 8x8/4, 64 4x4/2, 64 3x3/1, 512), as Yan et al. 2020 use it.
+/// Convolutions over the stacked fields. `conv`: two convolutions that tile the field (kernel = stride =
+/// size/12, then 4: a 3x3 map, the pooling grid; in 3D the same cubes, a 3x3x3 map), then one hidden layer.
+/// `nature` (2D only): Mnih et al. 2015's network (32 8x8/4, 64 4x4/2, 64 3x3/1, 512), as Yan et al. 2020 use it.
 void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, const nlohmann::json& arch,
                  std::mt19937_64& rng) {
     struct layer {
@@ -196,6 +239,10 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
     };
     std::vector<layer> convs;
     int hidden = 0;
+    const bool spatial = input.dimensions == 3;
+    if (nature && spatial) {
+        throw config_error("network.type", "\"nature\" is a 2D network; a 3D field takes \"conv\" (3D convolutions)");
+    }
     if (nature) {
         convs = {{32, 8, 4}, {64, 4, 2}, {64, 3, 1}};
         hidden = 512;
@@ -215,19 +262,23 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
     code << "def forward(self, x):\n    h = x\n";
     std::int64_t in = input.frames;
     std::int64_t side = input.size;
+    const int dims = input.dimensions;
     for (std::size_t k = 0; k < convs.size(); ++k) {
         const auto& c = convs[k];
-        const std::int64_t fan_in = in * c.kernel * c.kernel;
-        m.register_parameter(fmt::format("c{}", k), uniform({c.out, in, c.kernel, c.kernel}, fan_in, rng), false);
+        std::vector<std::int64_t> shape{c.out, in};
+        shape.insert(shape.end(), static_cast<std::size_t>(dims), c.kernel);
+        const std::int64_t fan_in = in * power(c.kernel, dims);
+        m.register_parameter(fmt::format("c{}", k), uniform(shape, fan_in, rng), false);
         m.register_parameter(fmt::format("cb{}", k), uniform({c.out}, fan_in, rng), false);
-        code << fmt::format("    h = torch.relu(torch.conv2d(h, self.c{0}, self.cb{0}, [{1}, {1}]))\n", k, c.stride);
+        code << fmt::format("    h = torch.relu(torch.conv{0}d(h, self.c{1}, self.cb{1}, [{2}]))\n", dims, k,
+                            fmt::join(std::vector<int>(static_cast<std::size_t>(dims), c.stride), ", "));
         side = (side - c.kernel) / c.stride + 1;
         in = c.out;
     }
-    const std::int64_t flat = in * side * side;
+    const std::int64_t flat = in * power(side, dims);
     m.register_parameter("w0", uniform({flat, hidden}, flat, rng), false);
     m.register_parameter("b0", uniform({hidden}, flat, rng), false);
-    const auto actions = static_cast<std::int64_t>(swarm::action_count);
+    const auto actions = static_cast<std::int64_t>(input.actions().size());
     m.register_parameter("w1", uniform({hidden, actions}, hidden, rng), false);
     m.register_parameter("b1", uniform({actions}, hidden, rng), false);
     code << "    h = torch.relu(torch.matmul(torch.flatten(h, 1), self.w0) + self.b0)\n"
@@ -235,7 +286,6 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
     m.define(code.str());
 }
 
-/// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, 9].
 /// A figure of /proc/self/status in bytes ("VmRSS:", say), if it can be read.
 std::optional<std::size_t> status_bytes(std::string_view field) {
     std::ifstream in("/proc/self/status");
@@ -267,8 +317,10 @@ std::size_t pass_peak_bytes(q_model::impl& m, std::size_t inputs) {
     return before && peak && *peak > *before ? *peak - *before : 0;
 }
 
+/// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, actions].
 void check_shape(q_model::impl& m, const std::string& what) {
     const auto expected = m.input.shape(2);
+    const auto actions = static_cast<std::int64_t>(m.input.actions().size());
     c10::IValue result;
     try {
         const torch::NoGradGuard no_grad;
@@ -279,14 +331,15 @@ void check_shape(q_model::impl& m, const std::string& what) {
                                       first_line(e)));
     }
     if (!result.isTensor()) {
-        throw model_error(
-            fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, 9]", what, result.tagKind()));
+        throw model_error(fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, {}]", what,
+                                      result.tagKind(), actions));
     }
     const auto out = result.toTensor();
-    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != actions) {
         throw model_error(fmt::format(
-            "{}: forward maps the input [{}] to {}, expected [2, 9] (nine Q-values per drone, in action order)", what,
-            fmt::join(expected, ", "), shape_of(out)));
+            "{}: forward maps the input [{}] to {}, expected [2, {}] ({} Q-values per drone, in the order of the {}D "
+            "actions)",
+            what, fmt::join(expected, ", "), shape_of(out), actions, actions, m.input.dimensions));
     }
 }
 
@@ -340,8 +393,9 @@ q_model q_model::create(const nlohmann::json& architecture, const input_spec& in
 std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t batch) const {
     const torch::NoGradGuard no_grad;
     const std::size_t values = impl_->input.values();
+    const std::size_t actions = impl_->input.actions().size();
     std::vector<float> out;
-    out.reserve(batch * swarm::action_count);
+    out.reserve(batch * actions);
     for (std::size_t first = 0; first < batch; first += max_pass_inputs) {
         const std::size_t n = std::min(max_pass_inputs, batch - first);
         torch::Tensor q;
@@ -352,9 +406,9 @@ std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t 
         }
         // Checked on every pass, not only at load: an output whose shape depends on the batch would be read past.
         const auto rows = static_cast<std::int64_t>(n);
-        if (q.dim() != 2 || q.size(0) != rows || q.size(1) != static_cast<std::int64_t>(swarm::action_count)) {
+        if (q.dim() != 2 || q.size(0) != rows || q.size(1) != static_cast<std::int64_t>(actions)) {
             throw model_error(fmt::format("the model's forward maps a batch of {} inputs to {}, expected [{}, {}]", n,
-                                          shape_of(q), n, swarm::action_count));
+                                          shape_of(q), n, actions));
         }
         q = q.to(torch::kFloat32).contiguous();
         const float* p = q.data_ptr<float>();
@@ -363,12 +417,13 @@ std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t 
     return out;
 }
 
-std::vector<swarm::action> q_model::greedy(std::span<const float> inputs, std::size_t batch) const {
+std::vector<std::size_t> q_model::greedy(std::span<const float> inputs, std::size_t batch) const {
     const auto q = q_values(inputs, batch);
-    std::vector<swarm::action> out(batch);
+    const std::size_t actions = impl_->input.actions().size();
+    std::vector<std::size_t> out(batch);
     for (std::size_t b = 0; b < batch; ++b) {
-        const auto* row = q.data() + b * swarm::action_count;
-        out[b] = static_cast<swarm::action>(std::max_element(row, row + swarm::action_count) - row);
+        const auto* row = q.data() + b * actions;
+        out[b] = static_cast<std::size_t>(std::max_element(row, row + actions) - row);
     }
     return out;
 }

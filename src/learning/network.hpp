@@ -15,7 +15,7 @@ struct q_model::impl {
 
     /// [batch, ...] view of `inputs`, without a copy.
     [[nodiscard]] torch::Tensor view(std::span<const float> inputs, std::size_t batch) const;
-    /// forward(x) -> [batch, 9].
+    /// forward(x) -> [batch, actions].
     [[nodiscard]] torch::Tensor forward(const torch::Tensor& x);
     [[nodiscard]] std::vector<torch::Tensor> parameters() const;
 };

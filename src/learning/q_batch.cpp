@@ -6,7 +6,9 @@ q_batch::q_batch(std::shared_ptr<const q_model> model) : model_(std::move(model)
 
 std::size_t q_batch::join(std::string id, std::uint64_t seed, double epsilon) {
     const std::lock_guard lock(mutex_);
-    slots_.push_back({std::move(id), input_encoder(model_->input()), std::mt19937_64(seed), epsilon});
+    const std::size_t stop = model_->input().actions().stop();
+    slots_.push_back(
+        {std::move(id), input_encoder(model_->input()), std::mt19937_64(seed), epsilon, false, stop, stop});
     inputs_.resize(slots_.size() * values_, 0.0F);
     return slots_.size() - 1;
 }
@@ -25,7 +27,7 @@ void q_batch::evaluate() {
             pending_.push_back(i);
         }
     }
-    std::vector<swarm::action> greedy;
+    std::vector<std::size_t> greedy;
     if (pending_.size() == slots_.size()) {
         greedy = model_->greedy(inputs_, slots_.size());  // the usual tick: no copy
     } else {
@@ -43,7 +45,7 @@ void q_batch::evaluate() {
     ++passes_;
 }
 
-swarm::action q_batch::act(std::size_t slot) {
+swarm::action_id q_batch::act(std::size_t slot) {
     const std::lock_guard lock(mutex_);
     if (slots_[slot].dirty) {
         evaluate();
@@ -51,9 +53,10 @@ swarm::action q_batch::act(std::size_t slot) {
     auto& s = slots_[slot];
     s.last = s.greedy;
     if (s.epsilon > 0 && std::uniform_real_distribution<double>(0, 1)(s.rng) < s.epsilon) {
-        s.last = static_cast<swarm::action>(std::uniform_int_distribution<int>(0, swarm::action_count - 1)(s.rng));
+        const int actions = static_cast<int>(model_->input().actions().size());
+        s.last = static_cast<std::size_t>(std::uniform_int_distribution<int>(0, actions - 1)(s.rng));
     }
-    return s.last;
+    return swarm::action_id::at(s.last);
 }
 
 std::size_t q_batch::size() const {

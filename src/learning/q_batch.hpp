@@ -24,13 +24,14 @@ public:
     [[nodiscard]] std::size_t join(std::string id, std::uint64_t seed, double epsilon);
     void observe(std::size_t slot, const swarm::drone_observation& o);
     /// The slot's action: greedy on the Q-values of its latest input, random with probability epsilon.
-    [[nodiscard]] swarm::action act(std::size_t slot);
+    [[nodiscard]] swarm::action_id act(std::size_t slot);
 
     // What a training loop reads between ticks (no step runs then).
     [[nodiscard]] std::size_t size() const;
     [[nodiscard]] const std::string& id(std::size_t slot) const { return slots_[slot].id; }
     [[nodiscard]] std::span<const float> input(std::size_t slot) const;
-    [[nodiscard]] swarm::action last_action(std::size_t slot) const { return slots_[slot].last; }
+    /// The index, in the model's action table, of the slot's last action.
+    [[nodiscard]] std::size_t last_action(std::size_t slot) const { return slots_[slot].last; }
     /// Sets every slot's exploration rate (a training schedule).
     void set_epsilon(double epsilon);
     /// Forward passes so far (batched: about one per tick under the virtual clock).
@@ -43,8 +44,8 @@ private:
         std::mt19937_64 rng;
         double epsilon = 0;
         bool dirty = false;
-        swarm::action greedy = swarm::action::stop;
-        swarm::action last = swarm::action::stop;
+        std::size_t greedy = 0;  // indices into the model's action table
+        std::size_t last = 0;
     };
     void evaluate();
     std::shared_ptr<const q_model> model_;

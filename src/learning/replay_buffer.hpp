@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "learning/model.hpp"
-#include "maf/swarm/action.hpp"
 
 namespace maf::learning {
 
@@ -23,7 +22,8 @@ public:
         rewards_.resize(capacity);
         done_.resize(capacity);
     }
-    void add(std::span<const float> s, swarm::action a, double r, std::span<const float> s2, bool done) {
+    /// A transition; `a` is the action's index in the drones' table.
+    void add(std::span<const float> s, std::size_t a, double r, std::span<const float> s2, bool done) {
         const std::size_t i = head_;
         std::copy(s.begin(), s.end(), states_.begin() + static_cast<std::ptrdiff_t>(i * values_));
         std::copy(s2.begin(), s2.end(), next_.begin() + static_cast<std::ptrdiff_t>(i * values_));

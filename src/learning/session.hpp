@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "learning/model.hpp"
+#include "maf/registry.hpp"
 #include "swarm/session.hpp"
 
 namespace maf::learning {
@@ -25,5 +26,10 @@ struct session_settings : swarm::session_settings {
 /// swarm::prepare_experiment, with a DQNController for `model` on every agent that has a controller (a
 /// `pooled` input lets the drones skip building the field). Throws config_error.
 [[nodiscard]] json prepare_experiment(const json& doc, session_settings s);
+
+/// The dimensions (2 or 3) of the drones that the model of `s` flies in `doc` (all must agree: one network
+/// serves them), from the experiment's layout. Throws config_error.
+[[nodiscard]] int learner_dimensions(const json& doc, const std::filesystem::path& source, const session_settings& s,
+                                     registry& reg);
 
 }  // namespace maf::learning

@@ -23,6 +23,7 @@ json train(const std::filesystem::path& training_file, const train_options& opti
     const auto method = top.required<std::string>("method");
     top.check(method == "dqn" || method == "imitation", "method",
               fmt::format("expected \"dqn\" or \"imitation\", found \"{}\"", method));
+    c.dimensions_given = top.raw("dimensions") != nullptr;
     c.input = read_input_spec(top);
     c.seed = top.optional<std::uint64_t>("seed", 1);
     if (const json* net = top.raw("network")) {

@@ -27,6 +27,7 @@ namespace maf::learning {
 struct common_settings {
     std::filesystem::path base;  ///< the training file's folder: relative paths start here
     input_spec input;
+    bool dimensions_given = false;  ///< the file says `dimensions`; else the method finds them (settle_dimensions)
     json network;
     std::uint64_t seed = 1;
 };
@@ -35,6 +36,16 @@ struct common_settings {
 inline std::filesystem::path resolve(const std::filesystem::path& base, const std::string& p) {
     const std::filesystem::path path(p);
     return path.is_absolute() ? path : base / path;
+}
+
+/// The network's dimensions are those of the drones it learns from (`found`, in `where`): the file's
+/// `dimensions` must agree when it gives them.
+inline void settle_dimensions(common_settings& c, int found, std::string_view where) {
+    if (c.dimensions_given && c.input.dimensions != found) {
+        throw config_error("dimensions",
+                           fmt::format("the file says {}, and are {}D", c.input.dimensions, where, found));
+    }
+    c.input.dimensions = found;
 }
 
 /// `loss`, or throws when it is not finite: the network diverged (a learning rate too high) or the inputs hold
@@ -98,9 +109,9 @@ struct dqn_settings {
                                  const replay_buffer::sample& b, const dqn_settings& s);
 
 /// `"method": "dqn"`: online Double DQN on lock-step episodes of the experiment (dqn.cpp).
-[[nodiscard]] json train_dqn(config_reader& top, const common_settings& c, const train_options& o, registry& reg);
+[[nodiscard]] json train_dqn(config_reader& top, common_settings& c, const train_options& o, registry& reg);
 
 /// `"method": "imitation"`: behaviour cloning of recorded runs' fields and actions (imitation.cpp).
-[[nodiscard]] json train_imitation(config_reader& top, const common_settings& c, const train_options& o);
+[[nodiscard]] json train_imitation(config_reader& top, common_settings& c, const train_options& o);
 
 }  // namespace maf::learning

@@ -360,23 +360,39 @@ std::size_t npy_frame_count(const std::filesystem::path& file) {
     return read_npy_layout(in, file).frames;
 }
 
-std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
+namespace {
+
+/// Frame `k` of `file`, whole or (`plane_only`) a cube's central plane z = n / 2.
+std::vector<float> read_npy_cells(const std::filesystem::path& file, std::size_t k, bool plane_only, int& n,
+                                  int& dimensions) {
     std::ifstream in(file, std::ios::binary);
     const auto [frames, side, data, cubes] = read_npy_layout(in, file);
     n = side;
-    const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
+    dimensions = cubes ? 3 : 2;
+    const std::size_t plane = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
     if (k >= frames) {
         throw std::out_of_range(fmt::format("{} has {} frames, asked for frame {}", file.string(), frames, k));
     }
-    std::vector<float> out(count);
-    // A cube's frame is shown and plotted by its central plane (z = n / 2).
-    const std::size_t frame_cells = cubes ? count * static_cast<std::size_t>(n) : count;
-    const std::size_t offset = cubes ? static_cast<std::size_t>(n / 2) * count : 0;
+    const std::size_t frame_cells = cubes ? plane * static_cast<std::size_t>(n) : plane;
+    const std::size_t offset = cubes && plane_only ? static_cast<std::size_t>(n / 2) * plane : 0;
+    std::vector<float> out(plane_only ? plane : frame_cells);
     in.seekg(static_cast<std::streamoff>(data + (k * frame_cells + offset) * sizeof(float)));
-    if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(count * sizeof(float)))) {
+    if (!in.read(reinterpret_cast<char*>(out.data()), static_cast<std::streamsize>(out.size() * sizeof(float)))) {
         throw std::runtime_error(fmt::format("{}: frame {} is cut short", file.string(), k));
     }
     return out;
+}
+
+}  // namespace
+
+std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n) {
+    int dimensions = 0;
+    // A cube's frame is shown and plotted by its central plane (z = n / 2).
+    return read_npy_cells(file, k, true, n, dimensions);
+}
+
+std::vector<float> read_npy_volume(const std::filesystem::path& file, std::size_t k, int& n, int& dimensions) {
+    return read_npy_cells(file, k, false, n, dimensions);
 }
 
 }  // namespace maf::record

@@ -443,8 +443,9 @@ void add_copies(entry_spec e, const registry& reg, shared_values& shared, std::m
             bytes += per_component_bytes + built->memory_bytes();
             published = clone.worker == worker_kind::process ? built->published_bytes() : 0;
         }
-        const double delay_ms = clone.config.value(
-            "delay", find_class(reg, clone.what, clone.class_name, entry + ".class_name").default_delay_ms);
+        const auto& r = find_class(reg, clone.what, clone.class_name, entry + ".class_name");
+        const double delay_ms = clone.config.value("delay", r.default_delay_ms);
+        clone.dimensions = r.dimensions;
         clone.period = std::chrono::nanoseconds(static_cast<std::int64_t>(delay_ms * 1e6));
         if (published > 0) {
             ex.process_traffic.bytes_per_s += static_cast<double>(published) * 1000 / delay_ms;
@@ -569,6 +570,26 @@ std::chrono::nanoseconds agents_period(const experiment& ex, std::string_view co
         throw config_error("agents", fmt::format("no agent with a controller to replace by {}", controller_class));
     }
     return *period;
+}
+
+int agents_dimensions(const experiment& ex, std::string_view controller_class, std::string_view who) {
+    const component_spec* first = nullptr;
+    for (const auto& c : ex.components) {
+        if (c.what != kind::agent || c.controller_class != controller_class) {
+            continue;
+        }
+        if (first == nullptr) {
+            first = &c;
+        } else if (std::max(c.dimensions, 2) != std::max(first->dimensions, 2)) {
+            throw config_error(c.path, fmt::format("{} must move in the same dimensions: {} moves in {}D and {} in {}D",
+                                                   who, first->name(), std::max(first->dimensions, 2), c.name(),
+                                                   std::max(c.dimensions, 2)));
+        }
+    }
+    if (first == nullptr) {
+        throw config_error("agents", fmt::format("no agent with a controller to replace by {}", controller_class));
+    }
+    return std::max(first->dimensions, 2);
 }
 
 std::unique_ptr<communicator> build_communicator(const communicator_spec& spec, const registry& reg,

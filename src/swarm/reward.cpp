@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -26,59 +27,93 @@ reward_weights read_reward_weights(config_reader& config) {
 
 namespace {
 
-double squared_distance(vec2 a, vec2 b) noexcept {
+/// Squared distances (std::hypot's care for overflow cost an eighth of a 10,000-drone step), in the plane unless
+/// heights count.
+double squared_distance(vec3 a, vec3 b, bool spatial) noexcept {
     const double dx = a.x - b.x;
     const double dy = a.y - b.y;
-    return dx * dx + dy * dy;
+    const double dz = a.z - b.z;
+    return spatial ? dx * dx + dy * dy + dz * dz : dx * dx + dy * dy;
 }
 
-/// The distance from `at` to the nearest point of `points` (indexed by `grid`). Squared distances: std::hypot's
-/// care for overflow cost an eighth of a 10,000-drone step.
-double nearest_distance(const spatial_grid& grid, std::span<const vec2> points, vec2 at) {
-    const auto k = grid.nearest(at);
-    return k < 0 ? std::numeric_limits<double>::infinity()
-                 : std::sqrt(squared_distance(points[static_cast<std::size_t>(k)], at));
+vec2 planar(vec3 p) noexcept {
+    return {p.x, p.y};
+}
+
+/// The points of interest, searched for the nearest to a drone: by a grid in 2D, one by one in 3D.
+class nearest_point {
+public:
+    explicit nearest_point(const reward_world& w) : world_(w) {
+        if (!w.spatial) {
+            std::vector<vec2> flat;
+            flat.reserve(w.points.size());
+            for (const auto& p : w.points) {
+                flat.push_back(planar(p));
+            }
+            grid_.emplace(flat, 0.5);
+        }
+    }
+    [[nodiscard]] double distance(vec3 at) const {
+        if (grid_) {
+            const auto k = grid_->nearest(planar(at));
+            return k < 0 ? std::numeric_limits<double>::infinity()
+                         : std::sqrt(squared_distance(world_.points[static_cast<std::size_t>(k)], at, false));
+        }
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& p : world_.points) {
+            best = std::min(best, squared_distance(p, at, true));
+        }
+        return std::sqrt(best);
+    }
+
+private:
+    const reward_world& world_;
+    std::optional<spatial_grid> grid_;
+};
+
+bool outside(vec3 p, const reward_world& w) noexcept {
+    const auto& a = w.arena;
+    return p.x < a.x_min || p.x > a.x_max || p.y < a.y_min || p.y > a.y_max ||
+           (w.spatial && (p.z < a.z_min || p.z > a.z_max));
 }
 
 }  // namespace
 
-step_rewards reward_step(std::span<const drone_step> drones, std::span<const vec2> points, const limits& arena,
-                         const reward_weights& w) {
+step_rewards reward_step(std::span<const drone_step> drones, const reward_world& world, const reward_weights& w) {
     step_rewards out;
     out.reward.assign(drones.size(), 0.0);
     out.outside.assign(drones.size(), false);
     std::vector<vec2> after;
     after.reserve(drones.size());
     for (const auto& d : drones) {
-        after.push_back(d.after);
+        after.push_back(planar(d.after));
     }
-    const std::vector<vec2> poi(points.begin(), points.end());
-    const spatial_grid poi_grid(poi, 0.5);
+    const nearest_point poi(world);
     const spatial_grid drone_grid(after, std::max(w.min_distance, 0.1));
     for (std::size_t i = 0; i < drones.size(); ++i) {
         const auto& d = drones[i];
         double r = 0;
-        if (!poi.empty()) {
-            const double was = nearest_distance(poi_grid, poi, d.before);
-            const double is = nearest_distance(poi_grid, poi, d.after);
+        if (!world.points.empty()) {
+            const double was = poi.distance(d.before);
+            const double is = poi.distance(d.after);
             r += w.progress * (was - is) - w.distance * is;
         }
         bool crowded = false;
         const double m = w.min_distance;
-        drone_grid.query({d.after.x - m, d.after.y - m}, {d.after.x + m, d.after.y + m},
-                         [&](std::size_t j, const vec2& p) {
-                             crowded = crowded || (j != i && squared_distance(p, d.after) < m * m);
-                         });
+        // The grid finds the neighbours within m in x and y; their heights decide in 3D.
+        drone_grid.query(
+            {d.after.x - m, d.after.y - m}, {d.after.x + m, d.after.y + m}, [&](std::size_t j, const vec2&) {
+                crowded = crowded || (j != i && squared_distance(drones[j].after, d.after, world.spatial) < m * m);
+            });
         if (crowded) {
             r -= w.crowding;
         }
-        const bool outside =
-            d.after.x < arena.x_min || d.after.x > arena.x_max || d.after.y < arena.y_min || d.after.y > arena.y_max;
-        if (outside) {
+        const bool left = outside(d.after, world);
+        if (left) {
             r -= w.outside;
         }
         out.reward[i] = r;
-        out.outside[i] = outside;
+        out.outside[i] = left;
     }
     return out;
 }

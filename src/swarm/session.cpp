@@ -59,27 +59,40 @@ json prepare_experiment(json doc, const session_settings& s) {
 }
 
 std::optional<step_rewards> reward_tracker::update(communicator& comm, const std::vector<std::string>& ids) {
-    std::map<std::string, vec2, std::less<>> now;
+    std::map<std::string, vec3, std::less<>> now;
     for (const auto& e : comm.read_all<drone_state>(drones_channel)) {
-        now[e.id] = {e.state->x, e.state->y};
+        now[e.id] = {e.state->x, e.state->y, e.state->z};
     }
-    std::vector<vec2> positions;
+    std::vector<vec3> positions;
     positions.reserve(ids.size());
     for (std::size_t i = 0; i < ids.size(); ++i) {
         const auto it = now.find(ids[i]);
-        positions.push_back(it != now.end() ? it->second : (i < last_.size() ? last_[i] : vec2{}));
+        positions.push_back(it != now.end() ? it->second : (i < last_.size() ? last_[i] : vec3{}));
     }
     return update(std::move(positions), comm);
 }
 
-std::optional<step_rewards> reward_tracker::update(std::vector<vec2> positions, communicator& comm) {
-    points_.clear();
+std::optional<step_rewards> reward_tracker::update(std::vector<vec3> positions, communicator& comm) {
+    world_.points.clear();
     const auto worlds = comm.read_all<world_state>(world_channel);
     if (!worlds.empty()) {
-        arena_ = worlds.front().state->space_limit;
+        const auto& first = *worlds.front().state;
+        const auto& l = first.space_limit;
+        world_.spatial = first.heights.has_value();
+        world_.arena = {l.x_min,
+                        l.x_max,
+                        l.y_min,
+                        l.y_max,
+                        first.heights ? first.heights->z_min : 0.0,
+                        first.heights ? first.heights->z_max : 0.0};
     }
     for (const auto& w : worlds) {
-        points_.insert(points_.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
+        const auto& s = *w.state;
+        for (std::size_t k = 0; k < s.points_of_interest.size(); ++k) {
+            const bool has_z = world_.spatial && s.heights && k < s.heights->points_z.size();
+            world_.points.push_back(
+                {s.points_of_interest[k].x, s.points_of_interest[k].y, has_z ? s.heights->points_z[k] : 0.0});
+        }
     }
     std::optional<step_rewards> out;
     if (started_ && last_.size() == positions.size()) {
@@ -88,7 +101,7 @@ std::optional<step_rewards> reward_tracker::update(std::vector<vec2> positions, 
         for (std::size_t i = 0; i < positions.size(); ++i) {
             steps.push_back({last_[i], positions[i]});
         }
-        out = reward_step(steps, points_, arena_, weights_);
+        out = reward_step(steps, world_, weights_);
     }
     last_ = std::move(positions);
     started_ = true;

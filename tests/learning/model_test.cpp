@@ -203,7 +203,7 @@ TEST(input_encoder, encode_pooled_of_a_field_is_the_block_means) {
         }
     }
     std::vector<float> out(9);
-    learning::encode_pooled(field, 84, out);
+    learning::encode_pooled(field, {}, out);
     for (std::size_t k = 0; k < 9; ++k) {
         EXPECT_FLOAT_EQ(out[k], static_cast<float>(k));
     }
@@ -233,7 +233,7 @@ TEST(q_batch, drones_observed_in_one_tick_are_evaluated_in_one_forward_pass) {
         }
         const auto expected = model->greedy(inputs, slots.size());
         for (std::size_t i = 0; i < slots.size(); ++i) {
-            EXPECT_EQ(batch.act(slots[i]), expected[i]) << "drone " << i << ", tick " << tick;
+            EXPECT_EQ(batch.act(slots[i]).in(swarm::planar_table), expected[i]) << "drone " << i << ", tick " << tick;
         }
         EXPECT_EQ(batch.forward_passes(), static_cast<std::uint64_t>(tick + 1));
     }
@@ -244,19 +244,96 @@ TEST(q_batch, epsilon_one_explores_every_action_from_the_drones_seed) {
     const auto actions = [&](std::uint64_t seed) {
         learning::q_batch batch(model);
         const auto slot = batch.join("a", seed, 1.0);
-        std::vector<swarm::action> out;
+        std::vector<std::size_t> out;
         for (int i = 0; i < 200; ++i) {
             const std::array<double, 9> flat{};
             batch.observe(slot, {{}, {}, flat});
-            out.push_back(batch.act(slot));
+            out.push_back(batch.act(slot).in(swarm::planar_table));
         }
         return out;
     };
     const auto a = actions(1);
     EXPECT_EQ(a, actions(1));
     EXPECT_NE(a, actions(2));
-    std::set<swarm::action> seen(a.begin(), a.end());
+    std::set<std::size_t> seen(a.begin(), a.end());
     EXPECT_EQ(seen.size(), 9U);
+}
+
+TEST(input_encoder, encode_pooled_of_a_cube_is_its_27_block_means_in_table_order) {
+    learning::input_spec spatial;
+    spatial.dimensions = 3;
+    std::vector<float> cube(84 * 84 * 84);
+    for (int s = 0; s < 84; ++s) {
+        for (int r = 0; r < 84; ++r) {
+            for (int q = 0; q < 84; ++q) {
+                cube[(static_cast<std::size_t>(s) * 84 + r) * 84 + q] =
+                    static_cast<float>(9 * (s / 28) + 3 * (r / 28) + q / 28);
+            }
+        }
+    }
+    std::vector<float> out(27);
+    learning::encode_pooled(cube, spatial, out);
+    for (std::size_t k = 0; k < 27; ++k) {
+        EXPECT_FLOAT_EQ(out[k], static_cast<float>(k)) << swarm::spatial_table[k].name;
+    }
+}
+
+TEST(q_model, a_3d_network_gives_27_q_values_and_refuses_a_2d_drone) {
+    learning::input_spec spatial;
+    spatial.dimensions = 3;
+    EXPECT_EQ(spatial.values(), 27U);
+    EXPECT_EQ(spatial.describe(), "3D pooled");
+    const auto mlp = q_model::create(json::object(), spatial, 5);
+    const auto x = random_inputs(4 * 27, 6);
+    EXPECT_EQ(mlp.q_values(x, 4).size(), 4U * 27);
+    for (const auto a : mlp.greedy(x, 4)) {
+        EXPECT_LT(a, 27U);
+    }
+    learning::input_encoder encoder(spatial);
+    std::vector<float> in(27);
+    const std::array<double, 9> planar{};
+    swarm::drone_observation o;
+    o.pooled = planar;
+    try {
+        encoder.encode(o, in);
+        ADD_FAILURE() << "a 2D drone fed a 3D network";
+    } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find("flies 3D drones (27 actions"), std::string::npos) << e.what();
+    }
+    std::array<double, 27> pooled{};
+    pooled[22] = 1;  // UP
+    o.pooled = pooled;
+    o.actions = &swarm::spatial_table;
+    encoder.encode(o, in);
+    EXPECT_FLOAT_EQ(in[22], static_cast<float>(1 / (28.0 * 28.0 * 28.0)));
+}
+
+TEST(q_model, a_3d_field_network_convolves_the_cube_and_nature_stays_2d) {
+    learning::input_spec cube;
+    cube.what = learning::input_spec::kind::field;
+    cube.dimensions = 3;
+    cube.size = 24;  // a small cube: the same layers as 84^3 (kernel = stride = size / 12, then 4)
+    EXPECT_EQ(cube.shape(5), (std::vector<std::int64_t>{5, 1, 24, 24, 24}));
+    const auto conv = q_model::create(json::object(), cube, 7);
+    const auto x = random_inputs(3 * cube.values(), 8);
+    EXPECT_EQ(conv.q_values(x, 3).size(), 3U * 27);
+    EXPECT_THROW(static_cast<void>(q_model::create({{"type", "nature"}}, cube, 7)), config_error);
+}
+
+TEST(q_batch, a_3d_swarm_explores_all_27_actions) {
+    learning::input_spec spatial;
+    spatial.dimensions = 3;
+    auto model = std::make_shared<const q_model>(q_model::create(json::object(), spatial, 3));
+    learning::q_batch batch(model);
+    const auto slot = batch.join("a", 1, 1.0);
+    std::set<std::size_t> seen;
+    for (int i = 0; i < 1000; ++i) {
+        const std::array<double, 27> flat{};
+        batch.observe(slot, {{}, {}, flat, &swarm::spatial_table});
+        seen.insert(batch.act(slot).in(swarm::spatial_table));
+    }
+    EXPECT_EQ(seen.size(), 27U);
+    EXPECT_EQ(*seen.rbegin(), 26U);
 }
 
 }  // namespace

@@ -18,7 +18,7 @@ void add_transition(replay_buffer& replay, int i) {
     const float s = static_cast<float>(i);
     const std::vector<float> state(input_spec{}.values(), s);
     const std::vector<float> next(input_spec{}.values(), s + 0.5F);
-    replay.add(state, static_cast<swarm::action>(i % 9), i / 10.0, next, i % 2 == 0);
+    replay.add(state, static_cast<std::size_t>(i % 9), i / 10.0, next, i % 2 == 0);
 }
 
 TEST(replay_buffer, keeps_the_latest_transitions_up_to_its_capacity_each_whole) {

@@ -103,6 +103,11 @@ private:
 inline constexpr action_table planar_table{planar_actions, 2};
 inline constexpr action_table spatial_table{spatial_actions, 3};
 
+/// The table of drones that move in `dimensions` (registration::dimensions): spatial_table for 3, else planar_table.
+[[nodiscard]] constexpr const action_table& table_for(int dimensions) noexcept {
+    return dimensions == 3 ? spatial_table : planar_table;
+}
+
 /// The 2D family's actions by name, in table order; a 2D controller returns one of these.
 enum class action : std::uint8_t { back_right, right, front_right, back, stop, front, back_left, left, front_left };
 

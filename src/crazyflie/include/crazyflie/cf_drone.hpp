@@ -81,6 +81,7 @@ public:
     };
 
     static constexpr double default_delay_ms = 100;
+    static constexpr int dimensions = 2;
     explicit cf_drone(component_args& args) : cf_drone(args, swarm::planar_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
     ~cf_drone() override;
@@ -171,6 +172,7 @@ private:
 /// knows velocity-world setpoints (CRTP protocol 9, 2025.02 and later).
 class cf_drone_3d final : public cf_drone {
 public:
+    static constexpr int dimensions = 3;
     explicit cf_drone_3d(component_args& args) : cf_drone(args, swarm::spatial_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
 };

@@ -24,8 +24,10 @@ namespace maf::learning {
         required_key<std::string>(
             "model", "the TorchScript Q-network (model.pt of maf train), relative to the working directory"),
         key_of<double>("epsilon", 0.0, "probability of a uniformly random action each step, 0 to 1"),
-        key_of<std::string>("input", "pooled", "what the network sees: pooled (9 values) or field (the full field)"),
+        key_of<std::string>("input", "pooled",
+                            "what the network sees: pooled (one value per action) or field (the full field)"),
         key_of<int>("frames", 1, "with input field: this many latest fields stacked, 1 to 64"),
+        key_of<int>("dimensions", 2, "the drones' and the network's: 2 (9 actions) or 3 (27 actions)"),
     };
 }
 

@@ -17,30 +17,36 @@
 
 namespace maf::learning {
 
-/// What a Q-network sees of a drone (docs/learning.md, "Input"):
-/// - `pooled`: the nine pooled sums of the field divided by the cells of a pooled block (the block means),
-///   shape [batch, 9];
-/// - `field`: the last `frames` 84x84 fields, oldest first, shape [batch, frames, 84, 84].
+/// What a Q-network sees of a drone (docs/learning.md, "Input"), for drones that move in `dimensions`:
+/// - `pooled`: the pooled sums of the field divided by the cells of a pooled block (the block means), one per
+///   action: shape [batch, 9] in 2D, [batch, 27] in 3D;
+/// - `field`: the last `frames` fields, oldest first, shape [batch, frames, 84, 84] (3D: [batch, frames, 84, 84,
+///   84]).
+/// The network maps it to one Q-value per action of the drones' table, in table order.
 struct input_spec {
     enum class kind { pooled, field };
     kind what = kind::pooled;
     int frames = 1;
     int size = 84;
+    int dimensions = 2;
+
+    /// The drones' actions: the network's outputs.
+    [[nodiscard]] const swarm::action_table& actions() const noexcept { return swarm::table_for(dimensions); }
 
     /// Floats per drone.
     [[nodiscard]] std::size_t values() const noexcept;
     /// The tensor shape of a batch, e.g. [batch, 9].
     [[nodiscard]] std::vector<std::int64_t> shape(std::int64_t batch) const;
-    /// "pooled" or "field with 12 frames".
+    /// "pooled" or "field with 12 frames" ("3D pooled", "3D field with 1 frame").
     [[nodiscard]] std::string describe() const;
     friend bool operator==(const input_spec&, const input_spec&) = default;
 };
 
-/// `input` ("pooled" or "field") and `frames` (field only, >= 1) of a config.
+/// `input` ("pooled" or "field"), `frames` (field only, >= 1) and `dimensions` (2 or 3) of a config.
 [[nodiscard]] input_spec read_input_spec(config_reader& config);
 
 /// A model that cannot be used: a missing or corrupt file, or a forward that does not map the input to
-/// nine Q-values. The message names the file and, for shapes, the expected and the found.
+/// one Q-value per action. The message names the file and, for shapes, the expected and the found.
 class model_error : public std::runtime_error {
 public:
     using std::runtime_error::runtime_error;
@@ -56,19 +62,20 @@ public:
 
 private:
     input_spec spec_;
-    std::vector<float> frames_;  // frames x size x size, oldest first
+    std::vector<float> frames_;  // frames x size^dimensions, oldest first
     bool seen_ = false;
 };
 
-/// The nine pooled block means of a size x size field (the `pooled` input of a recorded field).
-void encode_pooled(std::span<const float> field, int size, std::span<float> out);
+/// The pooled block means of a field of `input`'s size and dimensions (the `pooled` input of a recorded field):
+/// 9 of a size x size field, 27 of a size^3 one.
+void encode_pooled(std::span<const float> field, const input_spec& input, std::span<float> out);
 
-/// A Q-network: a TorchScript module whose `forward` maps a batch of inputs to [batch, 9] Q-values, in
-/// the action order of docs/perception.md.
+/// A Q-network: a TorchScript module whose `forward` maps a batch of inputs to [batch, actions] Q-values, in
+/// the order of the drones' action table (docs/perception.md, docs/perception-3d.md).
 class q_model {
 public:
     /// Loads `file` and checks, with a zero batch of 2, that `forward` takes `input`'s shape and returns
-    /// nine Q-values. Throws model_error.
+    /// one Q-value per action. Throws model_error.
     [[nodiscard]] static q_model load(const std::filesystem::path& file, const input_spec& input);
     /// A fresh network for `input` (`architecture`: docs/learning.md, "Networks"), seeded.
     [[nodiscard]] static q_model create(const nlohmann::json& architecture, const input_spec& input,
@@ -82,11 +89,11 @@ public:
     /// what a pass holds (a field model's activations, megabytes per input) does not grow with the swarm.
     static constexpr std::size_t max_pass_inputs = 64;
 
-    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x 9 floats, in passes of at most
+    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x actions floats, in passes of at most
     /// `max_pass_inputs`. Throws model_error when the model's forward fails or returns any other shape.
     [[nodiscard]] std::vector<float> q_values(std::span<const float> inputs, std::size_t batch) const;
-    /// The greedy actions of `batch` inputs (first maximum).
-    [[nodiscard]] std::vector<swarm::action> greedy(std::span<const float> inputs, std::size_t batch) const;
+    /// The greedy actions of `batch` inputs (first maximum), as indices into the input's action table.
+    [[nodiscard]] std::vector<std::size_t> greedy(std::span<const float> inputs, std::size_t batch) const;
     /// A copy with its own parameters.
     [[nodiscard]] q_model clone() const;
     /// Writes a TorchScript file that `torch.jit.load` (PyTorch) opens.

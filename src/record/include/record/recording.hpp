@@ -126,5 +126,8 @@ private:
 /// Frame `k` of a float32 .npy of shape (frames, n, n) as written by FieldStateLogger; of a 3D drone's
 /// (frames, n, n, n), the central plane z = n / 2 of frame `k`.
 [[nodiscard]] std::vector<float> read_npy_frame(const std::filesystem::path& file, std::size_t k, int& n);
+/// Frame `k` whole: n x n floats, or n^3 ([z][y][x]) of a 3D drone's; `dimensions` says which (2 or 3).
+[[nodiscard]] std::vector<float> read_npy_volume(const std::filesystem::path& file, std::size_t k, int& n,
+                                                 int& dimensions);
 
 }  // namespace maf::record

@@ -66,6 +66,7 @@ struct component_spec {
     kind what = kind::agent;
     std::string path;  ///< "agents[0]"
     std::string class_name;
+    int dimensions = 0;  ///< registration::dimensions of its class
     worker_kind worker = worker_kind::thread;
     bool restart_on_failure = false;
     unsigned max_restarts = 3;
@@ -168,6 +169,11 @@ enum class component_checks {
 /// the error: "every drone that learns"). Throws config_error when they differ or there is none.
 [[nodiscard]] std::chrono::nanoseconds agents_period(const experiment& ex, std::string_view controller_class,
                                                      std::string_view who);
+
+/// The dimensions (2 or 3, registration::dimensions) in which the agents flown by `controller_class` move, which
+/// must all be the same: one network, or one environment's spaces, serves them all. An agent class that does not
+/// say counts as 2D. Throws config_error when they differ or there is none.
+[[nodiscard]] int agents_dimensions(const experiment& ex, std::string_view controller_class, std::string_view who);
 
 /// Builds one component (and its controller) from its spec.
 [[nodiscard]] std::unique_ptr<component> build_component(const component_spec& spec, const registry& reg,

@@ -26,8 +26,17 @@ struct reward_weights {
 
 /// One drone's step as the reward sees it.
 struct drone_step {
-    vec2 before;  ///< where the drone was before the step
-    vec2 after;   ///< where it is after
+    vec3 before;  ///< where the drone was before the step
+    vec3 after;   ///< where it is after
+};
+
+/// Where the rewards are earned. In a 2D world (`spatial` false) heights do not count: distances are in x, y
+/// and the arena has no floor or ceiling. In a 3D world (a FieldModulationEnvironment with heights) distances
+/// are in space and a drone below `z_min` or above `z_max` is outside.
+struct reward_world {
+    box arena;
+    std::vector<vec3> points;  ///< the points of interest
+    bool spatial = false;
 };
 
 /// What one step earned each drone, and whether it ended outside the arena.
@@ -36,10 +45,11 @@ struct step_rewards {
     std::vector<bool> outside;
 };
 
-/// The rewards of one step of the swarm: `drones[i]` moved from `before` to `after`; `points` are the
-/// points of interest and `arena` the walls after the step. Neighbours are the other drones' `after`.
-/// O(N) with a spatial index. A swarm without points of interest gets no progress or distance terms.
-[[nodiscard]] step_rewards reward_step(std::span<const drone_step> drones, std::span<const vec2> points,
-                                       const limits& arena, const reward_weights& w);
+/// The rewards of one step of the swarm: `drones[i]` moved from `before` to `after`; `world` is as it is after
+/// the step. Neighbours are the other drones' `after`. O(N) with a spatial index for the neighbours (and, in 2D,
+/// for the points of interest; in 3D they are searched one by one, being few). A swarm without points of
+/// interest gets no progress or distance terms.
+[[nodiscard]] step_rewards reward_step(std::span<const drone_step> drones, const reward_world& world,
+                                       const reward_weights& w);
 
 }  // namespace maf::swarm

@@ -30,7 +30,8 @@ struct session_settings {
 /// clock, the duration and seed of the settings, and the controller of the settings. Throws config_error.
 [[nodiscard]] nlohmann::json prepare_experiment(nlohmann::json doc, const session_settings& s);
 
-/// The rewards of the drones named `ids`, tick after tick (docs/learning.md, "Reward").
+/// The rewards of the drones named `ids`, tick after tick (docs/learning.md, "Reward"), in the world's
+/// dimensions: a world with heights (3D) counts them, a 2D world does not.
 class reward_tracker {
 public:
     explicit reward_tracker(reward_weights w) : weights_(w) {}
@@ -39,18 +40,16 @@ public:
     [[nodiscard]] std::optional<step_rewards> update(communicator& comm, const std::vector<std::string>& ids);
     /// The same from the drones' positions after the tick (the world is read from `comm`); none before the
     /// first positions.
-    [[nodiscard]] std::optional<step_rewards> update(std::vector<vec2> positions, communicator& comm);
+    [[nodiscard]] std::optional<step_rewards> update(std::vector<vec3> positions, communicator& comm);
     /// The last positions, in the order of `ids` of the last update.
-    [[nodiscard]] const std::vector<vec2>& positions() const noexcept { return last_; }
-    /// The points of interest and the arena's limits at the last update.
-    [[nodiscard]] const std::vector<vec2>& points() const noexcept { return points_; }
-    [[nodiscard]] const limits& arena() const noexcept { return arena_; }
+    [[nodiscard]] const std::vector<vec3>& positions() const noexcept { return last_; }
+    /// The world at the last update: the arena, the points of interest, and whether heights count.
+    [[nodiscard]] const reward_world& world() const noexcept { return world_; }
 
 private:
     reward_weights weights_;
-    std::vector<vec2> last_;
-    std::vector<vec2> points_;
-    limits arena_;
+    std::vector<vec3> last_;
+    reward_world world_;
     bool started_ = false;
 };
 

@@ -20,6 +20,7 @@ namespace maf::swarm {
 class virtual_drone : public agent {
 public:
     static constexpr double default_delay_ms = 100;
+    static constexpr int dimensions = 2;
     explicit virtual_drone(component_args& args) : virtual_drone(args, planar_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
@@ -54,6 +55,7 @@ private:
 /// `publish_field` say so (84^3 floats a step).
 class virtual_drone_3d final : public virtual_drone {
 public:
+    static constexpr int dimensions = 3;
     explicit virtual_drone_3d(component_args& args) : virtual_drone(args, spatial_table) {}
     [[nodiscard]] static maf::config_keys config_keys();
 };
