@@ -13,7 +13,9 @@ json bench_networks(unsigned threads) {
     json out = json::array();
     input_spec field;
     field.what = input_spec::kind::field;
-    for (const auto& input : {input_spec{}, field}) {
+    input_spec spatial;  // the 27 pooled values of 3D drones
+    spatial.dimensions = 3;
+    for (const auto& input : {input_spec{}, spatial, field}) {
         q_model online = q_model::create(json::object(), input, 1);
         q_model target = online.clone();
         torch::optim::Adam adam(online.internals().parameters(), torch::optim::AdamOptions(1e-3));

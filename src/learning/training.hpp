@@ -43,7 +43,7 @@ inline std::filesystem::path resolve(const std::filesystem::path& base, const st
 inline void settle_dimensions(common_settings& c, int found, std::string_view where) {
     if (c.dimensions_given && c.input.dimensions != found) {
         throw config_error("dimensions",
-                           fmt::format("the file says {}, and are {}D", c.input.dimensions, where, found));
+                           fmt::format("the file says {}, and {} are {}D", c.input.dimensions, where, found));
     }
     c.input.dimensions = found;
 }

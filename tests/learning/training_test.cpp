@@ -6,6 +6,7 @@
 
 #include <csignal>
 #include <fstream>
+#include <map>
 
 #include "learning/model.hpp"
 #include "maf/errors.hpp"
@@ -21,9 +22,10 @@ std::filesystem::path experiment_file(const std::string& name) {
     return source_dir() / "experiments" / name;
 }
 
-/// A Double DQN training of a few seconds on circle_around_center.
-std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes) {
-    return dir.write_json("train.json", {{"experiment", experiment_file("circle_around_center.json").string()},
+/// A Double DQN training of a few seconds on circle_around_center (or `experiment`).
+std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes,
+                                   const std::string& experiment = "circle_around_center.json") {
+    return dir.write_json("train.json", {{"experiment", experiment_file(experiment).string()},
                                          {"method", "dqn"},
                                          {"input", "pooled"},
                                          {"seed", 3},
@@ -35,9 +37,10 @@ std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes) {
                                            {"epsilon", {{"start", 1.0}, {"end", 0.1}, {"steps", 3000}}}}}});
 }
 
-json eval_json(const std::filesystem::path& model, const std::filesystem::path& out, double epsilon) {
-    const auto r = run_maf({"eval", model.string(), experiment_file("circle_around_center.json").string(), "--json",
-                            "--duration", "60", "--epsilon", std::to_string(epsilon), "--out", out.string()},
+json eval_json(const std::filesystem::path& model, const std::filesystem::path& out, double epsilon,
+               const std::string& experiment = "circle_around_center.json") {
+    const auto r = run_maf({"eval", model.string(), experiment_file(experiment).string(), "--json", "--duration", "60",
+                            "--epsilon", std::to_string(epsilon), "--out", out.string()},
                            {}, 120s);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return json::parse(r.out);
@@ -62,6 +65,112 @@ TEST(train, a_seeded_dqn_training_of_seconds_beats_a_random_policy) {
         eval_json(model, dir.path() / "greedy", 0)["dqn"]["mean_reward_per_drone_step"].get<double>();
     const double random = eval_json(model, dir.path() / "random", 1)["dqn"]["mean_reward_per_drone_step"].get<double>();
     EXPECT_GT(trained, random + 0.1) << "trained " << trained << ", random " << random;
+}
+
+TEST(train, a_3d_dqn_training_learns_27_actions_and_beats_a_random_policy) {
+    temp_dir dir;
+    const auto r = run_maf({"train", dqn_training(dir, 12, "circle_around_center_3d.json").string(), "--out",
+                            (dir.path() / "out").string()},
+                           {}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(json::parse(r.out)["input"], "3D pooled") << "the drones' dimensions decide the network's";
+    const auto model = dir.path() / "out" / "model.pt";
+    learning::input_spec spatial;
+    spatial.dimensions = 3;
+    EXPECT_EQ(learning::q_model::load(model, spatial).q_values(std::vector<float>(27, 0.1F), 1).size(), 27U);
+    EXPECT_THROW(static_cast<void>(learning::q_model::load(model, {})), learning::model_error)
+        << "a 3D model is no 2D one";
+    const auto reward = [&](const char* name, double epsilon) {
+        return eval_json(model, dir.path() / name, epsilon,
+                         "circle_around_center_3d.json")["dqn"]["mean_reward_per_drone_step"]
+            .get<double>();
+    };
+    const double trained = reward("greedy", 0);
+    const double random = reward("random", 1);
+    EXPECT_GT(trained, random + 0.1) << "trained " << trained << ", random " << random;
+}
+
+TEST(train, imitation_of_recorded_3d_fields_trains_a_3d_convolutional_network) {
+    temp_dir dir;
+    json config = json::parse(read_file(experiment_file("circle_around_center_3d.json")));
+    config["run"] = {{"name", "fields_3d"}, {"clock", "virtual"}, {"duration", 5}};
+    config["log_handlers"] = json::array({{{"class_name", "PositionLogger"}}});
+    for (auto& agent : config["agents"]) {
+        auto& c = agent["params"]["config"];
+        if (c["agent_id"] == "A" || c["agent_id"] == "B") {  // two drones: a cube is 2.4 MB a frame
+            c["record_field"] = true;
+            c["publish_field"] = true;
+            config["log_handlers"].push_back(
+                {{"class_name", "FieldStateLogger"}, {"params", {{"config", {{"agent_id", c["agent_id"]}}}}}});
+        }
+    }
+    const auto recorded = dir.write_json("record.json", config);
+    const double shift[][3] = {{0.2, -0.1, 0.1}, {-0.15, 0.2, -0.1}, {0.1, 0.15, 0}, {-0.2, -0.2, 0}, {0.25, 0.05, 0}};
+    for (std::size_t i = 0; i < config["agents"].size(); ++i) {
+        auto& p = config["agents"][i]["params"]["config"]["initial_position"];
+        for (int k = 0; k < 3; ++k) {
+            p[std::string(1, "xyz"[k])] = p[std::string(1, "xyz"[k])].get<double>() + shift[i][k];
+        }
+    }
+    config["run"]["duration"] = 3;
+    const auto held = dir.write_json("held.json", config);
+    for (const auto& [file, out] : {std::pair{recorded, "recorded"}, std::pair{held, "held"}}) {
+        const auto r = run_maf({"run", file.string(), "--out", (dir.path() / out).string()}, {}, 120s);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+    }
+    // What always answering the held-out run's most frequent action would agree on: the bar to clear.
+    std::map<std::string, int> counts;
+    int labels = 0;
+    for (const char* id : {"A", "B"}) {
+        const auto rows = csv_rows(dir.path() / "held" / "fields" / (std::string(id) + ".csv"), "frame,time_s,action");
+        for (std::size_t k = 1; k < rows.size(); ++k) {
+            ++counts[rows[k][2]];
+            ++labels;
+        }
+    }
+    int most = 0;
+    for (const auto& [action, n] : counts) {
+        most = std::max(most, n);
+    }
+    const double majority = static_cast<double>(most) / labels;
+    const auto training = dir.write_json(
+        "imitate.json",
+        {{"method", "imitation"},
+         {"input", "field"},
+         {"seed", 1},
+         {"imitation", {{"runs", {"recorded"}}, {"holdout_runs", {"held"}}, {"epochs", 12}, {"batch_size", 32}}}});
+    const auto r =
+        run_maf({"train", training.string(), "--out", (dir.path() / "out").string(), "--threads", "2"}, {}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto summary = json::parse(r.out);
+    EXPECT_EQ(summary["input"], "3D field with 1 frame");
+    EXPECT_EQ(summary["held_out"].get<int>(), labels);
+    EXPECT_GE(summary["best_holdout_agreement"].get<double>(), std::max(0.6, majority + 0.2))
+        << "the most frequent action alone agrees on " << majority << "; " << r.err;
+    learning::input_spec cube{learning::input_spec::kind::field};
+    cube.dimensions = 3;
+    EXPECT_NO_THROW(static_cast<void>(learning::q_model::load(dir.path() / "out" / "best.pt", cube)));
+}
+
+TEST(train, dimensions_that_are_not_the_drones_are_config_errors) {
+    temp_dir dir;
+    json file = json::parse(read_file(dqn_training(dir, 1, "circle_around_center_3d.json")));
+    file["dimensions"] = 2;
+    auto r = run_maf({"train", dir.write_json("two.json", file).string(), "--out", (dir.path() / "two").string()});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("the file says 2, and the drones of"), std::string::npos) << r.err;
+    // A 2D model on 3D drones fails the run, saying what to set.
+    json doc = json::parse(read_file(experiment_file("circle_around_center_3d_dqn.json")));
+    for (auto& a : doc["agents"]) {
+        a["params"]["controller"]["params"]["config"]["model"] =
+            (source_dir() / "experiments" / "models" / "circle_around_center_dqn.pt").string();
+        a["params"]["controller"]["params"]["config"].erase("dimensions");
+    }
+    doc["run"]["clock"] = "virtual";
+    doc["run"]["duration"] = 1;
+    r = run_maf({"run", dir.write_json("mixed.json", doc).string(), "--out", (dir.path() / "mixed").string()});
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.err.find("set \"dimensions\": 3"), std::string::npos) << r.err;
 }
 
 /// train.csv without its wall-clock columns.

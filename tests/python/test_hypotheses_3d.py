@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import experiment
+from conftest import SOURCE_DIR, experiment
 
 MAF = os.environ.get("MAF_EXECUTABLE", "maf")
 
@@ -18,8 +18,9 @@ MAF = os.environ.get("MAF_EXECUTABLE", "maf")
 def run(doc, out, duration):
     path = out.with_suffix(".json")
     path.write_text(json.dumps(doc))
+    # From the source folder: a DQNController's model path is relative to the working directory.
     subprocess.run([MAF, "run", str(path), "--clock", "virtual", "--duration", str(duration), "--out", str(out)],
-                   check=True, capture_output=True, text=True, timeout=300)
+                   check=True, capture_output=True, text=True, timeout=300, cwd=SOURCE_DIR)
     return pd.read_csv(out / "positions.csv"), pd.read_csv(out / "points_of_interest.csv")
 
 
@@ -34,10 +35,12 @@ def min_pair_distance(positions):
 
 
 @pytest.mark.parametrize("name, followers, climbs", [("circle_around_center_3d", "ABCD", True),
+                                                     ("circle_around_center_3d_dqn", "ABCD", True),
                                                      ("helix_3d", "ABCDEF", False)])
 def test_the_3d_experiments_hold_the_three_hypotheses_and_repeat_byte_for_byte(tmp_path, name, followers, climbs):
-    """circle_around_center_3d: points on a tilted circle, turning in its plane; helix_3d: six points on one turn
-    of a helix from 0.4 to 1.4 m, turning about its axis (so that the helix rises like a screw)."""
+    """circle_around_center_3d: points on a tilted circle, turning in its plane, flown by hill climbers and by the
+    shipped 3D DQN model (27 actions); helix_3d: six points on one turn of a helix from 0.4 to 1.4 m, turning about
+    its axis (so that the helix rises like a screw)."""
     doc = experiment(name)
     positions, points = run(doc, tmp_path / "first", 150)
     assert len(set(positions.agent_id)) == len(doc["agents"]) and positions.time_s.max() > 149
