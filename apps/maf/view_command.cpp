@@ -13,11 +13,24 @@ namespace {
 
 using nlohmann::json;
 
+/// The environment's walls (and a 3D world's floor and ceiling), or null.
+json limits_of(const record::recording& r) {
+    if (!r.limits) {
+        return nullptr;
+    }
+    const auto& l = *r.limits;
+    return r.floor_and_ceiling ? viewer::limits_json(swarm::box{l.x_min, l.x_max, l.y_min, l.y_max,
+                                                                (*r.floor_and_ceiling)[0], (*r.floor_and_ceiling)[1]})
+                               : viewer::limits_json(l);
+}
+
 /// The whole recording in the viewer's encoding: every frame's positions aligned with `ids` (an agent
 /// missing from a frame keeps its last position). The records are read a frame at a time: memory holds the
 /// replay and one frame.
 std::string replay_json(const record::recording& r) {
+    const bool spatial = r.floor_and_ceiling.has_value();  // a 3D world's frames carry heights too
     std::vector<swarm::vec2> last(r.ids.size());
+    std::vector<double> last_z(r.ids.size(), 0.0);
     std::vector<char> last_action(r.ids.size(), viewer::action_digit("STOP"));
     std::vector<bool> seen(r.ids.size(), false);
     record::for_each_frame(r, [&](const record::frame& f) {  // before its first sample an agent shows where
@@ -25,6 +38,7 @@ std::string replay_json(const record::recording& r) {
             if (!seen[s.agent]) {
                 seen[s.agent] = true;
                 last[s.agent] = s.position;
+                last_z[s.agent] = s.z;
             }
         }
     });
@@ -33,12 +47,15 @@ std::string replay_json(const record::recording& r) {
     record::for_each_frame(r, [&](const record::frame& f) {
         for (const auto& s : f.samples) {
             last[s.agent] = s.position;
+            last_z[s.agent] = s.z;
             last_action[s.agent] = viewer::action_digit(s.action);
         }
-        frames += json{{"t", f.t},
-                       {"xy", viewer::millimetres(last)},
-                       {"a", std::string(last_action.begin(), last_action.end())}}
-                      .dump();
+        json frame{
+            {"t", f.t}, {"xy", viewer::millimetres(last)}, {"a", std::string(last_action.begin(), last_action.end())}};
+        if (spatial) {
+            frame["z"] = viewer::millimetres(last_z);
+        }
+        frames += frame.dump();
         frames += ',';
     });
     if (frames.size() > 1) {
@@ -48,7 +65,13 @@ std::string replay_json(const record::recording& r) {
     json points = json::array();
     record::points_reader poi(r);
     while (auto p = poi.next()) {
-        points.push_back({{"t", p->first}, {"xy", viewer::millimetres(p->second)}});
+        json at{{"t", p->first}, {"xy", viewer::millimetres(p->second)}};
+        if (spatial) {
+            std::vector<double> z(poi.heights().begin(), poi.heights().end());
+            z.resize(p->second.size(), 0.0);
+            at["z"] = viewer::millimetres(z);
+        }
+        points.push_back(std::move(at));
     }
     json fields = json::object();
     for (const auto& [agent, f] : r.fields) {
@@ -57,7 +80,7 @@ std::string replay_json(const record::recording& r) {
     std::string replay = json{
         {"experiment", r.experiment},
         {"ids", r.ids},
-        {"limits", r.limits ? viewer::limits_json(*r.limits) : json(nullptr)},
+        {"limits", limits_of(r)},
         {"poi", points},
         {"fields", fields}}.dump();
     replay.pop_back();  // the closing brace: the frames go in last
@@ -84,9 +107,12 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
             return std::nullopt;
         }
         int n = 0;
+        int dimensions = 2;
         try {
-            const auto data = record::read_npy_frame(f->second.npy, k, n);
-            return viewer::field_frame(agent, f->second.times[k], data, n, f->second.actions[k]);
+            const auto data = record::read_npy_volume(f->second.npy, k, n, dimensions);
+            const double t = f->second.times[k];
+            return dimensions == 3 ? viewer::field_frame_3d(agent, t, data, n, f->second.actions[k])
+                                   : viewer::field_frame(agent, t, data, n, f->second.actions[k]);
         } catch (const std::out_of_range&) {
             return std::nullopt;  // the csv row was written, the frame not (a killed run)
         }

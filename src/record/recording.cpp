@@ -159,6 +159,10 @@ recording read_recording(const std::filesystem::path& dir) {
                     const auto& l = c["space_limit"];
                     r.limits = swarm::limits{l.value("x_min", -2.5), l.value("x_max", 1.5), l.value("y_min", -1.0),
                                              l.value("y_max", 2.0)};
+                    if (l.contains("z_min") || l.contains("z_max")) {  // as FieldModulationEnvironment reads it
+                        r.floor_and_ceiling = {l.value("z_min", swarm::box{}.z_min),
+                                               l.value("z_max", swarm::box{}.z_max)};
+                    }
                     break;
                 }
             }
@@ -252,30 +256,46 @@ public:
 
     std::optional<std::pair<double, std::vector<swarm::vec2>>> next() {
         std::optional<std::pair<double, std::vector<swarm::vec2>>> out;
+        heights_.clear();
         if (pending_) {
-            out.emplace(pending_->first, std::vector{pending_->second});
+            out.emplace(pending_->t, std::vector{pending_->p});
+            keep_height(*pending_);
             pending_.reset();
         }
         std::vector<std::string_view> row;
         while (in_.next(row)) {
-            const double t = in_.time(row[0]);
-            const swarm::vec2 p{in_.number(row[2], "x"), in_.number(row[3], "y")};
-            if (out && t != out->first) {
-                pending_.emplace(t, p);
+            const point p{in_.time(row[0]),
+                          {in_.number(row[2], "x"), in_.number(row[3], "y")},
+                          row.size() > 4 ? std::optional(in_.number(row[4], "z")) : std::nullopt};
+            if (out && p.t != out->first) {
+                pending_ = p;
                 break;
             }
             if (!out) {
-                out.emplace(t, std::vector<swarm::vec2>{});
+                out.emplace(p.t, std::vector<swarm::vec2>{});
             }
-            out->second.push_back(p);
+            out->second.push_back(p.p);
+            keep_height(p);
         }
         return out;
     }
+    [[nodiscard]] const std::vector<double>& heights() const noexcept { return heights_; }
 
 private:
+    struct point {
+        double t;
+        swarm::vec2 p;
+        std::optional<double> z;  // a 3D world's
+    };
+    void keep_height(const point& p) {
+        if (p.z) {
+            heights_.push_back(*p.z);
+        }
+    }
     static constexpr std::array<std::string_view, 2> headers{points_header, points_header_3d};
     csv_reader in_;
-    std::optional<std::pair<double, swarm::vec2>> pending_;
+    std::optional<point> pending_;
+    std::vector<double> heights_;
 };
 
 points_reader::points_reader(const recording& r) {
@@ -288,6 +308,10 @@ points_reader::~points_reader() = default;
 
 std::optional<std::pair<double, std::vector<swarm::vec2>>> points_reader::next() {
     return impl_ ? impl_->next() : std::nullopt;
+}
+
+std::span<const double> points_reader::heights() const noexcept {
+    return impl_ ? std::span<const double>(impl_->heights()) : std::span<const double>();
 }
 
 std::optional<std::string> unfinished_run(const std::filesystem::path& dir) {

@@ -529,6 +529,14 @@ struct server::impl {
             res.set_header("Cache-Control", "no-store");
             res.set_content(page(), "text/html; charset=utf-8");
         });
+        // The page's scripts change only with maf: a browser may keep them for a day.
+        for (const auto& [path, text] :
+             {std::pair{"/three.min.js", &three_js}, std::pair{"/orbit-controls.js", &orbit_controls_js}}) {
+            http.Get(path, [text](const httplib::Request&, httplib::Response& res) {
+                res.set_header("Cache-Control", "max-age=86400");
+                res.set_content(text(), "text/javascript; charset=utf-8");
+            });
+        }
         http.Get("/api/info", [this](const httplib::Request&, httplib::Response& res) {
             res.set_content((r.info ? r.info() : json::object()).dump(), "application/json");
         });

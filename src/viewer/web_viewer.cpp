@@ -107,16 +107,30 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         ++ids_revision_;
     }
     std::vector<swarm::vec2> positions;
+    std::vector<double> heights;
     std::string actions;
     for (const auto& d : drones) {
         positions.push_back({d.state->x, d.state->y});
+        heights.push_back(d.state->z);
         actions += action_digit(d.state->action);
     }
     std::vector<swarm::vec2> points;
+    std::vector<double> points_z;
     json limits = nullptr;
+    bool spatial = false;  // a world with heights: the page draws the run in 3D
     for (const auto& w : comm.read_all<swarm::world_state>(swarm::world_channel)) {
-        points.insert(points.end(), w.state->points_of_interest.begin(), w.state->points_of_interest.end());
-        limits = limits_json(w.state->space_limit);
+        const auto& world = *w.state;
+        points.insert(points.end(), world.points_of_interest.begin(), world.points_of_interest.end());
+        const auto& l = world.space_limit;
+        if (world.heights) {
+            spatial = true;
+            limits =
+                limits_json(swarm::box{l.x_min, l.x_max, l.y_min, l.y_max, world.heights->z_min, world.heights->z_max});
+            points_z.insert(points_z.end(), world.heights->points_z.begin(), world.heights->points_z.end());
+        } else {
+            limits = limits_json(l);
+        }
+        points_z.resize(points.size(), 0.0);  // a 2D world's points, or one without its height, sit on z = 0
     }
     // The root's status and its Process workers', as one.
     json status = nullptr;
@@ -140,22 +154,22 @@ void web_viewer::publish(context& ctx, const tick& t, bool running) {
         const std::lock_guard lock(mutex_);
         keyboard_agents_ = std::move(bound);
     }
-    const json frame{{"t", t.seconds()}, {"running", running},         {"xy", millimetres(positions)},
-                     {"a", actions},     {"poi", millimetres(points)}, {"limits", limits},
-                     {"status", status}, {"keyboard", keyboard},       {"ids_revision", ids_revision_}};
+    json frame{{"t", t.seconds()}, {"running", running},         {"xy", millimetres(positions)},
+               {"a", actions},     {"poi", millimetres(points)}, {"limits", limits},
+               {"status", status}, {"keyboard", keyboard},       {"ids_revision", ids_revision_}};
+    if (spatial) {  // a 2D run's frames stay as they were
+        frame["z"] = millimetres(heights);
+        frame["poiz"] = millimetres(points_z);
+    }
     server_->publish_frame(frame.dump(), json(ids_).dump(), ids_revision_);
 
     for (const auto& agent : server_->watched_fields()) {
         const auto d = comm.read<swarm::drone_state>(swarm::drones_channel, agent);
         if (d && !d->field.empty()) {
-            // A 3D drone's field is shown by its central plane (z = n / 2) until the viewer has a 3D view.
-            const bool cube = d->field_dimensions == 3;
             const int n = static_cast<int>(swarm::field_side(d->field.size(), d->field_dimensions));
-            const auto plane = static_cast<std::size_t>(n) * n;
-            const std::span<const float> shown =
-                cube ? std::span<const float>(d->field).subspan(static_cast<std::size_t>(n / 2) * plane, plane)
-                     : std::span<const float>(d->field);
-            server_->publish_field(agent, field_frame(agent, t.seconds(), shown, n, d->action));
+            server_->publish_field(agent, d->field_dimensions == 3
+                                              ? field_frame_3d(agent, t.seconds(), d->field, n, d->action)
+                                              : field_frame(agent, t.seconds(), d->field, n, d->action));
         } else {
             const char* why = d ? "this agent does not publish its field (publish_field is false)" : "no such agent";
             server_->publish_field(agent, json{{"agent", agent}, {"t", t.seconds()}, {"unavailable", why}}.dump());

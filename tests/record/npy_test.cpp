@@ -63,6 +63,12 @@ TEST(npy, a_3d_drones_cubes_are_read_by_their_central_plane) {
     std::iota(plane.begin(), plane.end(), 1000.0F + 2 * 16);  // frame 1, plane z = 2
     EXPECT_EQ(record::read_npy_frame(file, 1, n), plane);
     EXPECT_EQ(n, 4);
+    // Whole, for learning and the viewer's three slices.
+    int dimensions = 0;
+    std::iota(cube.begin(), cube.end(), 1000.0F);
+    EXPECT_EQ(record::read_npy_volume(file, 1, n, dimensions), cube);
+    EXPECT_EQ(dimensions, 3);
+    EXPECT_THROW(static_cast<void>(record::read_npy_volume(file, 2, n, dimensions)), std::out_of_range);
 }
 
 }  // namespace

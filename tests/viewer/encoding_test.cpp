@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <map>
 #include <random>
 #include <set>
 
@@ -80,6 +82,67 @@ TEST(viewer_encoding, a_field_frame_decodes_to_the_field) {
     for (std::size_t k = 0; k < 9; ++k) {
         EXPECT_NEAR(frame["pooled"][k].get<double>(), pooled[k], 1e-6);
     }
+}
+
+TEST(viewer_encoding, a_3d_field_frame_holds_the_three_central_slices_of_the_cube_and_27_pooled_sums) {
+    constexpr int n = 12;
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<float> value(-1, 5);
+    std::vector<float> cube(n * n * n);
+    for (auto& v : cube) {
+        v = value(rng);
+    }
+    const auto at = [&](int s, int r, int q) { return cube[(static_cast<std::size_t>(s) * n + r) * n + q]; };
+    const json frame = json::parse(field_frame_3d("A", 2.0, cube, n, "UP_LEFT"));
+    EXPECT_EQ(frame["dimensions"], 3);
+    EXPECT_EQ(frame["action"], "UP_LEFT");
+    const float min = frame["min"];
+    const float max = frame["max"];
+    EXPECT_EQ(min, *std::min_element(cube.begin(), cube.end())) << "scaled over the whole cube";
+    EXPECT_EQ(max, *std::max_element(cube.begin(), cube.end()));
+    const int mid = n / 2;
+    const std::map<std::string, std::function<float(int, int)>> slices{
+        {"xy", [&](int a, int b) { return at(mid, a, b); }},
+        {"xz", [&](int a, int b) { return at(a, mid, b); }},
+        {"yz", [&](int a, int b) { return at(a, b, mid); }}};
+    for (const auto& [name, expected] : slices) {
+        const auto bytes = unbase64(frame["slices"][name]);
+        ASSERT_EQ(bytes.size(), static_cast<std::size_t>(n * n)) << name;
+        for (int a = 0; a < n; ++a) {
+            for (int b = 0; b < n; ++b) {
+                ASSERT_NEAR(min + bytes[static_cast<std::size_t>(a * n + b)] * (max - min) / 255, expected(a, b),
+                            (max - min) / 255)
+                    << name << " " << a << " " << b;
+            }
+        }
+    }
+    ASSERT_EQ(frame["pooled"].size(), 27U);
+    const int block = n / 3;
+    for (int l = 0; l < 3; ++l) {
+        for (int i = 0; i < 3; ++i) {
+            for (int j = 0; j < 3; ++j) {
+                double sum = 0;
+                for (int s = l * block; s < (l + 1) * block; ++s) {
+                    for (int r = i * block; r < (i + 1) * block; ++r) {
+                        for (int q = j * block; q < (j + 1) * block; ++q) {
+                            sum += at(s, r, q);
+                        }
+                    }
+                }
+                EXPECT_NEAR(frame["pooled"][9 * l + 3 * i + j].get<double>(), sum, 1e-3) << l << i << j;
+            }
+        }
+    }
+}
+
+TEST(viewer_encoding, heights_and_a_boxs_limits_in_millimetres_and_metres) {
+    const std::vector<double> z{0.5, -0.0004, std::nan("")};
+    EXPECT_EQ(millimetres(std::span<const double>(z)), json::parse("[500, 0, 0]"));
+    const json l = limits_json(swarm::box{-1, 1, -2, 2, 0.1, 1.9});
+    EXPECT_EQ(l["z_min"], 0.1);
+    EXPECT_EQ(l["z_max"], 1.9);
+    EXPECT_EQ(l["y_min"], -2);
+    EXPECT_FALSE(limits_json(swarm::limits{}).contains("z_min")) << "a 2D world's limits stay as they were";
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // A recorded run read back: what PositionLogger and FieldStateLogger wrote, for `maf metrics`,
 // `maf plot`, `maf view` and `maf compare`, streamed so that memory does not grow with the run.
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -48,6 +49,8 @@ struct recording {
     std::vector<std::string> ids;         ///< sorted
     std::size_t frame_count = 0;          ///< logger steps in positions.csv
     std::optional<swarm::limits> limits;  ///< the environment's space_limit
+    /// A 3D world's floor and ceiling (its space_limit's z_min and z_max); none in a 2D world.
+    std::optional<std::array<double, 2>> floor_and_ceiling;
     std::map<std::string, field_record> fields;
     /// Empty for a recording read from disk. Code that builds a recording (maf compare's overlay) puts its
     /// frames here, and for_each_frame then gives these.
@@ -73,6 +76,8 @@ public:
     ~points_reader();
     /// The next time's points, or nullopt at the end.
     [[nodiscard]] std::optional<std::pair<double, std::vector<swarm::vec2>>> next();
+    /// The heights of the points the last `next` gave, in a 3D world's file (points_header_3d); else empty.
+    [[nodiscard]] std::span<const double> heights() const noexcept;
 
 private:
     class impl;

@@ -79,5 +79,8 @@ private:
 
 /// The page (HTML with its script and style inline), built into maf.
 [[nodiscard]] const std::string& page();
+/// three.js (r111, Debian's libjs-three) and its OrbitControls, which the page loads for a 3D run's view.
+[[nodiscard]] const std::string& three_js();
+[[nodiscard]] const std::string& orbit_controls_js();
 
 }  // namespace maf::viewer
