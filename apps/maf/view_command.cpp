@@ -98,6 +98,7 @@ int view_command(const std::filesystem::path& run_dir, const std::string& host, 
         return json{{"mode", "replay"},
                     {"experiment", rec.experiment},
                     {"actions", viewer::action_names()},
+                    {"actions_3d", viewer::spatial_action_names()},
                     {"field_agent", rec.fields.empty() ? json(nullptr) : json(rec.fields.begin()->first)}};
     };
     r.replay = replay;

@@ -123,6 +123,14 @@ json action_names() {
     return out;
 }
 
+json spatial_action_names() {
+    json out = json::array();
+    for (const auto name : swarm::spatial_table.names()) {
+        out.push_back(name);
+    }
+    return out;
+}
+
 json limits_json(const swarm::limits& l) {
     return {{"x_min", l.x_min}, {"x_max", l.x_max}, {"y_min", l.y_min}, {"y_max", l.y_max}};
 }

@@ -51,6 +51,7 @@ json web_viewer::info() const {
     return {{"mode", "live"},
             {"experiment", experiment_},
             {"actions", action_names()},
+            {"actions_3d", spatial_action_names()},
             {"field_agent", field_agent_ ? json(*field_agent_) : json(nullptr)}};
 }
 

@@ -27,6 +27,8 @@ using json = nlohmann::json;
 [[nodiscard]] char action_digit(std::string_view action);
 /// viewer_actions(), for the page.
 [[nodiscard]] json action_names();
+/// The 3D table's 27 names in its own order (k = 9 l + 3 i + j), that of a 3D field frame's `pooled`.
+[[nodiscard]] json spatial_action_names();
 [[nodiscard]] json limits_json(const swarm::limits& l);
 /// A 3D world's walls with its floor and ceiling (`z_min`, `z_max`).
 [[nodiscard]] json limits_json(const swarm::box& b);
