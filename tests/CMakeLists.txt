@@ -193,6 +193,10 @@ add_test(NAME browser.viewer
          COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_test.mjs --maf $<TARGET_FILE:maf>
                  --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
 set_tests_properties(browser.viewer PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS browser)
+add_test(NAME browser.viewer_3d
+         COMMAND ${MAF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/viewer_3d_test.mjs --maf $<TARGET_FILE:maf>
+                 --source ${PROJECT_SOURCE_DIR} --artefacts ${CMAKE_BINARY_DIR}/test-artefacts)
+set_tests_properties(browser.viewer_3d PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE LABELS browser)
 maf_label_needs(browser maf)
 
 # Fuzzing (libFuzzer, clang's address and undefined-behaviour sanitizers): the CRTP decoder and the virtual

@@ -8,50 +8,12 @@ import net from "node:net";
 import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
+import { arg, children, freePort, readCsv, sleep, startMaf as start, waitFor } from "./support.mjs";
 
-const arg = (name) => { const i = process.argv.indexOf(`--${name}`); assert(i > 0, `--${name} is required`); return process.argv[i + 1]; };
 const maf = arg("maf"), source = arg("source"), artefacts = arg("artefacts");
 fs.mkdirSync(artefacts, { recursive: true });
 const work = fs.mkdtempSync(path.join(os.tmpdir(), "maf-browser-"));
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const children = [];
-
-function freePort() {
-  return new Promise((resolve) => { const s = net.createServer(); s.listen(0, "127.0.0.1", () => { const { port } = s.address(); s.close(() => resolve(port)); }); });
-}
-
-/// Starts maf; resolves with the child and the URL it prints once the line matching `ready` appears.
-function startMaf(args, ready) {
-  const child = spawn(maf, args, { stdio: ["ignore", "pipe", "pipe"] });
-  children.push(child);
-  child.output = "";
-  child.exited = new Promise((resolve) => child.on("exit", (code) => resolve(code)));
-  return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`maf ${args.join(" ")} printed no URL:\n${child.output}`)), 30000);
-    const scan = (chunk) => {
-      child.output += chunk;
-      const m = child.output.match(ready);
-      if (m) { clearTimeout(timer); resolve({ child, url: m[1] }); }
-    };
-    child.stdout.on("data", scan);
-    child.stderr.on("data", (c) => { child.output += c; });
-    child.on("exit", (code) => { clearTimeout(timer); reject(new Error(`maf exited with ${code}:\n${child.output}`)); });
-  });
-}
-
-async function waitFor(page, what, fn, arg, timeout = 15000) {
-  try {
-    await page.waitForFunction(fn, arg, { timeout, polling: 100 });
-  } catch (e) {
-    throw new Error(`timed out waiting for ${what}: ${e.message.split("\n")[0]}`);
-  }
-}
-
-function readCsv(file) {
-  const [header, ...lines] = fs.readFileSync(file, "utf8").trim().split("\n");
-  const keys = header.split(",");
-  return lines.map((l) => Object.fromEntries(l.split(",").map((v, i) => [keys[i], v])));
-}
+const startMaf = (args, ready) => start(maf, args, ready);
 
 /// An experiment for the live run: default.json (with its keyboard agent X), real time, `seconds` long.
 function experiment(seconds) {
@@ -144,6 +106,8 @@ try {
   const tStopped = await page.evaluate(() => window.mafViewer.t);
   await page.screenshot({ path: path.join(artefacts, "viewer.png") });
   assert.deepEqual(notFound, [], "the page asked for nothing that is not there");
+  assert.equal(await page.evaluate(() => typeof THREE + " " + getComputedStyle(document.getElementById("views")).display), "undefined none",
+    "a 2D run looks as before: no 3D view, no three.js loaded");
 
   // The run ends by itself; the page says so, then reconnects to the next run on the same port.
   assert.equal(await live.child.exited, 0, `the live run failed:\n${live.child.output}`);
