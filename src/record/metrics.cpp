@@ -15,11 +15,31 @@ namespace maf::record {
 
 using nlohmann::json;
 
-pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold) {
+namespace {
+
+/// The distance from `a` to `b`: in the plane (std::hypot, as maf metrics has always measured it) or in space.
+double distance(swarm::vec3 a, swarm::vec3 b, bool spatial) {
+    const double dx = a.x - b.x;
+    const double dy = a.y - b.y;
+    const double dz = a.z - b.z;
+    return spatial ? std::sqrt(dx * dx + dy * dy + dz * dz) : std::hypot(dx, dy);
+}
+
+/// Positions i and j's distance: in the plane, or in space when they have heights.
+double distance_between(std::span<const swarm::vec2> p, std::span<const double> heights, std::size_t i, std::size_t j) {
+    const bool spatial = !heights.empty();
+    return distance({p[i].x, p[i].y, spatial ? heights[i] : 0.0}, {p[j].x, p[j].y, spatial ? heights[j] : 0.0},
+                    spatial);
+}
+
+}  // namespace
+
+pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold,
+                                     std::span<const double> heights) {
     pair_figures f;
     for (std::size_t i = 0; i < positions.size(); ++i) {
         for (std::size_t j = i + 1; j < positions.size(); ++j) {
-            const double d = std::hypot(positions[i].x - positions[j].x, positions[i].y - positions[j].y);
+            const double d = distance_between(positions, heights, i, j);
             f.encounters += d < threshold ? 1 : 0;
             if (d < f.min_distance) {
                 f = {d, i, j, f.encounters};
@@ -29,22 +49,37 @@ pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, dou
     return f;
 }
 
-pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold) {
+pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold,
+                             std::span<const double> heights) {
     pair_figures f;
     const std::vector<swarm::vec2> points(positions.begin(), positions.end());
     const swarm::spatial_grid grid(points, std::max(threshold, 0.05));
+    const auto distance = [&](std::size_t i, std::size_t j) { return distance_between(points, heights, i, j); };
     for (std::size_t i = 0; i < points.size(); ++i) {
         const auto& p = points[i];
-        grid.query({p.x - threshold, p.y - threshold}, {p.x + threshold, p.y + threshold},
-                   [&](std::size_t j, const swarm::vec2& q) {
-                       f.encounters += j > i && std::hypot(p.x - q.x, p.y - q.y) < threshold ? 1 : 0;
-                   });
+        grid.query(
+            {p.x - threshold, p.y - threshold}, {p.x + threshold, p.y + threshold},
+            [&](std::size_t j, const swarm::vec2&) { f.encounters += j > i && distance(i, j) < threshold ? 1 : 0; });
         const auto k = grid.nearest(p, static_cast<std::int64_t>(i));
         if (k < 0) {
             continue;
         }
-        const auto j = static_cast<std::size_t>(k);
-        const double d = std::hypot(p.x - points[j].x, p.y - points[j].y);
+        auto j = static_cast<std::size_t>(k);
+        double d = distance(i, j);
+        if (!heights.empty()) {
+            // The nearest in space is no farther in the plane than the nearest in the plane is in space.
+            const double r = d;
+            grid.query({p.x - r, p.y - r}, {p.x + r, p.y + r}, [&](std::size_t m, const swarm::vec2&) {
+                if (m == i) {
+                    return;
+                }
+                const double dm = distance(i, m);
+                if (dm < d || (dm == d && m < j)) {
+                    d = dm;
+                    j = m;
+                }
+            });
+        }
         const std::pair<std::size_t, std::size_t> pair{std::min(i, j), std::max(i, j)};
         if (d < f.min_distance || (d == f.min_distance && pair < std::pair(f.first, f.second))) {
             f.min_distance = d;
@@ -58,12 +93,13 @@ pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double thre
 json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m) {
     const recording rec = read_recording(run_dir);
     const auto& limits = rec.limits;
+    const auto& heights = rec.floor_and_ceiling;  // a 3D world: heights count
     struct agent_figures {
         double path = 0;
         double poi_distance_sum = 0;
         std::size_t poi_samples = 0;
         std::size_t outside = 0;
-        std::optional<swarm::vec2> last;
+        std::optional<swarm::vec3> last;
     };
     std::vector<agent_figures> agents(rec.ids.size());  // by index into rec.ids
     double min_distance = std::numeric_limits<double>::infinity();
@@ -77,9 +113,25 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
     // The points of interest in force at a frame's time: the latest at or before it.
     points_reader poi_file(rec);
     auto upcoming = poi_file.next();
+    std::vector<double> upcoming_z(poi_file.heights().begin(), poi_file.heights().end());
     std::optional<std::vector<swarm::vec2>> poi;
+    std::vector<double> poi_z;
     std::optional<swarm::spatial_grid> poi_grid;
     std::vector<swarm::vec2> positions;
+    std::vector<double> zs;
+    // In a 3D world the nearest point in space, one by one (points of interest are few); in 2D through the grid.
+    const auto nearest_poi = [&](swarm::vec3 s) {
+        if (!heights) {
+            const auto& p = (*poi)[static_cast<std::size_t>(poi_grid->nearest({s.x, s.y}))];
+            return distance(s, {p.x, p.y, 0.0}, false);
+        }
+        double best = std::numeric_limits<double>::infinity();
+        for (std::size_t k = 0; k < poi->size(); ++k) {
+            const auto& p = (*poi)[k];
+            best = std::min(best, distance(s, {p.x, p.y, k < poi_z.size() ? poi_z[k] : 0.0}, true));
+        }
+        return best;
+    };
     for_each_frame(rec, [&](const frame& f) {
         const auto& [t, samples] = f;
         ++steps;
@@ -88,30 +140,36 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
         if (upcoming && upcoming->first <= t) {
             while (upcoming && upcoming->first <= t) {
                 poi = std::move(upcoming->second);
+                poi_z = std::move(upcoming_z);
                 upcoming = poi_file.next();
+                upcoming_z.assign(poi_file.heights().begin(), poi_file.heights().end());
             }
             poi_grid.emplace(*poi, 0.5);
         }
         positions.clear();
+        zs.clear();
         for (const auto& sample : samples) {
-            const auto& s = sample.position;
-            positions.push_back(s);
+            const swarm::vec3 s{sample.position.x, sample.position.y, heights ? sample.z : 0.0};
+            positions.push_back(sample.position);
+            zs.push_back(s.z);
             auto& a = agents[sample.agent];
             if (a.last) {
-                a.path += std::hypot(s.x - a.last->x, s.y - a.last->y);
+                a.path += distance(*a.last, s, heights.has_value());
             }
             a.last = s;
-            if (limits && (s.x < limits->x_min || s.x > limits->x_max || s.y < limits->y_min || s.y > limits->y_max)) {
+            const bool out_of_plane =
+                limits && (s.x < limits->x_min || s.x > limits->x_max || s.y < limits->y_min || s.y > limits->y_max);
+            if (out_of_plane || (heights && (s.z < (*heights)[0] || s.z > (*heights)[1]))) {
                 ++a.outside;
                 ++outside_total;
             }
             if (poi && !poi->empty()) {
-                const auto& p = (*poi)[static_cast<std::size_t>(poi_grid->nearest(s))];
-                a.poi_distance_sum += std::hypot(s.x - p.x, s.y - p.y);
+                a.poi_distance_sum += nearest_poi(s);
                 ++a.poi_samples;
             }
         }
-        const pair_figures pairs = pair_figures_of(positions, close_threshold_m);
+        const pair_figures pairs = pair_figures_of(positions, close_threshold_m,
+                                                   heights ? std::span<const double>(zs) : std::span<const double>());
         encounters += pairs.encounters;
         if (pairs.min_distance < min_distance) {
             min_distance = pairs.min_distance;

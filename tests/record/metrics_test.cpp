@@ -2,8 +2,10 @@
 
 #include "record/metrics.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <random>
 #include <vector>
 
@@ -34,6 +36,35 @@ TEST(metrics, of_a_small_run_are_the_hand_computed_ones) {
     EXPECT_NEAR(b["mean_distance_to_nearest_poi_m"].get<double>(), (0.5 + 0.5 + 1.0) / 3, 1e-12);
 }
 
+TEST(metrics, in_a_3d_world_distances_are_in_space_and_the_ceiling_is_a_limit) {
+    const test::temp_dir dir;
+    const auto& d = dir.path();
+    std::ofstream(d / "config.json") << R"({"run": {"name": "small_3d"}, "environments": [{"class_name":
+        "FieldModulationEnvironment", "params": {"config": {"space_limit": {"x_min": -2.5, "x_max": 1.5,
+        "y_min": -1.0, "y_max": 2.0, "z_min": 0, "z_max": 2}}}}]})";
+    // A sits 1 m below B, which then climbs through the ceiling.
+    std::ofstream(d / "positions.csv") << "time_s,agent_id,x,y,z,action\n"
+                                          "0.000,A,0,0,0.5,STOP\n"
+                                          "0.000,B,0,0,1.5,STOP\n"
+                                          "0.100,A,0,0,0.5,STOP\n"
+                                          "0.100,B,0,0,2.5,UP\n";
+    std::ofstream(d / "points_of_interest.csv") << "time_s,index,x,y,z\n"
+                                                   "0.000,0,0,0,1.0\n"
+                                                   "0.000,1,3,0,0.5\n";
+    const auto m = run_metrics(d, 0.6);
+    EXPECT_NEAR(m["min_pairwise_distance"]["distance_m"].get<double>(), 1.0, 1e-12) << "stacked drones are apart";
+    EXPECT_EQ(m["close_encounters"]["count"], 0);
+    EXPECT_EQ(m["steps_outside_limits"], 1) << "above z_max";
+    EXPECT_NEAR(m["per_agent"]["B"]["path_length_m"].get<double>(), 1.0, 1e-12) << "a climb is a path";
+    EXPECT_NEAR(m["per_agent"]["A"]["mean_distance_to_nearest_poi_m"].get<double>(), 0.5, 1e-12);
+    EXPECT_NEAR(m["per_agent"]["B"]["mean_distance_to_nearest_poi_m"].get<double>(), (0.5 + 1.5) / 2, 1e-12);
+    // The same records in a 2D world: heights do not count.
+    std::ofstream(d / "config.json") << R"({"run": {"name": "small_2d"}})";
+    const auto flat = run_metrics(d, 0.6);
+    EXPECT_EQ(flat["min_pairwise_distance"]["distance_m"].get<double>(), 0);
+    EXPECT_EQ(flat["per_agent"]["B"]["path_length_m"].get<double>(), 0);
+}
+
 TEST(metrics, without_walls_report_no_limit_figure) {
     const test::temp_dir dir;
     test::write_small_run(dir.path());
@@ -59,12 +90,23 @@ TEST(metrics, the_grid_gives_the_exhaustive_pairs_and_encounters) {
             if (n > 3) {
                 p[n - 1] = p[1];  // a tie at distance 0
             }
-            const auto fast = record::pair_figures_of(p, 0.3);
-            const auto slow = record::pair_figures_exhaustive(p, 0.3);
-            EXPECT_EQ(fast.encounters, slow.encounters) << n << " " << spread;
-            EXPECT_EQ(fast.min_distance, slow.min_distance) << n << " " << spread;
-            EXPECT_EQ(fast.first, slow.first) << n << " " << spread;
-            EXPECT_EQ(fast.second, slow.second) << n << " " << spread;
+            // In the plane, and in space with heights that spread as much (a 3D world's).
+            std::vector<double> z(n);
+            for (auto& h : z) {
+                h = u(rng);
+            }
+            if (n > 3) {
+                z[n - 1] = z[1];
+            }
+            for (const auto heights : {std::span<const double>(), std::span<const double>(z)}) {
+                const auto fast = record::pair_figures_of(p, 0.3, heights);
+                const auto slow = record::pair_figures_exhaustive(p, 0.3, heights);
+                const auto where = fmt::format("{} agents, spread {}, {}", n, spread, heights.empty() ? "2D" : "3D");
+                EXPECT_EQ(fast.encounters, slow.encounters) << where;
+                EXPECT_EQ(fast.min_distance, slow.min_distance) << where;
+                EXPECT_EQ(fast.first, slow.first) << where;
+                EXPECT_EQ(fast.second, slow.second) << where;
+            }
         }
     }
 }

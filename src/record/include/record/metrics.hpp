@@ -23,13 +23,17 @@ struct pair_figures {
     std::size_t encounters = 0;  ///< pairs closer than the threshold
 };
 
-/// Through a spatial grid: O(N) for a swarm of even density. Equal to `pair_figures_exhaustive`.
-[[nodiscard]] pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold);
+/// Through a spatial grid: O(N) for a swarm of even density. Equal to `pair_figures_exhaustive`. With `heights`
+/// (one per position: a 3D world's), distances are in space; without, in the plane.
+[[nodiscard]] pair_figures pair_figures_of(std::span<const swarm::vec2> positions, double threshold,
+                                           std::span<const double> heights = {});
 /// Every pair: the readable reference of the fast path.
-[[nodiscard]] pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold);
+[[nodiscard]] pair_figures pair_figures_exhaustive(std::span<const swarm::vec2> positions, double threshold,
+                                                   std::span<const double> heights = {});
 
 /// Reads positions.csv, points_of_interest.csv and config.json of `run_dir` and returns per-run and
-/// per-agent figures. `close_threshold_m` sets what counts as a close encounter.
+/// per-agent figures. `close_threshold_m` sets what counts as a close encounter. In a 3D world (a space_limit
+/// with z) distances are in space and the floor and ceiling are limits too; in a 2D world heights do not count.
 [[nodiscard]] nlohmann::json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m = 0.3);
 
 /// The swarm's figures of run_metrics' JSON, by name (sweep.csv's columns, maf compare's swarm table):
