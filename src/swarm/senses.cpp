@@ -91,7 +91,7 @@ maf::config_keys drone_senses::config_keys(bool spatial) {
         spatial ? key_of<bool>("record_field", false,
                                "keep the full 84^3 field each step (false: the 27 pooled values only)")
                 : key_of<bool>("record_field", true,
-                               "keep the full field each step (false: the 9 pooled values only, faster)"),
+                               "keep the full field each step (false: the pooled values only, faster)"),
         key_of<bool>("publish_field", !spatial,
                      "publish the field with the state, for the viewer and FieldStateLogger"),
     };

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "swarm/placement.hpp"
+#include "swarm/readers.hpp"
 
 namespace maf::swarm {
 

@@ -530,9 +530,9 @@ struct server::impl {
             res.set_content(page(), "text/html; charset=utf-8");
         });
         // The page's scripts change only with maf: a browser may keep them for a day.
-        for (const auto& [path, text] :
+        for (const auto& script :
              {std::pair{"/three.min.js", &three_js}, std::pair{"/orbit-controls.js", &orbit_controls_js}}) {
-            http.Get(path, [text](const httplib::Request&, httplib::Response& res) {
+            http.Get(script.first, [text = script.second](const httplib::Request&, httplib::Response& res) {
                 res.set_header("Cache-Control", "max-age=86400");
                 res.set_content(text(), "text/javascript; charset=utf-8");
             });
