@@ -70,7 +70,7 @@ maf_test(scheduler_tests "unit;sanitizer" runtime/scheduler_test.cpp LIBS maf::r
 maf_test(comm_tests "unit;sanitizer" comm/communicator_conformance_test.cpp comm/state_buffers_test.cpp
          LIBS maf::comm maf::runtime PkgConfig::hiredis)
 maf_test(swarm_tests unit swarm/field_test.cpp swarm/field_3d_test.cpp swarm/spatial_grid_test.cpp swarm/keyboard_test.cpp
-                          swarm/controllers_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
+                          swarm/controllers_test.cpp swarm/motion_test.cpp swarm/placement_test.cpp swarm/reward_test.cpp
                           swarm/drone_state_test.cpp
          LIBS maf::swarm maf::runtime maf::comm)
 maf_test(learning_tests unit learning/model_test.cpp learning/replay_buffer_test.cpp LIBS maf::learning)

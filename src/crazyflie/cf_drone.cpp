@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "swarm/motion.hpp"
 #include "swarm/readers.hpp"
 
 namespace maf::crazyflie {
@@ -58,8 +59,9 @@ maf::config_keys drone_keys(bool spatial) {
         const auto band = swarm::altitude_band_keys();
         keys.insert(keys.end(), band.begin(), band.end());
     }
-    const auto senses = swarm::drone_senses::config_keys(spatial);
-    keys.insert(keys.end(), senses.begin(), senses.end());
+    for (const auto& part : {swarm::motion_keys(), swarm::drone_senses::config_keys(spatial)}) {
+        keys.insert(keys.end(), part.begin(), part.end());
+    }
     return keys;
 }
 
@@ -77,7 +79,7 @@ cf_drone::cf_drone(component_args& args, const swarm::action_table& table)
     : table_(table),
       controller_(args.take_controller<swarm::drone_controller>("a drone controller such as HillClimbingController")),
       uri_(args.config.required<std::string>("agent_id")),
-      max_vel_(args.config.optional<double>("max_vel", 0.35)),
+      motion_(table, swarm::read_motion_limits(args.config, args.config.optional<double>("max_vel", 0.35))),
       default_height_(args.config.positive("default_height", 0.55)),
       total_time_s_(args.config.positive("total_time", 600)),
       log_variables_(args.config.optional<std::vector<std::string>>(
@@ -90,8 +92,8 @@ cf_drone::cf_drone(component_args& args, const swarm::action_table& table)
       flight_(pilot_settings{uri_, default_height_, args.config.optional<double>("kalman_settle_s", 0.0),
                              args.config.positive("estimate_timeout_s", 10.0), std::nullopt,
                              args.config.positive("start_tolerance_m", 0.5)}) {
-    args.config.check(max_vel_ >= 0 && max_vel_ <= 1, "max_vel",
-                      fmt::format("expected 0 to 1 m/s, found {}", max_vel_));
+    const double max_vel = motion_.limits().max_vel;
+    args.config.check(max_vel >= 0 && max_vel <= 1, "max_vel", fmt::format("expected 0 to 1 m/s, found {}", max_vel));
     args.config.check(
         uri_.starts_with("udp://") || uri_.starts_with("radio://"), "agent_id",
         fmt::format("expected the drone's URI (radio://0/80/2M/E7E7E7E7E7 or udp://HOST:PORT), found \"{}\"", uri_));
@@ -616,8 +618,7 @@ void cf_drone::step(context& ctx, const tick& t) {
         senses_.perceive(ctx, {x, y, z}, published_at_.value_or(swarm::vec3{NAN, NAN, NAN}));
         const auto seen = senses_.observation({x, y, z});
         controller_->observe(seen);
-        const std::size_t k = swarm::chosen(*controller_, seen, table_);
-        const swarm::vec3 v = table_.velocity(k, max_vel_);
+        const auto [v, action, off_table] = swarm::decide(*controller_, seen, motion_, ctx.period_s());
         {
             const std::lock_guard lock(mutex_);
             command_vx_ = v.x;
@@ -628,7 +629,8 @@ void cf_drone::step(context& ctx, const tick& t) {
         state.x = x;
         state.y = y;
         state.z = z;
-        state.action = table_[k].name;
+        state.action = action;
+        state.velocity = off_table ? std::optional(v) : std::nullopt;
         senses_.publish(ctx, state);
         published_at_ = swarm::vec3{x, y, z};
     } catch (...) {

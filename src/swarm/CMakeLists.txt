@@ -1,7 +1,7 @@
 # maf_swarm: the field-modulation swarm: perception, VirtualDrone2D, the environment, placement, and the
 # hill-climbing, go-to-point and keyboard controllers.
 maf_library(swarm
-  SOURCES classes.cpp controllers.cpp environment.cpp field.cpp field_3d.cpp keyboard.cpp placement.cpp readers.cpp reward.cpp senses.cpp
+  SOURCES classes.cpp controllers.cpp environment.cpp field.cpp field_3d.cpp keyboard.cpp motion.cpp placement.cpp readers.cpp reward.cpp senses.cpp
           session.cpp virtual_drone.cpp
   PUBLIC maf::sdk)
 # The perception kernels are the hot path of every agent step: let the compiler vectorise them fully, and

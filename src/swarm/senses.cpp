@@ -77,15 +77,6 @@ std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view
     return index;
 }
 
-std::size_t chosen(drone_controller& controller, const drone_observation& o, const action_table& table) {
-    const std::size_t k = controller.predict(o).in(table);
-    if (k >= table.size()) {
-        throw std::runtime_error(fmt::format("the controller chose action {}, but this drone has {} actions (0 to {})",
-                                             k, table.size(), table.size() - 1));
-    }
-    return k;
-}
-
 maf::config_keys drone_senses::config_keys(bool spatial) {
     maf::config_keys keys{
         spatial ? key_of<bool>("record_field", false,

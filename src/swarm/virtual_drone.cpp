@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "swarm/motion.hpp"
 #include "swarm/placement.hpp"
 #include "swarm/readers.hpp"
 
@@ -19,8 +20,9 @@ maf::config_keys drone_keys(bool spatial) {
             "default_height", 0.55,
             spatial ? "the height it starts at where initial_position has no z (m)" : "the height it flies at (m)"),
         key_of<double>("total_time", 600.0, "it holds its position after this many seconds"),
-        key_of<bool>("normalise_diagonals", false, "diagonal moves at max_vel (false: sqrt(2) faster, as the paper's)"),
     };
+    const auto motion = motion_keys();
+    keys.insert(keys.end(), motion.begin(), motion.end());
     if (spatial) {
         const auto band = altitude_band_keys();
         keys.insert(keys.end(), band.begin(), band.end());
@@ -52,12 +54,12 @@ virtual_drone::virtual_drone(component_args& args, const action_table& table)
       controller_(args.take_controller<drone_controller>(
           "a drone controller such as HillClimbingController or GoToPointController")),
       id_(args.config.required<std::string>("agent_id")),
-      max_vel_(args.config.optional<double>("max_vel", 0.35)),
+      motion_(table, read_motion_limits(args.config, args.config.optional<double>("max_vel", 0.35))),
       default_height_(args.config.optional<double>("default_height", 0.55)),
       total_time_s_(args.config.positive("total_time", 600)),
-      normalise_diagonals_(args.config.optional<bool>("normalise_diagonals", false)),
       senses_(args, *controller_, table) {
-    args.config.check(max_vel_ >= 0, "max_vel", fmt::format("must be >= 0, found {}", max_vel_));
+    const double max_vel = motion_.limits().max_vel;
+    args.config.check(max_vel >= 0, "max_vel", fmt::format("must be >= 0, found {}", max_vel));
     const bool spatial = table.dimensions() == 3;
     const bool has_height = spatial && start_has_height(args.config);
     const position3 start = start_position(args);
@@ -82,11 +84,11 @@ void virtual_drone::step(context& ctx, const tick& t) {
         return;
     }
     const vec3 seen{state_.x, state_.y, state_.z};  // where the others see this drone now
-    const std::size_t k = chosen(*controller_, senses_.observation(seen), table_);
-    const vec3 v = table_.velocity(k, max_vel_, normalise_diagonals_);
+    const auto [v, action, off_table] = decide(*controller_, senses_.observation(seen), motion_, period_s_);
     state_.x += v.x * period_s_;
     state_.y += v.y * period_s_;
-    state_.action = table_[k].name;
+    state_.action = action;
+    state_.velocity = off_table ? std::optional(v) : std::nullopt;
     state_.z = table_.dimensions() == 3
                    ? std::clamp(state_.z + v.z * period_s_, altitude_band_.first, altitude_band_.second)
                    : default_height_;

@@ -100,20 +100,5 @@ TEST(hill_climbing, climbs_the_27_pooled_values_of_a_3d_drone) {
     EXPECT_EQ(c->predict({{}, {}, g, &spatial_table}).in(spatial_table), spatial_table.stop());
 }
 
-TEST(chosen, an_action_beyond_the_drones_table_is_an_error_naming_both) {
-    class beyond final : public drone_controller {
-    public:
-        action_id predict(const drone_observation&) override { return action_id::at(20); }
-    } c;
-    const std::array<double, 27> g{};
-    EXPECT_EQ(chosen(c, {{}, {}, g, &spatial_table}, spatial_table), 20U);
-    try {
-        static_cast<void>(chosen(c, at(0, 0), planar_table));
-        FAIL() << "a 2D drone took action 20";
-    } catch (const std::runtime_error& e) {
-        EXPECT_STREQ(e.what(), "the controller chose action 20, but this drone has 9 actions (0 to 8)");
-    }
-}
-
 }  // namespace
 }  // namespace maf::swarm

@@ -35,6 +35,9 @@ TEST(drone_state_reader, reads_what_from_json_reads_in_both_encodings) {
         for (int k = 0; k < (i % 5 == 0 ? 7056 : i % 4); ++k) {
             s.field.push_back(k % 7 == 0 ? static_cast<float>(k) : static_cast<float>(u(rng)));
         }
+        if (i % 7 == 3) {  // a drone that steered: its velocity
+            s.velocity = vec3{u(rng), u(rng), u(rng)};
+        }
         json envelope{{"type", "DroneState"}, {"state", s}};
         if (i % 6 == 1) {
             envelope["state"]["x"] = i;  // an integer, as another writer might send it
@@ -50,6 +53,13 @@ TEST(drone_state_reader, reads_what_from_json_reads_in_both_encodings) {
             EXPECT_EQ(got.z, want.z) << i;
             EXPECT_EQ(got.action, want.action) << i;
             EXPECT_EQ(got.field, want.field) << i;
+            ASSERT_EQ(got.velocity.has_value(), want.velocity.has_value()) << i;
+            ASSERT_EQ(want.velocity.has_value(), s.velocity.has_value()) << i;
+            if (want.velocity) {
+                EXPECT_EQ(got.velocity->x, want.velocity->x) << i;
+                EXPECT_EQ(got.velocity->y, want.velocity->y) << i;
+                EXPECT_EQ(got.velocity->z, want.velocity->z) << i;
+            }
         }
     }
 }

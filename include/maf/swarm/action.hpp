@@ -127,24 +127,45 @@ inline constexpr std::size_t action_count = planar_table.size();
     return k ? std::optional(static_cast<action>(*k)) : std::nullopt;
 }
 
-/// What a drone controller chooses: one action of the drone's table. A 2D `action` converts to it; on a 3D
-/// drone it is the level move of the same name (2D action k is 3D action 9 + k), so a 2D controller flies a
-/// 3D drone at its height. A controller that knows the table returns `action_id::at(k)`.
+/// What a drone controller chooses: one action of the drone's table, or a continuous action, a velocity.
+/// A 2D `action` converts to it; on a 3D drone it is the level move of the same name (2D action k is 3D action
+/// 9 + k), so a 2D controller flies a 3D drone at its height. A controller that knows the table returns
+/// `action_id::at(k)`; one that steers returns `action_id::velocity(v)` or `action_id::polar(...)`
+/// (docs/continuous-actions.md): the drone flies that velocity with its speed clamped to its `max_vel` (a 2D
+/// drone ignores vz), and with `max_accel` its change in a step limited too.
 class action_id {
 public:
     constexpr action_id(action a) noexcept  // NOLINT(google-explicit-constructor): 2D controllers return `action`
-        : index_(static_cast<std::uint8_t>(a)), planar_(true) {}
+        : index_(static_cast<std::uint8_t>(a)), form_(form::planar) {}
     /// Action k of the drone's own table.
-    [[nodiscard]] static constexpr action_id at(std::size_t k) noexcept { return action_id(k); }
-    /// Its index in `table` (which a drone checks against the table's size: a controller may be wrong).
+    [[nodiscard]] static constexpr action_id at(std::size_t k) noexcept { return action_id(k, form::indexed); }
+    /// Fly at `v` (m/s, the arena's frame: +x FRONT, +y LEFT, +z UP).
+    [[nodiscard]] static constexpr action_id velocity(vec3 v) noexcept {
+        action_id a(0, form::continuous);
+        a.velocity_ = v;
+        return a;
+    }
+    /// Fly at `speed` (m/s) toward `heading` (radians from +x toward +y) and `elevation` (radians above the plane).
+    [[nodiscard]] static action_id polar(double speed, double heading, double elevation = 0) noexcept {
+        const double level = speed * std::cos(elevation);
+        return velocity({level * std::cos(heading), level * std::sin(heading), speed * std::sin(elevation)});
+    }
+    /// Whether it is a velocity rather than an action of the table.
+    [[nodiscard]] constexpr bool continuous() const noexcept { return form_ == form::continuous; }
+    /// A continuous action's velocity (m/s).
+    [[nodiscard]] constexpr vec3 commanded() const noexcept { return velocity_; }
+    /// A table action's index in `table` (which a drone checks against the table's size: a controller may be
+    /// wrong).
     [[nodiscard]] constexpr std::size_t in(const action_table& table) const noexcept {
-        return planar_ && table.dimensions() == 3 ? table.size() / 3 + index_ : index_;
+        return form_ == form::planar && table.dimensions() == 3 ? table.size() / 3 + index_ : index_;
     }
 
 private:
-    explicit constexpr action_id(std::size_t k) noexcept : index_(k), planar_(false) {}
+    enum class form : std::uint8_t { planar, indexed, continuous };
+    constexpr action_id(std::size_t k, form f) noexcept : index_(k), form_(f) {}
     std::size_t index_;
-    bool planar_;
+    form form_;
+    vec3 velocity_{};
 };
 
 /// Unit direction of a 2D action: FRONT +x, LEFT +y; diagonals are (±1, ±1) unless normalised.

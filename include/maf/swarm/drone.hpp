@@ -32,6 +32,9 @@ struct drone_state {
     std::string action = "STOP";  ///< an action name (maf/swarm/action.hpp)
     std::vector<float> field;     ///< row-major size x size (84 x 84 by default), or size^3 (3D), or empty
     int field_dimensions = 2;     ///< 3: `field` is a 3D drone's cube ([z][y][x]); encoded only then
+    /// The velocity it flew in its last step (m/s) when that is not its action's at max_vel: a continuous action,
+    /// or one that max_accel limited (docs/continuous-actions.md). Encoded as vx, vy, vz only then.
+    std::optional<vec3> velocity{};
 
     /// The fast path of its codec: a process of the reference's layout decodes every moving neighbour's state
     /// every period. Reads what from_json reads, tested against it.
@@ -42,6 +45,11 @@ class drone_state::reader final : public state_reader<drone_state> {
     bool number(std::string_view key, double value) override {
         if (key == "field_dimensions") {
             state.field_dimensions = value == 3 ? 3 : 2;
+            return true;
+        }
+        if (key == "vx" || key == "vy" || key == "vz") {
+            auto& v = state.velocity ? *state.velocity : state.velocity.emplace();
+            (key == "vx" ? v.x : key == "vy" ? v.y : v.z) = value;
             return true;
         }
         double* to = key == "x" ? &state.x : key == "y" ? &state.y : key == "z" ? &state.z : nullptr;
@@ -99,6 +107,11 @@ inline void to_json(json& j, const drone_state& s) {
     if (s.field_dimensions == 3) {
         j["field_dimensions"] = 3;
     }
+    if (s.velocity) {
+        j["vx"] = s.velocity->x;
+        j["vy"] = s.velocity->y;
+        j["vz"] = s.velocity->z;
+    }
 }
 inline void from_json(const json& j, drone_state& s) {
     j.at("x").get_to(s.x);
@@ -107,6 +120,10 @@ inline void from_json(const json& j, drone_state& s) {
     j.at("action").get_to(s.action);
     j.at("field").get_to(s.field);
     s.field_dimensions = j.value("field_dimensions", 2) == 3 ? 3 : 2;
+    s.velocity.reset();
+    if (j.contains("vx")) {
+        s.velocity = vec3{j.at("vx").get<double>(), j.value("vy", 0.0), j.value("vz", 0.0)};
+    }
 }
 
 inline void to_json(json& j, const world_state& s) {

@@ -26,6 +26,7 @@
 #include "maf/record_file.hpp"
 #include "maf/registry.hpp"
 #include "maf/swarm/controller.hpp"
+#include "swarm/motion.hpp"
 #include "swarm/senses.hpp"
 
 namespace maf::crazyflie {
@@ -123,7 +124,7 @@ private:
     const swarm::action_table& table_;
     std::unique_ptr<swarm::drone_controller> controller_;
     std::string uri_;
-    double max_vel_;
+    swarm::drone_motion motion_;
     double default_height_;
     double total_time_s_;
     std::vector<std::string> log_variables_;

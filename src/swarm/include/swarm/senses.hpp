@@ -39,10 +39,6 @@ struct world_index {
 };
 [[nodiscard]] std::shared_ptr<const world_index> make_world_index(const std::vector<entry_view<world_state>>& worlds);
 
-/// The index in `table` of the action `controller` chooses for `o`; an index beyond the table (a plugin's
-/// or a Python controller's mistake) throws, naming both.
-[[nodiscard]] std::size_t chosen(drone_controller& controller, const drone_observation& o, const action_table& table);
-
 /// A drone's perception and publishing (config: the perception parameters, `record_field`,
 /// `publish_field`), in 2D (docs/perception.md) or 3D (docs/perception-3d.md). Its lookup tables are shared by
 /// every drone of the run with the same parameters.

@@ -8,6 +8,7 @@
 #include "maf/component.hpp"
 #include "maf/swarm/controller.hpp"
 #include "maf/swarm/drone.hpp"
+#include "swarm/motion.hpp"
 #include "swarm/senses.hpp"
 
 namespace maf::swarm {
@@ -39,10 +40,9 @@ private:
     std::unique_ptr<drone_controller> controller_;
     std::string id_;
     double period_s_ = 0;  // from the context, in init
-    double max_vel_;
+    drone_motion motion_;
     double default_height_;
     double total_time_s_;
-    bool normalise_diagonals_;
     std::pair<double, double> altitude_band_{0, 0};  // 3D: the heights it keeps to
     drone_senses senses_;
     drone_state state_;
