@@ -18,6 +18,8 @@ class Run:
 
     - `positions`: time_s, agent_id, x, y, z, action, a row per agent per step (PositionLogger)
     - `points_of_interest`: time_s, index, x, y (and z in a 3D world) (PositionLogger), or None
+    - `velocities`: time_s, agent_id, vx, vy, vz of the drones that steered (continuous actions) or limited their
+      acceleration (max_accel), or None in a run without (PositionLogger)
     - `fields`: per field file, frames x 84 x 84 float32 (frames x 84 x 84 x 84, [z][y][x], for a 3D drone),
       memory-mapped (FieldStateLogger); keyed by the
       file's stem, which is the agent id with characters other than letters, digits, '.', '-', '_' as '_'
@@ -32,6 +34,7 @@ class Run:
     points_of_interest: Any
     fields: Dict[str, np.ndarray]
     field_index: Dict[str, Any]
+    velocities: Any = None
 
 
 def _read_json(file: pathlib.Path) -> Optional[Dict[str, Any]]:
@@ -51,7 +54,7 @@ def load_run(directory: Union[str, os.PathLike]) -> Run:
     if not (path / "config.json").exists():
         raise FileNotFoundError(f"{path} is not a maf run directory (it has no config.json)")
     tables = {}
-    for name in ("positions", "points_of_interest"):
+    for name in ("positions", "points_of_interest", "velocities"):
         file = path / f"{name}.csv"
         tables[name] = pd.read_csv(file, dtype={"agent_id": str}) if file.exists() else None
     fields: Dict[str, np.ndarray] = {}
@@ -67,4 +70,4 @@ def load_run(directory: Union[str, os.PathLike]) -> Run:
             index[file.stem] = pd.read_csv(csv)
     return Run(path=path, config=_read_json(path / "config.json") or {}, summary=_read_json(path / "summary.json"),
                positions=tables["positions"], points_of_interest=tables["points_of_interest"], fields=fields,
-               field_index=index)
+               field_index=index, velocities=tables["velocities"])

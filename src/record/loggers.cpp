@@ -51,12 +51,23 @@ void position_logger::shutdown(context& ctx) {
 
 void position_logger::step(context& ctx, const tick& t) {
     std::string rows;
+    std::string velocities;
     for (const auto& e : ctx.comm().read_all<swarm::drone_state>(swarm::drones_channel)) {
         const auto& s = *e.state;
         rows +=
             fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f},{}\n", t.seconds(), csv_field(e.id), s.x, s.y, s.z, s.action);
+        if (s.velocity) {
+            velocities += fmt::format("{:.3f},{},{:.6f},{:.6f},{:.6f}\n", t.seconds(), csv_field(e.id), s.velocity->x,
+                                      s.velocity->y, s.velocity->z);
+        }
     }
     positions_->append(rows);
+    if (!velocities.empty()) {  // only a run with drones that steer has the file
+        if (!velocities_) {
+            velocities_.emplace(open_csv(ctx.run_dir() / "velocities.csv", "time_s,agent_id,vx,vy,vz"));
+        }
+        velocities_->append(velocities);
+    }
     rows.clear();
     std::size_t index = 0;
     const auto worlds = ctx.comm().read_all<swarm::world_state>(swarm::world_channel);

@@ -1,5 +1,6 @@
 #include "swarm/controllers.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -19,6 +20,43 @@ hill_climbing::hill_climbing(config_reader& config) {
     config.check(r.has_value(), "pooling_function",
                  fmt::format("expected \"sum\", \"avg\", \"min\" or \"max\", found \"{}\"", name));
     pooling_ = *r;
+}
+
+maf::config_keys gradient_climbing::config_keys() {
+    return {
+        key_of<double>("max_speed", 0.5, "its top speed (m/s; the drone's max_vel clamps it too)"),
+        key_of<double>("gain", 8.0, "speed per unit of contrast: max_speed once the slope is 1 / gain of the field"),
+    };
+}
+
+gradient_climbing::gradient_climbing(config_reader& config)
+    : max_speed_(config.optional<double>("max_speed", 0.5)), gain_(config.positive("gain", 8.0)) {
+    config.check(std::isfinite(max_speed_) && max_speed_ >= 0, "max_speed",
+                 fmt::format("must be >= 0 m/s, found {}", max_speed_));
+}
+
+action_id gradient_climbing::predict(const drone_observation& o) {
+    // The pooled sums sit at offsets (j - 1, i - 1, l - 1) from the drone, k = 9 l + 3 i + j (docs/perception.md,
+    // docs/perception-3d.md); on that symmetric grid the least-squares slope along an axis is the sum of value
+    // times offset over the sum of squared offsets (6 in 2D, 18 in 3D).
+    const bool spatial = o.pooled.size() == 27;
+    vec3 slope{};
+    double largest = 0;
+    for (std::size_t k = 0; k < o.pooled.size(); ++k) {
+        const double p = o.pooled[k];
+        slope.x += p * (static_cast<double>(k % 3) - 1);
+        slope.y += p * (static_cast<double>(k / 3 % 3) - 1);
+        slope.z += spatial ? p * (static_cast<double>(k / 9) - 1) : 0.0;
+        largest = std::max(largest, std::abs(p));
+    }
+    const double squares = spatial ? 18.0 : 6.0;
+    slope = {slope.x / squares, slope.y / squares, slope.z / squares};
+    const double size = std::sqrt(slope.x * slope.x + slope.y * slope.y + slope.z * slope.z);
+    if (size == 0 || largest == 0) {
+        return action_id::velocity({});  // a flat field: hold
+    }
+    const double speed = max_speed_ * std::min(1.0, gain_ * size / largest);
+    return action_id::velocity({slope.x / size * speed, slope.y / size * speed, slope.z / size * speed});
 }
 
 maf::config_keys go_to_point::config_keys() {

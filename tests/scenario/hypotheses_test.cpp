@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "support.hpp"
@@ -57,6 +58,51 @@ TEST_P(circle_experiments, hold_the_three_hypotheses_and_repeat_byte_for_byte) {
 }
 
 INSTANTIATE_TEST_SUITE_P(paper, circle_experiments, ::testing::Values("circle_around_center", "circle_spin"));
+
+/// The continuous hill climber (GradientController, continuous actions with variable speed) in the paper's
+/// experiments and the 3D ones, its drones as fast as the discrete climber's diagonals (max_vel 0.5).
+class gradient_experiments : public ::testing::TestWithParam<std::pair<std::string, std::string>> {};
+
+TEST_P(gradient_experiments, hold_the_three_hypotheses_with_variable_speed) {
+    const auto& [name, followers] = GetParam();
+    temp_dir dir;
+    json config = json::parse(read_file(source_dir() / "experiments" / (name + ".json")));
+    for (auto& a : config["agents"]) {
+        a["params"]["controller"] = {{"class_name", "GradientController"}};
+        a["params"]["config"]["max_vel"] = 0.5;
+    }
+    config["run"]["clock"] = "virtual";
+    config["run"]["duration"] = 150;
+    const auto out = dir.path() / "r";
+    const auto r = run_maf({"run", dir.write_json("gradient.json", config).string(), "--out", out.string()}, {}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto m = metrics_of(out);
+    EXPECT_GE(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m["min_pairwise_distance"].dump();
+    EXPECT_EQ(m["steps_outside_limits"], 0);
+    for (const char agent : followers) {
+        const auto& a = m["per_agent"][std::string(1, agent)];
+        EXPECT_LE(a["mean_distance_to_nearest_poi_m"].get<double>(), 0.25) << agent << ": " << a.dump();
+        EXPECT_GT(a["path_length_m"].get<double>(), 25) << agent << ": " << a.dump();
+    }
+    // The speeds it flew are in velocities.csv: variable, and never past max_vel.
+    const auto rows = csv_rows(out / "velocities.csv", "time_s,agent_id,vx,vy,vz");
+    ASSERT_GT(rows.size(), 1000U);
+    double slowest = 1e9;
+    double fastest = 0;
+    for (const auto& row : rows) {
+        const double v = std::hypot(std::stod(row[2]), std::stod(row[3]), std::stod(row[4]));
+        slowest = std::min(slowest, v);
+        fastest = std::max(fastest, v);
+    }
+    EXPECT_LE(fastest, 0.5 + 1e-6);
+    EXPECT_LT(slowest, 0.5 * fastest) << "the speed varies";
+}
+
+INSTANTIATE_TEST_SUITE_P(continuous, gradient_experiments,
+                         ::testing::Values(std::pair<std::string, std::string>{"circle_around_center", "ABCD"},
+                                           std::pair<std::string, std::string>{"circle_spin", "ABCD"},
+                                           std::pair<std::string, std::string>{"circle_around_center_3d", "ABCD"},
+                                           std::pair<std::string, std::string>{"helix_3d", "ABCDEF"}));
 
 TEST(boundary_limits, a_hill_climber_near_a_wall_never_crosses_it_for_a_point_beyond) {
     temp_dir dir;

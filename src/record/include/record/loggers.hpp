@@ -13,8 +13,9 @@
 
 namespace maf::record {
 
-/// positions.csv (time_s,agent_id,x,y,z,action; a row per agent per step) and
-/// points_of_interest.csv (time_s,index,x,y; with z in a 3D world).
+/// positions.csv (time_s,agent_id,x,y,z,action; a row per agent per step),
+/// points_of_interest.csv (time_s,index,x,y; with z in a 3D world), and, in a run with drones that steer or limit
+/// their acceleration, velocities.csv (time_s,agent_id,vx,vy,vz: a row per such drone per step, the velocity it flew).
 class position_logger final : public log_handler {
 public:
     static constexpr double default_delay_ms = 100;
@@ -26,7 +27,8 @@ public:
 
 private:
     std::optional<record_file> positions_;
-    std::optional<record_file> points_;  // opened at the first world seen, whose kind (2D or 3D) it takes
+    std::optional<record_file> points_;      // opened at the first world seen, whose kind (2D or 3D) it takes
+    std::optional<record_file> velocities_;  // opened at the first velocity published
     std::filesystem::path points_file_;
     bool spatial_ = false;
 };
