@@ -95,7 +95,8 @@ maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp 
          LIBS PkgConfig::httplib PkgConfig::hiredis)
 # maf train, maf eval and DQNController through the binary: in the ci build only (libtorch under AddressSanitizer
 # took CI 2 to 3 minutes to build and run; the models' own checks, learning_tests, stay under it).
-maf_test(learning_integration_tests learning learning/training_test.cpp LIBS maf::learning maf::record)
+maf_test(learning_integration_tests learning learning/training_test.cpp learning/actor_test.cpp LIBS maf::learning
+         maf::record)
 # Hosts on network namespaces of their own (root and `ip netns` needed, else skipped), alone: 1,000 drones.
 maf_test(hosts_tests integration integration/hosts_test.cpp SERIAL)
 # The readers of records on a run too big to hold in memory (not under the sanitizers, which keep what is freed).

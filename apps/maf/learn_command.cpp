@@ -50,12 +50,13 @@ int eval_command(registry& reg, learning_library& learning, const std::filesyste
         return 0;
     }
     const auto& a = sides["as_written"];
-    const auto& b = sides["dqn"];
+    const bool actor = sides.contains("actor");
+    const auto& b = sides[actor ? "actor" : "dqn"];
     const auto min_pair = [](const nlohmann::json& m) {
         return m["min_pairwise_distance"].is_object() ? m["min_pairwise_distance"]["distance_m"].get<double>() : NAN;
     };
     fmt::print("{:<42} {:>14} {:>14}\n", fmt::format("{} ({:g} s)", experiment.stem().string(), options.duration_s),
-               "as written", "DQN");
+               "as written", actor ? "actor" : "DQN");
     fmt::print("{:<42} {:>14.3f} {:>14.3f}\n", "minimum pair distance (m)", min_pair(a), min_pair(b));
     fmt::print("{:<42} {:>14} {:>14}\n", "steps outside the limits", a["steps_outside_limits"].dump(),
                b["steps_outside_limits"].dump());

@@ -426,7 +426,8 @@ void add_learning_commands(CLI::App& app, registry& reg, learning_library& learn
         bool json = false;
     };
     auto o = std::make_shared<options>();
-    auto* train = app.add_subcommand("train", "train a Q-network for DQNController (Double DQN or imitation)");
+    auto* train = app.add_subcommand(
+        "train", "train a Q-network for DQNController (Double DQN or imitation) or an actor for ActorController (TD3)");
     train->footer("A training file:\n" + std::string(learning::example_training_file) +
                   "\nRelative paths start at the training file's folder. Writes model.pt, best.pt, train.csv, "
                   "learning_curve.png and summary.json into --out (docs/learning.md).");
@@ -440,7 +441,7 @@ void add_learning_commands(CLI::App& app, registry& reg, learning_library& learn
 
     auto* eval = app.add_subcommand(
         "eval", "fly a model on an experiment beside the experiment's own controllers, and compare their figures");
-    eval->add_option("model", o->model, "a TorchScript Q-network (maf train's model.pt)")
+    eval->add_option("model", o->model, "a TorchScript Q-network or actor (maf train's model.pt)")
         ->required()
         ->check(CLI::ExistingFile);
     eval->add_option("experiment", o->experiment, "experiment file (JSON)")->required()->check(CLI::ExistingFile);
@@ -453,9 +454,13 @@ void add_learning_commands(CLI::App& app, registry& reg, learning_library& learn
     eval->add_option("--duration", o->eval.duration_s, "simulated seconds of each run")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
-    eval->add_option("--epsilon", o->eval.epsilon, "the model's exploration (1: a random policy)")
+    eval->add_option("--epsilon", o->eval.epsilon,
+                     "the model's exploration: a Q-network's epsilon (1: a random policy), an actor's noise")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 1.0));
+    eval->add_option("--max-speed", o->eval.max_speed, "an actor's max_speed (m/s of an output 1)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     eval->add_option("--out", o->eval.out, "where both runs' records go (default: runs/eval/<experiment>/<timestamp>)");
     eval->add_option("--reward", o->reward, "the reward's weights as JSON, e.g. '{\"outside\": 5}'");
     eval->add_option("--threads", o->eval.threads, "threads")->capture_default_str()->check(CLI::Range(1U, 256U));

@@ -84,8 +84,9 @@ const void* optional_library::table() {
 }
 
 std::shared_ptr<learning_library> make_learning_library() {
-    return std::make_shared<learning_library>("DQNController, maf train and maf eval", MAF_LEARNING_LIBRARY_BUILT,
-                                              MAF_LEARNING_LIBRARY_NAME, "maf_learning_api");
+    return std::make_shared<learning_library>("DQNController, ActorController, maf train and maf eval",
+                                              MAF_LEARNING_LIBRARY_BUILT, MAF_LEARNING_LIBRARY_NAME,
+                                              "maf_learning_api");
 }
 
 std::shared_ptr<python_library> make_python_library() {
@@ -105,6 +106,12 @@ void register_builtins(registry& r, const optional_libraries& libraries) {
               return learning->api().make_dqn_controller(c, s);
           }),
           1000, std::make_shared<const config_keys>(learning::dqn_controller_keys()));
+    r.add(kind::controller, "ActorController",
+          "flies a drone with a TorchScript actor that outputs a velocity (continuous actions, maf train's td3)",
+          controller_factory([learning = libraries.learning](config_reader& c, shared_values& s) {
+              return learning->api().make_actor_controller(c, s);
+          }),
+          1000, std::make_shared<const config_keys>(learning::actor_controller_keys()));
     if (libraries.python) {
         r.add(kind::controller, "PythonController", python::controller_description,
               controller_factory([python = libraries.python](config_reader& c, shared_values& s) {

@@ -5,7 +5,12 @@
 extern "C" __attribute__((visibility("default"))) const maf::learning::api* maf_learning_api() {
     static constexpr maf::learning::api entries{
         [](maf::config_reader& config, maf::shared_values& shared) -> std::unique_ptr<maf::controller> {
-            return std::make_unique<maf::learning::dqn_controller>(config, shared);
+            return std::make_unique<maf::learning::network_controller>(config, shared,
+                                                                       maf::learning::model_head::q_values);
+        },
+        [](maf::config_reader& config, maf::shared_values& shared) -> std::unique_ptr<maf::controller> {
+            return std::make_unique<maf::learning::network_controller>(config, shared,
+                                                                       maf::learning::model_head::velocity);
         },
         maf::learning::train,
         maf::learning::evaluate,

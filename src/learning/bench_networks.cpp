@@ -19,7 +19,7 @@ json bench_networks(unsigned threads) {
         q_model online = q_model::create(json::object(), input, 1);
         q_model target = online.clone();
         torch::optim::Adam adam(online.internals().parameters(), torch::optim::AdamOptions(1e-3));
-        dqn_settings s;
+        online_settings s;
         replay_buffer replay(1024, input.values());
         std::mt19937_64 rng(1);
         std::normal_distribution<float> noise(0, 0.3F);

@@ -25,14 +25,21 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
     session_settings flown;
     flown.model = std::filesystem::absolute(model);
     input.dimensions = learner_dimensions(doc, experiment_file, flown, reg);
+    try {
+        flown.head = read_head(*flown.model, input);  // a Q-network or an actor, told by its outputs
+    } catch (const model_error& e) {
+        throw config_error("MODEL", e.what());
+    }
     json sides = json::object();
     for (const bool with_model : {false, true}) {
         session_settings ss;
         if (with_model) {
             ss.model = flown.model;
+            ss.head = flown.head;
         }
         ss.input = input;
-        ss.epsilon = options.epsilon;
+        ss.exploration = options.epsilon;
+        ss.max_speed = options.max_speed;
         ss.duration_s = options.duration_s;
         ss.seed = 1;
         ss.threads = options.threads;
@@ -40,7 +47,7 @@ json evaluate(const std::filesystem::path& model, const std::filesystem::path& e
         // The metrics read positions.csv.
         json prepared =
             experiment_document(prepare_experiment(doc, ss)).add_log_handler({{"class_name", "PositionLogger"}}).take();
-        const std::string name = with_model ? "dqn" : "as_written";
+        const std::string name = !with_model ? "as_written" : flown.head == model_head::q_values ? "dqn" : "actor";
         const auto dir = options.out / name;
         if (std::filesystem::exists(dir / "config.json")) {
             throw std::runtime_error(fmt::format("{} already holds a run; choose another --out", dir.string()));

@@ -206,32 +206,11 @@ std::int64_t power(std::int64_t base, int exponent) {
     return out;
 }
 
-/// An MLP on the flattened input: hidden layers with ReLU, then one Q-value per action.
-void define_mlp(torch::jit::Module& m, const input_spec& input, const std::vector<int>& hidden, std::mt19937_64& rng) {
-    std::ostringstream code;
-    code << "def forward(self, x):\n    h = torch.flatten(x, 1)\n";
-    std::int64_t in = static_cast<std::int64_t>(input.values());
-    std::vector<int> layers = hidden;
-    layers.push_back(static_cast<int>(input.actions().size()));
-    for (std::size_t k = 0; k < layers.size(); ++k) {
-        const std::int64_t out = layers[k];
-        m.register_parameter(fmt::format("w{}", k), uniform({in, out}, in, rng), false);
-        m.register_parameter(fmt::format("b{}", k), uniform({out}, in, rng), false);
-        code << fmt::format("    h = torch.matmul(h, self.w{0}) + self.b{0}\n", k);
-        if (k + 1 < layers.size()) {
-            code << "    h = torch.relu(h)\n";
-        }
-        in = out;
-    }
-    code << "    return h\n";
-    m.define(code.str());
-}
-
 /// Convolutions over the stacked fields. `conv`: two convolutions that tile the field (kernel = stride =
 /// size/12, then 4: a 3x3 map, the pooling grid; in 3D the same cubes, a 3x3x3 map), then one hidden layer.
 /// `nature` (2D only): Mnih et al. 2015's network (32 8x8/4, 64 4x4/2, 64 3x3/1, 512), as Yan et al. 2020 use it.
-void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, const nlohmann::json& arch,
-                 std::mt19937_64& rng) {
+void define_conv(torch::jit::Module& m, const input_spec& input, std::int64_t outputs, bool squash, bool nature,
+                 const nlohmann::json& arch, std::mt19937_64& rng) {
     struct layer {
         int out;
         int kernel;
@@ -278,11 +257,11 @@ void define_conv(torch::jit::Module& m, const input_spec& input, bool nature, co
     const std::int64_t flat = in * power(side, dims);
     m.register_parameter("w0", uniform({flat, hidden}, flat, rng), false);
     m.register_parameter("b0", uniform({hidden}, flat, rng), false);
-    const auto actions = static_cast<std::int64_t>(input.actions().size());
-    m.register_parameter("w1", uniform({hidden, actions}, hidden, rng), false);
-    m.register_parameter("b1", uniform({actions}, hidden, rng), false);
+    m.register_parameter("w1", uniform({hidden, outputs}, hidden, rng), false);
+    m.register_parameter("b1", uniform({outputs}, hidden, rng), false);
     code << "    h = torch.relu(torch.matmul(torch.flatten(h, 1), self.w0) + self.b0)\n"
-            "    return torch.matmul(h, self.w1) + self.b1\n";
+         << (squash ? "    return torch.tanh(torch.matmul(h, self.w1) + self.b1)\n"
+                    : "    return torch.matmul(h, self.w1) + self.b1\n");
     m.define(code.str());
 }
 
@@ -317,10 +296,9 @@ std::size_t pass_peak_bytes(q_model::impl& m, std::size_t inputs) {
     return before && peak && *peak > *before ? *peak - *before : 0;
 }
 
-/// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, actions].
-void check_shape(q_model::impl& m, const std::string& what) {
+/// What `m`'s forward returns for a zero batch of 2: its shape, or a model_error naming `what`.
+torch::Tensor zero_pass(q_model::impl& m, const std::string& what) {
     const auto expected = m.input.shape(2);
-    const auto actions = static_cast<std::int64_t>(m.input.actions().size());
     c10::IValue result;
     try {
         const torch::NoGradGuard no_grad;
@@ -331,58 +309,122 @@ void check_shape(q_model::impl& m, const std::string& what) {
                                       first_line(e)));
     }
     if (!result.isTensor()) {
-        throw model_error(fmt::format("{}: forward returns a {}, expected a tensor of Q-values [2, {}]", what,
-                                      result.tagKind(), actions));
+        throw model_error(
+            fmt::format("{}: forward returns a {}, expected a tensor [2, outputs]", what, result.tagKind()));
     }
-    const auto out = result.toTensor();
-    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != actions) {
-        throw model_error(fmt::format(
-            "{}: forward maps the input [{}] to {}, expected [2, {}] ({} Q-values per drone, in the order of the {}D "
-            "actions)",
-            what, fmt::join(expected, ", "), shape_of(out), actions, actions, m.input.dimensions));
+    return result.toTensor();
+}
+
+/// Runs a zero batch of 2 through `m`; a model_error unless it gives [2, outputs] of its head.
+void check_shape(q_model::impl& m, const std::string& what) {
+    const auto out = zero_pass(m, what);
+    const auto outputs = static_cast<std::int64_t>(head_outputs(m.head, m.input));
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != outputs) {
+        const std::string per_drone =
+            m.head == model_head::q_values
+                ? fmt::format("{} Q-values per drone, in the order of the {}D actions", outputs, m.input.dimensions)
+                : fmt::format("an actor's velocity of {} components per drone", outputs);
+        throw model_error(fmt::format("{}: forward maps the input [{}] to {}, expected [2, {}] ({})", what,
+                                      fmt::join(m.input.shape(2), ", "), shape_of(out), outputs, per_drone));
+    }
+}
+
+/// The module of a file, or a model_error.
+torch::jit::Module load_module(const std::filesystem::path& path) {
+    if (!std::filesystem::is_regular_file(path)) {
+        throw model_error(
+            fmt::format("model file {} does not exist (paths are relative to the working directory)", path.string()));
+    }
+    try {
+        auto module = torch::jit::load(path.string());
+        module.eval();
+        return module;
+    } catch (const c10::Error& e) {
+        throw model_error(fmt::format("{} is not a TorchScript model: {}", path.string(), first_line(e)));
     }
 }
 
 }  // namespace
+
+torch::jit::Module mlp_module(const std::string& name, std::int64_t in, const std::vector<int>& hidden,
+                              std::int64_t out, bool squash, std::mt19937_64& rng) {
+    torch::jit::Module m(name);
+    std::ostringstream code;
+    code << "def forward(self, x):\n    h = torch.flatten(x, 1)\n";
+    std::vector<std::int64_t> layers(hidden.begin(), hidden.end());
+    layers.push_back(out);
+    for (std::size_t k = 0; k < layers.size(); ++k) {
+        m.register_parameter(fmt::format("w{}", k), uniform({in, layers[k]}, in, rng), false);
+        m.register_parameter(fmt::format("b{}", k), uniform({layers[k]}, in, rng), false);
+        code << fmt::format("    h = torch.matmul(h, self.w{0}) + self.b{0}\n", k);
+        if (k + 1 < layers.size()) {
+            code << "    h = torch.relu(h)\n";
+        }
+        in = layers[k];
+    }
+    code << (squash ? "    return torch.tanh(h)\n" : "    return h\n");
+    m.define(code.str());
+    return m;
+}
 
 q_model::q_model(std::unique_ptr<impl> i) : impl_(std::move(i)) {}
 q_model::q_model(q_model&&) noexcept = default;
 q_model& q_model::operator=(q_model&&) noexcept = default;
 q_model::~q_model() = default;
 
-q_model q_model::load(const std::filesystem::path& file, const input_spec& input) {
+std::size_t head_outputs(model_head head, const input_spec& input) noexcept {
+    return head == model_head::q_values ? input.actions().size() : static_cast<std::size_t>(input.dimensions);
+}
+
+model_head read_head(const std::filesystem::path& file, const input_spec& input) {
     const auto path = std::filesystem::absolute(file);
-    if (!std::filesystem::is_regular_file(path)) {
-        throw model_error(
-            fmt::format("model file {} does not exist (paths are relative to the working directory)", path.string()));
+    q_model::impl m;
+    m.input = input;
+    m.module = load_module(path);
+    const auto out = zero_pass(m, path.string());
+    for (const auto head : {model_head::q_values, model_head::velocity}) {
+        if (out.dim() == 2 && out.size(1) == static_cast<std::int64_t>(head_outputs(head, input))) {
+            return head;
+        }
     }
+    throw model_error(
+        fmt::format("{}: forward maps the input [{}] to {}, expected [2, {}] (Q-values of the {}D "
+                    "actions) or [2, {}] (an actor's velocity)",
+                    path.string(), fmt::join(input.shape(2), ", "), shape_of(out),
+                    head_outputs(model_head::q_values, input), input.dimensions, input.dimensions));
+}
+
+q_model q_model::load(const std::filesystem::path& file, const input_spec& input, model_head head) {
+    const auto path = std::filesystem::absolute(file);
     auto i = std::make_unique<impl>();
     i->input = input;
-    try {
-        i->module = torch::jit::load(path.string());
-    } catch (const c10::Error& e) {
-        throw model_error(fmt::format("{} is not a TorchScript model: {}", path.string(), first_line(e)));
-    }
-    i->module.eval();
+    i->head = head;
+    i->module = load_module(path);
     check_shape(*i, path.string());
     i->pass_bytes = pass_peak_bytes(*i, max_pass_inputs);
     return q_model(std::move(i));
 }
 
-q_model q_model::create(const nlohmann::json& architecture, const input_spec& input, std::uint64_t seed) {
+q_model q_model::create(const nlohmann::json& architecture, const input_spec& input, std::uint64_t seed,
+                        model_head head) {
     std::mt19937_64 rng(seed);
     auto i = std::make_unique<impl>();
     i->input = input;
-    i->module = torch::jit::Module("MafQNetwork");
+    i->head = head;
+    const std::string name = head == model_head::q_values ? "MafQNetwork" : "MafActor";
+    const auto outputs = static_cast<std::int64_t>(head_outputs(head, input));
+    const bool squash = head == model_head::velocity;
     const std::string type =
         architecture.value("type", std::string(input.what == input_spec::kind::pooled ? "mlp" : "conv"));
     if (type == "mlp") {
-        define_mlp(i->module, input, read_ints(architecture, "hidden", {64, 64}), rng);
+        i->module = mlp_module(name, static_cast<std::int64_t>(input.values()),
+                               read_ints(architecture, "hidden", {64, 64}), outputs, squash, rng);
     } else if (type == "conv" || type == "nature") {
         if (input.what != input_spec::kind::field) {
             throw config_error("network.type", fmt::format("\"{}\" networks take \"input\": \"field\"", type));
         }
-        define_conv(i->module, input, type == "nature", architecture, rng);
+        i->module = torch::jit::Module(name);
+        define_conv(i->module, input, outputs, squash, type == "nature", architecture, rng);
     } else {
         throw config_error("network.type", fmt::format("expected \"mlp\", \"conv\" or \"nature\", found \"{}\"", type));
     }
@@ -393,7 +435,7 @@ q_model q_model::create(const nlohmann::json& architecture, const input_spec& in
 std::vector<float> q_model::q_values(std::span<const float> inputs, std::size_t batch) const {
     const torch::NoGradGuard no_grad;
     const std::size_t values = impl_->input.values();
-    const std::size_t actions = impl_->input.actions().size();
+    const std::size_t actions = outputs();
     std::vector<float> out;
     out.reserve(batch * actions);
     for (std::size_t first = 0; first < batch; first += max_pass_inputs) {
@@ -431,6 +473,7 @@ std::vector<std::size_t> q_model::greedy(std::span<const float> inputs, std::siz
 q_model q_model::clone() const {
     auto i = std::make_unique<impl>();
     i->input = impl_->input;
+    i->head = impl_->head;
     i->module = impl_->module.deepcopy();
     return q_model(std::move(i));
 }
@@ -452,6 +495,14 @@ void q_model::save(const std::filesystem::path& file) const {
 
 const input_spec& q_model::input() const noexcept {
     return impl_->input;
+}
+
+model_head q_model::head() const noexcept {
+    return impl_->head;
+}
+
+std::size_t q_model::outputs() const noexcept {
+    return head_outputs(impl_->head, impl_->input);
 }
 
 std::size_t q_model::memory_bytes() const {

@@ -4,6 +4,8 @@
 #include <torch/script.h>
 #include <torch/torch.h>
 
+#include <random>
+
 #include "learning/model.hpp"
 
 namespace maf::learning {
@@ -11,14 +13,20 @@ namespace maf::learning {
 struct q_model::impl {
     torch::jit::Module module;
     input_spec input;
+    model_head head = model_head::q_values;
     std::size_t pass_bytes = 0;  ///< measured at load: what a pass of max_pass_inputs inputs adds at its peak
 
     /// [batch, ...] view of `inputs`, without a copy.
     [[nodiscard]] torch::Tensor view(std::span<const float> inputs, std::size_t batch) const;
-    /// forward(x) -> [batch, actions].
+    /// forward(x) -> [batch, outputs].
     [[nodiscard]] torch::Tensor forward(const torch::Tensor& x);
     [[nodiscard]] std::vector<torch::Tensor> parameters() const;
 };
+
+/// A TorchScript module `name` of one `forward(x)`: an MLP on the flattened x (`in` values) with ReLU hidden
+/// layers and `out` outputs, tanh-squashed with `squash`; weights drawn from `rng` as PyTorch initialises them.
+[[nodiscard]] torch::jit::Module mlp_module(const std::string& name, std::int64_t in, const std::vector<int>& hidden,
+                                            std::int64_t out, bool squash, std::mt19937_64& rng);
 
 /// What a libtorch error says, in one line: its messages carry a C++ backtrace or a TorchScript traceback.
 [[nodiscard]] std::string first_line(const std::exception& e);

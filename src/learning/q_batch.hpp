@@ -1,10 +1,12 @@
 #pragma once
-// The DQN-driven drones of one process, evaluated together: a run service shared by their controllers.
+// The drones of one process that a network flies (DQNController, ActorController), evaluated together: a run
+// service shared by their controllers.
 
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <random>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -20,20 +22,24 @@ class q_batch {
 public:
     explicit q_batch(std::shared_ptr<const q_model> model);
 
-    /// A new slot for drone `id`, exploring with probability `epsilon` from its own generator `seed`.
-    [[nodiscard]] std::size_t join(std::string id, std::uint64_t seed, double epsilon);
+    /// A new slot for drone `id`, exploring from its own generator `seed`: with probability `exploration` a
+    /// random action (Q-values), or by gaussian noise of that deviation on each component (an actor, whose
+    /// outputs are fractions of `speed`, m/s).
+    [[nodiscard]] std::size_t join(std::string id, std::uint64_t seed, double exploration, double speed = 0);
     void observe(std::size_t slot, const swarm::drone_observation& o);
-    /// The slot's action: greedy on the Q-values of its latest input, random with probability epsilon.
+    /// The slot's action, from the network's outputs for its latest input: greedy on Q-values (an action of
+    /// the table), or the actor's velocity times the slot's speed (a continuous action); explored as join says.
     [[nodiscard]] swarm::action_id act(std::size_t slot);
 
     // What a training loop reads between ticks (no step runs then).
     [[nodiscard]] std::size_t size() const;
     [[nodiscard]] const std::string& id(std::size_t slot) const { return slots_[slot].id; }
     [[nodiscard]] std::span<const float> input(std::size_t slot) const;
-    /// The index, in the model's action table, of the slot's last action.
-    [[nodiscard]] std::size_t last_action(std::size_t slot) const { return slots_[slot].last; }
-    /// Sets every slot's exploration rate (a training schedule).
-    void set_epsilon(double epsilon);
+    /// The slot's last action as the network's outputs see it: the index in the model's action table (one
+    /// value), or the actor's output after exploration, each component in [-1, 1].
+    [[nodiscard]] std::span<const float> last_action(std::size_t slot) const { return slots_[slot].last; }
+    /// Sets every slot's exploration (a training schedule).
+    void set_exploration(double exploration);
     /// Forward passes so far (batched: about one per tick under the virtual clock).
     [[nodiscard]] std::uint64_t forward_passes() const;
 
@@ -42,10 +48,11 @@ private:
         std::string id;
         input_encoder encoder;
         std::mt19937_64 rng;
-        double epsilon = 0;
+        double exploration = 0;
+        double speed = 0;
         bool dirty = false;
-        std::size_t greedy = 0;  // indices into the model's action table
-        std::size_t last = 0;
+        std::vector<float> greedy;  // the network's choice: an index into the action table, or the actor's output
+        std::vector<float> last;    // what the drone was told, as greedy
     };
     void evaluate();
     std::shared_ptr<const q_model> model_;

@@ -1,4 +1,4 @@
-// `maf train`: the training file's common keys, then the method's own (dqn.cpp, imitation.cpp).
+// `maf train`: the training file's common keys, then the method's own (online.cpp, imitation.cpp).
 
 #include "learning/train.hpp"
 
@@ -21,8 +21,8 @@ json train(const std::filesystem::path& training_file, const train_options& opti
     common_settings c;
     c.base = std::filesystem::absolute(training_file).parent_path();
     const auto method = top.required<std::string>("method");
-    top.check(method == "dqn" || method == "imitation", "method",
-              fmt::format("expected \"dqn\" or \"imitation\", found \"{}\"", method));
+    top.check(method == "dqn" || method == "td3" || method == "imitation", "method",
+              fmt::format("expected \"dqn\", \"td3\" or \"imitation\", found \"{}\"", method));
     c.dimensions_given = top.raw("dimensions") != nullptr;
     c.input = read_input_spec(top);
     c.seed = top.optional<std::uint64_t>("seed", 1);
@@ -44,7 +44,9 @@ json train(const std::filesystem::path& training_file, const train_options& opti
     }
     std::filesystem::create_directories(o.out);
     torch::set_num_threads(static_cast<int>(std::max(1U, o.threads)));
-    json summary = method == "imitation" ? train_imitation(top, c, o) : train_dqn(top, c, o, reg);
+    json summary = method == "imitation"
+                       ? train_imitation(top, c, o)
+                       : train_online(top, c, o, reg, method == "td3" ? model_head::velocity : model_head::q_values);
     summary["training_file"] = std::filesystem::absolute(training_file).string();
     summary["input"] = c.input.describe();
     summary["seed"] = c.seed;

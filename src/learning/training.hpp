@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -77,8 +78,19 @@ private:
     record_file out_;
 };
 
-/// The `dqn` section of a training file, and the episodes'.
-struct dqn_settings {
+/// TD3's own keys (docs/continuous-actions.md), in the `td3` section.
+struct td3_settings {
+    double actor_learning_rate = 1e-3;
+    double tau = 0.005;         ///< the targets' soft update
+    unsigned policy_delay = 2;  ///< critic updates per actor update
+    double target_noise = 0.2;  ///< the smoothing noise on the target action
+    double noise_clip = 0.5;    ///< ... clipped to this
+    double max_speed = 0.5;     ///< m/s of an actor output 1 (ActorController's max_speed)
+    std::vector<int> critic_hidden{64, 64};
+};
+
+/// The section of an online training file (`dqn` or `td3`), and the episodes'.
+struct online_settings {
     std::filesystem::path experiment;
     json experiment_doc;
     swarm::reward_weights reward;
@@ -87,29 +99,56 @@ struct dqn_settings {
     unsigned episodes = 100;
     double max_minutes = 0;  // 0: no limit
     double gamma = 0.95;
-    double learning_rate = 1e-3;
+    double learning_rate = 1e-3;  // the Q-network's, or TD3's critics'
     std::size_t batch_size = 64;
     std::size_t replay = 50000;
     std::size_t warmup = 1000;
     unsigned train_every = 1;
     unsigned target_update = 500;
-    double epsilon_start = 1.0;
-    double epsilon_end = 0.05;
-    double epsilon_steps = 20000;
+    // The exploration's schedule: DQN's epsilon, TD3's noise deviation.
+    double exploration_start = 1.0;
+    double exploration_end = 0.05;
+    double exploration_steps = 20000;
     double huber_delta = 1.0;
     double grad_clip = 10;
     unsigned eval_every = 10;
     unsigned checkpoint_every = 50;
     std::optional<std::filesystem::path> init;
+    td3_settings td3;
+};
+
+/// What an online training method does to its networks; the episodes around it are the same for all
+/// (online.cpp).
+class learner {
+public:
+    virtual ~learner() = default;
+    /// The network the drones fly, trained in place.
+    [[nodiscard]] virtual std::shared_ptr<q_model> policy() = 0;
+    /// One update on a sampled batch; returns its loss.
+    [[nodiscard]] virtual double update(const replay_buffer::sample& b) = 0;
 };
 
 /// One Double DQN step on a sampled batch: the online network picks the next action, the target network
 /// values it; Huber loss, gradients clipped by norm, one optimiser step. Returns the loss.
 [[nodiscard]] double ddqn_update(q_model::impl& online, q_model::impl& target, torch::optim::Optimizer& optimiser,
-                                 const replay_buffer::sample& b, const dqn_settings& s);
+                                 const replay_buffer::sample& b, const online_settings& s);
 
-/// `"method": "dqn"`: online Double DQN on lock-step episodes of the experiment (dqn.cpp).
-[[nodiscard]] json train_dqn(config_reader& top, common_settings& c, const train_options& o, registry& reg);
+/// Moves `target`'s parameters toward `online`'s: target = (1 - tau) target + tau online (tau 1: a copy).
+void soft_update(torch::jit::Module& target, const torch::jit::Module& online, double tau);
+
+/// The network training starts from: `s.init`, or a new one of `head`. A missing or unusable `init` is a
+/// mistake in the training file (exit 2), as a wrong model of a DQNController is in an experiment.
+[[nodiscard]] q_model initial_model(const online_settings& s, const common_settings& c, model_head head,
+                                    std::string_view section);
+
+/// Double DQN (dqn.cpp).
+[[nodiscard]] std::unique_ptr<learner> make_dqn_learner(const online_settings& s, const common_settings& c);
+/// TD3, twin critics and a delayed actor (td3.cpp).
+[[nodiscard]] std::unique_ptr<learner> make_td3_learner(const online_settings& s, const common_settings& c);
+
+/// `"method": "dqn"` or `"td3"`: online learning on lock-step episodes of the experiment (online.cpp).
+[[nodiscard]] json train_online(config_reader& top, common_settings& c, const train_options& o, registry& reg,
+                                model_head head);
 
 /// `"method": "imitation"`: behaviour cloning of recorded runs' fields and actions (imitation.cpp).
 [[nodiscard]] json train_imitation(config_reader& top, common_settings& c, const train_options& o);

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <random>
 
@@ -334,6 +335,90 @@ TEST(q_batch, a_3d_swarm_explores_all_27_actions) {
     }
     EXPECT_EQ(seen.size(), 27U);
     EXPECT_EQ(*seen.rbegin(), 26U);
+}
+
+TEST(q_model, an_actor_saved_and_loaded_gives_the_same_velocities_in_minus_one_to_one) {
+    temp_dir dir;
+    for (const int dims : {2, 3}) {
+        input_spec input;
+        input.dimensions = dims;
+        const auto actor = q_model::create(json::object(), input, 5, learning::model_head::velocity);
+        EXPECT_EQ(actor.outputs(), static_cast<std::size_t>(dims));
+        const auto file = dir.path() / fmt::format("actor{}.pt", dims);
+        actor.save(file);
+        EXPECT_EQ(learning::read_head(file, input), learning::model_head::velocity);
+        const auto loaded = q_model::load(file, input, learning::model_head::velocity);
+        auto x = random_inputs(100 * input.values(), 6);
+        for (auto& v : x) {  // large inputs saturate the tanh
+            v *= 50;
+        }
+        const auto out = actor.q_values(x, 100);
+        EXPECT_EQ(out, loaded.q_values(x, 100)) << "a round trip gives identical actions";
+        ASSERT_EQ(out.size(), 100U * dims);
+        EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float v) { return v >= -1 && v <= 1; }));
+        EXPECT_GT(*std::max_element(out.begin(), out.end()), 0.9F) << "the tanh spans its range";
+        // A Q-network's file is told apart by its outputs, and refused where an actor is expected.
+        q_model::create(json::object(), input, 5).save(dir.path() / "q.pt");
+        EXPECT_EQ(learning::read_head(dir.path() / "q.pt", input), learning::model_head::q_values);
+        try {
+            static_cast<void>(q_model::load(dir.path() / "q.pt", input, learning::model_head::velocity));
+            ADD_FAILURE() << "a Q-network loaded as an actor";
+        } catch (const learning::model_error& e) {
+            EXPECT_NE(std::string(e.what()).find(fmt::format("expected [2, {}]", dims)), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("velocity"), std::string::npos) << e.what();
+        }
+    }
+}
+
+TEST(q_batch, an_actor_flies_its_outputs_times_the_speed_and_explores_with_clamped_noise) {
+    auto model =
+        std::make_shared<const q_model>(q_model::create(json::object(), {}, 3, learning::model_head::velocity));
+    const auto x = random_inputs(9, 8);
+    std::array<double, 9> pooled{};
+    for (std::size_t k = 0; k < 9; ++k) {
+        pooled[k] = 784.0 * x[k];
+    }
+    const auto expected = model->q_values(x, 1);
+    const auto fly = [&](std::uint64_t seed, double noise) {
+        learning::q_batch batch(model);
+        const auto slot = batch.join("a", seed, noise, 0.4);
+        std::vector<swarm::vec3> out;
+        for (int i = 0; i < 100; ++i) {
+            swarm::drone_observation o;
+            o.pooled = pooled;
+            batch.observe(slot, o);
+            const auto a = batch.act(slot);
+            EXPECT_TRUE(a.continuous());
+            const auto last = batch.last_action(slot);
+            EXPECT_EQ(last.size(), 2U);
+            EXPECT_NEAR(a.commanded().x, last[0] * 0.4, 1e-6) << "the replay keeps what the drone was told";
+            EXPECT_NEAR(a.commanded().y, last[1] * 0.4, 1e-6);
+            EXPECT_EQ(a.commanded().z, 0);
+            out.push_back(a.commanded());
+        }
+        return out;
+    };
+    const auto greedy = fly(1, 0);
+    for (const auto& v : greedy) {
+        EXPECT_NEAR(v.x, expected[0] * 0.4, 1e-6);
+        EXPECT_NEAR(v.y, expected[1] * 0.4, 1e-6);
+    }
+    const auto noisy = fly(1, 1.5);
+    const auto again = fly(1, 1.5);
+    const auto other = fly(2, 1.5);
+    bool repeats = true;
+    bool differs = false;
+    bool clamped = false;
+    for (std::size_t i = 0; i < noisy.size(); ++i) {
+        repeats = repeats && noisy[i].x == again[i].x && noisy[i].y == again[i].y;
+        differs = differs || noisy[i].x != other[i].x;
+        EXPECT_LE(std::abs(noisy[i].x), 0.4 + 1e-9);
+        EXPECT_LE(std::abs(noisy[i].y), 0.4 + 1e-9);
+        clamped = clamped || std::abs(noisy[i].x) > 0.4 - 1e-9;
+    }
+    EXPECT_TRUE(repeats) << "the drone's seed decides its noise";
+    EXPECT_TRUE(differs);
+    EXPECT_TRUE(clamped) << "noise of 1.5 reaches the bounds, which hold";
 }
 
 }  // namespace

@@ -57,5 +57,24 @@ TEST(replay_buffer, the_same_seed_draws_the_same_batch) {
     EXPECT_FALSE(torch::equal(first.s, replay.draw(32, c, input_spec{}).s));
 }
 
+TEST(replay_buffer, keeps_a_continuous_action_with_its_transition) {
+    replay_buffer replay(4, input_spec{}.values(), 2);
+    for (int i = 0; i < 4; ++i) {
+        const std::vector<float> state(input_spec{}.values(), static_cast<float>(i));
+        const std::vector<float> action{static_cast<float>(i) / 4, -static_cast<float>(i) / 8};
+        replay.add(state, action, i, state, false);
+    }
+    std::mt19937_64 rng(5);
+    const auto b = replay.draw(16, rng, input_spec{});
+    ASSERT_EQ(b.a.sizes(), (std::vector<std::int64_t>{16, 2}));
+    EXPECT_EQ(b.a.scalar_type(), torch::kFloat32);
+    for (std::int64_t k = 0; k < 16; ++k) {
+        const float i = b.s[k][0].item<float>();
+        EXPECT_FLOAT_EQ(b.a[k][0].item<float>(), i / 4) << "the action drawn is the one of its state";
+        EXPECT_FLOAT_EQ(b.a[k][1].item<float>(), -i / 8);
+        EXPECT_FLOAT_EQ(b.r[k].item<float>(), i);
+    }
+}
+
 }  // namespace
 }  // namespace maf::test

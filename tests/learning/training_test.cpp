@@ -9,18 +9,14 @@
 #include <map>
 
 #include "learning/model.hpp"
+#include "learning_support.hpp"
 #include "maf/errors.hpp"
 #include "record/npy.hpp"
-#include "support.hpp"
 
 namespace maf::test {
 namespace {
 
 using namespace std::chrono_literals;
-
-std::filesystem::path experiment_file(const std::string& name) {
-    return source_dir() / "experiments" / name;
-}
 
 /// A Double DQN training of a few seconds on circle_around_center (or `experiment`).
 std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes,
@@ -35,15 +31,6 @@ std::filesystem::path dqn_training(const temp_dir& dir, unsigned episodes,
                                            {"warmup", 200},
                                            {"eval_every", 0},
                                            {"epsilon", {{"start", 1.0}, {"end", 0.1}, {"steps", 3000}}}}}});
-}
-
-json eval_json(const std::filesystem::path& model, const std::filesystem::path& out, double epsilon,
-               const std::string& experiment = "circle_around_center.json") {
-    const auto r = run_maf({"eval", model.string(), experiment_file(experiment).string(), "--json", "--duration", "60",
-                            "--epsilon", std::to_string(epsilon), "--out", out.string()},
-                           {}, 120s);
-    EXPECT_EQ(r.exit_code, 0) << r.err;
-    return json::parse(r.out);
 }
 
 TEST(train, a_seeded_dqn_training_of_seconds_beats_a_random_policy) {

@@ -27,7 +27,7 @@ std::filesystem::path run_experiment(const temp_dir& dir, const std::string& nam
     const auto out = dir.path() / tag;
     const auto r = run_maf({"run", (source_dir() / "experiments" / (name + ".json")).string(), "--clock", "virtual",
                             "--duration", std::to_string(duration), "--out", out.string()},
-                           {}, 300s);
+                           source_dir(), 300s);  // the shipped experiments name their models from there
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return out;
 }
@@ -58,6 +58,9 @@ TEST_P(circle_experiments, hold_the_three_hypotheses_and_repeat_byte_for_byte) {
 }
 
 INSTANTIATE_TEST_SUITE_P(paper, circle_experiments, ::testing::Values("circle_around_center", "circle_spin"));
+// The shipped models: the Double DQN's Q-network, and TD3's actor (continuous actions with variable speed).
+INSTANTIATE_TEST_SUITE_P(learned, circle_experiments,
+                         ::testing::Values("circle_around_center_dqn", "circle_around_center_td3"));
 
 /// The continuous hill climber (GradientController, continuous actions with variable speed) in the paper's
 /// experiments and the 3D ones, its drones as fast as the discrete climber's diagonals (max_vel 0.5).

@@ -17,13 +17,9 @@
 
 namespace maf::learning {
 
-/// DQNController's config keys (its input's as read_input_spec reads them), declared here so that the registry
-/// has them without opening the library.
-[[nodiscard]] inline config_keys dqn_controller_keys() {
+/// The config keys of a network's input (as read_input_spec reads them).
+[[nodiscard]] inline config_keys network_input_keys() {
     return {
-        required_key<std::string>(
-            "model", "the TorchScript Q-network (model.pt of maf train), relative to the working directory"),
-        key_of<double>("epsilon", 0.0, "probability of a uniformly random action each step, 0 to 1"),
         key_of<std::string>("input", "pooled",
                             "what the network sees: pooled (one value per action) or field (the full field)"),
         key_of<int>("frames", 1, "with input field: this many latest fields stacked, 1 to 64"),
@@ -31,10 +27,39 @@ namespace maf::learning {
     };
 }
 
+/// DQNController's config keys, declared here so that the registry has them without opening the library.
+[[nodiscard]] inline config_keys dqn_controller_keys() {
+    config_keys keys{
+        required_key<std::string>(
+            "model", "the TorchScript Q-network (model.pt of maf train), relative to the working directory"),
+        key_of<double>("epsilon", 0.0, "probability of a uniformly random action each step, 0 to 1"),
+    };
+    for (auto& k : network_input_keys()) {
+        keys.push_back(std::move(k));
+    }
+    return keys;
+}
+
+/// ActorController's config keys.
+[[nodiscard]] inline config_keys actor_controller_keys() {
+    config_keys keys{
+        required_key<std::string>(
+            "model", "the TorchScript actor (model.pt of maf train's td3), relative to the working directory"),
+        key_of<double>("max_speed", 0.5, "m/s: the velocity of an actor's output 1 on an axis"),
+        key_of<double>("noise", 0.0, "deviation of gaussian noise on the actor's [-1, 1] outputs, 0 to 2"),
+    };
+    for (auto& k : network_input_keys()) {
+        keys.push_back(std::move(k));
+    }
+    return keys;
+}
+
 /// What the library offers, as plain function pointers (the same compiler builds both sides).
 struct api {
     /// Builds a DQNController (the registry's factory for it).
     std::unique_ptr<controller> (*make_dqn_controller)(config_reader& config, shared_values& shared);
+    /// Builds an ActorController.
+    std::unique_ptr<controller> (*make_actor_controller)(config_reader& config, shared_values& shared);
     nlohmann::json (*train)(const std::filesystem::path& file, const train_options& options, registry& reg);
     nlohmann::json (*evaluate)(const std::filesystem::path& model, const std::filesystem::path& experiment,
                                const eval_options& options, registry& reg);

@@ -1,5 +1,6 @@
 #pragma once
-// DQNController: a drone controller that flies a Q-network (docs/learning.md).
+// DQNController and ActorController: drone controllers that fly a network (docs/learning.md,
+// docs/continuous-actions.md).
 
 #include <cstddef>
 #include <filesystem>
@@ -14,14 +15,16 @@ namespace maf::learning {
 
 class q_batch;
 
-/// Config: `model` (a TorchScript file, relative to the working directory), `input` ("pooled" or
-/// "field"), `frames` (field only), `epsilon` (exploration, 0 by default). The model is loaded and checked
+/// A drone flown by a network of `head`: DQNController (Q-values: the greedy action of the table) or
+/// ActorController (an actor: a velocity). Config: `model` (a TorchScript file, relative to the working
+/// directory), `input` ("pooled" or "field"), `frames` (field only), `dimensions`; DQNController's `epsilon`,
+/// ActorController's `noise` (both exploration, 0 by default) and `max_speed`. The model is loaded and checked
 /// once per run for all drones that name it, so `maf validate` refuses a wrong shape; the drones of a
 /// process that share a model are evaluated together (one forward pass per tick).
-class dqn_controller final : public swarm::drone_controller, public swarm::pooling_controller {
+class network_controller final : public swarm::drone_controller, public swarm::pooling_controller {
 public:
-    dqn_controller(config_reader& config, shared_values& shared);
-    ~dqn_controller() override;
+    network_controller(config_reader& config, shared_values& shared, model_head head);
+    ~network_controller() override;
     void init(context& ctx) override;
     void observe(const swarm::drone_observation& o) override;
     [[nodiscard]] swarm::action_id predict(const swarm::drone_observation& o) override;
@@ -36,7 +39,9 @@ public:
 private:
     std::filesystem::path model_path_;
     input_spec input_;
-    double epsilon_;
+    model_head head_;
+    double exploration_;
+    double speed_ = 0;
     std::shared_ptr<const q_model> model_;
     std::shared_ptr<q_batch> batch_;
     std::size_t slot_ = 0;

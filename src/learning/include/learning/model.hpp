@@ -70,16 +70,32 @@ private:
 /// 9 of a size x size field, 27 of a size^3 one.
 void encode_pooled(std::span<const float> field, const input_spec& input, std::span<float> out);
 
-/// A Q-network: a TorchScript module whose `forward` maps a batch of inputs to [batch, actions] Q-values, in
-/// the order of the drones' action table (docs/perception.md, docs/perception-3d.md).
+/// What a network's `forward` returns per drone.
+enum class model_head {
+    q_values,  ///< one Q-value per action of the drones' table, in table order (DQNController)
+    velocity,  ///< a velocity as a fraction of the drone's speed per axis, in [-1, 1]^dimensions (ActorController)
+};
+
+/// The outputs per drone of a network with `head` for `input`: 9 or 27 Q-values, or 2 or 3 velocity components.
+[[nodiscard]] std::size_t head_outputs(model_head head, const input_spec& input) noexcept;
+
+/// The head of the TorchScript file `file` for `input`, told by its output's width (9 or 27 Q-values, 2 or 3
+/// velocity components). Throws model_error.
+[[nodiscard]] model_head read_head(const std::filesystem::path& file, const input_spec& input);
+
+/// A policy network: a TorchScript module whose `forward` maps a batch of inputs to [batch, outputs] (its
+/// head's): Q-values in the order of the drones' action table (docs/perception.md, docs/perception-3d.md), or
+/// an actor's velocities (docs/continuous-actions.md).
 class q_model {
 public:
     /// Loads `file` and checks, with a zero batch of 2, that `forward` takes `input`'s shape and returns
-    /// one Q-value per action. Throws model_error.
-    [[nodiscard]] static q_model load(const std::filesystem::path& file, const input_spec& input);
-    /// A fresh network for `input` (`architecture`: docs/learning.md, "Networks"), seeded.
-    [[nodiscard]] static q_model create(const nlohmann::json& architecture, const input_spec& input,
-                                        std::uint64_t seed);
+    /// the head's outputs. Throws model_error.
+    [[nodiscard]] static q_model load(const std::filesystem::path& file, const input_spec& input,
+                                      model_head head = model_head::q_values);
+    /// A fresh network for `input` (`architecture`: docs/learning.md, "Networks"), seeded; a velocity head ends
+    /// in tanh.
+    [[nodiscard]] static q_model create(const nlohmann::json& architecture, const input_spec& input, std::uint64_t seed,
+                                        model_head head = model_head::q_values);
 
     q_model(q_model&&) noexcept;
     q_model& operator=(q_model&&) noexcept;
@@ -89,8 +105,9 @@ public:
     /// what a pass holds (a field model's activations, megabytes per input) does not grow with the swarm.
     static constexpr std::size_t max_pass_inputs = 64;
 
-    /// Q-values of `batch` inputs laid out as `input_spec` says: batch x actions floats, in passes of at most
-    /// `max_pass_inputs`. Throws model_error when the model's forward fails or returns any other shape.
+    /// The outputs of `batch` inputs laid out as `input_spec` says: batch x outputs() floats (Q-values or
+    /// velocities), in passes of at most `max_pass_inputs`. Throws model_error when the model's forward fails or
+    /// returns any other shape.
     [[nodiscard]] std::vector<float> q_values(std::span<const float> inputs, std::size_t batch) const;
     /// The greedy actions of `batch` inputs (first maximum), as indices into the input's action table.
     [[nodiscard]] std::vector<std::size_t> greedy(std::span<const float> inputs, std::size_t batch) const;
@@ -99,6 +116,9 @@ public:
     /// Writes a TorchScript file that `torch.jit.load` (PyTorch) opens.
     void save(const std::filesystem::path& file) const;
     [[nodiscard]] const input_spec& input() const noexcept;
+    [[nodiscard]] model_head head() const noexcept;
+    /// Outputs per drone: head_outputs(head(), input()).
+    [[nodiscard]] std::size_t outputs() const noexcept;
     [[nodiscard]] std::size_t parameter_count() const;
     /// What the model holds while drones fly it: its parameters and, for a loaded model, the peak that a pass
     /// of `max_pass_inputs` inputs added to the process's memory when it was measured at load.

@@ -40,7 +40,8 @@ inline constexpr std::string_view example_training_file = R"({
           "batch_size": 64, "replay": 50000, "warmup": 1000, "target_update": 500,
           "epsilon": {"start": 1.0, "end": 0.05, "steps": 20000}, "eval_every": 10}
 }
-(For behaviour cloning: "method": "imitation", "imitation": {"runs": ["runs/.../<run>"], "epochs": 20}.))";
+(For behaviour cloning: "method": "imitation", "imitation": {"runs": ["runs/.../<run>"], "epochs": 20}.
+ For continuous actions: "method": "td3", "td3": {"episodes": 60, "max_speed": 0.5, "noise": {"start": 0.5}}.))";
 
 struct eval_options {
     std::filesystem::path out;  ///< run directories of both sides
@@ -48,8 +49,9 @@ struct eval_options {
     unsigned threads = 1;
     std::string input = "pooled";
     int frames = 1;
-    double epsilon = 0;     ///< the model's exploration (1: a random policy, for comparison)
-    nlohmann::json reward;  ///< the reward's weights (docs/learning.md); empty: the defaults
+    double epsilon = 0;      ///< the model's exploration: a Q-network's epsilon (1: a random policy), an actor's noise
+    double max_speed = 0.5;  ///< an actor's ActorController max_speed (m/s)
+    nlohmann::json reward;   ///< the reward's weights (docs/learning.md); empty: the defaults
 };
 
 /// `maf eval MODEL EXPERIMENT`: the experiment as written and with its drones flown by `model`, each under
