@@ -389,18 +389,26 @@ int bench_dqn(registry& reg, learning_library& learning, unsigned threads) {
     json out{{"networks", learning.api().bench_networks(t)}};
     const auto dir = bench_temp_dir();
     json swarms = json::array();
-    // The targets: 1,000 pooled DQN drones and 100 field DQN drones at >= 10 ticks/s.
-    for (const bool field : {false, true}) {
+    // The targets: 1,000 pooled DQN drones, 100 field DQN drones and 1,000 actor drones at >= 10 ticks/s.
+    struct swarm_case {
+        const char* name;
+        bool field;
+        learning::model_head head;
+    };
+    for (const auto& [name, field, head] : {swarm_case{"pooled", false, learning::model_head::q_values},
+                                            swarm_case{"field", true, learning::model_head::q_values},
+                                            swarm_case{"actor", false, learning::model_head::velocity}}) {
         learning::input_spec input;
         input.what = field ? learning::input_spec::kind::field : learning::input_spec::kind::pooled;
-        const auto model = dir / (field ? "field.pt" : "pooled.pt");
-        learning.api().write_random_model(model, input, 1);
+        const auto model = dir / fmt::format("{}.pt", name);
+        learning.api().write_random_model(model, input, 1, head);
         const unsigned agents = field ? 100 : 1000;
         const json controller{
-            {"class_name", "DQNController"},
+            {"class_name", head == learning::model_head::q_values ? "DQNController" : "ActorController"},
             {"params", {{"config", {{"model", model.string()}, {"input", field ? "field" : "pooled"}}}}}};
         json r = timed_run(reg, swarm_config(agents, 5.0, !field, threads, controller), dir, agents, 50);
         r["input"] = field ? "field" : "pooled";
+        r["controller"] = controller["class_name"];
         swarms.push_back(r);
     }
     std::filesystem::remove_all(dir);

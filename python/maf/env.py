@@ -44,8 +44,17 @@ class ParallelEnv:
     - `reward`: weights of the reward terms (docs/learning.md, "Reward"); `jitter`: metres by which each
       episode moves the drones' starting points (seeded).
 
+    - `actions`: "discrete" (an index into maf.ACTIONS or ACTIONS_3D, Discrete(9) or Discrete(27)), or continuous
+      (docs/continuous-actions.md): "velocity", a Box of d = 2 or 3 components (vx, vy[, vz]) in m/s, each in
+      [-max_vel, max_vel] of the agent's drone; "polar", a Box (speed, heading[, elevation]) with speed in
+      [0, max_vel], heading in [-pi, pi] (radians counter-clockwise from +x) and elevation in [-pi/2, pi/2]. A
+      continuous action outside its Box is clipped into it (a heading is wrapped), the drone then clamps the
+      speed to max_vel and its max_accel limits the change; NaN or infinite values, or another shape, raise
+      ValueError.
+
     An agent that leaves the arena is terminated: it leaves `agents` and hovers where it is. `step` also takes
-    an array of one action per possible agent and then returns arrays (the batched form, for large swarms).
+    an array of one action per possible agent and then returns arrays (the batched form, for large swarms): an
+    (agents,) integer array, or for continuous actions an (agents, d) float array.
     """
 
     metadata = {"name": "maf_parallel_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
@@ -53,11 +62,14 @@ class ParallelEnv:
     def __init__(self, config: Any, observation: str = "pooled", duration: float = 30.0, seed: int = 0,
                  threads: int = 0, realtime: bool = False, out: Union[str, os.PathLike, None] = None,
                  reward: Optional[Mapping[str, float]] = None, jitter: float = 0.0,
-                 render_mode: Optional[str] = "rgb_array"):
+                 render_mode: Optional[str] = "rgb_array", actions: str = "discrete"):
         from . import _check_seed, _document, _registry
 
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode: \"rgb_array\" or None, not {render_mode!r}")
+        if actions not in ("discrete", "velocity", "polar"):
+            raise ValueError(f"actions: \"discrete\", \"velocity\" or \"polar\", not {actions!r}")
+        self.action_kind = actions
         text, source = _document(config)
         self.render_mode = render_mode
         self._lock = threading.RLock()
@@ -75,7 +87,12 @@ class ParallelEnv:
         shape = (len(self.actions),) if observation == "pooled" else (84,) * self.dimensions
         self._observation_space = functools.lru_cache(maxsize=None)(
             lambda agent: spaces.box(-np.inf, np.inf, shape, np.float32))
-        self._action_space = functools.lru_cache(maxsize=None)(lambda agent: spaces.discrete(len(self.actions)))
+        self._max_speeds = np.asarray(self._core.max_speeds, dtype=np.float64)
+        if actions != "discrete" and np.any(self._max_speeds <= 0):
+            slow = [a for a, v in zip(self.possible_agents, self._max_speeds) if v <= 0]
+            raise ValueError(f"actions={actions!r}: the drones {slow[:5]} have no max_vel; continuous actions need "
+                             "drones that steer (VirtualDrone2D/3D, CFDrone2D/3D)")
+        self._action_space = functools.lru_cache(maxsize=None)(self._make_action_space)
         self.state_space = spaces.box(-np.inf, np.inf, (len(self.possible_agents), self.dimensions), np.float64)
 
     # The Parallel API -----------------------------------------------------------------------------------
@@ -86,8 +103,8 @@ class ParallelEnv:
         return self._observation_space(agent)
 
     def action_space(self, agent: str) -> Any:
-        """Discrete(9), an action's index in maf.ACTIONS (3D drones: Discrete(27), maf.ACTIONS_3D). The same
-        object on every call for an agent."""
+        """Discrete(9), an action's index in maf.ACTIONS (3D drones: Discrete(27), maf.ACTIONS_3D), or the Box of
+        a continuous `actions` (see the class). The same object on every call for an agent."""
         self._check_agent(agent)
         return self._action_space(agent)
 
@@ -121,10 +138,15 @@ class ParallelEnv:
         if not self.agents:
             raise RuntimeError("the episode is over (no live agents): call reset()")
         batched = not isinstance(actions, Mapping)
-        chosen = self._batched_actions(actions) if batched else self._dict_actions(actions)
-        chosen[self._done] = self._stop
         live = ~self._done
-        observations, rewards, outside, truncated = self._core.step(chosen)
+        if self.action_kind == "discrete":
+            chosen = self._batched_actions(actions) if batched else self._dict_actions(actions)
+            chosen[self._done] = self._stop
+            observations, rewards, outside, truncated = self._core.step(chosen)
+        else:
+            velocities = self._velocities(actions, batched)
+            velocities[self._done] = 0.0
+            observations, rewards, outside, truncated = self._core.step_velocities(velocities)
         self._observations = observations
         rewards[~live] = 0.0
         self._done |= outside
@@ -227,6 +249,54 @@ class ParallelEnv:
         if agent not in self._index:
             raise KeyError(f"no agent {agent!r}: the agents are {self.possible_agents[:5]}"
                            + (" ..." if len(self.possible_agents) > 5 else ""))
+
+    def _make_action_space(self, agent: str) -> Any:
+        if self.action_kind == "discrete":
+            return spaces.discrete(len(self.actions))
+        v = self._max_speeds[self._index[agent]]
+        d = self.dimensions
+        if self.action_kind == "velocity":
+            return spaces.box(np.full(d, -v), np.full(d, v), (d,), np.float32)
+        low = [0.0, -np.pi, -np.pi / 2][:d]
+        high = [v, np.pi, np.pi / 2][:d]
+        return spaces.box(np.array(low), np.array(high), (d,), np.float32)
+
+    def _velocities(self, actions: Any, batched: bool) -> np.ndarray:
+        """The (agents, 3) velocities in m/s of continuous actions, clipped into their Boxes; agents without an
+        action in a dict hold (zero velocity)."""
+        d = self.dimensions
+        given = np.zeros((len(self.possible_agents), d))
+        if batched:
+            a = np.asarray(actions)
+            if a.dtype.kind not in "fiu":
+                raise TypeError(f"step() takes an (agents, {d}) float array of continuous actions, found {a.dtype}")
+            if a.shape != (len(self.possible_agents), d):
+                raise ValueError(f"step() takes one {d}-component action per possible agent: an array of shape "
+                                 f"({len(self.possible_agents)}, {d}), found {a.shape}")
+            given[:] = a
+        else:
+            for agent, action in actions.items():
+                self._check_agent(agent)
+                a = np.asarray(action)
+                if a.dtype.kind not in "fiu" or a.shape != (d,):
+                    raise ValueError(f"{agent}: a {self.action_kind} action is {d} numbers, found {action!r}")
+                given[self._index[agent]] = a
+        if not np.all(np.isfinite(given)):
+            bad = [a for a, row in zip(self.possible_agents, given) if not np.all(np.isfinite(row))]
+            raise ValueError(f"continuous actions must be finite: {bad[:5]} are not")
+        v = self._max_speeds[:, None]
+        out = np.zeros((len(self.possible_agents), 3))
+        if self.action_kind == "velocity":
+            out[:, :d] = np.clip(given, -v, v)
+            return out
+        speed = np.clip(given[:, 0], 0.0, self._max_speeds)
+        heading = np.mod(given[:, 1] + np.pi, 2 * np.pi) - np.pi
+        elevation = np.clip(given[:, 2], -np.pi / 2, np.pi / 2) if d == 3 else np.zeros_like(speed)
+        level = speed * np.cos(elevation)  # as the SDK's action_id::polar
+        out[:, 0] = level * np.cos(heading)
+        out[:, 1] = level * np.sin(heading)
+        out[:, 2] = speed * np.sin(elevation)
+        return out
 
     def _batched_actions(self, actions: Union[Sequence[int], np.ndarray]) -> np.ndarray:
         given = np.asarray(actions)

@@ -56,9 +56,9 @@ class Discrete(Space):
 
 
 class Box(Space):
-    """Arrays of `shape` with every element between `low` and `high`."""
+    """Arrays of `shape` with every element between `low` and `high` (numbers, or arrays of `shape`)."""
 
-    def __init__(self, low: float, high: float, shape: Sequence[int], dtype: Any = np.float32,
+    def __init__(self, low: Any, high: Any, shape: Sequence[int], dtype: Any = np.float32,
                  seed: Optional[int] = None):
         super().__init__(shape, dtype, seed)
         self.low = np.full(self.shape, low, dtype=self.dtype)
@@ -82,8 +82,10 @@ def discrete(n: int) -> Any:
     return _gymnasium_spaces.Discrete(n) if _gymnasium_spaces is not None else Discrete(n)
 
 
-def box(low: float, high: float, shape: Sequence[int], dtype: Any = np.float32) -> Any:
-    """gymnasium's Box when gymnasium is importable, else maf's."""
+def box(low: Any, high: Any, shape: Sequence[int], dtype: Any = np.float32) -> Any:
+    """gymnasium's Box when gymnasium is importable, else maf's; `low` and `high` are numbers or arrays of
+    `shape`."""
     if _gymnasium_spaces is not None:
-        return _gymnasium_spaces.Box(low, high, tuple(shape), dtype)
+        return _gymnasium_spaces.Box(np.asarray(low, dtype=dtype) if np.ndim(low) else low,
+                                     np.asarray(high, dtype=dtype) if np.ndim(high) else high, tuple(shape), dtype)
     return Box(low, high, shape, dtype)

@@ -21,7 +21,7 @@ action_board::action_board(observation_kind kind, const swarm::action_table& tab
 
 std::size_t action_board::join(const std::string& id) {
     ids_.push_back(id);
-    actions_.push_back(table_.stop());
+    actions_.push_back(swarm::action_id::at(table_.stop()));
     positions_.emplace_back();
     buffer_->resize(ids_.size() * size_);
     return ids_.size() - 1;
@@ -50,7 +50,7 @@ void action_board::observe(std::size_t slot, const swarm::drone_observation& o) 
     std::copy(o.field.begin(), o.field.end(), out);
 }
 
-void action_board::set_actions(std::span<const std::size_t> actions) {
+void action_board::set_actions(std::span<const swarm::action_id> actions) {
     std::copy(actions.begin(), actions.end(), actions_.begin());
 }
 
@@ -83,8 +83,27 @@ void env_controller::init(context& ctx) {
 }
 
 swarm::action_id env_controller::predict(const swarm::drone_observation& /*o*/) {
-    return swarm::action_id::at(board_->action(slot_));
+    return board_->action(slot_);
 }
+
+namespace {
+
+/// A drone's `max_vel`: its config's, or its class's default; 0 if its class has no such key.
+double max_vel_of(const component_spec& c, registry& reg) {
+    if (c.config.contains("max_vel") && c.config["max_vel"].is_number()) {
+        return c.config["max_vel"].get<double>();
+    }
+    if (const auto* r = reg.find(kind::agent, c.class_name); r != nullptr && r->keys) {
+        for (const auto& k : *r->keys) {
+            if (k.name == "max_vel" && k.fallback.is_number()) {
+                return k.fallback.get<double>();
+            }
+        }
+    }
+    return 0;
+}
+
+}  // namespace
 
 env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, const env_options& options, registry& reg)
     : doc_(doc), source_(std::move(source)), options_(options), reg_(reg), rewards_(options.reward) {
@@ -102,6 +121,7 @@ env_core::env_core(const nlohmann::json& doc, std::filesystem::path source, cons
     for (const auto& c : ex.components) {
         if (c.controller_class == env_controller::class_name) {
             agents_.push_back(c.id);
+            max_speeds_.push_back(max_vel_of(c, reg_));
         }
     }
     observation_size_ = action_board(options.observation, *table_).observation_size();
@@ -156,7 +176,7 @@ std::unique_ptr<std::vector<float>> env_core::reset(std::optional<std::uint64_t>
     return board_->observations();
 }
 
-step_result env_core::step(std::span<const std::size_t> actions) {
+step_result env_core::step(std::span<const swarm::action_id> actions) {
     if (!run_) {
         throw std::logic_error("step() before reset(): call reset() to start an episode");
     }

@@ -36,13 +36,13 @@ public:
     [[nodiscard]] std::size_t observation_size() const noexcept { return size_; }
     /// Called by drone `slot` after it moved (from any thread; slots are the drones' own).
     void observe(std::size_t slot, const swarm::drone_observation& o);
-    [[nodiscard]] std::size_t action(std::size_t slot) const noexcept { return actions_[slot]; }
+    [[nodiscard]] swarm::action_id action(std::size_t slot) const noexcept { return actions_[slot]; }
 
     [[nodiscard]] const std::vector<std::string>& ids() const noexcept { return ids_; }
     /// Where each drone was when it last observed.
     [[nodiscard]] const std::vector<swarm::vec3>& positions() const noexcept { return positions_; }
-    /// The actions of the next tick, one per slot: indices into the table.
-    void set_actions(std::span<const std::size_t> actions);
+    /// The actions of the next tick, one per slot: actions of the table, or velocities.
+    void set_actions(std::span<const swarm::action_id> actions);
     /// The observations of the last tick (slots x observation_size), handed over; the board goes on in a
     /// copy, so that a drone that does not observe again keeps its last observation.
     [[nodiscard]] std::unique_ptr<std::vector<float>> observations();
@@ -52,7 +52,7 @@ private:
     const swarm::action_table& table_;
     std::size_t size_;
     std::vector<std::string> ids_;
-    std::vector<std::size_t> actions_;
+    std::vector<swarm::action_id> actions_;
     std::vector<swarm::vec3> positions_;
     std::unique_ptr<std::vector<float>> buffer_ = std::make_unique<std::vector<float>>();
 };
@@ -107,8 +107,8 @@ public:
     /// A new episode (the last one is shut down), after two ticks in which every drone holds: the first
     /// observations.
     [[nodiscard]] std::unique_ptr<std::vector<float>> reset(std::optional<std::uint64_t> seed);
-    /// One step of every drone, each with its action (an index into `actions()`).
-    [[nodiscard]] step_result step(std::span<const std::size_t> actions);
+    /// One step of every drone, each with its action: one of `actions()`, or a velocity (continuous actions).
+    [[nodiscard]] step_result step(std::span<const swarm::action_id> actions);
     /// Ends the episode (records flushed; real drones land). Throws if a component's shutdown failed.
     void close();
 
@@ -116,6 +116,9 @@ public:
     [[nodiscard]] std::size_t observation_size() const noexcept { return observation_size_; }
     /// The drones' table of actions: 9 in 2D, 27 in 3D.
     [[nodiscard]] const swarm::action_table& actions() const noexcept { return *table_; }
+    /// Each agent's top speed (its `max_vel`, m/s), the bound of its continuous actions; 0 for a drone class
+    /// that has none.
+    [[nodiscard]] const std::vector<double>& max_speeds() const noexcept { return max_speeds_; }
     [[nodiscard]] const std::vector<swarm::vec3>& positions() const noexcept { return rewards_.positions(); }
     [[nodiscard]] const swarm::reward_world& world() const noexcept { return rewards_.world(); }
     [[nodiscard]] double period_s() const noexcept { return std::chrono::duration<double>(period_).count(); }
@@ -136,6 +139,7 @@ private:
     std::filesystem::path scratch_;  // run directory when nothing is recorded
     shared_values shared_;
     std::vector<std::string> agents_;
+    std::vector<double> max_speeds_;
     const swarm::action_table* table_ = &swarm::planar_table;
     std::size_t observation_size_ = 0;
     std::chrono::nanoseconds period_{};

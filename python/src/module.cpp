@@ -3,6 +3,7 @@
 
 #include <dlfcn.h>
 
+#include <cmath>
 #include <csignal>
 #include <fstream>
 
@@ -164,15 +165,43 @@ public:
         if (actions.ndim() != 1) {
             throw std::invalid_argument("actions: a one-dimensional array of action indices, one per agent");
         }
-        std::vector<std::size_t> a(static_cast<std::size_t>(actions.shape(0)));
+        std::vector<swarm::action_id> a;
         const auto* in = actions.data();
         const auto count = static_cast<std::int64_t>(core_->actions().size());
-        for (std::size_t i = 0; i < a.size(); ++i) {
+        for (py::ssize_t i = 0; i < actions.shape(0); ++i) {
             if (in[i] < 0 || in[i] >= count) {
                 throw std::invalid_argument(fmt::format("actions[{}] = {}: an action is 0 to {}", i, in[i], count - 1));
             }
-            a[i] = static_cast<std::size_t>(in[i]);
+            a.push_back(swarm::action_id::at(static_cast<std::size_t>(in[i])));
         }
+        return advance(a);
+    }
+
+    /// Continuous actions: an (agents, 3) array of velocities in m/s (the caller has checked and clipped them).
+    py::tuple step_velocities(const py::array_t<double, py::array::c_style | py::array::forcecast>& velocities) {
+        if (velocities.ndim() != 2 || velocities.shape(1) != 3) {
+            throw std::invalid_argument("velocities: an (agents, 3) array of vx, vy, vz in m/s");
+        }
+        std::vector<swarm::action_id> a;
+        const auto* in = velocities.data();
+        for (py::ssize_t i = 0; i < velocities.shape(0); ++i) {
+            const swarm::vec3 v{in[3 * i], in[3 * i + 1], in[3 * i + 2]};
+            if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
+                throw std::invalid_argument(fmt::format("velocities[{}]: not a finite velocity", i));
+            }
+            a.push_back(swarm::action_id::velocity(v));
+        }
+        return advance(a);
+    }
+
+    [[nodiscard]] int dimensions() const { return core_->actions().dimensions(); }
+    [[nodiscard]] py::array_t<double> positions() const { return coordinates(core_->positions(), dimensions()); }
+    [[nodiscard]] py::array_t<double> points() const { return coordinates(core_->world().points, dimensions()); }
+
+    env_core& core() { return *core_; }
+
+private:
+    py::tuple advance(const std::vector<swarm::action_id>& a) {
         step_result r;
         {
             const py::gil_scoped_release unlocked;
@@ -185,13 +214,6 @@ public:
                               r.truncated);
     }
 
-    [[nodiscard]] int dimensions() const { return core_->actions().dimensions(); }
-    [[nodiscard]] py::array_t<double> positions() const { return coordinates(core_->positions(), dimensions()); }
-    [[nodiscard]] py::array_t<double> points() const { return coordinates(core_->world().points, dimensions()); }
-
-    env_core& core() { return *core_; }
-
-private:
     py::array_t<float> observations(std::unique_ptr<std::vector<float>> obs) const {
         const auto n = static_cast<py::ssize_t>(core_->agents().size());
         if (kind_ == observation_kind::pooled) {
@@ -269,6 +291,7 @@ PYBIND11_MODULE(_maf, m) {
              py::arg("jitter"), py::keep_alive<1, 2>())
         .def("reset", &env_binding::reset, py::arg("seed"))
         .def("step", &env_binding::step, py::arg("actions"))
+        .def("step_velocities", &env_binding::step_velocities, py::arg("velocities"))
         .def("positions", &env_binding::positions)
         .def("points", &env_binding::points)
         .def("close",
@@ -284,6 +307,7 @@ PYBIND11_MODULE(_maf, m) {
                                    return std::vector<std::string>(table.begin(), table.end());
                                })
         .def_property_readonly("stop", [](env_binding& e) { return e.core().actions().stop(); })
+        .def_property_readonly("max_speeds", [](env_binding& e) { return e.core().max_speeds(); })
         .def_property_readonly("arena",
                                [](env_binding& e) {
                                    const auto& a = e.core().world().arena;

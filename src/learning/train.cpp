@@ -11,8 +11,9 @@
 
 namespace maf::learning {
 
-void write_random_model(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed) {
-    q_model::create(json::object(), input, seed).save(file);
+void write_random_model(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed,
+                        model_head head) {
+    q_model::create(json::object(), input, seed, head).save(file);
 }
 
 json train(const std::filesystem::path& training_file, const train_options& options, registry& reg) {

@@ -64,7 +64,8 @@ struct api {
     nlohmann::json (*evaluate)(const std::filesystem::path& model, const std::filesystem::path& experiment,
                                const eval_options& options, registry& reg);
     nlohmann::json (*bench_networks)(unsigned threads);
-    void (*write_random_model)(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed);
+    void (*write_random_model)(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed,
+                               model_head head);
 };
 
 }  // namespace maf::learning

@@ -60,10 +60,12 @@ struct eval_options {
                                       const eval_options& options, registry& reg);
 
 /// `maf bench dqn`, the networks' part: DQN updates per second (batch 64) and greedy inference per
-/// agent-step batched over 1, 100 and 1,000 drones, for the default `pooled` and `field` networks.
+/// agent-step batched over 1, 100 and 1,000 drones, for the default `pooled` and `field` networks; TD3's updates
+/// and actor inference on the pooled input, 2D and 3D.
 [[nodiscard]] nlohmann::json bench_networks(unsigned threads);
 
-/// Writes a freshly initialised default network for `input` (benchmarks, tests).
-void write_random_model(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed);
+/// Writes a freshly initialised default network of `head` for `input` (benchmarks, tests).
+void write_random_model(const std::filesystem::path& file, const input_spec& input, std::uint64_t seed,
+                        model_head head);
 
 }  // namespace maf::learning
