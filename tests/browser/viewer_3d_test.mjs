@@ -84,12 +84,15 @@ try {
     const t = window.mafViewer.three, s = window.mafViewer, colour = t.drones.geometry.getAttribute("color").array;
     return {
       drops: t.drops.geometry.drawRange.count, poiDrops: t.poiDrops.geometry.drawRange.count, trails: t.trails.geometry.drawRange.count,
+      arrows: t.arrows.geometry.drawRange.count, speeds: s.velocities.map((v) => Math.hypot(...v)),
       z: s.positions.map((p) => p[2]), colours: s.ids.map((_, i) => Array.from(colour.slice(3 * i, 3 * i + 3))),
     };
   });
   assert.equal(scene.drops, 10, "a drop line from each drone to the floor");
   assert.equal(scene.poiDrops, 10, "and from each point of interest");
   assert(scene.trails > 10, `trails: ${scene.trails} vertices`);
+  assert.equal(scene.arrows, 10, "a velocity arrow from each drone");
+  assert(scene.speeds.every((v) => v <= 0.35 * Math.sqrt(3) + 1e-6), `speeds within the diagonals': ${scene.speeds}`);
   assert(scene.z.every((z) => z > 0.3 && z < 1.7) && Math.max(...scene.z) - Math.min(...scene.z) > 0.1, `heights ${scene.z}`);
   const low = scene.z.indexOf(Math.min(...scene.z)), high = scene.z.indexOf(Math.max(...scene.z));
   assert.notDeepEqual(scene.colours[low], scene.colours[high], "the colour tells the height");

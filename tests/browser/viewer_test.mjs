@@ -100,6 +100,16 @@ try {
   await page.keyboard.press("ArrowUp");
   await waitFor(page, "X moving FRONT", (i) => window.mafViewer.codes[i] === "5", xIndex, 5000);
   await sleep(2000);
+  // Its velocity arrow points FRONT (+x, up on the screen), a second of flight long, as every drone's has one.
+  const arrow = await page.evaluate((i) => {
+    const s = window.mafViewer, v = view(), [x, y] = s.positions[i], [vx, vy] = s.velocities[i];
+    const [sx, sy] = v.toScreen(x + 0.6 * vx, y + 0.6 * vy), c = document.getElementById("arena");
+    return { vx, vy, count: s.arrowCount, pixel: [...c.getContext("2d").getImageData(Math.round(sx), Math.round(sy), 1, 1).data] };
+  }, xIndex);
+  assert(Math.abs(arrow.vx - 0.35) < 0.02 && Math.abs(arrow.vy) < 1e-6, `X flies FRONT at 0.35 m/s: ${arrow.vx}, ${arrow.vy}`);
+  assert.equal(arrow.count, ids.length, "an arrow per drone");
+  const [r, g, b] = arrow.pixel;
+  assert(g > r + 20 && g > b + 20, `the arrow is drawn in green ahead of X: rgb(${arrow.pixel})`);
   const tSpace = await page.evaluate(() => window.mafViewer.t);
   await page.keyboard.press(" ");
   await waitFor(page, "X stopped", (i) => window.mafViewer.codes[i] === "4", xIndex, 5000);
@@ -152,6 +162,15 @@ try {
   await rp.click("#play");
   await waitFor(rp, "the last frame", () => window.mafViewer.frame === window.mafViewer.frames - 1, undefined, 30000);
   await rp.screenshot({ path: path.join(artefacts, "replay.png") });
+  // A replayed frame's arrows are the velocities between it and the frame before: X's FRONT while it was driven.
+  const replayed = await rp.evaluate(([t, id]) => {
+    const s = window.mafViewer;
+    let k = 0;
+    for (let j = 0; j < replay.frames.length; ++j) if (Math.abs(replay.frames[j].t - t) < Math.abs(replay.frames[k].t - t)) k = j;
+    replayFrame(k);
+    return s.velocities[s.ids.indexOf(id)];
+  }, [(tUp + tSpace) / 2 + 0.5, "X"]);
+  assert(Math.abs(replayed[0] - 0.35) < 0.02 && Math.abs(replayed[1]) < 1e-6, `X's replayed velocity: ${replayed}`);
   await rp.close();
   replay.child.kill("SIGINT");
   assert.equal(await replay.child.exited, 0);
