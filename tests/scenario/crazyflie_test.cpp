@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <signal.h>
 
 #include <algorithm>
@@ -205,6 +207,52 @@ TEST(crazyflies, a_dqn_driven_swarm_flies_and_lands_on_sigint) {
     ASSERT_EQ(metrics.exit_code, 0) << metrics.err;
     const json m = json::parse(metrics.out);
     EXPECT_GT(m["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << m.dump(2);
+}
+
+TEST(crazyflies, a_continuous_swarm_flies_variable_speeds_within_its_acceleration_and_lands) {
+    temp_dir dir;
+    std::string err;
+    constexpr double max_accel = 1.0;  // m/s^2: 0.1 m/s per 100 ms step
+    const auto file = experiment(dir, [&](json& c) {
+        for (std::size_t i = 0; i < c["agents"].size(); ++i) {
+            auto& a = c["agents"][i];
+            a["params"]["config"]["max_accel"] = max_accel;
+            // Three gradient climbers and two TD3 actors: both kinds of continuous action.
+            a["params"]["controller"] =
+                i < 3 ? json{{"class_name", "GradientController"}}
+                      : json{{"class_name", "ActorController"},
+                             {"params",
+                              {{"config",
+                                {{"model",
+                                  (source_dir() / "experiments" / "models" / "circle_around_center_td3.pt").string()}}}}}};
+        }
+    });
+    ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
+    expect_all_flew_and_landed(sim_rows(dir.path() / "run" / "crazyflie_sim.csv"), 5);
+    const auto metrics = run_maf({"metrics", (dir.path() / "run").string()});
+    ASSERT_EQ(metrics.exit_code, 0) << metrics.err;
+    EXPECT_GT(json::parse(metrics.out)["min_pairwise_distance"]["distance_m"].get<double>(), 0.3) << metrics.out;
+    // The commanded velocities: every drone's, never past max_vel, changing by at most max_accel per step.
+    std::map<std::string, std::vector<std::array<double, 3>>> commanded;
+    for (const auto& row : csv_rows(dir.path() / "run" / "velocities.csv", "time_s,agent_id,vx,vy,vz")) {
+        commanded[row[1]].push_back({std::stod(row[0]), std::stod(row[2]), std::stod(row[3])});
+    }
+    ASSERT_EQ(commanded.size(), 5U);
+    std::set<long> speeds;
+    for (const auto& [id, rows] : commanded) {
+        ASSERT_GT(rows.size(), 30U) << id;
+        for (std::size_t k = 0; k < rows.size(); ++k) {
+            const double speed = std::hypot(rows[k][1], rows[k][2]);
+            EXPECT_LE(speed, 0.35 + 1e-6) << id;
+            speeds.insert(std::lround(speed * 100));
+            if (k > 0 && rows[k][0] - rows[k - 1][0] < 0.15) {  // consecutive steps
+                // 1e-5: the file holds 6 decimals.
+                EXPECT_LE(std::hypot(rows[k][1] - rows[k - 1][1], rows[k][2] - rows[k - 1][2]), max_accel * 0.1 + 1e-5)
+                    << id << " at " << rows[k][0];
+            }
+        }
+    }
+    EXPECT_GT(speeds.size(), 10U) << "the speeds vary";
 }
 
 TEST(crazyflies, land_with_20_percent_loss_and_50_ms_latency) {
