@@ -1,5 +1,7 @@
 // `maf train` and `maf eval`: the learning library's loop, with a readable summary.
 
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -40,6 +42,17 @@ double agents_mean(const nlohmann::json& metrics, const std::string& key) {
     return n ? sum / n : NAN;
 }
 
+/// The largest over agents of one per-agent figure.
+double agents_max(const nlohmann::json& metrics, const std::string& key) {
+    double out = NAN;
+    for (const auto& [id, a] : metrics["per_agent"].items()) {
+        if (a[key].is_number()) {
+            out = std::isnan(out) ? a[key].get<double>() : std::max(out, a[key].get<double>());
+        }
+    }
+    return out;
+}
+
 }  // namespace
 
 int eval_command(registry& reg, learning_library& learning, const std::filesystem::path& model,
@@ -64,6 +77,12 @@ int eval_command(registry& reg, learning_library& learning, const std::filesyste
                agents_mean(a, "mean_distance_to_nearest_poi_m"), agents_mean(b, "mean_distance_to_nearest_poi_m"));
     fmt::print("{:<42} {:>14.2f} {:>14.2f}\n", "mean path length (m)", agents_mean(a, "path_length_m"),
                agents_mean(b, "path_length_m"));
+    fmt::print("{:<42} {:>14.3f} {:>14.3f}\n", "mean speed (m/s)", agents_mean(a, "mean_speed_mps"),
+               agents_mean(b, "mean_speed_mps"));
+    fmt::print("{:<42} {:>14.3f} {:>14.3f}\n", "speed spread (m/s)", agents_mean(a, "speed_spread_mps"),
+               agents_mean(b, "speed_spread_mps"));
+    fmt::print("{:<42} {:>14.2f} {:>14.2f}\n", "largest acceleration (m/s^2)", agents_max(a, "max_acceleration_mps2"),
+               agents_max(b, "max_acceleration_mps2"));
     fmt::print("{:<42} {:>14.4f} {:>14.4f}\n", "mean reward per drone-step",
                a["mean_reward_per_drone_step"].get<double>(), b["mean_reward_per_drone_step"].get<double>());
     fmt::print("{:<42} {:>14.2f} {:>14.2f}\n", "reward per drone and episode",

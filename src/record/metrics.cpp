@@ -100,6 +100,12 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
         std::size_t poi_samples = 0;
         std::size_t outside = 0;
         std::optional<swarm::vec3> last;
+        double last_t = 0;
+        std::optional<swarm::vec3> velocity;  // over the last step
+        double speed_sum = 0;
+        double speed_squares = 0;
+        std::size_t speeds = 0;
+        double max_acceleration = 0;
     };
     std::vector<agent_figures> agents(rec.ids.size());  // by index into rec.ids
     double min_distance = std::numeric_limits<double>::infinity();
@@ -154,9 +160,21 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
             zs.push_back(s.z);
             auto& a = agents[sample.agent];
             if (a.last) {
-                a.path += distance(*a.last, s, heights.has_value());
+                const double step = distance(*a.last, s, heights.has_value());
+                a.path += step;
+                if (const double dt = t - a.last_t; dt > 0) {
+                    const swarm::vec3 v{(s.x - a.last->x) / dt, (s.y - a.last->y) / dt, (s.z - a.last->z) / dt};
+                    a.speed_sum += step / dt;
+                    a.speed_squares += step / dt * (step / dt);
+                    ++a.speeds;
+                    if (a.velocity) {
+                        a.max_acceleration = std::max(a.max_acceleration, distance(*a.velocity, v, true) / dt);
+                    }
+                    a.velocity = v;
+                }
             }
             a.last = s;
+            a.last_t = t;
             const bool out_of_plane =
                 limits && (s.x < limits->x_min || s.x > limits->x_max || s.y < limits->y_min || s.y > limits->y_max);
             if (out_of_plane || (heights && (s.z < (*heights)[0] || s.z > (*heights)[1]))) {
@@ -185,6 +203,13 @@ json run_metrics(const std::filesystem::path& run_dir, double close_threshold_m)
             {"mean_distance_to_nearest_poi_m",
              a.poi_samples > 0 ? json(a.poi_distance_sum / static_cast<double>(a.poi_samples)) : json()},
             {"steps_outside_limits", a.outside}};
+        if (a.speeds > 0) {  // from the positions, as the path is: what the drone flew, whatever it was told
+            const double mean = a.speed_sum / static_cast<double>(a.speeds);
+            per_agent[rec.ids[i]]["mean_speed_mps"] = mean;
+            per_agent[rec.ids[i]]["speed_spread_mps"] =
+                std::sqrt(std::max(0.0, a.speed_squares / static_cast<double>(a.speeds) - mean * mean));
+            per_agent[rec.ids[i]]["max_acceleration_mps2"] = a.max_acceleration;
+        }
     }
     json out{{"run", run_dir.string()},
              {"agents", agents.size()},

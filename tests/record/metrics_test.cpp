@@ -65,6 +65,28 @@ TEST(metrics, in_a_3d_world_distances_are_in_space_and_the_ceiling_is_a_limit) {
     EXPECT_EQ(flat["per_agent"]["B"]["path_length_m"].get<double>(), 0);
 }
 
+TEST(metrics, speeds_their_spread_and_the_largest_acceleration_come_from_the_positions) {
+    const test::temp_dir dir;
+    const auto& d = dir.path();
+    std::ofstream(d / "config.json") << R"({"run": {"name": "speeds"}})";
+    // A: 0.1 m then 0.3 m along x, then 0.3 m along y in 0.1 s steps (1, 3 and 3 m/s); B stands still.
+    std::ofstream(d / "positions.csv") << "time_s,agent_id,x,y,z,action\n"
+                                          "0.000,A,0,0,0,STOP\n0.000,B,5,5,0,STOP\n"
+                                          "0.100,A,0.1,0,0,FRONT\n0.100,B,5,5,0,STOP\n"
+                                          "0.200,A,0.4,0,0,FRONT\n0.200,B,5,5,0,STOP\n"
+                                          "0.300,A,0.4,0.3,0,LEFT\n0.300,B,5,5,0,STOP\n";
+    const auto m = run_metrics(d, 0.6);
+    const auto& a = m["per_agent"]["A"];
+    EXPECT_NEAR(a["mean_speed_mps"].get<double>(), 7.0 / 3, 1e-9);
+    const double mean = 7.0 / 3;
+    EXPECT_NEAR(a["speed_spread_mps"].get<double>(),
+                std::sqrt(((1 - mean) * (1 - mean) + 2 * (3 - mean) * (3 - mean)) / 3), 1e-9);
+    // From (1, 0) to (3, 0) m/s is 20 m/s^2; from (3, 0) to (0, 3), hypot(3, 3) / 0.1.
+    EXPECT_NEAR(a["max_acceleration_mps2"].get<double>(), std::hypot(3.0, 3.0) / 0.1, 1e-9);
+    EXPECT_EQ(m["per_agent"]["B"]["mean_speed_mps"].get<double>(), 0);
+    EXPECT_EQ(m["per_agent"]["B"]["max_acceleration_mps2"].get<double>(), 0);
+}
+
 TEST(metrics, without_walls_report_no_limit_figure) {
     const test::temp_dir dir;
     test::write_small_run(dir.path());
