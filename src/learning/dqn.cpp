@@ -36,7 +36,8 @@ private:
 
 void soft_update(torch::jit::Module& target, const torch::jit::Module& online, double tau) {
     const torch::NoGradGuard no_grad;
-    auto to = target.parameters().begin();
+    const auto targets = target.parameters();  // the list outlives its iterator
+    auto to = targets.begin();
     for (const auto& from : online.parameters()) {
         auto t = *to;
         if (tau >= 1) {

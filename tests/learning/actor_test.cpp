@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "learning/model.hpp"
 #include "learning_support.hpp"
@@ -77,6 +78,23 @@ TEST(td3, two_seeded_trainings_give_identical_models) {
     }
     EXPECT_EQ(actor(a).q_values(x, 64), actor(b).q_values(x, 64));
     EXPECT_NE(actor(a).q_values(x, 64), actor(untrained).q_values(x, 64)) << "the training changed the actor";
+}
+
+TEST(td3, mistakes_in_its_section_are_config_errors_naming_the_key) {
+    temp_dir dir;
+    const json base = json::parse(read_file(td3_training(dir, "base.json", 1)));
+    for (const auto& [key, value, says] :
+         {std::tuple{"target_update", json(5), "unknown key \"target_update\""},  // a DQN key
+          std::tuple{"tau", json(2), "td3.tau: must be in (0, 1]"},
+          std::tuple{"critic_hidden", json::array({0}), "td3.critic_hidden"},
+          std::tuple{"noise_clip", json(-1), "td3.noise_clip"}}) {
+        json training = base;
+        training["td3"][key] = value;
+        const auto r = run_maf({"train", dir.write_json(std::string(key) + ".json", training).string(), "--out",
+                                (dir.path() / key).string()});
+        EXPECT_EQ(r.exit_code, 2) << key << ": " << r.err;
+        EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    }
 }
 
 json actor_experiment(const std::filesystem::path& model, double max_speed) {

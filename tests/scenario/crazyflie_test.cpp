@@ -219,12 +219,14 @@ TEST(crazyflies, a_continuous_swarm_flies_variable_speeds_within_its_acceleratio
             a["params"]["config"]["max_accel"] = max_accel;
             // Three gradient climbers and two TD3 actors: both kinds of continuous action.
             a["params"]["controller"] =
-                i < 3 ? json{{"class_name", "GradientController"}}
-                      : json{{"class_name", "ActorController"},
-                             {"params",
-                              {{"config",
-                                {{"model",
-                                  (source_dir() / "experiments" / "models" / "circle_around_center_td3.pt").string()}}}}}};
+                i < 3
+                    ? json{{"class_name", "GradientController"}}
+                    : json{
+                          {"class_name", "ActorController"},
+                          {"params",
+                           {{"config",
+                             {{"model",
+                               (source_dir() / "experiments" / "models" / "circle_around_center_td3.pt").string()}}}}}};
         }
     });
     ASSERT_EQ(fly(dir, file, 14s, &err), 0) << err;
