@@ -44,9 +44,12 @@ action_id gradient_climbing::predict(const drone_observation& o) {
     double largest = 0;
     for (std::size_t k = 0; k < o.pooled.size(); ++k) {
         const double p = o.pooled[k];
-        slope.x += p * (static_cast<double>(k % 3) - 1);
-        slope.y += p * (static_cast<double>(k / 3 % 3) - 1);
-        slope.z += spatial ? p * (static_cast<double>(k / 9) - 1) : 0.0;
+        const auto j = static_cast<int>(k % 3) - 1;  // the block's offsets along x, y and z
+        const auto i = static_cast<int>(k / 3 % 3) - 1;
+        const auto l = static_cast<int>(k / 9) - 1;
+        slope.x += p * j;
+        slope.y += p * i;
+        slope.z += spatial ? p * l : 0.0;
         largest = std::max(largest, std::abs(p));
     }
     const double squares = spatial ? 18.0 : 6.0;
