@@ -2,7 +2,6 @@
 // libtorch behind q_model: the one header of maf that includes torch (private to maf_learning).
 
 #include <torch/script.h>
-#include <torch/torch.h>
 
 #include <random>
 

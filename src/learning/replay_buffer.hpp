@@ -1,7 +1,7 @@
 #pragma once
 // The experience replay of the online trainings (Double DQN, TD3).
 
-#include <torch/torch.h>
+#include <torch/types.h>
 
 #include <algorithm>
 #include <cstdint>

@@ -2,7 +2,10 @@
 // What the training methods share (maf train): the training file's common keys, the log, and the Double DQN step
 // that the benchmarks time too.
 
-#include <torch/torch.h>
+#include <torch/nn/functional/loss.h>
+#include <torch/nn/utils/clip_grad.h>
+#include <torch/optim/adam.h>
+#include <torch/utils.h>  // set_num_threads
 
 #include <cmath>
 #include <filesystem>
