@@ -35,8 +35,7 @@ void action_board::observe(std::size_t slot, const swarm::drone_observation& o) 
     positions_[slot] = o.position;
     float* out = buffer_->data() + slot * size_;
     if (kind_ == observation_kind::pooled) {
-        // A pooled block's cells: (84 / 3)^2 in 2D, (84 / 3)^3 in 3D.
-        const double cells = std::pow(field_side / 3.0, table_.dimensions());
+        const double cells = swarm::pooled_block_cells(field_side, table_.dimensions());
         for (std::size_t k = 0; k < table_.size(); ++k) {
             out[k] = static_cast<float>(o.pooled[k] / cells);
         }

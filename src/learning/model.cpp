@@ -64,9 +64,8 @@ input_encoder::input_encoder(input_spec spec) : spec_(spec) {
 
 namespace {
 
-/// The cells of a pooled block: (size / 3)^dimensions.
 double block_cells(const input_spec& input) {
-    return std::pow(static_cast<double>(input.size / 3), input.dimensions);
+    return swarm::pooled_block_cells(input.size, input.dimensions);
 }
 
 }  // namespace

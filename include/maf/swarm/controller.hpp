@@ -37,6 +37,14 @@ using pooled = std::array<double, action_count>;
     return 3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j);
 }
 
+/// The cells of one pooled block of a field of `size` cells per side in `dimensions` (2 or 3): (size / 3)^2 or
+/// (size / 3)^3. A pooled sum over it is the block's mean (what DQNController and maf.ParallelEnv see).
+[[nodiscard]] constexpr double pooled_block_cells(int size, int dimensions) noexcept {
+    const int side = size / 3;
+    const double area = 1.0 * side * side;
+    return dimensions == 3 ? area * side : area;
+}
+
 /// How the 84x84 field is pooled into 3x3 cells (the paper's "reward function").
 enum class reward { sum, avg, min, max };
 
