@@ -97,7 +97,8 @@ TEST(records_on_failure, a_killed_run_says_it_did_not_finish_and_its_records_rea
     const auto positions = run / "positions.csv";
     ASSERT_TRUE(eventually(
         [&] {
-            return std::filesystem::exists(positions) &&
+            // The file exists a moment before its header is in it.
+            return std::filesystem::exists(positions) && std::filesystem::file_size(positions) > 30 &&
                    csv_rows(positions, "time_s,agent_id,x,y,z,action").size() > 10;
         },
         std::chrono::seconds(30)));

@@ -116,7 +116,8 @@ TEST(shards, a_killed_shard_ends_the_run_naming_it_and_its_drones_and_the_record
     const auto workers = worker_processes(p.pid(), 3);
     ASSERT_EQ(workers.size(), 3U) << p.err();
     ASSERT_TRUE(eventually([&] {
-        return std::filesystem::exists(out / "positions.csv") && rows_per_agent(out).size() == 12U;
+        return std::filesystem::exists(out / "positions.csv") &&
+               std::filesystem::file_size(out / "positions.csv") > 30 && rows_per_agent(out).size() == 12U;
     })) << p.err();
     pid_t second = -1;
     for (const pid_t w : workers) {
@@ -322,7 +323,8 @@ TEST(shards, python_reads_the_states_of_a_live_run_in_either_encoding) {
         child_process run({maf_binary().string(), "run",
                            dir.write_json(std::string(encoding) + ".json", config).string(), "--out", out.string()});
         ASSERT_TRUE(eventually([&] {
-            return std::filesystem::exists(out / "positions.csv") && rows_per_agent(out).size() == 6U;
+            return std::filesystem::exists(out / "positions.csv") &&
+                   std::filesystem::file_size(out / "positions.csv") > 30 && rows_per_agent(out).size() == 6U;
         })) << run.err();
         const auto r = run_command({"/usr/bin/python3", reader.string(), std::to_string(server.port())});
         EXPECT_EQ(r.exit_code, 0) << encoding << ": " << r.err;
