@@ -48,7 +48,8 @@ class ParallelEnv:
       (docs/continuous-actions.md): "velocity", a Box of d = 2 or 3 components (vx, vy[, vz]) in m/s, each in
       [-max_vel, max_vel] of the agent's drone; "polar", a Box (speed, heading[, elevation]) with speed in
       [0, max_vel], heading in [-pi, pi] (radians counter-clockwise from +x) and elevation in [-pi/2, pi/2]. A
-      continuous action outside its Box is clipped into it (a heading is wrapped), the drone then clamps the
+      continuous action outside its Box is clipped into it (a heading beyond pi is the same direction as its
+      angle less 2 pi, and is taken as it is), the drone then clamps the
       speed to max_vel and its max_accel limits the change; NaN or infinite values, or another shape, raise
       ValueError.
 
@@ -144,9 +145,10 @@ class ParallelEnv:
             chosen[self._done] = self._stop
             observations, rewards, outside, truncated = self._core.step(chosen)
         else:
-            velocities = self._velocities(actions, batched)
-            velocities[self._done] = 0.0
-            observations, rewards, outside, truncated = self._core.step_velocities(velocities)
+            continuous = self._continuous(actions, batched)
+            continuous[self._done] = 0.0  # no velocity, or no speed
+            observations, rewards, outside, truncated = self._core.step_continuous(continuous,
+                                                                                   self.action_kind == "polar")
         self._observations = observations
         rewards[~live] = 0.0
         self._done |= outside
@@ -261,9 +263,9 @@ class ParallelEnv:
         high = [v, np.pi, np.pi / 2][:d]
         return spaces.box(np.array(low), np.array(high), (d,), np.float32)
 
-    def _velocities(self, actions: Any, batched: bool) -> np.ndarray:
-        """The (agents, 3) velocities in m/s of continuous actions, clipped into their Boxes; agents without an
-        action in a dict hold (zero velocity)."""
+    def _continuous(self, actions: Any, batched: bool) -> np.ndarray:
+        """Continuous actions as (agents, 3) rows clipped into their Boxes, for the core: velocities (vx, vy, vz), or
+        (speed, heading, elevation); agents without an action in a dict hold (zero velocity, or speed)."""
         d = self.dimensions
         given = np.zeros((len(self.possible_agents), d))
         if batched:
@@ -289,13 +291,10 @@ class ParallelEnv:
         if self.action_kind == "velocity":
             out[:, :d] = np.clip(given, -v, v)
             return out
-        speed = np.clip(given[:, 0], 0.0, self._max_speeds)
-        heading = np.mod(given[:, 1] + np.pi, 2 * np.pi) - np.pi
-        elevation = np.clip(given[:, 2], -np.pi / 2, np.pi / 2) if d == 3 else np.zeros_like(speed)
-        level = speed * np.cos(elevation)  # as the SDK's action_id::polar
-        out[:, 0] = level * np.cos(heading)
-        out[:, 1] = level * np.sin(heading)
-        out[:, 2] = speed * np.sin(elevation)
+        out[:, 0] = np.clip(given[:, 0], 0.0, self._max_speeds)
+        out[:, 1] = given[:, 1]  # any heading is a direction: nothing to clip
+        if d == 3:
+            out[:, 2] = np.clip(given[:, 2], -np.pi / 2, np.pi / 2)
         return out
 
     def _batched_actions(self, actions: Union[Sequence[int], np.ndarray]) -> np.ndarray:

@@ -177,19 +177,22 @@ public:
         return advance(a);
     }
 
-    /// Continuous actions: an (agents, 3) array of velocities in m/s (the caller has checked and clipped them).
-    py::tuple step_velocities(const py::array_t<double, py::array::c_style | py::array::forcecast>& velocities) {
-        if (velocities.ndim() != 2 || velocities.shape(1) != 3) {
-            throw std::invalid_argument("velocities: an (agents, 3) array of vx, vy, vz in m/s");
+    /// Continuous actions, an (agents, 3) array (the caller has checked and clipped them): velocities vx, vy, vz
+    /// in m/s, or with `polar` speed, heading and elevation, as action_id::velocity and action_id::polar take them.
+    py::tuple step_continuous(const py::array_t<double, py::array::c_style | py::array::forcecast>& actions,
+                              bool polar) {
+        if (actions.ndim() != 2 || actions.shape(1) != 3) {
+            throw std::invalid_argument("actions: an (agents, 3) array of continuous actions");
         }
         std::vector<swarm::action_id> a;
-        const auto* in = velocities.data();
-        for (py::ssize_t i = 0; i < velocities.shape(0); ++i) {
-            const swarm::vec3 v{in[3 * i], in[3 * i + 1], in[3 * i + 2]};
-            if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
-                throw std::invalid_argument(fmt::format("velocities[{}]: not a finite velocity", i));
+        const auto* in = actions.data();
+        for (py::ssize_t i = 0; i < actions.shape(0); ++i) {
+            const double* row = in + 3 * i;
+            if (!std::isfinite(row[0]) || !std::isfinite(row[1]) || !std::isfinite(row[2])) {
+                throw std::invalid_argument(fmt::format("actions[{}]: not a finite action", i));
             }
-            a.push_back(swarm::action_id::velocity(v));
+            a.push_back(polar ? swarm::action_id::polar(row[0], row[1], row[2])
+                              : swarm::action_id::velocity({row[0], row[1], row[2]}));
         }
         return advance(a);
     }
@@ -291,7 +294,7 @@ PYBIND11_MODULE(_maf, m) {
              py::arg("jitter"), py::keep_alive<1, 2>())
         .def("reset", &env_binding::reset, py::arg("seed"))
         .def("step", &env_binding::step, py::arg("actions"))
-        .def("step_velocities", &env_binding::step_velocities, py::arg("velocities"))
+        .def("step_continuous", &env_binding::step_continuous, py::arg("actions"), py::arg("polar"))
         .def("positions", &env_binding::positions)
         .def("points", &env_binding::points)
         .def("close",

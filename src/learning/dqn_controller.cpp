@@ -25,10 +25,11 @@ network_controller::network_controller(config_reader& config, shared_values& sha
     }
     bool loaded = false;
     try {
-        model_ = shared.get<q_model>(batch_key(model_path_, input_), [&] {
-            loaded = true;
-            return std::make_shared<q_model>(q_model::load(model_path_, input_, head_));
-        });
+        model_ =
+            shared.get<q_model>(fmt::format("maf.learning.model {} {}", model_path_.string(), input_.describe()), [&] {
+                loaded = true;
+                return std::make_shared<q_model>(q_model::load(model_path_, input_, head_));
+            });
     } catch (const model_error& e) {
         throw config_error(config.path_of("model"), e.what());
     }

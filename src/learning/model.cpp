@@ -149,12 +149,18 @@ torch::Tensor q_model::impl::forward(const torch::Tensor& x) {
     return module.forward({x}).toTensor();
 }
 
-std::vector<torch::Tensor> q_model::impl::parameters() const {
+std::vector<torch::Tensor> parameters_of(std::initializer_list<const torch::jit::Module*> modules) {
     std::vector<torch::Tensor> out;
-    for (const auto& p : module.parameters()) {
-        out.push_back(p);
+    for (const auto* m : modules) {
+        for (const auto& p : m->parameters()) {
+            out.push_back(p);
+        }
     }
     return out;
+}
+
+std::vector<torch::Tensor> q_model::impl::parameters() const {
+    return parameters_of({&module});
 }
 
 namespace {

@@ -3,7 +3,9 @@
 
 #include <torch/script.h>
 
+#include <initializer_list>
 #include <random>
+#include <vector>
 
 #include "learning/model.hpp"
 
@@ -26,6 +28,9 @@ struct q_model::impl {
 /// layers and `out` outputs, tanh-squashed with `squash`; weights drawn from `rng` as PyTorch initialises them.
 [[nodiscard]] torch::jit::Module mlp_module(const std::string& name, std::int64_t in, const std::vector<int>& hidden,
                                             std::int64_t out, bool squash, std::mt19937_64& rng);
+
+/// The parameters of `modules`, one after the other (what an optimiser of them all takes).
+[[nodiscard]] std::vector<torch::Tensor> parameters_of(std::initializer_list<const torch::jit::Module*> modules);
 
 /// What a libtorch error says, in one line: its messages carry a C++ backtrace or a TorchScript traceback.
 [[nodiscard]] std::string first_line(const std::exception& e);

@@ -75,10 +75,6 @@ online_settings read_online(config_reader& top, const common_settings& common, m
         s.target_update = d.optional<unsigned>("target_update", s.target_update);
         d.check(s.target_update >= 1, "target_update", "must be at least 1");
         s.huber_delta = d.positive("huber_delta", s.huber_delta);
-        s.exploration_start = e.optional<double>("start", s.exploration_start);
-        s.exploration_end = e.optional<double>("end", s.exploration_end);
-        e.check(s.exploration_start >= 0 && s.exploration_start <= 1, "start", "must be between 0 and 1");
-        e.check(s.exploration_end >= 0 && s.exploration_end <= 1, "end", "must be between 0 and 1");
     } else {
         auto& t = s.td3;
         t.actor_learning_rate = d.positive("actor_learning_rate", t.actor_learning_rate);
@@ -98,11 +94,15 @@ online_settings read_online(config_reader& top, const common_settings& common, m
                     "critic_hidden", "expected a non-empty array of positive integers, such as [64, 64]");
             t.critic_hidden = hidden->get<std::vector<int>>();
         }
-        s.exploration_start = e.optional<double>("start", 0.5);
-        s.exploration_end = e.optional<double>("end", 0.1);
-        e.check(s.exploration_start >= 0 && s.exploration_start <= 2, "start", "must be between 0 and 2");
-        e.check(s.exploration_end >= 0 && s.exploration_end <= 2, "end", "must be between 0 and 2");
     }
+    // DQN's epsilon is a probability; TD3's noise a deviation of outputs in [-1, 1].
+    const bool q = head == model_head::q_values;
+    const double most = q ? 1 : 2;
+    s.exploration_start = e.optional<double>("start", q ? s.exploration_start : 0.5);
+    s.exploration_end = e.optional<double>("end", q ? s.exploration_end : 0.1);
+    e.check(s.exploration_start >= 0 && s.exploration_start <= most, "start",
+            fmt::format("must be between 0 and {}", most));
+    e.check(s.exploration_end >= 0 && s.exploration_end <= most, "end", fmt::format("must be between 0 and {}", most));
     s.exploration_steps = e.positive("steps", s.exploration_steps);
     return s;
 }

@@ -13,16 +13,6 @@ torch::Tensor run(torch::jit::Module& m, const torch::Tensor& x) {
     return m.forward({x}).toTensor();
 }
 
-std::vector<torch::Tensor> parameters_of(std::initializer_list<const torch::jit::Module*> modules) {
-    std::vector<torch::Tensor> out;
-    for (const auto* m : modules) {
-        for (const auto& p : m->parameters()) {
-            out.push_back(p);
-        }
-    }
-    return out;
-}
-
 class td3_learner final : public learner {
 public:
     td3_learner(const online_settings& s, const common_settings& c)
