@@ -87,7 +87,7 @@ maf_test(crazyflie_tests unit crazyflie/crtp_test.cpp crazyflie/client_test.cpp 
 # The radio link against the virtual Crazyradio: the dongle's thread and the drones' threads, under TSan too.
 maf_test(radio_tests "unit;sanitizer" crazyflie/radio_test.cpp LIBS maf::crazyflie)
 # Integration tests: the real maf binary, real redis-server processes, plugins.
-maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp integration/records_test.cpp
+maf_test(cli_tests integration integration/cli_test.cpp integration/plugin_test.cpp integration/records_test.cpp integration/blocks_test.cpp
          integration/python_controller_test.cpp integration/sweep_test.cpp)
 maf_test(process_tests "integration;sanitizer" integration/hello_world_test.cpp integration/process_test.cpp
                                                integration/failure_test.cpp integration/viewer_test.cpp

@@ -121,7 +121,7 @@ namespace {
 /// the default 100 ms period, for `duration_s` of virtual or real time. `spatial`: VirtualDrone3D starting at
 /// 0.9 m, the points of interest at heights from 0.3 to 1.5 m, floor and ceiling at 0 and 2 m.
 json swarm_config(unsigned agents, double duration_s, bool decision_only, unsigned threads, const json& controller,
-                  bool realtime = false, bool spatial = false) {
+                  bool realtime = false, bool spatial = false, bool blocks = true) {
     const double side = std::sqrt(agents / 2.0);  // 2 agents per square metre
     const json area = {{"x_min", -side / 2}, {"x_max", side / 2}, {"y_min", -side / 2}, {"y_max", side / 2}};
     std::mt19937_64 rng(1);
@@ -144,7 +144,7 @@ json swarm_config(unsigned agents, double duration_s, bool decision_only, unsign
         start["z"] = 0.9;
     }
     json swarm = {
-        {"run", {{"name", "bench_swarm"}}},
+        {"run", {{"name", "bench_swarm"}, {"blocks", blocks}}},
         {"environments", json::array({{{"class_name", "FieldModulationEnvironment"},
                                        {"params", {{"config", {{"space_limit", walls}, {"modulations", points}}}}}}})},
         {"agents", json::array({{{"class_name", spatial ? "VirtualDrone3D" : "VirtualDrone2D"},
@@ -256,10 +256,45 @@ int bench_swarm(registry& reg, const swarm_bench& b) {
     const auto dir = bench_temp_dir();
     const bool realtime = b.clock == "realtime";
     const double duration_s = realtime ? b.seconds : b.ticks * 0.1;
-    json out = timed_run(reg,
+    const auto once = [&](bool blocks) {
+        return timed_run(reg,
                          swarm_config(b.agents, duration_s, b.decision_only, b.threads,
-                                      {{"class_name", "HillClimbingController"}}, realtime, b.spatial),
+                                      {{"class_name", "HillClimbingController"}}, realtime, b.spatial, blocks),
                          dir, b.agents, b.ticks);
+    };
+    // The figure a path is judged by: ticks/s under the virtual clock, the share of periods skipped in real time.
+    const std::string figure = realtime ? "skipped_share" : "ticks_per_s";
+    const auto median_of = [&](std::vector<json>& runs) {
+        std::sort(runs.begin(), runs.end(), [&](const json& x, const json& y) { return x[figure] < y[figure]; });
+        json out = runs[runs.size() / 2];
+        json all = json::array();
+        for (const auto& r : runs) {
+            all.push_back(r[figure]);
+        }
+        out[figure + "_runs"] = all;
+        return out;
+    };
+    json out;
+    if (b.compare) {
+        std::vector<json> components;
+        std::vector<json> blocks;
+        for (unsigned i = 0; i < b.repeat; ++i) {  // in alternation: the machine's drift falls on both
+            components.push_back(once(false));
+            blocks.push_back(once(true));
+        }
+        out = {{"components", median_of(components)}, {"blocks", median_of(blocks)}};
+        if (!realtime) {
+            out["blocks_over_components"] =
+                out["blocks"][figure].get<double>() / out["components"][figure].get<double>();
+        }
+    } else {
+        std::vector<json> runs;
+        for (unsigned i = 0; i < b.repeat; ++i) {
+            runs.push_back(once(b.blocks));
+        }
+        out = median_of(runs);
+        out["blocks"] = b.blocks;
+    }
     std::filesystem::remove_all(dir);
     out["decision_only"] = b.decision_only;
     out["drones"] = b.spatial ? "VirtualDrone3D" : "VirtualDrone2D";

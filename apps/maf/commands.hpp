@@ -64,6 +64,9 @@ struct swarm_bench {
     bool decision_only = false;
     unsigned threads = 0;
     bool spatial = false;  ///< VirtualDrone3D in a 3D world
+    bool blocks = true;    ///< the copies stepped as blocks (docs/kernel.md), or each as a component
+    bool compare = false;  ///< both, in alternation
+    unsigned repeat = 1;   ///< runs of each, whose median is reported
 };
 int bench_swarm(registry& reg, const swarm_bench& b);
 

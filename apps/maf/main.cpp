@@ -352,6 +352,14 @@ void add_bench_commands(CLI::App& app, registry& reg, learning_library& learning
     swarm->add_flag("--decision-only", sb->decision_only, "decide from pooled values without building fields");
     swarm->add_flag("--3d", sb->spatial, "VirtualDrone3D in a 3D world (84^3 fields, 27 actions)");
     swarm->add_option("--threads", sb->threads, "threads (default: one per core)");
+    swarm->add_flag("!--no-blocks", sb->blocks,
+                    "step each drone as a component of its own (the reference path) rather than in blocks");
+    swarm->add_flag("--compare", sb->compare,
+                    "run the reference path and the blocks one after the other, --repeat times each, and report "
+                    "the medians and their ratio");
+    swarm->add_option("--repeat", sb->repeat, "runs of each path; the median is reported")
+        ->capture_default_str()
+        ->check(CLI::Range(1U, 100U));
     swarm->callback([sb, &reg, &status] { status = bench_swarm(reg, *sb); });
 
     auto db = std::make_shared<distributed_bench>();

@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -209,6 +210,28 @@ public:
 
 /// An actor with an id and a state; it asks its controller what to do.
 class agent : public component {};
+
+/// A component whose copies (the components of one `count` entry) can step together as a block
+/// (docs/kernel.md). The runtime puts each later copy that the first `joins` into the first's block, and steps
+/// the block in ranges, in parallel on its pool: one `step_block` call per range instead of one `step` per copy,
+/// so that what a range shares (the tick's reads, one batch of publishes) is done once. The copies are
+/// initialised and shut down one by one as before. What a block records must be what its copies record when
+/// each steps on its own (run setting `"blocks": false`), which stays the reference.
+class block_steppable {
+public:
+    block_steppable() = default;
+    block_steppable(const block_steppable&) = delete;
+    block_steppable& operator=(const block_steppable&) = delete;
+    virtual ~block_steppable() = default;
+
+    /// Whether `other`, a later copy of this one's entry, can step in this one's block.
+    [[nodiscard]] virtual bool joins(const component& other) const = 0;
+    /// Steps `members[i]` (this component among them, or not) with `contexts[i]`, their own contexts; `range`
+    /// is the context of the range itself, whose communicator takes the range's publishes as one batch.
+    /// An exception fails the run, and should name the member that threw.
+    virtual void step_block(std::span<component* const> members, std::span<context* const> contexts, context& range,
+                            const tick& t) = 0;
+};
 /// Publishes the world (walls, points of interest, ...).
 class environment : public component {};
 /// Reads the shared state and records or shows it.

@@ -15,7 +15,7 @@
 
 // 10: rendezvous::get; 9: controller::memory_bytes, component::published_bytes; 8: no communicator::commit (the runtime
 // stages), rendezvous; 7: decode_envelope in codecs, do_read_all_many; 6: tick barriers.
-#define MAF_PLUGIN_ABI_VERSION 15
+#define MAF_PLUGIN_ABI_VERSION 16
 
 #define MAF_PLUGIN(registry_name)                                                                         \
     static void maf_plugin_body(::maf::registry& registry_name); /* NOLINT(bugprone-macro-parentheses) */ \

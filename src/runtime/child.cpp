@@ -62,7 +62,7 @@ void run_components(const experiment& ex, const process_spec& spec, local_compon
                               [&] { return !stopped_by_signal(control, options) && !orphaned(); })) {
         const auto start = std::chrono::steady_clock::now();
         realtime_scheduler scheduler(locals.realtime_cohorts(), pool_size(ex.run), control, start);
-        status_publisher status(ex.run.name, spec.name, locals.tasks().size(), control, comms, log);
+        status_publisher status(ex.run.name, spec.name, locals.size(), control, comms, log);
         watch(
             control, options, start, std::nullopt, comms,
             [&] {

@@ -135,6 +135,18 @@ void member_communicator::do_publish_at(const place& where, std::shared_ptr<cons
     stage(*static_cast<const place*>(where.slot), std::move(state), c);
 }
 
+void member_communicator::do_publish_all(std::vector<staged_state>& batch) {
+    for (auto& s : batch) {  // a place of this communicator has its inner place; any other is looked up
+        s.where = s.where->slot != nullptr ? static_cast<const place*>(s.where->slot)
+                                           : &inner_place(s.where->channel, s.where->id);
+    }
+    auto& mine = staged_.mine();
+    const std::lock_guard lock(mine.mutex);
+    mine.value.released.clear();
+    std::move(batch.begin(), batch.end(), std::back_inserter(mine.value.pending));
+    batch.clear();  // nothing is replaced until the commit
+}
+
 void cohort_publisher::commit() {
     auto& shards = staged_.all();
     std::array<std::size_t, staged_publishes::size> ends{};

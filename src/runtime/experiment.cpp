@@ -144,6 +144,7 @@ run_settings read_run(config_reader& top, const std::filesystem::path& source) {
     s.threads = r.optional<unsigned>("threads", 0);
     r.check(s.threads <= max_threads, "threads",
             fmt::format("must be at most {} (0: one per core), found {}", max_threads, s.threads));
+    s.blocks = r.optional<bool>("blocks", true);
     if (auto speed = r.maybe<double>("speed")) {
         r.check(*speed > 0, "speed", fmt::format("must be greater than 0 (1: real time), found {}", *speed));
         r.check(s.clock == clock_kind::virtual_time, "speed",

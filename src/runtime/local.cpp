@@ -8,11 +8,45 @@
 
 namespace maf {
 
+namespace {
+
+/// Members of a block stepped per task: small enough that the pool's threads end a tick together, big enough that
+/// what a range does once (its reads, its batch of publishes) is paid by many.
+constexpr std::size_t range_members = 256;
+
+}  // namespace
+
+/// The task of a block's range: one step_block call for its members.
+class local_components::block_range final : public component {
+public:
+    explicit block_range(block_steppable& first) : first_(first) {}
+    void add(component& member, context& ctx) {
+        members_.push_back(&member);
+        contexts_.push_back(&ctx);
+    }
+    void step(context& ctx, const tick& t) override { first_.step_block(members_, contexts_, ctx, t); }
+    [[nodiscard]] std::size_t size() const noexcept { return members_.size(); }
+
+private:
+    block_steppable& first_;
+    std::vector<component*> members_;
+    std::vector<context*> contexts_;
+};
+
 struct local_components::local {
     std::unique_ptr<component> target;
     std::unique_ptr<context> ctx;
     task t;
     cohort_publisher* cohort = nullptr;  ///< the cohort it publishes with
+    const component_spec* spec = nullptr;
+    const task* stepped_by = &t;  ///< its own task, or its block range's
+};
+
+struct local_components::range {
+    std::unique_ptr<block_range> target;
+    std::unique_ptr<context> ctx;
+    task t;
+    cohort_publisher* cohort = nullptr;
 };
 
 local_components::local_components(const settings& s)
@@ -25,11 +59,15 @@ local_components::local_components(const settings& s)
         }
         auto l = std::make_unique<local>();
         l->cohort = p.get();
+        l->spec = spec;
         l->ctx = std::make_unique<context>(p->add_member(), s.dir, s.log, identity_of(*s.ex, *spec), services_,
                                            s.request_stop);
         l->target = build_component(*spec, *s.reg, values_, s.ex->run.seed);
         l->t = task{l->target.get(), l->ctx.get(), spec->period};
         locals_.push_back(std::move(l));
+    }
+    if (s.ex->run.blocks) {
+        make_blocks(s);
     }
     if (s.prepare) {
         s.prepare(services_);
@@ -37,6 +75,44 @@ local_components::local_components(const settings& s)
     // The run's emergency stop and the components' are one: whichever is pulled pulls the other, once.
     control_.on_emergency([this](const std::string& why) { services_.emergency().pull(why); });
     services_.emergency().on_pull([this](const std::string& why) { control_.emergency(why); });
+}
+
+void local_components::make_blocks(const settings& s) {
+    for (std::size_t i = 0; i < locals_.size();) {
+        local& first = *locals_[i];
+        auto* block = dynamic_cast<block_steppable*>(first.target.get());
+        std::size_t end = i + 1;
+        if (block != nullptr && first.spec->copy.count > 1) {
+            const auto same_block = [&](const local& l) {
+                return l.spec->copy.entry == first.spec->copy.entry && l.cohort == first.cohort &&
+                       l.spec->period == first.spec->period && block->joins(*l.target);
+            };
+            while (end < locals_.size() && same_block(*locals_[end])) {
+                ++end;
+            }
+        }
+        for (std::size_t from = i; end - i > 1 && from < end; from += range_members) {
+            const std::size_t to = std::min(end, from + range_members);
+            auto r = std::make_unique<range>();
+            r->cohort = first.cohort;
+            r->target = std::make_unique<block_range>(*block);
+            const auto& spec = *locals_[from]->spec;
+            const component_identity who{spec.copy.entry,
+                                         fmt::format("{} ({} copies {} to {})", spec.copy.entry, spec.class_name,
+                                                     spec.copy.index, locals_[to - 1]->spec->copy.index),
+                                         s.ex->run.name, spec.period, 0};
+            r->ctx =
+                std::make_unique<context>(first.cohort->add_member(), s.dir, s.log, who, services_, s.request_stop);
+            r->t = task{r->target.get(), r->ctx.get(), spec.period};
+            r->t.components = to - from;
+            for (std::size_t k = from; k < to; ++k) {
+                r->target->add(*locals_[k]->target, *locals_[k]->ctx);
+                locals_[k]->stepped_by = &r->t;
+            }
+            ranges_.push_back(std::move(r));
+        }
+        i = end;
+    }
 }
 
 local_components::~local_components() {
@@ -47,24 +123,36 @@ void local_components::init() {
     for (auto& l : locals_) {
         try {
             l->target->init(*l->ctx);
-            tasks_.push_back(&l->t);
+            ++initialised_;
         } catch (const std::exception& e) {
             control_.fail(l->ctx->name(), fmt::format("init: {}", e.what()));
-            break;
+            return;
+        }
+    }
+    // What the clock steps: each component on its own, or its block's range once, where its first member was.
+    std::size_t next_range = 0;
+    for (auto& l : locals_) {
+        if (l->stepped_by == &l->t) {
+            tasks_.push_back(&l->t);
+            task_cohorts_.push_back(l->cohort);
+        } else if (next_range < ranges_.size() && l->stepped_by == &ranges_[next_range]->t) {
+            tasks_.push_back(&ranges_[next_range]->t);
+            task_cohorts_.push_back(ranges_[next_range]->cohort);
+            ++next_range;
         }
     }
 }
 
 std::vector<cohort> local_components::realtime_cohorts() {
     std::map<cohort_publisher*, cohort> by_publisher;
-    for (std::size_t i = 0; i < tasks_.size(); ++i) {  // they are the first locals: init stops at a failure
-        auto& l = *locals_[i];
-        auto& c = by_publisher[l.cohort];
+    for (std::size_t i = 0; i < tasks_.size(); ++i) {
+        cohort_publisher* publisher = task_cohorts_[i];
+        auto& c = by_publisher[publisher];
         if (c.members.empty()) {
-            c.commit = [p = l.cohort] { p->commit(); };
-            c.begin = [p = l.cohort] { p->begin(); };
+            c.commit = [publisher] { publisher->commit(); };
+            c.begin = [publisher] { publisher->begin(); };
         }
-        c.members.push_back(&l.t);
+        c.members.push_back(tasks_[i]);
     }
     std::vector<cohort> out;
     for (auto& [publisher, c] : by_publisher) {
@@ -91,20 +179,22 @@ void local_components::invalidate_reads() noexcept {
 }
 
 void local_components::shutdown() {
-    for (auto* t : tasks_) {
+    for (std::size_t i = 0; i < initialised_; ++i) {
+        auto& l = *locals_[i];
         try {
-            t->target->shutdown(*t->ctx);
+            l.target->shutdown(*l.ctx);
         } catch (const std::exception& e) {
-            control_.fail(t->ctx->name(), fmt::format("shutdown: {}", e.what()));
+            control_.fail(l.ctx->name(), fmt::format("shutdown: {}", e.what()));
         }
     }
 }
 
 std::vector<component_stats> local_components::stats() const {
     std::vector<component_stats> out;
-    out.reserve(tasks_.size());
-    for (const auto* t : tasks_) {
-        out.push_back(stats_of(*t));
+    out.reserve(initialised_);
+    for (std::size_t i = 0; i < initialised_; ++i) {
+        const auto& l = *locals_[i];
+        out.push_back(stats_of(*l.stepped_by, *l.ctx));  // a block's members: their range's figures
     }
     return out;
 }

@@ -45,8 +45,11 @@ public:
 
     /// In config order; the first failure fails the run and stops the rest from starting.
     void init();
-    /// The components whose init succeeded.
+    /// What the clock steps once every init succeeded: a task per component, or per range of a block
+    /// (docs/kernel.md).
     [[nodiscard]] const std::vector<task*>& tasks() const noexcept { return tasks_; }
+    /// How many components it hosts.
+    [[nodiscard]] std::size_t size() const noexcept { return locals_.size(); }
     /// In real time: their cohorts, with what they published in init made visible.
     [[nodiscard]] std::vector<cohort> realtime_cohorts();
     /// Under the virtual clock, at the end of a tick: publishes what the components published since the last
@@ -61,6 +64,10 @@ public:
 
 private:
     struct local;
+    struct range;
+    class block_range;
+    /// Puts the copies that a block_steppable first copy `joins` into ranges of its block.
+    void make_blocks(const settings& s);
     run_control& control_;
     std::optional<shared_values> own_values_;
     shared_values& values_;
@@ -68,7 +75,10 @@ private:
     /// By (period, communicator index); under the virtual clock the period is 0: one cohort per communicator.
     std::map<std::pair<std::chrono::nanoseconds, std::size_t>, std::unique_ptr<cohort_publisher>> cohorts_;
     std::vector<std::unique_ptr<local>> locals_;
+    std::vector<std::unique_ptr<range>> ranges_;
+    std::size_t initialised_ = 0;  ///< the first locals, whose init succeeded
     std::vector<task*> tasks_;
+    std::vector<cohort_publisher*> task_cohorts_;  ///< each task's
 };
 
 /// What ends a tick under the virtual clock: with `barrier`, every process has stepped it, then each commits,

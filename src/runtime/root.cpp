@@ -83,7 +83,7 @@ public:
         locals.init();
         auto start = clock_type::now();
         const double cpu_start = process_cpu_s();
-        status_publisher status(ex_.run.name, "root", locals.tasks().size(), control_, pointers_of(comms_), *log_);
+        status_publisher status(ex_.run.name, "root", locals.size(), control_, pointers_of(comms_), *log_);
         stop_watchdog watchdog(control_, options_, std::chrono::duration<double>(ex_.run.grace_s), locals.tasks(), [&] {
             send_stop();
             // No statistics: the threads that wrote them are not joined (the stuck one cannot be).

@@ -103,7 +103,8 @@ struct realtime_scheduler::unit {
     cohort c;
     nanoseconds period{};
     nanoseconds next{};
-    std::size_t chunk = 1;  ///< members taken at a time
+    std::size_t chunk = 1;       ///< members taken at a time
+    std::size_t components = 0;  ///< what its members step
     std::atomic<std::size_t> taken{0};
     std::atomic<std::size_t> done{0};
     std::atomic<bool> failed{false};
@@ -146,6 +147,9 @@ realtime_scheduler::realtime_scheduler(std::vector<cohort> cohorts, unsigned thr
             throw std::invalid_argument("the members of a cohort must share one period");
         }
         tasks += c.members.size();
+        for (const task* t : c.members) {
+            u->components += t->components;
+        }
         u->c = std::move(c);
         queue_.push_back(u.get());
         units_.push_back(std::move(u));
@@ -261,7 +265,7 @@ void realtime_scheduler::finish(unit& u) {
         t->skipped += step.skipped;
         t->next = step.next;
     }
-    control_.count_steps(u.c.members.size(), step.skipped > 0);
+    control_.count_steps(u.components, step.skipped > 0);
     u.next = step.next;
     const std::lock_guard lock(mutex_);
     std::erase(active_, &u);
@@ -305,6 +309,8 @@ public:
             const std::lock_guard lock(mutex_);
             fn_ = &fn;
             n_ = n;
+            // Few atomic operations for a big swarm's tasks, and an even end for a few heavy ones (block ranges).
+            chunk_ = std::clamp<std::size_t>(n / ((threads_.size() + 1) * 64), 1, 64);
             next_.store(0);
             busy_ = threads_.size();
             ++generation_;
@@ -317,7 +323,7 @@ public:
 
 private:
     void drain() {
-        constexpr std::size_t chunk = 64;  // tasks taken at a time: few atomic operations for big swarms
+        const std::size_t chunk = chunk_;
         for (std::size_t i = next_.fetch_add(chunk); i < n_; i = next_.fetch_add(chunk)) {
             for (std::size_t j = i; j < std::min(i + chunk, n_); ++j) {
                 (*fn_)(j);
@@ -348,6 +354,7 @@ private:
     std::condition_variable done_;
     const std::function<void(std::size_t)>* fn_ = nullptr;
     std::size_t n_ = 0;
+    std::size_t chunk_ = 1;  ///< tasks taken at a time
     std::atomic<std::size_t> next_{0};
     std::size_t busy_ = 0;
     std::uint64_t generation_ = 0;
@@ -397,7 +404,7 @@ bool virtual_clock::advance() {
     for (task* t : due_) {
         ++t->steps;
         t->next += t->period;
-        stepped += t->target != nullptr ? 1 : 0;
+        stepped += t->target != nullptr ? t->components : 0;
     }
     control_.count_steps(stepped, false);  // the status's count, which the viewer's tick rate reads
     return true;

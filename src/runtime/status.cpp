@@ -41,13 +41,10 @@ void from_json(const json& j, start_signal& s) {
     j.at("process").get_to(s.process);
 }
 
-component_stats stats_of(const task& t) {
-    return {t.ctx->name(),
-            t.steps,
-            t.overruns,
-            t.skipped,
-            std::chrono::duration<double, std::milli>(t.longest_step).count(),
-            t.ctx->notes()};
+component_stats stats_of(const task& t, const context& who) {
+    return {
+        who.name(), t.steps, t.overruns, t.skipped, std::chrono::duration<double, std::milli>(t.longest_step).count(),
+        who.notes()};
 }
 
 void log_stats(spdlog::logger& log, const std::vector<component_stats>& stats) {

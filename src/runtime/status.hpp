@@ -43,7 +43,8 @@ struct start_signal {
 void to_json(json& j, const start_signal& s);
 void from_json(const json& j, start_signal& s);
 
-[[nodiscard]] component_stats stats_of(const task& t);
+/// The figures of the task that steps `who` (its own, or its block range's), under `who`'s name and notes.
+[[nodiscard]] component_stats stats_of(const task& t, const context& who);
 
 /// Logs one line per component, or one for all beyond 50 (summary.json has each).
 void log_stats(spdlog::logger& log, const std::vector<component_stats>& stats);

@@ -121,18 +121,23 @@ void drone_senses::init(context& ctx, const std::string& id) {
     points_.reserve(16);
 }
 
-void drone_senses::perceive(context& ctx, vec3 at, vec3 self) {
+drone_senses::reads drone_senses::read(context& ctx) {
+    // One index of the world and one of the drones per change of their channel, shared by every drone.
+    return {ctx.comm().derive<world_state, world_index>(world_channel, make_world_index),
+            ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index)};
+}
+
+void drone_senses::perceive(const reads& from, vec3 at, vec3 self) {
     if (spatial_) {
-        perceive_spatial(ctx, at, self);
+        perceive_spatial(from, at, self);
     } else {
-        perceive_planar(ctx, {at.x, at.y}, {self.x, self.y});
+        perceive_planar(from, {at.x, at.y}, {self.x, self.y});
     }
 }
 
-void drone_senses::perceive_planar(context& ctx, vec2 at, vec2 self) {
-    // One index of the world and one of the drones per change of their channel, shared by every drone.
-    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
-    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
+void drone_senses::perceive_planar(const reads& from, vec2 at, vec2 self) {
+    const auto& world = from.world;
+    const auto& drones = from.drones;
     const vec2& v = perception_->parameters().vicinity;
     const vec2 lo{at.x - v.x, at.y - v.y};
     const vec2 hi{at.x + v.x, at.y + v.y};
@@ -151,9 +156,9 @@ void drone_senses::perceive_planar(context& ctx, vec2 at, vec2 self) {
     std::copy(g.begin(), g.end(), pooled_.begin());
 }
 
-void drone_senses::perceive_spatial(context& ctx, vec3 at, vec3 self) {
-    const auto world = ctx.comm().derive<world_state, world_index>(world_channel, make_world_index);
-    const auto drones = ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index);
+void drone_senses::perceive_spatial(const reads& from, vec3 at, vec3 self) {
+    const auto& world = from.world;
+    const auto& drones = from.drones;
     const vec3& v = spatial_->parameters().vicinity;
     const vec2 lo{at.x - v.x, at.y - v.y};
     const vec2 hi{at.x + v.x, at.y + v.y};
@@ -181,14 +186,22 @@ void drone_senses::perceive_spatial(context& ctx, vec3 at, vec3 self) {
     pooled_ = record_field_ ? spatial_->field(s, field_) : spatial_->pool_only(s);
 }
 
-void drone_senses::publish(context& ctx, const drone_state& state) {
+std::shared_ptr<const drone_state> drone_senses::publishable(const drone_state& state) {
     const auto published = published_.next();
     *published = state;
     if (publish_field_) {
         published->field = field_;
         published->field_dimensions = table_->dimensions();
     }
-    ctx.comm().publish<drone_state>(*place_, published);
+    return published;
+}
+
+void drone_senses::publish(context& ctx, const drone_state& state) {
+    ctx.comm().publish<drone_state>(*place_, publishable(state));
+}
+
+communicator::staged_state drone_senses::staged(const drone_state& state) {
+    return {&*place_, publishable(state), &codec_of<drone_state>()};
 }
 
 }  // namespace maf::swarm

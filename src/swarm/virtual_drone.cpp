@@ -79,9 +79,9 @@ void virtual_drone::init(context& ctx) {
     controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
 }
 
-void virtual_drone::step(context& ctx, const tick& t) {
+bool virtual_drone::advance(const drone_senses::reads& from, const tick& t) {
     if (t.seconds() >= total_time_s_) {
-        return;
+        return false;
     }
     const vec3 seen{state_.x, state_.y, state_.z};  // where the others see this drone now
     const auto [v, action, off_table] = decide(*controller_, senses_.observation(seen), motion_, period_s_);
@@ -92,9 +92,37 @@ void virtual_drone::step(context& ctx, const tick& t) {
     state_.z = table_.dimensions() == 3
                    ? std::clamp(state_.z + v.z * period_s_, altitude_band_.first, altitude_band_.second)
                    : default_height_;
-    senses_.perceive(ctx, {state_.x, state_.y, state_.z}, seen);
+    senses_.perceive(from, {state_.x, state_.y, state_.z}, seen);
     controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
-    senses_.publish(ctx, state_);
+    return true;
+}
+
+void virtual_drone::step(context& ctx, const tick& t) {
+    if (advance(drone_senses::read(ctx), t)) {
+        senses_.publish(ctx, state_);
+    }
+}
+
+bool virtual_drone::joins(const component& other) const {
+    return typeid(other) == typeid(*this);  // the same drone class, so the same action table
+}
+
+void virtual_drone::step_block(std::span<component* const> members, std::span<context* const> contexts, context& range,
+                               const tick& t) {
+    const auto from = drone_senses::read(range);
+    std::vector<communicator::staged_state> batch;
+    batch.reserve(members.size());
+    for (std::size_t i = 0; i < members.size(); ++i) {
+        auto& d = static_cast<virtual_drone&>(*members[i]);  // joins() admitted only drones of this class
+        try {
+            if (d.advance(from, t)) {
+                batch.push_back(d.senses_.staged(d.state_));
+            }
+        } catch (const std::exception& e) {
+            throw std::runtime_error(fmt::format("{}: {}", contexts[i]->name(), e.what()));
+        }
+    }
+    range.comm().publish_all(batch);
 }
 
 }  // namespace maf::swarm

@@ -175,6 +175,9 @@ TEST(shards, under_the_virtual_clock_shards_record_what_one_process_records_byte
     json packed = swarm(9, server.port(), 2);
     packed["communicators"][0]["params"]["config"]["encoding"] = "msgpack";
     EXPECT_EQ(one, run("packed", packed)) << "two shards, states in MessagePack";
+    json per_component = swarm(9, std::nullopt);
+    per_component["run"]["blocks"] = false;
+    EXPECT_EQ(one, run("per_component", per_component)) << "one process, each drone a component of its own";
     EXPECT_EQ(server.key_count(), 0);
 }
 
@@ -268,6 +271,7 @@ TEST(shards, the_shipped_shards_experiment_records_what_one_process_records) {
     alone.erase("communicators");
     alone["agents"][0].erase("worker");
     alone["agents"][0].erase("processes");
+    alone["run"]["blocks"] = false;  // the reference: each drone a component of its own, the shards step blocks
     const auto run = [&](const std::string& name, const json& c) {
         const auto out = dir.path() / name;
         const auto r =

@@ -103,6 +103,8 @@ protected:
                     const codec& c) override;
     void* do_place(std::string_view channel, std::string_view id) override;
     void do_publish_at(const place& where, std::shared_ptr<const void> state, const codec& c) override;
+    /// Stages the whole batch under one lock (a block's range publishes its members' states so).
+    void do_publish_all(std::vector<staged_state>& batch) override;
     std::vector<erased_entry> do_read_all(std::string_view channel, const codec& c) override {
         return read_all_of(reads_, channel, c);
     }

@@ -27,6 +27,9 @@ struct run_settings {
     std::filesystem::path out;  ///< exact run directory; default: runs/<name>/<timestamp>
     std::filesystem::path runs_root = "runs";
     unsigned threads = 0;  ///< Thread-worker pool size; 0: one per core
+    /// Steps the copies of a `count` entry whose class is block_steppable as blocks (docs/kernel.md); false:
+    /// each copy on its own, the reference path. The records are the same either way.
+    bool blocks = true;
     /// Under the virtual clock, simulated seconds per wall second, for watching a run (1: real time); none: as
     /// fast as the CPU allows. The records are the same either way.
     std::optional<double> speed;

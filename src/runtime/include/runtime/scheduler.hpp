@@ -28,7 +28,8 @@ struct task {
     std::uint64_t overruns = 0;  ///< steps that ended after the next one was due
     std::uint64_t skipped = 0;   ///< periods dropped to catch up after overruns
     std::chrono::nanoseconds longest_step{};
-    bool in_step = false;  ///< while its step runs (through std::atomic_ref): what the stop's watchdog names
+    std::size_t components = 1;  ///< how many it steps: a block's range steps several (docs/kernel.md)
+    bool in_step = false;        ///< while its step runs (through std::atomic_ref): what the stop's watchdog names
 };
 
 /// Where the next deadline of a fixed-rate task falls: `deadline + period`, or, when the step that was

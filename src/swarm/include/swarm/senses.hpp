@@ -56,7 +56,15 @@ public:
     /// was published last (so it is not its own neighbour). A 2D drone perceives in x and y (docs/perception.md);
     /// a 3D drone the view box around it (docs/perception-3d.md; a 2D world's points at every height, the
     /// arena's floor and ceiling).
-    void perceive(context& ctx, vec3 at, vec3 self);
+    void perceive(context& ctx, vec3 at, vec3 self) { perceive(read(ctx), at, self); }
+    /// What a perception reads from the communicator: the tick's indexes of the world and the drones, the same
+    /// for every drone of a tick (a block reads them once for a range of drones).
+    struct reads {
+        std::shared_ptr<const world_index> world;
+        std::shared_ptr<const drone_index> drones;
+    };
+    [[nodiscard]] static reads read(context& ctx);
+    void perceive(const reads& from, vec3 at, vec3 self);
     [[nodiscard]] drone_observation observation(vec3 position) const {
         return {position, field_, std::span<const double>(pooled_.data(), table_->size()), table_};
     }
@@ -64,6 +72,9 @@ public:
     [[nodiscard]] const limits& arena() const noexcept { return arena_; }
     /// Publishes `state` (with the field when `publish_field`).
     void publish(context& ctx, const drone_state& state);
+    /// The same publish, for a batch (`communicator::publish_all` of the context it was initialised with, or of
+    /// another member of its cohort).
+    [[nodiscard]] communicator::staged_state staged(const drone_state& state);
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
     /// fields a drone with publish_field, 1.1 without).
     /// A state's position, action and id, and the field when it is published.
@@ -76,8 +87,9 @@ public:
     }
 
 private:
-    void perceive_planar(context& ctx, vec2 at, vec2 self);
-    void perceive_spatial(context& ctx, vec3 at, vec3 self);
+    void perceive_planar(const reads& from, vec2 at, vec2 self);
+    void perceive_spatial(const reads& from, vec3 at, vec3 self);
+    [[nodiscard]] std::shared_ptr<const drone_state> publishable(const drone_state& state);
     [[nodiscard]] std::size_t field_values() const noexcept {
         const auto n = static_cast<std::size_t>(size_);
         return spatial_ ? n * n * n : n * n;

@@ -18,7 +18,10 @@ namespace maf::swarm {
 /// position from the others' latest positions and the environment, and publishes its state. It holds its
 /// position after `total_time` seconds. It starts at `initial_position` (a point, or a placement rule over
 /// the copies of its entry: swarm/placement.hpp).
-class virtual_drone : public agent {
+///
+/// The copies of one `count` entry step as a block (docs/kernel.md): a range of them reads the tick's indexes
+/// once and publishes in one batch, each drone doing what its own step does.
+class virtual_drone : public agent, public block_steppable {
 public:
     static constexpr double default_delay_ms = 100;
     static constexpr int dimensions = 2;
@@ -26,6 +29,9 @@ public:
     [[nodiscard]] static maf::config_keys config_keys();
     void init(context& ctx) override;
     void step(context& ctx, const tick& t) override;
+    [[nodiscard]] bool joins(const component& other) const override;
+    void step_block(std::span<component* const> members, std::span<context* const> contexts, context& range,
+                    const tick& t) override;
     [[nodiscard]] std::size_t published_bytes() const override { return senses_.published_bytes(); }
     [[nodiscard]] std::size_t memory_bytes() const override {
         return senses_.memory_bytes() + controller_->memory_bytes();
@@ -36,6 +42,9 @@ protected:
     virtual_drone(component_args& args, const action_table& table);
 
 private:
+    /// A step from `from`; false when it is over (`total_time`) and publishes nothing.
+    [[nodiscard]] bool advance(const drone_senses::reads& from, const tick& t);
+
     const action_table& table_;
     std::unique_ptr<drone_controller> controller_;
     std::string id_;
