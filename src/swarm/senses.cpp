@@ -117,17 +117,19 @@ void drone_senses::init(context& ctx, const std::string& id) {
         field_.assign(field_values(), 0.0F);  // the initial field is all zeros: the first hill-climbing action is STOP
     }
     published_.reserve(3);  // the committed state, the staged one, the one being written
-    neighbours_.reserve(16);
-    points_.reserve(16);
 }
 
 drone_senses::reads drone_senses::read(context& ctx) {
     // One index of the world and one of the drones per change of their channel, shared by every drone.
     return {ctx.comm().derive<world_state, world_index>(world_channel, make_world_index),
-            ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index)};
+            ctx.comm().derive<drone_state, drone_index>(drones_channel, make_drone_index),
+            {},
+            {},
+            {},
+            {}};
 }
 
-void drone_senses::perceive(const reads& from, vec3 at, vec3 self) {
+void drone_senses::perceive(reads& from, vec3 at, vec3 self) {
     if (spatial_) {
         perceive_spatial(from, at, self);
     } else {
@@ -135,46 +137,50 @@ void drone_senses::perceive(const reads& from, vec3 at, vec3 self) {
     }
 }
 
-void drone_senses::perceive_planar(const reads& from, vec2 at, vec2 self) {
+void drone_senses::perceive_planar(reads& from, vec2 at, vec2 self) {
     const auto& world = from.world;
     const auto& drones = from.drones;
     const vec2& v = perception_->parameters().vicinity;
     const vec2 lo{at.x - v.x, at.y - v.y};
     const vec2 hi{at.x + v.x, at.y + v.y};
-    neighbours_.clear();
+    auto& neighbours = from.neighbours;
+    neighbours.clear();
     drones->grid.query(lo, hi, [&](std::size_t i, const vec2& p) {
         const bool is_self = p.x == self.x && p.y == self.y && drones->ids[i] == id_;  // ids compared rarely
         if (!is_self) {
-            neighbours_.push_back(p);
+            neighbours.push_back(p);
         }
     });
-    points_.clear();
-    world->grid.query(lo, hi, [&](std::size_t, const vec2& p) { points_.push_back(p); });
+    auto& points = from.points;
+    points.clear();
+    world->grid.query(lo, hi, [&](std::size_t, const vec2& p) { points.push_back(p); });
     arena_ = world->space_limit;
-    const field::scene s{at, neighbours_, points_, world->space_limit};
+    const field::scene s{at, neighbours, points, world->space_limit};
     const pooled g = record_field_ ? perception_->field(s, field_) : perception_->pool_only(s);
     std::copy(g.begin(), g.end(), pooled_.begin());
 }
 
-void drone_senses::perceive_spatial(const reads& from, vec3 at, vec3 self) {
+void drone_senses::perceive_spatial(reads& from, vec3 at, vec3 self) {
     const auto& world = from.world;
     const auto& drones = from.drones;
     const vec3& v = spatial_->parameters().vicinity;
     const vec2 lo{at.x - v.x, at.y - v.y};
     const vec2 hi{at.x + v.x, at.y + v.y};
     // The grid indexes x and y; the perception keeps what is within the box's height.
-    neighbours_3d_.clear();
+    auto& neighbours = from.neighbours_3d;
+    neighbours.clear();
     drones->grid.query(lo, hi, [&](std::size_t i, const vec2& p) {
         const double z = drones->heights[i];
         const bool is_self = p.x == self.x && p.y == self.y && z == self.z && drones->ids[i] == id_;
         if (!is_self) {
-            neighbours_3d_.push_back({p.x, p.y, z});
+            neighbours.push_back({p.x, p.y, z});
         }
     });
-    points_3d_.clear();
+    auto& points = from.points_3d;
+    points.clear();
     world->grid.query(lo, hi, [&](std::size_t i, const vec2& p) {
         const double z = world->heights ? world->heights->points_z[i] : NAN;
-        points_3d_.push_back({p.x, p.y, std::isnan(z) ? at.z : z});  // a 2D world's points: at every height
+        points.push_back({p.x, p.y, std::isnan(z) ? at.z : z});  // a 2D world's points: at every height
     });
     arena_ = world->space_limit;
     box space{arena_.x_min, arena_.x_max, arena_.y_min, arena_.y_max, -world_index::inf, world_index::inf};
@@ -182,7 +188,7 @@ void drone_senses::perceive_spatial(const reads& from, vec3 at, vec3 self) {
         space.z_min = world->heights->z_min;
         space.z_max = world->heights->z_max;
     }
-    const field::scene_3d s{at, neighbours_3d_, points_3d_, space};
+    const field::scene_3d s{at, neighbours, points, space};
     pooled_ = record_field_ ? spatial_->field(s, field_) : spatial_->pool_only(s);
 }
 

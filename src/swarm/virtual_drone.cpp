@@ -79,7 +79,7 @@ void virtual_drone::init(context& ctx) {
     controller_->observe(senses_.observation({state_.x, state_.y, state_.z}));
 }
 
-bool virtual_drone::advance(const drone_senses::reads& from, const tick& t) {
+bool virtual_drone::advance(drone_senses::reads& from, const tick& t) {
     if (t.seconds() >= total_time_s_) {
         return false;
     }
@@ -98,7 +98,8 @@ bool virtual_drone::advance(const drone_senses::reads& from, const tick& t) {
 }
 
 void virtual_drone::step(context& ctx, const tick& t) {
-    if (advance(drone_senses::read(ctx), t)) {
+    auto from = drone_senses::read(ctx);
+    if (advance(from, t)) {
         senses_.publish(ctx, state_);
     }
 }
@@ -109,7 +110,7 @@ bool virtual_drone::joins(const component& other) const {
 
 void virtual_drone::step_block(std::span<component* const> members, std::span<context* const> contexts, context& range,
                                const tick& t) {
-    const auto from = drone_senses::read(range);
+    auto from = drone_senses::read(range);
     std::vector<communicator::staged_state> batch;
     batch.reserve(members.size());
     for (std::size_t i = 0; i < members.size(); ++i) {

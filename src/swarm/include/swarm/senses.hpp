@@ -56,15 +56,23 @@ public:
     /// was published last (so it is not its own neighbour). A 2D drone perceives in x and y (docs/perception.md);
     /// a 3D drone the view box around it (docs/perception-3d.md; a 2D world's points at every height, the
     /// arena's floor and ceiling).
-    void perceive(context& ctx, vec3 at, vec3 self) { perceive(read(ctx), at, self); }
+    void perceive(context& ctx, vec3 at, vec3 self) {
+        auto from = read(ctx);
+        perceive(from, at, self);
+    }
     /// What a perception reads from the communicator: the tick's indexes of the world and the drones, the same
-    /// for every drone of a tick (a block reads them once for a range of drones).
+    /// for every drone of a tick (a block reads them once for a range of drones), and the buffers its scene is
+    /// gathered in, which a range's drones share rather than each holding its own.
     struct reads {
         std::shared_ptr<const world_index> world;
         std::shared_ptr<const drone_index> drones;
+        std::vector<vec2> neighbours;
+        std::vector<vec2> points;
+        std::vector<vec3> neighbours_3d;
+        std::vector<vec3> points_3d;
     };
     [[nodiscard]] static reads read(context& ctx);
-    void perceive(const reads& from, vec3 at, vec3 self);
+    void perceive(reads& from, vec3 at, vec3 self);
     [[nodiscard]] drone_observation observation(vec3 position) const {
         return {position, field_, std::span<const double>(pooled_.data(), table_->size()), table_};
     }
@@ -87,8 +95,8 @@ public:
     }
 
 private:
-    void perceive_planar(const reads& from, vec2 at, vec2 self);
-    void perceive_spatial(const reads& from, vec3 at, vec3 self);
+    void perceive_planar(reads& from, vec2 at, vec2 self);
+    void perceive_spatial(reads& from, vec3 at, vec3 self);
     [[nodiscard]] std::shared_ptr<const drone_state> publishable(const drone_state& state);
     [[nodiscard]] std::size_t field_values() const noexcept {
         const auto n = static_cast<std::size_t>(size_);
@@ -103,10 +111,6 @@ private:
     std::optional<field::perception_3d> spatial_;  // 3D
     std::vector<float> field_;
     std::array<double, 27> pooled_{};  // the first table_->size() of them
-    std::vector<vec2> neighbours_;
-    std::vector<vec2> points_;
-    std::vector<vec3> neighbours_3d_;
-    std::vector<vec3> points_3d_;
     limits arena_{-world_index::inf, world_index::inf, -world_index::inf, world_index::inf};
     state_buffers<drone_state> published_;
     std::optional<communicator::place> place_;  // where it publishes, looked up once in init()

@@ -43,7 +43,7 @@ protected:
 
 private:
     /// A step from `from`; false when it is over (`total_time`) and publishes nothing.
-    [[nodiscard]] bool advance(const drone_senses::reads& from, const tick& t);
+    [[nodiscard]] bool advance(drone_senses::reads& from, const tick& t);
 
     const action_table& table_;
     std::unique_ptr<drone_controller> controller_;
