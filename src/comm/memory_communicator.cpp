@@ -16,7 +16,8 @@ void memory_communicator::request_stop(std::string_view) {
 }
 
 void memory_communicator::check_type(std::string_view channel, std::string_view id, const slot& s, const codec& c) {
-    if (s.type->type != c.type) {
+    // The same codec first: comparing the types compares their names where they come from different libraries.
+    if (s.type != &c && s.type->type != c.type) {
         throw communicator_error(fmt::format("state \"{}\" on channel \"{}\" is a {}, read as a {}", id, channel,
                                              s.type->type_name, c.type_name));
     }
