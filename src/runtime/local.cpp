@@ -26,6 +26,7 @@ public:
     }
     void step(context& ctx, const tick& t) override { first_.step_block(members_, contexts_, ctx, t); }
     [[nodiscard]] std::size_t size() const noexcept { return members_.size(); }
+    [[nodiscard]] const block_steppable& first() const noexcept { return first_; }
 
 private:
     block_steppable& first_;
@@ -39,7 +40,8 @@ struct local_components::local {
     task t;
     cohort_publisher* cohort = nullptr;  ///< the cohort it publishes with
     const component_spec* spec = nullptr;
-    const task* stepped_by = &t;  ///< its own task, or its block range's
+    const task* stepped_by = &t;             ///< its own task, or its block range's
+    const block_steppable* block = nullptr;  ///< the block it steps in, if any
 };
 
 struct local_components::range {
@@ -91,27 +93,37 @@ void local_components::make_blocks(const settings& s) {
                 ++end;
             }
         }
-        for (std::size_t from = i; end - i > 1 && from < end; from += range_members) {
-            const std::size_t to = std::min(end, from + range_members);
-            auto r = std::make_unique<range>();
-            r->cohort = first.cohort;
-            r->target = std::make_unique<block_range>(*block);
-            const auto& spec = *locals_[from]->spec;
-            const component_identity who{spec.copy.entry,
-                                         fmt::format("{} ({} copies {} to {})", spec.copy.entry, spec.class_name,
-                                                     spec.copy.index, locals_[to - 1]->spec->copy.index),
-                                         s.ex->run.name, spec.period, 0};
-            r->ctx =
-                std::make_unique<context>(first.cohort->add_member(), s.dir, s.log, who, services_, s.request_stop);
-            r->t = task{r->target.get(), r->ctx.get(), spec.period};
-            r->t.components = to - from;
-            for (std::size_t k = from; k < to; ++k) {
-                r->target->add(*locals_[k]->target, *locals_[k]->ctx);
-                locals_[k]->stepped_by = &r->t;
-            }
-            ranges_.push_back(std::move(r));
+        if (end - i > 1) {
+            make_ranges(s, *block, i, end);
         }
         i = end;
+    }
+}
+
+void local_components::make_ranges(const settings& s, block_steppable& block, std::size_t first, std::size_t end) {
+    const auto& spec = *locals_[first]->spec;
+    const std::size_t count = (end - first + range_members - 1) / range_members;
+    for (std::size_t from = first; from < end; from += range_members) {
+        auto r = std::make_unique<range>();
+        r->cohort = locals_[first]->cohort;
+        r->target = std::make_unique<block_range>(block);
+        const std::size_t to = std::min(end, from + range_members);
+        const component_identity who{
+            spec.copy.entry,
+            fmt::format("{} ({} copies {} to {}, range {} of {})", spec.copy.entry, spec.class_name,
+                        locals_[from]->spec->copy.index, locals_[to - 1]->spec->copy.index,
+                        (from - first) / range_members + 1, count),
+            s.ex->run.name, spec.period, 0};
+        r->ctx = std::make_unique<context>(r->cohort->add_member(), s.dir, s.log, who, services_, s.request_stop);
+        r->t = task{r->target.get(), r->ctx.get(), spec.period};
+        for (std::size_t k = from; k < to; ++k) {
+            local& member = *locals_[k];
+            r->target->add(*member.target, *member.ctx);
+            member.stepped_by = &r->t;
+            member.block = &block;
+        }
+        r->t.components = to - from;
+        ranges_.push_back(std::move(r));
     }
 }
 
@@ -129,16 +141,19 @@ void local_components::init() {
             return;
         }
     }
-    // What the clock steps: each component on its own, or its block's range once, where its first member was.
-    std::size_t next_range = 0;
+    // What the clock steps: each component on its own, or its block's ranges where the block's first copy was.
+    std::size_t listed_ranges = 0;
     for (auto& l : locals_) {
         if (l->stepped_by == &l->t) {
             tasks_.push_back(&l->t);
             task_cohorts_.push_back(l->cohort);
-        } else if (next_range < ranges_.size() && l->stepped_by == &ranges_[next_range]->t) {
-            tasks_.push_back(&ranges_[next_range]->t);
-            task_cohorts_.push_back(ranges_[next_range]->cohort);
-            ++next_range;
+        } else {
+            // The ranges are made block by block in config order: at a block's first copy, they are the next.
+            for (; listed_ranges < ranges_.size() && &ranges_[listed_ranges]->target->first() == l->block;
+                 ++listed_ranges) {
+                tasks_.push_back(&ranges_[listed_ranges]->t);
+                task_cohorts_.push_back(ranges_[listed_ranges]->cohort);
+            }
         }
     }
 }

@@ -68,6 +68,8 @@ private:
     class block_range;
     /// Puts the copies that a block_steppable first copy `joins` into ranges of its block.
     void make_blocks(const settings& s);
+    /// The ranges of the block of locals [first, end).
+    void make_ranges(const settings& s, block_steppable& block, std::size_t first, std::size_t end);
     run_control& control_;
     std::optional<shared_values> own_values_;
     shared_values& values_;
