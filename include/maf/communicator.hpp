@@ -2,6 +2,7 @@
 // The shared state of an experiment: the latest state each component published, and the stop signal.
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -86,33 +87,48 @@ class state_buffers {
 public:
     /// Makes `n` buffers now (in a component's init, say) rather than in the first ticks.
     void reserve(std::size_t n) {
-        while (buffers_.size() < std::min(n, max_buffers)) {
-            buffers_.push_back(std::make_shared<T>());
+        while (made_ < std::min(n, max_buffers)) {
+            buffers_[made_++] = std::make_shared<T>();
+        }
+    }
+
+    /// Asks the CPU for the buffer `next()` will most likely hand out, ahead of time (a block of publishers
+    /// prefetches its next ones while it steps the current one).
+    void prefetch() const noexcept {
+        if (made_ > 0) {
+            __builtin_prefetch(buffers_[(last_ + 1) % made_].get());
         }
     }
 
     [[nodiscard]] std::shared_ptr<T> next() {
-        for (auto& b : buffers_) {
-            if (b.use_count() == 1) {
+        // From the one after the last handed out, the oldest: the readers have most likely let it go, so one look
+        // at one count usually does (with 100,000 publishers each look is a read from memory).
+        for (std::size_t k = 0; k < made_; ++k) {
+            const std::size_t i = (last_ + 1 + k) % made_;
+            if (buffers_[i].use_count() == 1) {
                 // The readers' last reads happened before their release of the count we just saw.
 #ifndef __SANITIZE_THREAD__
                 std::atomic_thread_fence(std::memory_order_acquire);
 #endif
                 // (ThreadSanitizer models no fences. There the acquire is the copy below: libstdc++ increments
                 // the count with an acq_rel operation, which TSan does model.)
-                return b;
+                last_ = i;
+                return buffers_[i];
             }
         }
-        auto fresh = std::make_shared<T>();
-        if (buffers_.size() < max_buffers) {
-            buffers_.push_back(fresh);
+        if (made_ < max_buffers) {
+            last_ = made_;
+            buffers_[made_] = std::make_shared<T>();
+            return buffers_[made_++];
         }
-        return fresh;
+        return std::make_shared<T>();  // every buffer is held: a fresh one, not kept
     }
 
 private:
-    static constexpr std::size_t max_buffers = 4;  // the published state, the staged one, a lagging reader
-    std::vector<std::shared_ptr<T>> buffers_;
+    static constexpr std::size_t max_buffers = 4;            // the published state, the staged one, a lagging reader
+    std::array<std::shared_ptr<T>, max_buffers> buffers_{};  // in the publisher itself: no pointer to follow
+    std::size_t made_ = 0;
+    std::size_t last_ = 0;
 };
 
 /// Holds the processes of a virtual-clock run in lock step: each arrives at a generation (a phase of a tick)

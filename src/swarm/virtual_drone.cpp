@@ -108,13 +108,38 @@ bool virtual_drone::joins(const component& other) const {
     return typeid(other) == typeid(*this);  // the same drone class, so the same action table
 }
 
+void virtual_drone::prefetch(bool near) const noexcept {
+    if (near) {
+        __builtin_prefetch(controller_.get());
+    } else {
+        __builtin_prefetch(this);
+        __builtin_prefetch(&state_);
+        __builtin_prefetch(&motion_);
+    }
+    senses_.prefetch(near);
+}
+
 void virtual_drone::step_block(std::span<component* const> members, std::span<context* const> contexts, context& range,
                                const tick& t) {
     auto from = drone_senses::read(range);
     std::vector<communicator::staged_state> batch;
     batch.reserve(members.size());
+    // Each drone is an object of its own on the heap: waiting for memory at each would be most of the step.
+    // So the drones a few ahead are fetched while this one steps: their own lines first, then (once those are
+    // in) what they point to.
+    constexpr std::size_t far = 8;
+    constexpr std::size_t near = 4;
+    const auto drone = [&](std::size_t i) -> virtual_drone& {
+        return static_cast<virtual_drone&>(*members[i]);  // joins() admitted only drones of this class
+    };
     for (std::size_t i = 0; i < members.size(); ++i) {
-        auto& d = static_cast<virtual_drone&>(*members[i]);  // joins() admitted only drones of this class
+        if (i + far < members.size()) {
+            drone(i + far).prefetch(false);
+        }
+        if (i + near < members.size()) {
+            drone(i + near).prefetch(true);
+        }
+        auto& d = drone(i);
         try {
             if (d.advance(from, t)) {
                 batch.push_back(d.senses_.staged(d.state_));

@@ -83,6 +83,18 @@ public:
     /// The same publish, for a batch (`communicator::publish_all` of the context it was initialised with, or of
     /// another member of its cohort).
     [[nodiscard]] communicator::staged_state staged(const drone_state& state);
+    /// Asks the CPU for what the next perception and publish read of this drone: `near` the buffers a step
+    /// reaches through pointers, else its own lines (which hold those pointers). A block prefetches the drones it
+    /// steps next.
+    void prefetch(bool near) const noexcept {
+        if (near) {
+            published_.prefetch();
+            return;
+        }
+        __builtin_prefetch(this);
+        __builtin_prefetch(pooled_.data());
+        __builtin_prefetch(&published_);
+    }
     /// The field, and when it is published the copies in the committed and the staged states (measured: 2.9
     /// fields a drone with publish_field, 1.1 without).
     /// A state's position, action and id, and the field when it is published.

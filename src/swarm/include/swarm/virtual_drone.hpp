@@ -44,6 +44,8 @@ protected:
 private:
     /// A step from `from`; false when it is over (`total_time`) and publishes nothing.
     [[nodiscard]] bool advance(drone_senses::reads& from, const tick& t);
+    /// What a step of it will read, asked of the CPU ahead (drone_senses::prefetch).
+    void prefetch(bool near) const noexcept;
 
     const action_table& table_;
     std::unique_ptr<drone_controller> controller_;
