@@ -308,30 +308,69 @@ using float8 = float __attribute__((vector_size(32)));
 #define MAF_AVX2_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #endif
 
-// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
-// cancellation. Eight columns at a time stay in a register across all terms; compiled for AVX2 where the CPU
-// has it.
-MAF_AVX2_CLONES void kernels::outer_products(float* out, const float* rows, const float* cols, int terms, int n,
-                                             int padded, float wall, const float* wall_rows, const float* wall_cols) {
+namespace {
+
+/// `W` chunks of eight columns from column `c` on, every row: each chunk's sum stays in a register across all the
+/// terms, and the terms' row values are read once per row for the W chunks (W independent sums, so no chain of
+/// dependent additions). Each element sums the same terms in the same order as one chunk at a time would.
+template <int W>
+[[gnu::always_inline]] inline void outer_block(float* out, const float* rows, const float* cols, int terms, int n,
+                                               int padded, int c, float wall, const float* wall_rows,
+                                               const float* wall_cols) {
+    float8 wc[W];
+    for (int j = 0; j < W; ++j) {
+        std::memcpy(&wc[j], wall_cols + c + 8 * j, sizeof(float8));
+    }
     for (int r = 0; r < n; ++r) {
-        float* row = out + static_cast<std::ptrdiff_t>(r) * n;
-        for (int c = 0; c < padded; c += 8) {
-            float8 wc;
-            std::memcpy(&wc, wall_cols + c, sizeof wc);
-            float8 a = wall * (1.0F - wall_rows[r] * wc);
-            for (int k = 0; k < terms; ++k) {
-                float8 col;
-                std::memcpy(&col, cols + static_cast<std::ptrdiff_t>(k) * padded + c, sizeof col);
-                a += rows[static_cast<std::ptrdiff_t>(k) * n + r] * col;
+        float8 a[W];
+        for (int j = 0; j < W; ++j) {
+            a[j] = wall * (1.0F - wall_rows[r] * wc[j]);
+        }
+        for (int k = 0; k < terms; ++k) {
+            const float value = rows[static_cast<std::ptrdiff_t>(k) * n + r];
+            const float* col = cols + static_cast<std::ptrdiff_t>(k) * padded + c;
+            for (int j = 0; j < W; ++j) {
+                float8 x;
+                std::memcpy(&x, col + 8 * j, sizeof x);
+                a[j] += value * x;
             }
-            if (c + 8 <= n) {
-                std::memcpy(row + c, &a, sizeof a);
+        }
+        float* row = out + static_cast<std::ptrdiff_t>(r) * n + c;
+        for (int j = 0; j < W; ++j) {
+            if (c + 8 * (j + 1) <= n) {
+                std::memcpy(row + 8 * j, &a[j], sizeof a[j]);
             } else {
-                for (int lane = 0; lane < n - c; ++lane) {
-                    row[c + lane] = a[lane];
+                for (int lane = 0; lane < n - c - 8 * j; ++lane) {
+                    row[8 * j + lane] = a[j][lane];
                 }
             }
         }
+    }
+}
+
+}  // namespace
+
+// The wall part starts the sum and is exactly 0 inside the arena, so no gaussian tail is lost to
+// cancellation. Four chunks of eight columns at a time stay in registers across all terms; compiled for AVX2 where
+// the CPU has it.
+MAF_AVX2_CLONES void kernels::outer_products(float* out, const float* rows, const float* cols, int terms, int n,
+                                             int padded, float wall, const float* wall_rows, const float* wall_cols) {
+    int c = 0;
+    for (; c + 32 <= padded; c += 32) {
+        outer_block<4>(out, rows, cols, terms, n, padded, c, wall, wall_rows, wall_cols);
+    }
+    switch ((padded - c) / 8) {
+        case 3:
+            outer_block<3>(out, rows, cols, terms, n, padded, c, wall, wall_rows, wall_cols);
+            break;
+        case 2:
+            outer_block<2>(out, rows, cols, terms, n, padded, c, wall, wall_rows, wall_cols);
+            break;
+        case 1:
+            outer_block<1>(out, rows, cols, terms, n, padded, c, wall, wall_rows, wall_cols);
+            break;
+        default:
+            break;
     }
 }
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <set>
@@ -427,6 +428,24 @@ TEST(cli, field_png_writes_a_heatmap_per_case) {
     ASSERT_EQ(many.exit_code, 0) << many.err;
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-0.png"));
     EXPECT_TRUE(std::filesystem::exists(dir.path() / "case-23.png"));
+}
+
+TEST(cli, bench_swarm_compares_the_blocks_with_the_reference_path_run_by_run) {
+    const auto r =
+        run_maf({"bench", "swarm", "--agents", "600", "--ticks", "3", "--decision-only", "--compare", "--repeat", "3"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto out = json::parse(r.out);
+    for (const auto* path : {"components", "blocks"}) {
+        const auto& runs = out[path]["ticks_per_s_runs"];
+        ASSERT_EQ(runs.size(), 3U) << path;
+        EXPECT_TRUE(std::is_sorted(runs.begin(), runs.end())) << path;
+        EXPECT_EQ(out[path]["ticks_per_s"], runs[1]) << path << ": the median";
+    }
+    EXPECT_DOUBLE_EQ(out["blocks_over_components"].get<double>(),
+                     out["blocks"]["ticks_per_s"].get<double>() / out["components"]["ticks_per_s"].get<double>());
+    const auto alone = run_maf({"bench", "swarm", "--agents", "300", "--ticks", "3", "--no-blocks"});
+    ASSERT_EQ(alone.exit_code, 0) << alone.err;
+    EXPECT_EQ(json::parse(alone.out)["blocks"], false);
 }
 
 TEST(cli, bench_perception_prints_the_medians_as_json) {
