@@ -318,29 +318,29 @@ template <int W>
                                                int padded, int c, float wall, const float* wall_rows,
                                                const float* wall_cols) {
     float8 wc[W];
-    for (int j = 0; j < W; ++j) {
+    for (std::ptrdiff_t j = 0; j < W; ++j) {
         std::memcpy(&wc[j], wall_cols + c + 8 * j, sizeof(float8));
     }
     for (int r = 0; r < n; ++r) {
         float8 a[W];
-        for (int j = 0; j < W; ++j) {
+        for (std::ptrdiff_t j = 0; j < W; ++j) {
             a[j] = wall * (1.0F - wall_rows[r] * wc[j]);
         }
         for (int k = 0; k < terms; ++k) {
             const float value = rows[static_cast<std::ptrdiff_t>(k) * n + r];
             const float* col = cols + static_cast<std::ptrdiff_t>(k) * padded + c;
-            for (int j = 0; j < W; ++j) {
+            for (std::ptrdiff_t j = 0; j < W; ++j) {
                 float8 x;
                 std::memcpy(&x, col + 8 * j, sizeof x);
                 a[j] += value * x;
             }
         }
         float* row = out + static_cast<std::ptrdiff_t>(r) * n + c;
-        for (int j = 0; j < W; ++j) {
+        for (std::ptrdiff_t j = 0; j < W; ++j) {
             if (c + 8 * (j + 1) <= n) {
                 std::memcpy(row + 8 * j, &a[j], sizeof a[j]);
             } else {
-                for (int lane = 0; lane < n - c - 8 * j; ++lane) {
+                for (std::ptrdiff_t lane = 0; lane < n - c - 8 * j; ++lane) {
                     row[8 * j + lane] = a[j][lane];
                 }
             }
